@@ -1,0 +1,15 @@
+# Finds Lua 5.4 (liblua5.4-dev) through pkg-config, falling back to a plain search.
+# Defines LUA54_FOUND, LUA54_INCLUDE_DIRS, LUA54_LIBRARIES.
+find_package(PkgConfig QUIET)
+if(PKG_CONFIG_FOUND)
+  pkg_check_modules(PC_LUA54 QUIET lua5.4 lua-5.4 lua54)
+endif()
+find_path(LUA54_INCLUDE_DIR lua.h HINTS ${PC_LUA54_INCLUDE_DIRS} PATH_SUFFIXES lua5.4)
+find_library(LUA54_LIBRARY NAMES lua5.4 lua54 HINTS ${PC_LUA54_LIBRARY_DIRS})
+include(FindPackageHandleStandardArgs)
+find_package_handle_standard_args(Lua54 REQUIRED_VARS LUA54_LIBRARY LUA54_INCLUDE_DIR)
+if(LUA54_FOUND)
+  set(LUA54_INCLUDE_DIRS ${LUA54_INCLUDE_DIR})
+  set(LUA54_LIBRARIES ${LUA54_LIBRARY} m dl)
+endif()
+mark_as_advanced(LUA54_INCLUDE_DIR LUA54_LIBRARY)

@@ -1,0 +1,32 @@
+// The exponential local damage law of Eqs. 5-10, regularised by the fracture energy with
+// the characteristic length l* = Dp.
+#pragma once
+#include "engine/types.hpp"
+
+namespace lpm {
+
+class DamageLaw {
+ public:
+  // Throws lpm::Error when l* >= 2 G_f E / sigma_U^2 (H_S would be negative, Eq. 10),
+  // printing both numbers.
+  DamageLaw(double strength, double fracture_energy, double E, double lstar);
+
+  double strength() const { return strength_; }
+  double H_S() const { return H_S_; }  // Eq. 10
+  static double max_length(double strength, double fracture_energy, double E) {
+    return 2.0 * fracture_energy * E / (strength * strength);
+  }
+
+  // Eq. 5 for one history value sigma_t = max over time of the equivalent stress.
+  double damage(double sigma_t) const;
+  // Element-wise Eq. 5 over a chunk.
+  void damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) const;
+  // The history value that gives damage D (inverse of Eq. 5; +inf for D = 1), so that a
+  // damage field set by the user is kept by later updates instead of healing.
+  double history_for(double D) const;
+
+ private:
+  double strength_, H_S_;
+};
+
+}  // namespace lpm

@@ -1,0 +1,36 @@
+// Internal forces of Eq. 3 for a displacement and a damage field, as sparse products and
+// element-wise expressions over preallocated vectors (no allocation after construction).
+#pragma once
+#include "engine/operators.hpp"
+
+namespace lpm {
+
+class InternalForce {
+ public:
+  explicit InternalForce(const Operators& ops);
+
+  // Damage per particle; updates the damaged bond stiffness k (1 - D_IJ), D_IJ = (D_I+D_J)/2.
+  void set_damage(const Eigen::Ref<const Arr>& D);
+  bool damaged() const { return damaged_; }
+  bool nonlocal() const { return ops_.T != 0.0; }
+
+  // F = 2 B^T f with f of Eq. 3 at the current damage.
+  void compute(const Vec& u, Vec& F);
+  // Undamaged bond forces f0 (D = 0 in Eq. 3), the input of the stress of Eq. 18.
+  void undamaged_bond_forces(const Vec& u, Vec& f0);
+  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (lpm-conventions.md).
+  double strain_energy(const Vec& u);
+
+  const Vec& elongation() const { return dl_; }       // valid after compute()
+  const Vec& nonlocal_sum() const { return S_; }      // valid after compute() when T != 0
+  const Operators& operators() const { return ops_; }
+
+ private:
+  const Operators& ops_;
+  bool damaged_ = false;
+  Vec kd_;       // k (1 - D_b)
+  Arr intact_;   // 1 - D per particle
+  Vec dl_, S_, f_, w_;
+};
+
+}  // namespace lpm

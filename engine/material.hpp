@@ -1,0 +1,49 @@
+// Elastic and fracture constants, the plane/3D model, Table 1's bond stiffness and the
+// wave speeds that set the stable time step (lpm-conventions.md).
+#pragma once
+#include <optional>
+#include <string>
+
+namespace lpm {
+
+enum class Model { PlaneStress, PlaneStrain, ThreeD };
+
+std::string to_string(Model model);
+// "plane_stress", "plane_strain" or "3d"; throws lpm::Error otherwise.
+Model model_from_string(const std::string& name);
+inline int dimension(Model model) { return model == Model::ThreeD ? 3 : 2; }
+
+struct Material {
+  double E = 0.0;    // Young's modulus [Pa]
+  double nu = 0.0;   // Poisson's ratio
+  double rho = 0.0;  // density [kg/m^3]
+  std::optional<double> strength;         // sigma_U [Pa]; absent: elastic only
+  std::optional<double> fracture_energy;  // G_f [J/m^2]
+  bool can_damage() const { return strength.has_value() && fracture_energy.has_value(); }
+};
+
+// Throws lpm::Error naming the value and its allowed range: E, rho > 0; nu in the model's
+// range (plane stress -1 < nu < 1, plane strain and 3D -1 < nu < 1/2); strength and G_f > 0.
+void validate(const Material& material, Model model);
+
+// Table 1. thickness is t_h in 2D and ignored in 3D (where Dp enters instead).
+struct BondStiffness {
+  double k1 = 0.0;  // first neighbours (distance Dp)
+  double k2 = 0.0;  // second neighbours (distance sqrt(2) Dp)
+  double T = 0.0;   // non-local volumetric stiffness; zero at nu = 1/3 (plane stress), 1/4 otherwise
+};
+BondStiffness bond_stiffness(const Material& material, Model model, double spacing,
+                             double thickness);
+
+struct WaveSpeeds {
+  double longitudinal = 0.0;  // c_l in plane stress, c_d in plane strain and 3D
+  double shear = 0.0;
+  double rayleigh = 0.0;      // from the Rayleigh equation with this model's c_l
+};
+WaveSpeeds wave_speeds(const Material& material, Model model);
+
+// Plane-stress/plane-strain/3D constitutive matrix C (Voigt: xx,yy,xy or xx,yy,zz,yz,xz,xy
+// with engineering shear strain), for the patch test and stress checks.
+void hooke_matrix(const Material& material, Model model, double* C /* nv*nv, row-major */);
+
+}  // namespace lpm

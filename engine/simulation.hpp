@@ -1,0 +1,137 @@
+// A simulation of a body: its state, the step assembled from the phases the scene needs,
+// and the results it reports. The step (Eqs. 13-17, then Eqs. 18, 5):
+//   predict -> forces -> [tractions] -> correct -> [velocity_bcs] -> [damage]
+//           -> [crack_tracking] -> [stability_check]
+// A phase in brackets is present only when the scene needs it.
+#pragma once
+#include <array>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/body.hpp"
+#include "engine/damage_law.hpp"
+#include "engine/diagnostics.hpp"
+#include "engine/forces.hpp"
+#include "engine/operators.hpp"
+
+namespace lpm {
+
+struct SimulationOptions {
+  bool damage = true;               // evolve damage (needs strength and G_f)
+  std::optional<double> dt;         // explicit time step [s]
+  double dt_safety = 0.8;           // dt = dt_safety * Dp / c_l when dt is not given (Eq. 15)
+  int stability_check_every = 10;   // steps between blow-up checks
+};
+
+class Simulation {
+ public:
+  Simulation(Body body, SimulationOptions options = {});
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // Advances n steps. Throws lpm::Error on blow-up (naming step, time, dt, stable limit) or
+  // when a boundary function throws; the state is then that of the last completed step.
+  void step(Index n = 1);
+  // Steps until time >= t_end (within a small fraction of dt).
+  void run_until(double t_end);
+
+  double time() const { return time_; }
+  double dt() const { return dt_; }
+  Index step_count() const { return step_count_; }
+  const Body& body() const { return body_; }
+  const Operators& operators() const { return ops_; }
+  bool damage_enabled() const { return damage_law_.has_value(); }
+  const DamageLaw* damage_law() const { return damage_law_ ? &*damage_law_ : nullptr; }
+  Index particles() const { return ops_.particles; }
+  int dim() const { return ops_.dim; }
+
+  // Fields, particle-major (x1, y1, x2, y2, ...).
+  const Vec& displacement() const { return u_; }
+  const Vec& velocity() const { return v_; }
+  Vec position() const;
+  const Vec& internal_force();  // for the current displacement and damage (on demand)
+  const Arr& damage() const { return D_; }
+  // Eq. 4 stress (1 - D) sigma0, particle-major Voigt rows (on demand).
+  Vec stress();
+  // Undamaged stress sigma0, component-major (on demand).
+  const Vec& undamaged_stress();
+
+  void set_displacement(const Vec& u);
+  void set_velocity(const Vec& v);
+  // Sets damage; the stress history is set to the value that gives it (Eq. 5 inverted), so
+  // later updates keep it. Allowed with damage off too (a frozen damage field).
+  void set_damage(const Arr& D);
+
+  Energies energy();
+  std::array<double, 3> momentum() const;
+  // Sum over a set of the Eq. 4 stress component sigma_aa times the particle area.
+  double reaction(SetId set, int axis);
+
+  int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region);
+  CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
+  int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }
+
+  // Stable limit 2/omega_max for the current damage, by Lanczos (spectral.hpp).
+  double stable_dt(int iterations = 80);
+  // Internal force F(u) = -K(D) u for any u at the current damage (matrix-form checks).
+  void internal_force(const Vec& u, Vec& F);
+
+  std::vector<std::string> phase_names() const;
+  // Wall time spent in each phase since profiling was enabled.
+  void enable_profiling(bool on) { profiling_ = on; }
+  std::vector<std::pair<std::string, double>> profile() const;
+
+ private:
+  using PhaseFn = void (Simulation::*)();
+  struct Phase {
+    const char* name;
+    PhaseFn run;
+    double seconds = 0.0;
+  };
+  void assemble_phases();
+  void predict();
+  void forces();
+  void tractions();
+  void correct();
+  void velocity_bcs();
+  void update_damage();
+  void track_cracks();
+  void check_stability();
+  void apply_initial_velocity_bcs();
+  void mark_stale() { force_fresh_ = stress_fresh_ = false; }
+
+  Body body_;
+  SimulationOptions options_;
+  Operators ops_;
+  InternalForce force_;
+  std::optional<DamageLaw> damage_law_;
+  double dt_ = 0.0, time_ = 0.0;
+  Index step_count_ = 0;
+  double inverse_mass_ = 0.0;
+
+  Vec u_, v_, u_half_, F_;
+  Arr D_, sigma_t_, sigma1_;
+  Vec f0_, sigma0_, F_current_;
+  bool force_fresh_ = false, stress_fresh_ = false;
+
+  // Boundary dofs, flattened from the body's conditions once at construction.
+  struct DofGroup {
+    std::vector<Index> dofs;
+    TimeFunction value;
+    double current = 0.0;      // value sampled for this step
+    std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
+    bool does_work = true;
+  };
+  std::vector<DofGroup> velocity_groups_, traction_groups_;
+  double traction_area_ = 0.0;
+  double external_work_ = 0.0;
+
+  std::vector<CrackTracker> trackers_;
+  std::vector<Phase> phases_;
+  bool profiling_ = false;
+};
+
+}  // namespace lpm

@@ -1,0 +1,25 @@
+# One doctest executable per source directory; tests/ mirrors the source tree.
+# Labels: "unit" (default ctest run), "stress" (reduced set in CI), "verification"
+# and "validation" (long runs, not in CI).
+add_library(lpm_doctest_main STATIC doctest_main.cpp)
+target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
+
+file(GLOB LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
+add_executable(test_engine ${LPM_ENGINE_TESTS})
+target_link_libraries(test_engine PRIVATE lpm_doctest_main lpm_engine)
+add_test(NAME engine COMMAND test_engine --test-suite-exclude=stress,verification)
+set_tests_properties(engine PROPERTIES LABELS "unit")
+add_test(NAME engine_stress COMMAND test_engine --test-suite=stress)
+set_tests_properties(engine_stress PROPERTIES LABELS "stress")
+add_test(NAME engine_verification COMMAND test_engine --test-suite=verification)
+set_tests_properties(engine_verification PROPERTIES LABELS "verification")
+
+file(GLOB LPM_SCRIPTING_TESTS CONFIGURE_DEPENDS scripting/*.cpp)
+if(LPM_SCRIPTING_TESTS AND TARGET lpm_scripting)
+  add_executable(test_scripting ${LPM_SCRIPTING_TESTS})
+  target_link_libraries(test_scripting PRIVATE lpm_doctest_main lpm_scripting)
+  target_compile_definitions(test_scripting PRIVATE
+    LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LPM_BINARY="$<TARGET_FILE:lpm>")
+  add_test(NAME scripting COMMAND test_scripting)
+  set_tests_properties(scripting PROPERTIES LABELS "unit" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
