@@ -24,7 +24,8 @@ find_package(doctest REQUIRED)
 find_path(READLINE_INCLUDE_DIR readline/readline.h REQUIRED)
 find_library(READLINE_LIBRARY readline REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wno-unknown-pragmas)
+add_compile_options(-Wall -Wextra -Wno-unknown-pragmas
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC 12 false positives in Eigen AVX-512 code
 if(LPM_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -20,7 +20,9 @@
 namespace lpm {
 
 struct SimulationOptions {
-  bool damage = true;               // evolve damage (needs strength and G_f)
+  // Evolve damage. Default: on when the material has strength and G_f; true without them
+  // is an error.
+  std::optional<bool> damage;
   std::optional<double> dt;         // explicit time step [s]
   double dt_safety = 0.8;           // dt = dt_safety * Dp / c_l when dt is not given (Eq. 15)
   int stability_check_every = 10;   // steps between blow-up checks
@@ -100,7 +102,9 @@ class Simulation {
   void update_damage();
   void track_cracks();
   void check_stability();
-  void apply_initial_velocity_bcs();
+  void sample_boundary_values();
+  void boundary_work();
+  void apply_velocity_values();
   void mark_stale() { force_fresh_ = stress_fresh_ = false; }
 
   Body body_;
@@ -121,10 +125,11 @@ class Simulation {
   struct DofGroup {
     std::vector<Index> dofs;
     TimeFunction value;
-    double current = 0.0;      // value sampled for this step
+    double current = 0.0;  // value for this step: v(t_{m+1}) or traction(t_{m+1/2})
     std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
     bool does_work = true;
   };
+  bool boundary_functions_ = false;  // any non-constant boundary function
   std::vector<DofGroup> velocity_groups_, traction_groups_;
   double traction_area_ = 0.0;
   double external_work_ = 0.0;

@@ -1,0 +1,76 @@
+#include "engine/forces.hpp"
+
+#include "engine/parallel.hpp"
+
+namespace lpm {
+
+InternalForce::InternalForce(const Operators& ops)
+    : ops_(ops),
+      kd_(ops.k),
+      intact_(Arr::Ones(ops.particles)),
+      dl_(Vec::Zero(ops.bonds)),
+      S_(Vec::Zero(ops.particles)),
+      f_(Vec::Zero(ops.bonds)),
+      w_(Vec::Zero(ops.particles)) {}
+
+void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
+  LPM_ASSERT(D.size() == ops_.particles);
+  damaged_ = (D > 0.0).any();
+  intact_ = 1.0 - D;
+  // D_IJ = (D_I + D_J)/2 = (C^T D)_b / 2 (Eq. 3).
+  kd_.noalias() = ops_.Ct * D.matrix();
+  kd_ = ops_.k.array() * (1.0 - 0.5 * kd_.array());
+}
+
+void InternalForce::compute(const Vec& u, Vec& F) {
+  const Vec& k = damaged_ ? kd_ : ops_.k;
+  const double T = ops_.T;
+  dl_.noalias() = ops_.B * u;
+  // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
+  if (T != 0.0) {
+    S_.noalias() = ops_.C * dl_;
+    if (damaged_) {
+      for_chunks(ops_.particles, [&](Index i, Index n) {
+        w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
+      });
+    }
+    f_.noalias() = ops_.Ct * (damaged_ ? w_ : S_);
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
+    });
+  } else {
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+    });
+  }
+  F.noalias() = ops_.Bt * f_;
+}
+
+void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
+  const double T = ops_.T;
+  dl_.noalias() = ops_.B * u;
+  if (T != 0.0) {
+    S_.noalias() = ops_.C * dl_;
+    f0.noalias() = ops_.Ct * S_;
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);
+    });
+  } else {
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+    });
+  }
+}
+
+double InternalForce::strain_energy(const Vec& u) {
+  const Vec& k = damaged_ ? kd_ : ops_.k;
+  dl_.noalias() = ops_.B * u;
+  double W = (k.array() * dl_.array().square()).sum();
+  if (ops_.T != 0.0) {
+    S_.noalias() = ops_.C * dl_;
+    W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
+  }
+  return W;
+}
+
+}  // namespace lpm

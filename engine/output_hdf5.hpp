@@ -1,0 +1,82 @@
+// One HDF5 file per run (docs/output.md): the run's metadata as root attributes, the
+// reference positions, time series in /series, field frames in /fields/<k> and a /summary.
+// The file is flushed after every append and every frame, so a run stopped mid-way leaves a
+// readable file; an XDMF sidecar (xdmf.hpp) is rewritten after every frame for ParaView.
+#pragma once
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/types.hpp"
+
+namespace lpm {
+
+// Written as root attributes. Strength and fracture energy are NaN when the material has
+// none (an elastic run), so that every file has the same attribute set.
+struct OutputMeta {
+  int dim = 2;
+  std::string model;       // "plane_stress", "plane_strain" or "3d"
+  double spacing = 0.0;    // Dp [m]
+  double thickness = 1.0;  // t_h [m] (2D; 3D files carry it but nothing uses it)
+  double E = 0.0;          // [Pa]
+  double nu = 0.0;
+  double rho = 0.0;  // [kg/m^3]
+  double strength = std::numeric_limits<double>::quiet_NaN();         // sigma_U [Pa]
+  double fracture_energy = std::numeric_limits<double>::quiet_NaN();  // G_f [J/m^2]
+  double dt = 0.0;         // [s]
+  std::string script;      // path of the script that made the run
+  std::string parameters;  // e.g. "dp=0.0005 t_end=9e-05"
+  std::string version;     // lpm version
+};
+
+// One field of a frame: rows x cols doubles, row-major (particle-major for particle fields).
+struct FieldData {
+  std::string name;
+  const double* data = nullptr;
+  Index rows = 0;
+  int cols = 1;
+};
+
+class OutputFile {
+ public:
+  // Creates or truncates path. Throws lpm::Error naming the path and the reason when it
+  // cannot be written, or when the metadata or positions are inconsistent.
+  OutputFile(const std::string& path, const OutputMeta& meta, const Vec& reference_position);
+  ~OutputFile();  // closes everything; never throws
+  OutputFile(OutputFile&&) noexcept;
+  OutputFile& operator=(OutputFile&&) noexcept;
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+
+  // The check the constructor makes, without leaving a file behind (an existing file is
+  // left untouched): lets a caller refuse a bad path before a run starts.
+  static void check_writable(const std::string& path);
+
+  // Declares a column of /series before the first append; '/' in the name makes subgroups
+  // ("crack/upper/tip"). Width > 1 makes an n x width dataset. unit is stored as the
+  // dataset's "unit" attribute when not empty (SI, e.g. "J", "m/s").
+  void add_series(const std::string& name, int width = 1, const std::string& unit = "");
+  // One sample of every column in declaration order: series_width() doubles.
+  void append_series(const double* row);
+  int series_width() const;
+  Index series_length() const;
+
+  // Writes the frame /fields/<k>, k = 0, 1, 2, ... (plain integers), with attributes time
+  // and step, then rewrites the XDMF sidecar. Field names must be unique and free of '/'.
+  void write_fields(double time, Index step, const std::vector<FieldData>& fields);
+  int frame_count() const;
+
+  // Attributes of /summary; writing a key again replaces its value.
+  void write_summary(const std::string& key, double value);
+  void write_summary(const std::string& key, const std::string& value);
+
+  const std::string& path() const;
+  const std::string& xdmf_path() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lpm

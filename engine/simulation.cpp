@@ -1,0 +1,374 @@
+#include "engine/simulation.hpp"
+
+#include <atomic>
+#include <cmath>
+
+#include "engine/parallel.hpp"
+#include "engine/spectral.hpp"
+#include "engine/stress.hpp"
+
+namespace lpm {
+
+namespace {
+std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt) {
+  const Material& m = body.material();
+  const bool on = opt.damage.value_or(m.can_damage());
+  if (!on) return std::nullopt;
+  LPM_REQUIRE(m.can_damage(), "damage = true needs a material with strength and Gf");
+  // l* = Dp (Section 2.2).
+  return DamageLaw(*m.strength, *m.fracture_energy, m.E, body.spacing());
+}
+
+double choose_dt(const Body& body, const SimulationOptions& opt) {
+  if (opt.dt) {
+    LPM_REQUIRE(std::isfinite(*opt.dt) && *opt.dt > 0, "time step dt = ", *opt.dt, " must be > 0");
+    return *opt.dt;
+  }
+  LPM_REQUIRE(std::isfinite(opt.dt_safety) && opt.dt_safety > 0, "dt_safety = ", opt.dt_safety,
+              " must be > 0");
+  // Eq. 15 with c the longitudinal wave speed of the model.
+  return opt.dt_safety * body.spacing() / wave_speeds(body.material(), body.model()).longitudinal;
+}
+}  // namespace
+
+Simulation::Simulation(Body body, SimulationOptions options)
+    : body_(std::move(body)),
+      options_(options),
+      ops_(assemble_operators(body_)),
+      force_(ops_),
+      damage_law_(make_damage_law(body_, options_)) {
+  LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
+  LPM_REQUIRE(options_.stability_check_every >= 1, "stability_check_every must be >= 1");
+  dt_ = choose_dt(body_, options_);
+  inverse_mass_ = 1.0 / ops_.mass;
+  const Index n = ops_.dofs, N = ops_.particles;
+  u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
+  D_ = sigma_t_ = sigma1_ = Arr::Zero(N);
+  f0_ = Vec::Zero(ops_.bonds);
+  sigma0_ = Vec::Zero(ops_.voigt * N);
+
+  // Flatten boundary conditions to dof groups. A later velocity condition overrides an
+  // earlier one on the same dof; tractions add up.
+  const int dim = ops_.dim;
+  const auto& vbcs = body_.velocity_bcs();
+  std::vector<int> owner(n, -1);
+  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g)
+    for (Index p : body_.lattice().set(vbcs[g].set)) owner[p * dim + vbcs[g].axis] = g;
+  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g) {
+    DofGroup grp;
+    grp.value = vbcs[g].velocity;
+    for (Index p : body_.lattice().set(vbcs[g].set))
+      if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
+    if (grp.dofs.empty()) continue;
+    grp.does_work = !grp.value.is_zero();
+    grp.u_before.resize(grp.dofs.size());
+    grp.v_free.resize(grp.dofs.size());
+    grp.current = grp.value(0.0);
+    boundary_functions_ |= !grp.value.is_constant();
+    velocity_groups_.push_back(std::move(grp));
+  }
+  for (const auto& t : body_.traction_bcs()) {
+    DofGroup grp;
+    grp.value = t.traction;
+    for (Index p : body_.lattice().set(t.set)) grp.dofs.push_back(p * dim + t.axis);
+    if (grp.dofs.empty()) continue;
+    grp.does_work = !grp.value.is_zero();
+    grp.u_before.resize(grp.dofs.size());
+    boundary_functions_ |= !grp.value.is_constant();
+    traction_groups_.push_back(std::move(grp));
+  }
+  traction_area_ = body_.particle_area();
+  apply_velocity_values();
+  assemble_phases();
+}
+
+// ---- the step -------------------------------------------------------------------------
+
+void Simulation::assemble_phases() {
+  phases_.clear();
+  bool work = false;
+  for (const auto& g : velocity_groups_) work |= g.does_work;
+  for (const auto& g : traction_groups_) work |= g.does_work;
+  if (boundary_functions_ || work) phases_.push_back({"boundary_values", &Simulation::sample_boundary_values});
+  phases_.push_back({"predict", &Simulation::predict});
+  phases_.push_back({"forces", &Simulation::forces});
+  if (!traction_groups_.empty()) phases_.push_back({"tractions", &Simulation::tractions});
+  phases_.push_back({"correct", &Simulation::correct});
+  if (!velocity_groups_.empty()) phases_.push_back({"velocity_bcs", &Simulation::velocity_bcs});
+  if (work) phases_.push_back({"boundary_work", &Simulation::boundary_work});
+  if (damage_law_) phases_.push_back({"damage", &Simulation::update_damage});
+  if (!trackers_.empty()) phases_.push_back({"crack_tracking", &Simulation::track_cracks});
+  phases_.push_back({"stability_check", &Simulation::check_stability});
+}
+
+void Simulation::step(Index n) {
+  LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
+  for (Index s = 0; s < n; ++s) {
+    if (profiling_) {
+      for (auto& p : phases_) {
+        const auto t0 = std::chrono::steady_clock::now();
+        (this->*p.run)();
+        p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+    } else {
+      for (const auto& p : phases_) (this->*p.run)();
+    }
+    ++step_count_;
+    time_ = static_cast<double>(step_count_) * dt_;
+    mark_stale();
+  }
+}
+
+void Simulation::run_until(double t_end) {
+  LPM_REQUIRE(std::isfinite(t_end), "t_end = ", t_end, " must be finite");
+  const double remaining = t_end - time_;
+  if (remaining <= 1e-9 * dt_) return;
+  step(static_cast<Index>(std::ceil(remaining / dt_ - 1e-9)));
+}
+
+// Every boundary function is sampled here, before the state changes: velocities at t_{m+1}
+// (Eq. 17 then integrates them by the trapezoidal rule), tractions at t_{m+1/2} (where the
+// forces are evaluated). Positions before the step are kept for the work of this step.
+void Simulation::sample_boundary_values() {
+  const double t_next = time_ + dt_, t_half = time_ + 0.5 * dt_;
+  for (auto& g : velocity_groups_) {
+    g.current = g.value(t_next);
+  }
+  for (auto& g : traction_groups_) g.current = g.value(t_half);
+  for (auto* groups : {&velocity_groups_, &traction_groups_})
+    for (auto& g : *groups)
+      if (g.does_work)
+        for (std::size_t i = 0; i < g.dofs.size(); ++i) g.u_before[i] = u_[g.dofs[i]];
+}
+
+void Simulation::predict() {  // Eq. 14
+  const double h = 0.5 * dt_;
+  for_chunks(ops_.dofs, [&](Index i, Index n) {
+    u_half_.segment(i, n) = u_.segment(i, n) + h * v_.segment(i, n);
+  });
+}
+
+void Simulation::forces() { force_.compute(u_half_, F_); }  // Eqs. 2-3
+
+void Simulation::tractions() {
+  for (const auto& g : traction_groups_) {
+    const double f = g.current * traction_area_;
+    for (Index d : g.dofs) F_[d] += f;
+  }
+}
+
+void Simulation::correct() {  // Eqs. 16-17: v += dt a; u += dt/2 (v_old + v_new)
+  const double dt = dt_, h2 = 0.5 * dt_ * dt_ * inverse_mass_, dm = dt_ * inverse_mass_;
+  for_chunks(ops_.dofs, [&](Index i, Index n) {
+    u_.segment(i, n) += dt * v_.segment(i, n) + h2 * F_.segment(i, n);
+    v_.segment(i, n) += dm * F_.segment(i, n);
+  });
+}
+
+// Prescribed components: v = v(t_{m+1}) and u advanced by the trapezoidal rule of Eq. 17
+// with the prescribed velocities. v_free keeps the velocity the forces alone would give,
+// whose difference is the impulse the constraint applied.
+void Simulation::velocity_bcs() {
+  const double h = 0.5 * dt_;
+  for (auto& g : velocity_groups_) {
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) {
+      const Index d = g.dofs[i];
+      if (g.does_work) g.v_free[i] = v_[d];
+      // correct() gave u_m + dt v_m + dt^2/2 a = u_m + dt/2 (v_m + v_free); Eq. 17 wants
+      // u_m + dt/2 (v_m + v_{m+1}).
+      u_[d] += h * (g.current - v_[d]);
+      v_[d] = g.current;
+    }
+  }
+}
+
+// External work of this step: force times displacement increment, with the constraint
+// force m (v_prescribed - v_free) / dt (plus any traction on those dofs, already in v_free).
+void Simulation::boundary_work() {
+  double W = 0;
+  for (const auto& g : velocity_groups_) {
+    if (!g.does_work) continue;
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) {
+      const Index d = g.dofs[i];
+      W += ops_.mass * (g.current - g.v_free[i]) / dt_ * (u_[d] - g.u_before[i]);
+    }
+  }
+  for (const auto& g : traction_groups_) {
+    if (!g.does_work) continue;
+    const double f = g.current * traction_area_;
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) W += f * (u_[g.dofs[i]] - g.u_before[i]);
+  }
+  external_work_ += W;
+}
+
+// Step 3 of Fig. 4: undamaged stress at u_{m+1} (Eq. 18), Rankine equivalent stress, its
+// history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
+void Simulation::update_damage() {
+  force_.undamaged_bond_forces(u_, f0_);
+  particle_stress(ops_, f0_, sigma0_);
+  max_principal(sigma0_, ops_.dim, ops_.particles, sigma1_);
+  const double strength = damage_law_->strength();
+  std::atomic<bool> any{false};
+  for_chunks(ops_.particles, [&](Index i, Index n) {
+    auto st = sigma_t_.segment(i, n);
+    st = st.max(sigma1_.segment(i, n).max(0.0));  // history of <sigma_1> (Rankine, Eq. 5)
+    if ((st > strength).any()) any.store(true, std::memory_order_relaxed);
+  });
+  if (!any) return;
+  damage_law_->damage(sigma_t_, D_);
+  force_.set_damage(D_);
+  stress_fresh_ = true;
+}
+
+void Simulation::track_cracks() {
+  const Vec& X = body_.lattice().reference_position();
+  for (auto& t : trackers_) {
+    t.set_time(time_ + dt_);
+    t.update(X, ops_.dim, D_);
+  }
+}
+
+void Simulation::check_stability() {
+  if ((step_count_ + 1) % options_.stability_check_every != 0) return;
+  const double c = wave_speeds(body_.material(), body_.model()).longitudinal;
+  const double vmax = v_.lpNorm<Eigen::Infinity>();
+  // A particle faster than the longitudinal wave speed means strains of order one: the
+  // linearised lattice is meaningless there, and an unstable mode has taken over.
+  if (std::isfinite(v_.sum()) && vmax <= c) return;
+  const double limit = stable_dt();
+  throw Error(detail::concat(
+      "numerical instability detected at step ", step_count_ + 1, " (t = ", time_ + dt_,
+      " s): max |v| = ", vmax, " m/s ", std::isfinite(vmax) ? "exceeds" : "is not finite; limit",
+      " the longitudinal wave speed ", c, " m/s. dt = ", dt_, " s, stable limit 2/omega_max = ",
+      limit, " s (dt/limit = ", dt_ / limit, "). Reduce dt or dt_safety."));
+}
+
+void Simulation::apply_velocity_values() {
+  for (auto& g : velocity_groups_) {
+    for (Index d : g.dofs) v_[d] = g.current;
+  }
+}
+
+// ---- fields and results ---------------------------------------------------------------
+
+Vec Simulation::position() const { return body_.lattice().reference_position() + u_; }
+
+const Vec& Simulation::internal_force() {
+  if (!force_fresh_) {
+    force_.compute(u_, F_current_);
+    force_fresh_ = true;
+  }
+  return F_current_;
+}
+
+void Simulation::internal_force(const Vec& u, Vec& F) {
+  LPM_REQUIRE(u.size() == ops_.dofs, "displacement has ", u.size(), " entries, expected ", ops_.dofs);
+  F.resize(ops_.dofs);
+  force_.compute(u, F);
+  force_fresh_ = false;
+}
+
+const Vec& Simulation::undamaged_stress() {
+  if (!stress_fresh_) {
+    force_.undamaged_bond_forces(u_, f0_);
+    particle_stress(ops_, f0_, sigma0_);
+    stress_fresh_ = true;
+  }
+  return sigma0_;
+}
+
+Vec Simulation::stress() {
+  return to_voigt_rows(undamaged_stress(), ops_.voigt, ops_.particles, &D_);
+}
+
+void Simulation::set_displacement(const Vec& u) {
+  LPM_REQUIRE(u.size() == ops_.dofs, "displacement has ", u.size(), " entries, expected ",
+              ops_.dofs, " (particles x dim)");
+  LPM_REQUIRE(u.allFinite(), "displacement has non-finite entries");
+  u_ = u;
+  mark_stale();
+}
+
+void Simulation::set_velocity(const Vec& v) {
+  LPM_REQUIRE(v.size() == ops_.dofs, "velocity has ", v.size(), " entries, expected ", ops_.dofs,
+              " (particles x dim)");
+  LPM_REQUIRE(v.allFinite(), "velocity has non-finite entries");
+  v_ = v;
+  for (auto& g : velocity_groups_)  // prescribed components keep their prescribed value
+    for (Index d : g.dofs) v_[d] = g.current;
+}
+
+void Simulation::set_damage(const Arr& D) {
+  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ",
+              ops_.particles, " (one per particle)");
+  LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
+  D_ = D;
+  if (damage_law_)
+    for (Index i = 0; i < D_.size(); ++i)
+      sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
+  force_.set_damage(D_);
+  mark_stale();
+}
+
+Energies Simulation::energy() {
+  Energies e;
+  e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
+  e.strain = force_.strain_energy(u_);
+  e.external_work = external_work_;
+  return e;
+}
+
+std::array<double, 3> Simulation::momentum() const {
+  std::array<double, 3> p{0, 0, 0};
+  const int dim = ops_.dim;
+  for (int a = 0; a < dim; ++a)
+    p[a] = ops_.mass * Eigen::Map<const Vec, 0, Eigen::InnerStride<>>(v_.data() + a, ops_.particles,
+                                                                       Eigen::InnerStride<>(dim))
+                           .sum();
+  return p;
+}
+
+double Simulation::reaction(SetId set, int axis) {
+  LPM_REQUIRE(axis >= 0 && axis < ops_.dim, "axis ", axis, " does not exist in a ", ops_.dim,
+              "D body");
+  const auto& members = body_.lattice().set(set);
+  const Vec& s0 = undamaged_stress();
+  double R = 0;
+  for (Index p : members) R += (1.0 - D_[p]) * s0[axis * ops_.particles + p];  // Eq. 4
+  return R * body_.particle_area();
+}
+
+int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
+                                  SetId region) {
+  trackers_.emplace_back(name, origin, body_.lattice().set(region));
+  trackers_.back().set_time(time_);
+  assemble_phases();
+  return static_cast<int>(trackers_.size() - 1);
+}
+
+double Simulation::stable_dt(int iterations) {
+  const double m_inv = inverse_mass_;
+  Vec F(ops_.dofs);
+  const double lambda = largest_eigenvalue(
+      [&](const Vec& x, Vec& y) {
+        force_.compute(x, F);
+        y = -m_inv * F;  // M^-1 K x
+      },
+      ops_.dofs, iterations);
+  force_fresh_ = false;
+  return 2.0 / std::sqrt(lambda);
+}
+
+std::vector<std::string> Simulation::phase_names() const {
+  std::vector<std::string> names;
+  for (const auto& p : phases_) names.emplace_back(p.name);
+  return names;
+}
+
+std::vector<std::pair<std::string, double>> Simulation::profile() const {
+  std::vector<std::pair<std::string, double>> out;
+  for (const auto& p : phases_) out.emplace_back(p.name, p.seconds);
+  return out;
+}
+
+}  // namespace lpm
