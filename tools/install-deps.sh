@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages lpm needs that are missing (run as root).
+set -euo pipefail
+packages=(
+  g++ cmake make pkg-config
+  libeigen3-dev        # Eigen 3.4: sparse operators
+  libsuitesparse-dev   # CHOLMOD: static solves
+  liblua5.4-dev        # Lua 5.4: case scripts and console
+  libhdf5-dev          # HDF5: output files
+  doctest-dev          # tests
+  libpng-dev           # PNG snapshots
+  libreadline-dev      # console history and line editing
+  python3-numpy python3-h5py python3-matplotlib   # plotting and report scripts (/usr/bin/python3)
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
