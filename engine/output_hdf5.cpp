@@ -6,8 +6,10 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <utility>
 
 #include "engine/xdmf.hpp"
@@ -87,8 +89,7 @@ class Handle {
   throw Error(detail::concat("output file '", path, "': ", what, ": ", hdf5_reason()));
 }
 
-Handle checked(hid_t id, Handle::Closer close, const std::string& path,
-               const std::string& what) {
+Handle checked(hid_t id, Handle::Closer close, const std::string& path, const std::string& what) {
   if (id < 0) fail(path, what);
   return Handle(id, close);
 }
@@ -111,8 +112,7 @@ void write_attribute(hid_t object, const std::string& name, hid_t file_type, hid
   check(H5Awrite(attribute.get(), mem_type, value), path, what);
 }
 
-void write_attribute(hid_t object, const std::string& name, double value,
-                     const std::string& path) {
+void write_attribute(hid_t object, const std::string& name, double value, const std::string& path) {
   write_attribute(object, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value, path);
 }
 
@@ -144,6 +144,22 @@ void write_matrix(hid_t parent, const std::string& name, const double* data, Ind
   if (rows > 0) {
     check(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), path,
           what);
+  }
+}
+
+// 0, 1, ..., n - 1: the Polyvertex connectivity of the XDMF sidecar (xdmf.hpp).
+void write_index(hid_t parent, const std::string& name, Index n, const std::string& path) {
+  const std::string what = "cannot write dataset '" + name + "'";
+  std::vector<std::int32_t> index(n);
+  for (Index i = 0; i < n; ++i) index[i] = static_cast<std::int32_t>(i);
+  const hsize_t dims[1] = {static_cast<hsize_t>(n)};
+  Handle space = checked(H5Screate_simple(1, dims, nullptr), H5Sclose, path, what);
+  Handle dataset = checked(H5Dcreate2(parent, name.c_str(), H5T_STD_I32LE, space.get(), H5P_DEFAULT,
+                                      H5P_DEFAULT, H5P_DEFAULT),
+                           H5Dclose, path, what);
+  if (n > 0) {
+    check(H5Dwrite(dataset.get(), H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, index.data()),
+          path, what);
   }
 }
 
@@ -214,6 +230,9 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
   LPM_REQUIRE(reference_position.size() % meta.dim == 0, "output file '", path,
               "': reference positions hold ", reference_position.size(),
               " values, not a multiple of dim = ", meta.dim);
+  // Particle indices are int elsewhere in the engine (Bond) and int32 in /particles/index.
+  LPM_REQUIRE(reference_position.size() / meta.dim <= std::numeric_limits<std::int32_t>::max(),
+              "output file '", path, "': too many particles");
   check_writable(path);
 
   ErrorSilencer silencer;
@@ -231,8 +250,8 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
 #endif
   // The default (earliest) format bounds are kept on purpose: the newest superblock records
   // "open for writing" and a file whose run was killed would then refuse to open.
-  d.file = checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
-                   path, "cannot create the file");
+  d.file = checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose, path,
+                   "cannot create the file");
 
   const hid_t root = d.file.get();
   write_attribute(root, "format", std::string("lpm-output"), path);
@@ -257,8 +276,9 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
                    std::string("cannot create group ") + name);
   };
   Handle particles_group = make_group("particles");
-  write_matrix(particles_group.get(), "reference_position", reference_position.data(),
-               d.particles, meta.dim, path);
+  write_matrix(particles_group.get(), "reference_position", reference_position.data(), d.particles,
+               meta.dim, path);
+  write_index(particles_group.get(), "index", d.particles, path);
   d.series_group = make_group("series");
   d.fields_group = make_group("fields");
   d.summary_group = make_group("summary");
@@ -294,8 +314,8 @@ void OutputFile::add_series(const std::string& name, int width, const std::strin
   LPM_REQUIRE(d.length == 0, "series '", name,
               "' declared after the first append_series: declare every column first");
   for (const Impl::Series& s : d.series) {
-    const bool clash = s.name == name || s.name.starts_with(name + "/") ||
-                       name.starts_with(s.name + "/");
+    const bool clash =
+        s.name == name || s.name.starts_with(name + "/") || name.starts_with(s.name + "/");
     LPM_REQUIRE(!clash, "series '", name, "' clashes with series '", s.name, "'");
   }
 
@@ -325,7 +345,8 @@ void OutputFile::add_series(const std::string& name, int width, const std::strin
 
 void OutputFile::append_series(const double* row) {
   Impl& d = *impl_;
-  LPM_REQUIRE(!d.series.empty(), "output file '", d.path, "': append_series with no series");
+  LPM_REQUIRE(!d.series.empty() && row, "output file '", d.path,
+              "': append_series with no series or no row");
   ErrorSilencer silencer;
   const hsize_t n = static_cast<hsize_t>(d.length);
   const double* column = row;
@@ -368,9 +389,9 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
   ErrorSilencer silencer;
   XdmfFrame frame{d.next_frame++, time, step, {}};
   const std::string name = std::to_string(frame.index);
-  Handle group = checked(
-      H5Gcreate2(d.fields_group.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-      H5Gclose, d.path, "cannot create group /fields/" + name);
+  Handle group =
+      checked(H5Gcreate2(d.fields_group.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+              H5Gclose, d.path, "cannot create group /fields/" + name);
   for (const FieldData& f : fields) {
     write_matrix(group.get(), f.name, f.data, f.rows, f.cols, d.path);
     frame.fields.push_back({f.name, f.rows, f.cols});

@@ -16,18 +16,19 @@ namespace lpm {
 // none (an elastic run), so that every file has the same attribute set.
 struct OutputMeta {
   int dim = 2;
-  std::string model;       // "plane_stress", "plane_strain" or "3d"
+  std::string model{};     // "plane_stress", "plane_strain" or "3d"
   double spacing = 0.0;    // Dp [m]
   double thickness = 1.0;  // t_h [m] (2D; 3D files carry it but nothing uses it)
   double E = 0.0;          // [Pa]
   double nu = 0.0;
   double rho = 0.0;  // [kg/m^3]
-  double strength = std::numeric_limits<double>::quiet_NaN();         // sigma_U [Pa]
-  double fracture_energy = std::numeric_limits<double>::quiet_NaN();  // G_f [J/m^2]
-  double dt = 0.0;         // [s]
-  std::string script;      // path of the script that made the run
-  std::string parameters;  // e.g. "dp=0.0005 t_end=9e-05"
-  std::string version;     // lpm version
+  // sigma_U [Pa] and G_f [J/m^2]
+  double strength = std::numeric_limits<double>::quiet_NaN();
+  double fracture_energy = std::numeric_limits<double>::quiet_NaN();
+  double dt = 0.0;           // [s]
+  std::string script{};      // path of the script that made the run
+  std::string parameters{};  // e.g. "dp=0.0005 t_end=9e-05"
+  std::string version{};     // lpm version
 };
 
 // One field of a frame: rows x cols doubles, row-major (particle-major for particle fields).

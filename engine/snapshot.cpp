@@ -24,15 +24,14 @@ constexpr Rgb kNaN{128, 128, 128};
 // matplotlib's viridis and coolwarm sampled at 17 evenly spaced knots, interpolated linearly
 // between them (the deviation from the 256-entry tables is below 2/255 per channel).
 constexpr Rgb kViridis[17] = {
-    {68, 1, 84},    {72, 24, 106},  {71, 45, 123},  {66, 64, 134},  {59, 82, 139},
-    {51, 99, 141},  {44, 114, 142}, {38, 130, 142}, {33, 145, 140}, {31, 160, 136},
-    {40, 174, 128}, {63, 188, 115}, {94, 201, 98},  {132, 212, 75}, {173, 220, 48},
-    {216, 226, 25}, {253, 231, 37}};
-constexpr Rgb kCoolWarm[17] = {
-    {59, 76, 192},   {78, 104, 216},  {98, 130, 234},  {119, 154, 247}, {141, 176, 254},
-    {163, 194, 254}, {185, 208, 249}, {204, 217, 237}, {221, 220, 220}, {236, 211, 197},
-    {245, 196, 172}, {247, 176, 147}, {244, 152, 122}, {235, 125, 98},  {221, 95, 75},
-    {202, 59, 55},   {180, 4, 38}};
+    {68, 1, 84},    {72, 24, 106},  {71, 45, 123},  {66, 64, 134},  {59, 82, 139},  {51, 99, 141},
+    {44, 114, 142}, {38, 130, 142}, {33, 145, 140}, {31, 160, 136}, {40, 174, 128}, {63, 188, 115},
+    {94, 201, 98},  {132, 212, 75}, {173, 220, 48}, {216, 226, 25}, {253, 231, 37}};
+constexpr Rgb kCoolWarm[17] = {{59, 76, 192},   {78, 104, 216},  {98, 130, 234},  {119, 154, 247},
+                               {141, 176, 254}, {163, 194, 254}, {185, 208, 249}, {204, 217, 237},
+                               {221, 220, 220}, {236, 211, 197}, {245, 196, 172}, {247, 176, 147},
+                               {244, 152, 122}, {235, 125, 98},  {221, 95, 75},   {202, 59, 55},
+                               {180, 4, 38}};
 
 // A 5-wide bitmap font: rows 0-6 hold capitals and digits, rows 7-8 descenders; rows left
 // out are blank. Characters not in the table are drawn as '?'.
@@ -195,9 +194,9 @@ int text_width(const std::string& s, int scale) {
   return glyphs == 0 ? 0 : (glyphs * kGlyphAdvance - 1) * scale;
 }
 
-// Ticks at 1, 2 or 5 times a power of ten, about five over the range.
-std::vector<double> nice_ticks(double lo, double hi) {
-  const double raw = (hi - lo) / 5.0;
+// Ticks at 1, 2 or 5 times a power of ten, about target of them over the range.
+std::vector<double> nice_ticks(double lo, double hi, int target) {
+  const double raw = (hi - lo) / target;
   const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
   const double norm = raw / magnitude;
   const double step = (norm < 1.5 ? 1.0 : norm < 3.0 ? 2.0 : norm < 7.0 ? 5.0 : 10.0) * magnitude;
@@ -279,8 +278,8 @@ void write_png(const std::string& path, const Image& image) {
     const std::filesystem::path parent = std::filesystem::path(path).parent_path();
     std::error_code ec;
     if (reason == ENOENT && !parent.empty() && !std::filesystem::exists(parent, ec)) {
-      throw Error(detail::concat("cannot write snapshot '", path, "': directory '",
-                                 parent.string(), "' does not exist"));
+      throw Error(detail::concat("cannot write snapshot '", path, "': directory '", parent.string(),
+                                 "' does not exist"));
     }
     throw Error(detail::concat("cannot write snapshot '", path, "': ", std::strerror(reason)));
   }
@@ -360,21 +359,25 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   const int plot_w = info.cells_x * ppp, plot_h = info.cells_y * ppp;
 
   // Layout: caption above, colour bar and its labels to the right; sizes scale with the font.
-  const int scale = std::clamp(static_cast<int>(std::lround(std::max(plot_w, plot_h) / 600.0)), 2, 4);
+  const int scale =
+      std::clamp(static_cast<int>(std::lround(std::max(plot_w, plot_h) / 600.0)), 2, 4);
   const int margin = 6 * scale, line = kLineHeight * scale;
-  const std::vector<double> ticks = nice_ticks(range.lo, range.hi);
+  const int bar_w = 12 * scale, tick_len = 3 * scale;
+  const int bar_h = std::max(plot_h, 8 * line);
+  // At most one label per three lines of bar (the 1-2-5 rounding can add half as many again).
+  const std::vector<double> ticks =
+      nice_ticks(range.lo, range.hi, std::clamp(bar_h / (3 * line), 2, 8));
   const std::vector<std::string> labels = tick_labels(ticks);
   int label_w = 0;
   for (const std::string& label : labels) label_w = std::max(label_w, text_width(label, scale));
-  const int bar_w = 12 * scale, tick_len = 3 * scale;
-  const int bar_h = std::max(plot_h, 8 * line);
   info.plot_left = margin;
   info.plot_top = margin + line + margin;
   const int bar_left = info.plot_left + plot_w + 4 * margin;
   const int bar_top = info.plot_top;
   const int label_left = bar_left + bar_w + tick_len + scale;
   const std::string caption_text = caption(d);
-  info.width = std::max(label_left + label_w + margin, margin + text_width(caption_text, scale) + margin);
+  info.width =
+      std::max(label_left + label_w + margin, margin + text_width(caption_text, scale) + margin);
   // Half a line below the bar for the lowest label, which is centred on its tick.
   info.height = info.plot_top + std::max(plot_h, bar_h) + line / 2 + margin;
 

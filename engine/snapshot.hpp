@@ -28,10 +28,10 @@ struct SnapshotData {
   int dim = 2;
   const double* value = nullptr;  // n values; NaN is drawn grey
   double spacing = 0.0;           // lattice spacing Dp [m]: the size of a particle's cell
-  std::string title;              // the field name, drawn in the caption
+  std::string title{};            // the field name, drawn in the caption
   // Colour range. Absent limits come from the data (made symmetric about zero when the
   // data change sign), except for a title starting with "damage", which gets 0..1.
-  std::optional<double> vmin, vmax;
+  std::optional<double> vmin{}, vmax{};
   double time = std::numeric_limits<double>::quiet_NaN();  // [s]; in the caption when finite
   ColorMap colormap = ColorMap::Automatic;
 };
@@ -44,7 +44,7 @@ struct SnapshotInfo {
   int pixels_per_particle = 1;
   double origin_x = 0.0, origin_y = 0.0;  // centre of the bottom-left cell [m]
   double spacing = 0.0;
-  double vmin = 0.0, vmax = 0.0;  // the colour range used
+  double vmin = 0.0, vmax = 0.0;             // the colour range used
   ColorMap colormap = ColorMap::Sequential;  // the map used (never Automatic)
 
   // Centre pixel (column, row) of the cell that holds the point (x, y).

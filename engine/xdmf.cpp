@@ -1,6 +1,7 @@
 #include "engine/xdmf.hpp"
 
 #include <cerrno>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -17,20 +18,30 @@ std::string xml_escape(const std::string& text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
 }
 
+// The shortest text that reads back as the same double.
 std::string format_double(double value) {
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value);
-  return buffer;
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  return std::string(buffer, result.ptr);
 }
 
 void heavy_item(std::ostream& os, const std::string& indent, const std::string& dims,
@@ -46,7 +57,11 @@ void write_frame(std::ostream& os, const XdmfFrame& frame, const std::string& h5
   os << "        <Time Value=\"" << format_double(frame.time) << "\"/>\n";
   os << "        <Information Name=\"step\" Value=\"" << frame.step << "\"/>\n";
   os << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
-     << "\" NodesPerElement=\"1\"/>\n";
+     << "\" NodesPerElement=\"1\">\n";
+  os << "          <DataItem Dimensions=\"" << n
+     << "\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5_name
+     << ":/particles/index</DataItem>\n";
+  os << "        </Topology>\n";
   os << "        <Geometry GeometryType=\"" << (dim == 2 ? "XY" : "XYZ") << "\">\n";
   heavy_item(os, "          ", n + " " + std::to_string(dim),
              h5_name + ":/particles/reference_position");
@@ -54,30 +69,13 @@ void write_frame(std::ostream& os, const XdmfFrame& frame, const std::string& h5
 
   for (const XdmfField& field : frame.fields) {
     if (field.rows != particles || field.cols < 1) continue;
-    const std::string ref =
-        h5_name + ":/fields/" + std::to_string(frame.index) + "/" + xml_escape(field.name);
-    const std::string cols = std::to_string(field.cols);
-    const std::vector<std::string> names = xdmf_component_names(field.name, field.cols, dim);
-    if (names.size() == 1) {
-      const bool vector = field.cols > 1;
-      os << "        <Attribute Name=\"" << xml_escape(names[0]) << "\" AttributeType=\""
-         << (vector ? "Vector" : "Scalar") << "\" Center=\"Node\">\n";
-      heavy_item(os, "          ", vector ? n + " " + cols : n, ref);
-      os << "        </Attribute>\n";
-      continue;
-    }
-    // One scalar per column: a hyperslab (start, stride, count) over the n x cols dataset.
-    for (int c = 0; c < field.cols; ++c) {
-      os << "        <Attribute Name=\"" << xml_escape(names[c])
-         << "\" AttributeType=\"Scalar\" Center=\"Node\">\n";
-      os << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << n
-         << " 1\" Type=\"HyperSlab\">\n";
-      os << "            <DataItem Dimensions=\"3 2\" NumberType=\"Int\" Format=\"XML\">0 " << c
-         << " 1 1 " << n << " 1</DataItem>\n";
-      heavy_item(os, "            ", n + " " + cols, ref);
-      os << "          </DataItem>\n";
-      os << "        </Attribute>\n";
-    }
+    const std::string name = xml_escape(field.name);
+    const std::string dims = field.cols == 1 ? n : n + " " + std::to_string(field.cols);
+    os << "        <Attribute Name=\"" << name << "\" AttributeType=\""
+       << xdmf_attribute_type(field.cols, dim) << "\" Center=\"Node\">\n";
+    heavy_item(os, "          ", dims,
+               h5_name + ":/fields/" + std::to_string(frame.index) + "/" + name);
+    os << "        </Attribute>\n";
   }
   os << "      </Grid>\n";
 }
@@ -93,25 +91,13 @@ std::string xdmf_path_for(const std::string& h5_path) {
   return h5_path + ".xmf";
 }
 
-std::vector<std::string> xdmf_component_names(const std::string& name, int cols, int dim) {
-  if (cols == 1 || (dim == 3 && cols == 3)) return {name};
-  std::vector<std::string> suffixes;
-  if (cols == dim) {
-    suffixes = {"x", "y"};
-  } else if (dim == 2 && cols == 3) {
-    suffixes = {"xx", "yy", "xy"};
-  } else if (dim == 3 && cols == 6) {
-    suffixes = {"xx", "yy", "zz", "yz", "xz", "xy"};
-  } else {
-    for (int c = 0; c < cols; ++c) suffixes.push_back(std::to_string(c));
-  }
-  std::vector<std::string> names;
-  for (const std::string& suffix : suffixes) names.push_back(name + "_" + suffix);
-  return names;
+const char* xdmf_attribute_type(int cols, int dim) {
+  if (cols == 1) return "Scalar";
+  return cols == dim ? "Vector" : "Matrix";
 }
 
-void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim,
-                Index particles, const std::vector<XdmfFrame>& frames) {
+void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim, Index particles,
+                const std::vector<XdmfFrame>& frames) {
   // The sidecar sits beside the HDF5 file, so the file is referenced by its name alone and
   // the pair can be moved together.
   const std::string h5_name = xml_escape(std::filesystem::path(h5_path).filename().string());
@@ -131,14 +117,14 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
   {
     std::ofstream file(tmp_path, std::ios::binary | std::ios::trunc);
     if (!file) {
-      throw Error(detail::concat("cannot write XDMF sidecar '", tmp_path,
-                                 "': ", std::strerror(errno)));
+      throw Error(
+          detail::concat("cannot write XDMF sidecar '", tmp_path, "': ", std::strerror(errno)));
     }
     file << os.str();
     file.flush();
     if (!file) {
-      throw Error(detail::concat("cannot write XDMF sidecar '", tmp_path,
-                                 "': ", std::strerror(errno)));
+      throw Error(
+          detail::concat("cannot write XDMF sidecar '", tmp_path, "': ", std::strerror(errno)));
     }
   }
   if (std::rename(tmp_path.c_str(), xmf_path.c_str()) != 0) {

@@ -26,16 +26,19 @@ struct XdmfFrame {
 // "run.h5" -> "run.xmf"; a path without the ".h5" extension gets ".xmf" appended.
 std::string xdmf_path_for(const std::string& h5_path);
 
-// How a field of cols components is shown: 1 -> a scalar; in 3D, 3 -> a Vector; otherwise
-// one scalar per component, named <name>_<suffix> (x, y | xx, yy, xy in 2D; xx, yy, zz, yz,
-// xz, xy in 3D; 0, 1, ... for other widths). ParaView has no 2-component vector and XDMF's
-// Tensor6 orders components xx, xy, xz, yy, yz, zz, unlike our Voigt order, so neither is used.
-std::vector<std::string> xdmf_component_names(const std::string& name, int cols, int dim);
+// How a field of cols columns is shown: "Scalar" (1), "Vector" (dim: ParaView's XDMF reader
+// pads 2D vectors to 3 components, its Xdmf3 readers keep 2), else "Matrix" (stress: one
+// array whose components keep the file's Voigt order; XDMF's Tensor6 would reorder them).
+// Both ParaView reader families read these; neither reads the other's way of splitting a
+// dataset into components (HyperSlab items, "|" selections), so fields are not split.
+const char* xdmf_attribute_type(int cols, int dim);
 
 // Writes the whole sidecar to xmf_path (through a temporary file renamed over it, so a
-// reader never sees half a file). Fields whose rows differ from particles are left out.
+// reader never sees half a file). The topology's connectivity is /particles/index (0 .. N-1,
+// int32), which ParaView's Xdmf3 readers need to make one vertex cell per particle. Fields
+// whose rows differ from particles are left out.
 // Throws lpm::Error naming the path when it cannot be written.
-void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim,
-                Index particles, const std::vector<XdmfFrame>& frames);
+void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim, Index particles,
+                const std::vector<XdmfFrame>& frames);
 
 }  // namespace lpm
