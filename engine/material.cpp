@@ -90,10 +90,12 @@ WaveSpeeds wave_speeds(const Material& m, Model model) {
   auto g = [r](double x) {
     return (2 - x) * (2 - x) - 4 * std::sqrt(1 - x) * std::sqrt(1 - x * r);
   };
-  double lo = 1e-6, hi = 1 - 1e-15;  // g(lo) > 0 > g(hi) for the root below 1
+  // x = 0 is a trivial root with g ~ -2 x (1 - r) < 0 just above it, and g(1) = 1 > 0: the
+  // Rayleigh root is the sign change g(lo) < 0 < g(hi) in between.
+  double lo = 1e-6, hi = 1 - 1e-15;
   for (int it = 0; it < 200; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (g(mid) > 0 ? lo : hi) = mid;
+    (g(mid) > 0 ? hi : lo) = mid;
   }
   w.rayleigh = w.shear * std::sqrt(0.5 * (lo + hi));
   return w;

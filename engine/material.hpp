@@ -23,7 +23,7 @@ struct Material {
 };
 
 // Throws lpm::Error naming the value and its allowed range: E, rho > 0; nu in the model's
-// range (plane stress -1 < nu < 1, plane strain and 3D -1 < nu < 1/2); strength and G_f > 0.
+// range (plane stress -1 < nu <= 1/2, plane strain and 3D -1 < nu < 1/2); strength, G_f > 0.
 void validate(const Material& material, Model model);
 
 // Table 1. thickness is t_h in 2D and ignored in 3D (where Dp enters instead).

@@ -14,9 +14,20 @@ int threads();
 template <class Kernel>
 void for_chunks(Index n, Kernel&& kernel) {
   constexpr Index align = 64;
-  const Index nchunks = std::max<Index>(1, std::min<Index>(4 * threads(), (n + 4095) / 4096));
+  const int nthreads = threads();
+  const Index nchunks = std::max<Index>(1, std::min<Index>(4 * nthreads, (n + 4095) / 4096));
   const Index chunk = ((n + nchunks - 1) / nchunks + align - 1) / align * align;
-#pragma omp parallel for schedule(static) if (nchunks > 1)
+  // A serial run stays out of OpenMP: libgomp allocates (and frees) a team for every
+  // parallel region that runs on one thread, i.e. a heap allocation inside the time step.
+  if (nchunks == 1 || nthreads == 1) {
+    for (Index c = 0; c < nchunks; ++c) {
+      const Index begin = c * chunk;
+      const Index len = std::min(chunk, n - begin);
+      if (len > 0) kernel(begin, len);
+    }
+    return;
+  }
+#pragma omp parallel for schedule(static)
   for (Index c = 0; c < nchunks; ++c) {
     const Index begin = c * chunk;
     const Index len = std::min(chunk, n - begin);

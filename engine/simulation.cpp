@@ -57,6 +57,7 @@ Simulation::Simulation(Body body, SimulationOptions options)
   for (int g = 0; g < static_cast<int>(vbcs.size()); ++g) {
     DofGroup grp;
     grp.value = vbcs[g].velocity;
+    grp.bc = g;
     for (Index p : body_.lattice().set(vbcs[g].set))
       if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
     if (grp.dofs.empty()) continue;
@@ -171,14 +172,17 @@ void Simulation::correct() {  // Eqs. 16-17: v += dt a; u += dt/2 (v_old + v_new
 void Simulation::velocity_bcs() {
   const double h = 0.5 * dt_;
   for (auto& g : velocity_groups_) {
+    double dv = 0;
     for (std::size_t i = 0; i < g.dofs.size(); ++i) {
       const Index d = g.dofs[i];
       if (g.does_work) g.v_free[i] = v_[d];
+      dv += g.current - v_[d];
       // correct() gave u_m + dt v_m + dt^2/2 a = u_m + dt/2 (v_m + v_free); Eq. 17 wants
       // u_m + dt/2 (v_m + v_{m+1}).
       u_[d] += h * (g.current - v_[d]);
       v_[d] = g.current;
     }
+    g.force = ops_.mass * dv / dt_;
   }
 }
 
@@ -336,6 +340,15 @@ double Simulation::reaction(SetId set, int axis) {
   double R = 0;
   for (Index p : members) R += (1.0 - D_[p]) * s0[axis * ops_.particles + p];  // Eq. 4
   return R * body_.particle_area();
+}
+
+double Simulation::constraint_force(int velocity_bc) const {
+  LPM_REQUIRE(velocity_bc >= 0 && velocity_bc < static_cast<int>(body_.velocity_bcs().size()),
+              "unknown velocity condition ", velocity_bc);
+  double f = 0;
+  for (const auto& g : velocity_groups_)
+    if (g.bc == velocity_bc) f += g.force;
+  return f;
 }
 
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,

@@ -71,6 +71,10 @@ class Simulation {
   std::array<double, 3> momentum() const;
   // Sum over a set of the Eq. 4 stress component sigma_aa times the particle area.
   double reaction(SetId set, int axis);
+  // The force [N] that velocity condition i of the body (in declaration order) applied to
+  // the body during the last step: sum over its dofs of m (v_prescribed - v_free) / dt, the
+  // constraint impulse per unit time. Exact for the discrete scheme, unlike a stress sum.
+  double constraint_force(int velocity_bc) const;
 
   int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region);
   CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
@@ -128,6 +132,8 @@ class Simulation {
     double current = 0.0;  // value for this step: v(t_{m+1}) or traction(t_{m+1/2})
     std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
     bool does_work = true;
+    int bc = -1;              // index of the body's condition it comes from
+    double force = 0.0;       // constraint force during the last step (velocity groups)
   };
   bool boundary_functions_ = false;  // any non-constant boundary function
   std::vector<DofGroup> velocity_groups_, traction_groups_;

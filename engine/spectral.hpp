@@ -9,8 +9,8 @@
 
 namespace lpm {
 
-// Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by Lanczos with
-// full reorthogonalisation from a seeded random start.
+// Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
+// (three vectors, no reorthogonalisation) from a seeded random start.
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                           int iterations = 80, std::uint64_t seed = 12345);
 

@@ -1,5 +1,6 @@
 #include "engine/stress.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "engine/parallel.hpp"
@@ -21,17 +22,23 @@ void max_principal(const Vec& sigma, int dim, Index N, Eigen::Ref<Arr> s1) {
   }
   // Largest eigenvalue of a symmetric 3x3 matrix, trigonometric form: with q = tr/3,
   // p = sqrt(|A - qI|_F^2 / 6), r = det((A - qI)/p)/2: lambda_1 = q + 2 p cos(acos(r)/3).
+  // Element by element: array temporaries here would allocate inside the time step.
   for_chunks(N, [&](Index i, Index n) {
-    const auto xx = comp(0, i, n), yy = comp(1, i, n), zz = comp(2, i, n);
-    const auto yz = comp(3, i, n), xz = comp(4, i, n), xy = comp(5, i, n);
-    const Arr q = (xx + yy + zz) / 3.0;
-    const Arr a = xx - q, b = yy - q, c = zz - q;
-    const Arr off = xy.square() + xz.square() + yz.square();
-    const Arr p = ((a.square() + b.square() + c.square() + 2.0 * off) / 6.0).sqrt();
-    const Arr det = a * (b * c - yz.square()) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
-    const Arr safe_p = (p > 0).select(p, 1.0);
-    const Arr r = (det / (2.0 * safe_p.cube())).max(-1.0).min(1.0);
-    s1.segment(i, n) = (p > 0).select(q + 2.0 * p * (r.acos() / 3.0).cos(), q);
+    for (Index k = i; k < i + n; ++k) {
+      const double xx = sigma[k], yy = sigma[N + k], zz = sigma[2 * N + k];
+      const double yz = sigma[3 * N + k], xz = sigma[4 * N + k], xy = sigma[5 * N + k];
+      const double q = (xx + yy + zz) / 3.0;
+      const double a = xx - q, b = yy - q, c = zz - q;
+      const double off = xy * xy + xz * xz + yz * yz;
+      const double p = std::sqrt((a * a + b * b + c * c + 2.0 * off) / 6.0);
+      if (!(p > 0)) {
+        s1[k] = q;
+        continue;
+      }
+      const double det = a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
+      const double r = std::clamp(det / (2.0 * p * p * p), -1.0, 1.0);
+      s1[k] = q + 2.0 * p * std::cos(std::acos(r) / 3.0);
+    }
   });
 }
 

@@ -1,6 +1,6 @@
 # One doctest executable per source directory; tests/ mirrors the source tree.
-# Labels: "unit" (default ctest run), "stress" (reduced set in CI), "verification"
-# and "validation" (long runs, not in CI).
+# Labels: "unit" (default ctest run), "stress" (reduced set in CI); "stress_long",
+# "verification" and "validation" are long runs that CI does not run.
 add_library(lpm_doctest_main STATIC doctest_main.cpp)
 target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
 
@@ -8,10 +8,12 @@ file(GLOB LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
 if(LPM_ENGINE_TESTS)
 add_executable(test_engine ${LPM_ENGINE_TESTS})
 target_link_libraries(test_engine PRIVATE lpm_doctest_main lpm_engine)
-add_test(NAME engine COMMAND test_engine --test-suite-exclude=stress,verification)
+add_test(NAME engine COMMAND test_engine --test-suite-exclude=stress,stress_long,verification)
 set_tests_properties(engine PROPERTIES LABELS "unit")
 add_test(NAME engine_stress COMMAND test_engine --test-suite=stress)
 set_tests_properties(engine_stress PROPERTIES LABELS "stress")
+add_test(NAME engine_stress_long COMMAND test_engine --test-suite=stress_long --no-skip)
+set_tests_properties(engine_stress_long PROPERTIES LABELS "stress_long")
 add_test(NAME engine_verification COMMAND test_engine --test-suite=verification)
 set_tests_properties(engine_verification PROPERTIES LABELS "verification")
 endif()

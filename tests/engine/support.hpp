@@ -1,0 +1,112 @@
+// Shared helpers for the engine tests: the paper's materials, block bodies, seeded random
+// fields and relative differences. Not a test file itself (only tests/engine/*.cpp are built).
+#pragma once
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "engine/body.hpp"
+#include "engine/lattice.hpp"
+#include "engine/material.hpp"
+#include "engine/types.hpp"
+
+namespace lpm::test {
+
+// Kalthoff-Winkler maraging steel (paper Section 3.1).
+inline Material steel(bool fracture = false) {
+  Material m;
+  m.E = 190e9;
+  m.nu = 0.3;
+  m.rho = 8000.0;
+  if (fracture) {
+    m.strength = 1.9e9;
+    m.fracture_energy = 22130.0;
+  }
+  return m;
+}
+
+// Dynamic-branching concrete (paper Section 3.2).
+inline Material concrete(bool fracture = false) {
+  Material m;
+  m.E = 32e9;
+  m.nu = 0.2;
+  m.rho = 2450.0;
+  if (fracture) {
+    m.strength = 4.5e6;
+    m.fracture_energy = 3.0;
+  }
+  return m;
+}
+
+inline Material with_nu(Material m, double nu) {
+  m.nu = nu;
+  return m;
+}
+
+// A full nx x ny (x nz) block of cells of size a with its lower corner at origin.
+inline Lattice block_lattice(int dim, double a, int nx, int ny, int nz = 1,
+                             std::array<double, 3> origin = {0.0, 0.0, 0.0}) {
+  if (dim == 2)
+    return Lattice(2, a, {origin[0], origin[1], origin[0] + nx * a, origin[1] + ny * a});
+  return Lattice(3, a, {origin[0], origin[1], origin[2], origin[0] + nx * a, origin[1] + ny * a,
+                        origin[2] + nz * a});
+}
+
+inline Body block_body(Model model, const Material& material, double a, int nx, int ny,
+                       int nz = 1, std::array<double, 3> origin = {0.0, 0.0, 0.0},
+                       double thickness = 1.0) {
+  return Body(block_lattice(dimension(model), a, nx, ny, nz, origin), material, model, thickness);
+}
+
+// Cell index of a particle along an axis (cell-centred lattice).
+inline int cell_of(const Lattice& lattice, Index particle, int axis) {
+  const double x = lattice.reference_position()[lattice.dim() * particle + axis];
+  return static_cast<int>(std::floor((x - lattice.box()[axis]) / lattice.spacing()));
+}
+inline int cells_along(const Lattice& lattice, int axis) {
+  const int d = lattice.dim();
+  return static_cast<int>(
+      std::lround((lattice.box()[d + axis] - lattice.box()[axis]) / lattice.spacing()));
+}
+// At least `layers` cells in from every face of a full block.
+inline bool is_inner(const Lattice& lattice, Index particle, int layers) {
+  for (int axis = 0; axis < lattice.dim(); ++axis) {
+    const int c = cell_of(lattice, particle, axis);
+    if (c < layers || c > cells_along(lattice, axis) - 1 - layers) return false;
+  }
+  return true;
+}
+
+// A seeded generator; the seed is printed so a failure can be reproduced.
+inline std::mt19937_64 seeded_rng(std::uint64_t seed) {
+  MESSAGE("random seed = " << seed);
+  return std::mt19937_64(seed);
+}
+inline Vec random_vec(Index n, std::mt19937_64& rng, double lo, double hi) {
+  std::uniform_real_distribution<double> dist(lo, hi);
+  Vec v(n);
+  for (Index i = 0; i < n; ++i) v[i] = dist(rng);
+  return v;
+}
+inline Arr random_arr(Index n, std::mt19937_64& rng, double lo, double hi) {
+  return random_vec(n, rng, lo, hi).array();
+}
+
+inline double max_abs(const Vec& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+// max |a - b| / max |b|: differences relative to the field's own scale.
+inline double rel_diff(const Vec& a, const Vec& b) {
+  const double scale = max_abs(b);
+  return scale > 0 ? max_abs(a - b) / scale : max_abs(a - b);
+}
+
+// Voigt components (xx, yy, xy) or (xx, yy, zz, yz, xz, xy) of n (x) n.
+inline std::vector<double> voigt_dyad(const double* n, int dim) {
+  if (dim == 2) return {n[0] * n[0], n[1] * n[1], n[0] * n[1]};
+  return {n[0] * n[0], n[1] * n[1], n[2] * n[2], n[1] * n[2], n[0] * n[2], n[0] * n[1]};
+}
+
+}  // namespace lpm::test
