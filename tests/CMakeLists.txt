@@ -10,6 +10,7 @@ add_executable(test_engine ${LPM_ENGINE_TESTS})
 target_link_libraries(test_engine PRIVATE lpm_doctest_main lpm_engine)
 add_test(NAME engine COMMAND test_engine --test-suite-exclude=stress,stress_long,verification)
 set_tests_properties(engine PROPERTIES LABELS "unit")
+
 add_test(NAME engine_stress COMMAND test_engine --test-suite=stress)
 set_tests_properties(engine_stress PROPERTIES LABELS "stress")
 add_test(NAME engine_stress_long COMMAND test_engine --test-suite=stress_long --no-skip)
@@ -27,3 +28,8 @@ if(LPM_SCRIPTING_TESTS AND TARGET lpm_scripting)
   add_test(NAME scripting COMMAND test_scripting)
   set_tests_properties(scripting PROPERTIES LABELS "unit" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+
+# Idle OpenMP threads sleep instead of spinning: with more threads than free cores (ctest -j,
+# a loaded machine) spinning at barriers makes 2-thread tests ~10x slower.
+get_property(lpm_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${lpm_tests} PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=passive")

@@ -5,4 +5,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
 bash tools/build.sh
-ctest --test-dir build -L "unit|stress" --output-on-failure -j1
+ctest --test-dir build -L "^(unit|stress)$" --output-on-failure -j1

@@ -1,0 +1,131 @@
+--[[ Dynamic compact tension of a U-shaped concrete specimen (Ožbolt et al. 2011).
+
+Problem. A 200 × 200 mm concrete specimen, 25 mm thick, has a 50 mm wide slot from the top
+edge down to a semicircular end; the inner face of the right leg is pulled in +x with the
+Eq. 19 ramp to speed U, the inner face of the left leg is held (v_x = 0). At low rates a
+single mode-I crack runs down from the arc; at high rates it branches (at about 125 µs in
+the paper).
+
+Sources. Paper Section 3.4 (material, Dp = 2 mm, t0 = 200 µs, the four rates, reaction
+Σ σ_xx ΔA over the support with ΔA = t_h Dp, plane stress / plane strain / 3D);
+../shared/reference/benchmarks.md §4.
+
+GEOMETRY IS A RECONSTRUCTION [U]: the experiment's drawing was not available. Everything
+about it is in the `geometry` table below — change it there. Slot 50 mm wide centred at
+x = 100 mm from the top edge down to y = 100 mm, ending in a semicircle of radius 25 mm
+(lowest point y = 75 mm); loaded and supported faces: 150 < y < 200 mm on the inner faces
+of the legs.
+
+Sample runs.
+  lpm run cases/compact_tension.lua U=0.304 t_end=500e-6
+  lpm run cases/compact_tension.lua U=3.993
+  lpm run cases/compact_tension.lua U=3.993 model=plane_strain
+  lpm run cases/compact_tension.lua U=3.993 model=3d
+
+Expected: one mode-I crack at U = 0.304 and 1.375 m/s; branching at 3.318 and 3.993 m/s
+(about 125 µs); similar reaction forces and patterns in plane stress, plane strain and 3D.
+
+Branch detection. Two trackers start at the bottom of the arc, one restricted to x ≤ 100 mm,
+one to x ≥ 100 mm. A single crack keeps both tips within a few dp of each other; the
+specimen has branched when the tips are more than `branch_separation` (default
+max(5 dp, 10 mm)) apart with both cracks longer than that; branching_time is the last
+recorded time before that at which the two tips were within 2 dp of each other.
+
+Summary: branched (0/1), branching_time, peak_reaction (N, Σ σ_xx ΔA over the support),
+peak_load_force (N, the force the loading face applies), max_tip_speed.
+]]
+
+local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+
+local dp    = lpm.param("dp", 2e-3)
+local U     = lpm.param("U", 3.993)
+local model = lpm.param("model", "plane_stress")
+local t_end = lpm.param("t_end", 1000e-6)
+local out   = lpm.param("out", "compact_tension.h5")
+local dt_safety = lpm.param("dt_safety", 0.8)
+local speed_window = lpm.param("speed_window", 10e-6)  -- window of max_tip_speed [s]
+local branch_separation = lpm.param("branch_separation", math.max(5 * dp, 10e-3))
+
+-- The reconstructed geometry [U], in one place [m].
+local geometry = {
+  size = 0.200, thickness = 0.025,
+  slot_centre = 0.100, slot_half_width = 0.025, slot_bottom = 0.100, arc_radius = 0.025,
+  face_ymin = 0.150, face_ymax = 0.200,   -- loaded (right) and supported (left) inner faces
+}
+local g = geometry
+local t0 = 200e-6
+
+local concrete = lpm.material{E = 36e9, nu = 0.18, rho = 2400, strength = 3.8e6, Gf = 65}
+local three_d = model == "3d"
+local box = three_d and {0, 0, 0, g.size, g.size, g.thickness} or {0, 0, g.size, g.size}
+local body = lpm.body{lattice = three_d and "cubic" or "square", spacing = dp, box = box,
+                      thickness = g.thickness, model = model, material = concrete}
+
+body:remove_particles(function(x, y)
+  local dx = x - g.slot_centre
+  return (math.abs(dx) < g.slot_half_width and y > g.slot_bottom)
+      or (dx * dx + (y - g.slot_bottom) ^ 2 < g.arc_radius ^ 2)
+end)
+local xr, xl = g.slot_centre + g.slot_half_width, g.slot_centre - g.slot_half_width
+local in_faces = function(y) return y > g.face_ymin and y < g.face_ymax end
+local load = body:point_set(function(x, y) return x > xr and x < xr + dp and in_faces(y) end)
+local support = body:point_set(function(x, y) return x < xl and x > xl - dp and in_faces(y) end)
+local load_bc = body:velocity_bc(load, "x", lpm.ramp(U, t0))
+body:fix(support, "x")
+
+local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety}
+local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.thickness / 2 or nil}
+-- Each tracker sees only the ligament below the arc, on its side of the centre line, so
+-- damage at the loaded and supported faces cannot make the tip jump.
+local below_arc = arc_bottom[2] + dp
+local left = sim:crack_tracker{name = "left", origin = arc_bottom,
+  region = function(x, y) return x <= g.slot_centre and y < below_arc end}
+local right = sim:crack_tracker{name = "right", origin = arc_bottom,
+  region = function(x, y) return x >= g.slot_centre and y < below_arc end}
+sim:reaction{name = "support", set = support, axis = "x"}
+sim:output{file = out, every = 100e-6, fields = {"damage", "displacement", "stress"}}
+
+local rec_l, rec_r = analysis.recorder(), analysis.recorder()
+local peak_reaction, peak_load = 0.0, 0.0
+local function record()
+  analysis.record(rec_l, sim.time, left:tip(), left:length())
+  analysis.record(rec_r, sim.time, right:tip(), right:length())
+  peak_reaction = math.max(peak_reaction, math.abs(sim:reaction_value("support")))
+  peak_load = math.max(peak_load, math.abs(sim:constraint_force(load_bc)))
+end
+record()
+sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
+
+local stem = out:gsub("%.h5$", "")
+for _, t in ipairs{125e-6, 250e-6, 500e-6, t_end} do
+  if t <= t_end then
+    sim:run{t_end = t}
+    sim:snapshot{field = "damage", file = string.format("%s_damage_%04dus.png", stem, math.floor(t * 1e6 + 0.5))}
+  end
+end
+record()
+
+local function separation(i)
+  local dx, dy = rec_l.x[i] - rec_r.x[i], rec_l.y[i] - rec_r.y[i]
+  return math.sqrt(dx * dx + dy * dy)
+end
+local branched, t_branch = false, 0 / 0
+for i = 1, #rec_l.t do
+  if separation(i) > branch_separation and rec_l.len[i] > branch_separation
+     and rec_r.len[i] > branch_separation then
+    branched = true
+    -- back to the last time the two tips were together (within 2 dp)
+    t_branch = rec_l.t[1]
+    for j = i, 1, -1 do if separation(j) <= 2 * dp then t_branch = rec_l.t[j]; break end end
+    break
+  end
+end
+sim:summary{
+  U = U, model = model,
+  branched = branched and 1 or 0,
+  branching_time = t_branch,
+  peak_reaction = peak_reaction,
+  peak_load_force = peak_load,
+  max_tip_speed = math.max(analysis.max_speed(rec_l, speed_window), analysis.max_speed(rec_r, speed_window)),
+  initiation_time = math.min(left:initiation_time() or math.huge, right:initiation_time() or math.huge),
+}

@@ -1,0 +1,110 @@
+--[[ Dynamic crack branching in a pre-notched plate under a tensile traction step.
+
+Problem. A 100 × 40 mm plate with a 50 mm notch along its centre line y = 20 mm, from the
+left edge, is pulled by a traction of 1 MPa applied as a step at t = 0 on the top and
+bottom edges and held. The crack runs from the notch tip, accelerates and branches into
+two symmetric branches.
+
+Sources. Paper Section 3.2 (material, remove-bond notch, particle sizes, "0.5 mm ≈ 16,000
+particles"); ../shared/reference/benchmarks.md §2 (geometry, loading, time span; the
+branching onset 31–34 µs near x ≈ 65 mm and the energies are phase-field data of Mandal,
+Nguyen & Wu, EFM 2020, marked [D]/[C] there).
+
+Model. Plane stress, square lattice of spacing dp, remove-bond notch: every bond crossing
+the segment (0, 20 mm)–(50 mm, 20 mm) is cut (the particle rows lie at 20 ± dp/2).
+
+Sample runs.
+  lpm run cases/crack_branching.lua                    -- dp = 0.5 mm (16,000 particles)
+  lpm run cases/crack_branching.lua dp=0.25e-3
+  lpm run cases/crack_branching.lua dp=0.125e-3 t_end=100e-6
+
+Expected: two branches symmetric about y = 20 mm; branching between x = 60 and 70 mm at
+about 31–34 µs (phase field); tip speed below 0.6 c_R = 1271 m/s (c_R = 2119 m/s in that
+literature; 2112 m/s plane-stress Rayleigh speed of this material); dissipated energy at
+80 µs 0.34–0.39 J/m (phase field).
+
+Branch detection. Two trackers start at the notch tip, one restricted to y ≥ 20 mm and one
+to y ≤ 20 mm. Before branching both follow the single crack along the centre line; the
+branching point is the last recorded tip position within `branch_offset` (default
+max(2 dp, 1 mm)) of the centre line before the upper tip leaves that band for good.
+Dissipated energy (Eq. 12) counts the common stem once: G_f (L_up + L_low − L_stem).
+
+Summary: branching_time, branching_x, branch_angle_deg, max_tip_speed, dissipated_energy,
+symmetry_error.
+]]
+
+local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+
+local dp    = lpm.param("dp", 0.5e-3)
+local t_end = lpm.param("t_end", 80e-6)
+local out   = lpm.param("out", "crack_branching.h5")
+local dt_safety = lpm.param("dt_safety", 0.8)
+local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
+local branch_offset = lpm.param("branch_offset", math.max(2 * dp, 1e-3))
+
+local W, H, yc, notch = 0.100, 0.040, 0.020, 0.050
+local traction = 1e6
+
+local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}
+local body = lpm.body{lattice = "square", spacing = dp, box = {0, 0, W, H}, thickness = 1e-3,
+                      model = "plane_stress", material = concrete}
+body:precrack{from = {0, yc}, to = {notch, yc}}
+
+local top = body:point_set(function(x, y) return y > H - dp end)
+local bottom = body:point_set(function(x, y) return y < dp end)
+body:traction_bc(top, "y", traction)
+body:traction_bc(bottom, "y", -traction)
+
+local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety}
+local up = sim:crack_tracker{name = "upper", origin = {notch, yc},
+  region = function(x, y) return y >= yc and x > notch - 2 * dp end}
+local low = sim:crack_tracker{name = "lower", origin = {notch, yc},
+  region = function(x, y) return y <= yc and x > notch - 2 * dp end}
+
+sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
+
+local rec_up, rec_low = analysis.recorder(), analysis.recorder()
+local window = 0.5e-6
+local function record()
+  analysis.record(rec_up, sim.time, up:tip(), up:length())
+  analysis.record(rec_low, sim.time, low:tip(), low:length())
+end
+record()
+sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
+
+local stem = out:gsub("%.h5$", "")
+for _, t in ipairs{30e-6, 40e-6, 60e-6, t_end} do
+  if t <= t_end then
+    sim:run{t_end = t}
+    sim:snapshot{field = "damage", file = string.format("%s_damage_%02dus.png", stem, math.floor(t * 1e6 + 0.5))}
+  end
+end
+record()
+
+-- Branching: the last sample before the upper tip leaves the centre band for good.
+local n = #rec_up.t
+local k_branch = nil
+for i = n, 1, -1 do
+  if math.abs(rec_up.y[i] - yc) <= branch_offset then k_branch = i; break end
+end
+local branched = k_branch ~= nil and k_branch < n and math.abs(rec_up.y[n] - yc) > branch_offset
+                 and math.abs(rec_low.y[n] - yc) > branch_offset
+local summary = { branched = branched and 1 or 0 }
+local L_stem = 0.0
+if branched then
+  summary.branching_time = rec_up.t[k_branch]
+  summary.branching_x = rec_up.x[k_branch]
+  local a_up = analysis.angle_deg({rec_up.x[k_branch], rec_up.y[k_branch]}, {rec_up.x[n], rec_up.y[n]})
+  local a_low = -analysis.angle_deg({rec_low.x[k_branch], rec_low.y[k_branch]}, {rec_low.x[n], rec_low.y[n]})
+  summary.branch_angle_deg = 0.5 * (a_up + a_low)
+  summary.branch_angle_upper_deg, summary.branch_angle_lower_deg = a_up, a_low
+  L_stem = rec_up.len[k_branch]
+else
+  summary.branching_time, summary.branching_x, summary.branch_angle_deg = 0 / 0, 0 / 0, 0 / 0
+  L_stem = math.min(up:length(), low:length())
+end
+summary.max_tip_speed = math.max(analysis.max_speed(rec_up, speed_window), analysis.max_speed(rec_low, speed_window))
+summary.dissipated_energy = concrete.Gf * (up:length() + low:length() - L_stem)  -- Eq. 12, J/m
+summary.symmetry_error = analysis.mirror_mismatch(sim, 2, yc, dp)
+summary.initiation_time = up:initiation_time() or 0 / 0
+sim:summary(summary)

@@ -1,0 +1,107 @@
+--[[ Kalthoff–Winkler: a steel plate with two edge notches hit between them.
+
+Problem. A 100 × 200 mm plate of maraging steel has two notches, 50 mm long, cut from the
+impacted edge x = 0 at y = 75 and y = 125 mm. A projectile hits the edge between the
+notches; it is modelled as a prescribed velocity in +x on that edge, ramped over 1 µs to
+16.5 m/s (Eq. 19). At this impact speed the notch tips fail in tension and two brittle
+cracks run at about 70° from the x axis towards the far corners (Kalthoff & Winkler 1987).
+
+Sources. Paper Section 3.1 (material, ramp, remove-particle notches, the 1766.27 J/m
+reference); ../shared/reference/benchmarks.md §1 (geometry confirmed from CabanaPD,
+Peridynamics.jl and RACCOON inputs).
+
+Model. Full plate (no symmetry used), plane stress, 2D square lattice with spacing dp.
+Each notch removes one layer of particles (the paper's RP method): the row just below
+y = 75 mm and its mirror image, the row just above y = 125 mm, for x < 50 mm, so the model
+is exactly symmetric about y = 100 mm.
+
+Sample runs.
+  lpm run cases/kalthoff_winkler.lua                       -- dp = 0.5 mm, ~20 s
+  lpm run cases/kalthoff_winkler.lua dp=0.25e-3            -- the paper's 0.25 mm
+  lpm run cases/kalthoff_winkler.lua dp=0.125e-3 out=kw125.h5
+  lpm run cases/kalthoff_winkler.lua dp=0.0625e-3          -- reachable; hours here
+
+Expected (paper and benchmarks.md): crack initiation at the notch tip at about 25 µs; crack
+angle about 70° (65–75° band) over the first 64 µs; dissipated energy per crack (Eq. 12)
+towards G_f · 75 mm / sin 70° = 1766.27 J/m; tip speed below the Rayleigh speed 2803 m/s;
+a pattern symmetric about y = 100 mm.
+
+Summary (/summary of the output file): crack_angle_deg, dissipated_energy_per_crack,
+initiation_time, max_tip_speed, symmetry_error.
+]]
+
+local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+
+local dp    = lpm.param("dp", 0.5e-3)          -- particle spacing [m]
+local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
+local out   = lpm.param("out", "kalthoff_winkler.h5")
+local dt_safety = lpm.param("dt_safety", 0.8)
+local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
+
+-- Geometry [m] --------------------------------------------------------------------------
+local W, H = 0.100, 0.200          -- plate: x (impact direction) × y
+local notch_len = 0.050
+local y_low, y_up = 0.075, 0.125   -- notch lines
+local y_mid = 0.100
+local v0, t0 = 16.5, 1e-6          -- Eq. 19 ramp
+
+local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000, strength = 1.9e9, Gf = 22130}
+local body = lpm.body{lattice = "square", spacing = dp, box = {0, 0, W, H},
+                      thickness = 0.009, model = "plane_stress", material = steel}
+
+-- Remove-particle notches: one row each, mirror images about y = 100 mm.
+body:remove_particles(function(x, y)
+  return x < notch_len and ((y < y_low and y > y_low - dp) or (y > y_up and y < y_up + dp))
+end)
+
+local impact = body:point_set(function(x, y) return x < dp and y > y_low and y < y_up end)
+body:velocity_bc(impact, "x", lpm.ramp(v0, t0))
+
+local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety}
+
+-- Crack tips: the farthest fully damaged particle from each notch tip, beyond its notch
+-- line (the cracks run away from the centre line) and away from the impacted edge; this
+-- keeps out the damage that the reflected wave may cause at the back face near y = 100 mm.
+local upper = sim:crack_tracker{name = "upper", origin = {notch_len, y_up},
+  region = function(x, y) return y > y_up - 2 * dp and x > notch_len - 5 * dp end}
+local lower = sim:crack_tracker{name = "lower", origin = {notch_len, y_low},
+  region = function(x, y) return y < y_low + 2 * dp and x > notch_len - 5 * dp end}
+
+sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
+
+-- Record the upper tip every 0.5 µs: the speed of Eq. 11 over that window, and the angle.
+local rec_up, rec_low = analysis.recorder(), analysis.recorder()
+local window = 0.5e-6
+local function record()
+  analysis.record(rec_up, sim.time, upper:tip(), upper:length())
+  analysis.record(rec_low, sim.time, lower:tip(), lower:length())
+end
+record()
+sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
+
+local stem = out:gsub("%.h5$", "")
+for _, t in ipairs{25e-6, 45e-6, 64e-6, t_end} do
+  if t <= t_end then
+    sim:run{t_end = t}
+    sim:snapshot{field = "damage", file = string.format("%s_damage_%02dus.png", stem, math.floor(t * 1e6 + 0.5))}
+  end
+end
+record()
+
+-- Summary ----------------------------------------------------------------------------------
+local t_init = upper:initiation_time()
+local angle = 0 / 0
+if t_init then
+  local k = analysis.at_time(rec_up, math.min(64e-6, t_end))
+  angle = analysis.angle_deg({notch_len, y_up}, {rec_up.x[k], rec_up.y[k]})
+end
+sim:summary{
+  crack_angle_deg = angle,
+  dissipated_energy_per_crack = steel.Gf * upper:length(),  -- Eq. 12, J/m
+  dissipated_energy_lower = steel.Gf * lower:length(),
+  initiation_time = t_init or 0 / 0,
+  max_tip_speed = analysis.max_speed(rec_up, speed_window),
+  symmetry_error = analysis.mirror_mismatch(sim, 2, y_mid, dp),
+  reference_dissipated_energy = 1766.27,
+  rayleigh_speed = 2803,
+}

@@ -1,0 +1,68 @@
+-- Small analysis helpers shared by the benchmark cases: crack angles, branch detection,
+-- mirror symmetry of a damage field. Pure Lua over arrays from sim:get().
+local M = {}
+
+-- Angle in degrees of the line from a to b, measured from the x axis.
+function M.angle_deg(a, b)
+  return math.deg(math.atan(b[2] - a[2], b[1] - a[1]))
+end
+
+-- Relative mismatch of a damage field and its mirror image about the line
+-- coord[axis] = centre: sum |D(p) - D(mirror p)| / sum (D(p) + D(mirror p)).
+-- Particles are matched on the lattice grid (spacing dp); a particle without a mirror
+-- counts with D(mirror) = 0.
+function M.mirror_mismatch(sim, axis, centre, dp)
+  local X = sim:get("reference_position")
+  local D = sim:get("damage")
+  local dim = #X // #D
+  local function key(p, mirror)
+    local parts = {}
+    for a = 1, dim do
+      local x = X[(p - 1) * dim + a]
+      if mirror and a == axis then x = 2 * centre - x end
+      parts[a] = math.floor(x / dp)  -- cell index: centres sit at (i + 1/2) dp
+    end
+    return table.concat(parts, ",")
+  end
+  local at = {}
+  for p = 1, #D do at[key(p, false)] = D[p] end
+  local diff, total = 0.0, 0.0
+  for p = 1, #D do
+    local m = at[key(p, true)] or 0.0
+    diff = diff + math.abs(D[p] - m)
+    total = total + D[p] + m
+  end
+  if total == 0 then return 0.0 end
+  return diff / total
+end
+
+-- Records a crack tracker's tip and length at a time, for the summaries.
+function M.recorder()
+  return { t = {}, x = {}, y = {}, len = {} }
+end
+function M.record(rec, t, tip, length)
+  local n = #rec.t + 1
+  rec.t[n], rec.x[n], rec.y[n], rec.len[n] = t, tip[1], tip[2], length
+end
+
+-- Largest crack speed in a record: Eq. 11 over a sliding window of `window` seconds (the
+-- path length gained in the window over its duration). Over one step the tip of Fig. 3
+-- moves 0 or >= dp, so a speed needs a window; the paper's curves are smoothed likewise.
+function M.max_speed(rec, window)
+  local vmax, j = 0.0, 1
+  for i = 2, #rec.t do
+    while j < i and rec.t[i] - rec.t[j + 1] >= window do j = j + 1 end
+    local dt = rec.t[i] - rec.t[j]
+    if dt >= window then vmax = math.max(vmax, (rec.len[i] - rec.len[j]) / dt) end
+  end
+  return vmax
+end
+
+-- The record's entry nearest to time t (latest one not after t).
+function M.at_time(rec, t)
+  local k = 1
+  for i = 1, #rec.t do if rec.t[i] <= t then k = i end end
+  return k
+end
+
+return M

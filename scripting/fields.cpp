@@ -1,0 +1,116 @@
+#include "scripting/fields.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/stress.hpp"
+
+namespace lpm::scripting {
+
+namespace {
+std::string join(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+const std::vector<std::string>& voigt_names(int dim) {
+  static const std::vector<std::string> two{"xx", "yy", "xy"};
+  static const std::vector<std::string> three{"xx", "yy", "zz", "yz", "xz", "xy"};
+  return dim == 2 ? two : three;
+}
+}  // namespace
+
+const std::vector<std::string>& field_names() {
+  static const std::vector<std::string> names{
+      "position", "reference_position", "displacement", "velocity", "force", "damage", "stress"};
+  return names;
+}
+
+int field_width(const std::string& name, int dim) {
+  if (name == "damage") return 1;
+  if (name == "stress") return dim == 2 ? 3 : 6;
+  if (name == "position" || name == "reference_position" || name == "displacement" ||
+      name == "velocity" || name == "force")
+    return dim;
+  return 0;
+}
+
+Vec field_values(Simulation& sim, const std::string& name) {
+  if (name == "position") return sim.position();
+  if (name == "reference_position") return sim.body().lattice().reference_position();
+  if (name == "displacement") return sim.displacement();
+  if (name == "velocity") return sim.velocity();
+  if (name == "force") return sim.internal_force();
+  if (name == "damage") return sim.damage().matrix();
+  if (name == "stress") return sim.stress();
+  throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
+}
+
+std::vector<std::string> component_names(const std::string& name, int dim) {
+  if (name == "damage") return {};
+  if (name == "stress") {
+    std::vector<std::string> c = voigt_names(dim);
+    c.push_back("max_principal");
+    c.push_back("mises");
+    return c;
+  }
+  std::vector<std::string> c{"x", "y"};
+  if (dim == 3) c.push_back("z");
+  c.push_back("magnitude");
+  return c;
+}
+
+std::string default_component(const std::string& name) {
+  if (name == "damage") return "";
+  if (name == "stress") return "max_principal";
+  return "magnitude";
+}
+
+Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component) {
+  const int dim = sim.dim();
+  const Index n = sim.particles();
+  if (field_width(name, dim) == 0)
+    throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
+  const auto components = component_names(name, dim);
+  if (name == "damage") {
+    if (!component.empty()) throw Error("damage has no components (got '" + component + "')");
+    return sim.damage().matrix();
+  }
+  if (std::find(components.begin(), components.end(), component) == components.end())
+    throw Error("unknown component '" + component + "' of " + name + " (expected " +
+                join(components) + ")");
+  Vec out(n);
+  if (name == "stress" && component == "max_principal") {
+    // (1 - D) sigma_1(sigma0) = sigma_1((1 - D) sigma0), since 1 - D >= 0 (Eq. 4).
+    Arr s1(n);
+    max_principal(sim.undamaged_stress(), dim, n, s1);
+    out = ((1.0 - sim.damage()) * s1).matrix();
+    return out;
+  }
+  const Vec values = field_values(sim, name);
+  const int w = field_width(name, dim);
+  if (name == "stress" && component == "mises") {
+    for (Index p = 0; p < n; ++p) {
+      const double* s = &values[p * w];
+      if (dim == 2) {  // in-plane components only
+        out[p] = std::sqrt(s[0] * s[0] - s[0] * s[1] + s[1] * s[1] + 3 * s[2] * s[2]);
+      } else {
+        const double a = s[0] - s[1], b = s[1] - s[2], c = s[2] - s[0];
+        out[p] = std::sqrt(0.5 * (a * a + b * b + c * c) +
+                           3 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5]));
+      }
+    }
+    return out;
+  }
+  if (component == "magnitude") {
+    for (Index p = 0; p < n; ++p) out[p] = values.segment(p * w, w).norm();
+    return out;
+  }
+  const int c = static_cast<int>(std::find(components.begin(), components.end(), component) -
+                                 components.begin());
+  for (Index p = 0; p < n; ++p) out[p] = values[p * w + c];
+  return out;
+}
+
+}  // namespace lpm::scripting

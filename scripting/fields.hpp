@@ -1,0 +1,25 @@
+// Named particle fields of a simulation (sim:get, output frames, snapshots), particle-major.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "engine/simulation.hpp"
+
+namespace lpm::scripting {
+
+// Every name sim:get knows, in documentation order.
+const std::vector<std::string>& field_names();
+// Values per particle (dim for vectors, 1 for damage, 3 or 6 for stress); 0 if unknown.
+int field_width(const std::string& name, int dim);
+// The field, computed on demand when stale. Throws lpm::Error for an unknown name.
+Vec field_values(Simulation& sim, const std::string& name);
+
+// Component names of a field for snapshots: "x", "y"[, "z"], "magnitude" for vectors; the
+// Voigt names, "max_principal" and "mises" for stress; none for damage.
+std::vector<std::string> component_names(const std::string& name, int dim);
+std::string default_component(const std::string& name);
+// One scalar per particle: the component of the field. Throws lpm::Error naming the valid
+// components when the component is unknown.
+Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component);
+
+}  // namespace lpm::scripting

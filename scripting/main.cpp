@@ -1,0 +1,179 @@
+// The `lpm` executable: runs a Lua case, or opens the console on one.
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "engine/parallel.hpp"
+#include "scripting/console.hpp"
+#include "scripting/interpreter.hpp"
+
+namespace {
+
+using lpm::scripting::ConsoleOptions;
+using lpm::scripting::Interpreter;
+using lpm::scripting::InterpreterOptions;
+
+const char* const kUsage =
+    "Usage:\n"
+    "  lpm [options] run CASE.lua [name=value ...]      run a case\n"
+    "  lpm [options] console [CASE.lua] [name=value ...] interactive Lua console\n"
+    "  lpm [options] CASE.lua [name=value ...]          same as run\n"
+    "  lpm --help | --version\n";
+
+const char* const kHelp =
+    "\n"
+    "Options:\n"
+    "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core)\n"
+    "  -q, --quiet     no progress line, no summary print-out\n"
+    "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
+    "  --              end of options\n"
+    "\n"
+    "Parameters name=value reach the script through lpm.param(name, default); a value\n"
+    "that reads as a number is a number. A parameter the script never reads is reported\n"
+    "by name when the script ends and makes the exit status non-zero (unless\n"
+    "--allow-unused).\n"
+    "\n"
+    "The console runs CASE.lua first (with lpm.console = true), then reads Lua from the\n"
+    "terminal (readline, history in ~/.lpm_history) or from piped input: a bare expression\n"
+    "prints its value, an unfinished statement continues on the next line.\n"
+    "\n"
+    "Exit status: 0 on success; 1 on an error in the script or the engine, or an unused\n"
+    "parameter (in a console fed by a pipe: any input that failed); 2 on a bad command line.\n"
+    "The case API is described in docs/lua-api.md.\n";
+
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "lpm: %s\n%s(lpm --help for more)\n", message.c_str(), kUsage);
+  return 2;
+}
+
+// Reports parameters the script never read; true when that is an error.
+bool report_unused(const Interpreter& interpreter, const std::string& script, bool allow,
+                   bool warn_only) {
+  const auto unused = interpreter.unused_parameters();
+  const auto read = interpreter.read_parameters();
+  for (const auto& name : unused) {
+    std::string hint = lpm::scripting::closest_name(name, read);
+    hint = hint.empty() ? "" : " (did you mean '" + hint + "'?)";
+    std::fprintf(stderr, "lpm: %s: parameter '%s' was given but %s never reads it%s\n",
+                 allow || warn_only ? "warning" : "error", name.c_str(), script.c_str(),
+                 hint.c_str());
+  }
+  return !unused.empty() && !allow && !warn_only;
+}
+
+std::string history_path() {
+  const char* home = std::getenv("HOME");
+  return home && *home ? std::string(home) + "/.lpm_history" : "";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quiet = false, allow_unused = false, end_of_options = false;
+  int threads = 0;
+  std::vector<std::string> positional;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (!end_of_options && a == "--") {
+      end_of_options = true;
+    } else if (!end_of_options && a.size() > 1 && a[0] == '-') {
+      if (a == "-h" || a == "--help") {
+        std::printf("lpm %s: Lattice Particle Method dynamic fracture simulator\n\n%s%s",
+                    LPM_VERSION, kUsage, kHelp);
+        return 0;
+      } else if (a == "--version") {
+        std::printf("lpm %s (%s)\n", LPM_VERSION, LUA_RELEASE);
+        return 0;
+      } else if (a == "-q" || a == "--quiet") {
+        quiet = true;
+      } else if (a == "--allow-unused") {
+        allow_unused = true;
+      } else if (a == "--threads" || a.rfind("--threads=", 0) == 0) {
+        std::string value;
+        if (a == "--threads") {
+          if (i + 1 >= argc) return usage_error("--threads needs a number");
+          value = argv[++i];
+        } else {
+          value = a.substr(10);
+        }
+        char* end = nullptr;
+        const long n = std::strtol(value.c_str(), &end, 10);
+        if (value.empty() || *end != '\0' || n < 1 || n > 4096)
+          return usage_error("--threads needs a whole number >= 1, got '" + value + "'");
+        threads = static_cast<int>(n);
+      } else {
+        return usage_error("unknown option '" + a + "'");
+      }
+    } else {
+      positional.push_back(a);
+    }
+  }
+  if (positional.empty()) return usage_error("no command given");
+
+  std::string command = positional[0];
+  std::size_t next = 1;
+  std::string script;
+  if (command == "run") {
+    if (positional.size() < 2) return usage_error("run needs a case script");
+    script = positional[1];
+    next = 2;
+  } else if (command == "console") {
+    if (positional.size() >= 2 && !lpm::scripting::parse_parameter(positional[1], nullptr)) {
+      script = positional[1];
+      next = 2;
+    }
+  } else if (command.size() > 4 && command.compare(command.size() - 4, 4, ".lua") == 0) {
+    script = command;
+    command = "run";
+  } else {
+    return usage_error("unknown command '" + command + "'");
+  }
+  InterpreterOptions options;
+  options.quiet = quiet;
+  options.progress = isatty(STDERR_FILENO) != 0;
+  options.console = command == "console";
+  for (std::size_t i = next; i < positional.size(); ++i) {
+    std::pair<std::string, std::string> p;
+    if (!lpm::scripting::parse_parameter(positional[i], &p))
+      return usage_error("parameters read name=value, got '" + positional[i] + "'");
+    options.params.push_back(p);
+  }
+
+  try {
+    if (threads > 0) lpm::set_threads(threads);
+    Interpreter interpreter(std::move(options));
+    if (command == "run") {
+      std::string error;
+      const bool ok = interpreter.run_file(script, &error);
+      if (!ok) std::fprintf(stderr, "%s\n", error.c_str());
+      const bool unused_error = report_unused(interpreter, script, allow_unused, false);
+      return ok && !unused_error ? 0 : 1;
+    }
+    // The console.
+    bool script_ok = true;
+    if (!script.empty()) {
+      std::string error;
+      script_ok = interpreter.run_file(script, &error, true);
+      if (!script_ok) std::fprintf(stderr, "%s\n", error.c_str());
+      const auto& names = interpreter.exported_locals();
+      if (!names.empty() && isatty(STDIN_FILENO)) {
+        std::string list;
+        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+        std::printf("locals of %s, now globals: %s\n", script.c_str(), list.c_str());
+      }
+      report_unused(interpreter, script, allow_unused, true);
+    }
+    ConsoleOptions console;
+    console.interactive = isatty(STDIN_FILENO) != 0;
+    if (console.interactive) console.history_file = history_path();
+    const int failures = lpm::scripting::run_console(interpreter, console);
+    if (console.interactive) return 0;
+    return script_ok && failures == 0 ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lpm: %s\n", e.what());
+    return 1;
+  }
+}

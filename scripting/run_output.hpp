@@ -1,0 +1,81 @@
+// What sim:output asks for, on top of lpm::OutputFile: the series sampled every
+// series_every of simulated time, the field frames every `every`, both counted in steps
+// (time = step * dt exactly), so the run loop can step straight to the next sample.
+#pragma once
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/output_hdf5.hpp"
+#include "engine/simulation.hpp"
+
+namespace lpm::scripting {
+
+// sim:reaction{...}: the reaction force of a set along an axis (a stress sum), or the
+// constraint force of a velocity condition.
+struct ReactionProbe {
+  std::string name;
+  SetId set = 0;
+  int axis = 0;
+  int velocity_bc = -1;  // >= 0: Simulation::constraint_force of this condition
+  double value(Simulation& sim) const {
+    return velocity_bc >= 0 ? sim.constraint_force(velocity_bc) : sim.reaction(set, axis);
+  }
+};
+
+struct OutputSpec {
+  std::string path;
+  std::optional<double> every;      // field frames [s]; none: no frames
+  std::vector<std::string> fields;  // output field names
+  double series_every = 0.0;        // [s] (sim:output's default: 10 dt)
+};
+
+// The fields an output frame may hold.
+const std::vector<std::string>& output_field_names();
+
+class RunOutput {
+ public:
+  // Opens (creates) the file: throws lpm::Error naming the path when it cannot be written.
+  RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta);
+
+  bool started() const { return started_; }
+  const OutputSpec& spec() const { return spec_; }
+  OutputFile& file() { return file_; }
+
+  // Before the first step after sim:output: declares the series (one column set per crack
+  // tracker and reaction the simulation has now) and writes the first row and frame.
+  void start(Simulation& sim, const std::vector<ReactionProbe>& reactions);
+  // Steps from now until the next row or frame is due (>= 1).
+  Index steps_to_next(const Simulation& sim) const;
+  // After steps: writes the row and frame that are due.
+  void after_steps(Simulation& sim, const std::vector<ReactionProbe>& reactions);
+  // A row now, unless one was written at this step already (the end of sim:run).
+  void final_row(Simulation& sim, const std::vector<ReactionProbe>& reactions);
+
+  Index rows() const { return file_.series_length(); }
+  int frames() const { return file_.frame_count(); }
+
+ private:
+  void write_row(Simulation& sim, const std::vector<ReactionProbe>& reactions);
+  void write_frame(Simulation& sim);
+  // The first step whose time is at or after t.
+  Index step_at(double t) const;
+
+  OutputSpec spec_;
+  OutputFile file_;
+  double dt_ = 0.0;
+  bool started_ = false;
+  double start_time_ = 0.0;
+  Index next_row_ = 0, next_frame_ = 0;  // steps
+  long row_k_ = 0, frame_k_ = 0;         // samples taken since start
+  Index last_row_step_ = -1;
+  int trackers_ = 0;
+  std::size_t reactions_ = 0;
+  std::vector<double> row_;
+};
+
+// Gf x the sum of the trackers' path lengths (Eq. 12, per unit depth) [J/m]; 0 for an
+// elastic material.
+double dissipated_energy(Simulation& sim);
+
+}  // namespace lpm::scripting

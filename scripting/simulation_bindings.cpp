@@ -1,0 +1,842 @@
+// lpm.simulation{...} and its methods: the run loop with its callbacks, output and progress
+// line; fields in and out; energies, crack trackers, reactions, snapshots and summaries.
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "engine/snapshot.hpp"
+#include "scripting/bindings.hpp"
+#include "scripting/fields.hpp"
+#include "scripting/progress.hpp"
+#include "scripting/run_output.hpp"
+
+namespace lpm::scripting {
+
+namespace {
+
+struct StepHook {
+  Index every = 1;
+  std::unique_ptr<LuaRef> fn;
+};
+
+struct SimHandle {
+  int body_id = 0;
+  int body_sets = 0;  // sets of the body when the simulation was made: the valid ones
+  std::unique_ptr<Simulation> sim;
+  std::vector<StepHook> hooks;
+  std::vector<ReactionProbe> reactions;
+  std::unique_ptr<RunOutput> output;
+  bool busy = false;  // inside sim:step / sim:run
+  bool stop = false;  // sim:stop() was called
+};
+
+SimHandle& check_sim(lua_State* L, int arg = 1) {
+  return check_handle<SimHandle>(L, arg, kSimulation);
+}
+
+std::string join(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+std::string unknown_name(const std::string& what, const std::string& name,
+                         const std::vector<std::string>& valid) {
+  std::string message = "unknown " + what + " '" + name + "' (expected " + join(valid) + ")";
+  const std::string guess = closest_name(name, valid);
+  if (!guess.empty())
+    message = "unknown " + what + " '" + name + "' (did you mean '" + guess + "'?)";
+  return message;
+}
+
+// ---- the run loop ------------------------------------------------------------------------
+
+// Advances `steps` steps: straight to the next event (a step callback, a series row, a field
+// frame), in chunks of about 0.1 s between looks at Ctrl-C and the progress line. Nothing
+// runs per step that nobody asked for.
+void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
+  if (h.busy)
+    throw lpm::Error(
+        "the simulation is already running: sim:step and sim:run cannot be called "
+        "from its own callbacks (use sim:stop() to end a run early)");
+  struct BusyGuard {
+    bool& flag;
+    explicit BusyGuard(bool& f) : flag(f) { flag = true; }
+    ~BusyGuard() { flag = false; }
+  } busy(h.busy);
+  Simulation& sim = *h.sim;
+  const Index first = sim.step_count(), last = first + steps;
+  h.stop = false;
+  Progress progress(context(L)->progress && steps > 1, sim.particles(), first, steps, t_end);
+  while (!h.stop) {
+    if (h.output && !h.output->started()) h.output->start(sim, h.reactions);
+    if (sim.step_count() >= last) break;
+    if (interrupt_pending()) {
+      // Acknowledged here: the hook that would stop the next Lua instruction goes too.
+      set_interrupt(false);
+      lua_sethook(context(L)->main, nullptr, 0, 0);
+      if (L != context(L)->main) lua_sethook(L, nullptr, 0, 0);
+      throw lpm::Error("interrupted at step " + std::to_string(sim.step_count()) +
+                       " (t = " + format_number(sim.time()) + " s)");
+    }
+    Index k = std::min(last - sim.step_count(), progress.chunk());
+    for (const auto& hook : h.hooks) k = std::min(k, hook.every - sim.step_count() % hook.every);
+    if (h.output) k = std::min(k, h.output->steps_to_next(sim));
+    sim.step(k);
+    if (h.output) h.output->after_steps(sim, h.reactions);
+    const Index now = sim.step_count();
+    for (std::size_t i = 0; i < h.hooks.size() && !h.stop; ++i) {  // callbacks may add hooks
+      if (now % h.hooks[i].every != 0) continue;
+      ensure_stack(L, 3);
+      h.hooks[i].fn->push(L);
+      lua_pushvalue(L, 1);  // the simulation
+      protected_call(L, 1, 0);
+    }
+    progress.update(now, sim.time());
+  }
+  progress.finish();
+  if (std::isfinite(t_end) && h.output && h.output->started())
+    h.output->final_row(sim, h.reactions);
+}
+
+int sim_step(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  lua_Integer n = 1;
+  if (!lua_isnoneornil(L, 2)) {
+    n = check_integer(L, 2);
+    if (n < 0) throw ArgError(2, "step count must be >= 0, got " + std::to_string(n));
+  }
+  advance(L, h, static_cast<Index>(n), NAN);
+  return 0;
+}
+
+int sim_run(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const Options o(L, 2, {"t_end"});
+  const double t_end = o.number("t_end");
+  if (!std::isfinite(t_end)) o.fail("t_end", "must be finite");
+  const Simulation& sim = *h.sim;
+  const double remaining = t_end - sim.time();
+  // As Simulation::run_until: time >= t_end within a small fraction of dt.
+  const Index steps =
+      remaining <= 1e-9 * sim.dt() ? 0 : static_cast<Index>(std::ceil(remaining / sim.dt() - 1e-9));
+  advance(L, h, steps, t_end);
+  return 0;
+}
+
+int sim_stop(lua_State* L) {
+  check_sim(L).stop = true;
+  return 0;
+}
+
+int sim_on_step(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const lua_Integer every = check_integer(L, 2);
+  if (every < 1) throw ArgError(2, "step interval must be >= 1, got " + std::to_string(every));
+  check_function(L, 3);
+  h.hooks.push_back(StepHook{static_cast<Index>(every), std::make_unique<LuaRef>(L, 3)});
+  return 0;
+}
+
+// ---- fields ------------------------------------------------------------------------------
+
+int sim_get(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const std::string name = check_string(L, 2);
+  const int w = field_width(name, sim.dim());
+  if (w == 0) throw ArgError(2, unknown_name("field", name, field_names()));
+  const Vec values = field_values(sim, name);
+  if (lua_isnoneornil(L, 3)) {
+    push_array(L, values.data(), values.size());
+    return 1;
+  }
+  const SetId set = check_set(L, 3, h.body_id, h.body_sets);
+  const auto& members = sim.body().lattice().set(set);
+  Vec picked(static_cast<Index>(members.size()) * w);
+  for (std::size_t i = 0; i < members.size(); ++i)
+    picked.segment(static_cast<Index>(i) * w, w) = values.segment(members[i] * w, w);
+  push_array(L, picked.data(), picked.size());
+  return 1;
+}
+
+int sim_set(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const std::string name = check_string(L, 2);
+  static const std::vector<std::string> settable{"displacement", "velocity", "damage"};
+  if (std::find(settable.begin(), settable.end(), name) == settable.end())
+    throw ArgError(2, unknown_name("field to set", name, settable));
+  const int dim = sim.dim();
+  const int w = name == "damage" ? 1 : dim;
+  const Index n = sim.particles();
+  Vec values(n * w);
+  if (lua_type(L, 3) == LUA_TTABLE) {
+    const auto v = read_numbers(L, 3, 3, name, static_cast<std::size_t>(n * w));
+    values = Eigen::Map<const Vec>(v.data(), n * w);
+  } else if (lua_type(L, 3) == LUA_TFUNCTION) {
+    const LuaRef fn(L, 3);
+    const Vec& X = sim.body().lattice().reference_position();
+    ensure_stack(L, dim + w + 3);
+    for (Index p = 0; p < n; ++p) {
+      lua_pushvalue(L, 3);
+      for (int a = 0; a < dim; ++a) lua_pushnumber(L, X[p * dim + a]);
+      protected_call(L, dim, w);
+      for (int c = 0; c < w; ++c) {
+        const int idx = -w + c;
+        if (lua_type(L, idx) != LUA_TNUMBER) {
+          const std::string got = type_name(L, idx);
+          lua_pop(L, w);
+          throw LuaCallbackError(fn.where() + ": the function given to sim:set('" + name +
+                                 "') returned " + got + " as value " + std::to_string(c + 1) +
+                                 " for particle " + std::to_string(p + 1) + " (" +
+                                 std::to_string(w) + " number" + (w > 1 ? "s" : "") + " expected)");
+        }
+        values[p * w + c] = lua_tonumber(L, idx);
+      }
+      lua_pop(L, w);
+    }
+  } else {
+    throw ArgError(3, expected(L, 3, "table or function"));
+  }
+  if (name == "displacement")
+    sim.set_displacement(values);
+  else if (name == "velocity")
+    sim.set_velocity(values);
+  else
+    sim.set_damage(values.array());
+  return 0;
+}
+
+// ---- results -----------------------------------------------------------------------------
+
+int sim_energy(lua_State* L) {
+  Simulation& sim = *check_sim(L).sim;
+  const Energies e = sim.energy();
+  lua_createtable(L, 0, 4);
+  lua_pushnumber(L, e.kinetic);
+  lua_setfield(L, -2, "kinetic");
+  lua_pushnumber(L, e.strain);
+  lua_setfield(L, -2, "strain");
+  lua_pushnumber(L, e.external_work);
+  lua_setfield(L, -2, "external_work");
+  lua_pushnumber(L, dissipated_energy(sim));
+  lua_setfield(L, -2, "dissipated");
+  return 1;
+}
+
+int sim_momentum(lua_State* L) {
+  const Simulation& sim = *check_sim(L).sim;
+  const auto p = sim.momentum();
+  push_array(L, p.data(), sim.dim());
+  return 1;
+}
+
+int sim_stable_dt(lua_State* L) {
+  Simulation& sim = *check_sim(L).sim;
+  lua_Integer iterations = 80;
+  if (!lua_isnoneornil(L, 2)) {
+    iterations = check_integer(L, 2);
+    if (iterations < 2) throw ArgError(2, "at least 2 iterations expected");
+  }
+  lua_pushnumber(L, sim.stable_dt(static_cast<int>(iterations)));
+  return 1;
+}
+
+int sim_phases(lua_State* L) {
+  const auto names = check_sim(L).sim->phase_names();
+  lua_createtable(L, static_cast<int>(names.size()), 0);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    lua_pushstring(L, names[i].c_str());
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// ---- crack trackers and reactions --------------------------------------------------------
+
+struct ProbeRef {
+  int index = 0;
+};
+
+void check_probe_name(const Options& o, const std::string& name) {
+  if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
+    o.fail("name", "a non-empty name without '/' expected, got '" + name + "'");
+}
+
+void check_series_open(const SimHandle& h, const char* what) {
+  if (h.output && h.output->started())
+    throw lpm::Error(std::string("cannot add ") + what +
+                     " now: the output series are already being written; add crack trackers "
+                     "and reactions before the first step after sim:output");
+}
+
+void push_probe(lua_State* L, const char* metatable, int index) {
+  auto* p = static_cast<ProbeRef*>(lua_newuserdatauv(L, sizeof(ProbeRef), 1));
+  p->index = index;
+  luaL_setmetatable(L, metatable);
+  lua_pushvalue(L, 1);  // keeps the simulation alive
+  lua_setiuservalue(L, -2, 1);
+}
+
+// The simulation and index of a tracker or reaction handle at arg 1.
+std::pair<SimHandle*, int> check_probe(lua_State* L, const char* metatable) {
+  const auto* p = static_cast<ProbeRef*>(check_userdata(L, 1, metatable));
+  lua_getiuservalue(L, 1, 1);
+  SimHandle& h = check_handle<SimHandle>(L, -1, kSimulation);
+  lua_pop(L, 1);
+  return {&h, p->index};
+}
+
+int sim_crack_tracker(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const Options o(L, 2, {"name", "origin", "region"});
+  const std::string name = o.string("name");
+  check_probe_name(o, name);
+  for (int k = 0; k < sim.crack_tracker_count(); ++k)
+    if (sim.crack_tracker(k).name() == name)
+      o.fail("name", "a crack tracker '" + name + "' exists already");
+  const int dim = sim.dim();
+  const auto origin = o.numbers("origin", {static_cast<std::size_t>(dim)});
+  check_series_open(h, "a crack tracker");
+  SetId region = 0;
+  const int type = o.push("region");
+  if (type == LUA_TFUNCTION) {
+    // The simulation's own copy of the lattice gets the set; Simulation has no add_set, and
+    // sets do not enter the step (boundary dofs are flattened at construction).
+    auto& lattice = const_cast<Lattice&>(sim.body().lattice());
+    try {
+      region = lattice.add_set(stack_predicate(L, -1, dim));
+    } catch (...) {
+      lua_pop(L, 1);
+      throw;
+    }
+  } else if (type == LUA_TUSERDATA && luaL_testudata(L, -1, kSet)) {
+    const auto* s = static_cast<SetHandle*>(lua_touserdata(L, -1));
+    if (s->body_id != h.body_id || s->id >= h.body_sets) {
+      lua_pop(L, 1);
+      o.fail("region", "the set belongs to another body");
+    }
+    region = s->id;
+  } else {
+    const std::string message = expected(L, -1, "function or lpm.Set");
+    lua_pop(L, 1);
+    o.fail("region", message);
+  }
+  lua_pop(L, 1);
+  if (sim.body().lattice().set(region).empty()) o.fail("region", "the region holds no particle");
+  std::array<double, 3> o3{0, 0, 0};
+  for (int a = 0; a < dim; ++a) o3[a] = origin[a];
+  const int id = sim.add_crack_tracker(name, o3, region);
+  push_probe(L, kCrackTracker, id);
+  return 1;
+}
+
+const CrackTracker& check_tracker(lua_State* L, int* dim = nullptr) {
+  auto [h, id] = check_probe(L, kCrackTracker);
+  if (dim) *dim = h->sim->dim();
+  return h->sim->crack_tracker(id);
+}
+
+int tracker_tip(lua_State* L) {
+  int dim = 2;
+  const CrackTracker& t = check_tracker(L, &dim);
+  push_array(L, t.tip().data(), dim);
+  return 1;
+}
+
+int tracker_length(lua_State* L) {
+  lua_pushnumber(L, check_tracker(L).length());
+  return 1;
+}
+
+int tracker_distance(lua_State* L) {
+  lua_pushnumber(L, check_tracker(L).distance());
+  return 1;
+}
+
+int tracker_initiated(lua_State* L) {
+  lua_pushboolean(L, check_tracker(L).initiated());
+  return 1;
+}
+
+int tracker_initiation_time(lua_State* L) {
+  const CrackTracker& t = check_tracker(L);
+  if (t.initiated())
+    lua_pushnumber(L, t.initiation_time());
+  else
+    lua_pushnil(L);
+  return 1;
+}
+
+int tracker_index(lua_State* L) {
+  const CrackTracker& t = check_tracker(L);
+  if (lua_type(L, 2) != LUA_TSTRING) {
+    lua_pushnil(L);
+    return 1;
+  }
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;  // a method
+  lua_pop(L, 1);
+  if (std::string(lua_tostring(L, 2)) == "name")
+    lua_pushstring(L, t.name().c_str());
+  else
+    lua_pushnil(L);
+  return 1;
+}
+
+int tracker_tostring(lua_State* L) {
+  auto [h, id] = check_probe(L, kCrackTracker);
+  const CrackTracker& t = h->sim->crack_tracker(id);
+  std::string s = std::string(kCrackTracker) + " '" + t.name() + "': ";
+  if (!t.initiated()) {
+    s += "not initiated";
+  } else {
+    s += "tip (" + format_short(t.tip()[0]) + ", " + format_short(t.tip()[1]);
+    if (h->sim->dim() == 3) s += ", " + format_short(t.tip()[2]);
+    s += "), length " + format_short(t.length()) + " m";
+  }
+  lua_pushstring(L, s.c_str());
+  return 1;
+}
+
+// A velocity condition handle of the simulation's body at stack index `index`, or -1.
+int velocity_bc_at(lua_State* L, int index, const SimHandle& h) {
+  const auto* bc = static_cast<VelocityBCHandle*>(luaL_testudata(L, index, kVelocityBC));
+  if (bc == nullptr) return -1;
+  if (bc->body_id != h.body_id) return -2;
+  return bc->index;
+}
+
+int sim_reaction(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const Options o(L, 2, {"name", "set", "axis", "velocity_bc"});
+  const std::string name = o.string("name");
+  check_probe_name(o, name);
+  for (const auto& r : h.reactions)
+    if (r.name == name) o.fail("name", "a reaction '" + name + "' exists already");
+  ReactionProbe probe{name, 0, 0, -1};
+  if (o.has("velocity_bc")) {
+    if (o.has("set") || o.has("axis"))
+      o.fail("velocity_bc", "give either velocity_bc or set and axis, not both");
+    o.push("velocity_bc");
+    const int index = velocity_bc_at(L, -1, h);
+    const std::string message = expected(L, -1, kVelocityBC);
+    lua_pop(L, 1);
+    if (index == -1) o.fail("velocity_bc", message);
+    if (index == -2) o.fail("velocity_bc", "the condition belongs to another body");
+    probe.velocity_bc = index;
+  } else {
+    if (o.push("set") != LUA_TUSERDATA || !luaL_testudata(L, -1, kSet)) {
+      const std::string message = expected(L, -1, "lpm.Set");
+      lua_pop(L, 1);
+      o.fail("set", message);
+    }
+    const auto* s = static_cast<SetHandle*>(lua_touserdata(L, -1));
+    lua_pop(L, 1);
+    if (s->body_id != h.body_id || s->id >= h.body_sets)
+      o.fail("set", "the set belongs to another body");
+    const std::string axis = o.string("axis");
+    const int dim = h.sim->dim();
+    const int a = axis == "x" ? 0 : axis == "y" ? 1 : axis == "z" ? 2 : -1;
+    if (a < 0 || a >= dim)
+      o.fail("axis", "'" + axis + "' is not an axis of a " + std::to_string(dim) + "D body");
+    probe.set = s->id;
+    probe.axis = a;
+  }
+  check_series_open(h, "a reaction");
+  h.reactions.push_back(probe);
+  push_probe(L, kReaction, static_cast<int>(h.reactions.size() - 1));
+  return 1;
+}
+
+int sim_reaction_value(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const std::string name = check_string(L, 2);
+  std::vector<std::string> names;
+  for (const auto& r : h.reactions) {
+    if (r.name == name) {
+      lua_pushnumber(L, r.value(*h.sim));
+      return 1;
+    }
+    names.push_back(r.name);
+  }
+  throw ArgError(2, names.empty() ? "no reaction '" + name + "' (sim:reaction declares one)"
+                                  : unknown_name("reaction", name, names));
+}
+
+int sim_constraint_force(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const int index = velocity_bc_at(L, 2, h);
+  if (index == -1) throw ArgError(2, expected(L, 2, kVelocityBC));
+  if (index == -2) throw ArgError(2, "the condition belongs to another body");
+  lua_pushnumber(L, h.sim->constraint_force(index));
+  return 1;
+}
+
+int reaction_value(lua_State* L) {
+  auto [h, id] = check_probe(L, kReaction);
+  lua_pushnumber(L, h->reactions.at(id).value(*h->sim));
+  return 1;
+}
+
+int reaction_index(lua_State* L) {
+  auto [h, id] = check_probe(L, kReaction);
+  const ReactionProbe& r = h->reactions.at(id);
+  const std::string key = lua_type(L, 2) == LUA_TSTRING ? lua_tostring(L, 2) : "";
+  if (key == "value")
+    lua_pushcfunction(L, guarded<reaction_value>);
+  else if (key == "name")
+    lua_pushstring(L, r.name.c_str());
+  else if (key == "axis" && r.velocity_bc < 0)
+    lua_pushlstring(L, &"xyz"[r.axis], 1);
+  else
+    lua_pushnil(L);
+  return 1;
+}
+
+int reaction_tostring(lua_State* L) {
+  auto [h, id] = check_probe(L, kReaction);
+  const ReactionProbe& r = h->reactions.at(id);
+  const std::string s = std::string(kReaction) + " '" + r.name + "': " +
+                        (r.velocity_bc >= 0 ? "constraint force of velocity condition #" +
+                                                  std::to_string(r.velocity_bc + 1)
+                                            : std::string("stress sum along ") + "xyz"[r.axis]);
+  lua_pushstring(L, s.c_str());
+  return 1;
+}
+
+// ---- output ------------------------------------------------------------------------------
+
+std::string parameters_text(const ScriptContext& ctx) {
+  std::string s;
+  for (const auto& [k, v] : ctx.params) s += (s.empty() ? "" : " ") + k + "=" + v;
+  return s;
+}
+
+int sim_output(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const Options o(L, 2, {"file", "every", "fields", "series_every"});
+  if (h.output)
+    throw lpm::Error("this simulation writes its output to '" + h.output->spec().path +
+                     "' already (one output file per simulation)");
+  OutputSpec spec;
+  spec.path = o.string("file");
+  if (spec.path.empty()) o.fail("file", "a file name expected, got ''");
+  spec.fields = {"displacement", "velocity", "damage", "stress"};
+  if (o.has("fields")) spec.fields = o.strings("fields");
+  const auto& valid = output_field_names();
+  for (std::size_t i = 0; i < spec.fields.size(); ++i) {
+    if (std::find(valid.begin(), valid.end(), spec.fields[i]) == valid.end())
+      o.fail("fields", unknown_name("field", spec.fields[i], valid));
+    for (std::size_t j = 0; j < i; ++j)
+      if (spec.fields[j] == spec.fields[i])
+        o.fail("fields", "'" + spec.fields[i] + "' given twice");
+  }
+  spec.every = o.opt_number("every");
+  if (spec.every && !(std::isfinite(*spec.every) && *spec.every > 0))
+    o.fail("every", "must be > 0, got " + format_number(*spec.every));
+  if (!spec.every && !spec.fields.empty())
+    o.fail("every",
+           "the interval between field frames [s] expected, got nil (or give fields = {})");
+  spec.series_every = 10 * sim.dt();
+  if (auto se = o.opt_number("series_every")) {
+    if (!(std::isfinite(*se) && *se > 0))
+      o.fail("series_every", "must be > 0, got " + format_number(*se));
+    spec.series_every = *se;
+  }
+
+  const ScriptContext& ctx = *context(L);
+  const Body& body = sim.body();
+  OutputMeta meta;
+  meta.dim = sim.dim();
+  meta.model = to_string(body.model());
+  meta.spacing = body.spacing();
+  meta.thickness = body.thickness();
+  meta.E = body.material().E;
+  meta.nu = body.material().nu;
+  meta.rho = body.material().rho;
+  if (body.material().strength) meta.strength = *body.material().strength;
+  if (body.material().fracture_energy) meta.fracture_energy = *body.material().fracture_energy;
+  meta.dt = sim.dt();
+  meta.script = ctx.script_path;
+  meta.parameters = parameters_text(ctx);
+  meta.version = LPM_VERSION;
+  h.output = std::make_unique<RunOutput>(std::move(spec), sim, meta);
+  return 0;
+}
+
+int sim_summary(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  check_table(L, 2);
+  std::map<std::string, std::string> text;  // sorted, for a stable print-out
+  std::map<std::string, double> numbers;
+  lua_pushnil(L);
+  while (lua_next(L, 2) != 0) {
+    if (lua_type(L, -2) != LUA_TSTRING) {
+      lua_pop(L, 2);
+      throw ArgError(2, "keys must be strings");
+    }
+    const std::string key = lua_tostring(L, -2);
+    const int t = lua_type(L, -1);
+    if (t == LUA_TNUMBER) {
+      numbers[key] = lua_tonumber(L, -1);
+      text[key] = format_number(lua_tonumber(L, -1));
+    } else if (t == LUA_TSTRING || t == LUA_TBOOLEAN) {
+      text[key] =
+          t == LUA_TSTRING ? lua_tostring(L, -1) : (lua_toboolean(L, -1) ? "true" : "false");
+    } else {
+      const std::string message =
+          "value of '" + key + "': " + expected(L, -1, "number, string or boolean");
+      lua_pop(L, 2);
+      throw ArgError(2, message);
+    }
+    lua_pop(L, 1);
+  }
+  if (h.output) {
+    for (const auto& [key, value] : text) {
+      if (numbers.count(key))
+        h.output->file().write_summary(key, numbers[key]);
+      else
+        h.output->file().write_summary(key, value);
+    }
+  }
+  if (!context(L)->quiet && !text.empty()) {
+    std::printf("summary:\n");
+    for (const auto& [key, value] : text) std::printf("  %s = %s\n", key.c_str(), value.c_str());
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+// ---- snapshots ---------------------------------------------------------------------------
+
+int sim_snapshot(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const Options o(L, 2, {"field", "file", "component", "range", "colormap", "slice_z", "title"});
+  const std::string file = o.string("file");
+  const std::string name = o.string("field");
+  const int dim = sim.dim();
+  if (field_width(name, dim) == 0) o.fail("field", unknown_name("field", name, field_names()));
+  const std::string component = o.opt_string("component").value_or(default_component(name));
+  const auto components = component_names(name, dim);
+  if (name == "damage" && !component.empty()) o.fail("component", "damage has no components");
+  if (name != "damage" &&
+      std::find(components.begin(), components.end(), component) == components.end())
+    o.fail("component", unknown_name("component of " + name, component, components));
+
+  SnapshotData data;
+  if (o.has("range")) {
+    const auto r = o.numbers("range", {2});
+    if (!(r[1] > r[0])) o.fail("range", "{min, max} with max > min expected");
+    data.vmin = r[0];
+    data.vmax = r[1];
+  }
+  const std::string cmap = o.opt_string("colormap").value_or("auto");
+  if (cmap == "auto")
+    data.colormap = ColorMap::Automatic;
+  else if (cmap == "sequential")
+    data.colormap = ColorMap::Sequential;
+  else if (cmap == "diverging")
+    data.colormap = ColorMap::Diverging;
+  else
+    o.fail("colormap", "'auto', 'sequential' or 'diverging' expected, got '" + cmap + "'");
+  const auto slice_z = o.opt_number("slice_z");
+  if (slice_z && dim == 2) o.fail("slice_z", "a 2D body has no slices");
+
+  const Vec values = scalar_field(sim, name, component);
+  const Vec& X = sim.body().lattice().reference_position();
+  const Index n = sim.particles();
+  Vec xs, vs;
+  if (dim == 2) {
+    xs = X;
+    vs = values;
+  } else {
+    // The layer of particles nearest to slice_z (default: the middle of the box).
+    const auto& box = sim.body().lattice().box();
+    const double a = sim.body().spacing();
+    const double target = slice_z.value_or(0.5 * (box[2] + box[5]));
+    const Index layers = std::max<Index>(1, std::llround((box[5] - box[2]) / a));
+    const Index k = std::clamp<Index>(std::llround((target - box[2]) / a - 0.5), 0, layers - 1);
+    const double z = box[2] + (static_cast<double>(k) + 0.5) * a;
+    std::vector<Index> picked;
+    for (Index p = 0; p < n; ++p)
+      if (std::abs(X[p * 3 + 2] - z) < 0.25 * a) picked.push_back(p);
+    if (picked.empty()) throw lpm::Error("no particle in the slice z = " + format_number(z) + " m");
+    xs.resize(static_cast<Index>(picked.size()) * 3);
+    vs.resize(static_cast<Index>(picked.size()));
+    for (std::size_t i = 0; i < picked.size(); ++i) {
+      xs.segment(static_cast<Index>(i) * 3, 3) = X.segment(picked[i] * 3, 3);
+      vs[static_cast<Index>(i)] = values[picked[i]];
+    }
+  }
+  data.x = xs.data();
+  data.n = vs.size();
+  data.dim = dim;
+  data.value = vs.data();
+  data.spacing = sim.body().spacing();
+  data.title = o.opt_string("title").value_or(component.empty() ? name : name + " " + component);
+  data.time = sim.time();
+  const SnapshotInfo info = write_png_snapshot(file, data);
+  lua_createtable(L, 0, 5);
+  lua_pushstring(L, file.c_str());
+  lua_setfield(L, -2, "file");
+  lua_pushinteger(L, info.width);
+  lua_setfield(L, -2, "width");
+  lua_pushinteger(L, info.height);
+  lua_setfield(L, -2, "height");
+  lua_pushnumber(L, info.vmin);
+  lua_setfield(L, -2, "vmin");
+  lua_pushnumber(L, info.vmax);
+  lua_setfield(L, -2, "vmax");
+  return 1;
+}
+
+// ---- properties --------------------------------------------------------------------------
+
+int sim_index(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  if (lua_type(L, 2) != LUA_TSTRING) {
+    lua_pushnil(L);
+    return 1;
+  }
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;  // a method
+  lua_pop(L, 1);
+  const std::string key = lua_tostring(L, 2);
+  const Simulation& sim = *h.sim;
+  if (key == "time")
+    lua_pushnumber(L, sim.time());
+  else if (key == "dt")
+    lua_pushnumber(L, sim.dt());
+  else if (key == "step_count")
+    lua_pushinteger(L, sim.step_count());
+  else if (key == "particles")
+    lua_pushinteger(L, sim.particles());
+  else if (key == "bonds")
+    lua_pushinteger(L, sim.operators().bonds);
+  else if (key == "dim")
+    lua_pushinteger(L, sim.dim());
+  else if (key == "model")
+    lua_pushstring(L, to_string(sim.body().model()).c_str());
+  else if (key == "spacing")
+    lua_pushnumber(L, sim.body().spacing());
+  else if (key == "thickness")
+    lua_pushnumber(L, sim.body().thickness());
+  else if (key == "damage_enabled")
+    lua_pushboolean(L, sim.damage_enabled());
+  else if (key == "output_file" && h.output)
+    lua_pushstring(L, h.output->spec().path.c_str());
+  else
+    lua_pushnil(L);
+  return 1;
+}
+
+int sim_newindex(lua_State* L) {
+  check_sim(L);
+  const std::string key = lua_type(L, 2) == LUA_TSTRING ? lua_tostring(L, 2) : type_name(L, 2);
+  throw lpm::Error("cannot set sim." + key +
+                   ": a simulation's fields are read-only (dt is chosen in lpm.simulation)");
+}
+
+int sim_tostring(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const Simulation& sim = *h.sim;
+  const std::string s = std::string(kSimulation) + ": " + to_string(sim.body().model()) + ", " +
+                        std::to_string(sim.particles()) +
+                        " particles, t = " + format_short(sim.time()) + " s, step " +
+                        std::to_string(sim.step_count()) + ", dt = " + format_short(sim.dt()) +
+                        " s" + (sim.damage_enabled() ? ", damage on" : ", damage off");
+  lua_pushstring(L, s.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int lpm_simulation(lua_State* L) {
+  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every"});
+  if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
+    const std::string message = expected(L, -1, "lpm.body");
+    lua_pop(L, 1);
+    o.fail("body", message);
+  }
+  BodyHandle& body = check_handle<BodyHandle>(L, -1, kBody);
+  lua_pop(L, 1);  // the options table keeps it alive
+  SimulationOptions options;
+  options.damage = o.opt_boolean("damage");
+  if (options.damage.value_or(false) && !body.body.material().can_damage())
+    o.fail("damage", "true needs a material with strength and Gf");
+  options.dt = o.opt_number("dt");
+  if (options.dt && !(std::isfinite(*options.dt) && *options.dt > 0))
+    o.fail("dt", "must be > 0, got " + format_number(*options.dt));
+  if (auto s = o.opt_number("dt_safety")) {
+    if (!(std::isfinite(*s) && *s > 0))
+      o.fail("dt_safety", "must be > 0, got " + format_number(*s));
+    if (options.dt) o.fail("dt_safety", "give dt or dt_safety, not both");
+    options.dt_safety = *s;
+  }
+  if (auto c = o.opt_number("stability_check_every")) {
+    if (!(*c >= 1 && std::floor(*c) == *c))
+      o.fail("stability_check_every", "a whole number of steps >= 1 expected");
+    options.stability_check_every = static_cast<int>(*c);
+  }
+  auto& holder = new_handle<SimHandle>(L, kSimulation);
+  auto h = std::make_unique<SimHandle>();
+  h->body_id = body.id;
+  h->body_sets = body.body.lattice().set_count();
+  h->sim = std::make_unique<Simulation>(Body(body.body), options);
+  ++body.simulations;
+  holder = std::move(h);
+  return 1;
+}
+
+void register_simulation(lua_State* L) {
+  static const luaL_Reg methods[] = {
+      {"step", guarded<sim_step>},
+      {"run", guarded<sim_run>},
+      {"stop", guarded<sim_stop>},
+      {"on_step", guarded<sim_on_step>},
+      {"get", guarded<sim_get>},
+      {"set", guarded<sim_set>},
+      {"energy", guarded<sim_energy>},
+      {"momentum", guarded<sim_momentum>},
+      {"stable_dt", guarded<sim_stable_dt>},
+      {"phases", guarded<sim_phases>},
+      {"crack_tracker", guarded<sim_crack_tracker>},
+      {"reaction", guarded<sim_reaction>},
+      {"reaction_value", guarded<sim_reaction_value>},
+      {"constraint_force", guarded<sim_constraint_force>},
+      {"output", guarded<sim_output>},
+      {"summary", guarded<sim_summary>},
+      {"snapshot", guarded<sim_snapshot>},
+      {nullptr, nullptr},
+  };
+  new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
+                guarded<sim_index>);
+  luaL_getmetatable(L, kSimulation);
+  lua_pushcfunction(L, guarded<sim_newindex>);
+  lua_setfield(L, -2, "__newindex");
+  lua_pop(L, 1);
+
+  static const luaL_Reg tracker_methods[] = {
+      {"tip", guarded<tracker_tip>},
+      {"length", guarded<tracker_length>},
+      {"distance", guarded<tracker_distance>},
+      {"initiated", guarded<tracker_initiated>},
+      {"initiation_time", guarded<tracker_initiation_time>},
+      {nullptr, nullptr},
+  };
+  new_metatable(L, kCrackTracker, tracker_methods, nullptr, guarded<tracker_tostring>,
+                guarded<tracker_index>);
+
+  new_metatable(L, kReaction, nullptr, nullptr, guarded<reaction_tostring>);
+  luaL_getmetatable(L, kReaction);
+  lua_pushcfunction(L, guarded<reaction_index>);
+  lua_setfield(L, -2, "__index");
+  lua_pop(L, 1);
+}
+
+}  // namespace lpm::scripting

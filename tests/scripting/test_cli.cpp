@@ -1,0 +1,133 @@
+// The lpm executable: commands, options, parameters, exit codes, and the console fed by a pipe.
+#include "support.hpp"
+
+using namespace lpm::test;
+
+TEST_CASE("lpm --help, --version and bad command lines") {
+  Child c = run_lpm({"--help"});
+  CHECK(c.status == 0);
+  CHECK(contains(c.out, "Usage:"));
+  CHECK(contains(c.out, "lpm [options] run CASE.lua"));
+  CHECK(contains(c.out, "--threads N"));
+  c = run_lpm({"--version"});
+  CHECK(c.status == 0);
+  CHECK(contains(c.out, std::string("lpm ") + LPM_VERSION));
+  c = run_lpm({});
+  CHECK(c.status == 2);
+  CHECK(contains(c.err, "no command given"));
+  c = run_lpm({"frobnicate"});
+  CHECK(c.status == 2);
+  CHECK(contains(c.err, "unknown command 'frobnicate'"));
+  c = run_lpm({"--frob", "run", "x.lua"});
+  CHECK(c.status == 2);
+  CHECK(contains(c.err, "unknown option '--frob'"));
+  c = run_lpm({"--threads", "zero", "run", "x.lua"});
+  CHECK(c.status == 2);
+  c = run_lpm({"run", data_file("notched_plate.lua"), "not-a-parameter"});
+  CHECK(c.status == 2);
+  CHECK(contains(c.err, "parameters read name=value, got 'not-a-parameter'"));
+}
+
+TEST_CASE("lpm run: parameters, summary, threads, exit codes") {
+  const std::string plate = data_file("notched_plate.lua");
+  Child c = run_lpm({"run", plate, "t_end=1e-6", "--threads", "1"});
+  CHECK(c.status == 0);
+  CHECK(contains(c.out, "summary:\n  crack_length = "));
+  CHECK(contains(c.out, "  steps = 5\n"));  // ceil(1 us / dt): the parameter reached the script
+  CHECK(c.err.empty());                     // stderr is no terminal: no progress line
+  c = run_lpm({"--quiet", plate, "t_end=1e-6"});  // CASE.lua alone means run
+  CHECK(c.status == 0);
+  CHECK(c.out.empty());  // --quiet: no summary print-out
+
+  // A parameter the script never reads is an error, named, with a guess.
+  c = run_lpm({"run", plate, "tend=1e-6", "t_end=1e-6"});
+  CHECK(c.status == 1);
+  CHECK(contains(c.err, "lpm: error: parameter 'tend' was given but " + plate +
+                            " never reads it (did you mean 't_end'?)"));
+  c = run_lpm({"run", "--allow-unused", plate, "tend=1e-6", "t_end=1e-6"});
+  CHECK(c.status == 0);
+  CHECK(contains(c.err, "lpm: warning: parameter 'tend'"));
+
+  // A parameter that is no number where the script expects one.
+  c = run_lpm({"run", plate, "dp=fine"});
+  CHECK(c.status == 1);
+  CHECK(contains(c.err, plate + ":3: parameter dp=fine: a number expected"));
+}
+
+TEST_CASE("lpm run: script errors and refused output paths") {
+  TempDir dir;
+  const std::string broken = dir / "broken.lua";
+  write_file(broken, "local a = 1\nlocal b = a + nil\n");
+  Child c = run_lpm({"run", broken});
+  CHECK(c.status == 1);
+  CHECK(c.err.rfind(broken + ":2: attempt to perform arithmetic on a nil value", 0) == 0);
+  CHECK(contains(c.err, "stack traceback:"));
+  c = run_lpm({"run", dir / "missing.lua"});
+  CHECK(c.status == 1);
+  CHECK(contains(c.err, "cannot open"));
+
+  // The output file is opened at sim:output, before the run: nothing runs, nothing prints.
+  const std::string plate = data_file("notched_plate.lua");
+  c = run_lpm({"run", plate, "out=/nonexistent-dir/plate.h5"});
+  CHECK(c.status == 1);
+  CHECK(c.err.rfind(plate + ":24: cannot write output file '/nonexistent-dir/plate.h5'", 0) == 0);
+  CHECK_FALSE(contains(c.out, "summary"));
+
+  // An output file written through a relative path, from the working directory.
+  c = run_lpm({"run", plate, "out=plate.h5", "t_end=1e-6"}, "", dir.path().string());
+  CHECK(c.status == 0);
+  CHECK(fs::exists(dir / "plate.h5"));
+  CHECK(fs::exists(dir / "plate.xmf"));
+}
+
+TEST_CASE("lpm console evaluates piped input and survives errors") {
+  const std::string input =
+      "x = 0\n"
+      "for i = 1, 3 do\n"  // a statement over three lines
+      "  x = x + i\n"
+      "end\n"
+      "x * 100\n"  // a bare expression prints its value: 600
+      "sim:step(2)\n"
+      "'steps ' .. sim.step_count\n"
+      "error('deliberate')\n"  // an error prints, the console goes on
+      "'after ' .. sim.step_count\n"
+      "math.max(7,\n"  // an expression over two lines
+      "  8)\n"
+      "local t = {a = 1, 2, 3}\n"
+      "{a = 1, 2, 3}\n"
+      "sim:energy().kinetic > 0\n"
+      "body:count(), #sim:get('damage')\n"
+      "sim:get('nope')\n"
+      "print('done')\n";
+  const Child c = run_lpm({"console", data_file("notched_plate.lua")}, input);
+  CHECK(c.status == 1);  // piped input with a failure
+  CHECK(contains(c.out, "600\n"));
+  CHECK(contains(c.out, "steps 2\n"));
+  CHECK(contains(c.out, "after 2\n"));
+  CHECK(contains(c.out, "8\n"));
+  CHECK(contains(c.out, "{2, 3, a = 1}\n"));
+  CHECK(contains(c.out, "true\n"));
+  CHECK(contains(c.out, "800\t800\n"));
+  CHECK(contains(c.out, "done\n"));
+  CHECK(contains(c.err, "stdin:1: deliberate"));
+  CHECK(contains(c.err, "stdin:1: bad argument #1 to 'get' (unknown field 'nope'"));
+  CHECK_FALSE(contains(c.out, "> "));  // no prompts on a pipe
+
+  // The case's main-chunk locals are in reach; a global of the same name wins.
+  TempDir dir;
+  write_file(dir / "locals.lua",
+             "local answer = 42\nlocal shadow = 1\nshadow = 2\n"
+             "local function twice(x) return 2 * x end\n");
+  const Child locals = run_lpm({"console", dir / "locals.lua"}, "answer\nshadow\ntwice(4)\n");
+  CHECK(locals.status == 0);
+  CHECK(locals.out == "42\n2\n8\n");
+
+  // Without a script, and with a clean exit.
+  const Child bare = run_lpm({"console"}, "1 + 1\nlpm.console\n");
+  CHECK(bare.status == 0);
+  CHECK(bare.out == "2\ntrue\n");
+  // An unfinished statement at the end of input is reported.
+  const Child cut = run_lpm({"console"}, "for i = 1, 2 do\n");
+  CHECK(cut.status == 1);
+  CHECK(contains(cut.err, "'end' expected"));
+}

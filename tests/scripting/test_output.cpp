@@ -1,0 +1,313 @@
+// sim:output and sim:snapshot: the HDF5 file read back with the C API equals what the
+// simulation held when it was written, also for a run killed mid-way; snapshots decode.
+#include <hdf5.h>
+#include <png.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <set>
+
+#include "support.hpp"
+
+using doctest::Approx;
+using lpm::scripting::Interpreter;
+using lpm::scripting::InterpreterOptions;
+using namespace lpm::test;
+using lpm::Index;
+
+namespace {
+
+// A read-only view of an output file through the C API.
+class Reader {
+ public:
+  explicit Reader(const std::string& path) {
+    file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    REQUIRE_MESSAGE(file_ >= 0, "cannot open " << path);
+  }
+  ~Reader() { H5Fclose(file_); }
+  bool exists(const std::string& name) const {
+    return H5Lexists(file_, name.c_str(), H5P_DEFAULT) > 0;
+  }
+  double attribute(const std::string& object, const std::string& name) const {
+    double v = NAN;
+    const hid_t a = H5Aopen_by_name(file_, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE_MESSAGE(a >= 0, "no attribute " << object << " " << name);
+    REQUIRE(H5Aread(a, H5T_NATIVE_DOUBLE, &v) >= 0);  // integers convert
+    H5Aclose(a);
+    return v;
+  }
+  std::string text_attribute(const std::string& object, const std::string& name) const {
+    const hid_t a = H5Aopen_by_name(file_, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE_MESSAGE(a >= 0, "no attribute " << object << " " << name);
+    const hid_t type = H5Aget_type(a);
+    const hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, H5Tget_cset(type));
+    char* text = nullptr;
+    REQUIRE(H5Aread(a, mem, &text) >= 0);
+    std::string v = text ? text : "";
+    H5free_memory(text);
+    H5Tclose(mem);
+    H5Tclose(type);
+    H5Aclose(a);
+    return v;
+  }
+  std::vector<hsize_t> shape(const std::string& name) const {
+    const hid_t ds = H5Dopen2(file_, name.c_str(), H5P_DEFAULT);
+    REQUIRE_MESSAGE(ds >= 0, "no dataset " << name);
+    const hid_t space = H5Dget_space(ds);
+    std::vector<hsize_t> dims(H5Sget_simple_extent_ndims(space));
+    H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+    H5Sclose(space);
+    H5Dclose(ds);
+    return dims;
+  }
+  std::vector<double> values(const std::string& name) const {
+    std::size_t count = 1;
+    for (hsize_t d : shape(name)) count *= d;
+    std::vector<double> out(count);
+    const hid_t ds = H5Dopen2(file_, name.c_str(), H5P_DEFAULT);
+    if (count > 0)
+      REQUIRE(H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0);
+    H5Dclose(ds);
+    return out;
+  }
+
+ private:
+  hid_t file_ = H5I_INVALID_HID;
+};
+
+std::vector<double> eval_array(Interpreter& lua, const std::string& expression) {
+  const double n = eval(lua, "#(" + expression + ")");
+  std::vector<double> v;
+  run_ok(lua, "__array = " + expression);
+  for (int i = 1; i <= static_cast<int>(n); ++i)
+    v.push_back(eval(lua, "__array[" + std::to_string(i) + "]"));
+  return v;
+}
+
+struct Picture {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+};
+
+Picture decode_png(const std::string& path) {
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  REQUIRE_MESSAGE(png_image_begin_read_from_file(&image, path.c_str()), image.message);
+  image.format = PNG_FORMAT_RGB;
+  Picture p;
+  p.width = static_cast<int>(image.width);
+  p.height = static_cast<int>(image.height);
+  p.rgb.resize(PNG_IMAGE_SIZE(image));
+  REQUIRE_MESSAGE(png_image_finish_read(&image, nullptr, p.rgb.data(), 0, nullptr), image.message);
+  return p;
+}
+
+// Distinct colours, and the share of pixels that are not white.
+std::pair<std::size_t, double> colour_stats(const Picture& p) {
+  std::set<std::uint32_t> colours;
+  std::size_t coloured = 0;
+  for (std::size_t i = 0; i + 2 < p.rgb.size(); i += 3) {
+    const std::uint32_t c = p.rgb[i] << 16 | p.rgb[i + 1] << 8 | p.rgb[i + 2];
+    colours.insert(c);
+    if (c != 0xffffff) ++coloured;
+  }
+  return {colours.size(), static_cast<double>(coloured) / (p.rgb.size() / 3)};
+}
+
+}  // namespace
+
+TEST_CASE("output read back from HDF5 equals what was written") {
+  TempDir dir;
+  const std::string h5 = dir / "plate.h5";
+  const std::string script = data_file("notched_plate.lua");
+  std::vector<double> reference, displacement, damage, stress, tip;
+  double time = 0, dt = 0, kinetic = 0, strain = 0, work = 0, length = 0, reaction = 0;
+  Index steps = 0, particles = 0;
+  {
+    InterpreterOptions options;
+    options.params = {{"out", h5}};
+    options.quiet = true;
+    Interpreter lua(options);
+    std::string error;
+    REQUIRE_MESSAGE(lua.run_file(script, &error), error);
+    reference = eval_array(lua, "sim:get('reference_position')");
+    displacement = eval_array(lua, "sim:get('displacement')");
+    damage = eval_array(lua, "sim:get('damage')");
+    stress = eval_array(lua, "sim:get('stress')");
+    tip = eval_array(lua, "crack:tip()");
+    time = eval(lua, "sim.time");
+    dt = eval(lua, "sim.dt");
+    steps = static_cast<Index>(eval(lua, "sim.step_count"));
+    particles = static_cast<Index>(eval(lua, "sim.particles"));
+    kinetic = eval(lua, "sim:energy().kinetic");
+    strain = eval(lua, "sim:energy().strain");
+    work = eval(lua, "sim:energy().external_work");
+    length = eval(lua, "crack:length()");
+    reaction = eval(lua, "pull:value()");
+  }                      // the state closes, and the file with it
+  REQUIRE(steps == 37);  // ceil(8 us / dt): t_end of the demo case
+  Reader file(h5);
+
+  // Root attributes.
+  CHECK(file.attribute("/", "dim") == 2);
+  CHECK(file.text_attribute("/", "model") == "plane_stress");
+  CHECK(file.attribute("/", "spacing") == 1e-3);
+  CHECK(file.attribute("/", "thickness") == 0.01);
+  CHECK(file.attribute("/", "E") == 32e9);
+  CHECK(file.attribute("/", "nu") == 0.2);
+  CHECK(file.attribute("/", "rho") == 2450);
+  CHECK(file.attribute("/", "strength") == 3e6);
+  CHECK(file.attribute("/", "fracture_energy") == 3.0);
+  CHECK(file.attribute("/", "dt") == dt);
+  CHECK(file.text_attribute("/", "script") == script);
+  CHECK(file.text_attribute("/", "parameters") == "out=" + h5);
+  CHECK(file.text_attribute("/", "version") == LPM_VERSION);
+
+  // Reference positions, N x 2.
+  CHECK(file.shape("/particles/reference_position") == std::vector<hsize_t>{hsize_t(particles), 2});
+  CHECK(file.values("/particles/reference_position") == reference);
+
+  // Series: rows every 10 steps (the default series_every = 10 dt) and one at the end of the
+  // run: steps 0, 10, 20, 30, 37. Every column has that length.
+  const std::vector<double> t = file.values("/series/time");
+  REQUIRE(t.size() == 5);
+  for (int k = 0; k < 4; ++k) CHECK(t[k] == Approx(10 * k * dt).epsilon(1e-12));
+  CHECK(t[4] == time);
+  for (const char* name : {"kinetic_energy", "strain_energy", "external_work", "dissipated_energy",
+                           "crack/notch/speed", "crack/notch/length", "reaction/top"})
+    CHECK_MESSAGE(file.shape(std::string("/series/") + name) == std::vector<hsize_t>{5}, name);
+  CHECK(file.shape("/series/crack/notch/tip") == std::vector<hsize_t>{5, 2});
+  // The last row holds the final state.
+  CHECK(file.values("/series/kinetic_energy")[4] == kinetic);
+  CHECK(file.values("/series/strain_energy")[4] == strain);
+  CHECK(file.values("/series/external_work")[4] == work);
+  CHECK(file.values("/series/crack/notch/length")[4] == length);
+  CHECK(file.values("/series/dissipated_energy")[4] == Approx(3.0 * length));  // Gf x length
+  CHECK(file.values("/series/reaction/top")[4] == reaction);
+  CHECK(file.values("/series/crack/notch/tip")[8] == tip[0]);
+  CHECK(file.values("/series/crack/notch/tip")[9] == tip[1]);
+  CHECK(file.values("/series/kinetic_energy")[0] == 0.0);  // from rest
+
+  // Frames every t_end / 4 = 2 us: steps ceil(k 2 us / dt) = 0, 10, 19, 28, 37.
+  const Index frame_steps[] = {0, 10, 19, 28, 37};
+  for (int k = 0; k < 5; ++k) {
+    const std::string frame = "/fields/" + std::to_string(k);
+    CHECK(file.attribute(frame, "step") == frame_steps[k]);
+    CHECK(file.attribute(frame, "time") == Approx(frame_steps[k] * dt).epsilon(1e-12));
+  }
+  CHECK_FALSE(file.exists("/fields/5"));
+  CHECK(file.values("/fields/4/displacement") == displacement);
+  CHECK(file.values("/fields/4/damage") == damage);
+  CHECK(file.values("/fields/4/stress") == stress);
+  CHECK(file.shape("/fields/4/stress") == std::vector<hsize_t>{hsize_t(particles), 3});
+  CHECK(file.shape("/fields/0/velocity") == std::vector<hsize_t>{hsize_t(particles), 2});
+
+  // sim:summary's attributes.
+  CHECK(file.attribute("/summary", "crack_length") == length);
+  CHECK(file.attribute("/summary", "steps") == 37);
+
+  // The XDMF sidecar beside it names every frame.
+  const std::string xmf = read_file(dir / "plate.xmf");
+  CHECK(contains(xmf, "plate.h5:/fields/4/damage"));
+  CHECK(contains(xmf, "CollectionType=\"Temporal\""));
+}
+
+TEST_CASE("output options: fields, series_every, no frames") {
+  TempDir dir;
+  {
+    Interpreter lua;
+    run_ok(lua, std::string(kSmallBody) +
+                    "sim = lpm.simulation{body = body}"
+                    " sim:output{file = '" +
+                    dir / "a.h5" +
+                    "', fields = {'damage'}, every = 4 * sim.dt,"
+                    " series_every = 3 * sim.dt}"
+                    " s2 = lpm.simulation{body = body}"
+                    " s2:output{file = '" +
+                    dir / "b.h5" +
+                    "', fields = {}} s2:step(25)"
+                    " sim:step(12)");
+    CHECK(eval_string(lua, "sim.output_file") == dir / "a.h5");
+  }  // closes the files
+  Reader a(dir / "a.h5");
+  // sim:step adds no end-of-run row: rows at steps 0, 3, 6, 9, 12; frames at 0, 4, 8, 12.
+  CHECK(a.shape("/series/time") == std::vector<hsize_t>{5});
+  CHECK(a.exists("/fields/3/damage"));
+  CHECK_FALSE(a.exists("/fields/3/velocity"));
+  CHECK_FALSE(a.exists("/fields/4"));
+  Reader b(dir / "b.h5");
+  CHECK(b.shape("/series/time") == std::vector<hsize_t>{3});  // steps 0, 10, 20
+  CHECK_FALSE(b.exists("/fields/0"));
+}
+
+TEST_CASE("a run killed mid-way leaves a readable file") {
+  TempDir dir;
+  const std::string script = dir / "killed.lua";
+  write_file(script, std::string(kSmallBody) + R"lua(
+sim = lpm.simulation{body = body}
+sim:output{file = "killed.h5", every = 5 * sim.dt, series_every = sim.dt}
+local pid = io.open("/proc/self/stat"):read("n")
+sim:on_step(15, function() os.execute("kill -KILL " .. pid) end)
+sim:run{t_end = 100 * sim.dt}
+)lua");
+  const Child child = run_lpm({"run", script}, "", dir.path().string());
+  CHECK(child.status == 128 + 9);  // the shell reports the SIGKILL
+  Reader file(dir / "killed.h5");
+  // One row per step up to step 15 (written before the callback ran), frames at 0, 5, 10, 15.
+  CHECK(file.shape("/series/time") == std::vector<hsize_t>{16});
+  CHECK(file.shape("/series/kinetic_energy") == std::vector<hsize_t>{16});
+  CHECK(file.shape("/series/dissipated_energy") == std::vector<hsize_t>{16});
+  CHECK(file.attribute("/fields/3", "step") == 15);
+  CHECK(file.values("/fields/3/displacement").size() == 100);
+}
+
+TEST_CASE("sim:snapshot writes a PNG that decodes and is not blank") {
+  TempDir dir;
+  InterpreterOptions options;
+  options.quiet = true;
+  Interpreter lua(options);
+  std::string error;
+  REQUIRE_MESSAGE(lua.run_file(data_file("notched_plate.lua"), &error), error);
+  run_ok(lua, "info = sim:snapshot{field = 'damage', file = '" + dir / "damage.png" + "'}");
+  CHECK(eval(lua, "info.vmin") == 0.0);  // damage: always 0..1
+  CHECK(eval(lua, "info.vmax") == 1.0);
+  Picture damage = decode_png(dir / "damage.png");
+  CHECK(damage.width == eval(lua, "info.width"));
+  CHECK(damage.height == eval(lua, "info.height"));
+  auto [colours, share] = colour_stats(damage);
+  CHECK(colours > 10);  // a colour map, not two colours
+  CHECK(share > 0.2);   // the plate covers the picture
+  run_ok(lua, "s = sim:snapshot{field = 'stress', component = 'yy', file = '" + dir / "syy.png" +
+                  "', range = {-1e6, 1e6}, colormap = 'diverging', title = 'stress yy'}");
+  CHECK(eval(lua, "s.vmin") == -1e6);
+  std::tie(colours, share) = colour_stats(decode_png(dir / "syy.png"));
+  CHECK(colours > 10);
+  run_ok(lua, "sim:snapshot{field = 'velocity', file = '" + dir / "v.png" + "'}");
+  CHECK(colour_stats(decode_png(dir / "v.png")).first > 10);
+  // An unwritable picture is an error at the call.
+  CHECK(contains(run_error(lua, "sim:snapshot{field = 'damage', file = '/nonexistent-dir/x.png'}"),
+                 "test:1: "));
+
+  // 3D: the mid-plane slice.
+  run_ok(lua, R"lua(
+mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}
+cube = lpm.body{lattice = "cubic", spacing = 1e-3, box = {0, 0, 0, 0.006, 0.004, 0.005},
+                material = mat}
+left = cube:point_set(function(x, y, z) return x < 1e-3 end)
+cube:velocity_bc(left, "x", -1.0)
+sim3 = lpm.simulation{body = cube}
+sim3:step(3)
+)lua");
+  run_ok(lua, "i3 = sim3:snapshot{field = 'velocity', component = 'x', file = '" +
+                  dir / "slice.png" + "'}");
+  const Picture slice = decode_png(dir / "slice.png");
+  CHECK(slice.width > 0);
+  CHECK(colour_stats(slice).first > 10);
+  CHECK(eval(lua, "i3.vmin") <= -1.0);
+  run_ok(lua,
+         "sim3:snapshot{field = 'damage', slice_z = 0.0001, file = '" + dir / "low.png" + "'}");
+}
