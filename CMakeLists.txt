@@ -44,19 +44,11 @@ target_compile_definitions(lpm_engine PUBLIC LPM_VERSION="${PROJECT_VERSION}"
 # --- scripting: Lua 5.4 front end and the `lpm` executable --------------------
 file(GLOB LPM_SCRIPTING_SOURCES CONFIGURE_DEPENDS scripting/*.cpp)
 list(FILTER LPM_SCRIPTING_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
-if(LPM_SCRIPTING_SOURCES)
-  add_library(lpm_scripting STATIC ${LPM_SCRIPTING_SOURCES})
-  target_include_directories(lpm_scripting SYSTEM PUBLIC ${LUA54_INCLUDE_DIRS} ${READLINE_INCLUDE_DIR})
-  target_link_libraries(lpm_scripting PUBLIC lpm_engine ${LUA54_LIBRARIES} ${READLINE_LIBRARY})
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/scripting/main.cpp)
-  add_executable(lpm scripting/main.cpp)
-  target_link_libraries(lpm PRIVATE lpm_scripting)
-else()
-  # Until the Lua runner exists: a small engine demo.
-  add_executable(lpm_demo tools/engine_demo.cpp)
-  target_link_libraries(lpm_demo PRIVATE lpm_engine)
-endif()
+add_library(lpm_scripting STATIC ${LPM_SCRIPTING_SOURCES})
+target_include_directories(lpm_scripting SYSTEM PUBLIC ${LUA54_INCLUDE_DIRS} ${READLINE_INCLUDE_DIR})
+target_link_libraries(lpm_scripting PUBLIC lpm_engine ${LUA54_LIBRARIES} ${READLINE_LIBRARY})
+add_executable(lpm scripting/main.cpp)
+target_link_libraries(lpm PRIVATE lpm_scripting)
 
 # --- tests ---------------------------------------------------------------------
 enable_testing()

@@ -6,8 +6,4 @@ cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
 bash tools/build.sh
 mkdir -p out
-if [ -x build/lpm ] && [ -f cases/kalthoff_winkler.lua ]; then
-  ./build/lpm run cases/kalthoff_winkler.lua dp=1e-3 out=out/kalthoff_winkler.h5 "$@"
-else
-  ./build/lpm_demo
-fi
+./build/lpm run cases/kalthoff_winkler.lua out=out/kalthoff_winkler.h5 "$@"   # Dp = 0.5 mm

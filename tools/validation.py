@@ -1,0 +1,290 @@
+#!/usr/bin/python3
+"""Runs the paper's four benchmarks and regenerates docs/validation.md whole.
+
+    /usr/bin/python3 tools/validation.py            # paper sizes but KW 0.125 mm (~20 min here)
+    /usr/bin/python3 tools/validation.py --full     # adds Kalthoff-Winkler at Dp = 0.125 mm
+    /usr/bin/python3 tools/validation.py --quick    # coarse sizes only (minutes)
+    /usr/bin/python3 tools/validation.py --report-only   # reuse the runs in build/validation
+
+Runs go to build/validation/ (HDF5, XDMF, PNG); the report's figures to docs/validation/.
+Hand-written observations in tools/validation_notes.md are included verbatim.
+Needs Debian's python3-numpy, python3-h5py, python3-matplotlib.
+"""
+import argparse
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import h5py
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RUNS = os.path.join(ROOT, "build", "validation")
+FIGS = os.path.join(ROOT, "docs", "validation")
+LPM = os.path.join(ROOT, "build", "lpm")
+
+
+def runs(quick, full):
+    """(case, label, parameters) for every run of the report."""
+    kw = [0.5e-3] if quick else [0.5e-3, 0.25e-3] + ([0.125e-3] if full else [])
+    br = [0.5e-3] if quick else [0.5e-3, 0.25e-3, 0.125e-3]
+    out = []
+    for dp in kw:
+        out.append(("kalthoff_winkler", f"kw_dp{dp*1e3:g}mm", {"dp": dp}))
+    for dp in br:
+        out.append(("crack_branching", f"br_dp{dp*1e3:g}mm", {"dp": dp}))
+    out.append(("john_shah", "js_sweep", {"sweep": 1, "bisections": 1 if quick else 2}))
+    for U in (0.304, 1.375, 3.318, 3.993):
+        t_end = 500e-6 if U == 0.304 else 1000e-6
+        out.append(("compact_tension", f"ct_U{U:g}", {"U": U, "t_end": t_end}))
+    for model in ("plane_strain", "3d"):
+        out.append(("compact_tension", f"ct_U3.993_{model}", {"U": 3.993, "model": model}))
+    return out
+
+
+def run(case, label, params):
+    os.makedirs(RUNS, exist_ok=True)
+    outfile = os.path.join(RUNS, label + ".h5")
+    args = [LPM, "--quiet", "run", os.path.join(ROOT, "cases", case + ".lua")]
+    args += [f"{k}={v}" for k, v in params.items()] + [f"out={outfile}"]
+    t0 = time.time()
+    print("running", " ".join(args[2:]), flush=True)
+    subprocess.run(args, check=True, cwd=RUNS)
+    return time.time() - t0
+
+
+def summary(path):
+    with h5py.File(path, "r") as f:
+        if "summary" not in f:
+            return {}
+        return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f["summary"].attrs.items()}
+
+
+def series(path, name):
+    with h5py.File(path, "r") as f:
+        s = f["series"]
+        return np.array(s["time"]), np.array(s[name]) if name in s else None
+
+
+def fmt(v, digits=4):
+    if isinstance(v, str):
+        return v
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if math.isnan(v):
+        return "—"
+    return f"{v:.{digits}g}"
+
+
+def band(ok):
+    return "yes" if ok else "**no**"
+
+
+def plot(xlabel, ylabel, curves, path, hline=None, title=None):
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
+    for x, y, lab in curves:
+        ax.plot(x, y, label=lab, lw=1.2)
+    if hline is not None:
+        ax.axhline(hline[0], color="k", ls="--", lw=0.8, label=hline[1])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return os.path.relpath(path, os.path.join(ROOT, "docs"))
+
+
+def copy_pictures(label):
+    got = []
+    for name in sorted(os.listdir(RUNS)):
+        if name.startswith(label + "_damage_") and name.endswith(".png"):
+            shutil.copy(os.path.join(RUNS, name), os.path.join(FIGS, name))
+            got.append(name)
+    return got
+
+
+def pictures_md(names):
+    return " ".join(f"![{n}](validation/{n})" for n in names)
+
+
+def report(plan, timings):
+    os.makedirs(FIGS, exist_ok=True)
+    md = ["# Validation: the paper's four benchmarks", "",
+          "Regenerated whole by `/usr/bin/python3 tools/validation.py` "
+          f"({time.strftime('%Y-%m-%d')}). Reference values and their status ([C] confirmed, "
+          "[P] paper, [D] derived, [U] uncertain) are from `../shared/reference/benchmarks.md`. "
+          "Bands are those of the project's issue 4.", ""]
+    by_case = {}
+    for case, label, params in plan:
+        by_case.setdefault(case, []).append((label, params))
+
+    def path(label):
+        return os.path.join(RUNS, label + ".h5")
+
+    # --- Kalthoff-Winkler ---------------------------------------------------------
+    if "kalthoff_winkler" in by_case:
+        md += ["## 1. Kalthoff–Winkler", "",
+               "| Dp [mm] | particles | run time [s] | angle [°] (65–75) | U_d upper [J/m] (1766.27 ± 10%) | "
+               "U_d lower [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
+               "|---|---|---|---|---|---|---|---|---|"]
+        ecurves, vcurves, energies = [], [], []
+        for label, p in by_case["kalthoff_winkler"]:
+            s = summary(path(label))
+            with h5py.File(path(label), "r") as f:
+                n = int(f.attrs.get("particles", 0))
+            ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
+            vmax = float(s.get("max_tip_speed", float("nan")))
+            energies.append((p["dp"], ud))
+            md.append(f"| {p['dp']*1e3:g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
+                      f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_lower'))} | "
+                      f"{fmt(float(s.get('initiation_time', float('nan')))*1e6)} | {fmt(vmax)} ({band(vmax < 2803)}) | "
+                      f"{fmt(s.get('symmetry_error'), 3)} |")
+            t, L = series(path(label), "crack/upper/length")
+            if L is not None:
+                ecurves.append((t * 1e6, 22130 * L, f"Dp = {p['dp']*1e3:g} mm"))
+            t, v = series(path(label), "crack/upper/speed")
+            if v is not None:
+                vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm"))
+        md.append("")
+        if len(energies) >= 2:
+            e = dict(energies)
+            if 0.25e-3 in e and 0.125e-3 in e:
+                ch = abs(e[0.125e-3] / e[0.25e-3] - 1)
+                md.append(f"Change of the dissipated energy from Dp = 0.25 to 0.125 mm: {ch*100:.1f}% "
+                          f"(band < 10%: {band(ch < 0.10)}).")
+                md.append("")
+        if ecurves:
+            md.append(f"![KW energy]({plot('t [µs]', 'U_d upper crack [J/m]', ecurves, os.path.join(FIGS, 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
+        if vcurves:
+            md.append(f"![KW speed]({plot('t [µs]', 'tip speed [m/s]', vcurves, os.path.join(FIGS, 'kw_speed.png'), (2803, 'c_R = 2803 m/s'))})")
+        md.append("")
+        for label, p in by_case["kalthoff_winkler"]:
+            md += [f"Damage, Dp = {p['dp']*1e3:g} mm (25, 45, 64, 90 µs):", "", pictures_md(copy_pictures(label)), ""]
+
+    # --- crack branching -----------------------------------------------------------
+    if "crack_branching" in by_case:
+        md += ["## 2. Dynamic crack branching", "",
+               "| Dp [mm] | particles | run time [s] | branched | branching time [µs] (31–34 [D]) | branching x [mm] (60–70) | "
+               "branch angle [°] (27 theory, ≈23 [D]) | max tip speed [m/s] (< 1271) | U_d [J/m] (0.34–0.39 at 80 µs [C]) | symmetry error |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
+        ecurves, vcurves = [], []
+        for label, p in by_case["crack_branching"]:
+            s = summary(path(label))
+            with h5py.File(path(label), "r") as f:
+                n = int(f.attrs.get("particles", 0))
+            bx = float(s.get("branching_x", float("nan"))) * 1e3
+            vmax = float(s.get("max_tip_speed", float("nan")))
+            md.append(f"| {p['dp']*1e3:g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
+                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
+                      f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(s.get('dissipated_energy'))} | "
+                      f"{fmt(s.get('symmetry_error'), 3)} |")
+            t, e = series(path(label), "dissipated_energy")
+            if e is not None:
+                ecurves.append((t * 1e6, e, f"Dp = {p['dp']*1e3:g} mm"))
+            t, v = series(path(label), "crack/upper/speed")
+            if v is not None:
+                vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm"))
+        md.append("")
+        if ecurves:
+            md.append(f"![branching energy]({plot('t [µs]', 'dissipated energy [J/m]', ecurves, os.path.join(FIGS, 'br_energy.png'))})")
+        if vcurves:
+            md.append(f"![branching speed]({plot('t [µs]', 'upper tip speed [m/s]', vcurves, os.path.join(FIGS, 'br_speed.png'), (1271, '0.6 c_R'))})")
+        md.append("")
+        for label, p in by_case["crack_branching"]:
+            md += [f"Damage, Dp = {p['dp']*1e3:g} mm (30, 40, 60, 80 µs):", "", pictures_md(copy_pictures(label)), ""]
+
+    # --- John-Shah -----------------------------------------------------------------------
+    if "john_shah" in by_case:
+        csv = os.path.join(RUNS, "js_sweep_sweep.csv")
+        md += ["## 3. John–Shah three-point bending", ""]
+        if os.path.exists(csv):
+            rows, gt = [], float("nan")
+            for line in open(csv):
+                if line.startswith("# gamma_t"):
+                    gt = float(line.split(",")[1])
+                elif line[0].isdigit():
+                    g, o, a, f = line.strip().split(",")
+                    rows.append((float(g), o, float(a), float(f)))
+            md += [f"γ_t = {fmt(gt)} (band 0.70–0.80: {band(0.70 <= gt <= 0.80)}; experiment 0.77, paper's LPM 0.76).", "",
+                   "| γ | crack origin | initial angle from vertical [°] (LEFM: 22 at 0.5, 30 at 0.72) | peak force [kN/m] | peak force, 50.8 mm [kN] |",
+                   "|---|---|---|---|---|"]
+            for g, o, a, f in rows:
+                md.append(f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} | {f*0.0508/1e3:.3f} |")
+            md.append("")
+            md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', [([r[0] for r in rows], [r[3]/1e3 for r in rows], 'LPM')], os.path.join(FIGS, 'js_peak_force.png'))})")
+            md.append("")
+
+    # --- compact tension ---------------------------------------------------------------------
+    if "compact_tension" in by_case:
+        md += ["## 4. Dynamic compact tension (geometry reconstructed [U])", "",
+               "| run | model | U [m/s] | branched (expected) | branching time [µs] (≈125) | peak reaction [kN] | max tip speed [m/s] |",
+               "|---|---|---|---|---|---|---|"]
+        rcurves, rcurves3 = [], []
+        for label, p in by_case["compact_tension"]:
+            s = summary(path(label))
+            U = p["U"]
+            expect = 1 if U > 2 else 0
+            br = int(float(s.get("branched", -1)))
+            md.append(f"| {label} | {p.get('model', 'plane_stress')} | {U:g} | {br} ({expect}: {band(br == expect)}) | "
+                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
+                      f"{fmt(s.get('max_tip_speed'))} |")
+            t, r = series(path(label), "reaction/support")
+            if r is not None:
+                (rcurves3 if U == 3.993 else rcurves).append((t * 1e6, r / 1e3, f"{p.get('model', 'plane_stress')}, U = {U:g}"))
+        md.append("")
+        if rcurves:
+            md.append(f"![CT reactions]({plot('t [µs]', 'reaction Σσ_xx ΔA [kN]', rcurves, os.path.join(FIGS, 'ct_reaction.png'))})")
+        if rcurves3:
+            md.append(f"![CT 2D/3D]({plot('t [µs]', 'reaction Σσ_xx ΔA [kN]', rcurves3, os.path.join(FIGS, 'ct_reaction_models.png'), title='U = 3.993 m/s')})")
+        md.append("")
+        for label, p in by_case["compact_tension"]:
+            md += [f"Damage, {label}:", "", pictures_md(copy_pictures(label)), ""]
+
+    notes = os.path.join(ROOT, "tools", "validation_notes.md")
+    if os.path.exists(notes):
+        md += [open(notes).read()]
+    with open(os.path.join(ROOT, "docs", "validation.md"), "w") as f:
+        f.write("\n".join(md) + "\n")
+    print("wrote docs/validation.md")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="coarse particle sizes only")
+    ap.add_argument("--full", action="store_true", help="add Kalthoff-Winkler at Dp = 0.125 mm")
+    ap.add_argument("--report-only", action="store_true", help="reuse existing runs")
+    ap.add_argument("--only", default="", help="comma-separated case names to run")
+    a = ap.parse_args()
+    plan = runs(a.quick, a.full)
+    if a.only:
+        keep = set(a.only.split(","))
+        plan = [r for r in plan if r[0] in keep]
+    timings = {}
+    tfile = os.path.join(RUNS, "timings.txt")
+    if os.path.exists(tfile):
+        for line in open(tfile):
+            k, v = line.split()
+            timings[k] = float(v)
+    if not a.report_only:
+        for case, label, params in plan:
+            timings[label] = run(case, label, params)
+            with open(tfile, "w") as f:
+                for k, v in timings.items():
+                    f.write(f"{k} {v}\n")
+    report([r for r in plan if os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or r[0] == "john_shah"], timings)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
