@@ -15,8 +15,10 @@ std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptio
   const bool on = opt.damage.value_or(m.can_damage());
   if (!on) return std::nullopt;
   LPM_REQUIRE(m.can_damage(), "damage = true needs a material with strength and Gf");
-  // l* = Dp (Section 2.2).
-  return DamageLaw(*m.strength, *m.fracture_energy, m.E, body.spacing());
+  // l* = Dp in the paper (Section 2.2); a factor lets the regularisation be calibrated.
+  LPM_REQUIRE(std::isfinite(opt.lstar_factor) && opt.lstar_factor > 0, "lstar_factor = ",
+              opt.lstar_factor, " must be > 0");
+  return DamageLaw(*m.strength, *m.fracture_energy, m.E, opt.lstar_factor * body.spacing());
 }
 
 double choose_dt(const Body& body, const SimulationOptions& opt) {

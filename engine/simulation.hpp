@@ -25,6 +25,8 @@ struct SimulationOptions {
   std::optional<bool> damage;
   std::optional<double> dt;         // explicit time step [s]
   double dt_safety = 0.8;           // dt = dt_safety * Dp / c_l when dt is not given (Eq. 15)
+  // Characteristic length l* of Eqs. 6-10 in units of Dp: the paper's l* = Dp is 1.
+  double lstar_factor = 1.0;
   int stability_check_every = 10;   // steps between blow-up checks
 };
 

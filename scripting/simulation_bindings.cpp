@@ -757,7 +757,7 @@ int sim_tostring(lua_State* L) {
 }  // namespace
 
 int lpm_simulation(lua_State* L) {
-  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every"});
+  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -777,6 +777,11 @@ int lpm_simulation(lua_State* L) {
       o.fail("dt_safety", "must be > 0, got " + format_number(*s));
     if (options.dt) o.fail("dt_safety", "give dt or dt_safety, not both");
     options.dt_safety = *s;
+  }
+  if (auto f = o.opt_number("lstar_factor")) {
+    if (!(std::isfinite(*f) && *f > 0))
+      o.fail("lstar_factor", "must be > 0, got " + format_number(*f));
+    options.lstar_factor = *f;
   }
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(*c >= 1 && std::floor(*c) == *c))

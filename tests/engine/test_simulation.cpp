@@ -264,6 +264,29 @@ TEST_CASE("bad options are refused with a message naming the value") {
   CHECK_THROWS_AS(sim.set_damage(Arr::Constant(sim.particles(), 1.5)), lpm::Error);
 }
 
+TEST_CASE("lstar_factor scales the characteristic length of the damage law (Eq. 10)") {
+  // Eq. 10: H_S = H l* / (1 - H l*), H = sigma_U^2 / (2 Gf E); the simulation must build its
+  // law with l* = lstar_factor * Dp, and refuse a factor that puts l* past 2 Gf E / sigma_U^2.
+  const lpm::Material steel = lpm::test::steel(/*fracture=*/true);
+  const double dp = 0.5e-3;
+  for (double factor : {1.0, 2.0, 3.0}) {
+    SimulationOptions o;
+    o.damage = true;
+    o.lstar_factor = factor;
+    Simulation sim(block_body(Model::PlaneStress, steel, dp, 4, 4), o);
+    REQUIRE(sim.damage_law() != nullptr);
+    const double H = *steel.strength * *steel.strength / (2 * *steel.fracture_energy * steel.E);
+    CHECK(sim.damage_law()->H_S() == doctest::Approx(H * factor * dp / (1 - H * factor * dp)).epsilon(1e-14));
+  }
+  SimulationOptions bad;
+  bad.damage = true;
+  bad.lstar_factor = 0.0;
+  CHECK_THROWS_WITH_AS(Simulation(block_body(Model::PlaneStress, steel, dp, 4, 4), bad),
+                       doctest::Contains("lstar_factor"), lpm::Error);
+  bad.lstar_factor = 2 * *steel.fracture_energy * steel.E / (*steel.strength * *steel.strength) / dp;
+  CHECK_THROWS_AS(Simulation(block_body(Model::PlaneStress, steel, dp, 4, 4), bad), lpm::Error);
+}
+
 TEST_CASE("the default time step is Eq. 15 with the model's longitudinal speed; run_until") {
   for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
     Body body = model == Model::ThreeD ? block_body(model, lpm::test::steel(), 1e-3, 3, 3, 3)
