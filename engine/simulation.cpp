@@ -107,6 +107,7 @@ void Simulation::assemble_phases() {
 void Simulation::step(Index n) {
   LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
   for (Index s = 0; s < n; ++s) {
+    mark_stale();  // before the phases: the damage phase leaves sigma0 fresh for u_{m+1}
     if (profiling_) {
       for (auto& p : phases_) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -118,7 +119,6 @@ void Simulation::step(Index n) {
     }
     ++step_count_;
     time_ = static_cast<double>(step_count_) * dt_;
-    mark_stale();
   }
 }
 
@@ -212,6 +212,7 @@ void Simulation::boundary_work() {
 void Simulation::update_damage() {
   force_.undamaged_bond_forces(u_, f0_);
   particle_stress(ops_, f0_, sigma0_);
+  stress_fresh_ = true;
   max_principal(sigma0_, ops_.dim, ops_.particles, sigma1_);
   const double strength = damage_law_->strength();
   std::atomic<bool> any{false};
@@ -223,7 +224,6 @@ void Simulation::update_damage() {
   if (!any) return;
   damage_law_->damage(sigma_t_, D_);
   force_.set_damage(D_);
-  stress_fresh_ = true;
 }
 
 void Simulation::track_cracks() {
