@@ -59,17 +59,22 @@ local concrete = lpm.material{E = 36e9, nu = 0.18, rho = 2400, strength = 3.8e6,
 local three_d = model == "3d"
 local box = three_d and {0, 0, 0, g.size, g.size, g.thickness} or {0, 0, g.size, g.size}
 local body = lpm.body{lattice = three_d and "cubic" or "square", spacing = dp, box = box,
-                      thickness = g.thickness, model = model, material = concrete}
+                      thickness = (not three_d) and g.thickness or nil, model = model,
+                      material = concrete}
 
+-- A tolerance of 1e-6 dp keeps a particle column that lies exactly on a face of the slot
+-- (0.125 - 0.1 < 0.025 in floating point would remove it).
+local tol = 1e-6 * dp
 body:remove_particles(function(x, y)
   local dx = x - g.slot_centre
-  return (math.abs(dx) < g.slot_half_width and y > g.slot_bottom)
+  return (math.abs(dx) < g.slot_half_width - tol and y > g.slot_bottom)
       or (dx * dx + (y - g.slot_bottom) ^ 2 < g.arc_radius ^ 2)
 end)
 local xr, xl = g.slot_centre + g.slot_half_width, g.slot_centre - g.slot_half_width
 local in_faces = function(y) return y > g.face_ymin and y < g.face_ymax end
-local load = body:point_set(function(x, y) return x > xr and x < xr + dp and in_faces(y) end)
-local support = body:point_set(function(x, y) return x < xl and x > xl - dp and in_faces(y) end)
+-- The first particle column of each leg's inner face (centres may sit exactly on the face).
+local load = body:point_set(function(x, y) return x >= xr - 2 * tol and x < xr + dp - 2 * tol and in_faces(y) end)
+local support = body:point_set(function(x, y) return x <= xl + 2 * tol and x > xl - dp + 2 * tol and in_faces(y) end)
 local load_bc = body:velocity_bc(load, "x", lpm.ramp(U, t0))
 body:fix(support, "x")
 
