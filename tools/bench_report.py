@@ -291,9 +291,11 @@ def performance_md(rows, docs_dir, command):
     md.append(f"Machine: {mach.get('cpu', '?')}, {mach.get('cores', '?')} cores, AVX-512: {mach.get('avx512', '?')}; "
               f"{mach.get('compiler', '')}; measured {mach.get('date', '?')} (load average at start "
               f"{', '.join(f'{x:.1f}' for x in mach.get('load_average', []))}, at the end "
-              f"{', '.join(f'{x:.1f}' for x in (by('machine_end') or [{}])[0].get('load_average', []))}: other "
-              "builds shared the 2 cores, which hurts the 2-thread figures most). Command: `{command}`.\n")
-    md.append("Every timing is the median of ≥ 5 repetitions after a warm-up (each repetition runs enough steps for "
+              f"{', '.join(f'{x:.1f}' for x in (by('machine_end') or [{}])[0].get('load_average', []))}; a load "
+              f"above about 1 means other work shared the 2 cores, which hurts the 2-thread figures most). "
+              f"Command: `{mach.get('command', command)}`.\n")
+    reps_seen = sorted({int(r["reps"]) for r in rows if isinstance(r.get("reps"), (int, float))})
+    md.append(f"Every timing is the median of {', '.join(map(str, reps_seen)) or 'several'} repetitions after a warm-up (each repetition runs enough steps for "
               "≥ 0.5 s); ratios compare figures measured in the same run. The peer comparison needs LAMMPS: "
               "`apt-get install lammps` (not part of `tools/install-deps.sh`; the bench target skips it with a "
               "message when `lmp` is absent).\n")
@@ -359,8 +361,8 @@ def performance_md(rows, docs_dir, command):
         lines.append(f"- 2D with damage ≥ 10 M particle-steps/s on 2 cores: {mps(best['particle_steps_per_s'])} M at "
                      f"{best['particles']:,} particles" +
                      (f", {mps(big2[0]['particle_steps_per_s'])} M at {big2[0]['particles']:,}" if big2 else "") +
-                     f": **{'met' if best['particle_steps_per_s'] >= 1e7 else 'not met'}** by the engine "
-                     "(see the prototypes below for what would meet it).")
+                     f": **{'met' if best['particle_steps_per_s'] >= 1e7 else 'not met'}** by the engine" +
+                     ("." if best['particle_steps_per_s'] >= 1e7 else " (see the prototypes below for what would meet it)."))
     md.append("\n".join(lines) + "\n")
 
     # Profile
@@ -581,7 +583,7 @@ def main():
         os.makedirs(args.out_dir, exist_ok=True)
         path = os.path.join(args.out_dir, "results.jsonl")
         rows = JsonlLog(path)
-        rows.append(machine_info())
+        rows.append(dict(machine_info(), command="/usr/bin/python3 tools/bench_report.py " + " ".join(sys.argv[1:])))
         bench = os.path.join(args.bin_dir, "lpm_bench")
         conv = os.path.join(args.bin_dir, "lpm_bench_convergence")
         reps = ["--reps", str(args.reps)]
