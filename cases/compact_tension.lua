@@ -102,12 +102,7 @@ record()
 sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
 
 local stem = out:gsub("%.h5$", "")
-for _, t in ipairs{125e-6, 250e-6, 500e-6, t_end} do
-  if t <= t_end then
-    sim:run{t_end = t}
-    sim:snapshot{field = "damage", file = string.format("%s_damage_%04dus.png", stem, math.floor(t * 1e6 + 0.5))}
-  end
-end
+analysis.run_with_pictures(sim, {125e-6, 250e-6, 500e-6, t_end}, t_end, stem, 4)
 record()
 
 local function separation(i)

@@ -73,12 +73,7 @@ record()
 sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
 
 local stem = out:gsub("%.h5$", "")
-for _, t in ipairs{30e-6, 40e-6, 60e-6, t_end} do
-  if t <= t_end then
-    sim:run{t_end = t}
-    sim:snapshot{field = "damage", file = string.format("%s_damage_%02dus.png", stem, math.floor(t * 1e6 + 0.5))}
-  end
-end
+analysis.run_with_pictures(sim, {30e-6, 40e-6, 60e-6, t_end}, t_end, stem, 2)
 record()
 
 -- Branching: the last sample before the upper tip leaves the centre band for good.

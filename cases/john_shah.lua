@@ -96,11 +96,7 @@ local function run_case(g, file, pictures)
   end
   sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
   if pictures then
-    local stem = file:gsub("%.h5$", "")
-    for _, t in ipairs{t_end / 2, t_end} do
-      sim:run{t_end = t}
-      sim:snapshot{field = "damage", file = string.format("%s_damage_%04dus.png", stem, math.floor(t * 1e6 + 0.5))}
-    end
+    analysis.run_with_pictures(sim, {t_end / 2, t_end}, t_end, (file:gsub("%.h5$", "")), 4)
   else
     sim:run{t_end = t_end}
   end

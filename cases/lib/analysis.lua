@@ -65,4 +65,16 @@ function M.at_time(rec, t)
   return k
 end
 
+-- Runs the simulation to each time of `times` not past t_end and writes a damage picture
+-- there, named <stem>_damage_<t in µs, `digits` wide>us.png.
+function M.run_with_pictures(sim, times, t_end, stem, digits)
+  for _, t in ipairs(times) do
+    if t <= t_end then
+      sim:run{t_end = t}
+      sim:snapshot{field = "damage", file = string.format("%s_damage_%0" .. digits .. "dus.png",
+                                                          stem, math.floor(t * 1e6 + 0.5))}
+    end
+  end
+end
+
 return M
