@@ -21,6 +21,7 @@ inline constexpr const char* kSimulation = "lpm.Simulation";
 inline constexpr const char* kCrackTracker = "lpm.CrackTracker";
 inline constexpr const char* kReaction = "lpm.Reaction";
 inline constexpr const char* kVelocityBC = "lpm.VelocityBC";
+inline constexpr const char* kOperator = "lpm.Operator";
 
 // lpm.body{...}: mutable until a simulation is made from it.
 struct BodyHandle {
@@ -58,6 +59,19 @@ void push_lpm_module(lua_State* L);
 void register_material(lua_State* L);
 void register_body(lua_State* L);
 void register_simulation(lua_State* L);
+// The matrix-form methods of lpm.Simulation and lpm.Operator (matrix_bindings.cpp), added by
+// register_simulation to the simulation's method table.
+void register_matrix(lua_State* L);
+
+// The simulation at arg, for bindings outside simulation_bindings.cpp: the engine object, the
+// identity of its body and the number of sets the body had when the simulation was made (the
+// sets valid for it). Throws ArgError for anything else.
+struct SimulationRef {
+  Simulation& sim;
+  int body_id;
+  int body_sets;
+};
+SimulationRef check_simulation(lua_State* L, int arg);
 
 // Constructors exposed in the lpm table.
 int lpm_body(lua_State* L);

@@ -756,6 +756,11 @@ int sim_tostring(lua_State* L) {
 
 }  // namespace
 
+SimulationRef check_simulation(lua_State* L, int arg) {
+  SimHandle& h = check_sim(L, arg);
+  return SimulationRef{*h.sim, h.body_id, h.body_sets};
+}
+
 int lpm_simulation(lua_State* L) {
   const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
@@ -821,6 +826,7 @@ void register_simulation(lua_State* L) {
   };
   new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
                 guarded<sim_index>);
+  register_matrix(L);
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);
   lua_setfield(L, -2, "__newindex");
