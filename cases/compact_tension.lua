@@ -25,13 +25,19 @@ Sample runs.
 Expected: one mode-I crack at U = 0.304 and 1.375 m/s; branching at 3.318 and 3.993 m/s
 (about 125 µs); similar reaction forces and patterns in plane stress, plane strain and 3D.
 
-Branch detection. Two trackers start at the bottom of the arc, one restricted to x ≤ 100 mm,
-one to x ≥ 100 mm. A single crack keeps both tips within a few dp of each other; the
-specimen has branched when the tips are more than `branch_separation` (default
-max(5 dp, 10 mm)) apart with both cracks longer than that; branching_time is the last
-recorded time before that at which the two tips were within 2 dp of each other.
+Branch detection. Circles centred at the bottom of the arc, radii from max(5 dp, 10 mm)
+to 60 mm (short of the loaded faces and the bottom edge), are sampled every 5 µs; a
+single crack from the arc crosses each circle once, a branched one twice
+(analysis.crack_counter: runs of particles with D >= 0.95 along the circle, gaps under
+5 dp merged). The specimen has branched when, outside a circle crossed once, at least two
+circles are crossed twice or more: one crack has turned into two. (At low rates two damage
+ridges can leave the arc and merge into one crack further down; inside-out they do not
+count.) branching_time is the first sample at which that holds, branching_radius the
+first circle crossed twice then. Two crack trackers (left and right of the centre line, below
+the arc) give the tip speed.
 
-Summary: branched (0/1), branching_time, peak_reaction (N, Σ σ_xx ΔA over the support),
+Summary: branched (0/1), branching_time, branching_radius, max_crossings (the most
+crossings of one circle), peak_reaction (N, Σ σ_xx ΔA over the support),
 peak_load_force (N, the force the loading face applies), max_tip_speed.
 ]]
 
@@ -44,7 +50,6 @@ local t_end = lpm.param("t_end", 1000e-6)
 local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of max_tip_speed [s]
-local branch_separation = lpm.param("branch_separation", math.max(5 * dp, 10e-3))
 
 -- The reconstructed geometry [U], in one place [m].
 local geometry = {
@@ -101,29 +106,37 @@ end
 record()
 sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
 
+local counter = analysis.crack_counter(sim, dp, arc_bottom, math.pi / 2, 5,
+                                       three_d and g.thickness / 2 or nil)
+local radii = {}
+for r = math.max(5 * dp, 10e-3), 60e-3 + 1e-12, math.max(2 * dp, 5e-3) do radii[#radii + 1] = r end
+local t_branch, r_branch, max_crossings = 0 / 0, 0 / 0, 0
+local function count_cracks()
+  local D = sim:get("damage")
+  -- Branching is one crack turning into two outwards: count the circles crossed twice or
+  -- more outside one crossed once (two ridges that merge further out are one crack).
+  local once, twice, r_first = false, 0, nil
+  for _, r in ipairs(radii) do
+    local c = counter.crossings(D, r)
+    max_crossings = math.max(max_crossings, c)
+    if c == 1 then once = true end
+    if c >= 2 and once then twice = twice + 1; r_first = r_first or r end
+  end
+  if twice >= 2 and t_branch ~= t_branch then t_branch, r_branch = sim.time, r_first end
+end
+sim:on_step(math.max(1, math.floor(5e-6 / sim.dt + 0.5)), count_cracks)
+
 local stem = out:gsub("%.h5$", "")
 analysis.run_with_pictures(sim, {125e-6, 250e-6, 500e-6, t_end}, t_end, stem, 4)
 record()
 
-local function separation(i)
-  local dx, dy = rec_l.x[i] - rec_r.x[i], rec_l.y[i] - rec_r.y[i]
-  return math.sqrt(dx * dx + dy * dy)
-end
-local branched, t_branch = false, 0 / 0
-for i = 1, #rec_l.t do
-  if separation(i) > branch_separation and rec_l.len[i] > branch_separation
-     and rec_r.len[i] > branch_separation then
-    branched = true
-    -- back to the last time the two tips were together (within 2 dp)
-    t_branch = rec_l.t[1]
-    for j = i, 1, -1 do if separation(j) <= 2 * dp then t_branch = rec_l.t[j]; break end end
-    break
-  end
-end
+count_cracks()
 sim:summary{
   U = U, model = model,
-  branched = branched and 1 or 0,
+  branched = (t_branch == t_branch) and 1 or 0,
   branching_time = t_branch,
+  branching_radius = r_branch,
+  max_crossings = max_crossings,
   peak_reaction = peak_reaction,
   peak_load_force = peak_load,
   max_tip_speed = math.max(analysis.max_speed(rec_l, speed_window), analysis.max_speed(rec_r, speed_window)),

@@ -29,6 +29,21 @@ if(LPM_SCRIPTING_TESTS AND TARGET lpm_scripting)
   set_tests_properties(scripting PROPERTIES LABELS "unit" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
 
+# The benchmark cases run through the lpm executable (tests/cases mirrors cases/): reduced
+# runs in the default set, the paper's sizes under the label verification.
+file(GLOB LPM_CASE_TESTS CONFIGURE_DEPENDS cases/*.cpp)
+if(LPM_CASE_TESTS AND TARGET lpm)
+  add_executable(test_cases ${LPM_CASE_TESTS})
+  target_link_libraries(test_cases PRIVATE lpm_doctest_main lpm_scripting)
+  target_compile_definitions(test_cases PRIVATE
+    LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LPM_BINARY="$<TARGET_FILE:lpm>")
+  add_dependencies(test_cases lpm)
+  add_test(NAME cases COMMAND test_cases --test-suite=cases)
+  set_tests_properties(cases PROPERTIES LABELS "unit")
+  add_test(NAME cases_full COMMAND test_cases --test-suite=cases_full)
+  set_tests_properties(cases_full PROPERTIES LABELS "verification" TIMEOUT 7200)
+endif()
+
 # Idle OpenMP threads sleep instead of spinning: with more threads than free cores (ctest -j,
 # a loaded machine) spinning at barriers makes 2-thread tests ~10x slower.
 get_property(lpm_tests DIRECTORY PROPERTY TESTS)

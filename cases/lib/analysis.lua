@@ -77,4 +77,42 @@ function M.run_with_pictures(sim, times, t_end, stem, digits)
   end
 end
 
+-- Counts the cracks that cross circles about a point: the crossing count of a crack that
+-- leaves the point is 1 per circle, a branched one 2 (or more). A circle is sampled every
+-- dp of arc, starting at angle `start` (radians, put it in a hole or notch so no crack
+-- wraps around the start); a sample is cracked when the particle of its lattice cell
+-- exists and D >= 0.95 (the paper's "fully damaged"). Cracked samples closer than `gap`
+-- samples merge into one crossing, so a band 1-3 particles wide counts once.
+-- In 3D a cell is the column through the thickness at its mid layer (`z`).
+function M.crack_counter(sim, dp, centre, start, gap, z)
+  local X = sim:get("reference_position")
+  local n = #sim:get("damage")
+  local dim = #X // n
+  local cells = {}
+  local kz = z and math.floor(z / dp) or nil
+  for p = 1, n do
+    local i, j = math.floor(X[(p - 1) * dim + 1] / dp), math.floor(X[(p - 1) * dim + 2] / dp)
+    if dim == 2 or math.floor(X[(p - 1) * dim + 3] / dp) == kz then cells[i * 1000003 + j] = p end
+  end
+  gap = gap or 2
+  local counter = {}
+  -- Number of separate crossings of the circle of radius r for the damage field D.
+  function counter.crossings(D, r)
+    local m = math.max(8, math.floor(2 * math.pi * r / dp))
+    local runs, last = 0, -math.huge
+    for s = 0, m - 1 do
+      local a = start + 2 * math.pi * s / m
+      local i = math.floor((centre[1] + r * math.cos(a)) / dp)
+      local j = math.floor((centre[2] + r * math.sin(a)) / dp)
+      local p = cells[i * 1000003 + j]
+      if p and D[p] >= 0.95 then
+        if s - last > gap then runs = runs + 1 end
+        last = s
+      end
+    end
+    return runs
+  end
+  return counter
+end
+
 return M
