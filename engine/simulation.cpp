@@ -242,11 +242,21 @@ void Simulation::check_stability() {
   // linearised lattice is meaningless there, and an unstable mode has taken over.
   if (std::isfinite(v_.sum()) && vmax <= c) return;
   const double limit = stable_dt();
+  // Damage lowers omega_max, so the damaged limit alone can read dt/limit < 1 for a run
+  // started above the undamaged one: report both (error path only, so allocating is fine).
+  std::string undamaged;
+  if (D_.size() > 0 && D_.maxCoeff() > 0.0) {
+    force_.set_damage(Arr::Zero(D_.size()));
+    const double limit0 = stable_dt();
+    force_.set_damage(D_);
+    undamaged = detail::concat("; undamaged ", limit0, " s (dt/limit = ", dt_ / limit0, ")");
+  }
   throw Error(detail::concat(
       "numerical instability detected at step ", step_count_ + 1, " (t = ", time_ + dt_,
       " s): max |v| = ", vmax, " m/s ", std::isfinite(vmax) ? "exceeds" : "is not finite; limit",
       " the longitudinal wave speed ", c, " m/s. dt = ", dt_, " s, stable limit 2/omega_max = ",
-      limit, " s (dt/limit = ", dt_ / limit, "). Reduce dt or dt_safety."));
+      limit, " s at the current damage (dt/limit = ", dt_ / limit, ")", undamaged,
+      ". Reduce dt or dt_safety."));
 }
 
 void Simulation::apply_velocity_values() {

@@ -229,8 +229,8 @@ def report(plan, timings):
     # --- compact tension ---------------------------------------------------------------------
     if "compact_tension" in by_case:
         md += ["## 4. Dynamic compact tension (geometry reconstructed [U])", "",
-               "| run | model | U [m/s] | branched (expected) | branching time [µs] (≈125) | peak reaction [kN] | max tip speed [m/s] |",
-               "|---|---|---|---|---|---|---|"]
+               "| run | model | U [m/s] | branched (expected) | branching time [µs] (≈125) | branching radius [mm] | most crossings | peak reaction [kN] | peak load force [kN] | max tip speed [m/s] |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
         rcurves, rcurves3 = [], []
         for label, p in by_case["compact_tension"]:
             s = summary(path(label))
@@ -238,7 +238,9 @@ def report(plan, timings):
             expect = 1 if U > 2 else 0
             br = int(float(s.get("branched", -1)))
             md.append(f"| {label} | {p.get('model', 'plane_stress')} | {U:g} | {br} ({expect}: {band(br == expect)}) | "
-                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
+                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(float(s.get('branching_radius', float('nan')))*1e3)} | "
+                      f"{fmt(s.get('max_crossings'))} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
+                      f"{fmt(float(s.get('peak_load_force', float('nan')))/1e3)} | "
                       f"{fmt(s.get('max_tip_speed'))} |")
             t, r = series(path(label), "reaction/support")
             if r is not None:
@@ -265,7 +267,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="coarse particle sizes only")
     ap.add_argument("--full", action="store_true", help="add Kalthoff-Winkler at Dp = 0.125 mm")
     ap.add_argument("--report-only", action="store_true", help="reuse existing runs")
-    ap.add_argument("--only", default="", help="comma-separated case names to run")
+    ap.add_argument("--only", default="", help="comma-separated case names to run (the report still covers all runs on disk)")
     a = ap.parse_args()
     plan = runs(a.quick, a.full)
     if a.only:
@@ -283,7 +285,8 @@ def main():
             with open(tfile, "w") as f:
                 for k, v in timings.items():
                     f.write(f"{k} {v}\n")
-    report([r for r in plan if os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or r[0] == "john_shah"], timings)
+    # The report covers every run on disk, also those --only did not repeat.
+    report([r for r in runs(a.quick, a.full) if os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or r[0] == "john_shah"], timings)
 
 
 if __name__ == "__main__":

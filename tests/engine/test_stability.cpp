@@ -263,6 +263,12 @@ TEST_CASE("dt 1.01 to 1.05 x the limit: stopped with an lpm::Error naming step, 
         // gives the limit of that damaged state: damage only lowers the stiffness, so it is at
         // least the undamaged limit (and dt/limit may then read < 1; see docs/stability.md).
         CHECK(reported >= b.limit * (1 - 1e-4));
+        // ... so the message also gives the undamaged limit, where dt/limit reads r again.
+        const std::string::size_type at = b.message.find("undamaged ");
+        REQUIRE(at != std::string::npos);
+        const std::string rest = b.message.substr(at);
+        CHECK(number_after(rest, "undamaged ") == doctest::Approx(b.limit).epsilon(1e-4));
+        CHECK(number_after(rest, "dt/limit = ") == doctest::Approx(r).epsilon(1e-4));
       }
     }
   }
