@@ -39,6 +39,7 @@ local dp    = lpm.param("dp", 0.5e-3)
 local t_end = lpm.param("t_end", 80e-6)
 local out   = lpm.param("out", "crack_branching.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
+local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
 local branch_offset = lpm.param("branch_offset", math.max(2 * dp, 1e-3))
 
@@ -55,7 +56,8 @@ local bottom = body:point_set(function(x, y) return y < dp end)
 body:traction_bc(top, "y", traction)
 body:traction_bc(bottom, "y", -traction)
 
-local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety}
+local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
+                          lstar_factor = lstar_factor}
 local up = sim:crack_tracker{name = "upper", origin = {notch, yc},
   region = function(x, y) return y >= yc and x > notch - 2 * dp end}
 local low = sim:crack_tracker{name = "lower", origin = {notch, yc},

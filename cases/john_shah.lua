@@ -44,6 +44,7 @@ local out    = lpm.param("out", "john_shah.h5")
 local gamma  = lpm.param("gamma", 0.5)
 local sweep  = lpm.param("sweep", 0)
 local dt_safety = lpm.param("dt_safety", 0.8)
+local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
 
@@ -73,7 +74,8 @@ local function run_case(g, file, pictures)
   local load = body:point_set(function(x, y) return y > H - dp and math.abs(x - mid) < dp end)
   local load_bc = body:velocity_bc(load, "y", lpm.ramp(-v0, t0))
 
-  local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety}
+  local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
+                          lstar_factor = lstar_factor}
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
     region = function(x, y) if xn > mid then return x > split else return x < split end end}

@@ -11,8 +11,9 @@ DamageLaw::DamageLaw(double strength, double fracture_energy, double E, double l
               "damage law needs strength, Gf, E and l* > 0");
   const double limit = max_length(strength, fracture_energy, E);
   // Eq. 10: H_S > 0 requires l* < 1 / H~ = 2 Gf E / sigma_U^2.
-  LPM_REQUIRE(lstar < limit, "particle size Dp = l* = ", lstar,
-              " m is too large for the damage law: it must be < 2 Gf E / strength^2 = ", limit,
+  LPM_REQUIRE(lstar < limit, "l* = ", lstar,
+              " m (the particle size Dp times lstar_factor, 1 in the paper) is too large for "
+              "the damage law: it must be < 2 Gf E / strength^2 = ", limit,
               " m (Eq. 10; H_S would be negative)");
   const double Ht = strength * strength / (2 * fracture_energy * E);
   H_S_ = Ht * lstar / (1 - Ht * lstar);
