@@ -1,6 +1,6 @@
 # One doctest executable per source directory; tests/ mirrors the source tree.
-# Labels: "unit" (default ctest run), "stress" (reduced set in CI); "stress_long",
-# "verification" and "validation" are long runs that CI does not run.
+# Labels: "unit" (default ctest run), "stress" (reduced set in CI); "stress_long" and
+# "verification" are long runs that CI does not run.
 add_library(lpm_doctest_main STATIC doctest_main.cpp)
 target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
 

@@ -181,25 +181,65 @@ def run_peer(args, sizes, reps, lpm_rows):
 # ---- Kalthoff-Winkler hook --------------------------------------------------------------
 
 def run_kalthoff(args):
-    case = os.path.join(args.cases_dir, "kalthoff_winkler.lua")
-    lpm = args.lpm
+    case = os.path.abspath(os.path.join(args.cases_dir, "kalthoff_winkler.lua"))
+    lpm = os.path.abspath(args.lpm) if args.lpm not in ("", "none") else args.lpm
     if not os.path.exists(case):
         return [{"kind": "kalthoff_skipped", "reason": f"{case} does not exist"}]
     if lpm in ("", "none") or not os.path.exists(lpm):
         return [{"kind": "kalthoff_skipped", "reason": "the lpm runner was not built"}]
     rows = []
-    # Hook: `lpm run cases/kalthoff_winkler.lua dp=...` (the case's own interface) in a scratch
-    # directory; the report records the run time and the tail of what the case prints (its
-    # summary: crack angle, dissipated energy per crack against 1766.27 J/m).
+    # `lpm run cases/kalthoff_winkler.lua dp=... dt_safety=...` (the case's own interface) in a
+    # scratch directory, 2 threads; the case prints its summary ("  key = value" lines), whose
+    # crack angle and dissipated energy per crack are compared with 70° and 1766.27 J/m.
     for dp in args.kalthoff_dp:
-        env = dict(os.environ, OMP_NUM_THREADS="2")
-        outdir = tempfile.mkdtemp(prefix="lpm_kw_")
-        t0 = time.time()
-        proc = subprocess.run([lpm, "run", case, f"dp={dp}", f"out={os.path.join(outdir, 'kw.h5')}"], cwd=outdir,
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        rows.append({"kind": "kalthoff", "Dp": dp, "seconds": time.time() - t0, "returncode": proc.returncode,
-                     "output_tail": proc.stdout[-1500:]})
+        for safety in args.kalthoff_safety:
+            env = dict(os.environ, OMP_NUM_THREADS="2")
+            outdir = tempfile.mkdtemp(prefix="lpm_kw_")
+            t0 = time.time()
+            proc = subprocess.run([lpm, "run", case, f"dp={dp}", f"dt_safety={safety}",
+                                   f"out={os.path.join(outdir, 'kw.h5')}"], cwd=outdir,
+                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            seconds = time.time() - t0
+            summary = {}
+            for line in proc.stdout.splitlines():
+                m = re.match(r"\s+(\w+) = (\S+)$", line)
+                if m:
+                    try:
+                        summary[m.group(1)] = float(m.group(2))
+                    except ValueError:
+                        pass
+            shutil.rmtree(outdir, ignore_errors=True)
+            rows.append({"kind": "kalthoff", "Dp": dp, "dt_safety": safety, "seconds": seconds,
+                         "returncode": proc.returncode, "summary": summary,
+                         "output_tail": proc.stdout[-600:] if proc.returncode else ""})
+            log(f"Kalthoff-Winkler Dp = {dp}, dt_safety = {safety}: {seconds:.1f} s, "
+                f"angle {summary.get('crack_angle_deg')}, U_d {summary.get('dissipated_energy_per_crack')}")
     return rows
+
+
+def plot_kalthoff(kw, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, key, ref, label in ((axes[0], "crack_angle_deg", 70.0, "|angle − 70°| [°]"),
+                                (axes[1], "dissipated_energy_per_crack", 1766.27, "|U_d − 1766.27| / 1766.27")):
+        for safety in sorted({r["dt_safety"] for r in kw}):
+            pts = sorted((r["seconds"], abs(r["summary"][key] - ref) / (1 if key == "crack_angle_deg" else ref), r["Dp"])
+                         for r in kw if r["dt_safety"] == safety and key in r["summary"])
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"dt = {safety} Dp/c_l")
+                for t, e, dp in pts:
+                    ax.annotate(f"{dp * 1e3:g} mm", (t, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.set_xlabel("run time [s] (2 threads)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Kalthoff–Winkler: error against run time")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
 
 
 # ---- stability figures (from the stress tests' MESSAGE lines) ---------------------------
@@ -486,17 +526,58 @@ def performance_md(rows, docs_dir, command):
             else:
                 md.append(f"- **{100 * tol:g}%**: not reached by the square column in this sweep.")
         md.append("")
-    kw = by("kalthoff")
+    kw = [r for r in by("kalthoff") if "summary" in r]
     kws = by("kalthoff_skipped")
     md.append("### Kalthoff–Winkler\n")
     if kw:
-        md.append(table(["Dp", "run time [s] (2 threads)", "exit"], [[r["Dp"], fmt(r["seconds"]), r["returncode"]] for r in kw]))
-        for r in kw:
-            md.append(f"\nOutput of Dp = {r['Dp']} (tail):\n\n```\n{r['output_tail'].strip()}\n```\n")
+        png = os.path.join(docs_dir, "performance_kalthoff.png")
+        plot_kalthoff(kw, png)
+        md.append("`lpm run cases/kalthoff_winkler.lua dp=… dt_safety=…` (90 µs, 2 threads, wall time of the "
+                  "whole run including set-up and output). Errors against the paper's references: crack angle "
+                  "70° and dissipated energy per crack 1766.27 J/m (docs/validation.md). Both errors are "
+                  "dominated by the model (the excess toughness of l* = Dp discussed there), not by Dp or dt: "
+                  "the column *change* gives the self-convergence of U_d from the next coarser Dp.\n")
+        md.append("![Kalthoff-Winkler error against run time](performance_kalthoff.png)\n")
+        krows = []
+        for r in sorted(kw, key=lambda r: (-r["Dp"], r["dt_safety"])):
+            sm = r["summary"]
+            a, ud = sm.get("crack_angle_deg"), sm.get("dissipated_energy_per_crack")
+            coarser = [q for q in kw if q["dt_safety"] == r["dt_safety"] and q["Dp"] > r["Dp"]]
+            ch = "–"
+            if coarser and ud:
+                q = min(coarser, key=lambda q: q["Dp"])
+                u0 = q["summary"].get("dissipated_energy_per_crack")
+                if u0:
+                    ch = f"{100 * (ud - u0) / u0:+.1f}%"
+            krows.append([f"{r['Dp'] * 1e3:g}", r["dt_safety"], fmt(r["seconds"]),
+                          fmt(a) if a is not None else "–", f"{a - 70:+.1f}°" if a is not None else "–",
+                          fmt(ud) if ud is not None else "–",
+                          f"{100 * (ud - 1766.27) / 1766.27:+.1f}%" if ud is not None else "–", ch,
+                          r["returncode"]])
+        md.append(table(["Dp [mm]", "dt [Dp/c_l]", "run time [s]", "angle [°]", "vs 70°", "U_d [J/m]",
+                         "vs 1766.27", "U_d change from coarser Dp", "exit"], krows))
+        md.append("")
+        for name, key, tol, ref, unit in (("angle within 5°", "crack_angle_deg", 5.0, 70.0, "abs"),
+                                          ("angle within 15°", "crack_angle_deg", 15.0, 70.0, "abs"),
+                                          ("U_d within 10%", "dissipated_energy_per_crack", 0.10, 1766.27, "rel"),
+                                          ("U_d within 50%", "dissipated_energy_per_crack", 0.50, 1766.27, "rel")):
+            def err(r):
+                v = r["summary"].get(key)
+                if v is None:
+                    return math.inf
+                return abs(v - ref) if unit == "abs" else abs(v - ref) / ref
+            ok = [r for r in kw if err(r) <= tol]
+            if ok:
+                b = min(ok, key=lambda r: r["seconds"])
+                md.append(f"- **{name}**: cheapest Dp = {b['Dp'] * 1e3:g} mm, dt = {b['dt_safety']} Dp/c_l, "
+                          f"{fmt(b['seconds'])} s.")
+            else:
+                md.append(f"- **{name}**: not reached by any setting of this sweep.")
+        md.append("")
     else:
         md.append("Not measured in this run: " + (kws[0]["reason"] if kws else "section not run") +
                   ". The hook is `run_kalthoff` in tools/bench_report.py (runs `lpm run cases/kalthoff_winkler.lua "
-                  "dp=...` for each `--kalthoff-dp`).\n")
+                  "dp=... dt_safety=...` for each `--kalthoff-dp` and `--kalthoff-safety`).\n")
     return "\n".join(md) + "\n"
 
 
@@ -572,7 +653,8 @@ def main():
     p.add_argument("--from-results", help="regenerate the reports from this results.jsonl, measure nothing")
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--skip-sizes", default="1e5,1e6", help="sizes of the skip and prototype comparisons")
-    p.add_argument("--kalthoff-dp", type=float, nargs="*", default=[0.5e-3])
+    p.add_argument("--kalthoff-dp", type=float, nargs="*", default=[1e-3, 0.5e-3, 0.25e-3])
+    p.add_argument("--kalthoff-safety", type=float, nargs="*", default=[0.4, 0.8, 0.9])
     args = p.parse_args()
     command = "cmake --build build --target bench" if not args.quick else "cmake --build build --target bench (LPM_BENCH_ARGS=--quick)"
 
@@ -588,6 +670,8 @@ def main():
         conv = os.path.join(args.bin_dir, "lpm_bench_convergence")
         reps = ["--reps", str(args.reps)]
         sizes = "2e3,1e4" if args.quick else "1e4,1e5,1e6"
+        if args.quick:
+            args.kalthoff_dp, args.kalthoff_safety = [2e-3], [0.8]
         rep_s = ["--rep-seconds", "0.05" if args.quick else "0.5"]
         if "stream" in sections:
             rows += run_jsonl([bench, "stream", "--threads", "1,2"])
@@ -623,7 +707,7 @@ def main():
 
     os.makedirs(args.docs_dir, exist_ok=True)
     kinds = {r.get("kind") for r in rows}
-    if kinds & {"throughput", "stream", "skip", "prototype", "convergence", "peer"}:
+    if kinds & {"throughput", "stream", "skip", "prototype", "convergence", "peer", "kalthoff"}:
         with open(os.path.join(args.docs_dir, "performance.md"), "w") as f:
             f.write(performance_md(rows, args.docs_dir, command))
         log(f"wrote {os.path.join(args.docs_dir, 'performance.md')}")

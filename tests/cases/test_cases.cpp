@@ -68,6 +68,15 @@ void check_case(const std::string& script, const std::vector<std::string>& param
 
 const double kNaN = std::nan("");
 
+// The "# gamma_t,<value>" line of a John-Shah sweep's CSV.
+double sweep_gamma_t(const std::string& csv) {
+  const std::string text = read_file(csv);
+  const std::string key = "# gamma_t,";
+  const auto at = text.find(key);
+  REQUIRE_MESSAGE(at != std::string::npos, "no gamma_t line in " << csv << ":\n" << text);
+  return std::stod(text.substr(at + key.size()));
+}
+
 }  // namespace
 
 TEST_SUITE("cases") {
@@ -135,5 +144,80 @@ TEST_SUITE("cases") {
                 {"max_tip_speed", 4321.288564064},
                 {"peak_reaction", 1379.043168652},
                 {"peak_load_force", 13357.967837862}});
+  }
+}
+
+// The runs of docs/validation.md (tools/validation.py), same parameters, stored values from
+// those runs (build/validation/*.h5). ~40 min here; `ctest -L verification`.
+TEST_SUITE("cases_full") {
+  TEST_CASE("kalthoff_winkler Dp = 0.5 mm") {
+    check_case("kalthoff_winkler.lua", {"dp=0.0005"},
+               {{"crack_angle_deg", 88.3316625517067},
+                {"dissipated_energy_per_crack", 1058.852308643364},
+                {"initiation_time", 2.591653128187124e-05},
+                {"max_tip_speed", 2055.585501146838},
+                {"symmetry_error", 0.0, 1e-10}});
+  }
+  TEST_CASE("kalthoff_winkler Dp = 0.25 mm") {
+    check_case("kalthoff_winkler.lua", {"dp=0.00025"},
+               {{"crack_angle_deg", 82.04922657360702},
+                {"dissipated_energy_per_crack", 752.2314255172198},
+                {"initiation_time", 2.454632192406838e-05},
+                {"max_tip_speed", 1431.525691005619},
+                {"symmetry_error", 0.0, 1e-10}});
+  }
+  TEST_CASE("crack_branching Dp = 0.25 mm") {
+    check_case("crack_branching.lua", {"dp=0.00025"},
+               {{"branched", 1},
+                {"branching_time", 5.36795491784348e-05},
+                {"branching_x", 0.066875},
+                {"branch_angle_deg", 13.25818584099153},
+                {"max_tip_speed", 1586.620023115393},
+                {"dissipated_energy", 0.1601607954110642},
+                {"symmetry_error", 0.2739773363356557}});
+  }
+  TEST_CASE("crack_branching Dp = 0.125 mm") {
+    check_case("crack_branching.lua", {"dp=0.000125"},
+               {{"branched", 1},
+                {"branching_time", 5.465554098167907e-05},
+                {"branching_x", 0.0669375},
+                {"branch_angle_deg", 9.930097852653917},
+                {"dissipated_energy", 0.17697165155538042}});
+  }
+  // The sweep (0.5 ... 0.875, two bisections) at Dp = 1 mm; its gamma = 0.5 run as well.
+  TEST_CASE("john_shah sweep Dp = 1 mm") {
+    TempDir dir;
+    const Child run = run_lpm({"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/john_shah.lua",
+                               "sweep=1", "bisections=2", "out=" + (dir / "js.h5")},
+                              "", dir.path().string());
+    REQUIRE_MESSAGE(run.status == 0, run.err);
+    CHECK(sweep_gamma_t(dir / "js_sweep.csv") == 0.6625);  // bisection midpoint: exact
+    const Reader g05(dir / "js_g0.5000.h5");
+    CHECK(g05.text_attribute("/summary", "crack_origin") == "notch");
+    CHECK(std::abs(g05.attribute("/summary", "crack_angle_deg") - 20.837967673214557) <=
+          kRelTol * 20.84);
+    CHECK(std::abs(g05.attribute("/summary", "peak_force") - 148205.1385650701) <=
+          kRelTol * 148205.14);
+    const Reader g0875(dir / "js_g0.8750.h5");
+    CHECK(g0875.text_attribute("/summary", "crack_origin") == "midspan");
+    CHECK(std::abs(g0875.attribute("/summary", "peak_force") - 203858.12776799922) <=
+          kRelTol * 203858.13);
+  }
+  TEST_CASE("compact_tension, four rates and three models at Dp = 2 mm") {
+    check_case("compact_tension.lua", {"U=0.304", "t_end=0.0005"},
+               {{"branched", 0}, {"peak_reaction", 1356.9486067931787},
+                {"peak_load_force", 1938.234297369863}});
+    check_case("compact_tension.lua", {"U=1.375", "t_end=0.001"},
+               {{"branched", 0}, {"peak_reaction", 1299.3685647007674},
+                {"peak_load_force", 6383.849703571597}});
+    check_case("compact_tension.lua", {"U=3.318", "t_end=0.001"},
+               {{"branched", 1}, {"branching_time", 0.00019993433648475694},
+                {"peak_reaction", 1407.356729728686}, {"peak_load_force", 13298.328853704566}});
+    check_case("compact_tension.lua", {"U=3.993", "model=plane_strain"},
+               {{"branched", 1}, {"branching_time", 0.00019585080750241903},
+                {"peak_reaction", 1908.8822275318494}, {"peak_load_force", 15061.032497362674}});
+    check_case("compact_tension.lua", {"U=3.993", "model=3d"},
+               {{"branched", 1}, {"branching_time", 0.00020100477612090373},
+                {"peak_reaction", 1919.2136143797327}, {"peak_load_force", 15236.1884712221}});
   }
 }
