@@ -6,6 +6,7 @@
 #pragma once
 #include <array>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -78,6 +79,11 @@ class Simulation {
   // constraint impulse per unit time. Exact for the discrete scheme, unlike a stress sum.
   double constraint_force(int velocity_bc) const;
 
+  // A particle set added after construction (e.g. a crack tracker's region). Sets do not
+  // enter the step (boundary dofs were flattened at construction), so this is always safe.
+  SetId add_set(const std::function<bool(const double* x)>& pred) {
+    return body_.lattice().add_set(pred);
+  }
   int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region);
   CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
   int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }

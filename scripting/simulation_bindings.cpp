@@ -303,11 +303,8 @@ int sim_crack_tracker(lua_State* L) {
   SetId region = 0;
   const int type = o.push("region");
   if (type == LUA_TFUNCTION) {
-    // The simulation's own copy of the lattice gets the set; Simulation has no add_set, and
-    // sets do not enter the step (boundary dofs are flattened at construction).
-    auto& lattice = const_cast<Lattice&>(sim.body().lattice());
     try {
-      region = lattice.add_set(stack_predicate(L, -1, dim));
+      region = sim.add_set(stack_predicate(L, -1, dim));
     } catch (...) {
       lua_pop(L, 1);
       throw;

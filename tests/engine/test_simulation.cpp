@@ -235,6 +235,12 @@ TEST_CASE("phases: the step holds only what the scene needs") {
     sim.add_crack_tracker("c", {0, 0, 0}, left);
     CHECK(has(sim.phase_names(), "crack_tracking"));
     CHECK(order_ok(sim.phase_names()));
+    // A set added to the running simulation holds the particles of its predicate and
+    // leaves the body's boundary conditions alone.
+    const auto before = sim.phase_names();
+    const SetId late = sim.add_set([&](const double* x) { return x[0] < a; });
+    CHECK(sim.body().lattice().set(late) == sim.body().lattice().set(left));
+    CHECK(sim.phase_names() == before);
   }
   // damage = true without strength and G_f is an error.
   SimulationOptions on;
