@@ -8,8 +8,8 @@ cases/lib/strip_energy.lua dissipates G_f per unit crack area (ratio 1 within --
 Bisection in log(factor) between 1 (the paper) and 0.98 l_ch/Dp (Eq. 10 needs
 l* < l_ch = 2 G_f E / sigma_U^2; the engine refuses larger l*). If the ratio is still above 1
 at the upper end, the calibration is impossible and is reported as such (with the lowest
-ratio reached). At the calibrated factor the strip is rerun at half the pull rate and at
-twice its length, to show how well defined the target is.
+ratio reached). At the calibrated factor (and at factor 1) the strip is rerun at half and
+twice its pull rate, length and width, to show how well defined the target is.
 
 This is our procedure, not the paper's: the paper calibrated l* with three-point bending
 tests and Li's method (Section 2.2). Results are merged into
@@ -99,12 +99,28 @@ def calibrate(material, dp, tol=0.02, max_iter=14, log=print):
            "KE_over_diss": best["KE/diss"], "L_mm": best["L"], "W_mm": best["W"],
            "ratio_paper_factor1": evals[0]["ratio"] if evals[0]["factor"] == 1.0 else float("nan"),
            "evaluations": [(e["factor"], e["ratio"]) for e in evals]}
-    # How well defined is the target? Half the pull rate, twice the strip length.
-    row["ratio_half_rate"] = strip(material, dp, best["factor"], rate=0.5)["ratio"]
-    row["ratio_double_L"] = strip(material, dp, best["factor"], L=2 * best["L"] * 1e-3)["ratio"]
-    log(f"  -> {status}: factor {row['factor']:.4g}, ratio {row['ratio']:.4f}; "
-        f"half rate {row['ratio_half_rate']:.4f}, twice L {row['ratio_double_L']:.4f}")
+    # How well defined is the target? The strip at half and twice the pull rate, length and
+    # width, at the calibrated factor and at the paper's factor 1.
+    row["variants"] = variants(material, dp, best["factor"], best["L"], best["W"])
+    row["variants_factor1"] = variants(material, dp, 1.0, best["L"], best["W"])
+    row["ratio_half_rate"] = row["variants"]["rate/2"]
+    row["ratio_double_L"] = row["variants"]["2L"]
+    v, v1 = list(row["variants"].values()), list(row["variants_factor1"].values())
+    row["spread"] = [min(v), max(v)]
+    row["spread_factor1"] = [min(v1), max(v1)]
+    log(f"  -> {status}: factor {row['factor']:.4g}, ratio {row['ratio']:.4f}; variants "
+        + ", ".join(f"{k} {x:.3f}" for k, x in row["variants"].items())
+        + f"; at factor 1: {min(v1):.3f}-{max(v1):.3f}")
     return row
+
+
+def variants(material, dp, factor, L_mm, W_mm):
+    out = {}
+    for name, extra in (("rate/2", {"rate": 0.5}), ("2 rate", {"rate": 2}),
+                        ("L/2", {"L": 0.5 * L_mm * 1e-3}), ("2L", {"L": 2 * L_mm * 1e-3}),
+                        ("W/2", {"W": 0.5 * W_mm * 1e-3}), ("2W", {"W": 2 * W_mm * 1e-3})):
+        out[name] = strip(material, dp, factor, **extra)["ratio"]
+    return out
 
 
 def save(rows):
@@ -120,12 +136,14 @@ def save(rows):
     with open(path, "w") as f:
         json.dump(out, f, indent=1)
     keys = ["material", "dp_mm", "lch_mm", "factor_max", "status", "factor", "ratio", "ratio_paper_factor1",
-            "per_column", "partial_share", "KE_over_diss", "ratio_half_rate", "ratio_double_L", "L_mm", "W_mm"]
+            "per_column", "partial_share", "KE_over_diss", "ratio_half_rate", "ratio_double_L", "spread", "spread_factor1",
+            "L_mm", "W_mm"]
     with open(os.path.join(OUT, "lstar_calibration.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(keys)
         for r in out:
-            w.writerow([r.get(k) if not isinstance(r.get(k), float) else f"{r[k]:.4g}" for k in keys])
+            w.writerow([f"{r[k]:.4g}" if isinstance(r.get(k), float)
+                        else "-".join(f"{x:.3g}" for x in r[k]) if isinstance(r.get(k), list) else r.get(k) for k in keys])
     return out
 
 
@@ -135,11 +153,27 @@ def main():
     ap.add_argument("--dp", type=float, help="particle spacing [m]")
     ap.add_argument("--standard", action="store_true", help="the set used in docs/validation.md")
     ap.add_argument("--tol", type=float, default=0.02)
+    ap.add_argument("--variants-only", action="store_true",
+                    help="keep the stored factors; only (re)compute the rate/length/width variants")
     a = ap.parse_args()
     todo = STANDARD if a.standard else [(a.material, a.dp)]
     if not todo[0][0] or not todo[0][1]:
         ap.error("give --material and --dp, or --standard")
-    rows = [calibrate(m, dp, a.tol) for m, dp in todo]
+    if a.variants_only:
+        stored = {(r["material"], r["dp_mm"]): r for r in json.load(open(os.path.join(OUT, "lstar_calibration.json")))}
+        rows = []
+        for m, dp in todo:
+            r = stored[(m, dp * 1e3)]
+            r["variants"] = variants(m, dp, r["factor"], r["L_mm"], r["W_mm"])
+            r["variants_factor1"] = variants(m, dp, 1.0, r["L_mm"], r["W_mm"])
+            r["ratio_half_rate"], r["ratio_double_L"] = r["variants"]["rate/2"], r["variants"]["2L"]
+            v, v1 = list(r["variants"].values()), list(r["variants_factor1"].values())
+            r["spread"], r["spread_factor1"] = [min(v), max(v)], [min(v1), max(v1)]
+            print(f"  {m} dp={dp*1e3:g} mm factor {r['factor']:.4g}: " + ", ".join(f"{k} {x:.3f}" for k, x in r["variants"].items())
+                  + f"; at factor 1: " + ", ".join(f"{k} {x:.3f}" for k, x in r["variants_factor1"].items()))
+            rows.append(r)
+    else:
+        rows = [calibrate(m, dp, a.tol) for m, dp in todo]
     out = save(rows)
     print(f"{'material':10} {'Dp [mm]':>8} {'factor':>8} {'ratio':>7} {'status'}")
     for r in out:

@@ -5,6 +5,7 @@
     /usr/bin/python3 tools/validation.py --full     # adds Kalthoff-Winkler at Dp = 0.125 mm
     /usr/bin/python3 tools/validation.py --quick    # coarse sizes only (minutes)
     /usr/bin/python3 tools/validation.py --report-only   # reuse the runs in build/validation
+    /usr/bin/python3 tools/validation.py --calibrated    # section 5: l* from tools/calibrate_lstar.py
 
 Runs go to build/validation/ (HDF5, XDMF, PNG); the report's figures to docs/validation/.
 Hand-written observations in tools/validation_notes.md are included verbatim.
@@ -45,6 +46,32 @@ def runs(quick, full):
         out.append(("compact_tension", f"ct_U{U:g}", {"U": U, "t_end": t_end}))
     for model in ("plane_strain", "3d"):
         out.append(("compact_tension", f"ct_U3.993_{model}", {"U": 3.993, "model": model}))
+    return out
+
+
+CALIBRATION = os.path.join(RUNS, "lstar_calibration.json")
+
+
+def calibration():
+    """Rows of build/validation/lstar_calibration.json (tools/calibrate_lstar.py)."""
+    if not os.path.exists(CALIBRATION):
+        return []
+    import json
+    return json.load(open(CALIBRATION))
+
+
+def cal_runs():
+    """(case, label, parameters) of section 5: the benchmarks with l* calibrated on the strip."""
+    f = {(r["material"], round(r["dp_mm"], 6)): r["factor"] for r in calibration() if r["status"] == "calibrated"}
+    out = []
+    for dp in (0.5e-3, 0.25e-3):
+        if ("kw", dp * 1e3) in f:
+            out.append(("kalthoff_winkler", f"kw_cal_dp{dp*1e3:g}mm", {"dp": dp, "lstar_factor": f[("kw", dp * 1e3)]}))
+    for dp in (0.5e-3, 0.25e-3):
+        if ("branching", dp * 1e3) in f:
+            out.append(("crack_branching", f"br_cal_dp{dp*1e3:g}mm", {"dp": dp, "lstar_factor": f[("branching", dp * 1e3)]}))
+    if ("john_shah", 1.0) in f:
+        out.append(("john_shah", "js_cal_sweep", {"sweep": 1, "bisections": 2, "lstar_factor": f[("john_shah", 1.0)]}))
     return out
 
 
@@ -119,7 +146,123 @@ def pictures_md(names):
     return " ".join(f"![{n}](validation/{n})" for n in names)
 
 
-def report(plan, timings):
+def path(label):
+    return os.path.join(RUNS, label + ".h5")
+
+
+def balance_dissipation(label):
+    """(W_ext - kinetic - strain) at the end per unit depth [J/m]: all damage, from the energy balance."""
+    with h5py.File(path(label), "r") as f:
+        s = f["series"]
+        th = float(f.attrs.get("thickness", float("nan")))
+        if "external_work" not in s:
+            return float("nan")
+        return float(s["external_work"][-1] - s["kinetic_energy"][-1] - s["strain_energy"][-1]) / th
+
+
+def kw_section(items, timings, title, tag):
+    """Kalthoff-Winkler table, figures and pictures; tag prefixes the figure names."""
+    md = [title, "",
+          "| Dp [mm] | l*/Dp | particles | run time [s] | angle [°] (65–75) | U_d upper [J/m] (1766.27 ± 10%) | "
+          "U_d lower [J/m] | energy balance per crack [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
+    ecurves, vcurves, energies = [], [], []
+    for label, p in items:
+        s = summary(path(label))
+        with h5py.File(path(label), "r") as f:
+            n = int(f.attrs.get("particles", 0))
+        ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
+        vmax = float(s.get("max_tip_speed", float("nan")))
+        energies.append((p["dp"], ud))
+        md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
+                  f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_lower'))} | "
+                  f"{fmt(balance_dissipation(label) / 2)} | "
+                  f"{fmt(float(s.get('initiation_time', float('nan')))*1e6)} | {fmt(vmax)} ({band(vmax < 2803)}) | "
+                  f"{fmt(s.get('symmetry_error'), 3)} |")
+        t, L = series(path(label), "crack/upper/length")
+        if L is not None:
+            ecurves.append((t * 1e6, 22130 * L, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+        t, v = series(path(label), "crack/upper/speed")
+        if v is not None:
+            vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+    md.append("")
+    e = dict(energies)
+    if 0.25e-3 in e and 0.125e-3 in e:
+        ch = abs(e[0.125e-3] / e[0.25e-3] - 1)
+        md.append(f"Change of the dissipated energy from Dp = 0.25 to 0.125 mm: {ch*100:.1f}% "
+                  f"(band < 10%: {band(ch < 0.10)}).")
+        md.append("")
+    if ecurves:
+        md.append(f"![KW energy]({plot('t [µs]', 'U_d upper crack [J/m]', ecurves, os.path.join(FIGS, tag + 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
+    if vcurves:
+        md.append(f"![KW speed]({plot('t [µs]', 'tip speed [m/s]', vcurves, os.path.join(FIGS, tag + 'kw_speed.png'), (2803, 'c_R = 2803 m/s'))})")
+    md.append("")
+    for label, p in items:
+        md += [f"Damage, Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g} (25, 45, 64, 90 µs):", "",
+               pictures_md(copy_pictures(label)), ""]
+    return md
+
+
+def br_section(items, timings, title, tag):
+    md = [title, "",
+          "| Dp [mm] | l*/Dp | particles | run time [s] | branched | branching time [µs] (31–34 [D]) | branching x [mm] (60–70) | "
+          "branch angle [°] (27 theory, ≈23 [D]) | max tip speed [m/s] (< 1271) | U_d [J/m] (0.34–0.39 at 80 µs [C]) | "
+          "energy balance [J/m] | symmetry error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ecurves, vcurves = [], []
+    for label, p in items:
+        s = summary(path(label))
+        with h5py.File(path(label), "r") as f:
+            n = int(f.attrs.get("particles", 0))
+        bx = float(s.get("branching_x", float("nan"))) * 1e3
+        vmax = float(s.get("max_tip_speed", float("nan")))
+        md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
+                  f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
+                  f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(s.get('dissipated_energy'))} | "
+                  f"{fmt(balance_dissipation(label))} | "
+                  f"{fmt(s.get('symmetry_error'), 3)} |")
+        t, e = series(path(label), "dissipated_energy")
+        if e is not None:
+            ecurves.append((t * 1e6, e, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+        t, v = series(path(label), "crack/upper/speed")
+        if v is not None:
+            vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+    md.append("")
+    if ecurves:
+        md.append(f"![branching energy]({plot('t [µs]', 'dissipated energy [J/m]', ecurves, os.path.join(FIGS, tag + 'br_energy.png'))})")
+    if vcurves:
+        md.append(f"![branching speed]({plot('t [µs]', 'upper tip speed [m/s]', vcurves, os.path.join(FIGS, tag + 'br_speed.png'), (1271, '0.6 c_R'))})")
+    md.append("")
+    for label, p in items:
+        md += [f"Damage, Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g} (30, 40, 60, 80 µs):", "",
+               pictures_md(copy_pictures(label)), ""]
+    return md
+
+
+def js_section(label, p, title, tag):
+    csv = os.path.join(RUNS, label + "_sweep.csv")
+    md = [title, ""]
+    if not os.path.exists(csv):
+        return md + [f"(no sweep on disk: `{os.path.relpath(csv, ROOT)}`)", ""]
+    rows, gt = [], float("nan")
+    for line in open(csv):
+        if line.startswith("# gamma_t"):
+            gt = float(line.split(",")[1])
+        elif line[0].isdigit():
+            g, o, a, f = line.strip().split(",")
+            rows.append((float(g), o, float(a), float(f)))
+    md += [f"l*/Dp = {p.get('lstar_factor', 1):g}: γ_t = {fmt(gt)} (band 0.70–0.80: {band(0.70 <= gt <= 0.80)}; experiment 0.77, paper's LPM 0.76).", "",
+           "| γ | crack origin | initial angle from vertical [°] (LEFM: 22 at 0.5, 30 at 0.72) | peak force [kN/m] | peak force, 50.8 mm [kN] |",
+           "|---|---|---|---|---|"]
+    for g, o, a, f in rows:
+        md.append(f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} | {f*0.0508/1e3:.3f} |")
+    md.append("")
+    md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', [([r[0] for r in rows], [r[3]/1e3 for r in rows], 'LPM')], os.path.join(FIGS, tag + 'js_peak_force.png'))})")
+    md.append("")
+    return md
+
+
+def report(plan, timings, cal_plan=()):
     os.makedirs(FIGS, exist_ok=True)
     md = ["# Validation: the paper's four benchmarks", "",
           "Regenerated whole by `/usr/bin/python3 tools/validation.py` "
@@ -130,101 +273,13 @@ def report(plan, timings):
     for case, label, params in plan:
         by_case.setdefault(case, []).append((label, params))
 
-    def path(label):
-        return os.path.join(RUNS, label + ".h5")
-
-    # --- Kalthoff-Winkler ---------------------------------------------------------
     if "kalthoff_winkler" in by_case:
-        md += ["## 1. Kalthoff–Winkler", "",
-               "| Dp [mm] | particles | run time [s] | angle [°] (65–75) | U_d upper [J/m] (1766.27 ± 10%) | "
-               "U_d lower [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
-               "|---|---|---|---|---|---|---|---|---|"]
-        ecurves, vcurves, energies = [], [], []
-        for label, p in by_case["kalthoff_winkler"]:
-            s = summary(path(label))
-            with h5py.File(path(label), "r") as f:
-                n = int(f.attrs.get("particles", 0))
-            ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
-            vmax = float(s.get("max_tip_speed", float("nan")))
-            energies.append((p["dp"], ud))
-            md.append(f"| {p['dp']*1e3:g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
-                      f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_lower'))} | "
-                      f"{fmt(float(s.get('initiation_time', float('nan')))*1e6)} | {fmt(vmax)} ({band(vmax < 2803)}) | "
-                      f"{fmt(s.get('symmetry_error'), 3)} |")
-            t, L = series(path(label), "crack/upper/length")
-            if L is not None:
-                ecurves.append((t * 1e6, 22130 * L, f"Dp = {p['dp']*1e3:g} mm"))
-            t, v = series(path(label), "crack/upper/speed")
-            if v is not None:
-                vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm"))
-        md.append("")
-        if len(energies) >= 2:
-            e = dict(energies)
-            if 0.25e-3 in e and 0.125e-3 in e:
-                ch = abs(e[0.125e-3] / e[0.25e-3] - 1)
-                md.append(f"Change of the dissipated energy from Dp = 0.25 to 0.125 mm: {ch*100:.1f}% "
-                          f"(band < 10%: {band(ch < 0.10)}).")
-                md.append("")
-        if ecurves:
-            md.append(f"![KW energy]({plot('t [µs]', 'U_d upper crack [J/m]', ecurves, os.path.join(FIGS, 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
-        if vcurves:
-            md.append(f"![KW speed]({plot('t [µs]', 'tip speed [m/s]', vcurves, os.path.join(FIGS, 'kw_speed.png'), (2803, 'c_R = 2803 m/s'))})")
-        md.append("")
-        for label, p in by_case["kalthoff_winkler"]:
-            md += [f"Damage, Dp = {p['dp']*1e3:g} mm (25, 45, 64, 90 µs):", "", pictures_md(copy_pictures(label)), ""]
-
-    # --- crack branching -----------------------------------------------------------
+        md += kw_section(by_case["kalthoff_winkler"], timings, "## 1. Kalthoff–Winkler", "")
     if "crack_branching" in by_case:
-        md += ["## 2. Dynamic crack branching", "",
-               "| Dp [mm] | particles | run time [s] | branched | branching time [µs] (31–34 [D]) | branching x [mm] (60–70) | "
-               "branch angle [°] (27 theory, ≈23 [D]) | max tip speed [m/s] (< 1271) | U_d [J/m] (0.34–0.39 at 80 µs [C]) | symmetry error |",
-               "|---|---|---|---|---|---|---|---|---|---|"]
-        ecurves, vcurves = [], []
-        for label, p in by_case["crack_branching"]:
-            s = summary(path(label))
-            with h5py.File(path(label), "r") as f:
-                n = int(f.attrs.get("particles", 0))
-            bx = float(s.get("branching_x", float("nan"))) * 1e3
-            vmax = float(s.get("max_tip_speed", float("nan")))
-            md.append(f"| {p['dp']*1e3:g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
-                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
-                      f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(s.get('dissipated_energy'))} | "
-                      f"{fmt(s.get('symmetry_error'), 3)} |")
-            t, e = series(path(label), "dissipated_energy")
-            if e is not None:
-                ecurves.append((t * 1e6, e, f"Dp = {p['dp']*1e3:g} mm"))
-            t, v = series(path(label), "crack/upper/speed")
-            if v is not None:
-                vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm"))
-        md.append("")
-        if ecurves:
-            md.append(f"![branching energy]({plot('t [µs]', 'dissipated energy [J/m]', ecurves, os.path.join(FIGS, 'br_energy.png'))})")
-        if vcurves:
-            md.append(f"![branching speed]({plot('t [µs]', 'upper tip speed [m/s]', vcurves, os.path.join(FIGS, 'br_speed.png'), (1271, '0.6 c_R'))})")
-        md.append("")
-        for label, p in by_case["crack_branching"]:
-            md += [f"Damage, Dp = {p['dp']*1e3:g} mm (30, 40, 60, 80 µs):", "", pictures_md(copy_pictures(label)), ""]
-
-    # --- John-Shah -----------------------------------------------------------------------
+        md += br_section(by_case["crack_branching"], timings, "## 2. Dynamic crack branching", "")
     if "john_shah" in by_case:
-        csv = os.path.join(RUNS, "js_sweep_sweep.csv")
-        md += ["## 3. John–Shah three-point bending", ""]
-        if os.path.exists(csv):
-            rows, gt = [], float("nan")
-            for line in open(csv):
-                if line.startswith("# gamma_t"):
-                    gt = float(line.split(",")[1])
-                elif line[0].isdigit():
-                    g, o, a, f = line.strip().split(",")
-                    rows.append((float(g), o, float(a), float(f)))
-            md += [f"γ_t = {fmt(gt)} (band 0.70–0.80: {band(0.70 <= gt <= 0.80)}; experiment 0.77, paper's LPM 0.76).", "",
-                   "| γ | crack origin | initial angle from vertical [°] (LEFM: 22 at 0.5, 30 at 0.72) | peak force [kN/m] | peak force, 50.8 mm [kN] |",
-                   "|---|---|---|---|---|"]
-            for g, o, a, f in rows:
-                md.append(f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} | {f*0.0508/1e3:.3f} |")
-            md.append("")
-            md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', [([r[0] for r in rows], [r[3]/1e3 for r in rows], 'LPM')], os.path.join(FIGS, 'js_peak_force.png'))})")
-            md.append("")
+        label, p = by_case["john_shah"][0]
+        md += js_section(label, p, "## 3. John–Shah three-point bending", "")
 
     # --- compact tension ---------------------------------------------------------------------
     if "compact_tension" in by_case:
@@ -254,6 +309,37 @@ def report(plan, timings):
         for label, p in by_case["compact_tension"]:
             md += [f"Damage, {label}:", "", pictures_md(copy_pictures(label)), ""]
 
+    # --- 5. calibrated l* -----------------------------------------------------------------
+    cal = calibration()
+    if cal or cal_plan:
+        md += ["## 5. With l* calibrated to the strip's G_f", "",
+               "`tools/calibrate_lstar.py` bisects `lstar_factor` (l* = factor × Dp) until the pulled strip of "
+               "`cases/lib/strip_energy.lua` dissipates G_f × width × thickness (ratio 1 within 2%), keeping "
+               "l* < l_ch = 2 G_f E/σ_U² (Eq. 10). This is our procedure, not the paper's: the paper calibrated "
+               "l* with three-point bending and Li's method and found l* ~ Dp. The last two columns rerun the strip "
+               "at the calibrated factor with half the pull rate and with twice its length: they show how well "
+               "defined the target is (see the notes below).", "",
+               "| material | Dp [mm] | l_ch [mm] | strip L × W [mm] | ratio at l* = Dp | factor (max l_ch/Dp) | ratio | "
+               "band columns | partial share | KE/diss | ratio, half rate | ratio, 2 L |",
+               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in cal:
+            md.append(f"| {r['material']} | {r['dp_mm']:g} | {r['lch_mm']:.3g} | {r['L_mm']:.3g} × {r['W_mm']:.3g} | "
+                      f"{fmt(r['ratio_paper_factor1'], 3)} | {r['factor']:.3g} ({r['factor_max']:.3g}) "
+                      f"{'' if r['status'] == 'calibrated' else '**' + r['status'] + '**'} | {r['ratio']:.3f} | "
+                      f"{r['per_column']:.2f} | {r['partial_share']:.2f} | {r['KE_over_diss']:.2f} | "
+                      f"{r['ratio_half_rate']:.3f} | {r['ratio_double_L']:.3f} |")
+        md.append("")
+        by_cal = {}
+        for case, label, params in cal_plan:
+            by_cal.setdefault(case, []).append((label, params))
+        if "kalthoff_winkler" in by_cal:
+            md += kw_section(by_cal["kalthoff_winkler"], timings, "### 5.1 Kalthoff–Winkler, calibrated l*", "cal_")
+        if "crack_branching" in by_cal:
+            md += br_section(by_cal["crack_branching"], timings, "### 5.2 Dynamic crack branching, calibrated l*", "cal_")
+        if "john_shah" in by_cal:
+            label, p = by_cal["john_shah"][0]
+            md += js_section(label, p, "### 5.3 John–Shah, calibrated l*", "cal_")
+
     notes = os.path.join(ROOT, "tools", "validation_notes.md")
     if os.path.exists(notes):
         md += [open(notes).read()]
@@ -267,6 +353,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="coarse particle sizes only")
     ap.add_argument("--full", action="store_true", help="add Kalthoff-Winkler at Dp = 0.125 mm")
     ap.add_argument("--report-only", action="store_true", help="reuse existing runs")
+    ap.add_argument("--calibrated", action="store_true",
+                    help="run only section 5: the benchmarks with the factors of build/validation/lstar_calibration.json")
     ap.add_argument("--only", default="", help="comma-separated case names to run (the report still covers all runs on disk)")
     a = ap.parse_args()
     plan = runs(a.quick, a.full)
@@ -279,6 +367,8 @@ def main():
         for line in open(tfile):
             k, v = line.split()
             timings[k] = float(v)
+    if a.calibrated:
+        plan = cal_runs()
     if not a.report_only:
         for case, label, params in plan:
             timings[label] = run(case, label, params)
@@ -286,7 +376,9 @@ def main():
                 for k, v in timings.items():
                     f.write(f"{k} {v}\n")
     # The report covers every run on disk, also those --only did not repeat.
-    report([r for r in runs(a.quick, a.full) if os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or r[0] == "john_shah"], timings)
+    on_disk = lambda r: os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or os.path.exists(os.path.join(RUNS, r[1] + "_sweep.csv"))
+    report([r for r in runs(a.quick, a.full) if on_disk(r) or r[0] == "john_shah"], timings,
+           [r for r in cal_runs() if on_disk(r)])
 
 
 if __name__ == "__main__":
