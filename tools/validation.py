@@ -62,7 +62,7 @@ def calibration():
 
 def cal_runs():
     """(case, label, parameters) of section 5: the benchmarks with l* calibrated on the strip."""
-    f = {(r["material"], round(r["dp_mm"], 6)): r["factor"] for r in calibration() if r["status"] == "calibrated"}
+    f = {(r["material"], round(r["dp_mm"], 6)): float(f"{r['factor']:.4g}") for r in calibration() if r["status"] == "calibrated"}
     out = []
     for dp in (0.5e-3, 0.25e-3):
         if ("kw", dp * 1e3) in f:
@@ -160,12 +160,30 @@ def balance_dissipation(label):
         return float(s["external_work"][-1] - s["kinetic_energy"][-1] - s["strain_energy"][-1]) / th
 
 
+def forward_path(label, name, origin):
+    """Length of the polyline through the tip positions at which the tip is farther from the
+    origin than ever before: the tracker's path length without its jumps back and forth."""
+    with h5py.File(path(label), "r") as f:
+        key = f"crack/{name}/tip"
+        if key not in f["series"]:
+            return float("nan")
+        tip = np.array(f["series"][key])
+    o = np.array(origin)
+    pts, best = [o], 0.0
+    for p in tip:
+        d = float(np.linalg.norm(p - o))
+        if d > best + 1e-12:
+            pts.append(p)
+            best = d
+    return float(np.sum(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=1)))
+
+
 def kw_section(items, timings, title, tag):
     """Kalthoff-Winkler table, figures and pictures; tag prefixes the figure names."""
     md = [title, "",
           "| Dp [mm] | l*/Dp | particles | run time [s] | angle [°] (65–75) | U_d upper [J/m] (1766.27 ± 10%) | "
-          "U_d lower [J/m] | energy balance per crack [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "U_d lower [J/m] | G_f × forward tip path [J/m] (1766.27 ± 10%) | energy balance per crack [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     ecurves, vcurves, energies = [], [], []
     for label, p in items:
         s = summary(path(label))
@@ -173,10 +191,11 @@ def kw_section(items, timings, title, tag):
             n = int(f.attrs.get("particles", 0))
         ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
         vmax = float(s.get("max_tip_speed", float("nan")))
+        fp = 22130 * forward_path(label, "upper", (0.050, 0.125))
         energies.append((p["dp"], ud))
         md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
                   f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_lower'))} | "
-                  f"{fmt(balance_dissipation(label) / 2)} | "
+                  f"{fmt(fp)} ({band(abs(fp/1766.27-1) <= 0.10)}) | {fmt(balance_dissipation(label) / 2)} | "
                   f"{fmt(float(s.get('initiation_time', float('nan')))*1e6)} | {fmt(vmax)} ({band(vmax < 2803)}) | "
                   f"{fmt(s.get('symmetry_error'), 3)} |")
         t, L = series(path(label), "crack/upper/length")
@@ -316,18 +335,43 @@ def report(plan, timings, cal_plan=()):
                "`tools/calibrate_lstar.py` bisects `lstar_factor` (l* = factor × Dp) until the pulled strip of "
                "`cases/lib/strip_energy.lua` dissipates G_f × width × thickness (ratio 1 within 2%), keeping "
                "l* < l_ch = 2 G_f E/σ_U² (Eq. 10). This is our procedure, not the paper's: the paper calibrated "
-               "l* with three-point bending and Li's method and found l* ~ Dp. The last two columns rerun the strip "
-               "at the calibrated factor with half the pull rate and with twice its length: they show how well "
-               "defined the target is (see the notes below).", "",
-               "| material | Dp [mm] | l_ch [mm] | strip L × W [mm] | ratio at l* = Dp | factor (max l_ch/Dp) | ratio | "
-               "band columns | partial share | KE/diss | ratio, half rate | ratio, 2 L |",
-               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+               "l* with three-point bending and Li's method and found l* ~ Dp. The variants rerun the strip at the "
+               "calibrated factor (and at factor 1) with half and twice the pull rate, length and width: they show how "
+               "well defined the target is (see the notes below). 'band columns': particles with D ≥ 0.95 per column "
+               "of the strip; 'partial share': the part of the Eq. 8 bookkeeping of the damage field in particles "
+               "with 0 < D < 0.95. Table: `build/validation/lstar_calibration.csv`.", "",
+               "| material | Dp [mm] | l_ch [mm] | strip L × W [mm] | ratio at l* = Dp (variants) | factor (max l_ch/Dp) | ratio | "
+               "band columns | partial share | KE/diss | ratio over the variants: rate/2, 2 rate, L/2, 2L, W/2, 2W |",
+               "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in cal:
+            v = r.get("variants", {})
+            s1 = r.get("spread_factor1")
             md.append(f"| {r['material']} | {r['dp_mm']:g} | {r['lch_mm']:.3g} | {r['L_mm']:.3g} × {r['W_mm']:.3g} | "
-                      f"{fmt(r['ratio_paper_factor1'], 3)} | {r['factor']:.3g} ({r['factor_max']:.3g}) "
-                      f"{'' if r['status'] == 'calibrated' else '**' + r['status'] + '**'} | {r['ratio']:.3f} | "
+                      f"{fmt(r['ratio_paper_factor1'], 3)}" + (f" ({s1[0]:.2f}–{s1[1]:.2f})" if s1 else "") + " | "
+                      f"{r['factor']:.4g} ({r['factor_max']:.3g})"
+                      f"{'' if r['status'] == 'calibrated' else ' **' + r['status'] + '**'} | {r['ratio']:.3f} | "
                       f"{r['per_column']:.2f} | {r['partial_share']:.2f} | {r['KE_over_diss']:.2f} | "
-                      f"{r['ratio_half_rate']:.3f} | {r['ratio_double_L']:.3f} |")
+                      + ", ".join(f"{x:.2f}" for x in v.values()) + " |")
+        md.append("")
+        curves = []
+        for r in cal:
+            ev = sorted(r.get("evaluations", []))
+            if ev:
+                curves.append(([e[0] for e in ev], [e[1] for e in ev], f"{r['material']}, Dp = {r['dp_mm']:g} mm"))
+        if curves:
+            fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
+            for x, y, lab in curves:
+                ax.plot(x, y, "o-", ms=3, lw=0.8, label=lab)
+            ax.axhline(1, color="k", ls="--", lw=0.8)
+            ax.set_xscale("log")
+            ax.set_xlabel("lstar_factor = l*/Dp")
+            ax.set_ylabel("strip: dissipated / (G_f W t)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            fig.savefig(os.path.join(FIGS, "cal_strip_ratio.png"))
+            plt.close(fig)
+            md += ["![strip ratio against lstar_factor](validation/cal_strip_ratio.png)", ""]
         md.append("")
         by_cal = {}
         for case, label, params in cal_plan:
