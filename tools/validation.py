@@ -234,10 +234,12 @@ def br_section(items, timings, title, tag):
         with h5py.File(path(label), "r") as f:
             n = int(f.attrs.get("particles", 0))
         bx = float(s.get("branching_x", float("nan"))) * 1e3
+        tb = float(s.get("branching_time", float("nan"))) * 1e6
+        ud = float(s.get("dissipated_energy", float("nan")))
         vmax = float(s.get("max_tip_speed", float("nan")))
         md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
-                  f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
-                  f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(s.get('dissipated_energy'))} | "
+                  f"{fmt(tb)} ({band(31 <= tb <= 34)}) | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
+                  f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(ud)} ({band(0.34 <= ud <= 0.39)}) | "
                   f"{fmt(balance_dissipation(label))} | "
                   f"{fmt(s.get('symmetry_error'), 3)} |")
         t, e = series(path(label), "dissipated_energy")

@@ -13,7 +13,7 @@ promise a ratio of 1 when the damage band is l* wide (one particle column for l*
   ct             36    0.18  2400        3.8          65        324
 
 Size. The strip is L × W with L = max(2.1 l_ch, 20 Dp) along the pull and
-W = max(0.53 l_ch, 10 Dp) across it (the branching concrete: 20 × 5 mm, as before), so
+W = max(0.53 l_ch, 10 Dp) across it (the branching concrete: 19.9 × 5.0 mm), so
 the band (a few particles, l* < l_ch) is well inside the strip; `L=` and `W=` override.
 The stored elastic energy at the peak is (L / l_ch) G_f W t: for L > l_ch / 2 the strip
 snaps back and part of it is left as vibration (kinetic + strain energy at the end, which
