@@ -15,8 +15,8 @@ promise a ratio of 1 when the damage band is l* wide (one particle column for l*
 Size. The strip is L × W with L = max(2.1 l_ch, 20 Dp) along the pull and
 W = max(0.53 l_ch, 10 Dp) across it (the branching concrete: 19.9 × 5.0 mm), so
 the band (a few particles, l* < l_ch) is well inside the strip; `L=` and `W=` override.
-The stored elastic energy at the peak is (L / l_ch) G_f W t: for L > l_ch / 2 the strip
-snaps back and part of it is left as vibration (kinetic + strain energy at the end, which
+The stored elastic energy at the peak is (L / l_ch) G_f W t: for L > (l_ch + l*) / 2 the
+strip snaps back and part of it is left as vibration (kinetic + strain energy at the end, which
 the balance subtracts; printed as KE/diss and SE/diss).
 
 Pull. v = rate × ε_U c / 10 (c = sqrt(E/ρ): ten wave transits of the strip to reach the
