@@ -260,25 +260,37 @@ def br_section(items, timings, title, tag):
     return md
 
 
-def js_section(label, p, title, tag):
+def js_rows(label):
+    csv = os.path.join(RUNS, label + "_sweep.csv")
+    rows, gt = [], float("nan")
+    if os.path.exists(csv):
+        for line in open(csv):
+            if line.startswith("# gamma_t"):
+                gt = float(line.split(",")[1])
+            elif line[0].isdigit():
+                g, o, a, f = line.strip().split(",")
+                rows.append((float(g), o, float(a), float(f)))
+    return rows, gt
+
+
+def js_section(label, p, title, tag, compare=None):
     csv = os.path.join(RUNS, label + "_sweep.csv")
     md = [title, ""]
     if not os.path.exists(csv):
         return md + [f"(no sweep on disk: `{os.path.relpath(csv, ROOT)}`)", ""]
-    rows, gt = [], float("nan")
-    for line in open(csv):
-        if line.startswith("# gamma_t"):
-            gt = float(line.split(",")[1])
-        elif line[0].isdigit():
-            g, o, a, f = line.strip().split(",")
-            rows.append((float(g), o, float(a), float(f)))
+    rows, gt = js_rows(label)
     md += [f"l*/Dp = {p.get('lstar_factor', 1):g}: γ_t = {fmt(gt)} (band 0.70–0.80: {band(0.70 <= gt <= 0.80)}; experiment 0.77, paper's LPM 0.76).", "",
            "| γ | crack origin | initial angle from vertical [°] (LEFM: 22 at 0.5, 30 at 0.72) | peak force [kN/m] | peak force, 50.8 mm [kN] |",
            "|---|---|---|---|---|"]
     for g, o, a, f in rows:
         md.append(f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} | {f*0.0508/1e3:.3f} |")
     md.append("")
-    md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', [([r[0] for r in rows], [r[3]/1e3 for r in rows], 'LPM')], os.path.join(FIGS, tag + 'js_peak_force.png'))})")
+    curves = [([r[0] for r in rows], [r[3]/1e3 for r in rows], f"LPM, l*/Dp = {p.get('lstar_factor', 1):g}")]
+    if compare:
+        crow, _ = js_rows(compare[0])
+        if crow:
+            curves.append(([r[0] for r in crow], [r[3]/1e3 for r in crow], f"LPM, l*/Dp = {compare[1]:g}"))
+    md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', curves, os.path.join(FIGS, tag + 'js_peak_force.png'))})")
     md.append("")
     return md
 
@@ -384,7 +396,7 @@ def report(plan, timings, cal_plan=()):
             md += br_section(by_cal["crack_branching"], timings, "### 5.2 Dynamic crack branching, calibrated l*", "cal_")
         if "john_shah" in by_cal:
             label, p = by_cal["john_shah"][0]
-            md += js_section(label, p, "### 5.3 John–Shah, calibrated l*", "cal_")
+            md += js_section(label, p, "### 5.3 John–Shah, calibrated l*", "cal_", compare=("js_sweep", 1))
 
     notes = os.path.join(ROOT, "tools", "validation_notes.md")
     if os.path.exists(notes):
