@@ -147,7 +147,7 @@ def lammps_run(lmp, mpirun, n_side, steps, ranks, workdir):
 def run_peer(args, sizes, reps, lpm_rows):
     rows = []
     if args.lammps in ("", "none") or not shutil.which(args.lammps):
-        msg = "LAMMPS (lmp) not found: peer comparison skipped. Install it with: apt-get install lammps"
+        msg = "LAMMPS (lmp) not found: peer comparison skipped. Install it with: tools/install-deps.sh --bench (Debian's lammps)"
         log(msg)
         return [{"kind": "peer_skipped", "reason": msg}]
     help_text = subprocess.run([args.lammps, "-h"], stdout=subprocess.PIPE, text=True).stdout
@@ -337,8 +337,8 @@ def performance_md(rows, docs_dir, command):
     reps_seen = sorted({int(r["reps"]) for r in rows if isinstance(r.get("reps"), (int, float))})
     md.append(f"Every timing is the median of {', '.join(map(str, reps_seen)) or 'several'} repetitions after a warm-up (each repetition runs enough steps for "
               "≥ 0.5 s); ratios compare figures measured in the same run. The peer comparison needs LAMMPS: "
-              "`apt-get install lammps` (not part of `tools/install-deps.sh`; the bench target skips it with a "
-              "message when `lmp` is absent).\n")
+              "`tools/install-deps.sh --bench` installs it (Debian's `lammps` and `openmpi-bin`); the bench "
+              "target skips it with a message when `lmp` is absent.\n")
 
     # STREAM
     md.append("## Memory bandwidth: STREAM triad\n")

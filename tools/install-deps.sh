@@ -1,5 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages lpm needs that are missing (run as root).
+#   tools/install-deps.sh          build, tests, report scripts
+#   tools/install-deps.sh --bench  also LAMMPS and MPI, for the peer comparison of the
+#                                  benchmarks (cmake --build build --target bench)
 set -euo pipefail
 packages=(
   g++ cmake make pkg-config
@@ -12,6 +15,9 @@ packages=(
   libreadline-dev      # console history and line editing
   python3-numpy python3-h5py python3-matplotlib   # plotting and report scripts (/usr/bin/python3)
 )
+if [[ "${1:-}" == "--bench" ]]; then
+  packages+=(lammps openmpi-bin)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
