@@ -628,8 +628,8 @@ The limit is computed exactly (dense eigensolver) in the tests.
 - Just above it (1.01–1.05), the run stops within ~50 steps with an `lpm::Error` naming the step, the time,
   Δt and the limit. With damage on, the growing mode breaks bonds before the check trips, and the message
   prints the stable limit of that *damaged* state, which is larger, so its `dt/limit` can read < 1
-  (e.g. 0.61 for a run at 1.01× the undamaged limit). Recommendation for the engine: print the limit of the
-  undamaged lattice (computed once) beside it, or check the growth from the invariant rather than |v| > c.
+  (e.g. 0.61 for a run at 1.01× the undamaged limit); it therefore also prints the undamaged limit,
+  where `dt/limit` reads the r the run was started with (checked by the test).
 - Fully damaged regions, a body torn into four pieces, isolated particles: no NaN; momentum conserved to
   round-off (10⁻¹² of m Σ|v|), per piece where pieces separate; an isolated particle's velocity does not
   change by a bit.
