@@ -50,6 +50,7 @@ local t_end = lpm.param("t_end", 1000e-6)
 local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of max_tip_speed [s]
 
 -- The reconstructed geometry [U], in one place [m].
@@ -85,7 +86,7 @@ local load_bc = body:velocity_bc(load, "x", lpm.ramp(U, t0))
 body:fix(support, "x")
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor}
+                          lstar_factor = lstar_factor, damage_at = damage_at}
 local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.thickness / 2 or nil}
 -- Each tracker sees only the ligament below the arc, on its side of the centre line, so
 -- damage at the loaded and supported faces cannot make the tip jump.

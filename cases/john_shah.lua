@@ -45,6 +45,7 @@ local gamma  = lpm.param("gamma", 0.5)
 local sweep  = lpm.param("sweep", 0)
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
 
@@ -75,7 +76,7 @@ local function run_case(g, file, pictures)
   local load_bc = body:velocity_bc(load, "y", lpm.ramp(-v0, t0))
 
   local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor}
+                          lstar_factor = lstar_factor, damage_at = damage_at}
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
     region = function(x, y) if xn > mid then return x > split else return x < split end end}

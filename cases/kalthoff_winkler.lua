@@ -37,6 +37,7 @@ local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
 local out   = lpm.param("out", "kalthoff_winkler.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
 
 -- Geometry [m] --------------------------------------------------------------------------
@@ -59,7 +60,7 @@ local impact = body:point_set(function(x, y) return x < dp and y > y_low and y <
 body:velocity_bc(impact, "x", lpm.ramp(v0, t0))
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor}
+                          lstar_factor = lstar_factor, damage_at = damage_at}
 
 -- Crack tips: the farthest fully damaged particle from each notch tip, beyond its notch
 -- line (the cracks run away from the centre line) and away from the impacted edge; this

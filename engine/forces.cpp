@@ -23,12 +23,25 @@ void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
 }
 
 void InternalForce::compute(const Vec& u, Vec& F) {
+  elongations(u);
+  force_from_elongations(F);
+}
+
+void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
+  elongations(u);
+  undamaged_from_elongations(f0);
+}
+
+void InternalForce::elongations(const Vec& u) {
+  dl_.noalias() = ops_.B * u;
+  if (ops_.T != 0.0) S_.noalias() = ops_.C * dl_;
+}
+
+void InternalForce::force_from_elongations(Vec& F) {
   const Vec& k = damaged_ ? kd_ : ops_.k;
   const double T = ops_.T;
-  dl_.noalias() = ops_.B * u;
   // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
   if (T != 0.0) {
-    S_.noalias() = ops_.C * dl_;
     if (damaged_) {
       for_chunks(ops_.particles, [&](Index i, Index n) {
         w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
@@ -46,11 +59,9 @@ void InternalForce::compute(const Vec& u, Vec& F) {
   F.noalias() = ops_.Bt * f_;
 }
 
-void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
+void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
-  dl_.noalias() = ops_.B * u;
   if (T != 0.0) {
-    S_.noalias() = ops_.C * dl_;
     f0.noalias() = ops_.Ct * S_;
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);

@@ -18,6 +18,13 @@ class InternalForce {
   void compute(const Vec& u, Vec& F);
   // Undamaged bond forces f0 (D = 0 in Eq. 3), the input of the stress of Eq. 18.
   void undamaged_bond_forces(const Vec& u, Vec& f0);
+
+  // The two above in pieces that share dl = B u and S = C dl, so that the damage can be
+  // updated from f0 between them (SimulationOptions::damage_at = Midpoint):
+  //   elongations(u); undamaged_from_elongations(f0); ...set_damage(D)...; force_from_elongations(F)
+  void elongations(const Vec& u);
+  void undamaged_from_elongations(Vec& f0);
+  void force_from_elongations(Vec& F);
   // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (lpm-conventions.md).
   double strain_energy(const Vec& u);
 

@@ -94,12 +94,17 @@ void Simulation::assemble_phases() {
   for (const auto& g : traction_groups_) work |= g.does_work;
   if (boundary_functions_ || work) phases_.push_back({"boundary_values", &Simulation::sample_boundary_values});
   phases_.push_back({"predict", &Simulation::predict});
-  phases_.push_back({"forces", &Simulation::forces});
+  const bool midpoint = damage_law_ && options_.damage_at == SimulationOptions::DamageAt::Midpoint;
+  if (midpoint) {
+    phases_.push_back({"forces_damage", &Simulation::forces_and_damage});
+  } else {
+    phases_.push_back({"forces", &Simulation::forces});
+  }
   if (!traction_groups_.empty()) phases_.push_back({"tractions", &Simulation::tractions});
   phases_.push_back({"correct", &Simulation::correct});
   if (!velocity_groups_.empty()) phases_.push_back({"velocity_bcs", &Simulation::velocity_bcs});
   if (work) phases_.push_back({"boundary_work", &Simulation::boundary_work});
-  if (damage_law_) phases_.push_back({"damage", &Simulation::update_damage});
+  if (damage_law_ && !midpoint) phases_.push_back({"damage", &Simulation::update_damage});
   if (!trackers_.empty()) phases_.push_back({"crack_tracking", &Simulation::track_cracks});
   phases_.push_back({"stability_check", &Simulation::check_stability});
 }
@@ -211,8 +216,22 @@ void Simulation::boundary_work() {
 // history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
 void Simulation::update_damage() {
   force_.undamaged_bond_forces(u_, f0_);
+  damage_from_f0();
+  stress_fresh_ = true;  // sigma0_ is the stress at u_{m+1}
+}
+
+// damage_at = Midpoint: the same damage update from the undamaged stress at u_{m+1/2}, the
+// displacement of this step's force, which then uses the new damage. sigma0_ is that of
+// u_{m+1/2}, so the stress stays stale for output at u_{m+1}.
+void Simulation::forces_and_damage() {
+  force_.elongations(u_half_);
+  force_.undamaged_from_elongations(f0_);
+  damage_from_f0();
+  force_.force_from_elongations(F_);
+}
+
+void Simulation::damage_from_f0() {
   particle_stress(ops_, f0_, sigma0_);
-  stress_fresh_ = true;
   max_principal(sigma0_, ops_.dim, ops_.particles, sigma1_);
   const double strength = damage_law_->strength();
   std::atomic<bool> any{false};

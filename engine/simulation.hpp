@@ -29,6 +29,13 @@ struct SimulationOptions {
   // Characteristic length l* of Eqs. 6-10 in units of Dp: the paper's l* = Dp is 1.
   double lstar_factor = 1.0;
   int stability_check_every = 10;   // steps between blow-up checks
+  // Where in the step the damage is evaluated. StepEnd (default, Fig. 4 of the paper): from
+  // the stress at u_{m+1} after the corrector; the force of the next step uses it. Midpoint:
+  // from the stress at u_{m+1/2}, inside the force phase, before the force that uses it, so
+  // the damage does not lag the state it weakens, and B u, C dl are shared (fewer sparse
+  // products). docs/performance.md measures both.
+  enum class DamageAt { StepEnd, Midpoint };
+  DamageAt damage_at = DamageAt::StepEnd;
 };
 
 class Simulation {
@@ -112,6 +119,8 @@ class Simulation {
   void correct();
   void velocity_bcs();
   void update_damage();
+  void forces_and_damage();        // damage_at = Midpoint: one phase for both
+  void damage_from_f0();           // Eqs. 18, 5 from f0_; sets the damaged stiffness
   void track_cracks();
   void check_stability();
   void sample_boundary_values();

@@ -759,7 +759,8 @@ SimulationRef check_simulation(lua_State* L, int arg) {
 }
 
 int lpm_simulation(lua_State* L) {
-  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor"});
+  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
+                         "damage_at"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -784,6 +785,15 @@ int lpm_simulation(lua_State* L) {
     if (!(std::isfinite(*f) && *f > 0))
       o.fail("lstar_factor", "must be > 0, got " + format_number(*f));
     options.lstar_factor = *f;
+  }
+  if (auto where = o.opt_string("damage_at")) {
+    if (*where == "step_end") {
+      options.damage_at = SimulationOptions::DamageAt::StepEnd;
+    } else if (*where == "midpoint") {
+      options.damage_at = SimulationOptions::DamageAt::Midpoint;
+    } else {
+      o.fail("damage_at", "'step_end' (the paper's Fig. 4) or 'midpoint' expected, got '" + *where + "'");
+    }
   }
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(*c >= 1 && std::floor(*c) == *c))

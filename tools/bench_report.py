@@ -191,12 +191,13 @@ def run_kalthoff(args):
     # `lpm run cases/kalthoff_winkler.lua dp=... dt_safety=...` (the case's own interface) in a
     # scratch directory, 2 threads; the case prints its summary ("  key = value" lines), whose
     # crack angle and dissipated energy per crack are compared with 70° and 1766.27 J/m.
-    for dp in args.kalthoff_dp:
-        for safety in args.kalthoff_safety:
+    for at, dp, safety in [(a, d, s) for a in args.kalthoff_damage_at for d in args.kalthoff_dp
+                           for s in args.kalthoff_safety]:
+        if True:
             env = dict(os.environ, OMP_NUM_THREADS="2")
             outdir = tempfile.mkdtemp(prefix="lpm_kw_")
             t0 = time.time()
-            proc = subprocess.run([lpm, "run", case, f"dp={dp}", f"dt_safety={safety}",
+            proc = subprocess.run([lpm, "run", case, f"dp={dp}", f"dt_safety={safety}", f"damage_at={at}",
                                    f"out={os.path.join(outdir, 'kw.h5')}"], cwd=outdir,
                                   env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             seconds = time.time() - t0
@@ -209,10 +210,11 @@ def run_kalthoff(args):
                     except ValueError:
                         pass
             shutil.rmtree(outdir, ignore_errors=True)
-            rows.append({"kind": "kalthoff", "Dp": dp, "dt_safety": safety, "seconds": seconds,
+            rows.append({"kind": "kalthoff", "Dp": dp, "dt_safety": safety, "damage_at": at, "seconds": seconds,
+                         "command": "/usr/bin/python3 tools/bench_report.py " + " ".join(sys.argv[1:]),
                          "returncode": proc.returncode, "summary": summary,
                          "output_tail": proc.stdout[-600:] if proc.returncode else ""})
-            log(f"Kalthoff-Winkler Dp = {dp}, dt_safety = {safety}: {seconds:.1f} s, "
+            log(f"Kalthoff-Winkler Dp = {dp}, dt_safety = {safety}, damage_at = {at}: {seconds:.1f} s, "
                 f"angle {summary.get('crack_angle_deg')}, U_d {summary.get('dissipated_energy_per_crack')}")
     return rows
 
@@ -224,11 +226,13 @@ def plot_kalthoff(kw, png):
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, key, ref, label in ((axes[0], "crack_angle_deg", 70.0, "|angle − 70°| [°]"),
                                 (axes[1], "dissipated_energy_per_crack", 1766.27, "|U_d − 1766.27| / 1766.27")):
-        for safety in sorted({r["dt_safety"] for r in kw}):
+        for at, safety in sorted({(r.get("damage_at", "step_end"), r["dt_safety"]) for r in kw}):
             pts = sorted((r["seconds"], abs(r["summary"][key] - ref) / (1 if key == "crack_angle_deg" else ref), r["Dp"])
-                         for r in kw if r["dt_safety"] == safety and key in r["summary"])
+                         for r in kw if r["dt_safety"] == safety and r.get("damage_at", "step_end") == at
+                         and key in r["summary"])
             if pts:
-                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"dt = {safety} Dp/c_l")
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-" if at == "step_end" else "s--",
+                        label=f"{at}, dt = {safety} Dp/c_l")
                 for t, e, dp in pts:
                     ax.annotate(f"{dp * 1e3:g} mm", (t, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xscale("log")
@@ -528,33 +532,41 @@ def performance_md(rows, docs_dir, command):
         md.append("")
     kw = [r for r in by("kalthoff") if "summary" in r]
     kws = by("kalthoff_skipped")
+
+    def at_of(r):
+        return r.get("damage_at", "step_end")
     md.append("### Kalthoff–Winkler\n")
     if kw:
         png = os.path.join(docs_dir, "performance_kalthoff.png")
         plot_kalthoff(kw, png)
-        md.append("`lpm run cases/kalthoff_winkler.lua dp=… dt_safety=…` (90 µs, 2 threads, wall time of the "
+        md.append("`lpm run cases/kalthoff_winkler.lua dp=… dt_safety=… damage_at=…` (90 µs, 2 threads, wall time of the "
                   "whole run including set-up and output). Errors against the paper's references: crack angle "
                   "70° and dissipated energy per crack 1766.27 J/m (docs/validation.md). Both errors are "
                   "dominated by the model (the excess toughness of l* = Dp discussed there), not by Dp or dt: "
-                  "the column *change* gives the self-convergence of U_d from the next coarser Dp.\n")
+                  "the column *change* gives the self-convergence of U_d from the next coarser Dp. *damage at*: "
+                  "`step_end` is the paper's order (Fig. 4, the default), `midpoint` evaluates the damage at "
+                  "u_{m+1/2} inside the force phase (`damage_at = 'midpoint'`).\n")
         md.append("![Kalthoff-Winkler error against run time](performance_kalthoff.png)\n")
+        extra = sorted({(at_of(r), r["command"]) for r in kw if r.get("command") and r["command"] != mach.get("command")})
+        for at, cmd in extra:
+            md.append(f"Rows with damage at {at} were measured in a separate run, on the same machine: `{cmd}`.\n")
         krows = []
-        for r in sorted(kw, key=lambda r: (-r["Dp"], r["dt_safety"])):
+        for r in sorted(kw, key=lambda r: (at_of(r) != "step_end", -r["Dp"], r["dt_safety"])):
             sm = r["summary"]
             a, ud = sm.get("crack_angle_deg"), sm.get("dissipated_energy_per_crack")
-            coarser = [q for q in kw if q["dt_safety"] == r["dt_safety"] and q["Dp"] > r["Dp"]]
+            coarser = [q for q in kw if q["dt_safety"] == r["dt_safety"] and q["Dp"] > r["Dp"] and at_of(q) == at_of(r)]
             ch = "–"
             if coarser and ud:
                 q = min(coarser, key=lambda q: q["Dp"])
                 u0 = q["summary"].get("dissipated_energy_per_crack")
                 if u0:
                     ch = f"{100 * (ud - u0) / u0:+.1f}%"
-            krows.append([f"{r['Dp'] * 1e3:g}", r["dt_safety"], fmt(r["seconds"]),
+            krows.append([at_of(r), f"{r['Dp'] * 1e3:g}", r["dt_safety"], fmt(r["seconds"]),
                           fmt(a) if a is not None else "–", f"{a - 70:+.1f}°" if a is not None else "–",
                           fmt(ud) if ud is not None else "–",
                           f"{100 * (ud - 1766.27) / 1766.27:+.1f}%" if ud is not None else "–", ch,
                           r["returncode"]])
-        md.append(table(["Dp [mm]", "dt [Dp/c_l]", "run time [s]", "angle [°]", "vs 70°", "U_d [J/m]",
+        md.append(table(["damage at", "Dp [mm]", "dt [Dp/c_l]", "run time [s]", "angle [°]", "vs 70°", "U_d [J/m]",
                          "vs 1766.27", "U_d change from coarser Dp", "exit"], krows))
         md.append("")
         for name, key, tol, ref, unit in (("angle within 5°", "crack_angle_deg", 5.0, 70.0, "abs"),
@@ -569,7 +581,7 @@ def performance_md(rows, docs_dir, command):
             ok = [r for r in kw if err(r) <= tol]
             if ok:
                 b = min(ok, key=lambda r: r["seconds"])
-                md.append(f"- **{name}**: cheapest Dp = {b['Dp'] * 1e3:g} mm, dt = {b['dt_safety']} Dp/c_l, "
+                md.append(f"- **{name}**: cheapest Dp = {b['Dp'] * 1e3:g} mm, dt = {b['dt_safety']} Dp/c_l, damage at {at_of(b)}, "
                           f"{fmt(b['seconds'])} s.")
             else:
                 md.append(f"- **{name}**: not reached by any setting of this sweep.")
@@ -655,6 +667,7 @@ def main():
     p.add_argument("--skip-sizes", default="1e5,1e6", help="sizes of the skip and prototype comparisons")
     p.add_argument("--kalthoff-dp", type=float, nargs="*", default=[1e-3, 0.5e-3, 0.25e-3])
     p.add_argument("--kalthoff-safety", type=float, nargs="*", default=[0.4, 0.8, 0.9])
+    p.add_argument("--kalthoff-damage-at", nargs="*", default=["step_end", "midpoint"])
     args = p.parse_args()
     command = "cmake --build build --target bench" if not args.quick else "cmake --build build --target bench (LPM_BENCH_ARGS=--quick)"
 

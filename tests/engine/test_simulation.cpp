@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -676,3 +677,73 @@ TEST_CASE("2D: the wave-arrival error shrinks with the distance travelled") {
 }
 
 }  // TEST_SUITE
+
+namespace {
+// A steel plate (Dp = 0.5 mm) with a damaged notch band, stretched at 2000 /s across it:
+// damage grows from the notch after ~5 us (the accuracy scene of bench/lpm_bench.cpp).
+std::unique_ptr<Simulation> stretched_notched_plate(double dt_scale, SimulationOptions::DamageAt at,
+                                                    bool damage = true) {
+  const double a = 0.5e-3;
+  const int nx = 200, ny = 100;
+  Body body(Lattice(2, a, {0, 0, nx * a, ny * a}), lpm::test::steel(true), Model::PlaneStress, 1e-3);
+  SimulationOptions opt;
+  opt.damage = damage;
+  opt.dt_safety = 0.8 * dt_scale;
+  opt.damage_at = at;
+  auto sim = std::make_unique<Simulation>(std::move(body), opt);
+  const Vec& X = sim->body().lattice().reference_position();
+  const double yc = 0.5 * ny * a;
+  Vec v = Vec::Zero(sim->operators().dofs);
+  Arr D = Arr::Zero(sim->particles());
+  for (Index p = 0; p < sim->particles(); ++p) {
+    v[2 * p + 1] = 2000.0 * (X[2 * p + 1] - yc);
+    if (std::abs(X[2 * p + 1] - yc) < 0.5 * a + 1e-12 && X[2 * p] < 0.2 * nx * a) D[p] = 1.0;
+  }
+  sim->set_velocity(v);
+  if (damage) sim->set_damage(D);
+  return sim;
+}
+}  // namespace
+
+TEST_CASE("damage_at = Midpoint: one fused phase, the elastic path unchanged, damage converging with dt") {
+  using At = SimulationOptions::DamageAt;
+  auto end = stretched_notched_plate(1.0, At::StepEnd);
+  auto mid = stretched_notched_plate(1.0, At::Midpoint);
+  CHECK(has(end->phase_names(), "damage"));
+  CHECK_FALSE(has(mid->phase_names(), "damage"));
+  CHECK(has(mid->phase_names(), "forces_damage"));
+  CHECK_FALSE(has(mid->phase_names(), "forces"));
+  // Below the strength the two orders do the same arithmetic on the force path: equal to the
+  // last bit (the first 1 us: strain 0.002, no particle past the strength 1.9 GPa yet; only
+  // the notch band's D = 1).
+  const double notch = end->damage().sum();
+  end->run_until(1e-6);
+  mid->run_until(1e-6);
+  REQUIRE(end->damage().sum() == notch);
+  CHECK((end->damage() - mid->damage()).abs().maxCoeff() == 0.0);
+  CHECK(lpm::test::rel_diff(end->displacement(), mid->displacement()) == 0.0);
+  // Past the strength the damage differs by O(dt) and both orders converge to one limit.
+  // Reference: the step-end order at dt/16. Step-end is first order in dt (damage lags the
+  // force by half a step): bench/lpm_bench accuracy measured -8.6% at dt, -0.8% at dt/8 for
+  // the sum of D on a 200 x 100 plate; the midpoint order +1.8% and +0.8%. Here: both within
+  // 3% of the reference at dt/8, and the midpoint order at dt at least twice as close as the
+  // step-end order at dt (measured: -11.7% and +2.4% at dt, -1.1% and +1.2% at dt/8).
+  // The sum counts the damage grown past the notch band's initial D = 1.
+  const double t_end = 10e-6;
+  auto ref = stretched_notched_plate(1.0 / 16, At::StepEnd);
+  const double initial = ref->damage().sum();
+  ref->run_until(t_end);
+  const double ref_sum = ref->damage().sum() - initial;
+  REQUIRE(ref_sum > 10.0);  // damage has grown over more than ten particles' worth
+  auto err = [&](double scale, At at) {
+    auto s = stretched_notched_plate(scale, at);
+    s->run_until(t_end);
+    return (s->damage().sum() - initial) / ref_sum - 1.0;
+  };
+  const double end1 = err(1.0, At::StepEnd), mid1 = err(1.0, At::Midpoint);
+  const double end8 = err(0.125, At::StepEnd), mid8 = err(0.125, At::Midpoint);
+  MESSAGE("sum D error at dt: step_end ", end1, ", midpoint ", mid1, "; at dt/8: ", end8, ", ", mid8);
+  CHECK(std::abs(end8) < 0.03);
+  CHECK(std::abs(mid8) < 0.03);
+  CHECK(std::abs(mid1) < 0.5 * std::abs(end1));
+}

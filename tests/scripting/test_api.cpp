@@ -179,6 +179,11 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(eval(lua, "s2.dt") == 1e-8);
   CHECK(eval_string(lua, "s2.damage_enabled") == "false");
   CHECK(eval(lua, "s3.dt") == Approx(0.5 * dt));
+  // damage_at = 'midpoint' fuses the damage update into the force phase.
+  run_ok(lua, "s4 = lpm.simulation{body = body, damage = true, damage_at = 'midpoint'}"
+              " s5 = lpm.simulation{body = body, damage = true, damage_at = 'step_end'}");
+  CHECK(eval_string(lua, "table.concat(s4:phases(), ' ')") == "predict forces_damage correct stability_check");
+  CHECK(eval_string(lua, "table.concat(s5:phases(), ' ')") == "predict forces correct damage stability_check");
   // The spectral limit: 0.90-0.96 a / sqrt(E / rho) on free lattices (lpm-conventions.md);
   // this lattice is small, so the band is taken wider.
   const double stable = eval(lua, "sim:stable_dt()");

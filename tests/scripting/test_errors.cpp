@@ -147,6 +147,8 @@ TEST_CASE("each bad argument gives an error that names it") {
        "(field 'damage': true needs a material with strength and Gf)"},
       {"lpm.simulation{body = body, damage = 'yes'}",
        "(field 'damage': boolean expected, got string)"},
+      {"lpm.simulation{body = body, damage_at = 'middle'}",
+       "(field 'damage_at': 'step_end' (the paper's Fig. 4) or 'midpoint' expected, got 'middle')"},
       {"sim:step(-1)", "bad argument #1 to 'step' (step count must be >= 0, got -1)"},
       {"sim:step('x')", "bad argument #1 to 'step' (number expected, got string)"},
       {"sim:step(1.5)", "bad argument #1 to 'step' (number has no integer representation)"},
