@@ -21,7 +21,7 @@
 #include <utility>
 #include <vector>
 
-#include "../scripting/h5_reader.hpp"
+#include "../h5_reader.hpp"
 #include "../scripting/support.hpp"
 
 using namespace lpm::test;

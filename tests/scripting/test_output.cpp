@@ -7,7 +7,7 @@
 #include <cstring>
 #include <set>
 
-#include "h5_reader.hpp"
+#include "../h5_reader.hpp"
 #include "support.hpp"
 
 using doctest::Approx;
