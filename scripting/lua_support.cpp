@@ -389,6 +389,17 @@ std::vector<std::string> Options::strings(const char* name) const {
   return v;
 }
 
+bool push_method(lua_State* L) {
+  if (lua_type(L, 2) != LUA_TSTRING) {
+    lua_pushnil(L);
+    return true;
+  }
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return true;
+  lua_pop(L, 1);
+  return false;
+}
+
 void push_array(lua_State* L, const double* values, Index n) {
   ensure_stack(L, 2);
   lua_createtable(L, static_cast<int>(n), 0);

@@ -146,6 +146,11 @@ std::vector<double> read_numbers(lua_State* L, int index, int arg, const std::st
 // Pushes a new array table of the values (1-based).
 void push_array(lua_State* L, const double* values, Index n);
 
+// The start of a handle's __index(self, key) with its method table as upvalue 1: pushes the
+// method named key, or nil for a key that is not a string, and returns true; returns false
+// (stack unchanged) for a string key that names no method, i.e. a property to look up.
+bool push_method(lua_State* L);
+
 // Full userdata holding a std::unique_ptr<T>, with metatable `name`: created empty, so that
 // a constructor that throws leaves a valid (empty) userdata for __gc.
 template <class T>

@@ -144,13 +144,7 @@ int op_transpose(lua_State* L) {
 
 int op_index(lua_State* L) {
   const OperatorHandle& op = check_operator(L);
-  if (lua_type(L, 2) != LUA_TSTRING) {
-    lua_pushnil(L);
-    return 1;
-  }
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;  // a method
-  lua_pop(L, 1);
+  if (push_method(L)) return 1;  // a method, or nil for a non-string key
   const std::string key = lua_tostring(L, 2);
   if (key == "name")
     lua_pushstring(L, op.name.c_str());

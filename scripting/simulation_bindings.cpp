@@ -369,13 +369,7 @@ int tracker_initiation_time(lua_State* L) {
 
 int tracker_index(lua_State* L) {
   const CrackTracker& t = check_tracker(L);
-  if (lua_type(L, 2) != LUA_TSTRING) {
-    lua_pushnil(L);
-    return 1;
-  }
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;  // a method
-  lua_pop(L, 1);
+  if (push_method(L)) return 1;  // a method, or nil for a non-string key
   if (std::string(lua_tostring(L, 2)) == "name")
     lua_pushstring(L, t.name().c_str());
   else
@@ -696,13 +690,7 @@ int sim_snapshot(lua_State* L) {
 
 int sim_index(lua_State* L) {
   SimHandle& h = check_sim(L);
-  if (lua_type(L, 2) != LUA_TSTRING) {
-    lua_pushnil(L);
-    return 1;
-  }
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;  // a method
-  lua_pop(L, 1);
+  if (push_method(L)) return 1;  // a method, or nil for a non-string key
   const std::string key = lua_tostring(L, 2);
   const Simulation& sim = *h.sim;
   if (key == "time")
