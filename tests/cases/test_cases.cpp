@@ -148,7 +148,7 @@ TEST_SUITE("cases") {
 }
 
 // The runs of docs/validation.md (tools/validation.py), same parameters, stored values from
-// those runs (build/validation/*.h5). ~40 min here; `ctest -L verification`.
+// those runs (build/validation/*.h5). ~50 min here; `ctest -L verification`.
 TEST_SUITE("cases_full") {
   TEST_CASE("kalthoff_winkler Dp = 0.5 mm") {
     check_case("kalthoff_winkler.lua", {"dp=0.0005"},
@@ -164,6 +164,14 @@ TEST_SUITE("cases_full") {
                 {"dissipated_energy_per_crack", 752.2314255172198},
                 {"initiation_time", 2.454632192406838e-05},
                 {"max_tip_speed", 1431.525691005619},
+                {"symmetry_error", 0.0, 1e-10}});
+  }
+  TEST_CASE("kalthoff_winkler Dp = 0.125 mm") {
+    check_case("kalthoff_winkler.lua", {"dp=0.000125"},
+               {{"crack_angle_deg", 78.6900675259798},
+                {"dissipated_energy_per_crack", 648.8286444916953},
+                {"initiation_time", 2.2862921855910583e-05},
+                {"max_tip_speed", 1069.2805095457672},
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("crack_branching Dp = 0.25 mm") {
