@@ -75,12 +75,9 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
 
 double InternalForce::strain_energy(const Vec& u) {
   const Vec& k = damaged_ ? kd_ : ops_.k;
-  dl_.noalias() = ops_.B * u;
+  elongations(u);
   double W = (k.array() * dl_.array().square()).sum();
-  if (ops_.T != 0.0) {
-    S_.noalias() = ops_.C * dl_;
-    W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
-  }
+  if (ops_.T != 0.0) W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
   return W;
 }
 

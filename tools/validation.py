@@ -150,6 +150,16 @@ def path(label):
     return os.path.join(RUNS, label + ".h5")
 
 
+def curve_label(p):
+    """Legend of a run's curves: its particle size and l* factor."""
+    return f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"
+
+
+def particle_count(label):
+    with h5py.File(path(label), "r") as f:
+        return int(f.attrs.get("particles", 0))
+
+
 def balance_dissipation(label):
     """(W_ext - kinetic - strain) at the end per unit depth [J/m]: all damage, from the energy balance."""
     with h5py.File(path(label), "r") as f:
@@ -187,8 +197,7 @@ def kw_section(items, timings, title, tag):
     ecurves, vcurves, energies = [], [], []
     for label, p in items:
         s = summary(path(label))
-        with h5py.File(path(label), "r") as f:
-            n = int(f.attrs.get("particles", 0))
+        n = particle_count(label)
         ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
         vmax = float(s.get("max_tip_speed", float("nan")))
         fp = 22130 * forward_path(label, "upper", (0.050, 0.125))
@@ -200,10 +209,10 @@ def kw_section(items, timings, title, tag):
                   f"{fmt(s.get('symmetry_error'), 3)} |")
         t, L = series(path(label), "crack/upper/length")
         if L is not None:
-            ecurves.append((t * 1e6, 22130 * L, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+            ecurves.append((t * 1e6, 22130 * L, curve_label(p)))
         t, v = series(path(label), "crack/upper/speed")
         if v is not None:
-            vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+            vcurves.append((t * 1e6, v, curve_label(p)))
     md.append("")
     e = dict(energies)
     if 0.25e-3 in e and 0.125e-3 in e:
@@ -231,8 +240,7 @@ def br_section(items, timings, title, tag):
     ecurves, vcurves = [], []
     for label, p in items:
         s = summary(path(label))
-        with h5py.File(path(label), "r") as f:
-            n = int(f.attrs.get("particles", 0))
+        n = particle_count(label)
         bx = float(s.get("branching_x", float("nan"))) * 1e3
         tb = float(s.get("branching_time", float("nan"))) * 1e6
         ud = float(s.get("dissipated_energy", float("nan")))
@@ -244,10 +252,10 @@ def br_section(items, timings, title, tag):
                   f"{fmt(s.get('symmetry_error'), 3)} |")
         t, e = series(path(label), "dissipated_energy")
         if e is not None:
-            ecurves.append((t * 1e6, e, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+            ecurves.append((t * 1e6, e, curve_label(p)))
         t, v = series(path(label), "crack/upper/speed")
         if v is not None:
-            vcurves.append((t * 1e6, v, f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"))
+            vcurves.append((t * 1e6, v, curve_label(p)))
     md.append("")
     if ecurves:
         md.append(f"![branching energy]({plot('t [µs]', 'dissipated energy [J/m]', ecurves, os.path.join(FIGS, tag + 'br_energy.png'))})")

@@ -40,18 +40,9 @@ struct Text {
 
 constexpr double kRelTol = 1e-6;
 
-// Runs `lpm run cases/<script> params... out=...` in a temporary directory and checks the
-// summary.
-void check_case(const std::string& script, const std::vector<std::string>& params,
-                const std::vector<Number>& numbers, const std::vector<Text>& texts = {}) {
-  TempDir dir;
-  std::vector<std::string> args{"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/" + script};
-  for (const auto& p : params) args.push_back(p);
-  args.push_back("out=" + (dir / "case.h5"));
-  const Child run = run_lpm(args, "", dir.path().string());
-  INFO(script << " " << [&] { std::string s; for (auto& p : params) s += p + " "; return s; }());
-  REQUIRE_MESSAGE(run.status == 0, run.err);
-  const Reader file(dir / "case.h5");
+// Compares a run file's /summary with stored values.
+void check_summary(const Reader& file, const std::vector<Number>& numbers,
+                   const std::vector<Text>& texts = {}) {
   for (const Number& n : numbers) {
     const double got = file.attribute("/summary", n.key);
     INFO(n.key << " = " << std::to_string(got) << " (" << got << "), stored " << n.value);
@@ -64,6 +55,20 @@ void check_case(const std::string& script, const std::vector<std::string>& param
     }
   }
   for (const Text& t : texts) CHECK(file.text_attribute("/summary", t.key) == t.value);
+}
+
+// Runs `lpm run cases/<script> params... out=...` in a temporary directory and checks the
+// summary.
+void check_case(const std::string& script, const std::vector<std::string>& params,
+                const std::vector<Number>& numbers, const std::vector<Text>& texts = {}) {
+  TempDir dir;
+  std::vector<std::string> args{"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/" + script};
+  for (const auto& p : params) args.push_back(p);
+  args.push_back("out=" + (dir / "case.h5"));
+  const Child run = run_lpm(args, "", dir.path().string());
+  INFO(script << " " << [&] { std::string s; for (auto& p : params) s += p + " "; return s; }());
+  REQUIRE_MESSAGE(run.status == 0, run.err);
+  check_summary(Reader(dir / "case.h5"), numbers, texts);
 }
 
 const double kNaN = std::nan("");
@@ -200,16 +205,11 @@ TEST_SUITE("cases_full") {
                               "", dir.path().string());
     REQUIRE_MESSAGE(run.status == 0, run.err);
     CHECK(sweep_gamma_t(dir / "js_sweep.csv") == 0.6625);  // bisection midpoint: exact
-    const Reader g05(dir / "js_g0.5000.h5");
-    CHECK(g05.text_attribute("/summary", "crack_origin") == "notch");
-    CHECK(std::abs(g05.attribute("/summary", "crack_angle_deg") - 20.837967673214557) <=
-          kRelTol * 20.84);
-    CHECK(std::abs(g05.attribute("/summary", "peak_force") - 148205.1385650701) <=
-          kRelTol * 148205.14);
-    const Reader g0875(dir / "js_g0.8750.h5");
-    CHECK(g0875.text_attribute("/summary", "crack_origin") == "midspan");
-    CHECK(std::abs(g0875.attribute("/summary", "peak_force") - 203858.12776799922) <=
-          kRelTol * 203858.13);
+    check_summary(Reader(dir / "js_g0.5000.h5"),
+                  {{"crack_angle_deg", 20.837967673214557}, {"peak_force", 148205.1385650701}},
+                  {{"crack_origin", "notch"}});
+    check_summary(Reader(dir / "js_g0.8750.h5"), {{"peak_force", 203858.12776799922}},
+                  {{"crack_origin", "midspan"}});
   }
   TEST_CASE("compact_tension, four rates and three models at Dp = 2 mm") {
     check_case("compact_tension.lua", {"U=0.304", "t_end=0.0005"},
