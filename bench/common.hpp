@@ -194,6 +194,11 @@ inline double sp_bytes(const SpMat& A) {
   return 12.0 * static_cast<double>(A.nonZeros()) + 4.0 * static_cast<double>(A.outerSize() + 1);
 }
 
+// The incidence products read the pattern only (spmv.hpp, multiply_pattern): no values.
+inline double sp_pattern_bytes(const SpMat& A) {
+  return 4.0 * static_cast<double>(A.nonZeros()) + 4.0 * static_cast<double>(A.outerSize() + 1);
+}
+
 struct PhaseBytes {
   std::map<std::string, double> by_phase;
   double total = 0.0;
@@ -209,14 +214,14 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   auto add = [&](const std::string& phase, double b) { pb.by_phase[phase] += b; };
   add("predict", 3 * nd * w);  // read u, v; write u_half
   // dl = B u; S = C dl
-  const double elongations = sp_bytes(o.B) + nd * w + nb * w + (T ? sp_bytes(o.C) + nb * w + N * w : 0.0);
+  const double elongations = sp_bytes(o.B) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
   // f0 = -k dl - T/2 Ct S
-  const double undamaged = T ? sp_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
+  const double undamaged = T ? sp_pattern_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
   // forces: [w = (1-D) S; f = Ct w]; f = -2k dl - T f; F = Bt f
   double f = 0.0;
   if (T) {
     if (damaged) f += 3 * N * w;
-    f += sp_bytes(o.Ct) + N * w + nb * w + 4 * nb * w;
+    f += sp_pattern_bytes(o.Ct) + N * w + nb * w + 4 * nb * w;
   } else {
     f += 3 * nb * w;
   }

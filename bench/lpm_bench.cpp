@@ -6,6 +6,8 @@
 //   lpm_bench skips       [--sizes 1e5] [--threads 1,2] [--reps 5]
 //   lpm_bench prototypes  [--sizes 1e5,1e6] [--threads 1,2] [--reps 5]
 //   lpm_bench accuracy    prototypes' results against the engine on a small fracture run
+//   lpm_bench products    [--sizes 1e6] [--threads 1,2] [--reps 9] each sparse product of the
+//                         step against its twin with local column indices (the CSR ceiling)
 //
 // Each timing is the median of --reps repetitions after a warm-up; a repetition runs enough
 // steps for about --rep-seconds of work (at least 3 steps).
@@ -16,6 +18,7 @@
 #include "bench/common.hpp"
 #include "bench/prototypes.hpp"
 #include "bench/stream.hpp"
+#include "engine/spmv.hpp"
 
 using namespace lpm;
 using namespace lpm::bench;
@@ -42,7 +45,7 @@ std::vector<std::string> split(const std::string& s) {
 
 Args parse(int argc, char** argv) {
   Args a;
-  if (argc < 2) throw Error("usage: lpm_bench stream|throughput|skips|prototypes|accuracy [options]");
+  if (argc < 2) throw Error("usage: lpm_bench stream|throughput|skips|prototypes|accuracy|products [options]");
   a.mode = argv[1];
   for (int i = 2; i < argc; ++i) {
     const std::string k = argv[i];
@@ -163,8 +166,7 @@ void run_throughput(const Args& a) {
         const Index steps = calibrate([&](Index k) { sim.step(k); }, a.rep_seconds);
         sim.step(steps);  // warm-up
         // Profiling costs two clock reads per phase (tens of ns against >= 100 us phases).
-        // It accumulates from here on, so the profile of a thread count includes the earlier
-        // thread counts' reps: take the shares, which are what the report uses.
+        // Switching it on clears it, so the profile is this thread count's reps alone.
         sim.enable_profiling(true);
         std::vector<double> t;
         for (int r = 0; r < a.reps; ++r) {
@@ -181,6 +183,57 @@ void run_throughput(const Args& a) {
             .raw("bytes_by_phase", bytes_json(pb))
             .raw("profile_share", profile_json(sim))
             .print();
+      }
+    }
+  }
+}
+
+// Each sparse product of the step, alone, beside its "local twin": the same row pointers and
+// values, the column indices replaced by a monotone sweep over the columns (inner[k] =
+// k cols / nnz), so that x is read once in stream order. The twin moves the same compulsory
+// bytes with no gather: its GB/s is what a CSR product of that shape reaches on this machine,
+// the ceiling for the engine's kernel, measured in the same run as STREAM.
+void run_products(const Args& a) {
+  std::vector<double> sizes = a.sizes.empty() ? std::vector<double>{1e6} : a.sizes;
+  const int reps = std::max(a.reps, 3);
+  for (int dim : {2, 3}) {
+    for (double n : sizes) {
+      SceneSpec spec = scene(dim == 2 ? "2d_damage" : "3d_damage", static_cast<Index>(n));
+      auto owned = make_scene(spec, a.seed);
+      const Operators& o = owned->operators();
+      struct Item {
+        const char* name;
+        const SpMat* A;
+        bool pattern;
+      };
+      const Item items[] = {{"B", &o.B, false}, {"C", &o.C, true}, {"Ct", &o.Ct, true},
+                            {"Bt", &o.Bt, false}, {"P", &o.P, false}};
+      for (const Item& it : items) {
+        const SpMat& A = *it.A;
+        SpMat twin = A;
+        const double ratio = static_cast<double>(A.cols()) / static_cast<double>(A.nonZeros());
+        for (Index k = 0; k < twin.nonZeros(); ++k)
+          twin.innerIndexPtr()[k] = static_cast<int>(static_cast<double>(k) * ratio);
+        const Vec x = Vec::Random(A.cols());
+        Vec y(A.rows());
+        const double bytes = (it.pattern ? sp_pattern_bytes(A) : sp_bytes(A)) +
+                             8.0 * static_cast<double>(A.cols() + A.rows());
+        auto product = [&](const SpMat& M) {
+          if (it.pattern)
+            multiply_pattern(M, x, y);
+          else
+            multiply(M, x, y);
+        };
+        for (int th : a.threads) {
+          set_threads(th);
+          const double t = median(time_reps(reps, [&] { product(A); }));
+          const double tl = median(time_reps(reps, [&] { product(twin); }));
+          Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))(
+              "operator", it.name)("pattern", it.pattern ? 1 : 0)("threads", th)(
+              "rows", static_cast<long long>(A.rows()))("nnz", static_cast<long long>(A.nonZeros()))(
+              "bytes", bytes)("sec", t)("GBs", bytes / t / 1e9)("local_sec", tl)("local_GBs", bytes / tl / 1e9)
+              .print();
+        }
       }
     }
   }
@@ -400,6 +453,7 @@ int main(int argc, char** argv) {
     else if (a.mode == "skips") run_skips(a);
     else if (a.mode == "prototypes") run_prototypes(a);
     else if (a.mode == "accuracy") run_accuracy(a);
+    else if (a.mode == "products") run_products(a);
     else throw Error("unknown mode " + a.mode);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lpm_bench: %s\n", e.what());

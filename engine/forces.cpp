@@ -12,7 +12,15 @@ InternalForce::InternalForce(const Operators& ops)
       dl_(Vec::Zero(ops.bonds)),
       S_(Vec::Zero(ops.particles)),
       f_(Vec::Zero(ops.bonds)),
-      w_(Vec::Zero(ops.particles)) {}
+      w_(Vec::Zero(ops.particles)),
+      unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)) {}
+
+void InternalForce::incidence(const SpMat& A, const Vec& x, Vec& y) const {
+  if (unit_incidence_)
+    multiply_pattern(A, x, y);
+  else
+    multiply(A, x, y);
+}
 
 void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
   LPM_ASSERT(D.size() == ops_.particles);
@@ -62,7 +70,7 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 
 void InternalForce::elongations(const Vec& u) {
   multiply(ops_.B, u, dl_);
-  if (ops_.T != 0.0) multiply(ops_.C, dl_, S_);
+  if (ops_.T != 0.0) incidence(ops_.C, dl_, S_);
 }
 
 void InternalForce::force_from_elongations(Vec& F) {
@@ -75,7 +83,7 @@ void InternalForce::force_from_elongations(Vec& F) {
         w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
       });
     }
-    multiply(ops_.Ct, damaged_ ? w_ : S_, f_);
+    incidence(ops_.Ct, damaged_ ? w_ : S_, f_);
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
     });
@@ -90,7 +98,7 @@ void InternalForce::force_from_elongations(Vec& F) {
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
   if (T != 0.0) {
-    multiply(ops_.Ct, S_, f0);
+    incidence(ops_.Ct, S_, f0);
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);
     });

@@ -4,7 +4,9 @@
 
 namespace lpm {
 
-void multiply(const SpMat& A, const Vec& x, Vec& y) {
+namespace {
+template <bool Unit>
+void rows(const SpMat& A, const Vec& x, Vec& y) {
   LPM_ASSERT(A.isCompressed() && A.cols() == x.size() && A.rows() == y.size());
   LPM_ASSERT(x.data() != y.data());
   const long n = static_cast<long>(A.rows());
@@ -12,7 +14,12 @@ void multiply(const SpMat& A, const Vec& x, Vec& y) {
   auto row = [outer = A.outerIndexPtr(), inner = A.innerIndexPtr(), value = A.valuePtr(),
               in = x.data(), out = y.data()](long r) {
     double s = 0.0;
-    for (int k = outer[r]; k < outer[r + 1]; ++k) s += value[k] * in[inner[k]];
+    for (int k = outer[r]; k < outer[r + 1]; ++k) {
+      if constexpr (Unit)
+        s += in[inner[k]];
+      else
+        s += value[k] * in[inner[k]];
+    }
     out[r] = s;
   };
   // Serial runs stay out of OpenMP (a one-thread region allocates in libgomp, see
@@ -24,6 +31,18 @@ void multiply(const SpMat& A, const Vec& x, Vec& y) {
   }
 #pragma omp parallel for schedule(static)
   for (long r = 0; r < n; ++r) row(r);
+}
+}  // namespace
+
+void multiply(const SpMat& A, const Vec& x, Vec& y) { rows<false>(A, x, y); }
+
+void multiply_pattern(const SpMat& A, const Vec& x, Vec& y) { rows<true>(A, x, y); }
+
+bool unit_values(const SpMat& A) {
+  const double* v = A.valuePtr();
+  for (Index k = 0; k < A.nonZeros(); ++k)
+    if (v[k] != 1.0) return false;
+  return true;
 }
 
 }  // namespace lpm

@@ -10,4 +10,12 @@ namespace lpm {
 
 void multiply(const SpMat& A, const Vec& x, Vec& y);
 
+// y = A x for a matrix whose stored values are all 1 (the incidence C and its transpose):
+// the values are not read, a third of the bytes per entry. 1 * x_j is x_j exactly, so the
+// sums are those of multiply(), bit for bit.
+void multiply_pattern(const SpMat& A, const Vec& x, Vec& y);
+
+// True when every stored value of A is exactly 1 (checked once, where C is assembled).
+bool unit_values(const SpMat& A);
+
 }  // namespace lpm

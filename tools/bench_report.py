@@ -26,7 +26,7 @@ import sys
 import tempfile
 import time
 
-ALL_SECTIONS = ["stream", "throughput", "skips", "prototypes", "accuracy", "convergence", "peer",
+ALL_SECTIONS = ["stream", "products", "throughput", "skips", "prototypes", "accuracy", "convergence", "peer",
                 "kalthoff", "stability"]
 
 
@@ -391,6 +391,28 @@ def performance_md(rows, docs_dir, command):
     md.append(table(["scene", "particles", "speed-up 2 threads / 1 thread"], srows))
     md.append("")
 
+    # The ceiling of a sparse product
+    prod = by("product")
+    if prod:
+        md.append("### The ceiling of a sparse product on this machine\n")
+        md.append("`lpm_bench products`: each sparse product of the step alone, at the largest size, beside its "
+                  "*local twin*: the same row pointers and values, with the column indices replaced by a monotone "
+                  "sweep over the columns, so that x is read once in stream order. Both move the same compulsory "
+                  "bytes (values unless the product reads the pattern only, indices, x and y once); the twin has no "
+                  "gather, so its GB/s is what a CSR product of that shape reaches here: the ceiling for the "
+                  "engine's kernel, measured beside the STREAM figure above. C and Cᵀ hold only ones and are "
+                  "multiplied by their pattern (`multiply_pattern`, 4 B per entry instead of 12).\n")
+        prow = []
+        for r in sorted(prod, key=lambda r: (r["dim"], r["threads"], r["operator"])):
+            st = stream.get(r["threads"], {}).get("best_GBs")
+            pct = lambda g: f"{100 * g / st:.0f}%" if st else "–"
+            prow.append([f"{r['dim']}D", r["operator"], f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
+                         r["threads"], fmt(r["sec"] * 1e3), fmt(r["GBs"]), pct(r["GBs"]), fmt(r["local_GBs"]),
+                         pct(r["local_GBs"]), f"{100 * r['local_sec'] / r['sec']:.0f}%"])
+        md.append(table(["lattice", "product", "particles", "entries/row", "threads", "ms", "GB/s", "% STREAM",
+                         "twin GB/s", "twin % STREAM", "engine / twin"], prow))
+        md.append("")
+
     # Targets
     md.append("### Targets\n")
     big = [r for r in thr if r["particles"] >= 5e5]
@@ -408,6 +430,17 @@ def performance_md(rows, docs_dir, command):
                          f"{sc} " + " / ".join(f"{h:.0f}%" for r, h in sorted(hot, key=lambda x: x[0]['threads'])
                                                if r["scene"] == sc)
                          for sc in sorted({r["scene"] for r, _ in hot})) + ".")
+    if prod:
+        for th in sorted({r["threads"] for r in prod}):
+            if th not in stream:
+                continue
+            tw = [100 * r["local_GBs"] / stream[th]["best_GBs"] for r in prod if r["threads"] == th]
+            en = [100 * r["local_sec"] / r["sec"] for r in prod if r["threads"] == th]
+            lines.append(f"- Ceiling, {th} thread(s): the local twins of the step's products reach "
+                         f"{min(tw):.0f}–{max(tw):.0f}% of STREAM, and the engine's products run at "
+                         f"{min(en):.0f}–{max(en):.0f}% of their twins' speed (table above). A target of 70% of "
+                         "STREAM is " + ("above" if max(tw) < 70 else "within reach of" if min(tw) >= 70 else
+                                          "above some of") + " what a CSR product reaches here with no gather at all.")
     if d2:
         best = max(d2, key=lambda r: r["particle_steps_per_s"])
         big2 = [r for r in d2 if r["particles"] >= 5e5]
@@ -696,6 +729,9 @@ def main():
         rep_s = ["--rep-seconds", "0.05" if args.quick else "0.5"]
         if "stream" in sections:
             rows += run_jsonl([bench, "stream", "--threads", "1,2"])
+        if "products" in sections:
+            rows += run_jsonl([bench, "products", "--sizes", "2e4" if args.quick else "1e6", "--threads", "1,2",
+                               "--reps", "3" if args.quick else "9"])
         if "throughput" in sections:
             rows += run_jsonl([bench, "throughput", "--sizes", sizes, "--threads", "1,2"] + reps + rep_s)
             if True:

@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "engine/forces.hpp"
 #include "engine/operators.hpp"
 #include "engine/parallel.hpp"
 #include "engine/spmv.hpp"
@@ -55,4 +56,51 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
       CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
     }
   }
+}
+
+TEST_CASE("multiply_pattern on the incidence C and C^T equals Eigen's product bit for bit") {
+  // C holds ones only (lpm-conventions.md, matrix form), so skipping the values must not
+  // change a bit: 1 * x_j == x_j in IEEE arithmetic and the order of the sum is kept.
+  const double a = 1e-3;
+  const int threads_before = threads();
+  Body notched = lpm::test::block_body(Model::PlaneStrain, lpm::test::concrete(), a, 80, 70);
+  notched.lattice().cut_bonds({30 * a, -a}, {30 * a, 20.2 * a});
+  const Body cube = lpm::test::block_body(Model::ThreeD, lpm::test::concrete(), a, 17, 17, 17);
+  for (const Body* b : {static_cast<const Body*>(&notched), &cube}) {
+    const Operators ops = assemble_operators(*b);
+    CHECK(unit_values(ops.C));
+    CHECK(unit_values(ops.Ct));
+    CHECK_FALSE(unit_values(ops.B));  // +-n/2: the check can fail
+    for (const SpMat* A : {&ops.C, &ops.Ct}) {
+      const Vec x = random_vector(A->cols(), 11);
+      const Vec ref = *A * x;
+      Vec y1(A->rows()), y2(A->rows());
+      set_threads(1);
+      multiply_pattern(*A, x, y1);
+      set_threads(2);
+      multiply_pattern(*A, x, y2);
+      set_threads(threads_before);
+      CHECK((y1 - ref).cwiseAbs().maxCoeff() == 0.0);
+      CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
+    }
+  }
+}
+
+TEST_CASE("InternalForce falls back to the full product when C is edited away from ones") {
+  // Operators are plain data in the C++ API; a C scaled by hand must still be honoured.
+  const double a = 1e-3;
+  const Body body = lpm::test::block_body(Model::PlaneStrain, lpm::test::concrete(), a, 12, 10);
+  Operators ops = assemble_operators(body);
+  REQUIRE(ops.T != 0.0);
+  Operators scaled = ops;
+  scaled.C *= 2.0;
+  scaled.Ct *= 2.0;
+  InternalForce plain(ops), edited(scaled);
+  const Vec u = random_vector(ops.dofs, 3) * 1e-6;
+  Vec F1(ops.dofs), F2(ops.dofs);
+  plain.compute(u, F1);
+  edited.compute(u, F2);
+  // S doubles and the C^T product doubles: the non-local part of f is 4x, so F differs.
+  CHECK((edited.nonlocal_sum() - 2.0 * plain.nonlocal_sum()).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((F2 - F1).norm() > 1e-3 * F1.norm());
 }
