@@ -410,6 +410,12 @@ std::vector<std::string> Simulation::phase_names() const {
   return names;
 }
 
+void Simulation::enable_profiling(bool on) {
+  if (on && !profiling_)
+    for (auto& p : phases_) p.seconds = 0.0;
+  profiling_ = on;
+}
+
 std::vector<std::pair<std::string, double>> Simulation::profile() const {
   std::vector<std::pair<std::string, double>> out;
   for (const auto& p : phases_) out.emplace_back(p.name, p.seconds);

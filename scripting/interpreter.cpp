@@ -71,6 +71,7 @@ Interpreter::Interpreter(InterpreterOptions options) {
   ctx_.quiet = options.quiet;
   ctx_.progress = options.progress && !options.quiet;
   ctx_.console = options.console;
+  ctx_.profile = options.profile;
   ctx_.params = std::move(options.params);
   L_ = luaL_newstate();
   if (L_ == nullptr) throw lpm::Error("cannot create a Lua state (not enough memory)");

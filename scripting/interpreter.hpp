@@ -15,6 +15,7 @@ struct InterpreterOptions {
   bool quiet = false;
   bool progress = false;                                    // draw the progress line on stderr
   bool console = false;                                     // sets lpm.console
+  bool profile = false;                                     // --profile
   std::vector<std::pair<std::string, std::string>> params;  // name=value from the command line
 };
 

@@ -27,11 +27,13 @@ struct ScriptContext {
   bool quiet = false;     // no progress line, no summary print-out
   bool progress = false;  // progress line on stderr (a terminal, and not quiet)
   bool console = false;   // lpm.console
+  bool profile = false;   // --profile: time every simulation's phases, print them at the end
   std::string script_path;
   // Parameters from the command line, in order, and the names the script asked for.
   std::vector<std::pair<std::string, std::string>> params;
   std::set<std::string> params_read;
   int next_id = 1;  // identities of bodies and simulations
+  int simulations = 0;  // lpm.simulation calls so far (the number --profile prints)
 };
 
 inline ScriptContext* context(lua_State* L) {

@@ -29,6 +29,8 @@ const char* const kHelp =
     "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core)\n"
     "  -q, --quiet     no progress line, no summary print-out\n"
     "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
+    "  --profile       time each phase of the step; print the times of every simulation\n"
+    "                  on stderr when the script ends (sim:profile() in the script)\n"
     "  --              end of options\n"
     "\n"
     "Parameters name=value reach the script through lpm.param(name, default); a value\n"
@@ -72,7 +74,7 @@ std::string history_path() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool quiet = false, allow_unused = false, end_of_options = false;
+  bool quiet = false, allow_unused = false, profile = false, end_of_options = false;
   int threads = 0;
   std::vector<std::string> positional;
   for (int i = 1; i < argc; ++i) {
@@ -89,6 +91,8 @@ int main(int argc, char** argv) {
         return 0;
       } else if (a == "-q" || a == "--quiet") {
         quiet = true;
+      } else if (a == "--profile") {
+        profile = true;
       } else if (a == "--allow-unused") {
         allow_unused = true;
       } else if (a == "--threads" || a.rfind("--threads=", 0) == 0) {
@@ -133,6 +137,7 @@ int main(int argc, char** argv) {
   }
   InterpreterOptions options;
   options.quiet = quiet;
+  options.profile = profile;
   options.progress = isatty(STDERR_FILENO) != 0;
   options.console = command == "console";
   for (std::size_t i = next; i < positional.size(); ++i) {

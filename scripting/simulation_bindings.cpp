@@ -28,6 +28,18 @@ struct SimHandle {
   std::unique_ptr<RunOutput> output;
   bool busy = false;  // inside sim:step / sim:run
   bool stop = false;  // sim:stop() was called
+  int id = 0;
+  bool print_profile = false;  // lpm --profile: the phase times go to stderr when collected
+  ~SimHandle() {
+    if (!print_profile || !sim) return;
+    const auto prof = sim->profile();
+    double total = 0.0;
+    for (const auto& [name, sec] : prof) total += sec;
+    std::fprintf(stderr, "profile of simulation %d (%lld steps, %d particles, %.3f s in the step):\n", id,
+                 static_cast<long long>(sim->step_count()), static_cast<int>(sim->particles()), total);
+    for (const auto& [name, sec] : prof)
+      std::fprintf(stderr, "  %-16s %10.3f s  %5.1f%%\n", name.c_str(), sec, total > 0 ? 100.0 * sec / total : 0.0);
+  }
 };
 
 SimHandle& check_sim(lua_State* L, int arg = 1) {
@@ -248,6 +260,32 @@ int sim_phases(lua_State* L) {
   lua_createtable(L, static_cast<int>(names.size()), 0);
   for (std::size_t i = 0; i < names.size(); ++i) {
     lua_pushstring(L, names[i].c_str());
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// sim:profile(true | false) switches the per-phase timing on (clearing it) or off;
+// sim:profile() returns {{phase=, seconds=, share=}, ...} in step order.
+int sim_profile(lua_State* L) {
+  Simulation& sim = *check_sim(L).sim;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TBOOLEAN);
+    sim.enable_profiling(lua_toboolean(L, 2) != 0);
+    return 0;
+  }
+  const auto prof = sim.profile();
+  double total = 0.0;
+  for (const auto& [name, sec] : prof) total += sec;
+  lua_createtable(L, static_cast<int>(prof.size()), 0);
+  for (std::size_t i = 0; i < prof.size(); ++i) {
+    lua_createtable(L, 0, 3);
+    lua_pushstring(L, prof[i].first.c_str());
+    lua_setfield(L, -2, "phase");
+    lua_pushnumber(L, prof[i].second);
+    lua_setfield(L, -2, "seconds");
+    lua_pushnumber(L, total > 0.0 ? prof[i].second / total : 0.0);
+    lua_setfield(L, -2, "share");
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
   }
   return 1;
@@ -793,6 +831,11 @@ int lpm_simulation(lua_State* L) {
   h->body_id = body.id;
   h->body_sets = body.body.lattice().set_count();
   h->sim = std::make_unique<Simulation>(Body(body.body), options);
+  h->id = ++context(L)->simulations;
+  if (context(L)->profile) {
+    h->print_profile = true;
+    h->sim->enable_profiling(true);
+  }
   ++body.simulations;
   holder = std::move(h);
   return 1;
@@ -810,6 +853,7 @@ void register_simulation(lua_State* L) {
       {"momentum", guarded<sim_momentum>},
       {"stable_dt", guarded<sim_stable_dt>},
       {"phases", guarded<sim_phases>},
+      {"profile", guarded<sim_profile>},
       {"crack_tracker", guarded<sim_crack_tracker>},
       {"reaction", guarded<sim_reaction>},
       {"reaction_value", guarded<sim_reaction_value>},

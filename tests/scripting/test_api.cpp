@@ -184,6 +184,19 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
               " s5 = lpm.simulation{body = body, damage = true, damage_at = 'step_end'}");
   CHECK(eval_string(lua, "table.concat(s4:phases(), ' ')") == "predict forces_damage correct stability_check");
   CHECK(eval_string(lua, "table.concat(s5:phases(), ' ')") == "predict forces correct damage stability_check");
+  // sim:profile: off by default (no time recorded); on, every phase of the step gets time,
+  // the shares sum to 1; switching it on again clears the times.
+  CHECK(eval(lua, "(function() local t = 0 for _, p in ipairs(s5:profile()) do t = t + p.seconds end return t end)()") == 0);
+  run_ok(lua, "s5:profile(true) s5:step(5) prof = s5:profile()");
+  CHECK(eval_string(lua, "(function() local n = {} for _, p in ipairs(prof) do n[#n + 1] = p.phase end return table.concat(n, ' ') end)()") ==
+        "predict forces correct damage stability_check");
+  CHECK(eval(lua, "(function() local s = 0 for _, p in ipairs(prof) do s = s + p.share end return s end)()") == Approx(1.0));
+  CHECK(eval(lua, "(function() local m = math.huge for _, p in ipairs(prof) do m = math.min(m, p.seconds) end return m end)()") > 0);
+  run_ok(lua, "s5:profile(false) s5:step(2)");
+  CHECK(eval(lua, "s5:profile()[2].seconds") == eval(lua, "prof[2].seconds"));
+  run_ok(lua, "s5:profile(true)");
+  CHECK(eval(lua, "(function() local t = 0 for _, p in ipairs(s5:profile()) do t = t + p.seconds end return t end)()") == 0);
+  CHECK(contains(run_error(lua, "s5:profile('yes')"), "boolean expected"));
   // The spectral limit: 0.90-0.96 a / sqrt(E / rho) on free lattices (lpm-conventions.md);
   // this lattice is small, so the band is taken wider.
   const double stable = eval(lua, "sim:stable_dt()");
