@@ -199,6 +199,9 @@ inline double sp_pattern_bytes(const SpMat& A) {
   return 4.0 * static_cast<double>(A.nonZeros()) + 4.0 * static_cast<double>(A.outerSize() + 1);
 }
 
+// C^T, two entries per row, needs no row pointers either (multiply_pairs).
+inline double sp_pairs_bytes(const SpMat& A) { return 4.0 * static_cast<double>(A.nonZeros()); }
+
 struct PhaseBytes {
   std::map<std::string, double> by_phase;
   double total = 0.0;
@@ -216,12 +219,12 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   // dl = B u; S = C dl
   const double elongations = sp_bytes(o.B) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
   // f0 = -k dl - T/2 Ct S
-  const double undamaged = T ? sp_pattern_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
+  const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
   // forces: [w = (1-D) S; f = Ct w]; f = -2k dl - T f; F = Bt f
   double f = 0.0;
   if (T) {
     if (damaged) f += 3 * N * w;
-    f += sp_pattern_bytes(o.Ct) + N * w + nb * w + 4 * nb * w;
+    f += sp_pairs_bytes(o.Ct) + N * w + nb * w + 4 * nb * w;
   } else {
     f += 3 * nb * w;
   }

@@ -201,13 +201,13 @@ void run_products(const Args& a) {
       SceneSpec spec = scene(dim == 2 ? "2d_damage" : "3d_damage", static_cast<Index>(n));
       auto owned = make_scene(spec, a.seed);
       const Operators& o = owned->operators();
+      // The kernel the engine uses for each (engine/forces.cpp): 0 values, 1 pattern, 2 pairs.
       struct Item {
         const char* name;
         const SpMat* A;
-        bool pattern;
+        int kernel;
       };
-      const Item items[] = {{"B", &o.B, false}, {"C", &o.C, true}, {"Ct", &o.Ct, true},
-                            {"Bt", &o.Bt, false}, {"P", &o.P, false}};
+      const Item items[] = {{"B", &o.B, 0}, {"C", &o.C, 1}, {"Ct", &o.Ct, 2}, {"Bt", &o.Bt, 0}, {"P", &o.P, 0}};
       for (const Item& it : items) {
         const SpMat& A = *it.A;
         SpMat twin = A;
@@ -216,10 +216,13 @@ void run_products(const Args& a) {
           twin.innerIndexPtr()[k] = static_cast<int>(static_cast<double>(k) * ratio);
         const Vec x = Vec::Random(A.cols());
         Vec y(A.rows());
-        const double bytes = (it.pattern ? sp_pattern_bytes(A) : sp_bytes(A)) +
-                             8.0 * static_cast<double>(A.cols() + A.rows());
+        const double bytes =
+            (it.kernel == 2 ? sp_pairs_bytes(A) : it.kernel == 1 ? sp_pattern_bytes(A) : sp_bytes(A)) +
+            8.0 * static_cast<double>(A.cols() + A.rows());
         auto product = [&](const SpMat& M) {
-          if (it.pattern)
+          if (it.kernel == 2)
+            multiply_pairs(M, x, y);
+          else if (it.kernel == 1)
             multiply_pattern(M, x, y);
           else
             multiply(M, x, y);
@@ -229,7 +232,7 @@ void run_products(const Args& a) {
           const double t = median(time_reps(reps, [&] { product(A); }));
           const double tl = median(time_reps(reps, [&] { product(twin); }));
           Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))(
-              "operator", it.name)("pattern", it.pattern ? 1 : 0)("threads", th)(
+              "operator", it.name)("kernel", it.kernel == 2 ? "pairs" : it.kernel == 1 ? "pattern" : "values")("threads", th)(
               "rows", static_cast<long long>(A.rows()))("nnz", static_cast<long long>(A.nonZeros()))(
               "bytes", bytes)("sec", t)("GBs", bytes / t / 1e9)("local_sec", tl)("local_GBs", bytes / tl / 1e9)
               .print();

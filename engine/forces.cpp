@@ -13,10 +13,13 @@ InternalForce::InternalForce(const Operators& ops)
       S_(Vec::Zero(ops.particles)),
       f_(Vec::Zero(ops.bonds)),
       w_(Vec::Zero(ops.particles)),
-      unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)) {}
+      unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
+      ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)) {}
 
 void InternalForce::incidence(const SpMat& A, const Vec& x, Vec& y) const {
-  if (unit_incidence_)
+  if (ct_pairs_ && &A == &ops_.Ct)
+    multiply_pairs(A, x, y);
+  else if (unit_incidence_)
     multiply_pattern(A, x, y);
   else
     multiply(A, x, y);

@@ -41,9 +41,10 @@ class InternalForce {
   Vec kd_;       // k (1 - D_b)
   Arr intact_;   // 1 - D per particle
   Vec dl_, S_, f_, w_;
-  // C and C^T hold only ones (the unsigned incidence), so their products skip the values;
-  // checked once here, for operators built or edited outside assemble_operators.
-  bool unit_incidence_;
+  // C and C^T hold only ones (the unsigned incidence), so their products skip the values,
+  // and every row of C^T has the bond's two ends (multiply_pairs); checked once here, for
+  // operators built or edited outside assemble_operators.
+  bool unit_incidence_, ct_pairs_;
   void incidence(const SpMat& A, const Vec& x, Vec& y) const;
 };
 

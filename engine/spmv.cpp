@@ -36,7 +36,31 @@ void rows(const SpMat& A, const Vec& x, Vec& y) {
 
 void multiply(const SpMat& A, const Vec& x, Vec& y) { rows<false>(A, x, y); }
 
+void multiply_pairs(const SpMat& A, const Vec& x, Vec& y) {
+  LPM_ASSERT(A.isCompressed() && A.cols() == x.size() && A.rows() == y.size());
+  LPM_ASSERT(x.data() != y.data() && A.nonZeros() == 2 * A.rows());
+  const long n = static_cast<long>(A.rows());
+  // 0.0 + a + b, in the order of multiply_pattern's accumulator, so -0.0 rounds the same way.
+  auto row = [inner = A.innerIndexPtr(), in = x.data(), out = y.data()](long r) {
+    out[r] = 0.0 + in[inner[2 * r]] + in[inner[2 * r + 1]];
+  };
+  if (threads() == 1 || n < 4096) {
+    for (long r = 0; r < n; ++r) row(r);
+    return;
+  }
+#pragma omp parallel for schedule(static)
+  for (long r = 0; r < n; ++r) row(r);
+}
+
 void multiply_pattern(const SpMat& A, const Vec& x, Vec& y) { rows<true>(A, x, y); }
+
+bool two_per_row(const SpMat& A) {
+  if (!A.isCompressed()) return false;
+  const int* outer = A.outerIndexPtr();
+  for (Index r = 0; r <= A.rows(); ++r)
+    if (outer[r] != 2 * r) return false;
+  return true;
+}
 
 bool unit_values(const SpMat& A) {
   const double* v = A.valuePtr();

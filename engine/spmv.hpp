@@ -15,7 +15,13 @@ void multiply(const SpMat& A, const Vec& x, Vec& y);
 // sums are those of multiply(), bit for bit.
 void multiply_pattern(const SpMat& A, const Vec& x, Vec& y);
 
-// True when every stored value of A is exactly 1 (checked once, where C is assembled).
+// y = A x for a 0/1 matrix with exactly two entries per row (C^T: the two ends of a bond):
+// y_r = 0 + x_i + x_j unrolled, without the row pointers, the sums of multiply_pattern.
+void multiply_pairs(const SpMat& A, const Vec& x, Vec& y);
+
+// True when every stored value of A is exactly 1.
 bool unit_values(const SpMat& A);
+// True when every row of A holds exactly two entries.
+bool two_per_row(const SpMat& A);
 
 }  // namespace lpm

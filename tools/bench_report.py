@@ -400,16 +400,17 @@ def performance_md(rows, docs_dir, command):
                   "sweep over the columns, so that x is read once in stream order. Both move the same compulsory "
                   "bytes (values unless the product reads the pattern only, indices, x and y once); the twin has no "
                   "gather, so its GB/s is what a CSR product of that shape reaches here: the ceiling for the "
-                  "engine's kernel, measured beside the STREAM figure above. C and Cᵀ hold only ones and are "
-                  "multiplied by their pattern (`multiply_pattern`, 4 B per entry instead of 12).\n")
+                  "engine's kernel, measured beside the STREAM figure above. C and Cᵀ hold only ones: C is "
+                  "multiplied by its pattern (`multiply_pattern`, 4 B per entry instead of 12) and Cᵀ, two "
+                  "entries per row, as pairs (`multiply_pairs`, no row pointers).\n")
         prow = []
         for r in sorted(prod, key=lambda r: (r["dim"], r["threads"], r["operator"])):
             st = stream.get(r["threads"], {}).get("best_GBs")
             pct = lambda g: f"{100 * g / st:.0f}%" if st else "–"
-            prow.append([f"{r['dim']}D", r["operator"], f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
+            prow.append([f"{r['dim']}D", r["operator"], r.get("kernel", ""), f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
                          r["threads"], fmt(r["sec"] * 1e3), fmt(r["GBs"]), pct(r["GBs"]), fmt(r["local_GBs"]),
                          pct(r["local_GBs"]), f"{100 * r['local_sec'] / r['sec']:.0f}%"])
-        md.append(table(["lattice", "product", "particles", "entries/row", "threads", "ms", "GB/s", "% STREAM",
+        md.append(table(["lattice", "product", "kernel", "particles", "entries/row", "threads", "ms", "GB/s", "% STREAM",
                          "twin GB/s", "twin % STREAM", "engine / twin"], prow))
         md.append("")
 

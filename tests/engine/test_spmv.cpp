@@ -58,7 +58,7 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
   }
 }
 
-TEST_CASE("multiply_pattern on the incidence C and C^T equals Eigen's product bit for bit") {
+TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal Eigen's product bit for bit") {
   // C holds ones only (lpm-conventions.md, matrix form), so skipping the values must not
   // change a bit: 1 * x_j == x_j in IEEE arithmetic and the order of the sum is kept.
   const double a = 1e-3;
@@ -71,6 +71,20 @@ TEST_CASE("multiply_pattern on the incidence C and C^T equals Eigen's product bi
     CHECK(unit_values(ops.C));
     CHECK(unit_values(ops.Ct));
     CHECK_FALSE(unit_values(ops.B));  // +-n/2: the check can fail
+    CHECK(two_per_row(ops.Ct));        // a bond's two ends
+    CHECK_FALSE(two_per_row(ops.C));
+    {
+      const Vec x = random_vector(ops.Ct.cols(), 13);
+      const Vec ref = ops.Ct * x;
+      Vec y1(ops.Ct.rows()), y2(ops.Ct.rows());
+      set_threads(1);
+      multiply_pairs(ops.Ct, x, y1);
+      set_threads(2);
+      multiply_pairs(ops.Ct, x, y2);
+      set_threads(threads_before);
+      CHECK((y1 - ref).cwiseAbs().maxCoeff() == 0.0);
+      CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
+    }
     for (const SpMat* A : {&ops.C, &ops.Ct}) {
       const Vec x = random_vector(A->cols(), 11);
       const Vec ref = *A * x;
