@@ -365,7 +365,8 @@ def performance_md(rows, docs_dir, command):
               "crack tip; none here), and the 3D eigenvalue only where the bound q + 2p could raise the "
               "history (3–17% of the particles in these scenes).\n")
     md.append("*Bytes/step* is the traffic the operator chain must move (bench/common.hpp `bytes_per_step`: "
-              "each sparse matrix's values, inner and outer indices once, each vector read or written by a phase "
+              "each sparse matrix's values, inner and outer indices once, as the engine's kernels read them (C without "
+              "its values, Cᵀ without values or row pointers), each vector read or written by a phase "
               "once; no write-allocate, as STREAM); *GB/s* is that divided by the time, and *% STREAM* compares "
               "it with the triad at the same thread count. At 10⁴ particles the working set fits in the caches, "
               "so that figure can exceed 100%.\n")
@@ -488,7 +489,7 @@ def performance_md(rows, docs_dir, command):
     md.append("## Prototypes of engine changes (bench/prototypes.hpp; not in the engine)\n")
     md.append("""- **reference**: the engine's step rebuilt on its own operators with Eigen's products (checks the rebuild: equal to the engine to round-off). The former *incremental_damage* prototype (D and `k(1 − D_b)` updated only where the history passed the strength) is now in the engine and in every variant.
 - **fused_damage**: the damage phase evaluated at u_{m+1/2} inside the force phase, reusing its `δl = B u` and `S = C δl` (and `Cᵀ S`, and `f = f⁰` while undamaged): 2–3 fewer sparse products per step. Damage is then evaluated at the state whose force it weakens, instead of half a step earlier. The engine has it as the option `damage_at = "midpoint"` (scenes *_damage_midpoint above).
-- **float32_operators**: B, Bᵀ, C, Cᵀ, P values in single precision, vectors in double (hand-written CSR kernels); **csr64_operators**: the same kernels in double, to separate the precision from the kernel (the engine has used this kernel since, engine/spmv.cpp, on Eigen's own arrays: the two should now run at the same speed, and *reference*, with Eigen's products, shows what it gained).
+- **float32_operators**: B, Bᵀ, C, Cᵀ, P values in single precision, vectors in double (hand-written CSR kernels); **csr64_operators**: the same kernels in double, to separate the precision from the kernel (the engine has used this kernel since, engine/spmv.cpp, on Eigen's own arrays, and now reads C by its pattern and Cᵀ as pairs, which csr64 does not: *csr64* below 1× is that difference; *reference*, with Eigen's products for every operator, shows what the engine's kernels gained).
 - **damage_region**: the damage phase limited to a band of ¼ of the body (rows of P, the bonds and particles they need).
 - **stencil**: matrix-free on the full grid: δl, S, the stress and the forces from u and D on the fly with a per-particle bond mask (cuts, missing neighbours), no index arrays and no bond vectors; damage fused at u_{m+1/2}. Its force equals the engine's to round-off (accuracy table).
 """)
