@@ -16,13 +16,20 @@ InternalForce::InternalForce(const Operators& ops)
       unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
       ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)) {}
 
-void InternalForce::incidence(const SpMat& A, const Vec& x, Vec& y) const {
-  if (ct_pairs_ && &A == &ops_.Ct)
-    multiply_pairs(A, x, y);
-  else if (unit_incidence_)
-    multiply_pattern(A, x, y);
+void InternalForce::multiply_C(const Vec& x, Vec& y) const {
+  if (unit_incidence_)
+    multiply_pattern(ops_.C, x, y);
   else
-    multiply(A, x, y);
+    multiply(ops_.C, x, y);
+}
+
+void InternalForce::multiply_Ct(const Vec& x, Vec& y) const {
+  if (ct_pairs_)
+    multiply_pairs(ops_.Ct, x, y);
+  else if (unit_incidence_)
+    multiply_pattern(ops_.Ct, x, y);
+  else
+    multiply(ops_.Ct, x, y);
 }
 
 void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
@@ -73,7 +80,7 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 
 void InternalForce::elongations(const Vec& u) {
   multiply(ops_.B, u, dl_);
-  if (ops_.T != 0.0) incidence(ops_.C, dl_, S_);
+  if (ops_.T != 0.0) multiply_C(dl_, S_);
 }
 
 void InternalForce::force_from_elongations(Vec& F) {
@@ -86,7 +93,7 @@ void InternalForce::force_from_elongations(Vec& F) {
         w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
       });
     }
-    incidence(ops_.Ct, damaged_ ? w_ : S_, f_);
+    multiply_Ct(damaged_ ? w_ : S_, f_);
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
     });
@@ -101,7 +108,7 @@ void InternalForce::force_from_elongations(Vec& F) {
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
   if (T != 0.0) {
-    incidence(ops_.Ct, S_, f0);
+    multiply_Ct(S_, f0);
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);
     });

@@ -45,7 +45,8 @@ class InternalForce {
   // and every row of C^T has the bond's two ends (multiply_pairs); checked once here, for
   // operators built or edited outside assemble_operators.
   bool unit_incidence_, ct_pairs_;
-  void incidence(const SpMat& A, const Vec& x, Vec& y) const;
+  void multiply_C(const Vec& x, Vec& y) const;   // y = C x
+  void multiply_Ct(const Vec& x, Vec& y) const;  // y = C^T x
 };
 
 }  // namespace lpm

@@ -411,7 +411,7 @@ std::vector<std::string> Simulation::phase_names() const {
 }
 
 void Simulation::enable_profiling(bool on) {
-  if (on && !profiling_)
+  if (on)
     for (auto& p : phases_) p.seconds = 0.0;
   profiling_ = on;
 }

@@ -104,10 +104,9 @@ class Simulation {
   void internal_force(const Vec& u, Vec& F);
 
   std::vector<std::string> phase_names() const;
-  // Wall time spent in each phase since profiling was last switched on (switching it on
-  // clears the times; two clock reads per phase and step while on).
+  // Wall time spent in each phase since profiling was last switched on (switching it on,
+  // also when it is on already, clears the times; two clock reads per phase and step).
   void enable_profiling(bool on);
-  bool profiling() const { return profiling_; }
   std::vector<std::pair<std::string, double>> profile() const;
 
  private:

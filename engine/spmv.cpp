@@ -5,6 +5,9 @@
 namespace lpm {
 
 namespace {
+// Below this many rows a product stays serial: an OpenMP region costs more than it saves.
+constexpr long kParallelRows = 4096;
+
 template <bool Unit>
 void rows(const SpMat& A, const Vec& x, Vec& y) {
   LPM_ASSERT(A.isCompressed() && A.cols() == x.size() && A.rows() == y.size());
@@ -25,7 +28,7 @@ void rows(const SpMat& A, const Vec& x, Vec& y) {
   // Serial runs stay out of OpenMP (a one-thread region allocates in libgomp, see
   // parallel.hpp). A plain static row loop measured ~25% faster on 2 threads than the same
   // kernel through for_chunks.
-  if (threads() == 1 || n < 4096) {
+  if (threads() == 1 || n < kParallelRows) {
     for (long r = 0; r < n; ++r) row(r);
     return;
   }
@@ -44,7 +47,7 @@ void multiply_pairs(const SpMat& A, const Vec& x, Vec& y) {
   auto row = [inner = A.innerIndexPtr(), in = x.data(), out = y.data()](long r) {
     out[r] = 0.0 + in[inner[2 * r]] + in[inner[2 * r + 1]];
   };
-  if (threads() == 1 || n < 4096) {
+  if (threads() == 1 || n < kParallelRows) {
     for (long r = 0; r < n; ++r) row(r);
     return;
   }
@@ -63,6 +66,7 @@ bool two_per_row(const SpMat& A) {
 }
 
 bool unit_values(const SpMat& A) {
+  if (!A.isCompressed()) return false;  // valuePtr() has gaps then
   const double* v = A.valuePtr();
   for (Index k = 0; k < A.nonZeros(); ++k)
     if (v[k] != 1.0) return false;

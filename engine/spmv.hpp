@@ -19,9 +19,9 @@ void multiply_pattern(const SpMat& A, const Vec& x, Vec& y);
 // y_r = 0 + x_i + x_j unrolled, without the row pointers, the sums of multiply_pattern.
 void multiply_pairs(const SpMat& A, const Vec& x, Vec& y);
 
-// True when every stored value of A is exactly 1.
+// True when A is compressed and every stored value is exactly 1.
 bool unit_values(const SpMat& A);
-// True when every row of A holds exactly two entries.
+// True when A is compressed and every row holds exactly two entries.
 bool two_per_row(const SpMat& A);
 
 }  // namespace lpm

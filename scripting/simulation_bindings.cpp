@@ -32,13 +32,16 @@ struct SimHandle {
   bool print_profile = false;  // lpm --profile: the phase times go to stderr when collected
   ~SimHandle() {
     if (!print_profile || !sim) return;
-    const auto prof = sim->profile();
-    double total = 0.0;
-    for (const auto& [name, sec] : prof) total += sec;
-    std::fprintf(stderr, "profile of simulation %d (%lld steps, %d particles, %.3f s in the step):\n", id,
-                 static_cast<long long>(sim->step_count()), static_cast<int>(sim->particles()), total);
-    for (const auto& [name, sec] : prof)
-      std::fprintf(stderr, "  %-16s %10.3f s  %5.1f%%\n", name.c_str(), sec, total > 0 ? 100.0 * sec / total : 0.0);
+    try {  // a destructor: nothing may escape
+      const auto prof = sim->profile();
+      double total = 0.0;
+      for (const auto& [name, sec] : prof) total += sec;
+      std::fprintf(stderr, "profile of simulation %d (at step %lld, %d particles, %.3f s timed):\n", id,
+                   static_cast<long long>(sim->step_count()), static_cast<int>(sim->particles()), total);
+      for (const auto& [name, sec] : prof)
+        std::fprintf(stderr, "  %-16s %10.3f s  %5.1f%%\n", name.c_str(), sec, total > 0 ? 100.0 * sec / total : 0.0);
+    } catch (...) {
+    }
   }
 };
 
@@ -270,7 +273,7 @@ int sim_phases(lua_State* L) {
 int sim_profile(lua_State* L) {
   Simulation& sim = *check_sim(L).sim;
   if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TBOOLEAN);
+    if (!lua_isboolean(L, 2)) throw ArgError(2, expected(L, 2, "boolean"));
     sim.enable_profiling(lua_toboolean(L, 2) != 0);
     return 0;
   }

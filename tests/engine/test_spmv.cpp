@@ -4,6 +4,8 @@
 // independent of the thread count.
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <cstring>
 #include <random>
 
 #include "engine/forces.hpp"
@@ -58,6 +60,21 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
   }
 }
 
+namespace {
+// Same bits, signed zeros included (a difference of -0.0 and +0.0 would read as 0).
+bool same_bits(const Vec& a, const Vec& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+// x with exact -0.0 in a third of the entries: sums of -0.0 alone are where an accumulator
+// that does not start at +0.0 (e.g. x_i + x_j without the leading 0.0) gives other bits.
+Vec with_negative_zeros(Vec x) {
+  for (Index i = 0; i < x.size(); i += 3) x[i] = -0.0;
+  for (Index i = 1; i < x.size(); i += 7) x[i] = -0.0;
+  return x;
+}
+}  // namespace
+
 TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal Eigen's product bit for bit") {
   // C holds ones only (lpm-conventions.md, matrix form), so skipping the values must not
   // change a bit: 1 * x_j == x_j in IEEE arithmetic and the order of the sum is kept.
@@ -74,19 +91,22 @@ TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal 
     CHECK(two_per_row(ops.Ct));        // a bond's two ends
     CHECK_FALSE(two_per_row(ops.C));
     {
-      const Vec x = random_vector(ops.Ct.cols(), 13);
+      const Vec x = with_negative_zeros(random_vector(ops.Ct.cols(), 13));
       const Vec ref = ops.Ct * x;
+      Index both_negative_zero = 0;  // rows whose sum is of two -0.0: the case that tells
+      for (Index r = 0; r < ref.size(); ++r) both_negative_zero += ref[r] == 0.0 && !std::signbit(ref[r]);
+      REQUIRE(both_negative_zero > 0);
       Vec y1(ops.Ct.rows()), y2(ops.Ct.rows());
       set_threads(1);
       multiply_pairs(ops.Ct, x, y1);
       set_threads(2);
       multiply_pairs(ops.Ct, x, y2);
       set_threads(threads_before);
-      CHECK((y1 - ref).cwiseAbs().maxCoeff() == 0.0);
-      CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
+      CHECK(same_bits(y1, ref));
+      CHECK(same_bits(y2, ref));
     }
     for (const SpMat* A : {&ops.C, &ops.Ct}) {
-      const Vec x = random_vector(A->cols(), 11);
+      const Vec x = with_negative_zeros(random_vector(A->cols(), 11));
       const Vec ref = *A * x;
       Vec y1(A->rows()), y2(A->rows());
       set_threads(1);
@@ -94,8 +114,8 @@ TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal 
       set_threads(2);
       multiply_pattern(*A, x, y2);
       set_threads(threads_before);
-      CHECK((y1 - ref).cwiseAbs().maxCoeff() == 0.0);
-      CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
+      CHECK(same_bits(y1, ref));
+      CHECK(same_bits(y2, ref));
     }
   }
 }
@@ -115,6 +135,8 @@ TEST_CASE("InternalForce falls back to the full product when C is edited away fr
   plain.compute(u, F1);
   edited.compute(u, F2);
   // S doubles and the C^T product doubles: the non-local part of f is 4x, so F differs.
+  // Doubling is exact, so S compares exactly; for F, 1e-3 is far below the change (the
+  // change measured 6% here, concrete nu = 0.2) and far above round-off.
   CHECK((edited.nonlocal_sum() - 2.0 * plain.nonlocal_sum()).cwiseAbs().maxCoeff() == 0.0);
   CHECK((F2 - F1).norm() > 1e-3 * F1.norm());
 }

@@ -196,7 +196,9 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(eval(lua, "s5:profile()[2].seconds") == eval(lua, "prof[2].seconds"));
   run_ok(lua, "s5:profile(true)");
   CHECK(eval(lua, "(function() local t = 0 for _, p in ipairs(s5:profile()) do t = t + p.seconds end return t end)()") == 0);
-  CHECK(contains(run_error(lua, "s5:profile('yes')"), "boolean expected"));
+  run_ok(lua, "s5:step(2) s5:profile(true)");  // on already: cleared all the same
+  CHECK(eval(lua, "(function() local t = 0 for _, p in ipairs(s5:profile()) do t = t + p.seconds end return t end)()") == 0);
+  CHECK(contains(run_error(lua, "s5:profile('yes')"), "test:1: bad argument #1 to 'profile' (boolean expected, got string)"));
   // The spectral limit: 0.90-0.96 a / sqrt(E / rho) on free lattices (lpm-conventions.md);
   // this lattice is small, so the band is taken wider.
   const double stable = eval(lua, "sim:stable_dt()");

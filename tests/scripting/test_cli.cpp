@@ -38,12 +38,12 @@ TEST_CASE("lpm run: parameters, summary, threads, exit codes") {
   c = run_lpm({"--quiet", plate, "t_end=1e-6"});  // CASE.lua alone means run
   CHECK(c.status == 0);
   CHECK(c.out.empty());  // --quiet: no summary print-out
-  // --profile: every simulation's phase times on stderr when the script ends, step count
-  // included; the summary on stdout is unchanged.
+  // --profile: every simulation's phase times on stderr when it is collected (here when the
+  // script ends), with its step count; the summary on stdout is unchanged.
   c = run_lpm({"--profile", "run", plate, "t_end=1e-6", "--threads", "1"});
   CHECK(c.status == 0);
   CHECK(contains(c.out, "  steps = 5\n"));
-  CHECK(contains(c.err, "profile of simulation 1 (5 steps, "));
+  CHECK(contains(c.err, "profile of simulation 1 (at step 5, "));
   CHECK(contains(c.err, "  predict "));
   CHECK(contains(c.err, "  forces "));
 
