@@ -370,12 +370,15 @@ def performance_md(rows, docs_dir, command):
               "once; no write-allocate, as STREAM); *GB/s* is that divided by the time, and *% STREAM* compares "
               "it with the triad at the same thread count. At 10⁴ particles the working set fits in the caches, "
               "so that figure can exceed 100%.\n")
+    def pct_stream(gbs, threads):
+        st = stream.get(threads, {}).get("best_GBs")
+        return f"{100 * gbs / st:.0f}%" if st else "–"
+
     trows = []
     for r in sorted(thr, key=lambda r: (r["scene"], r["particles"], r["threads"])):
-        st = stream.get(r["threads"], {}).get("best_GBs")
         trows.append([r["scene"], f"{r['particles']:,}", r["threads"], mps(r["particle_steps_per_s"]),
                       fmt(r["sec_per_step"] * 1e3), fmt(r["bytes_per_step"] / r["particles"]),
-                      fmt(r["GBs"]), f"{100 * r['GBs'] / st:.0f}%" if st else "–"])
+                      fmt(r["GBs"]), pct_stream(r["GBs"], r["threads"])])
     md.append(table(["scene", "particles", "threads", "M particle-steps/s", "ms/step", "bytes/step/particle",
                      "GB/s", "% STREAM"], trows))
     md.append("")
@@ -406,11 +409,10 @@ def performance_md(rows, docs_dir, command):
                   "entries per row, as pairs (`multiply_pairs`, no row pointers).\n")
         prow = []
         for r in sorted(prod, key=lambda r: (r["dim"], r["threads"], r["operator"])):
-            st = stream.get(r["threads"], {}).get("best_GBs")
-            pct = lambda g: f"{100 * g / st:.0f}%" if st else "–"
             prow.append([f"{r['dim']}D", r["operator"], r.get("kernel", ""), f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
-                         r["threads"], fmt(r["sec"] * 1e3), fmt(r["GBs"]), pct(r["GBs"]), fmt(r["local_GBs"]),
-                         pct(r["local_GBs"]), f"{100 * r['local_sec'] / r['sec']:.0f}%"])
+                         r["threads"], fmt(r["sec"] * 1e3), fmt(r["GBs"]), pct_stream(r["GBs"], r["threads"]),
+                         fmt(r["local_GBs"]), pct_stream(r["local_GBs"], r["threads"]),
+                         f"{100 * r['local_sec'] / r['sec']:.0f}%"])
         md.append(table(["lattice", "product", "kernel", "particles", "entries/row", "threads", "ms", "GB/s", "% STREAM",
                          "twin GB/s", "twin % STREAM", "engine / twin"], prow))
         md.append("")

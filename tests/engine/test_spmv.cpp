@@ -24,6 +24,19 @@ Vec random_vector(Index n, std::uint64_t seed) {
   for (Index i = 0; i < n; ++i) x[i] = uni(rng);
   return x;
 }
+
+// y = A x by a kernel of spmv.hpp on 1 and then on 2 threads (the thread count restored).
+template <class Kernel>
+std::pair<Vec, Vec> on_1_and_2_threads(Kernel kernel, const SpMat& A, const Vec& x) {
+  const int before = threads();
+  Vec y1(A.rows()), y2(A.rows());
+  set_threads(1);
+  kernel(A, x, y1);
+  set_threads(2);
+  kernel(A, x, y2);
+  set_threads(before);
+  return {y1, y2};
+}
 }  // namespace
 
 TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 threads") {
@@ -32,7 +45,6 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
     const char* name;
     Body body;
   };
-  const int threads_before = threads();
   std::vector<Named> bodies;
   // Large enough (> 4096 rows) that the product is split into chunks.
   bodies.push_back({"plane stress, notched",
@@ -48,12 +60,7 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
       REQUIRE(A->rows() > 4096);
       const Vec x = random_vector(A->cols(), 7);
       const Vec ref = *A * x;
-      Vec y1(A->rows()), y2(A->rows());
-      set_threads(1);
-      multiply(*A, x, y1);
-      set_threads(2);
-      multiply(*A, x, y2);
-      set_threads(threads_before);
+      const auto [y1, y2] = on_1_and_2_threads(multiply, *A, x);
       CHECK((y1 - ref).cwiseAbs().maxCoeff() == 0.0);
       CHECK((y2 - ref).cwiseAbs().maxCoeff() == 0.0);
     }
@@ -79,7 +86,6 @@ TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal 
   // C holds ones only (lpm-conventions.md, matrix form), so skipping the values must not
   // change a bit: 1 * x_j == x_j in IEEE arithmetic and the order of the sum is kept.
   const double a = 1e-3;
-  const int threads_before = threads();
   Body notched = lpm::test::block_body(Model::PlaneStrain, lpm::test::concrete(), a, 80, 70);
   notched.lattice().cut_bonds({30 * a, -a}, {30 * a, 20.2 * a});
   const Body cube = lpm::test::block_body(Model::ThreeD, lpm::test::concrete(), a, 17, 17, 17);
@@ -96,24 +102,14 @@ TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal 
       Index both_negative_zero = 0;  // rows whose sum is of two -0.0: the case that tells
       for (Index r = 0; r < ref.size(); ++r) both_negative_zero += ref[r] == 0.0 && !std::signbit(ref[r]);
       REQUIRE(both_negative_zero > 0);
-      Vec y1(ops.Ct.rows()), y2(ops.Ct.rows());
-      set_threads(1);
-      multiply_pairs(ops.Ct, x, y1);
-      set_threads(2);
-      multiply_pairs(ops.Ct, x, y2);
-      set_threads(threads_before);
+      const auto [y1, y2] = on_1_and_2_threads(multiply_pairs, ops.Ct, x);
       CHECK(same_bits(y1, ref));
       CHECK(same_bits(y2, ref));
     }
     for (const SpMat* A : {&ops.C, &ops.Ct}) {
       const Vec x = with_negative_zeros(random_vector(A->cols(), 11));
       const Vec ref = *A * x;
-      Vec y1(A->rows()), y2(A->rows());
-      set_threads(1);
-      multiply_pattern(*A, x, y1);
-      set_threads(2);
-      multiply_pattern(*A, x, y2);
-      set_threads(threads_before);
+      const auto [y1, y2] = on_1_and_2_threads(multiply_pattern, *A, x);
       CHECK(same_bits(y1, ref));
       CHECK(same_bits(y2, ref));
     }
