@@ -49,7 +49,10 @@ local model = lpm.param("model", "plane_stress")
 local t_end = lpm.param("t_end", 1000e-6)
 local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
-local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+-- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
+-- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
+local regularization = lpm.param("regularization", "energy")
+local lstar_factor = lpm.param("lstar_factor")
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of max_tip_speed [s]
 
@@ -86,7 +89,8 @@ local load_bc = body:velocity_bc(load, "x", lpm.ramp(U, t0))
 body:fix(support, "x")
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor, damage_at = damage_at}
+                          regularization = regularization, lstar_factor = lstar_factor,
+                          damage_at = damage_at}
 local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.thickness / 2 or nil}
 -- Each tracker sees only the ligament below the arc, on its side of the centre line, so
 -- damage at the loaded and supported faces cannot make the tip jump.

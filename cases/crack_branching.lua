@@ -39,7 +39,10 @@ local dp    = lpm.param("dp", 0.5e-3)
 local t_end = lpm.param("t_end", 80e-6)
 local out   = lpm.param("out", "crack_branching.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
-local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+-- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
+-- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
+local regularization = lpm.param("regularization", "energy")
+local lstar_factor = lpm.param("lstar_factor")
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
 local branch_offset = lpm.param("branch_offset", math.max(2 * dp, 1e-3))
@@ -58,7 +61,8 @@ body:traction_bc(top, "y", traction)
 body:traction_bc(bottom, "y", -traction)
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor, damage_at = damage_at}
+                          regularization = regularization, lstar_factor = lstar_factor,
+                          damage_at = damage_at}
 local up = sim:crack_tracker{name = "upper", origin = {notch, yc},
   region = function(x, y) return y >= yc and x > notch - 2 * dp end}
 local low = sim:crack_tracker{name = "lower", origin = {notch, yc},

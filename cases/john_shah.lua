@@ -44,7 +44,10 @@ local out    = lpm.param("out", "john_shah.h5")
 local gamma  = lpm.param("gamma", 0.5)
 local sweep  = lpm.param("sweep", 0)
 local dt_safety = lpm.param("dt_safety", 0.8)
-local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+-- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
+-- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
+local regularization = lpm.param("regularization", "energy")
+local lstar_factor = lpm.param("lstar_factor")
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
@@ -76,7 +79,8 @@ local function run_case(g, file, pictures)
   local load_bc = body:velocity_bc(load, "y", lpm.ramp(-v0, t0))
 
   local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor, damage_at = damage_at}
+                          regularization = regularization, lstar_factor = lstar_factor,
+                          damage_at = damage_at}
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
     region = function(x, y) if xn > mid then return x > split else return x < split end end}

@@ -36,7 +36,10 @@ local dp    = lpm.param("dp", 0.5e-3)          -- particle spacing [m]
 local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
 local out   = lpm.param("out", "kalthoff_winkler.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
-local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
+-- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
+-- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
+local regularization = lpm.param("regularization", "energy")
+local lstar_factor = lpm.param("lstar_factor")
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
 
@@ -60,7 +63,8 @@ local impact = body:point_set(function(x, y) return x < dp and y > y_low and y <
 body:velocity_bc(impact, "x", lpm.ramp(v0, t0))
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          lstar_factor = lstar_factor, damage_at = damage_at}
+                          regularization = regularization, lstar_factor = lstar_factor,
+                          damage_at = damage_at}
 
 -- Crack tips: the farthest fully damaged particle from each notch tip, beyond its notch
 -- line (the cracks run away from the centre line) and away from the impacted edge; this

@@ -12,11 +12,20 @@ DamageLaw::DamageLaw(double strength, double fracture_energy, double E, double l
   const double limit = max_length(strength, fracture_energy, E);
   // Eq. 10: H_S > 0 requires l* < 1 / H~ = 2 Gf E / sigma_U^2.
   LPM_REQUIRE(lstar < limit, "l* = ", lstar,
-              " m (the particle size Dp times lstar_factor, 1 in the paper) is too large for "
+              " m is too large for "
               "the damage law: it must be < 2 Gf E / strength^2 = ", limit,
               " m (Eq. 10; H_S would be negative)");
   const double Ht = strength * strength / (2 * fracture_energy * E);
   H_S_ = Ht * lstar / (1 - Ht * lstar);
+}
+
+DamageLaw DamageLaw::with_H_S(double strength, double H_S) {
+  LPM_REQUIRE(std::isfinite(strength) && strength > 0, "damage law needs a strength > 0");
+  LPM_REQUIRE(std::isfinite(H_S) && H_S > 0, "H_S = ", H_S, " must be > 0 (Eq. 5)");
+  DamageLaw law;
+  law.strength_ = strength;
+  law.H_S_ = H_S;
+  return law;
 }
 
 double DamageLaw::damage(double sigma_t) const {

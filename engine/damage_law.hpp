@@ -1,5 +1,6 @@
-// The exponential local damage law of Eqs. 5-10, regularised by the fracture energy with
-// the characteristic length l* = Dp.
+// The exponential local damage law of Eqs. 5-10. Its softening parameter H_S comes from the
+// regularisation (engine/regularization.hpp: energy-consistent by default, or Eq. 10 with
+// a characteristic length l*).
 #pragma once
 #include "engine/types.hpp"
 
@@ -10,6 +11,8 @@ class DamageLaw {
   // Throws lpm::Error when l* >= 2 G_f E / sigma_U^2 (H_S would be negative, Eq. 10),
   // printing both numbers.
   DamageLaw(double strength, double fracture_energy, double E, double lstar);
+  // Eq. 5 with a given softening parameter H_S > 0.
+  static DamageLaw with_H_S(double strength, double H_S);
 
   double strength() const { return strength_; }
   double H_S() const { return H_S_; }  // Eq. 10
@@ -26,7 +29,8 @@ class DamageLaw {
   double history_for(double D) const;
 
  private:
-  double strength_, H_S_;
+  DamageLaw() = default;
+  double strength_ = 0.0, H_S_ = 0.0;
 };
 
 }  // namespace lpm

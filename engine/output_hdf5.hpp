@@ -26,6 +26,11 @@ struct OutputMeta {
   double strength = std::numeric_limits<double>::quiet_NaN();
   double fracture_energy = std::numeric_limits<double>::quiet_NaN();
   double dt = 0.0;           // [s]
+  // How H_S of Eq. 5 was chosen ("energy", "paper", "lstar", "H_S"; "none" without damage),
+  // the l* of Eq. 10 that gives it [m] and H_S itself (NaN without damage).
+  std::string regularization = "none";
+  double lstar = std::numeric_limits<double>::quiet_NaN();
+  double H_S = std::numeric_limits<double>::quiet_NaN();
   std::string script{};      // path of the script that made the run
   std::string parameters{};  // e.g. "dp=0.0005 t_end=9e-05"
   std::string version{};     // lpm version

@@ -1,7 +1,10 @@
 #include "engine/simulation.hpp"
 
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <map>
+#include <mutex>
 
 #include "engine/parallel.hpp"
 #include "engine/spectral.hpp"
@@ -10,15 +13,46 @@
 namespace lpm {
 
 namespace {
-std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt) {
+// The energy-consistent H_S of a material, model and spacing, computed once per process
+// (a John-Shah sweep builds many simulations of one material).
+double cached_energy_H_S(const Material& m, Model model, double spacing) {
+  using Key = std::array<double, 6>;
+  static std::mutex mutex;
+  static std::map<Key, double> cache;
+  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing};
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  const double H = energy_consistent_H_S(m, model, spacing);
+  cache.emplace(key, H);
+  return H;
+}
+
+std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt,
+                                         std::string& how) {
   const Material& m = body.material();
   const bool on = opt.damage.value_or(m.can_damage());
   if (!on) return std::nullopt;
   LPM_REQUIRE(m.can_damage(), "damage = true needs a material with strength and Gf");
-  // l* = Dp in the paper (Section 2.2); a factor lets the regularisation be calibrated.
-  LPM_REQUIRE(std::isfinite(opt.lstar_factor) && opt.lstar_factor > 0, "lstar_factor = ",
-              opt.lstar_factor, " must be > 0");
-  return DamageLaw(*m.strength, *m.fracture_energy, m.E, opt.lstar_factor * body.spacing());
+  LPM_REQUIRE(!(opt.lstar && opt.H_S), "give lstar or H_S, not both");
+  const double sU = *m.strength;
+  if (opt.H_S) {
+    how = "H_S";
+    return DamageLaw::with_H_S(sU, *opt.H_S);
+  }
+  if (opt.lstar) {
+    how = "lstar";
+    LPM_REQUIRE(std::isfinite(*opt.lstar) && *opt.lstar > 0, "lstar = ", *opt.lstar, " m must be > 0");
+    return DamageLaw(sU, *m.fracture_energy, m.E, *opt.lstar);
+  }
+  how = to_string(opt.regularization);
+  if (opt.regularization == Regularization::Paper) {
+    // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
+    LPM_REQUIRE(std::isfinite(opt.lstar_factor) && opt.lstar_factor > 0, "lstar_factor = ",
+                opt.lstar_factor, " must be > 0");
+    return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor * body.spacing());
+  }
+  return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
 }
 
 double choose_dt(const Body& body, const SimulationOptions& opt) {
@@ -38,7 +72,7 @@ Simulation::Simulation(Body body, SimulationOptions options)
       options_(options),
       ops_(assemble_operators(body_)),
       force_(ops_),
-      damage_law_(make_damage_law(body_, options_)) {
+      damage_law_(make_damage_law(body_, options_, regularization_)) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   LPM_REQUIRE(options_.stability_check_every >= 1, "stability_check_every must be >= 1");
   dt_ = choose_dt(body_, options_);
@@ -86,6 +120,14 @@ Simulation::Simulation(Body body, SimulationOptions options)
   apply_velocity_values();
   assemble_phases();
 }
+
+double Simulation::lstar() const {
+  if (!damage_law_) return std::nan("");
+  const Material& m = body_.material();
+  return lstar_from_H_S(*m.strength, *m.fracture_energy, m.E, damage_law_->H_S());
+}
+
+double Simulation::H_S() const { return damage_law_ ? damage_law_->H_S() : std::nan(""); }
 
 // ---- the step -------------------------------------------------------------------------
 

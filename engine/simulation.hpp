@@ -17,6 +17,7 @@
 #include "engine/diagnostics.hpp"
 #include "engine/forces.hpp"
 #include "engine/operators.hpp"
+#include "engine/regularization.hpp"
 
 namespace lpm {
 
@@ -26,8 +27,14 @@ struct SimulationOptions {
   std::optional<bool> damage;
   std::optional<double> dt;         // explicit time step [s]
   double dt_safety = 0.8;           // dt = dt_safety * Dp / c_l when dt is not given (Eq. 15)
-  // Characteristic length l* of Eqs. 6-10 in units of Dp: the paper's l* = Dp is 1.
+  // How H_S of Eq. 5 is chosen (engine/regularization.hpp, docs/theory.md §5). Energy: a
+  // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
+  // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
+  // overrides both.
+  Regularization regularization = Regularization::Energy;
   double lstar_factor = 1.0;
+  std::optional<double> lstar;
+  std::optional<double> H_S;
   int stability_check_every = 10;   // steps between blow-up checks
   // Where in the step the damage is evaluated. StepEnd (default, Fig. 4 of the paper): from
   // the stress at u_{m+1} after the corrector; the force of the next step uses it. Midpoint:
@@ -58,6 +65,11 @@ class Simulation {
   const SimulationOptions& options() const { return options_; }
   bool damage_enabled() const { return damage_law_.has_value(); }
   const DamageLaw* damage_law() const { return damage_law_ ? &*damage_law_ : nullptr; }
+  // How H_S was chosen: "energy", "paper", "lstar" or "H_S" (a user value); empty without
+  // damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage).
+  const std::string& regularization() const { return regularization_; }
+  double lstar() const;
+  double H_S() const;
   Index particles() const { return ops_.particles; }
   int dim() const { return ops_.dim; }
 
@@ -136,6 +148,7 @@ class Simulation {
   SimulationOptions options_;
   Operators ops_;
   InternalForce force_;
+  std::string regularization_;
   std::optional<DamageLaw> damage_law_;
   double dt_ = 0.0, time_ = 0.0;
   Index step_count_ = 0;

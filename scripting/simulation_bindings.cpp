@@ -593,6 +593,11 @@ int sim_output(lua_State* L) {
   if (body.material().strength) meta.strength = *body.material().strength;
   if (body.material().fracture_energy) meta.fracture_energy = *body.material().fracture_energy;
   meta.dt = sim.dt();
+  if (sim.damage_enabled()) {
+    meta.regularization = sim.regularization();
+    meta.lstar = sim.lstar();
+    meta.H_S = sim.H_S();
+  }
   meta.script = ctx.script_path;
   meta.parameters = parameters_text(ctx);
   meta.version = LPM_VERSION;
@@ -754,6 +759,12 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.body().thickness());
   else if (key == "damage_enabled")
     lua_pushboolean(L, sim.damage_enabled());
+  else if (key == "lstar" && sim.damage_enabled())
+    lua_pushnumber(L, sim.lstar());
+  else if (key == "H_S" && sim.damage_enabled())
+    lua_pushnumber(L, sim.H_S());
+  else if (key == "regularization" && sim.damage_enabled())
+    lua_pushstring(L, sim.regularization().c_str());
   else if (key == "output_file" && h.output)
     lua_pushstring(L, h.output->spec().path.c_str());
   else
@@ -789,7 +800,7 @@ SimulationRef check_simulation(lua_State* L, int arg) {
 
 int lpm_simulation(lua_State* L) {
   const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
-                         "damage_at"});
+                         "damage_at", "regularization", "lstar", "H_S"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -810,11 +821,31 @@ int lpm_simulation(lua_State* L) {
     if (options.dt) o.fail("dt_safety", "give dt or dt_safety, not both");
     options.dt_safety = *s;
   }
+  if (auto r = o.opt_string("regularization")) {
+    if (*r == "energy") {
+      options.regularization = Regularization::Energy;
+    } else if (*r == "paper") {
+      options.regularization = Regularization::Paper;
+    } else {
+      o.fail("regularization", "'energy' (G_f per unit crack area, the default) or 'paper' "
+                               "(l* = lstar_factor x Dp) expected, got '" + *r + "'");
+    }
+  }
   if (auto f = o.opt_number("lstar_factor")) {
     if (!(std::isfinite(*f) && *f > 0))
       o.fail("lstar_factor", "must be > 0, got " + format_number(*f));
+    if (options.regularization != Regularization::Paper)
+      o.fail("lstar_factor", "applies to regularization = 'paper' (l* = lstar_factor x Dp); give "
+                             "regularization = 'paper' too, or lstar = <length in m>");
     options.lstar_factor = *f;
   }
+  for (const char* key : {"lstar", "H_S"}) {
+    if (auto v = o.opt_number(key)) {
+      if (!(std::isfinite(*v) && *v > 0)) o.fail(key, "must be > 0, got " + format_number(*v));
+      (std::string(key) == "lstar" ? options.lstar : options.H_S) = *v;
+    }
+  }
+  if (options.lstar && options.H_S) o.fail("H_S", "give lstar or H_S, not both");
   if (auto where = o.opt_string("damage_at")) {
     if (*where == "step_end") {
       options.damage_at = SimulationOptions::DamageAt::StepEnd;
