@@ -1,16 +1,50 @@
 #include "engine/diagnostics.hpp"
 
+#include <algorithm>
 #include <cmath>
+
+#include "engine/types.hpp"
 
 namespace lpm {
 
+namespace {
+
+// Samples a window of `window` seconds holds at one sample every dt, with room for
+// round-off in window / dt.
+std::size_t window_capacity(double window, double dt) {
+  return static_cast<std::size_t>(std::floor(window / dt * (1.0 + 1e-9))) + 1;
+}
+
+// The window may hold at most this many steps: the buffer is allocated up front and the
+// fit runs over it every step.
+constexpr double kMaxWindowSteps = 1e5;
+
+}  // namespace
+
 CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
-                           std::vector<Index> region, double threshold)
+                           std::vector<Index> region, const CrackTrackerOptions& options)
     : name_(std::move(name)),
       origin_(origin),
       tip_(origin),
+      vertex_(origin),
       region_(std::move(region)),
-      threshold_(threshold) {}
+      options_(options) {
+  LPM_REQUIRE(options.threshold > 0.0 && options.threshold <= 1.0,
+              "crack tracker threshold must lie in (0, 1], got ", options.threshold);
+  LPM_REQUIRE(std::isfinite(options.path_spacing) && options.path_spacing >= 0.0,
+              "crack tracker path_spacing must be >= 0, got ", options.path_spacing);
+  LPM_REQUIRE(std::isfinite(options.dt) && options.dt > 0.0,
+              "crack tracker time step must be > 0, got ", options.dt);
+  LPM_REQUIRE(std::isfinite(options.speed_window) && options.speed_window >= options.dt,
+              "crack tracker speed_window must be at least one time step (", options.dt,
+              " s), got ", options.speed_window);
+  LPM_REQUIRE(options.speed_window / options.dt <= kMaxWindowSteps, "crack tracker speed_window ",
+              options.speed_window, " s spans ", options.speed_window / options.dt,
+              " steps; at most ", kMaxWindowSteps);
+  const std::size_t n = window_capacity(options.speed_window, options.dt);
+  sample_t_.assign(n, 0.0);
+  sample_l_.assign(n, 0.0);
+}
 
 void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
   // Fig. 3: the farthest fully damaged particle from the origin. Damage never decreases,
@@ -18,7 +52,7 @@ void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
   double best = distance_ * distance_;
   Index best_p = -1;
   for (Index p : region_) {
-    if (D[p] < threshold_) continue;
+    if (D[p] < options_.threshold) continue;
     double d2 = 0;
     for (int a = 0; a < dim; ++a) {
       const double d = X[p * dim + a] - origin_[a];
@@ -29,19 +63,75 @@ void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
       best_p = p;
     }
   }
-  if (best_p < 0) return;
-  double step = 0;  // Eq. 11/12: |r_{n+1} - r_n|
-  for (int a = 0; a < dim; ++a) {
-    const double d = X[best_p * dim + a] - tip_[a];
-    step += d * d;
-    tip_[a] = X[best_p * dim + a];
+  if (best_p >= 0) {
+    double step = 0;  // Eq. 11/12: |r_{n+1} - r_n|
+    for (int a = 0; a < dim; ++a) {
+      const double d = X[best_p * dim + a] - tip_[a];
+      step += d * d;
+      tip_[a] = X[best_p * dim + a];
+    }
+    length_ += std::sqrt(step);
+    distance_ = std::sqrt(best);
+    // The resampled path: a new vertex once the tip is path_spacing farther from the
+    // origin than the last one, so hops across the band between vertices add nothing.
+    double to_tip = 0;
+    for (int a = 0; a < dim; ++a) to_tip += (tip_[a] - vertex_[a]) * (tip_[a] - vertex_[a]);
+    to_tip = std::sqrt(to_tip);
+    if (distance_ - vertex_distance_ >= options_.path_spacing) {
+      polyline_ += to_tip;
+      vertex_ = tip_;
+      vertex_distance_ = distance_;
+      to_tip = 0.0;
+    }
+    path_length_ = polyline_ + to_tip;
+    if (!initiated_) {
+      initiated_ = true;
+      initiation_time_ = time_;
+      count_ = 0;  // the fit starts here: no samples from before the crack existed
+    }
   }
-  length_ += std::sqrt(step);
-  distance_ = std::sqrt(best);
-  if (!initiated_) {
-    initiated_ = true;
-    initiation_time_ = time_;
+  if (initiated_) add_sample();
+}
+
+void CrackTracker::add_sample() {
+  const std::size_t cap = sample_t_.size();
+  const std::size_t newest = (head_ + cap - 1) % cap;
+  if (count_ > 0 && sample_t_[newest] == time_) {
+    sample_l_[newest] = path_length_;  // a second update at the same time replaces the sample
+  } else {
+    sample_t_[head_] = time_;
+    sample_l_[head_] = path_length_;
+    head_ = (head_ + 1) % cap;
+    count_ = std::min(count_ + 1, cap);
   }
+  // Keep the samples of [t - window, t] (round-off: a sample exactly window old stays).
+  const double oldest_kept = time_ - options_.speed_window * (1.0 + 1e-9);
+  while (count_ > 1 && sample_t_[(head_ + cap - count_) % cap] < oldest_kept) --count_;
+  // The fit needs a crack as old as the window; until then it is 0 (see the header).
+  const bool full = time_ - initiation_time_ >= options_.speed_window * (1.0 - 1e-9);
+  speed_ = full ? fitted_slope() : 0.0;
+  max_speed_ = std::max(max_speed_, speed_);
+}
+
+double CrackTracker::fitted_slope() const {
+  // Least squares L = a + b t over the window, about the mean time (no cancellation).
+  const std::size_t cap = sample_t_.size();
+  const std::size_t first = (head_ + cap - count_) % cap;
+  double tm = 0, lm = 0;
+  for (std::size_t k = 0; k < count_; ++k) {
+    const std::size_t i = (first + k) % cap;
+    tm += sample_t_[i];
+    lm += sample_l_[i];
+  }
+  tm /= static_cast<double>(count_);
+  lm /= static_cast<double>(count_);
+  double stt = 0, stl = 0;
+  for (std::size_t k = 0; k < count_; ++k) {
+    const std::size_t i = (first + k) % cap;
+    stt += (sample_t_[i] - tm) * (sample_t_[i] - tm);
+    stl += (sample_t_[i] - tm) * (sample_l_[i] - lm);
+  }
+  return stt > 0 ? stl / stt : 0.0;
 }
 
 double CrackTracker::sample_speed(double time) {

@@ -384,8 +384,13 @@ double Simulation::constraint_force(int velocity_bc) const {
 }
 
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
-                                  SetId region) {
-  trackers_.emplace_back(name, origin, body_.lattice().set(region));
+                                  SetId region, std::optional<double> path_spacing,
+                                  std::optional<double> speed_window) {
+  CrackTrackerOptions o;
+  o.path_spacing = path_spacing.value_or(kDefaultPathSpacing * body_.spacing());
+  o.speed_window = speed_window.value_or(kDefaultSpeedWindow);
+  o.dt = dt_;
+  trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
   trackers_.back().set_time(time_);
   assemble_phases();
   return static_cast<int>(trackers_.size() - 1);

@@ -94,7 +94,11 @@ class Simulation {
   SetId add_set(const std::function<bool(const double* x)>& pred) {
     return body_.lattice().add_set(pred);
   }
-  int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region);
+  // A crack tracker (diagnostics.hpp) updated in the crack_tracking phase; path_spacing
+  // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow.
+  int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region,
+                        std::optional<double> path_spacing = {},
+                        std::optional<double> speed_window = {});
   CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
   int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }
 

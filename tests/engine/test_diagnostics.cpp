@@ -131,7 +131,11 @@ TEST_CASE("crack tracker: the farthest fully damaged particle, path length and s
   X[2 * 6] = 5.0;  // particle 6 sits above particle 5
   X[2 * 6 + 1] = 3.0;
   std::vector<Index> region = {0, 1, 2, 3, 4, 5, 6, 7, 8};
-  CrackTracker tracker("upper", {0.5, 0.0, 0.0}, region);
+  CrackTrackerOptions options;
+  options.dt = 1.0;  // updates at t = 1, 2, ... (the fit is checked further down)
+  options.speed_window = 1.0;
+  options.path_spacing = 0.0;  // every tip position a vertex: the path is Eq. 12's
+  CrackTracker tracker("upper", {0.5, 0.0, 0.0}, region, options);
   CHECK(tracker.name() == "upper");
   Arr D = Arr::Zero(10);
   tracker.set_time(1.0);
@@ -177,6 +181,236 @@ TEST_CASE("crack tracker: the farthest fully damaged particle, path length and s
   tracker.update(X, dim, D);  // (8, 0): distance 7.5 > 5.41; step sqrt(9 + 9)
   CHECK(tracker.length() == doctest::Approx(7.5 + std::sqrt(18.0)));
   CHECK(tracker.sample_speed(8.0) == doctest::Approx(std::sqrt(18.0) / 2.0));
+  // path_spacing = 0 keeps every tip position: the resampled path is the Eq. 12 path, bit
+  // for bit (the same sums in the same order).
+  CHECK(tracker.path_length() == tracker.length());
+}
+
+namespace {
+
+// A straight band of half-width h (lateral |n . (x - o)| <= h) from the origin o along the
+// unit vector (cos theta, sin theta) on a square lattice: the along coordinate of each band
+// particle, or -1 outside the band.
+std::vector<double> band_coordinates(const Lattice& lattice, std::array<double, 3> o, double theta,
+                                     double h) {
+  const Vec& X = lattice.reference_position();
+  const double c = std::cos(theta), s = std::sin(theta);
+  std::vector<double> along(static_cast<std::size_t>(lattice.count()), -1.0);
+  for (Index p = 0; p < lattice.count(); ++p) {
+    const double dx = X[2 * p] - o[0], dy = X[2 * p + 1] - o[1];
+    const double a = c * dx + s * dy, l = -s * dx + c * dy;
+    if (a >= 0 && std::abs(l) <= h * (1 + 1e-12)) along[static_cast<std::size_t>(p)] = a;
+  }
+  return along;
+}
+
+std::vector<Index> all_particles(const Lattice& lattice) {
+  std::vector<Index> r(static_cast<std::size_t>(lattice.count()));
+  for (Index p = 0; p < lattice.count(); ++p) r[static_cast<std::size_t>(p)] = p;
+  return r;
+}
+
+// Least-squares slope error bound for samples whose error about a line stays within ±E:
+// |b - b_true| <= E sum |t_i - tm| / sum (t_i - tm)^2 (the slope is sum (t_i - tm) L_i /
+// sum (t_i - tm)^2, linear in L).
+double slope_error_bound(double E, double t_first, double dt, int n) {
+  double tm = 0;
+  for (int i = 0; i < n; ++i) tm += t_first + i * dt;
+  tm /= n;
+  double sa = 0, s2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = t_first + i * dt - tm;
+    sa += std::abs(d);
+    s2 += d * d;
+  }
+  return E * sa / s2;
+}
+
+}  // namespace
+
+TEST_CASE("resampled path: a band 2-3 particles wide at 0, 30 and 70 degrees") {
+  // A band grown step by step: particle p of the band becomes fully damaged at step
+  // along_p / (v dt) plus a seeded random delay of up to 8 steps (a ragged front 2 Dp deep,
+  // as near a real tip), so the farthest particle hops across the band.
+  //
+  // Bounds (CrackTracker, diagnostics.hpp), for vertices and tip inside the band (lateral
+  // spread w = 2h) and the origin on its axis: the path is at least the along coordinate of
+  // the tip, which is within h of the true length (the farthest along coordinate); each
+  // segment exceeds its along advance by at most sqrt(s'^2 + w^2) - s', where s' = s - h
+  // because a vertex s farther from the origin may be up to h less far along; the partial
+  // segment adds at most w. So  -h <= path - true <= N (sqrt(s'^2 + w^2) - s') + w  with N =
+  // (true + h) / s vertices.
+  const double a = 1e-3, h = 1.0 * a, w = 2 * h, s = 5 * a, vdt = 0.25 * a;
+  const double sp = s - h, per_vertex = std::sqrt(sp * sp + w * w) - sp;
+  auto rng = lpm::test::seeded_rng(20240611);
+  std::uniform_real_distribution<double> delay(0.0, 8.0);
+  const Lattice lattice = lpm::test::block_lattice(2, a, 90, 90);
+  for (double degrees : {0.0, 30.0, 70.0}) {
+    CAPTURE(degrees);
+    const std::array<double, 3> o{10 * a, 10.5 * a, 0};  // in a gap between rows at 0 degrees
+    const auto along = band_coordinates(lattice, o, degrees * M_PI / 180, h);
+    std::vector<double> fail_step(along.size(), 1e300);
+    for (std::size_t p = 0; p < along.size(); ++p)
+      if (along[p] >= 0) fail_step[p] = along[p] / vdt + delay(rng);
+    CrackTrackerOptions opt;
+    opt.path_spacing = s;
+    opt.dt = 1e-7;
+    opt.speed_window = 20 * opt.dt;
+    CrackTracker tracker("band", o, all_particles(lattice), opt);
+    Arr D = Arr::Zero(lattice.count());
+    double true_length = 0, worst_over = -1e300, worst_under = 1e300;
+    bool inside = true;
+    for (int k = 1; k <= 240; ++k) {  // 240 steps: a band 60 Dp long
+      for (std::size_t p = 0; p < along.size(); ++p)
+        if (fail_step[p] <= k && D[static_cast<Index>(p)] == 0) {
+          D[static_cast<Index>(p)] = 1.0;
+          true_length = std::max(true_length, along[p]);
+        }
+      tracker.set_time(k * opt.dt);
+      tracker.update(lattice.reference_position(), 2, D);
+      if (!tracker.initiated()) continue;
+      const double N = std::floor((true_length + h) / s);
+      const double err = tracker.path_length() - true_length;
+      worst_over = std::max(worst_over, err / a);
+      worst_under = std::min(worst_under, err / a);
+      inside = inside && err >= -h && err <= N * per_vertex + w;
+    }
+    const double N = std::floor((true_length + h) / s);
+    MESSAGE(degrees << " deg: true " << true_length / a << " Dp, path " << tracker.path_length() / a
+                    << " Dp (error " << worst_under << " .. " << worst_over << " Dp, bound -1 .. "
+                    << (N * per_vertex + w) / a << "), Eq. 12 " << tracker.length() / a << " Dp");
+    CHECK(true_length > 55 * a);  // the band did grow about 60 Dp
+    CHECK(inside);
+    // The Eq. 12 path counts every hop across the band: it is past that bound.
+    CHECK(tracker.length() - true_length > N * per_vertex + w);
+  }
+}
+
+TEST_CASE("resampled path: a one-particle row is its exact length") {
+  // Along a row the tip never moves sideways: every measure is the distance from the origin
+  // (round-off of a sum of ~10 terms: 1e-14 relative).
+  const double a = 1e-3;
+  const Lattice lattice = lpm::test::block_lattice(2, a, 40, 3);
+  const std::array<double, 3> o{0.0, 1.5 * a, 0.0};
+  CrackTrackerOptions opt;
+  opt.path_spacing = 5 * a;
+  opt.dt = 1.0;
+  opt.speed_window = 1.0;
+  CrackTracker tracker("row", o, all_particles(lattice), opt);
+  Arr D = Arr::Zero(lattice.count());
+  const Vec& X = lattice.reference_position();
+  for (int k = 1; k <= 37; ++k) {
+    for (Index p = 0; p < lattice.count(); ++p)
+      if (std::abs(X[2 * p + 1] - o[1]) < 0.1 * a && X[2 * p] < (k + 0.1) * a) D[p] = 1.0;
+    tracker.set_time(k);
+    tracker.update(X, 2, D);
+    CHECK(tracker.path_length() == doctest::Approx(tracker.distance()).epsilon(1e-14));
+    CHECK(tracker.length() == doctest::Approx(tracker.distance()).epsilon(1e-14));
+  }
+  CHECK(tracker.distance() == doctest::Approx(36.5 * a));
+}
+
+TEST_CASE("fitted speed: 0 before initiation, the band's speed after, no Eq. 11 quantisation") {
+  // A row that fails one particle every 4 steps: v = Dp / (4 dt). Its length is a staircase
+  // within ±Dp/2 of a line of slope v, so the fit over a window of n steps is within
+  // slope_error_bound(Dp/2) of v; one-step differences (Eq. 11) are 0 or Dp/dt = 4 v.
+  const double a = 1e-3, dt = 1e-7, v = a / (4 * dt);
+  const int n_window = 41;  // steps in the window: 40 dt
+  const Lattice lattice = lpm::test::block_lattice(2, a, 80, 3);
+  const std::array<double, 3> o{-0.5 * a, 1.5 * a, 0.0};  // Dp before the first particle
+  CrackTrackerOptions opt;
+  opt.path_spacing = 5 * a;
+  opt.dt = dt;
+  opt.speed_window = (n_window - 1) * dt;
+  CrackTracker tracker("row", o, all_particles(lattice), opt);
+  Arr D = Arr::Zero(lattice.count());
+  const Vec& X = lattice.reference_position();
+  const double bound = slope_error_bound(0.5 * a, 0.0, dt, n_window);
+  MESSAGE("v = " << v << " m/s, fit error bound " << bound << " m/s");
+  REQUIRE(bound < 0.2 * v);  // the window is long enough to say something
+  int k_init = -1;
+  double eq11_max = 0, fit_max = 0;
+  bool within = true;
+  for (int k = 1; k <= 280; ++k) {
+    const int failed = k < 20 ? 0 : (k - 20) / 4 + 1;  // nothing for 19 steps
+    for (Index p = 0; p < lattice.count(); ++p)
+      if (std::abs(X[2 * p + 1] - o[1]) < 0.1 * a && X[2 * p] < failed * a) D[p] = 1.0;
+    tracker.set_time(k * dt);
+    tracker.update(X, 2, D);
+    const double eq11 = tracker.sample_speed(k * dt);  // over this one step
+    eq11_max = std::max(eq11_max, eq11);
+    CHECK((eq11 == 0.0 || eq11 > 0.9 * a / dt));  // 0 or >= Dp/dt
+    if (!tracker.initiated()) {
+      CHECK(tracker.speed() == 0.0);  // no crack, no speed
+      continue;
+    }
+    if (k_init < 0) k_init = k;
+    if (k - k_init < n_window - 1) {
+      CHECK(tracker.speed() == 0.0);  // the crack is younger than the window
+      continue;
+    }
+    fit_max = std::max(fit_max, tracker.speed());
+    within = within && std::abs(tracker.speed() - v) <= bound * (1 + 1e-9);
+  }
+  CHECK(k_init == 20);
+  CHECK(within);
+  CHECK(tracker.max_speed() == fit_max);
+  CHECK(eq11_max == doctest::Approx(a / dt));  // Eq. 11 over a step: 4 v
+  MESSAGE("Eq. 11 max " << eq11_max << " m/s, fitted max " << fit_max << " m/s");
+}
+
+TEST_CASE("fitted speed of a band 2-3 particles wide at 30 degrees") {
+  // The band of the path test without the random delays: the tip still hops across it. The
+  // path follows true + e with -h <= e <= N per_vertex + w (see the path test). Over a
+  // window the growth of N per_vertex is a slope bias of at most v per_vertex / (s - h) (at
+  // most one vertex per s - h of advance); the rest of e, within h + w + per_vertex (tip
+  // behind the front, partial segment, the latest vertex), plus the front's lattice
+  // staircase (<= Dp), is bounded by slope_error_bound. The window holds 40 Dp of growth.
+  const double a = 1e-3, h = 1.0 * a, w = 2 * h, s = 5 * a, dt = 1e-7, vdt = 0.25 * a;
+  const double v = vdt / dt, sp = s - h, per_vertex = std::sqrt(sp * sp + w * w) - sp;
+  const int n_window = 161;
+  const Lattice lattice = lpm::test::block_lattice(2, a, 90, 90);
+  const std::array<double, 3> o{10 * a, 10 * a, 0};
+  const auto along = band_coordinates(lattice, o, M_PI / 6, h);
+  CrackTrackerOptions opt;
+  opt.path_spacing = s;
+  opt.dt = dt;
+  opt.speed_window = (n_window - 1) * dt;
+  CrackTracker tracker("band", o, all_particles(lattice), opt);
+  Arr D = Arr::Zero(lattice.count());
+  const double bound =
+      v * per_vertex / sp + slope_error_bound(0.5 * (h + w + per_vertex + a), 0, dt, n_window);
+  double worst = 0;
+  for (int k = 1; k <= 320; ++k) {  // 80 Dp, inside the 90 x 90 lattice
+    for (std::size_t p = 0; p < along.size(); ++p)
+      if (along[p] >= 0 && along[p] <= k * vdt) D[static_cast<Index>(p)] = 1.0;
+    tracker.set_time(k * dt);
+    tracker.update(lattice.reference_position(), 2, D);
+    if (tracker.speed() != 0.0) worst = std::max(worst, std::abs(tracker.speed() - v));
+  }
+  MESSAGE("v = " << v << " m/s: worst |fit - v| = " << worst << " m/s, bound " << bound
+                 << " m/s; max fitted " << tracker.max_speed() << " m/s");
+  CHECK(tracker.max_speed() > 0.0);
+  CHECK(worst <= bound);
+  CHECK(bound < 0.35 * v);  // a bound that means something: Eq. 11 over a step reads 4 v
+}
+
+TEST_CASE("crack tracker options are checked") {
+  const std::vector<Index> region = {0};
+  CrackTrackerOptions opt;
+  opt.dt = 1e-7;
+  CHECK_NOTHROW(CrackTracker("ok", {0, 0, 0}, region, opt));
+  auto bad = [&](auto change, const char* text) {
+    CrackTrackerOptions o = opt;
+    change(o);
+    CHECK_THROWS_WITH_AS(CrackTracker("x", {0, 0, 0}, region, o), doctest::Contains(text),
+                         lpm::Error);
+  };
+  bad([](CrackTrackerOptions& o) { o.dt = 0; }, "time step must be > 0");
+  bad([](CrackTrackerOptions& o) { o.path_spacing = -1e-3; }, "path_spacing must be >= 0");
+  bad([](CrackTrackerOptions& o) { o.speed_window = 0.5e-7; }, "at least one time step");
+  bad([](CrackTrackerOptions& o) { o.speed_window = 1.0; }, "at most");
+  bad([](CrackTrackerOptions& o) { o.threshold = 0; }, "threshold");
 }
 
 TEST_CASE("crack tracking inside a simulation follows a frozen damage field") {
@@ -199,6 +433,9 @@ TEST_CASE("crack tracking inside a simulation follows a frozen damage field") {
   CHECK(t.tip()[0] == doctest::Approx(6.5 * a));
   CHECK(t.tip()[1] == doctest::Approx(2.5 * a));
   CHECK(t.length() == doctest::Approx(6.5 * a));
+  CHECK(t.path_length() == doctest::Approx(6.5 * a));  // one move, 6.5 Dp >= s = 5 Dp
+  CHECK(t.path_spacing() == doctest::Approx(kDefaultPathSpacing * a));
+  CHECK(t.speed_window() == kDefaultSpeedWindow);
   CHECK(t.initiation_time() == doctest::Approx(sim.dt()));  // seen at the end of step 1
 }
 

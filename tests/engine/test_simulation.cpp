@@ -436,7 +436,7 @@ TEST_CASE("with boundary conditions, external work = kinetic + strain energy wit
     for (int s = 0; s < 6; ++s) {
       sim.step(50);
       const Energies e = sim.energy();
-      worst = std::max(worst, std::abs(e.external_work - e.kinetic - e.strain) / e.external_work);
+      worst = std::max(worst, std::abs(e.dissipated_balance()) / e.external_work);
     }
     MESSAGE("max |W_ext - K - W| / W_ext = " << worst);
     CHECK(sim.energy().external_work > 0.0);
