@@ -12,11 +12,14 @@ const std::vector<std::string>& output_field_names() {
   return names;
 }
 
-double dissipated_energy(Simulation& sim) {
+double dissipated_energy(Simulation& sim, TrackerLength which) {
   const auto& gf = sim.body().material().fracture_energy;
   if (!gf) return 0.0;
   double length = 0.0;
-  for (int k = 0; k < sim.crack_tracker_count(); ++k) length += sim.crack_tracker(k).length();
+  for (int k = 0; k < sim.crack_tracker_count(); ++k) {
+    const CrackTracker& t = sim.crack_tracker(k);
+    length += which == TrackerLength::Eq12 ? t.length() : t.path_length();
+  }
   return *gf * length;  // Eq. 12
 }
 
@@ -43,6 +46,8 @@ void RunOutput::start(Simulation& sim, const std::vector<ReactionProbe>& reactio
     file_.add_series(base + "/tip", dim, "m");
     file_.add_series(base + "/speed", 1, "m/s");
     file_.add_series(base + "/length", 1, "m");
+    file_.add_series(base + "/path_length", 1, "m");
+    file_.add_series(base + "/speed_fit", 1, "m/s");
   }
   reactions_ = reactions.size();
   for (const auto& r : reactions) file_.add_series("reaction/" + r.name, 1, "N");
@@ -102,6 +107,8 @@ void RunOutput::write_row(Simulation& sim, const std::vector<ReactionProbe>& rea
     for (int a = 0; a < dim; ++a) row_[c++] = t.tip()[a];
     row_[c++] = t.sample_speed(sim.time());  // Eq. 11 over the window since the last row
     row_[c++] = t.length();
+    row_[c++] = t.path_length();
+    row_[c++] = t.speed();  // the fit over the tracker's window, at this step
   }
   for (std::size_t r = 0; r < reactions_; ++r) row_[c++] = reactions[r].value(sim);
   file_.append_series(row_.data());

@@ -74,8 +74,12 @@ class RunOutput {
   std::vector<double> row_;
 };
 
-// Gf x the sum of the trackers' path lengths (Eq. 12, per unit depth) [J/m]; 0 for an
+// Which length of a crack tracker (engine/diagnostics.hpp): the Eq. 12 path or the
+// resampled path.
+enum class TrackerLength { Eq12, Path };
+
+// Gf x the sum of the trackers' lengths (Eq. 12 by default, per unit depth) [J/m]; 0 for an
 // elastic material.
-double dissipated_energy(Simulation& sim);
+double dissipated_energy(Simulation& sim, TrackerLength which = TrackerLength::Eq12);
 
 }  // namespace lpm::scripting

@@ -225,18 +225,33 @@ int sim_set(lua_State* L) {
 
 // ---- results -----------------------------------------------------------------------------
 
+// Energies of the whole body in J (2D: for the body's thickness) and, in 2D, the same per
+// unit depth in J/m; the tracker figures G_f x length are J/m (docs/lua-api.md lists them).
 int sim_energy(lua_State* L) {
   Simulation& sim = *check_sim(L).sim;
   const Energies e = sim.energy();
-  lua_createtable(L, 0, 4);
-  lua_pushnumber(L, e.kinetic);
-  lua_setfield(L, -2, "kinetic");
-  lua_pushnumber(L, e.strain);
-  lua_setfield(L, -2, "strain");
-  lua_pushnumber(L, e.external_work);
-  lua_setfield(L, -2, "external_work");
-  lua_pushnumber(L, dissipated_energy(sim));
-  lua_setfield(L, -2, "dissipated");
+  const double balance = e.dissipated_balance();
+  const auto set = [L](const char* key, double value) {
+    lua_pushnumber(L, value);
+    lua_setfield(L, -2, key);
+  };
+  lua_createtable(L, 0, 13);
+  set("kinetic", e.kinetic);
+  set("strain", e.strain);
+  set("external_work", e.external_work);
+  set("dissipated_balance", balance);
+  if (sim.dim() == 2) {
+    const double depth = sim.body().thickness();
+    set("depth", depth);
+    set("kinetic_per_depth", e.kinetic / depth);
+    set("strain_per_depth", e.strain / depth);
+    set("external_work_per_depth", e.external_work / depth);
+    set("dissipated_balance_per_depth", balance / depth);
+  }
+  const double eq12 = dissipated_energy(sim);
+  set("dissipated_eq12", eq12);
+  set("dissipated", eq12);  // the older name of dissipated_eq12
+  set("dissipated_path", dissipated_energy(sim, TrackerLength::Path));
   return 1;
 }
 
@@ -332,7 +347,7 @@ std::pair<SimHandle*, int> check_probe(lua_State* L, const char* metatable) {
 int sim_crack_tracker(lua_State* L) {
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
-  const Options o(L, 2, {"name", "origin", "region"});
+  const Options o(L, 2, {"name", "origin", "region", "path_spacing", "speed_window"});
   const std::string name = o.string("name");
   check_probe_name(o, name);
   for (int k = 0; k < sim.crack_tracker_count(); ++k)
@@ -340,6 +355,15 @@ int sim_crack_tracker(lua_State* L) {
       o.fail("name", "a crack tracker '" + name + "' exists already");
   const int dim = sim.dim();
   const auto origin = o.numbers("origin", {static_cast<std::size_t>(dim)});
+  const auto spacing = o.opt_number("path_spacing");
+  if (spacing && !(std::isfinite(*spacing) && *spacing >= 0))
+    o.fail("path_spacing", "must be >= 0, got " + format_number(*spacing));
+  const auto window = o.opt_number("speed_window");
+  if (window && !(std::isfinite(*window) && *window >= sim.dt()))
+    o.fail("speed_window", "must be at least one time step (" + format_number(sim.dt()) +
+                               " s), got " + format_number(*window));
+  if (window && *window > 1e5 * sim.dt())
+    o.fail("speed_window", "spans more than 100000 time steps: " + format_number(*window) + " s");
   check_series_open(h, "a crack tracker");
   SetId region = 0;
   const int type = o.push("region");
@@ -366,7 +390,7 @@ int sim_crack_tracker(lua_State* L) {
   if (sim.body().lattice().set(region).empty()) o.fail("region", "the region holds no particle");
   std::array<double, 3> o3{0, 0, 0};
   for (int a = 0; a < dim; ++a) o3[a] = origin[a];
-  const int id = sim.add_crack_tracker(name, o3, region);
+  const int id = sim.add_crack_tracker(name, o3, region, spacing, window);
   push_probe(L, kCrackTracker, id);
   return 1;
 }
@@ -386,6 +410,21 @@ int tracker_tip(lua_State* L) {
 
 int tracker_length(lua_State* L) {
   lua_pushnumber(L, check_tracker(L).length());
+  return 1;
+}
+
+int tracker_path_length(lua_State* L) {
+  lua_pushnumber(L, check_tracker(L).path_length());
+  return 1;
+}
+
+int tracker_speed(lua_State* L) {
+  lua_pushnumber(L, check_tracker(L).speed());
+  return 1;
+}
+
+int tracker_max_speed(lua_State* L) {
+  lua_pushnumber(L, check_tracker(L).max_speed());
   return 1;
 }
 
@@ -411,8 +450,13 @@ int tracker_initiation_time(lua_State* L) {
 int tracker_index(lua_State* L) {
   const CrackTracker& t = check_tracker(L);
   if (push_method(L)) return 1;  // a method, or nil for a non-string key
-  if (std::string(lua_tostring(L, 2)) == "name")
+  const std::string key = lua_tostring(L, 2);
+  if (key == "name")
     lua_pushstring(L, t.name().c_str());
+  else if (key == "path_spacing")
+    lua_pushnumber(L, t.path_spacing());
+  else if (key == "speed_window")
+    lua_pushnumber(L, t.speed_window());
   else
     lua_pushnil(L);
   return 1;
@@ -427,7 +471,8 @@ int tracker_tostring(lua_State* L) {
   } else {
     s += "tip (" + format_short(t.tip()[0]) + ", " + format_short(t.tip()[1]);
     if (h->sim->dim() == 3) s += ", " + format_short(t.tip()[2]);
-    s += "), length " + format_short(t.length()) + " m";
+    s += "), length " + format_short(t.length()) + " m, path length " +
+         format_short(t.path_length()) + " m";
   }
   lua_pushstring(L, s.c_str());
   return 1;
@@ -877,6 +922,9 @@ void register_simulation(lua_State* L) {
   static const luaL_Reg tracker_methods[] = {
       {"tip", guarded<tracker_tip>},
       {"length", guarded<tracker_length>},
+      {"path_length", guarded<tracker_path_length>},
+      {"speed", guarded<tracker_speed>},
+      {"max_speed", guarded<tracker_max_speed>},
       {"distance", guarded<tracker_distance>},
       {"initiated", guarded<tracker_initiated>},
       {"initiation_time", guarded<tracker_initiation_time>},

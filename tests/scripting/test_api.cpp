@@ -332,6 +332,15 @@ TEST_CASE("sim:energy and sim:momentum") {
   CHECK(eval(lua, "e.strain") == 0.0);
   CHECK(eval(lua, "e.external_work") == 0.0);
   CHECK(eval(lua, "e.dissipated") == 0.0);
+  CHECK(eval(lua, "e.dissipated_eq12") == 0.0);  // no crack tracker
+  CHECK(eval(lua, "e.dissipated_path") == 0.0);
+  // The balance W - K - U [J], and per unit depth [J/m] for the 0.01 m thick 2D body.
+  CHECK(eval(lua, "e.dissipated_balance") == Approx(-0.5 * kMass * 50 * (1 + 4)));
+  CHECK(eval(lua, "e.depth") == 0.01);
+  CHECK(eval(lua, "e.kinetic_per_depth") == Approx(0.5 * kMass * 50 * (1 + 4) / 0.01));
+  CHECK(eval(lua, "e.strain_per_depth") == 0.0);
+  CHECK(eval(lua, "e.external_work_per_depth") == 0.0);
+  CHECK(eval(lua, "e.dissipated_balance_per_depth") == Approx(-0.5 * kMass * 50 * 5 / 0.01));
   CHECK(eval(lua, "#p") == 2);
   CHECK(eval(lua, "p[1]") == Approx(kMass * 50 * 1.0));
   CHECK(eval(lua, "p[2]") == Approx(kMass * 50 * 2.0));
@@ -340,6 +349,26 @@ TEST_CASE("sim:energy and sim:momentum") {
   CHECK(std::abs(eval(lua, "sim:energy().strain")) < 1e-20);
   run_ok(lua, "sim:set('displacement', function(x, y) return 1e-4 * x, 0 end)");
   CHECK(eval(lua, "sim:energy().strain") > 0);
+  run_ok(lua, "e = sim:energy()");
+  CHECK(eval(lua, "e.dissipated_balance") ==
+        Approx(eval(lua, "e.external_work - e.kinetic - e.strain")));
+  CHECK(eval(lua, "e.strain_per_depth") == Approx(eval(lua, "e.strain / 0.01")));
+}
+
+TEST_CASE("sim:energy of a 3D body has no per-depth values") {
+  Interpreter lua;
+  run_ok(lua, R"lua(
+mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}
+cube = lpm.body{lattice = "cubic", spacing = 1e-3, box = {0, 0, 0, 0.003, 0.003, 0.003}, material = mat}
+sim = lpm.simulation{body = cube}
+sim:set('velocity', function() return 1, 0, 0 end)
+e = sim:energy()
+)lua");
+  CHECK(eval(lua, "e.kinetic") == Approx(0.5 * 2450 * 1e-9 * 27));  // m = rho Dp^3 [J]
+  CHECK(eval(lua, "e.dissipated_balance") == Approx(-0.5 * 2450 * 1e-9 * 27));
+  CHECK(eval_string(lua, "e.depth") == "nil");
+  CHECK(eval_string(lua, "e.kinetic_per_depth") == "nil");
+  CHECK(eval_string(lua, "e.dissipated_balance_per_depth") == "nil");
 }
 
 TEST_CASE("sim:crack_tracker and sim:reaction") {
@@ -365,8 +394,17 @@ pull = sim:reaction{name = "top", set = top, axis = "y"}
   CHECK(eval(lua, "crack:length()") == Approx(3.5e-3));  // Eq. 12: |r1 - r0| from the origin
   CHECK(eval(lua, "crack:distance()") == Approx(3.5e-3));
   CHECK(eval(lua, "crack:initiation_time()") == Approx(eval(lua, "sim.time")));
-  CHECK(contains(eval_string(lua, "crack"), "'mid': tip (0.0035, 0.0025), length 0.0035 m"));
+  CHECK(contains(eval_string(lua, "crack"),
+                 "'mid': tip (0.0035, 0.0025), length 0.0035 m, path length 0.0035 m"));
   CHECK(eval(lua, "sim:energy().dissipated") == Approx(3.0 * 3.5e-3));  // Gf x length [J/m]
+  CHECK(eval(lua, "sim:energy().dissipated_eq12") == Approx(3.0 * 3.5e-3));
+  // The resampled path of a straight row is its length; the default vertex spacing is 5 Dp.
+  CHECK(eval(lua, "crack:path_length()") == Approx(3.5e-3));
+  CHECK(eval(lua, "sim:energy().dissipated_path") == Approx(3.0 * 3.5e-3));
+  CHECK(eval(lua, "crack.path_spacing") == Approx(5e-3));
+  CHECK(eval(lua, "crack.speed_window") == 2e-6);
+  CHECK(eval(lua, "crack:speed()") == 0.0);  // the crack is younger than its 2 µs window
+  CHECK(eval(lua, "crack:max_speed()") == 0.0);
   // A stretched body: the reaction is the sum of the set's (1 - D) sigma_yy times Dp t.
   run_ok(lua,
          "sim:set('damage', function() return 0 end)"
@@ -380,6 +418,52 @@ pull = sim:reaction{name = "top", set = top, axis = "y"}
   // A region given as a set.
   run_ok(lua, "t2 = sim:crack_tracker{name = 'top', origin = {0, 0}, region = top}");
   CHECK(eval_string(lua, "t2:initiated()") == "false");
+}
+
+TEST_CASE("tracker:speed is the least-squares slope of the path length over its window") {
+  // One particle of the middle row fails per step: the path grows by exactly Dp per step, so
+  // once the crack is a window (4 dt) old the fit is Dp / dt up to round-off.
+  Interpreter lua;
+  run_ok(lua, std::string(kSmallBody) + R"lua(
+sim = lpm.simulation{body = body}
+tr = sim:crack_tracker{name = "fit", origin = {0, 0.0025}, region = function() return true end,
+                       path_spacing = 2e-3, speed_window = 4 * sim.dt}
+speeds = {}
+for k = 1, 8 do
+  sim:set('damage', function(x, y) return (math.abs(y - 0.0025) < 1e-4 and x < k * 1e-3) and 1 or 0 end)
+  sim:step(1)
+  speeds[k] = tr:speed()
+end
+)lua");
+  CHECK(eval(lua, "tr.path_spacing") == 2e-3);
+  CHECK(eval(lua, "tr.speed_window") == Approx(4 * eval(lua, "sim.dt")));
+  CHECK(eval(lua, "tr:path_length()") == Approx(7.5e-3));
+  CHECK(eval(lua, "speeds[4]") == 0.0);  // initiated at step 1: 3 dt old
+  CHECK(eval(lua, "speeds[5]") == Approx(1e-3 / eval(lua, "sim.dt")).epsilon(1e-9));
+  CHECK(eval(lua, "speeds[8]") == Approx(1e-3 / eval(lua, "sim.dt")).epsilon(1e-9));
+  CHECK(eval(lua, "tr:max_speed()") == Approx(1e-3 / eval(lua, "sim.dt")).epsilon(1e-9));
+  // Wrong arguments.
+  CHECK(contains(run_error(lua, "tr.path_length()"),
+                 "bad argument #1 to 'path_length' (lpm.CrackTracker expected, got no value)"));
+  CHECK(contains(run_error(lua, "tr.speed(5)"),
+                 "bad argument #1 to 'speed' (lpm.CrackTracker expected, got number)"));
+  CHECK(contains(run_error(lua, "tr.max_speed(sim)"),
+                 "bad argument #1 to 'max_speed' (lpm.CrackTracker expected, got lpm.Simulation)"));
+  const std::string head = "sim:crack_tracker{name = 'b', origin = {0, 0}, region = tr_region, ";
+  run_ok(lua, "tr_region = function() return true end");
+  const auto tracker_error = [&](const std::string& fields) {
+    return run_error(lua, head + fields + "}");
+  };
+  CHECK(
+      contains(tracker_error("path_spacing = -1"),
+               "bad argument #1 to 'crack_tracker' (field 'path_spacing': must be >= 0, got -1)"));
+  CHECK(contains(tracker_error("path_spacing = 'x'"),
+                 "(field 'path_spacing': number expected, got string)"));
+  CHECK(contains(tracker_error("speed_window = 0"),
+                 "(field 'speed_window': must be at least one time step ("));
+  CHECK(contains(tracker_error("speed_window = 1"),
+                 "(field 'speed_window': spans more than 100000 time steps: 1 s)"));
+  CHECK(contains(tracker_error("speed = 1"), "(unknown field 'speed'"));
 }
 
 TEST_CASE("sim:on_step and sim:stop") {

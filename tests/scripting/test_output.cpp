@@ -66,6 +66,7 @@ TEST_CASE("output read back from HDF5 equals what was written") {
   const std::string script = data_file("notched_plate.lua");
   std::vector<double> reference, displacement, damage, stress, tip;
   double time = 0, dt = 0, kinetic = 0, strain = 0, work = 0, length = 0, reaction = 0;
+  double path_length = 0, speed_fit = 0;
   Index steps = 0, particles = 0;
   {
     InterpreterOptions options;
@@ -87,6 +88,8 @@ TEST_CASE("output read back from HDF5 equals what was written") {
     strain = eval(lua, "sim:energy().strain");
     work = eval(lua, "sim:energy().external_work");
     length = eval(lua, "crack:length()");
+    path_length = eval(lua, "crack:path_length()");
+    speed_fit = eval(lua, "crack:speed()");
     reaction = eval(lua, "pull:value()");
   }                      // the state closes, and the file with it
   REQUIRE(steps == 37);  // ceil(8 us / dt): t_end of the demo case
@@ -118,7 +121,8 @@ TEST_CASE("output read back from HDF5 equals what was written") {
   for (int k = 0; k < 4; ++k) CHECK(t[k] == Approx(10 * k * dt).epsilon(1e-12));
   CHECK(t[4] == time);
   for (const char* name : {"kinetic_energy", "strain_energy", "external_work", "dissipated_energy",
-                           "crack/notch/speed", "crack/notch/length", "reaction/top"})
+                           "crack/notch/speed", "crack/notch/length", "crack/notch/path_length",
+                           "crack/notch/speed_fit", "reaction/top"})
     CHECK_MESSAGE(file.shape(std::string("/series/") + name) == std::vector<hsize_t>{5}, name);
   CHECK(file.shape("/series/crack/notch/tip") == std::vector<hsize_t>{5, 2});
   // The last row holds the final state.
@@ -126,6 +130,8 @@ TEST_CASE("output read back from HDF5 equals what was written") {
   CHECK(file.values("/series/strain_energy")[4] == strain);
   CHECK(file.values("/series/external_work")[4] == work);
   CHECK(file.values("/series/crack/notch/length")[4] == length);
+  CHECK(file.values("/series/crack/notch/path_length")[4] == path_length);
+  CHECK(file.values("/series/crack/notch/speed_fit")[4] == speed_fit);
   CHECK(file.values("/series/dissipated_energy")[4] == Approx(3.0 * length));  // Gf x length
   CHECK(file.values("/series/reaction/top")[4] == reaction);
   CHECK(file.values("/series/crack/notch/tip")[8] == tip[0]);
