@@ -34,11 +34,29 @@ circles are crossed twice or more: one crack has turned into two. (At low rates 
 ridges can leave the arc and merge into one crack further down; inside-out they do not
 count.) branching_time is the first sample at which that holds, branching_radius the
 first circle crossed twice then. Two crack trackers (left and right of the centre line, below
-the arc) give the tip speed.
+the arc) give the tip speed and the crack length.
 
-Summary: branched (0/1), branching_time, branching_radius, max_crossings (the most
-crossings of one circle), peak_reaction (N, Σ σ_xx ΔA over the support),
-peak_load_force (N, the force the loading face applies), max_tip_speed.
+Measures. Crack lengths are the trackers' resampled paths (tracker:path_length(), vertices
+`path_spacing` apart: hops across a band a few particles wide add at most sqrt(s² + w²) − s
+per vertex) next to the paper's Eq. 12 paths (tracker:length()). A single crack on the
+centre line may be seen by both trackers, so the energies count the common stem once, as
+in crack_branching.lua: G_f (L_left + L_right − L_stem), L_stem the shorter of the two at
+branching_time (a little of the branches is grown by then: an upper bound of the stem), or
+at the end without branching. The energy balance W_ext − K − U needs no tracker (3D: per
+metre of the 25 mm thickness). Tip speeds are the least-squares speeds of the path over
+`speed_window` (tracker:max_speed()) next to Eq. 11 over that window.
+
+Summary:
+  branched                   0/1; branching_time [s], branching_radius [m] (NaN without)
+  max_crossings              the most crossings of one circle
+  peak_reaction              N, Σ σ_xx ΔA over the support
+  peak_load_force            N, the force the loading face applies
+  max_tip_speed              largest fitted speed of either tracker [m/s]
+  max_tip_speed_eq11         largest Eq. 11 speed over speed_window [m/s]
+  dissipated_energy          G_f (L_left + L_right − L_stem), resampled paths [J/m]
+  dissipated_energy_eq12     the same with the Eq. 12 paths [J/m]
+  dissipated_energy_balance  (W_ext − K − U) per unit depth: all damage [J/m]
+  initiation_time            the earlier of the two trackers' initiations [s]
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
@@ -51,7 +69,8 @@ local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
-local speed_window = lpm.param("speed_window", 10e-6)  -- window of max_tip_speed [s]
+local speed_window = lpm.param("speed_window", 10e-6)  -- window of both tip speeds [s]
+local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 
 -- The reconstructed geometry [U], in one place [m].
 local geometry = {
@@ -92,17 +111,19 @@ local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.t
 -- damage at the loaded and supported faces cannot make the tip jump.
 local below_arc = arc_bottom[2] + dp
 local left = sim:crack_tracker{name = "left", origin = arc_bottom,
-  region = function(x, y) return x <= g.slot_centre and y < below_arc end}
+  region = function(x, y) return x <= g.slot_centre and y < below_arc end,
+  path_spacing = path_spacing, speed_window = speed_window}
 local right = sim:crack_tracker{name = "right", origin = arc_bottom,
-  region = function(x, y) return x >= g.slot_centre and y < below_arc end}
+  region = function(x, y) return x >= g.slot_centre and y < below_arc end,
+  path_spacing = path_spacing, speed_window = speed_window}
 sim:reaction{name = "support", set = support, axis = "x"}
 sim:output{file = out, every = 100e-6, fields = {"damage", "displacement", "stress"}}
 
 local rec_l, rec_r = analysis.recorder(), analysis.recorder()
 local peak_reaction, peak_load = 0.0, 0.0
 local function record()
-  analysis.record(rec_l, sim.time, left:tip(), left:length())
-  analysis.record(rec_r, sim.time, right:tip(), right:length())
+  analysis.record(rec_l, sim.time, left)
+  analysis.record(rec_r, sim.time, right)
   peak_reaction = math.max(peak_reaction, math.abs(sim:reaction_value("support")))
   peak_load = math.max(peak_load, math.abs(sim:constraint_force(load_bc)))
 end
@@ -114,6 +135,7 @@ local counter = analysis.crack_counter(sim, dp, arc_bottom, math.pi / 2, 5,
 local radii = {}
 for r = math.max(5 * dp, 10e-3), 60e-3 + 1e-12, math.max(2 * dp, 5e-3) do radii[#radii + 1] = r end
 local t_branch, r_branch, max_crossings = 0 / 0, 0 / 0, 0
+local P_stem, L_stem = nil, nil  -- the stem's resampled and Eq. 12 lengths at branching
 local function count_cracks()
   local D = sim:get("damage")
   -- Branching is one crack turning into two outwards: count the circles crossed twice or
@@ -125,7 +147,11 @@ local function count_cracks()
     if c == 1 then once = true end
     if c >= 2 and once then twice = twice + 1; r_first = r_first or r end
   end
-  if twice >= 2 and t_branch ~= t_branch then t_branch, r_branch = sim.time, r_first end
+  if twice >= 2 and t_branch ~= t_branch then
+    t_branch, r_branch = sim.time, r_first
+    P_stem = math.min(left:path_length(), right:path_length())
+    L_stem = math.min(left:length(), right:length())
+  end
 end
 sim:on_step(math.max(1, math.floor(5e-6 / sim.dt + 0.5)), count_cracks)
 
@@ -134,6 +160,10 @@ analysis.run_with_pictures(sim, {125e-6, 250e-6, 500e-6, t_end}, t_end, stem, 4)
 record()
 
 count_cracks()
+P_stem = P_stem or math.min(left:path_length(), right:path_length())
+L_stem = L_stem or math.min(left:length(), right:length())
+local e = sim:energy()
+local balance = three_d and e.dissipated_balance / g.thickness or e.dissipated_balance_per_depth
 sim:summary{
   U = U, model = model,
   branched = (t_branch == t_branch) and 1 or 0,
@@ -142,6 +172,10 @@ sim:summary{
   max_crossings = max_crossings,
   peak_reaction = peak_reaction,
   peak_load_force = peak_load,
-  max_tip_speed = math.max(analysis.max_speed(rec_l, speed_window), analysis.max_speed(rec_r, speed_window)),
+  max_tip_speed = math.max(left:max_speed(), right:max_speed()),
+  max_tip_speed_eq11 = math.max(analysis.max_speed(rec_l, speed_window), analysis.max_speed(rec_r, speed_window)),
+  dissipated_energy = concrete.Gf * (left:path_length() + right:path_length() - P_stem),  -- J/m
+  dissipated_energy_eq12 = concrete.Gf * (left:length() + right:length() - L_stem),       -- Eq. 12
+  dissipated_energy_balance = balance,                                                    -- J/m
   initiation_time = math.min(left:initiation_time() or math.huge, right:initiation_time() or math.huge),
 }

@@ -27,10 +27,27 @@ Branch detection. Two trackers start at the notch tip, one restricted to y ≥ 2
 to y ≤ 20 mm. Before branching both follow the single crack along the centre line; the
 branching point is the last recorded tip position within `branch_offset` (default
 max(2 dp, 1 mm)) of the centre line before the upper tip leaves that band for good.
-Dissipated energy (Eq. 12) counts the common stem once: G_f (L_up + L_low − L_stem).
+Dissipated energy counts the common stem once: G_f (L_up + L_low − L_stem).
 
-Summary: branching_time, branching_x, branch_angle_deg, max_tip_speed, dissipated_energy,
-symmetry_error.
+Measures. L is the trackers' resampled path (tracker:path_length(), vertices `path_spacing`
+apart, so hops across a band a few particles wide add at most sqrt(s² + w²) − s per
+vertex); the paper's Eq. 12 path (tracker:length()) is kept as dissipated_energy_eq12, the
+energy balance W_ext − K − U as a third figure. max_tip_speed is the largest least-squares
+speed of the path over `speed_window` (tracker:max_speed()); max_tip_speed_eq11 the Eq. 11
+speed of the Eq. 12 path over the same window.
+
+Summary:
+  branched                     1 when both tips left the centre band, else 0
+  branching_time, branching_x  the branching point [s], [m] (NaN without branching)
+  branch_angle_deg             mean of the branch angles from the x axis [°]; also
+                               branch_angle_upper_deg, branch_angle_lower_deg
+  max_tip_speed                largest fitted speed of either tracker [m/s]
+  max_tip_speed_eq11           largest Eq. 11 speed over speed_window [m/s]
+  dissipated_energy            G_f (L_up + L_low − L_stem), resampled paths [J/m]
+  dissipated_energy_eq12       the same with the Eq. 12 paths [J/m]
+  dissipated_energy_balance    (W_ext − K − U) per unit depth: all damage [J/m]
+  symmetry_error               mirror mismatch of the damage about y = 20 mm
+  initiation_time              first fully damaged particle of the upper tracker [s]
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
@@ -41,7 +58,8 @@ local out   = lpm.param("out", "crack_branching.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
-local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
+local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
+local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 local branch_offset = lpm.param("branch_offset", math.max(2 * dp, 1e-3))
 
 local W, H, yc, notch = 0.100, 0.040, 0.020, 0.050
@@ -60,17 +78,19 @@ body:traction_bc(bottom, "y", -traction)
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
                           lstar_factor = lstar_factor, damage_at = damage_at}
 local up = sim:crack_tracker{name = "upper", origin = {notch, yc},
-  region = function(x, y) return y >= yc and x > notch - 2 * dp end}
+  region = function(x, y) return y >= yc and x > notch - 2 * dp end,
+  path_spacing = path_spacing, speed_window = speed_window}
 local low = sim:crack_tracker{name = "lower", origin = {notch, yc},
-  region = function(x, y) return y <= yc and x > notch - 2 * dp end}
+  region = function(x, y) return y <= yc and x > notch - 2 * dp end,
+  path_spacing = path_spacing, speed_window = speed_window}
 
 sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
 
 local rec_up, rec_low = analysis.recorder(), analysis.recorder()
 local window = 0.5e-6
 local function record()
-  analysis.record(rec_up, sim.time, up:tip(), up:length())
-  analysis.record(rec_low, sim.time, low:tip(), low:length())
+  analysis.record(rec_up, sim.time, up)
+  analysis.record(rec_low, sim.time, low)
 end
 record()
 sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
@@ -88,7 +108,7 @@ end
 local branched = k_branch ~= nil and k_branch < n and math.abs(rec_up.y[n] - yc) > branch_offset
                  and math.abs(rec_low.y[n] - yc) > branch_offset
 local summary = { branched = branched and 1 or 0 }
-local L_stem = 0.0
+local L_stem, P_stem = 0.0, 0.0  -- the stem's Eq. 12 and resampled path lengths
 if branched then
   summary.branching_time = rec_up.t[k_branch]
   summary.branching_x = rec_up.x[k_branch]
@@ -96,13 +116,18 @@ if branched then
   local a_low = -analysis.angle_deg({rec_low.x[k_branch], rec_low.y[k_branch]}, {rec_low.x[n], rec_low.y[n]})
   summary.branch_angle_deg = 0.5 * (a_up + a_low)
   summary.branch_angle_upper_deg, summary.branch_angle_lower_deg = a_up, a_low
-  L_stem = rec_up.len[k_branch]
+  L_stem, P_stem = rec_up.len[k_branch], rec_up.path[k_branch]
 else
   summary.branching_time, summary.branching_x, summary.branch_angle_deg = 0 / 0, 0 / 0, 0 / 0
   L_stem = math.min(up:length(), low:length())
+  P_stem = math.min(up:path_length(), low:path_length())
 end
-summary.max_tip_speed = math.max(analysis.max_speed(rec_up, speed_window), analysis.max_speed(rec_low, speed_window))
-summary.dissipated_energy = concrete.Gf * (up:length() + low:length() - L_stem)  -- Eq. 12, J/m
+summary.max_tip_speed = math.max(up:max_speed(), low:max_speed())
+summary.max_tip_speed_eq11 = math.max(analysis.max_speed(rec_up, speed_window),
+                                      analysis.max_speed(rec_low, speed_window))
+summary.dissipated_energy = concrete.Gf * (up:path_length() + low:path_length() - P_stem)  -- J/m
+summary.dissipated_energy_eq12 = concrete.Gf * (up:length() + low:length() - L_stem)  -- Eq. 12
+summary.dissipated_energy_balance = sim:energy().dissipated_balance_per_depth          -- J/m
 summary.symmetry_error = analysis.mirror_mismatch(sim, 2, yc, dp)
 summary.initiation_time = up:initiation_time() or 0 / 0
 sim:summary(summary)

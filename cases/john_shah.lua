@@ -31,9 +31,27 @@ Crack origin. Two trackers: one from the notch tip, one from the bottom midspan,
 its own half of the beam (split halfway between them). The origin is the one whose crack
 first reaches 40% of the beam depth (`origin_depth`).
 
-Summary: crack_origin ("notch"/"midspan"), crack_angle_deg (initial, from the vertical, over
-the first `angle_length` = 15 mm of the notch crack), peak_force (N per metre of thickness)
-and peak_force_thickness (N, for the 50.8 mm thickness [U]); in a sweep, gamma_t.
+Measures. Crack lengths are the trackers' resampled paths (tracker:path_length(), vertices
+`path_spacing` apart: hops across a band a few particles wide add at most sqrt(s² + w²) − s
+per vertex) next to the paper's Eq. 12 paths (tracker:length()); tip speeds are the
+least-squares speeds of the path over `speed_window` (tracker:max_speed()) next to Eq. 11
+over that window; the energy balance W_ext − K − U needs no tracker.
+
+Summary:
+  gamma, notch_x               the notch offset and the notch's x [m]
+  crack_origin                 "notch", "midspan" or "none"
+  crack_angle_deg              initial angle from the vertical over the first
+                               `angle_length` = 15 mm of the notch crack [°]
+  peak_force                   N per metre of thickness; peak_force_thickness [N] for the
+                               50.8 mm thickness [U]
+  notch_crack_length, midspan_crack_length            Eq. 12 paths [m]
+  notch_crack_path_length, midspan_crack_path_length  resampled paths [m]
+  dissipated_energy            G_f × the sum of the two resampled paths [J/m]
+  dissipated_energy_eq12       G_f × the sum of the two Eq. 12 paths [J/m]
+  dissipated_energy_balance    (W_ext − K − U) per unit depth: all damage [J/m]
+  max_tip_speed                largest fitted speed of either tracker [m/s]
+  max_tip_speed_eq11           largest Eq. 11 speed over speed_window [m/s]
+In a sweep, gamma_t (printed and in the CSV file).
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
@@ -48,6 +66,8 @@ local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (E
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
+local speed_window = lpm.param("speed_window", 10e-6)  -- window of both tip speeds [s]
+local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 
 local L, H = 0.2286, 0.0762
 local mid, half_span = L / 2, 0.1016
@@ -79,17 +99,19 @@ local function run_case(g, file, pictures)
                           lstar_factor = lstar_factor, damage_at = damage_at}
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
-    region = function(x, y) if xn > mid then return x > split else return x < split end end}
+    region = function(x, y) if xn > mid then return x > split else return x < split end end,
+    path_spacing = path_spacing, speed_window = speed_window}
   local mid_tr = sim:crack_tracker{name = "midspan", origin = {mid, 0},
-    region = function(x, y) if xn > mid then return x <= split else return x >= split end end}
+    region = function(x, y) if xn > mid then return x <= split else return x >= split end end,
+    path_spacing = path_spacing, speed_window = speed_window}
   sim:output{file = file, every = 250e-6, fields = {"damage", "displacement", "stress"}}
 
   local rec_n, rec_m = analysis.recorder(), analysis.recorder()
   local force = { t = {}, f = {}, u = {} }
   local peak, first = 0.0, nil
   local function record()
-    analysis.record(rec_n, sim.time, notch_tr:tip(), notch_tr:length())
-    analysis.record(rec_m, sim.time, mid_tr:tip(), mid_tr:length())
+    analysis.record(rec_n, sim.time, notch_tr)
+    analysis.record(rec_m, sim.time, mid_tr)
     local f = -sim:constraint_force(load_bc)     -- load on the beam, downward positive
     peak = math.max(peak, f)
     if not first then
@@ -119,6 +141,14 @@ local function run_case(g, file, pictures)
     peak_force = peak / thickness,          -- N per metre of thickness
     peak_force_thickness = peak,            -- N, for the 50.8 mm beam [U]
     notch_crack_length = notch_tr:length(), midspan_crack_length = mid_tr:length(),
+    notch_crack_path_length = notch_tr:path_length(),
+    midspan_crack_path_length = mid_tr:path_length(),
+    dissipated_energy = concrete.Gf * (notch_tr:path_length() + mid_tr:path_length()),  -- J/m
+    dissipated_energy_eq12 = concrete.Gf * (notch_tr:length() + mid_tr:length()),       -- Eq. 12
+    dissipated_energy_balance = sim:energy().dissipated_balance_per_depth,              -- J/m
+    max_tip_speed = math.max(notch_tr:max_speed(), mid_tr:max_speed()),
+    max_tip_speed_eq11 = math.max(analysis.max_speed(rec_n, speed_window),
+                                  analysis.max_speed(rec_m, speed_window)),
   }
   sim:summary(s)
   return s

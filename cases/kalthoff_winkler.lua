@@ -26,8 +26,24 @@ angle about 70° (65–75° band) over the first 64 µs; dissipated energy per c
 towards G_f · 75 mm / sin 70° = 1766.27 J/m; tip speed below the Rayleigh speed 2803 m/s;
 a pattern symmetric about y = 100 mm.
 
-Summary (/summary of the output file): crack_angle_deg, dissipated_energy_per_crack,
-initiation_time, max_tip_speed, symmetry_error.
+Measures. The paper's Eq. 12 (G_f × the tip's path) and Eq. 11 (the tip's displacement over
+time) overestimate on a band a few particles wide, where the farthest particle hops across
+the band; they are kept as *_eq12 and *_eq11. The headline values use the tracker's
+resampled path (tracker:path_length(), vertices `path_spacing` apart: hops inside the band
+add at most sqrt(s² + w²) − s per vertex) and its least-squares speed over `speed_window`
+(tracker:max_speed()); the energy balance W_ext − K − U is the third, tracker-free figure.
+
+Summary (/summary of the output file):
+  crack_angle_deg                      upper tip angle from the x axis at 64 µs [°]
+  dissipated_energy_per_crack          G_f × resampled path of the upper crack [J/m]
+  dissipated_energy_lower              the same for the lower crack [J/m]
+  dissipated_energy_eq12               G_f × Eq. 12 path of the upper crack [J/m]
+  dissipated_energy_balance_per_crack  (W_ext − K − U) per unit depth / 2 cracks [J/m]
+  initiation_time                      first fully damaged particle of the upper tracker [s]
+  max_tip_speed                        largest fitted speed of the upper crack [m/s]
+  max_tip_speed_eq11                   largest Eq. 11 speed over speed_window [m/s]
+  symmetry_error                       mirror mismatch of the damage about y = 100 mm
+  reference_dissipated_energy, rayleigh_speed   the references 1766.27 J/m and 2803 m/s
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
@@ -38,7 +54,8 @@ local out   = lpm.param("out", "kalthoff_winkler.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 local lstar_factor = lpm.param("lstar_factor", 1)  -- l* = lstar_factor × dp (Eq. 10; paper: 1)
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
-local speed_window = lpm.param("speed_window", 2e-6)  -- window of max_tip_speed [s]
+local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
+local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 
 -- Geometry [m] --------------------------------------------------------------------------
 local W, H = 0.100, 0.200          -- plate: x (impact direction) × y
@@ -66,18 +83,20 @@ local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
 -- line (the cracks run away from the centre line) and away from the impacted edge; this
 -- keeps out the damage that the reflected wave may cause at the back face near y = 100 mm.
 local upper = sim:crack_tracker{name = "upper", origin = {notch_len, y_up},
-  region = function(x, y) return y > y_up - 2 * dp and x > notch_len - 5 * dp end}
+  region = function(x, y) return y > y_up - 2 * dp and x > notch_len - 5 * dp end,
+  path_spacing = path_spacing, speed_window = speed_window}
 local lower = sim:crack_tracker{name = "lower", origin = {notch_len, y_low},
-  region = function(x, y) return y < y_low + 2 * dp and x > notch_len - 5 * dp end}
+  region = function(x, y) return y < y_low + 2 * dp and x > notch_len - 5 * dp end,
+  path_spacing = path_spacing, speed_window = speed_window}
 
 sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
 
--- Record the upper tip every 0.5 µs: the speed of Eq. 11 over that window, and the angle.
+-- Record the tips every 0.5 µs: the Eq. 11 speed over speed_window, and the angle.
 local rec_up, rec_low = analysis.recorder(), analysis.recorder()
 local window = 0.5e-6
 local function record()
-  analysis.record(rec_up, sim.time, upper:tip(), upper:length())
-  analysis.record(rec_low, sim.time, lower:tip(), lower:length())
+  analysis.record(rec_up, sim.time, upper)
+  analysis.record(rec_low, sim.time, lower)
 end
 record()
 sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
@@ -93,12 +112,16 @@ if t_init then
   local k = analysis.at_time(rec_up, math.min(64e-6, t_end))
   angle = analysis.angle_deg({notch_len, y_up}, {rec_up.x[k], rec_up.y[k]})
 end
+local e = sim:energy()
 sim:summary{
   crack_angle_deg = angle,
-  dissipated_energy_per_crack = steel.Gf * upper:length(),  -- Eq. 12, J/m
-  dissipated_energy_lower = steel.Gf * lower:length(),
+  dissipated_energy_per_crack = steel.Gf * upper:path_length(),  -- J/m
+  dissipated_energy_lower = steel.Gf * lower:path_length(),
+  dissipated_energy_eq12 = steel.Gf * upper:length(),             -- Eq. 12, J/m
+  dissipated_energy_balance_per_crack = e.dissipated_balance_per_depth / 2,  -- two cracks
   initiation_time = t_init or 0 / 0,
-  max_tip_speed = analysis.max_speed(rec_up, speed_window),
+  max_tip_speed = upper:max_speed(),
+  max_tip_speed_eq11 = analysis.max_speed(rec_up, speed_window),
   symmetry_error = analysis.mirror_mismatch(sim, 2, y_mid, dp),
   reference_dissipated_energy = 1766.27,
   rayleigh_speed = 2803,

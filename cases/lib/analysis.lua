@@ -36,18 +36,24 @@ function M.mirror_mismatch(sim, axis, centre, dp)
   return diff / total
 end
 
--- Records a crack tracker's tip and length at a time, for the summaries.
+-- Records a crack tracker's tip, Eq. 12 length and resampled path length at a time, for
+-- the summaries.
 function M.recorder()
-  return { t = {}, x = {}, y = {}, len = {} }
+  return { t = {}, x = {}, y = {}, len = {}, path = {} }
 end
-function M.record(rec, t, tip, length)
+function M.record(rec, t, tracker)
   local n = #rec.t + 1
-  rec.t[n], rec.x[n], rec.y[n], rec.len[n] = t, tip[1], tip[2], length
+  local tip = tracker:tip()
+  rec.t[n], rec.x[n], rec.y[n] = t, tip[1], tip[2]
+  rec.len[n], rec.path[n] = tracker:length(), tracker:path_length()
 end
 
--- Largest crack speed in a record: Eq. 11 over a sliding window of `window` seconds (the
--- path length gained in the window over its duration). Over one step the tip of Fig. 3
--- moves 0 or >= dp, so a speed needs a window; the paper's curves are smoothed likewise.
+-- Largest crack speed in a record by Eq. 11 over a sliding window of `window` seconds (the
+-- Eq. 12 length gained in the window over its duration): the paper's measure, kept as
+-- max_tip_speed_eq11. Over one step the tip of Fig. 3 moves 0 or >= dp, and the tip hops
+-- across a band a few particles wide add to that length, so this overestimates; the
+-- summaries' max_tip_speed is tracker:max_speed(), a least-squares fit of the resampled
+-- path length (docs/lua-api.md, sim:crack_tracker).
 function M.max_speed(rec, window)
   local vmax, j = 0.0, 1
   for i = 2, #rec.t do

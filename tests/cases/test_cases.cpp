@@ -13,6 +13,11 @@
 // percent. When a change moves them on purpose, the failure message prints the new value:
 // update the table and say why in the commit.
 //
+// The Eq. 11-12 keys (max_tip_speed_eq11, dissipated_energy_eq12) hold the computations
+// that max_tip_speed and dissipated_energy(_per_crack) held before those became the fitted
+// speed and the resampled path (docs/lua-api.md, sim:crack_tracker); their values are the
+// ones stored then. The new keys get stored values when this table is regenerated.
+//
 // These are regression values, not validation: the comparison with the references and
 // bands is docs/validation.md (tools/validation.py). Where a stored value misses a band
 // (the Kalthoff-Winkler angle, for one), that is the model's current result, reported there.
@@ -90,9 +95,9 @@ TEST_SUITE("cases") {
   TEST_CASE("kalthoff_winkler reduced") {
     check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
                {{"crack_angle_deg", 92.910837826168},
-                {"dissipated_energy_per_crack", 898.06060230976},
+                {"dissipated_energy_eq12", 898.06060230976},
                 {"initiation_time", 2.7404187156057e-05},
-                {"max_tip_speed", 1277.1770897888},
+                {"max_tip_speed_eq11", 1277.1770897888},
                 {"symmetry_error", 0.0, 1e-10}});
   }
 
@@ -103,8 +108,8 @@ TEST_SUITE("cases") {
                 {"branching_time", 5.4763984515373e-05},
                 {"branching_x", 0.06825},
                 {"branch_angle_deg", 17.590349680621},
-                {"max_tip_speed", 1995.7054963589},
-                {"dissipated_energy", 0.16627386360738},
+                {"max_tip_speed_eq11", 1995.7054963589},
+                {"dissipated_energy_eq12", 0.16627386360738},
                 {"symmetry_error", 0.208146862441}});
   }
 
@@ -129,7 +134,7 @@ TEST_SUITE("cases") {
                {{"branched", 0},
                 {"branching_time", kNaN},
                 {"initiation_time", 0.00033891308257782},
-                {"max_tip_speed", 885.89085353783},
+                {"max_tip_speed_eq11", 885.89085353783},
                 {"peak_reaction", 1356.9486067932},
                 {"peak_load_force", 2182.3461446416}});
   }
@@ -138,7 +143,7 @@ TEST_SUITE("cases") {
                {{"branched", 1},
                 {"branching_time", 0.00019505788925342},
                 {"branching_radius", 0.03},
-                {"max_tip_speed", 4354.1029053776},
+                {"max_tip_speed_eq11", 4354.1029053776},
                 {"peak_reaction", 1764.1591068284},
                 {"peak_load_force", 15040.781226402}});
   }
@@ -146,7 +151,7 @@ TEST_SUITE("cases") {
     check_case("compact_tension.lua", {"dp=4e-3", "model=3d"},
                {{"branched", 1},
                 {"branching_time", 0.00045672091142265},
-                {"max_tip_speed", 4321.288564064},
+                {"max_tip_speed_eq11", 4321.288564064},
                 {"peak_reaction", 1379.043168652},
                 {"peak_load_force", 13357.967837862}});
   }
@@ -158,25 +163,25 @@ TEST_SUITE("cases_full") {
   TEST_CASE("kalthoff_winkler Dp = 0.5 mm") {
     check_case("kalthoff_winkler.lua", {"dp=0.0005"},
                {{"crack_angle_deg", 88.3316625517067},
-                {"dissipated_energy_per_crack", 1058.852308643364},
+                {"dissipated_energy_eq12", 1058.852308643364},
                 {"initiation_time", 2.591653128187124e-05},
-                {"max_tip_speed", 2055.585501146838},
+                {"max_tip_speed_eq11", 2055.585501146838},
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("kalthoff_winkler Dp = 0.25 mm") {
     check_case("kalthoff_winkler.lua", {"dp=0.00025"},
                {{"crack_angle_deg", 82.04922657360702},
-                {"dissipated_energy_per_crack", 752.2314255172198},
+                {"dissipated_energy_eq12", 752.2314255172198},
                 {"initiation_time", 2.454632192406838e-05},
-                {"max_tip_speed", 1431.525691005619},
+                {"max_tip_speed_eq11", 1431.525691005619},
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("kalthoff_winkler Dp = 0.125 mm") {
     check_case("kalthoff_winkler.lua", {"dp=0.000125"},
                {{"crack_angle_deg", 78.6900675259798},
-                {"dissipated_energy_per_crack", 648.8286444916953},
+                {"dissipated_energy_eq12", 648.8286444916953},
                 {"initiation_time", 2.2862921855910583e-05},
-                {"max_tip_speed", 1069.2805095457672},
+                {"max_tip_speed_eq11", 1069.2805095457672},
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("crack_branching Dp = 0.25 mm") {
@@ -185,8 +190,8 @@ TEST_SUITE("cases_full") {
                 {"branching_time", 5.36795491784348e-05},
                 {"branching_x", 0.066875},
                 {"branch_angle_deg", 13.25818584099153},
-                {"max_tip_speed", 1586.620023115393},
-                {"dissipated_energy", 0.1601607954110642},
+                {"max_tip_speed_eq11", 1586.620023115393},
+                {"dissipated_energy_eq12", 0.1601607954110642},
                 {"symmetry_error", 0.2739773363356557}});
   }
   TEST_CASE("crack_branching Dp = 0.125 mm") {
@@ -195,7 +200,7 @@ TEST_SUITE("cases_full") {
                 {"branching_time", 5.465554098167907e-05},
                 {"branching_x", 0.0669375},
                 {"branch_angle_deg", 9.930097852653917},
-                {"dissipated_energy", 0.17697165155538042}});
+                {"dissipated_energy_eq12", 0.17697165155538042}});
   }
   // The sweep (0.5 ... 0.875, two bisections) at Dp = 1 mm; its gamma = 0.5 run as well.
   TEST_CASE("john_shah sweep Dp = 1 mm") {
