@@ -25,6 +25,7 @@ struct Energies {
 // 1000 m/s for the paper's Dp = 0.5 mm.
 constexpr double kDefaultPathSpacing = 5.0;   // in units of Dp
 constexpr double kDefaultSpeedWindow = 2e-6;  // [s]
+constexpr double kMinDefaultWindowSteps = 10;  // the default window spans at least 10 steps
 
 struct CrackTrackerOptions {
   double threshold = 0.95;  // "fully damaged" (Fig. 3)

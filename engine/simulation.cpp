@@ -1,5 +1,6 @@
 #include "engine/simulation.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
@@ -388,7 +389,9 @@ int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3>
                                   std::optional<double> speed_window) {
   CrackTrackerOptions o;
   o.path_spacing = path_spacing.value_or(kDefaultPathSpacing * body_.spacing());
-  o.speed_window = speed_window.value_or(kDefaultSpeedWindow);
+  // A coarse lattice can have dt > 2 µs: the default then spans kMinDefaultWindowSteps.
+  o.speed_window =
+      speed_window.value_or(std::max(kDefaultSpeedWindow, kMinDefaultWindowSteps * dt_));
   o.dt = dt_;
   trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
   trackers_.back().set_time(time_);

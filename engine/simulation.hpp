@@ -95,7 +95,8 @@ class Simulation {
     return body_.lattice().add_set(pred);
   }
   // A crack tracker (diagnostics.hpp) updated in the crack_tracking phase; path_spacing
-  // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow.
+  // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow (at least
+  // kMinDefaultWindowSteps steps).
   int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region,
                         std::optional<double> path_spacing = {},
                         std::optional<double> speed_window = {});

@@ -435,8 +435,18 @@ TEST_CASE("crack tracking inside a simulation follows a frozen damage field") {
   CHECK(t.length() == doctest::Approx(6.5 * a));
   CHECK(t.path_length() == doctest::Approx(6.5 * a));  // one move, 6.5 Dp >= s = 5 Dp
   CHECK(t.path_spacing() == doctest::Approx(kDefaultPathSpacing * a));
-  CHECK(t.speed_window() == kDefaultSpeedWindow);
+  // 2 µs, or 10 steps when that is longer (dt = 0.22 µs here).
+  CHECK(t.speed_window() == std::max(kDefaultSpeedWindow, kMinDefaultWindowSteps * sim.dt()));
   CHECK(t.initiation_time() == doctest::Approx(sim.dt()));  // seen at the end of step 1
+  // With a time step longer than 2 µs / 10 the default window spans 10 steps instead (the
+  // simulation is only built, never stepped: dt needs no stability here).
+  SimulationOptions coarse = elastic_options();
+  coarse.dt = 1e-6;
+  Simulation sim2(lpm::test::block_body(Model::PlaneStress, lpm::test::concrete(), a, 4, 4),
+                  coarse);
+  const SetId every = sim2.add_set([](const double*) { return true; });
+  const int id2 = sim2.add_crack_tracker("coarse", {0, 0, 0}, every);
+  CHECK(sim2.crack_tracker(id2).speed_window() == doctest::Approx(10 * coarse.dt.value()));
 }
 
 }  // TEST_SUITE

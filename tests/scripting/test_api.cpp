@@ -402,8 +402,9 @@ pull = sim:reaction{name = "top", set = top, axis = "y"}
   CHECK(eval(lua, "crack:path_length()") == Approx(3.5e-3));
   CHECK(eval(lua, "sim:energy().dissipated_path") == Approx(3.0 * 3.5e-3));
   CHECK(eval(lua, "crack.path_spacing") == Approx(5e-3));
-  CHECK(eval(lua, "crack.speed_window") == 2e-6);
-  CHECK(eval(lua, "crack:speed()") == 0.0);  // the crack is younger than its 2 µs window
+  // 2 µs, or 10 steps when that is longer: dt = 0.22 µs for this concrete at Dp = 1 mm.
+  CHECK(eval(lua, "crack.speed_window") == Approx(10 * eval(lua, "sim.dt")));
+  CHECK(eval(lua, "crack:speed()") == 0.0);  // the crack is younger than its window
   CHECK(eval(lua, "crack:max_speed()") == 0.0);
   // A stretched body: the reaction is the sum of the set's (1 - D) sigma_yy times Dp t.
   run_ok(lua,
