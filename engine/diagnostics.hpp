@@ -47,9 +47,9 @@ struct CrackTrackerOptions {
 //   own forward coordinate, which never decreases), and the length is the polyline through
 //   the vertices plus the partial segment from the last vertex to the tip. Two vertices
 //   inside a band of width w, s apart along it, add at most sqrt(s^2 + w^2) - s over the
-//   true advance s: a relative bias <= sqrt(1 + (w/s)^2) - 1 (w = 2 Dp, s = 5 Dp: 7.7%,
-//   typically a quarter of that), plus <= w once for the partial segment, however long the
-//   crack. A crack that curves with radius R loses s^2 / (24 R^2) relative (chords).
+//   true advance s: a relative bias <= sqrt(1 + (w/s)^2) - 1 (w = 2 Dp, s = 5 Dp: 7.7%;
+//   the jittered bands of the tests stay within 2.2 Dp over 60 Dp), plus <= w once for the
+//   partial segment, however long the crack. A crack that curves with radius R loses s^2 / (24 R^2) relative (chords).
 //   Chosen over a skeleton of the D >= 0.95 set because it needs no connectivity pass or
 //   storage beyond two points, works the same in 2D and 3D, and keeps the paper's notion
 //   of the crack as the path of its tip; path_spacing = 0 gives Eq. 12 exactly.
@@ -57,7 +57,8 @@ struct CrackTrackerOptions {
 //   speed_window seconds (one sample per update). Over one step the tip moves 0 or >= Dp,
 //   so a difference quotient (Eq. 11) is quantised in steps of Dp/dt; a fit over a window
 //   of n steps has the error of the length (a few Dp) spread over the window: |error| <=
-//   E sum|t_i - t̄| / sum (t_i - t̄)^2 ~ 3 E / window for a length error within ±E.
+//   E sum|t_i - t̄| / sum (t_i - t̄)^2 ~ 3 E / window for a length error within ±E. A jump
+//   H of the tip (to damage far ahead, not growth) reads as up to 1.5 H / window.
 //   Samples start at initiation (the jump from the origin to the first fully damaged
 //   particle is where the crack starts, not growth), and the speed is 0 until the crack is
 //   one window old.
