@@ -67,9 +67,12 @@ local model = lpm.param("model", "plane_stress")
 local t_end = lpm.param("t_end", 1000e-6)
 local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
--- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
--- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
-local regularization = lpm.param("regularization", "energy")
+-- The damage law's regularisation (docs/theory.md §5): "paper" here (Eq. 10 with l* =
+-- lstar_factor × dp; the paper: 1), not the engine's "energy" default: at l_ch/Dp = 162 (the
+-- concrete's l_ch is 324 mm) the band is six rows wide and the band-cell solve for the
+-- energy-consistent H_S does not converge in a set-up time worth waiting for (over 100 s
+-- here). `regularization=energy` runs it anyway.
+local regularization = lpm.param("regularization", "paper")
 local lstar_factor = lpm.param("lstar_factor")
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of both tip speeds [s]

@@ -5,6 +5,10 @@
 // in all. Suite "cases_full" (label verification, not in CI): the paper's particle sizes, the
 // runs of docs/validation.md, ~25 min.
 //
+// Every run here passes regularization=paper: the paper's l* = Dp (Eq. 10), whose stored
+// values predate the energy-consistent default and must not move (bit for bit to the
+// tolerance below). The default's own runs are the suites "cases_energy" and "strip".
+//
 // The stored values are what these runs gave (1 and 2 threads print identical summaries to
 // 14 digits). Tolerance: 1e-6 relative (absolute for quantities that are ~0 by symmetry).
 // Crack growth is a threshold process (D >= 0.95 decides the tip), so round-off changes of
@@ -93,7 +97,7 @@ TEST_SUITE("cases") {
   // Dp = 1 mm, 90 µs. The cracks leave the notch tips (initiation ~27 µs) and are mirror
   // images about y = 100 mm to round-off (the symmetry error is a symmetry check: absolute).
   TEST_CASE("kalthoff_winkler reduced") {
-    check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
+    check_case("kalthoff_winkler.lua", {"regularization=paper", "dp=1e-3", "t_end=90e-6"},
                {{"crack_angle_deg", 92.910837826168},
                 {"dissipated_energy_eq12", 898.06060230976},
                 {"initiation_time", 2.7404187156057e-05},
@@ -103,7 +107,7 @@ TEST_SUITE("cases") {
 
   // The case's default (Dp = 0.5 mm, 80 µs): the crack branches at x = 68 mm.
   TEST_CASE("crack_branching default") {
-    check_case("crack_branching.lua", {},
+    check_case("crack_branching.lua", {"regularization=paper", "regularization=paper"},
                {{"branched", 1},
                 {"branching_time", 5.4763984515373e-05},
                 {"branching_x", 0.06825},
@@ -115,13 +119,13 @@ TEST_SUITE("cases") {
 
   // Dp = 2 mm: a crack from the notch at gamma = 0.5, from the midspan at gamma = 0.875.
   TEST_CASE("john_shah reduced, notch crack") {
-    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
+    check_case("john_shah.lua", {"regularization=paper", "dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
                {{"crack_angle_deg", 17.405145054096}, {"peak_force", 155693.88344566},
                 {"peak_force_thickness", 7909.2492790393}},
                {{"crack_origin", "notch"}});
   }
   TEST_CASE("john_shah reduced, midspan crack") {
-    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
+    check_case("john_shah.lua", {"regularization=paper", "dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
                {{"crack_angle_deg", kNaN}, {"peak_force", 191217.93422914},
                 {"midspan_crack_length", 0.22230782408089}},
                {{"crack_origin", "midspan"}});
@@ -130,7 +134,7 @@ TEST_SUITE("cases") {
   // The paper's Dp = 2 mm in plane stress: one crack at 0.304 m/s, branching at 3.993 m/s;
   // 3D at Dp = 4 mm branches too.
   TEST_CASE("compact_tension plane stress, low rate") {
-    check_case("compact_tension.lua", {"U=0.304"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=0.304"},
                {{"branched", 0},
                 {"branching_time", kNaN},
                 {"initiation_time", 0.00033891308257782},
@@ -139,7 +143,7 @@ TEST_SUITE("cases") {
                 {"peak_load_force", 2182.3461446416}});
   }
   TEST_CASE("compact_tension plane stress, high rate") {
-    check_case("compact_tension.lua", {"U=3.993"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=3.993"},
                {{"branched", 1},
                 {"branching_time", 0.00019505788925342},
                 {"branching_radius", 0.03},
@@ -148,7 +152,7 @@ TEST_SUITE("cases") {
                 {"peak_load_force", 15040.781226402}});
   }
   TEST_CASE("compact_tension 3d reduced") {
-    check_case("compact_tension.lua", {"dp=4e-3", "model=3d"},
+    check_case("compact_tension.lua", {"regularization=paper", "dp=4e-3", "model=3d"},
                {{"branched", 1},
                 {"branching_time", 0.00045672091142265},
                 {"max_tip_speed_eq11", 4321.288564064},
@@ -157,11 +161,91 @@ TEST_SUITE("cases") {
   }
 }
 
+// The default, regularization = "energy" (docs/theory.md §5), on the reduced runs above.
+// Regression values from these runs; the bands are judged in docs/validation.md.
+TEST_SUITE("cases_energy") {
+  TEST_CASE("kalthoff_winkler reduced, energy-consistent") {
+    check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
+               {{"crack_angle_deg", 91.66833744829331},
+                {"dissipated_energy_per_crack", 1564.6104107872197},
+                {"dissipated_energy_eq12", 1709.2767868510293},
+                {"dissipated_energy_balance_per_crack", 3310.2776646536036},
+                {"initiation_time", 2.2549731145555643e-05},
+                {"max_tip_speed", 1649.102286265726},
+                {"symmetry_error", 0.0, 1e-8}});
+  }
+  TEST_CASE("crack_branching default, energy-consistent") {
+    check_case("crack_branching.lua", {},
+               {{"branched", 1},
+                {"branching_time", 4.66307194883373e-05},
+                {"branching_x", 0.07825},
+                {"max_tip_speed", 1269.9632108491328},
+                {"dissipated_energy", 0.22140926799718105},
+                {"dissipated_energy_balance", 0.3196943607135187}});
+  }
+  TEST_CASE("john_shah reduced, energy-consistent") {
+    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
+               {{"crack_angle_deg", 10.652185049067787}, {"peak_force", 118172.39011106624}},
+               {{"crack_origin", "notch"}});
+    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
+               {{"peak_force", 166982.21006160366}}, {{"crack_origin", "midspan"}});
+  }
+}
+
+// A strip that softens stably (cases/lib/stable_strip.lua): 8 Dp along the pull, 40 Dp
+// wide, pulled at 0.02 m/s to separation. The energy-consistent regularisation promises
+// G_f per unit crack area for a band along a lattice axis; 3% is the band for it
+// (the band cell and the strip differ by the strip's free edges, its fixed rows and the
+// dynamics of the pull). The paper's l* = Dp must show the excess the band cell predicts
+// (about 3 G_f; the strip measured 2.86), so the test sees the regularisation's effect.
+double strip_ratio(const std::vector<std::string>& params) {
+  TempDir dir;
+  std::vector<std::string> args{"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/lib/stable_strip.lua"};
+  for (const auto& p : params) args.push_back(p);
+  args.push_back("out=" + (dir / "strip.h5"));
+  const Child run = run_lpm(args, "", dir.path().string());
+  REQUIRE_MESSAGE(run.status == 0, run.err);
+  return Reader(dir / "strip.h5").attribute("/summary", "ratio");
+}
+
+TEST_SUITE("strip") {
+  TEST_CASE("stable strip: G_f per crack area with the default, about 3 G_f with l* = Dp") {
+    const double e = strip_ratio({"material=branching", "dp=0.5e-3"});
+    INFO("energy-consistent: " << e);
+    CHECK(std::abs(e - 1) < 0.03);
+    const double j = strip_ratio({"material=john_shah", "dp=1e-3"});
+    INFO("John-Shah concrete: " << j);
+    CHECK(std::abs(j - 1) < 0.03);
+    const double p = strip_ratio({"material=branching", "dp=0.5e-3", "regularization=paper"});
+    INFO("paper: " << p);
+    CHECK(p > 2.5);
+  }
+}
+
+TEST_SUITE("strip_full") {
+  // Three Dp per material in plane stress; plane strain and 3D; the lattice diagonal is
+  // reported in docs/validation.md, not asserted (it is the lattice's anisotropy).
+  TEST_CASE("stable strip, every material the geometry allows, three Dp, three models") {
+    for (const char* m : {"branching", "john_shah", "kw"}) {
+      const bool steel = std::string(m) == "kw";
+      for (const char* dp : steel ? std::vector<const char*>{"0.5e-3", "0.25e-3", "0.125e-3"}
+                                  : std::vector<const char*>{"2e-3", "1e-3", "0.5e-3"}) {
+        for (const char* model : {"plane_stress", "plane_strain", "3d"}) {
+          const double r = strip_ratio({std::string("material=") + m, std::string("dp=") + dp,
+                                        std::string("model=") + model});
+          INFO(m << " dp=" << dp << " " << model << ": " << r);
+          CHECK(std::abs(r - 1) < 0.03);
+        }
+      }
+    }
+  }
+}
+
 // The runs of docs/validation.md (tools/validation.py), same parameters, stored values from
 // those runs (build/validation/*.h5). ~50 min here; `ctest -L verification`.
 TEST_SUITE("cases_full") {
   TEST_CASE("kalthoff_winkler Dp = 0.5 mm") {
-    check_case("kalthoff_winkler.lua", {"dp=0.0005"},
+    check_case("kalthoff_winkler.lua", {"regularization=paper", "dp=0.0005"},
                {{"crack_angle_deg", 88.3316625517067},
                 {"dissipated_energy_eq12", 1058.852308643364},
                 {"initiation_time", 2.591653128187124e-05},
@@ -169,7 +253,7 @@ TEST_SUITE("cases_full") {
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("kalthoff_winkler Dp = 0.25 mm") {
-    check_case("kalthoff_winkler.lua", {"dp=0.00025"},
+    check_case("kalthoff_winkler.lua", {"regularization=paper", "dp=0.00025"},
                {{"crack_angle_deg", 82.04922657360702},
                 {"dissipated_energy_eq12", 752.2314255172198},
                 {"initiation_time", 2.454632192406838e-05},
@@ -177,7 +261,7 @@ TEST_SUITE("cases_full") {
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("kalthoff_winkler Dp = 0.125 mm") {
-    check_case("kalthoff_winkler.lua", {"dp=0.000125"},
+    check_case("kalthoff_winkler.lua", {"regularization=paper", "dp=0.000125"},
                {{"crack_angle_deg", 78.6900675259798},
                 {"dissipated_energy_eq12", 648.8286444916953},
                 {"initiation_time", 2.2862921855910583e-05},
@@ -185,7 +269,7 @@ TEST_SUITE("cases_full") {
                 {"symmetry_error", 0.0, 1e-10}});
   }
   TEST_CASE("crack_branching Dp = 0.25 mm") {
-    check_case("crack_branching.lua", {"dp=0.00025"},
+    check_case("crack_branching.lua", {"regularization=paper", "dp=0.00025"},
                {{"branched", 1},
                 {"branching_time", 5.36795491784348e-05},
                 {"branching_x", 0.066875},
@@ -195,7 +279,7 @@ TEST_SUITE("cases_full") {
                 {"symmetry_error", 0.2739773363356557}});
   }
   TEST_CASE("crack_branching Dp = 0.125 mm") {
-    check_case("crack_branching.lua", {"dp=0.000125"},
+    check_case("crack_branching.lua", {"regularization=paper", "dp=0.000125"},
                {{"branched", 1},
                 {"branching_time", 5.465554098167907e-05},
                 {"branching_x", 0.0669375},
@@ -206,7 +290,7 @@ TEST_SUITE("cases_full") {
   TEST_CASE("john_shah sweep Dp = 1 mm") {
     TempDir dir;
     const Child run = run_lpm({"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/john_shah.lua",
-                               "sweep=1", "bisections=2", "out=" + (dir / "js.h5")},
+                               "sweep=1", "bisections=2", "regularization=paper", "out=" + (dir / "js.h5")},
                               "", dir.path().string());
     REQUIRE_MESSAGE(run.status == 0, run.err);
     CHECK(sweep_gamma_t(dir / "js_sweep.csv") == 0.6625);  // bisection midpoint: exact
@@ -217,19 +301,19 @@ TEST_SUITE("cases_full") {
                   {{"crack_origin", "midspan"}});
   }
   TEST_CASE("compact_tension, four rates and three models at Dp = 2 mm") {
-    check_case("compact_tension.lua", {"U=0.304", "t_end=0.0005"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=0.304", "t_end=0.0005"},
                {{"branched", 0}, {"peak_reaction", 1356.9486067931787},
                 {"peak_load_force", 1938.234297369863}});
-    check_case("compact_tension.lua", {"U=1.375", "t_end=0.001"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=1.375", "t_end=0.001"},
                {{"branched", 0}, {"peak_reaction", 1299.3685647007674},
                 {"peak_load_force", 6383.849703571597}});
-    check_case("compact_tension.lua", {"U=3.318", "t_end=0.001"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=3.318", "t_end=0.001"},
                {{"branched", 1}, {"branching_time", 0.00019993433648475694},
                 {"peak_reaction", 1407.356729728686}, {"peak_load_force", 13298.328853704566}});
-    check_case("compact_tension.lua", {"U=3.993", "model=plane_strain"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=3.993", "model=plane_strain"},
                {{"branched", 1}, {"branching_time", 0.00019585080750241903},
                 {"peak_reaction", 1908.8822275318494}, {"peak_load_force", 15061.032497362674}});
-    check_case("compact_tension.lua", {"U=3.993", "model=3d"},
+    check_case("compact_tension.lua", {"regularization=paper", "U=3.993", "model=3d"},
                {{"branched", 1}, {"branching_time", 0.00020100477612090373},
                 {"peak_reaction", 1919.2136143797327}, {"peak_load_force", 15236.1884712221}});
   }

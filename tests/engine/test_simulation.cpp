@@ -279,6 +279,7 @@ TEST_CASE("lstar_factor scales the characteristic length of the damage law (Eq. 
   for (double factor : {1.0, 2.0, 3.0}) {
     SimulationOptions o;
     o.damage = true;
+    o.regularization = lpm::Regularization::Paper;
     o.lstar_factor = factor;
     Simulation sim(block_body(Model::PlaneStress, steel, dp, 4, 4), o);
     REQUIRE(sim.damage_law() != nullptr);
@@ -287,6 +288,7 @@ TEST_CASE("lstar_factor scales the characteristic length of the damage law (Eq. 
   }
   SimulationOptions bad;
   bad.damage = true;
+  bad.regularization = lpm::Regularization::Paper;
   bad.lstar_factor = 0.0;
   CHECK_THROWS_WITH_AS(Simulation(block_body(Model::PlaneStress, steel, dp, 4, 4), bad),
                        doctest::Contains("lstar_factor"), lpm::Error);
@@ -690,6 +692,8 @@ std::unique_ptr<Simulation> stretched_notched_plate(double dt_scale, SimulationO
   opt.damage = damage;
   opt.dt_safety = 0.8 * dt_scale;
   opt.damage_at = at;
+  // The paper's l* = Dp: the measured errors quoted below are for it.
+  opt.regularization = lpm::Regularization::Paper;
   auto sim = std::make_unique<Simulation>(std::move(body), opt);
   const Vec& X = sim->body().lattice().reference_position();
   const double yc = 0.5 * ny * a;

@@ -38,9 +38,10 @@ TEST_CASE("an engine error names the script line of the call") {
                                          "sim = lpm.simulation{body = b2}\n");
   CHECK(error.rfind("test:7: ", 0) == 0);  // kSmallBody is lines 1-4
   CHECK(contains(error, "[C]: in function 'lpm.simulation'"));
-  // A blow-up in sim:run names the sim:run line.
+  // A blow-up in sim:run names the sim:run line (elastic: with damage on, the bonds break
+  // before |v| exceeds c, and the blow-up check does not see it).
   error = run_error(lua, std::string(kSmallBody) +
-                             "sim = lpm.simulation{body = body, dt = 1e-5}\n"
+                             "sim = lpm.simulation{body = body, dt = 1e-5, damage = false}\n"
                              "sim:set('velocity', function(x, y) return 0, x end)\n"
                              "sim:run{t_end = 1e-3}\n");
   CHECK(error.rfind("test:7: numerical instability", 0) == 0);

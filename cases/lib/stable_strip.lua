@@ -1,0 +1,115 @@
+--[[ A strip that softens stably: the fracture energy the lattice dissipates per crack area.
+
+A strip W wide (x) and L tall (y, the pull direction) of one of the benchmark materials has a
+precrack of two particles at mid-height on its left edge, which fixes where the band forms.
+The bottom row is held in y, the top row pulled in +y at `v` (default 0.02 m/s) until the
+strip has separated. L is short (8 Dp by default) so that L < (l_ch + l*) / 2: the rest of
+the strip unloads faster than the band softens, there is no snap-back, and nearly all the
+work goes into the band (docs/theory.md §5). The dissipated energy is the energy balance
+W_ext − kinetic − strain at the end, over G_f × (W × thickness) (× W in 3D): the energy-
+consistent regularisation promises 1 for a band along a lattice axis.
+
+`diagonal=1` rotates the problem by 45° on the lattice: the strip's edges and the pull run
+along the lattice diagonal (a staircase boundary), so the band crosses the lattice along its
+diagonal; the ratio is the lattice's fracture-energy anisotropy.
+
+  material    E [GPa]  nu    rho   sigma_U [MPa]  G_f [J/m²]  l_ch [mm]
+  kw            190    0.3   8000     1900         22130        2.33
+  branching      32    0.2   2450        4.5           3        9.48
+  john_shah      28    0.2   2400        8            22       19.25
+  ct             36    0.18  2400        3.8          65      324
+
+  lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3
+  lpm run cases/lib/stable_strip.lua material=john_shah dp=1e-3 model=plane_strain
+  lpm run cases/lib/stable_strip.lua material=kw dp=0.25e-3 model=3d
+  lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3 diagonal=1
+
+Summary: ratio (dissipated / G_f area), dissipated [J], reference [J], kinetic_share
+(kinetic energy at the end over the dissipated energy), lstar, H_S, regularization.
+]]
+local materials = {
+  kw        = {E = 190e9, nu = 0.3,  rho = 8000, strength = 1.9e9, Gf = 22130},
+  branching = {E = 32e9,  nu = 0.2,  rho = 2450, strength = 4.5e6, Gf = 3},
+  john_shah = {E = 28e9,  nu = 0.2,  rho = 2400, strength = 8e6,   Gf = 22},
+  ct        = {E = 36e9,  nu = 0.18, rho = 2400, strength = 3.8e6, Gf = 65},
+}
+local name = lpm.param("material", "branching")
+local m = materials[name]
+if not m then error("material=" .. tostring(name) .. ": expected kw, branching, john_shah or ct") end
+local dp = lpm.param("dp", 0.5e-3)
+local model = lpm.param("model", "plane_stress")
+local rows = lpm.param("rows", 8)           -- strip height L in particles (pull direction)
+local cols = lpm.param("cols", 40)          -- strip width W in particles
+local v = lpm.param("v", 0.02)              -- pull speed [m/s]
+local diagonal = lpm.param("diagonal", 0) ~= 0
+local regularization = lpm.param("regularization", "energy")
+local lstar_factor = lpm.param("lstar_factor")
+local out = lpm.param("out", "stable_strip.h5")
+
+local threeD = model == "3d"
+local lch = 2 * m.Gf * m.E / m.strength ^ 2
+local L, W = rows * dp, cols * dp
+local t = threeD and dp or 1e-3
+local depth = threeD and 4 * dp or 0  -- 3D: a slab 4 particles deep (z), its faces free
+
+-- In the strip's own frame (s across, n along the pull), a point of the lattice box.
+local c45 = math.sqrt(0.5)
+local function frame(x, y)
+  if not diagonal then return x, y end
+  return c45 * (x + y), c45 * (y - x)       -- s along (1, 1), n along (-1, 1)
+end
+local box
+if diagonal then
+  local R = (W + L) * c45 + 2 * dp
+  box = {-R, -R, R, R}
+else
+  box = {0, 0, W, L}
+end
+if threeD then box = {box[1], box[2], 0, box[3], box[4], depth} end
+
+local mat = lpm.material(m)
+local body = lpm.body{lattice = threeD and "cubic" or "square", spacing = dp, box = box,
+                      thickness = t, model = model, material = mat}
+local h = 0.5 * dp + 1e-12  -- half a spacing: the strip's edges between particle rows
+-- Keep the strip 0 <= s <= W, 0 <= n <= L of the box; cut the precrack at mid-height.
+body:remove_particles(function(x, y)
+  local s, n = frame(x, y)
+  if diagonal then return s < 0 or s > W or n < -h or n > L + h end
+  return false
+end)
+body:remove_particles(function(x, y)
+  local s, n = frame(x, y)
+  return s < 2 * dp and n < 0.5 * L and n > 0.5 * L - (diagonal and 1.5 or 1) * dp
+end)
+-- The loaded rows: the first and last row of particles (centres at (j + 1/2) Dp), or the
+-- first and last 1.5 Dp of the staircase edges along the diagonal.
+local band = diagonal and 1.5 * dp or dp
+local bottom = body:point_set(function(x, y) local _, n = frame(x, y); return n < band end)
+local top = body:point_set(function(x, y) local _, n = frame(x, y); return n > L - band end)
+if diagonal then
+  -- The pull along n = (-1, 1)/sqrt 2: both lattice components, each v/sqrt 2.
+  body:fix(bottom, "x"); body:fix(bottom, "y")
+  body:velocity_bc(top, "x", -v * c45)
+  body:velocity_bc(top, "y", v * c45)
+else
+  body:fix(bottom, "y")
+  body:velocity_bc(top, "y", v)
+end
+
+local sim = lpm.simulation{body = body, damage = true, regularization = regularization,
+                          lstar_factor = lstar_factor}
+-- Separation: past the peak the band opens by ~ 20 G_f / sigma_U (the exponential tail of
+-- Eq. 5 spent to e^-20); the elastic part is eps_U L.
+local u_end = m.strength / m.E * L * 1.5 + 25 * m.Gf / m.strength * (lstar_factor and 3 or 1)
+local t_end = lpm.param("t_end", u_end / v)
+sim:run{t_end = t_end}
+local e = sim:energy()
+local diss = e.external_work - e.kinetic - e.strain
+local area = W * (threeD and depth or t)  -- 3D: the slab holds depth / Dp particle layers
+local ref = m.Gf * area
+sim:output{file = out, every = t_end, fields = {"damage"}}
+sim:summary{ratio = diss / ref, dissipated = diss, reference = ref, kinetic_share = e.kinetic / diss,
+            lstar = sim.lstar, H_S = sim.H_S, lch = lch, t_end = t_end}
+print(string.format("%s %s dp=%g%s: dissipated/(G_f area) = %.4f  (KE/diss %.2g, l*/Dp %.3f, l_ch/Dp %.1f, %s)",
+  name, model, dp, diagonal and " diagonal" or "", diss / ref, e.kinetic / diss, sim.lstar / dp, lch / dp,
+  sim.regularization))
