@@ -15,8 +15,7 @@ DamageLaw::DamageLaw(double strength, double fracture_energy, double E, double l
               " m is too large for "
               "the damage law: it must be < 2 Gf E / strength^2 = ", limit,
               " m (Eq. 10; H_S would be negative)");
-  const double Ht = strength * strength / (2 * fracture_energy * E);
-  H_S_ = Ht * lstar / (1 - Ht * lstar);
+  H_S_ = H_S_from_lstar(strength, fracture_energy, E, lstar);
 }
 
 DamageLaw DamageLaw::with_H_S(double strength, double H_S) {

@@ -6,6 +6,16 @@
 
 namespace lpm {
 
+// Eq. 10: H_S = H~ l* / (1 - H~ l*), H~ = sigma_U^2 / (2 G_f E); and its inverse.
+inline double H_S_from_lstar(double strength, double fracture_energy, double E, double lstar) {
+  const double Ht = strength * strength / (2 * fracture_energy * E);
+  return Ht * lstar / (1 - Ht * lstar);
+}
+inline double lstar_from_H_S(double strength, double fracture_energy, double E, double H_S) {
+  const double Ht = strength * strength / (2 * fracture_energy * E);
+  return H_S / (Ht * (1 + H_S));
+}
+
 class DamageLaw {
  public:
   // Throws lpm::Error when l* >= 2 G_f E / sigma_U^2 (H_S would be negative, Eq. 10),

@@ -17,16 +17,6 @@ Regularization regularization_from_string(const std::string& name) {
   throw Error("unknown regularization '" + name + "' (expected 'energy' or 'paper')");
 }
 
-double H_S_from_lstar(double strength, double fracture_energy, double E, double lstar) {
-  const double Ht = strength * strength / (2 * fracture_energy * E);
-  return Ht * lstar / (1 - Ht * lstar);
-}
-
-double lstar_from_H_S(double strength, double fracture_energy, double E, double H_S) {
-  const double Ht = strength * strength / (2 * fracture_energy * E);
-  return H_S / (Ht * (1 + H_S));
-}
-
 namespace {
 
 // One bond direction of the half set from a row to itself (dy = 0) or to the row above.
@@ -87,7 +77,6 @@ class Cell {
   }
 
   int rows() const { return R_; }
-  int directions() const { return nd_; }
   double area() const { return area_; }
 
   // Equilibrium for the damage D with the gap of the band (between rows band and band+1)
@@ -161,7 +150,6 @@ class Cell {
     }
   }
 
-  double force() const { return F_; }
   const Eigen::VectorXd& sigma1() const { return sigma1_; }
   const Eigen::VectorXd& elongations() const { return dl_; }
   const Eigen::VectorXd& nonlocal_sums() const { return S_; }
@@ -190,20 +178,6 @@ class Cell {
   Eigen::MatrixXd M_;
 };
 
-// Eq. 5 in the history x = sigma_t / sigma_U.
-double damage_of(double x, double H_S) {
-  return x > 1 ? 1 - std::exp(-2 * H_S * (x - 1)) / x : 0.0;
-}
-double history_of(double D, double H_S) {  // inverse of damage_of on x >= 1
-  double lo = 1, hi = 2;
-  while (damage_of(hi, H_S) < D) hi *= 2;
-  for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (damage_of(mid, H_S) < D ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
 }  // namespace
 
 BandResult band_dissipation(const Material& m, Model model, double a, double H_S,
@@ -214,6 +188,8 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
               " must be even and >= 6");
   LPM_REQUIRE(opt.path_points >= 20, "band cell path_points must be >= 20");
   const double sU = *m.strength;
+  // Eq. 5 in the history over the strength, x = sigma_t / sigma_U.
+  const DamageLaw law = DamageLaw::with_H_S(1.0, H_S);
   Cell cell(m, model, a, opt.rows);
   const int R = cell.rows(), band = R / 2 - 1;
   // The band's two rows are weaker by 1e-9, so that the band forms there and nowhere else.
@@ -255,7 +231,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   int halvings = 0;
   while (!targets.empty()) {
     const double Dt = targets.back();
-    const double w = w_peak * history_of(Dt, H_S);
+    const double w = w_peak * law.history_for(Dt);
     // Damage spreads from the band row by row: a row may start to damage only beside a row
     // that has. This keeps the path on the localised branch; the uniform branch, every row
     // softening together, is an equilibrium too, and near it when the softening is slow.
@@ -263,7 +239,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
       may_damage[p] = h_step[p] > 1 || h_step[(p + 1) % R] > 1 || h_step[(p + R - 1) % R] > 1 ||
                       p == band || p == band + 1;
     auto stress_of = [&](const Eigen::VectorXd& hh, Eigen::VectorXd& ss) {
-      for (int p = 0; p < R; ++p) DD[p] = damage_of(hh[p], H_S);
+      for (int p = 0; p < R; ++p) DD[p] = law.damage(hh[p]);
       cell.solve(DD, band, w);
       ss = cell.sigma1().cwiseProduct(seed) / sU;
       symmetric(ss);
@@ -280,7 +256,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
     };
     // Start from the band's history at its target: close to the solution, whose band stress
     // grows nearly in proportion to the gap.
-    const double x_target = history_of(Dt, H_S);
+    const double x_target = law.history_for(Dt);
     h[band] = std::max(h[band], x_target);
     h[band + 1] = std::max(h[band + 1], x_target);
     stress_of(h, s);
@@ -348,7 +324,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
     out.converged = out.worst_residual <= 1e-2;
     for (int p = 0; p < R; ++p)
       if (!may_damage[p]) out.held = std::max(out.held, s[p] - 1.0);
-    for (int p = 0; p < R; ++p) D[p] = damage_of(h[p], H_S);
+    for (int p = 0; p < R; ++p) D[p] = law.damage(h[p]);
     cell.solve(D, band, w);
     h_step = h;
     dD = D - Dprev;
@@ -370,7 +346,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
 double energy_consistent_H_S(const Material& m, Model model, double a, const BandCell& cell) {
   LPM_REQUIRE(m.can_damage(), "the energy-consistent regularisation needs strength and Gf");
   const double sU = *m.strength, Gf = *m.fracture_energy, E = m.E;
-  const double lch = 2 * Gf * E / (sU * sU);
+  const double lch = DamageLaw::max_length(sU, Gf, E);
   // A band wider than the cell is computed again in a cell twice as tall.
   // The band widens with l_ch / Dp (about 2 rows at 5, 4 at 76, 6 at 160): the cell starts
   // at 16 rows, 32 past l_ch / Dp = 50, 64 past 200.

@@ -17,6 +17,7 @@
 //   dE = sum_b k_b dl_b^2 dD_b + (T/2) sum_I S_I^2 dD_I,
 // which is -dW/dD for W = sum k (1 - D_b) dl^2 + (T/2) sum (1 - D) S^2 (docs/theory.md §2).
 #pragma once
+#include "engine/damage_law.hpp"
 #include "engine/material.hpp"
 
 namespace lpm {
@@ -26,9 +27,6 @@ std::string to_string(Regularization r);
 // "energy" or "paper"; throws lpm::Error otherwise.
 Regularization regularization_from_string(const std::string& name);
 
-// Eq. 10: H_S = H~ l* / (1 - H~ l*), H~ = sigma_U^2 / (2 G_f E); and its inverse.
-double H_S_from_lstar(double strength, double fracture_energy, double E, double lstar);
-double lstar_from_H_S(double strength, double fracture_energy, double E, double H_S);
 
 struct BandCell {
   int rows = 16;         // particles in the periodic column; the band is rows R/2-1, R/2

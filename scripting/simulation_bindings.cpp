@@ -867,13 +867,10 @@ int lpm_simulation(lua_State* L) {
     options.dt_safety = *s;
   }
   if (auto r = o.opt_string("regularization")) {
-    if (*r == "energy") {
-      options.regularization = Regularization::Energy;
-    } else if (*r == "paper") {
-      options.regularization = Regularization::Paper;
-    } else {
-      o.fail("regularization", "'energy' (G_f per unit crack area, the default) or 'paper' "
-                               "(l* = lstar_factor x Dp) expected, got '" + *r + "'");
+    try {
+      options.regularization = regularization_from_string(*r);
+    } catch (const lpm::Error& e) {
+      o.fail("regularization", e.what());
     }
   }
   if (auto f = o.opt_number("lstar_factor")) {

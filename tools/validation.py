@@ -79,6 +79,9 @@ def run(case, label, params):
     os.makedirs(RUNS, exist_ok=True)
     outfile = os.path.join(RUNS, label + ".h5")
     args = [LPM, "--quiet", "run", os.path.join(ROOT, "cases", case + ".lua")]
+    # The report's runs are the paper's rule (l* = lstar_factor x Dp, Eq. 10) unless a run
+    # names its regularisation: the cases default to the energy-consistent one.
+    params = {"regularization": "paper", **params}
     args += [f"{k}={v}" for k, v in params.items()] + [f"out={outfile}"]
     t0 = time.time()
     print("running", " ".join(args[2:]), flush=True)

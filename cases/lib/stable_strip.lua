@@ -27,15 +27,8 @@ diagonal; the ratio is the lattice's fracture-energy anisotropy.
 Summary: ratio (dissipated / G_f area), dissipated [J], reference [J], kinetic_share
 (kinetic energy at the end over the dissipated energy), lstar, H_S, regularization.
 ]]
-local materials = {
-  kw        = {E = 190e9, nu = 0.3,  rho = 8000, strength = 1.9e9, Gf = 22130},
-  branching = {E = 32e9,  nu = 0.2,  rho = 2450, strength = 4.5e6, Gf = 3},
-  john_shah = {E = 28e9,  nu = 0.2,  rho = 2400, strength = 8e6,   Gf = 22},
-  ct        = {E = 36e9,  nu = 0.18, rho = 2400, strength = 3.8e6, Gf = 65},
-}
-local name = lpm.param("material", "branching")
-local m = materials[name]
-if not m then error("material=" .. tostring(name) .. ": expected kw, branching, john_shah or ct") end
+local materials = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "materials.lua")
+local name, m = materials.from_param("branching")
 local dp = lpm.param("dp", 0.5e-3)
 local model = lpm.param("model", "plane_stress")
 local rows = lpm.param("rows", 8)           -- strip height L in particles (pull direction)

@@ -37,15 +37,8 @@ l*/Dp damaged particles per column. `partial` is the share of pred in particles 
   lpm run cases/lib/strip_energy.lua material=kw dp=0.25e-3 lstar_factor=3 rate=0.5
   lpm run cases/lib/strip_energy.lua material=john_shah dp=1e-3 profile=1
 ]]
-local materials = {
-  kw        = {E = 190e9, nu = 0.3,  rho = 8000, strength = 1.9e9, Gf = 22130},
-  branching = {E = 32e9,  nu = 0.2,  rho = 2450, strength = 4.5e6, Gf = 3},
-  john_shah = {E = 28e9,  nu = 0.2,  rho = 2400, strength = 8e6,   Gf = 22},
-  ct        = {E = 36e9,  nu = 0.18, rho = 2400, strength = 3.8e6, Gf = 65},
-}
-local name = lpm.param("material", "branching")
-local m = materials[name]
-if not m then error("material=" .. tostring(name) .. ": expected kw, branching, john_shah or ct") end
+local materials = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "materials.lua")
+local name, m = materials.from_param("branching")
 
 local dp = lpm.param("dp", 0.25e-3)
 local lstar_factor = lpm.param("lstar_factor", 1)
@@ -67,7 +60,8 @@ local left = body:point_set(function(x, y) return x < dp end)
 local right = body:point_set(function(x, y) return x > L - dp end)
 body:fix(left, "x")
 body:velocity_bc(right, "x", lpm.ramp(v, 4 * L / c))
-local sim = lpm.simulation{body = body, damage = true, lstar_factor = lstar_factor}
+-- l* = lstar_factor × Dp (Eq. 10): the bookkeeping below and tools/calibrate_lstar.py need it.
+local sim = lpm.simulation{body = body, damage = true, regularization = "paper", lstar_factor = lstar_factor}
 sim:run{t_end = t_end}
 local e = sim:energy()
 local D = sim:get("damage")
