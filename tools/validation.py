@@ -312,7 +312,10 @@ def report(plan, timings, cal_plan=()):
           "Regenerated whole by `/usr/bin/python3 tools/validation.py` "
           f"({time.strftime('%Y-%m-%d')}). Reference values and their status ([C] confirmed, "
           "[P] paper, [D] derived, [U] uncertain) are from `../shared/reference/benchmarks.md`. "
-          "Bands are those of the project's issue 4.", ""]
+          "Bands are those of the project's issue 4.", "",
+          "Every run here uses the paper's rule, `regularization=paper` (l* = lstar_factor × Dp, "
+          "Eq. 10). The engine's default is now the energy-consistent regularisation "
+          "(docs/theory.md §5), whose benchmark runs are not in this report yet.", ""]
     by_case = {}
     for case, label, params in plan:
         by_case.setdefault(case, []).append((label, params))
