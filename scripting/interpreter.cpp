@@ -159,7 +159,7 @@ bool Interpreter::run_file(const std::string& path, std::string* error, bool exp
   if (status == LUA_OK) status = docall(0, 0);
   if (export_locals) lua_sethook(L_, nullptr, 0, 0);
   if (status != LUA_OK) {
-    const std::string msg = pop_message(L_);
+    const std::string msg = restore_chunk_path(pop_message(L_), ctx_.script_path);
     if (error) *error = msg;
     return false;
   }
@@ -171,7 +171,7 @@ bool Interpreter::run_string(const std::string& code, const std::string& chunk_n
   int status = luaL_loadbufferx(L_, code.data(), code.size(), chunk_name.c_str(), "t");
   if (status == LUA_OK) status = docall(0, 0);
   if (status != LUA_OK) {
-    const std::string msg = pop_message(L_);
+    const std::string msg = restore_chunk_path(pop_message(L_), ctx_.script_path);
     if (error) *error = msg;
     return false;
   }

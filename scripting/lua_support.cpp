@@ -72,6 +72,19 @@ int run_guarded(lua_State* L, lua_CFunction fn) {
 
 }  // namespace detail
 
+std::string restore_chunk_path(std::string text, const std::string& path) {
+  for (std::size_t at = text.find("..."); at != std::string::npos; at = text.find("...", at + 3)) {
+    const std::size_t tail = at + 3;
+    const std::size_t end = text.find(':', tail);
+    if (end == std::string::npos) break;
+    const std::size_t n = end - tail;
+    if (n == 0 || n >= path.size() || path.compare(path.size() - n, n, text, tail, n) != 0) continue;
+    text.replace(at, end - at, path);
+    at += path.size() - 3;
+  }
+  return text;
+}
+
 int message_handler(lua_State* L) {
   const char* msg = lua_tostring(L, 1);
   if (msg == nullptr) {  // an error object that is not a string

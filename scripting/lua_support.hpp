@@ -74,6 +74,11 @@ int guarded(lua_State* L) {
 // which an error from a callback does) and turns non-string error objects into text.
 int message_handler(lua_State* L);
 
+// Lua names a chunk "@path" by its last LUA_IDSIZE - 4 characters, "...<tail>", in error
+// positions and tracebacks. Puts the whole path back wherever such a tail belongs to `path`,
+// so that a message names the script however long its path is.
+std::string restore_chunk_path(std::string text, const std::string& path);
+
 // Calls the function below its nargs arguments on top of the stack, through lua_pcall with
 // message_handler; on error throws LuaCallbackError with the message and traceback.
 void protected_call(lua_State* L, int nargs, int nresults);

@@ -1,6 +1,8 @@
 // Errors read the Lua way: a script error names file:line with a traceback, an engine error
 // names the script line of the call, a callback error stops the run and names its line, and
 // each bad argument is reported as "bad argument #n to 'f' (...)".
+#include <filesystem>
+
 #include "support.hpp"
 
 using lpm::scripting::Interpreter;
@@ -25,6 +27,22 @@ TEST_CASE("a script error names file:line and carries a traceback") {
   write_file(path, "x = = 1\n");  // a syntax error
   CHECK_FALSE(lua.run_file(path, &error));
   CHECK(error.rfind(path + ":1:", 0) == 0);
+}
+
+TEST_CASE("errors name the whole script path, however long (Lua shortens chunk names to 60)") {
+  TempDir dir;
+  std::filesystem::path deep = dir.path();
+  for (int i = 0; i < 4; ++i) deep /= "a-directory-name-long-enough-to-pass-lua-idsize";
+  std::filesystem::create_directories(deep);
+  const std::string path = (deep / "broken.lua").string();
+  REQUIRE(path.size() > 120);
+  write_file(path, "local m = lpm.material{E = -1, nu = 0.2, rho = 1}\n");  // an engine error
+  Interpreter lua;
+  std::string error;
+  CHECK_FALSE(lua.run_file(path, &error));
+  CHECK(error.rfind(path + ":1: ", 0) == 0);
+  CHECK(contains(error, path + ":1: in main chunk"));
+  CHECK_FALSE(contains(error, "..."));
 }
 
 TEST_CASE("an engine error names the script line of the call") {
