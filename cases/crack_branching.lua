@@ -60,6 +60,8 @@ local dt_safety = lpm.param("dt_safety", 0.8)
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
 local lstar_factor = lpm.param("lstar_factor")
+-- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
+local tension_only = lpm.param("tension_only", 0) ~= 0
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
 local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
@@ -80,7 +82,7 @@ body:traction_bc(bottom, "y", -traction)
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
                           regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at}
+                          damage_at = damage_at, tension_only_damage = tension_only}
 local up = sim:crack_tracker{name = "upper", origin = {notch, yc},
   region = function(x, y) return y >= yc and x > notch - 2 * dp end,
   path_spacing = path_spacing, speed_window = speed_window}

@@ -66,6 +66,8 @@ local dt_safety = lpm.param("dt_safety", 0.8)
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
 local lstar_factor = lpm.param("lstar_factor")
+-- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
+local tension_only = lpm.param("tension_only", 0) ~= 0
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
@@ -100,7 +102,7 @@ local function run_case(g, file, pictures)
 
   local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
                           regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at}
+                          damage_at = damage_at, tension_only_damage = tension_only}
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
     region = function(x, y) if xn > mid then return x > split else return x < split end end,

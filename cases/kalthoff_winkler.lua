@@ -56,6 +56,8 @@ local dt_safety = lpm.param("dt_safety", 0.8)
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
 local lstar_factor = lpm.param("lstar_factor")
+-- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
+local tension_only = lpm.param("tension_only", 0) ~= 0
 local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
 local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
@@ -81,7 +83,7 @@ body:velocity_bc(impact, "x", lpm.ramp(v0, t0))
 
 local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
                           regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at}
+                          damage_at = damage_at, tension_only_damage = tension_only}
 
 -- Crack tips: the farthest fully damaged particle from each notch tip, beyond its notch
 -- line (the cracks run away from the centre line) and away from the impacted edge; this

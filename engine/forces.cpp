@@ -84,6 +84,10 @@ void InternalForce::elongations(const Vec& u) {
 }
 
 void InternalForce::force_from_elongations(Vec& F) {
+  if (damaged_ && tension_only_) {
+    force_tension_only(F);
+    return;
+  }
   const Vec& k = damaged_ ? kd_ : ops_.k;
   const double T = ops_.T;
   // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
@@ -105,6 +109,28 @@ void InternalForce::force_from_elongations(Vec& F) {
   multiply(ops_.Bt, f_, F);
 }
 
+// Eq. 3 with the damage applied to elongated bonds (dl > 0) and expanded particles (S > 0)
+// only: the gradient of the tension-only energy of strain_energy().
+void InternalForce::force_tension_only(Vec& F) {
+  const double T = ops_.T;
+  if (T != 0.0) {
+    for_chunks(ops_.particles, [&](Index i, Index n) {
+      const auto S = S_.segment(i, n).array();
+      w_.segment(i, n) = (S > 0.0).select(intact_.segment(i, n) * S, S);
+    });
+    multiply_Ct(w_, f_);
+  }
+  for_chunks(ops_.bonds, [&](Index i, Index n) {
+    const auto dl = dl_.segment(i, n).array();
+    const auto k = (dl > 0.0).select(kd_.segment(i, n).array(), ops_.k.segment(i, n).array());
+    if (T != 0.0)
+      f_.segment(i, n) = (-2.0 * k * dl - T * f_.segment(i, n).array()).matrix();
+    else
+      f_.segment(i, n) = (-2.0 * k * dl).matrix();
+  });
+  multiply(ops_.Bt, f_, F);
+}
+
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
   if (T != 0.0) {
@@ -120,8 +146,17 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
 }
 
 double InternalForce::strain_energy(const Vec& u) {
-  const Vec& k = damaged_ ? kd_ : ops_.k;
   elongations(u);
+  if (damaged_ && tension_only_) {
+    const auto dl = dl_.array();
+    double W = ((dl > 0.0).select(kd_.array(), ops_.k.array()) * dl.square()).sum();
+    if (ops_.T != 0.0) {
+      const auto S = S_.array();
+      W += 0.5 * ops_.T * ((S > 0.0).select(intact_, 1.0) * S.square()).sum();
+    }
+    return W;
+  }
+  const Vec& k = damaged_ ? kd_ : ops_.k;
   double W = (k.array() * dl_.array().square()).sum();
   if (ops_.T != 0.0) W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
   return W;

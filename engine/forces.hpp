@@ -15,6 +15,13 @@ class InternalForce {
   // equal to set_damage(D) bit for bit.
   void update_damage(const Eigen::Ref<const Arr>& D, const Index* changed, Index count);
   bool damaged() const { return damaged_; }
+  // Damage acts on elongated bonds only (docs/theory.md §1, "tension-only damage"): a bond
+  // with dl <= 0 keeps k, and a particle whose non-local sum S <= 0 keeps its volumetric
+  // term, so compressed damaged material still carries load. The energy stays
+  // sum k (1 - D_b [dl > 0]) dl^2 + T/2 sum (1 - D [S > 0]) S^2, continuous in u, and the
+  // force remains its gradient. Off by default (damage on every bond, as Eq. 3 reads).
+  void set_tension_only(bool on) { tension_only_ = on; }
+  bool tension_only() const { return tension_only_; }
   bool nonlocal() const { return ops_.T != 0.0; }
 
   // F = 2 B^T f with f of Eq. 3 at the current damage.
@@ -38,6 +45,7 @@ class InternalForce {
  private:
   const Operators& ops_;
   bool damaged_ = false;
+  bool tension_only_ = false;
   Vec kd_;       // k (1 - D_b)
   Arr intact_;   // 1 - D per particle
   Vec dl_, S_, f_, w_;
@@ -47,6 +55,7 @@ class InternalForce {
   bool unit_incidence_, ct_pairs_;
   void multiply_C(const Vec& x, Vec& y) const;   // y = C x
   void multiply_Ct(const Vec& x, Vec& y) const;  // y = C^T x
+  void force_tension_only(Vec& F);
 };
 
 }  // namespace lpm

@@ -270,6 +270,7 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
   write_attribute(root, "regularization", meta.regularization, path);
   write_attribute(root, "lstar", meta.lstar, path);
   write_attribute(root, "H_S", meta.H_S, path);
+  write_attribute(root, "tension_only_damage", meta.tension_only_damage, path);
   write_attribute(root, "script", meta.script, path);
   write_attribute(root, "parameters", meta.parameters, path);
   write_attribute(root, "version", meta.version, path);

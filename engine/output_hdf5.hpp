@@ -3,6 +3,7 @@
 // The file is flushed after every append and every frame, so a run stopped mid-way leaves a
 // readable file; an XDMF sidecar (xdmf.hpp) is rewritten after every frame for ParaView.
 #pragma once
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -31,6 +32,7 @@ struct OutputMeta {
   std::string regularization = "none";
   double lstar = std::numeric_limits<double>::quiet_NaN();
   double H_S = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t tension_only_damage = 0;  // 1: damage weakens elongated bonds only
   std::string script{};      // path of the script that made the run
   std::string parameters{};  // e.g. "dp=0.0005 t_end=9e-05"
   std::string version{};     // lpm version

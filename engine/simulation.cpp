@@ -56,15 +56,23 @@ std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptio
   return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
 }
 
-double choose_dt(const Body& body, const SimulationOptions& opt) {
-  if (opt.dt) {
-    LPM_REQUIRE(std::isfinite(*opt.dt) && *opt.dt > 0, "time step dt = ", *opt.dt, " must be > 0");
-    return *opt.dt;
-  }
-  LPM_REQUIRE(std::isfinite(opt.dt_safety) && opt.dt_safety > 0, "dt_safety = ", opt.dt_safety,
-              " must be > 0");
-  // Eq. 15 with c the longitudinal wave speed of the model.
-  return opt.dt_safety * body.spacing() / wave_speeds(body.material(), body.model()).longitudinal;
+// The time step (SimulationOptions::dt): Eq. 15 with c the longitudinal wave speed, capped
+// at kDtLimitFraction of the damage-proof limit; a user's step above the limit is refused.
+double choose_dt(const Body& body, const SimulationOptions& opt, double limit) {
+  const double c = wave_speeds(body.material(), body.model()).longitudinal;
+  const double safety = opt.dt_safety.value_or(kDefaultDtSafety);
+  LPM_REQUIRE(std::isfinite(safety) && safety > 0, "dt_safety = ", safety, " must be > 0");
+  if (opt.dt) LPM_REQUIRE(std::isfinite(*opt.dt) && *opt.dt > 0, "time step dt = ", *opt.dt, " must be > 0");
+  if (!opt.dt && !opt.dt_safety) return std::min(safety * body.spacing() / c, kDtLimitFraction * limit);
+  const double dt = opt.dt ? *opt.dt : safety * body.spacing() / c;
+  if (dt > limit && !opt.allow_unstable_dt)
+    throw Error(detail::concat(
+        opt.dt ? "dt = " : "dt_safety = ", opt.dt ? *opt.dt : safety, opt.dt ? " s" : "",
+        " exceeds the stable limit: the step ", dt, " s is ", dt / limit,
+        " times the limit 2/omega_max = ", limit, " s (stable for every damage field; "
+        "docs/theory.md §6), so the run would blow up. Use dt <= ", limit, " s (dt_safety <= ",
+        limit * c / body.spacing(), "), or allow_unstable_dt = true to run it anyway"));
+  return dt;
 }
 }  // namespace
 
@@ -76,7 +84,9 @@ Simulation::Simulation(Body body, SimulationOptions options)
       damage_law_(make_damage_law(body_, options_, regularization_)) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   LPM_REQUIRE(options_.stability_check_every >= 1, "stability_check_every must be >= 1");
-  dt_ = choose_dt(body_, options_);
+  dt_limit_ = damage_proof_dt(ops_);
+  dt_ = choose_dt(body_, options_, dt_limit_);
+  force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
   const Index n = ops_.dofs, N = ops_.particles;
   u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
@@ -314,12 +324,21 @@ void Simulation::check_stability() {
     force_.set_damage(D_);
     undamaged = detail::concat("; undamaged ", limit0, " s (dt/limit = ", dt_ / limit0, ")");
   }
+  // dt is checked against the damage-proof limit at construction, so unless the user allowed
+  // an unstable step the likely cause is a boundary or initial value (strains of order one).
+  const bool dt_cause = dt_ > dt_limit_;
+  double vbc = 0.0;
+  for (const auto& g : velocity_groups_) vbc = std::max(vbc, std::abs(g.current));
   throw Error(detail::concat(
       "numerical instability detected at step ", step_count_ + 1, " (t = ", time_ + dt_,
       " s): max |v| = ", vmax, " m/s ", std::isfinite(vmax) ? "exceeds" : "is not finite; limit",
       " the longitudinal wave speed ", c, " m/s. dt = ", dt_, " s, stable limit 2/omega_max = ",
       limit, " s at the current damage (dt/limit = ", dt_ / limit, ")", undamaged,
-      ". Reduce dt or dt_safety."));
+      "; damage-proof limit ", dt_limit_, " s. ",
+      dt_cause ? "dt is above the stable limit: reduce dt or dt_safety."
+               : detail::concat("dt is stable, so the likely cause is a loading too strong for a "
+                                "linear lattice: the largest prescribed velocity is ", vbc,
+                                " m/s; check the boundary and initial values.")));
 }
 
 void Simulation::apply_velocity_values() {

@@ -21,12 +21,22 @@
 
 namespace lpm {
 
+inline constexpr double kDefaultDtSafety = 0.8;  // the paper's Eq. 15 factor
+// The default step stays below this fraction of dt_limit(): the Lanczos estimate behind the
+// limit converges from below in omega_max, i.e. from above in dt (spectral.hpp).
+inline constexpr double kDtLimitFraction = 0.95;
+
 struct SimulationOptions {
   // Evolve damage. Default: on when the material has strength and G_f; true without them
   // is an error.
   std::optional<bool> damage;
+  // The time step. Default: the smaller of dt_safety * Dp / c_l (Eq. 15) and
+  // kDtLimitFraction of the damage-proof spectral limit dt_limit() (docs/theory.md §6): the
+  // paper's rule alone exceeds the limit for nu < 0. A given dt, or a given dt_safety whose
+  // step exceeds dt_limit(), is refused unless allow_unstable_dt (the stress tests).
   std::optional<double> dt;         // explicit time step [s]
-  double dt_safety = 0.8;           // dt = dt_safety * Dp / c_l when dt is not given (Eq. 15)
+  std::optional<double> dt_safety;  // default 0.8
+  bool allow_unstable_dt = false;
   // How H_S of Eq. 5 is chosen (engine/regularization.hpp, docs/theory.md §5). Energy: a
   // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
   // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
@@ -43,6 +53,10 @@ struct SimulationOptions {
   // products). docs/performance.md measures both.
   enum class DamageAt { StepEnd, Midpoint };
   DamageAt damage_at = DamageAt::StepEnd;
+  // Damage weakens elongated bonds only (one reading of the paper's "damage incurred to an
+  // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
+  // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
+  bool tension_only_damage = false;
 };
 
 class Simulation {
@@ -117,6 +131,8 @@ class Simulation {
 
   // Stable limit 2/omega_max for the current damage, by Lanczos (spectral.hpp).
   double stable_dt(int iterations = 80);
+  // A time step stable for every damage field (damage_proof_dt in spectral.hpp), once.
+  double dt_limit() const { return dt_limit_; }
   // Internal force F(u) = -K(D) u for any u at the current damage (matrix-form checks).
   void internal_force(const Vec& u, Vec& F);
 
@@ -156,6 +172,7 @@ class Simulation {
   std::string regularization_;
   std::optional<DamageLaw> damage_law_;
   double dt_ = 0.0, time_ = 0.0;
+  double dt_limit_ = 0.0;
   Index step_count_ = 0;
   double inverse_mass_ = 0.0;
 

@@ -1,11 +1,33 @@
 #include "engine/spectral.hpp"
 
+#include "engine/operators.hpp"
+#include "engine/spmv.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <vector>
 
 namespace lpm {
+
+double damage_proof_dt(const Operators& ops, int iterations) {
+  Vec dl(ops.bonds), S(ops.particles), f(ops.bonds);
+  const double m_inv = 1.0 / ops.mass;
+  const bool nonlocal = ops.T > 0.0;
+  const double lambda = largest_eigenvalue(
+      [&](const Vec& x, Vec& y) {
+        multiply(ops.B, x, dl);
+        f = 2.0 * ops.k.cwiseProduct(dl);
+        if (nonlocal) {
+          multiply(ops.C, dl, S);
+          f.noalias() += ops.T * (ops.Ct * S);
+        }
+        multiply(ops.Bt, f, y);
+        y *= m_inv;
+      },
+      ops.dofs, iterations);
+  return 2.0 / std::sqrt(lambda);
+}
 
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                           int iterations, std::uint64_t seed) {

@@ -11,6 +11,17 @@ namespace lpm {
 
 // Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
 // (three vectors, no reorthogonalisation) from a seeded random start.
+struct Operators;
+
+// A time step stable for every damage field of the body (docs/theory.md §6). With
+// K(D) = 2 B^T diag(k (1 - D_b)) B + T (C B)^T diag(1 - D) (C B) and 0 <= 1 - D <= 1, every
+// term is positive semidefinite for T >= 0, so K(D) <= K(0) (Loewner order); for T < 0 the
+// non-local terms are negative semidefinite and K(D) <= 2 B^T diag(k) B, the undamaged local
+// part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator, and
+// 2 / sqrt of its Lanczos estimate is returned. Tension-only damage is covered too (its
+// secant stiffness has the same form).
+double damage_proof_dt(const Operators& ops, int iterations = 80);
+
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                           int iterations = 80, std::uint64_t seed = 12345);
 

@@ -493,6 +493,11 @@ int sim_solve_quasi_static(lua_State* L) {
     throw lpm::Error(
         "sim:solve_quasi_static needs a simulation with damage on (a material with strength "
         "and Gf); for an elastic solve at a frozen damage field use sim:solve_static");
+  if (sim.options().tension_only_damage)
+    throw lpm::Error(
+        "sim:solve_quasi_static: tension_only_damage makes the secant stiffness depend on the "
+        "sign of each bond's elongation; the quasi-static solver's K(D) weakens every damaged "
+        "bond. Use a simulation without tension_only_damage for matrix-form solves");
   const Problem p = read_problem(L, o, s);
   std::vector<double> factors;
   if (o.has("steps") == o.has("factors"))

@@ -642,6 +642,7 @@ int sim_output(lua_State* L) {
     meta.regularization = sim.regularization();
     meta.lstar = sim.lstar();
     meta.H_S = sim.H_S();
+    meta.tension_only_damage = sim.options().tension_only_damage ? 1 : 0;
   }
   meta.script = ctx.script_path;
   meta.parameters = parameters_text(ctx);
@@ -802,6 +803,8 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.body().spacing());
   else if (key == "thickness")
     lua_pushnumber(L, sim.body().thickness());
+  else if (key == "dt_limit")
+    lua_pushnumber(L, sim.dt_limit());
   else if (key == "damage_enabled")
     lua_pushboolean(L, sim.damage_enabled());
   else if (key == "lstar" && sim.damage_enabled())
@@ -810,6 +813,8 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.H_S());
   else if (key == "regularization" && sim.damage_enabled())
     lua_pushstring(L, sim.regularization().c_str());
+  else if (key == "tension_only_damage" && sim.damage_enabled())
+    lua_pushboolean(L, sim.options().tension_only_damage);
   else if (key == "output_file" && h.output)
     lua_pushstring(L, h.output->spec().path.c_str());
   else
@@ -845,7 +850,8 @@ SimulationRef check_simulation(lua_State* L, int arg) {
 
 int lpm_simulation(lua_State* L) {
   const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
-                         "damage_at", "regularization", "lstar", "H_S"});
+                         "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
+                         "allow_unstable_dt"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -897,6 +903,8 @@ int lpm_simulation(lua_State* L) {
       o.fail("damage_at", "'step_end' (the paper's Fig. 4) or 'midpoint' expected, got '" + *where + "'");
     }
   }
+  if (auto t = o.opt_boolean("tension_only_damage")) options.tension_only_damage = *t;
+  if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(*c >= 1 && std::floor(*c) == *c))
       o.fail("stability_check_every", "a whole number of steps >= 1 expected");

@@ -1,11 +1,12 @@
 #!/usr/bin/python3
 """Runs the paper's four benchmarks and regenerates docs/validation.md whole.
 
-    /usr/bin/python3 tools/validation.py            # paper sizes but KW 0.125 mm (~20 min here)
-    /usr/bin/python3 tools/validation.py --full     # adds Kalthoff-Winkler at Dp = 0.125 mm
+    /usr/bin/python3 tools/validation.py            # every run of the report (about an hour here)
+    /usr/bin/python3 tools/validation.py --full     # adds Kalthoff-Winkler at Dp = 0.0625 mm
     /usr/bin/python3 tools/validation.py --quick    # coarse sizes only (minutes)
     /usr/bin/python3 tools/validation.py --report-only   # reuse the runs in build/validation
-    /usr/bin/python3 tools/validation.py --calibrated    # section 5: l* from tools/calibrate_lstar.py
+    /usr/bin/python3 tools/validation.py --only kw_,paper_kw_   # rerun some (label prefixes)
+    LPM=/path/to/lpm /usr/bin/python3 tools/validation.py      # another binary
 
 Runs go to build/validation/ (HDF5, XDMF, PNG); the report's figures to docs/validation/.
 Hand-written observations in tools/validation_notes.md are included verbatim.
@@ -31,57 +32,76 @@ FIGS = os.path.join(ROOT, "docs", "validation")
 LPM = os.path.join(ROOT, "build", "lpm")
 
 
-def runs(quick, full):
-    """(case, label, parameters) for every run of the report."""
-    kw = [0.5e-3] if quick else [0.5e-3, 0.25e-3] + ([0.125e-3] if full else [])
-    br = [0.5e-3] if quick else [0.5e-3, 0.25e-3, 0.125e-3]
+# The rules compared: the engine's default (energy-consistent H_S, docs/theory.md §5), the
+# paper-literal l* = Dp (Eq. 10, regularization=paper), and tension-only damage
+# (SimulationOptions::tension_only_damage) on the default. Label prefix and case parameters.
+RULES = {
+    "energy": ("", {}),
+    "paper": ("paper_", {"regularization": "paper"}),
+    "tension": ("tension_", {"tension_only": 1}),
+}
+
+
+def case_runs(rule, kw, br, js, ct_dp, ct_models, ct_rates):
+    prefix, extra = RULES[rule]
     out = []
     for dp in kw:
-        out.append(("kalthoff_winkler", f"kw_dp{dp*1e3:g}mm", {"dp": dp}))
+        out.append(("kalthoff_winkler", f"{prefix}kw_dp{dp*1e3:g}mm", {"dp": dp, **extra}))
     for dp in br:
-        out.append(("crack_branching", f"br_dp{dp*1e3:g}mm", {"dp": dp}))
-    out.append(("john_shah", "js_sweep", {"sweep": 1, "bisections": 1 if quick else 2}))
-    for U in (0.304, 1.375, 3.318, 3.993):
-        t_end = 500e-6 if U == 0.304 else 1000e-6
-        out.append(("compact_tension", f"ct_U{U:g}", {"U": U, "t_end": t_end}))
-    for model in ("plane_strain", "3d"):
-        out.append(("compact_tension", f"ct_U3.993_{model}", {"U": 3.993, "model": model}))
+        out.append(("crack_branching", f"{prefix}br_dp{dp*1e3:g}mm", {"dp": dp, **extra}))
+    for dp in js:
+        out.append(("john_shah", f"{prefix}js_sweep" + ("" if dp == 1e-3 else f"_dp{dp*1e3:g}mm"),
+                    {"dp": dp, "sweep": 1, "bisections": 2, **extra}))
+    for dp in ct_dp:
+        for U in ct_rates:
+            t_end = 500e-6 if U == 0.304 else 1000e-6
+            tail = "" if dp == 2e-3 else f"_dp{dp*1e3:g}mm"
+            out.append(("compact_tension", f"{prefix}ct_U{U:g}{tail}", {"U": U, "t_end": t_end, "dp": dp, **extra}))
+    for model in ct_models:
+        out.append(("compact_tension", f"{prefix}ct_U3.993_{model}", {"U": 3.993, "model": model, **extra}))
     return out
 
 
-CALIBRATION = os.path.join(RUNS, "lstar_calibration.json")
+RATES = (0.304, 1.375, 3.318, 3.993)
 
 
-def calibration():
-    """Rows of build/validation/lstar_calibration.json (tools/calibrate_lstar.py)."""
-    if not os.path.exists(CALIBRATION):
-        return []
-    import json
-    return json.load(open(CALIBRATION))
+def runs(quick, full):
+    """(case, label, parameters) for every run of the report, in the order they are run."""
+    if quick:
+        return (case_runs("energy", [0.5e-3], [0.5e-3], [1e-3], [2e-3], [], RATES)
+                + case_runs("paper", [0.5e-3], [0.5e-3], [1e-3], [2e-3], [], RATES))
+    kw = [0.5e-3, 0.25e-3, 0.125e-3] + ([0.0625e-3] if full else [])
+    return (case_runs("energy", kw, [0.5e-3, 0.25e-3, 0.125e-3], [1e-3, 0.5e-3], [2e-3, 1e-3],
+                      ["plane_strain", "3d"], RATES)
+            + case_runs("tension", [0.25e-3], [0.5e-3], [1e-3], [2e-3], [], (0.304, 3.993))
+            + case_runs("paper", [0.5e-3, 0.25e-3], [0.5e-3, 0.25e-3], [1e-3], [2e-3], ["3d"], RATES))
 
 
-def cal_runs():
-    """(case, label, parameters) of section 5: the benchmarks with l* calibrated on the strip."""
-    f = {(r["material"], round(r["dp_mm"], 6)): float(f"{r['factor']:.4g}") for r in calibration() if r["status"] == "calibrated"}
+# The stable strip (cases/lib/stable_strip.lua, docs/theory.md §5): (label, parameters).
+def strip_runs(quick):
     out = []
-    for dp in (0.5e-3, 0.25e-3):
-        if ("kw", dp * 1e3) in f:
-            out.append(("kalthoff_winkler", f"kw_cal_dp{dp*1e3:g}mm", {"dp": dp, "lstar_factor": f[("kw", dp * 1e3)]}))
-    for dp in (0.5e-3, 0.25e-3):
-        if ("branching", dp * 1e3) in f:
-            out.append(("crack_branching", f"br_cal_dp{dp*1e3:g}mm", {"dp": dp, "lstar_factor": f[("branching", dp * 1e3)]}))
-    if ("john_shah", 1.0) in f:
-        out.append(("john_shah", "js_cal_sweep", {"sweep": 1, "bisections": 2, "lstar_factor": f[("john_shah", 1.0)]}))
+    sizes = {"kw": (0.5e-3, 0.25e-3, 0.125e-3), "branching": (1e-3, 0.5e-3, 0.25e-3),
+             "john_shah": (2e-3, 1e-3, 0.5e-3)}
+    for material, dps in sizes.items():
+        for dp in dps[:1] if quick else dps:
+            out.append((f"strip_{material}_dp{dp*1e3:g}mm", {"material": material, "dp": dp}))
+        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_plane_strain", {"material": material, "dp": dps[1], "model": "plane_strain"}))
+        for layers in (4, 8, 16):
+            out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_3d_l{layers}",
+                        {"material": material, "dp": dps[1], "model": "3d", "layers": layers}))
+        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_diagonal", {"material": material, "dp": dps[1], "diagonal": 1}))
+        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_paper", {"material": material, "dp": dps[1], "regularization": "paper"}))
     return out
 
 
-def run(case, label, params):
+LPM_BIN = os.environ.get("LPM", LPM)
+
+
+def run(case, label, params, script=None):
     os.makedirs(RUNS, exist_ok=True)
     outfile = os.path.join(RUNS, label + ".h5")
-    args = [LPM, "--quiet", "run", os.path.join(ROOT, "cases", case + ".lua")]
-    # The report's runs are the paper's rule (l* = lstar_factor x Dp, Eq. 10) unless a run
-    # names its regularisation: the cases default to the energy-consistent one.
-    params = {"regularization": "paper", **params}
+    script = script or os.path.join(ROOT, "cases", case + ".lua")
+    args = [LPM_BIN, "--quiet", "run", script]
     args += [f"{k}={v}" for k, v in params.items()] + [f"out={outfile}"]
     t0 = time.time()
     print("running", " ".join(args[2:]), flush=True)
@@ -153,121 +173,109 @@ def path(label):
     return os.path.join(RUNS, label + ".h5")
 
 
-def curve_label(p):
-    """Legend of a run's curves: its particle size and l* factor."""
-    return f"Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g}"
-
-
 def particle_count(label):
     with h5py.File(path(label), "r") as f:
         return int(f.attrs.get("particles", 0))
 
 
-def balance_dissipation(label):
-    """(W_ext - kinetic - strain) at the end per unit depth [J/m]: all damage, from the energy balance."""
+def attr(label, name, default=float("nan")):
     with h5py.File(path(label), "r") as f:
-        s = f["series"]
-        th = float(f.attrs.get("thickness", float("nan")))
-        if "external_work" not in s:
-            return float("nan")
-        return float(s["external_work"][-1] - s["kinetic_energy"][-1] - s["strain_energy"][-1]) / th
+        return f.attrs.get(name, default)
 
 
-def forward_path(label, name, origin):
-    """Length of the polyline through the tip positions at which the tip is farther from the
-    origin than ever before: the tracker's path length without its jumps back and forth."""
-    with h5py.File(path(label), "r") as f:
-        key = f"crack/{name}/tip"
-        if key not in f["series"]:
-            return float("nan")
-        tip = np.array(f["series"][key])
-    o = np.array(origin)
-    pts, best = [o], 0.0
-    for p in tip:
-        d = float(np.linalg.norm(p - o))
-        if d > best + 1e-12:
-            pts.append(p)
-            best = d
-    return float(np.sum(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=1)))
+def lstar_ratio(label):
+    """l*/Dp of a run, from its root attributes (the H_S it ran with, docs/output.md)."""
+    return float(attr(label, "lstar")) / float(attr(label, "spacing"))
 
 
-def kw_section(items, timings, title, tag):
-    """Kalthoff-Winkler table, figures and pictures; tag prefixes the figure names."""
-    md = [title, "",
-          "| Dp [mm] | l*/Dp | particles | run time [s] | angle [°] (65–75) | U_d upper [J/m] (1766.27 ± 10%) | "
-          "U_d lower [J/m] | G_f × forward tip path [J/m] (1766.27 ± 10%) | energy balance per crack [J/m] | initiation [µs] (≈25) | max tip speed [m/s] (< 2803) | symmetry error |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ecurves, vcurves, energies = [], [], []
+def rule_of(label):
+    for rule, (prefix, _) in RULES.items():
+        if prefix and label.startswith(prefix):
+            return rule
+    return "energy"
+
+
+def value(label, key, scale=1.0):
+    return float(summary(path(label)).get(key, float("nan"))) * scale
+
+
+def exists(label):
+    return os.path.exists(path(label))
+
+
+def kw_section(items, timings):
+    md = ["## 1. Kalthoff–Winkler", "",
+          "Angle: mean over the first 64 µs of the upper crack's direction. U_d: G_f × the forward tip "
+          "path of the upper crack at 90 µs (`dissipated_energy_per_crack`, band 1766.27 J/m ± 10%); Eq. 12: the "
+          "paper's tracked length; balance: (W_ext − K − U) per unit depth, per crack "
+          "(band: within 20% of U_d). Speeds: the least-squares fit of the path over 2 µs, Eq. 11 beside it.", "",
+          "| rule | Dp [mm] | l*/Dp | particles | run time [s] | angle [°] (65–75) | U_d [J/m] (1766 ± 10%) | "
+          "U_d Eq. 12 [J/m] | balance per crack [J/m] | balance / U_d (1 ± 0.2) | initiation [µs] (≈25) | "
+          "max tip speed [m/s] (< 2803) | Eq. 11 max [m/s] | symmetry error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ecurves = []
     for label, p in items:
         s = summary(path(label))
-        n = particle_count(label)
-        ang, ud = float(s.get("crack_angle_deg", float("nan"))), float(s.get("dissipated_energy_per_crack", float("nan")))
+        ang = float(s.get("crack_angle_deg", float("nan")))
+        ud = float(s.get("dissipated_energy_per_crack", float("nan")))
+        bal = float(s.get("dissipated_energy_balance_per_crack", float("nan")))
         vmax = float(s.get("max_tip_speed", float("nan")))
-        fp = 22130 * forward_path(label, "upper", (0.050, 0.125))
-        energies.append((p["dp"], ud))
-        md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
-                  f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_lower'))} | "
-                  f"{fmt(fp)} ({band(abs(fp/1766.27-1) <= 0.10)}) | {fmt(balance_dissipation(label) / 2)} | "
+        md.append(f"| {rule_of(label)} | {p['dp']*1e3:g} | {lstar_ratio(label):.3g} | {particle_count(label)} | "
+                  f"{timings.get(label, float('nan')):.0f} | {fmt(ang)} ({band(65 <= ang <= 75)}) | "
+                  f"{fmt(ud)} ({band(abs(ud/1766.27-1) <= 0.10)}) | {fmt(s.get('dissipated_energy_eq12'))} | "
+                  f"{fmt(bal)} | {fmt(bal/ud, 3)} ({band(abs(bal/ud-1) <= 0.2)}) | "
                   f"{fmt(float(s.get('initiation_time', float('nan')))*1e6)} | {fmt(vmax)} ({band(vmax < 2803)}) | "
-                  f"{fmt(s.get('symmetry_error'), 3)} |")
-        t, L = series(path(label), "crack/upper/length")
+                  f"{fmt(s.get('max_tip_speed_eq11'))} | {fmt(s.get('symmetry_error'), 3)} |")
+        t, L = series(path(label), "crack/upper/path_length")
         if L is not None:
-            ecurves.append((t * 1e6, 22130 * L, curve_label(p)))
-        t, v = series(path(label), "crack/upper/speed")
-        if v is not None:
-            vcurves.append((t * 1e6, v, curve_label(p)))
+            ecurves.append((t * 1e6, 22130 * L, f"{rule_of(label)}, Dp = {p['dp']*1e3:g} mm"))
     md.append("")
-    e = dict(energies)
-    if 0.25e-3 in e and 0.125e-3 in e:
-        ch = abs(e[0.125e-3] / e[0.25e-3] - 1)
-        md.append(f"Change of the dissipated energy from Dp = 0.25 to 0.125 mm: {ch*100:.1f}% "
-                  f"(band < 10%: {band(ch < 0.10)}).")
-        md.append("")
     if ecurves:
-        md.append(f"![KW energy]({plot('t [µs]', 'U_d upper crack [J/m]', ecurves, os.path.join(FIGS, tag + 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
-    if vcurves:
-        md.append(f"![KW speed]({plot('t [µs]', 'tip speed [m/s]', vcurves, os.path.join(FIGS, tag + 'kw_speed.png'), (2803, 'c_R = 2803 m/s'))})")
+        md.append(f"![KW energy]({plot('t [µs]', 'G_f × upper crack path [J/m]', ecurves, os.path.join(FIGS, 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
     md.append("")
     for label, p in items:
-        md += [f"Damage, Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g} (25, 45, 64, 90 µs):", "",
-               pictures_md(copy_pictures(label)), ""]
+        if rule_of(label) == "energy":
+            md += [f"Damage, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm (25, 45, 64, 90 µs):", "",
+                   pictures_md(copy_pictures(label)), ""]
     return md
 
 
-def br_section(items, timings, title, tag):
-    md = [title, "",
-          "| Dp [mm] | l*/Dp | particles | run time [s] | branched | branching time [µs] (31–34 [D]) | branching x [mm] (60–70) | "
-          "branch angle [°] (27 theory, ≈23 [D]) | max tip speed [m/s] (< 1271) | U_d [J/m] (0.34–0.39 at 80 µs [C]) | "
-          "energy balance [J/m] | symmetry error |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ecurves, vcurves = [], []
+def br_section(items, timings):
+    md = ["## 2. Dynamic crack branching", "",
+          "Branching: the first time two cracks are seen (`branching_time`, `branching_x`). U_d: "
+          "(W_ext − K − U) per unit depth at 80 µs (`dissipated_energy_balance`, band 0.34–0.41 J/m); the "
+          "tracked G_f × path beside it.", "",
+          "| rule | Dp [mm] | l*/Dp | particles | run time [s] | branched | branching time [µs] (28–40) | "
+          "branching x [mm] (60–70) | branch angle [°] (27 theory, ≈23 [D]) | max tip speed [m/s] (< 1271) | "
+          "Eq. 11 max [m/s] | U_d balance [J/m] (0.34–0.41) | G_f × paths [J/m] | symmetry error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ecurves = []
     for label, p in items:
         s = summary(path(label))
-        n = particle_count(label)
         bx = float(s.get("branching_x", float("nan"))) * 1e3
         tb = float(s.get("branching_time", float("nan"))) * 1e6
-        ud = float(s.get("dissipated_energy", float("nan")))
+        ud = float(s.get("dissipated_energy_balance", float("nan")))
         vmax = float(s.get("max_tip_speed", float("nan")))
-        md.append(f"| {p['dp']*1e3:g} | {p.get('lstar_factor', 1):g} | {n} | {timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
-                  f"{fmt(tb)} ({band(31 <= tb <= 34)}) | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
-                  f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | {fmt(ud)} ({band(0.34 <= ud <= 0.39)}) | "
-                  f"{fmt(balance_dissipation(label))} | "
-                  f"{fmt(s.get('symmetry_error'), 3)} |")
-        t, e = series(path(label), "dissipated_energy")
-        if e is not None:
-            ecurves.append((t * 1e6, e, curve_label(p)))
-        t, v = series(path(label), "crack/upper/speed")
-        if v is not None:
-            vcurves.append((t * 1e6, v, curve_label(p)))
+        md.append(f"| {rule_of(label)} | {p['dp']*1e3:g} | {lstar_ratio(label):.3g} | {particle_count(label)} | "
+                  f"{timings.get(label, float('nan')):.0f} | {fmt(s.get('branched'))} | "
+                  f"{fmt(tb)} ({band(28 <= tb <= 40)}) | {fmt(bx)} ({band(60 <= bx <= 70)}) | "
+                  f"{fmt(s.get('branch_angle_deg'))} | {fmt(vmax)} ({band(vmax < 1271)}) | "
+                  f"{fmt(s.get('max_tip_speed_eq11'))} | {fmt(ud)} ({band(0.34 <= ud <= 0.41)}) | "
+                  f"{fmt(s.get('dissipated_energy'))} | {fmt(s.get('symmetry_error'), 3)} |")
+        with h5py.File(path(label), "r") as f:
+            sr = f["series"]
+            if "external_work" in sr:
+                th = float(f.attrs["thickness"])
+                e = (np.array(sr["external_work"]) - np.array(sr["kinetic_energy"]) - np.array(sr["strain_energy"])) / th
+                ecurves.append((np.array(sr["time"]) * 1e6, e, f"{rule_of(label)}, Dp = {p['dp']*1e3:g} mm"))
     md.append("")
     if ecurves:
-        md.append(f"![branching energy]({plot('t [µs]', 'dissipated energy [J/m]', ecurves, os.path.join(FIGS, tag + 'br_energy.png'))})")
-    if vcurves:
-        md.append(f"![branching speed]({plot('t [µs]', 'upper tip speed [m/s]', vcurves, os.path.join(FIGS, tag + 'br_speed.png'), (1271, '0.6 c_R'))})")
+        md.append(f"![branching energy]({plot('t [µs]', 'W_ext − K − U [J/m]', ecurves, os.path.join(FIGS, 'br_energy.png'), (0.34, '0.34 J/m'))})")
     md.append("")
     for label, p in items:
-        md += [f"Damage, Dp = {p['dp']*1e3:g} mm, l*/Dp = {p.get('lstar_factor', 1):g} (30, 40, 60, 80 µs):", "",
-               pictures_md(copy_pictures(label)), ""]
+        if rule_of(label) == "energy":
+            md += [f"Damage, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm (30, 40, 60, 80 µs):", "",
+                   pictures_md(copy_pictures(label)), ""]
     return md
 
 
@@ -284,134 +292,226 @@ def js_rows(label):
     return rows, gt
 
 
-def js_section(label, p, title, tag, compare=None):
-    csv = os.path.join(RUNS, label + "_sweep.csv")
-    md = [title, ""]
-    if not os.path.exists(csv):
-        return md + [f"(no sweep on disk: `{os.path.relpath(csv, ROOT)}`)", ""]
-    rows, gt = js_rows(label)
-    md += [f"l*/Dp = {p.get('lstar_factor', 1):g}: γ_t = {fmt(gt)} (band 0.70–0.80: {band(0.70 <= gt <= 0.80)}; experiment 0.77, paper's LPM 0.76).", "",
-           "| γ | crack origin | initial angle from vertical [°] (LEFM: 22 at 0.5, 30 at 0.72) | peak force [kN/m] | peak force, 50.8 mm [kN] |",
-           "|---|---|---|---|---|"]
+def js_angle(rows, gamma=0.5):
     for g, o, a, f in rows:
-        md.append(f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} | {f*0.0508/1e3:.3f} |")
+        if abs(g - gamma) < 1e-9:
+            return a
+    return float("nan")
+
+
+def js_section(items):
+    md = ["## 3. John–Shah three-point bending", "",
+          "γ_t: where the crack origin switches from the notch to the midspan (band 0.70–0.80; experiment 0.77, "
+          "the paper's LPM 0.76). Angle: initial angle from the vertical over the first 15 mm of the notch crack "
+          "(LEFM 22° at γ = 0.5, band ± 5°).", "",
+          "| rule | Dp [mm] | γ_t (0.70–0.80) | angle at γ = 0.5 [°] (17–27) |", "|---|---|---|---|"]
+    curves = []
+    for label, p in items:
+        rows, gt = js_rows(label)
+        if not rows:
+            md.append(f"| {rule_of(label)} | {p['dp']*1e3:g} | (no sweep on disk) | |")
+            continue
+        a = js_angle(rows)
+        md.append(f"| {rule_of(label)} | {p['dp']*1e3:g} | {fmt(gt)} ({band(0.70 <= gt <= 0.80)}) | "
+                  f"{fmt(a)} ({band(abs(a - 22) <= 5)}) |")
+        curves.append(([r[0] for r in rows], [r[3] / 1e3 for r in rows], f"{rule_of(label)}, Dp = {p['dp']*1e3:g} mm"))
     md.append("")
-    curves = [([r[0] for r in rows], [r[3]/1e3 for r in rows], f"LPM, l*/Dp = {p.get('lstar_factor', 1):g}")]
-    if compare:
-        crow, _ = js_rows(compare[0])
-        if crow:
-            curves.append(([r[0] for r in crow], [r[3]/1e3 for r in crow], f"LPM, l*/Dp = {compare[1]:g}"))
-    md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', curves, os.path.join(FIGS, tag + 'js_peak_force.png'))})")
+    for label, p in items:
+        rows, gt = js_rows(label)
+        if not rows:
+            continue
+        md += [f"Sweep, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm:", "",
+               "| γ | crack origin | initial angle [°] | peak force [kN/m] |", "|---|---|---|---|"]
+        md += [f"| {g:.4f} | {o} | {fmt(a)} | {f/1e3:.2f} |" for g, o, a, f in rows]
+        md.append("")
+    if curves:
+        md.append(f"![JS peak force]({plot('γ', 'peak force [kN/m]', curves, os.path.join(FIGS, 'js_peak_force.png'))})")
+        md.append("")
+    return md
+
+
+def ct_section(items, timings):
+    md = ["## 4. Dynamic compact tension (geometry reconstructed [U])", "",
+          "Expected: one crack at U = 0.304 and 1.375 m/s, branching at 3.318 and 3.993 m/s, at 100–160 µs "
+          "(paper ≈ 125 µs), alike in 2D and 3D. Tip speeds are checked against c_R ≈ 2200 m/s of this concrete.", "",
+          "| rule | model | Dp [mm] | U [m/s] | l*/Dp | run time [s] | branched (expected) | branching time [µs] (100–160) | "
+          "branching radius [mm] | most crossings | peak reaction [kN] | max tip speed [m/s] (< 2200) | Eq. 11 max [m/s] | "
+          "balance [J/m] |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rcurves = []
+    for label, p in items:
+        s = summary(path(label))
+        U = p["U"]
+        expect = 1 if U > 2 else 0
+        br = int(float(s.get("branched", -1)))
+        tb = float(s.get("branching_time", float("nan"))) * 1e6
+        vmax = float(s.get("max_tip_speed", float("nan")))
+        tb_ok = band(100 <= tb <= 160) if expect else "—"
+        dp = float(attr(label, "spacing"))
+        md.append(f"| {rule_of(label)} | {p.get('model', 'plane_stress')} | {dp*1e3:g} | {U:g} | "
+                  f"{lstar_ratio(label):.3g} | {timings.get(label, float('nan')):.0f} | {br} ({expect}: {band(br == expect)}) | "
+                  f"{fmt(tb)} ({tb_ok}) | {fmt(float(s.get('branching_radius', float('nan')))*1e3)} | "
+                  f"{fmt(s.get('max_crossings'))} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
+                  f"{fmt(vmax)} ({band(vmax < 2200)}) | {fmt(s.get('max_tip_speed_eq11'))} | "
+                  f"{fmt(s.get('dissipated_energy_balance'))} |")
+        if U == 3.993 and rule_of(label) == "energy":
+            t, r = series(path(label), "reaction/support")
+            if r is not None:
+                rcurves.append((t * 1e6, r / 1e3, f"{p.get('model', 'plane_stress')}, Dp = {dp*1e3:g} mm"))
+    md.append("")
+    if rcurves:
+        md.append(f"![CT reactions]({plot('t [µs]', 'reaction Σσ_xx ΔA [kN]', rcurves, os.path.join(FIGS, 'ct_reaction.png'), title='U = 3.993 m/s')})")
+        md.append("")
+    for label, p in items:
+        if rule_of(label) == "energy" and (p.get("dp", 2e-3) == 2e-3 or p["U"] == 3.993):
+            md += [f"Damage, {label}:", "", pictures_md(copy_pictures(label)), ""]
+    return md
+
+
+def change(a, b):
+    """Relative change from a (the coarser) to b (the finer), in %."""
+    if not a or math.isnan(a) or math.isnan(b):
+        return float("nan")
+    return abs(b / a - 1) * 100
+
+
+def objectivity_rows(case, sizes, labels, quantities):
+    md = []
+    for name, get in quantities:
+        vals = [get(label) for label in labels]
+        ch = change(vals[-2], vals[-1]) if len(vals) > 1 else float("nan")
+        md.append(f"| {case} (Dp {sizes} mm) | {name} | {' / '.join(fmt(v) for v in vals)} | {fmt(ch, 2)}% |")
+    return md
+
+
+def objectivity_section(plan):
+    """Each headline quantity of the default rule against Dp, and the change between the two finest."""
+    md = ["## 5. Mesh objectivity (the default rule)", "",
+          "Each headline quantity against Dp (coarse to fine); the last column is the change between the two finest "
+          "sizes run (Kalthoff–Winkler's band for U_d: < 5%).", "",
+          "| case | quantity | values | change between the two finest |", "|---|---|---|---|"]
+    q = lambda key, scale=1.0: (lambda label: value(label, key, scale))  # noqa: E731
+    groups = [
+        ("kalthoff_winkler", "kw_dp", [("angle [°]", q("crack_angle_deg")), ("U_d [J/m]", q("dissipated_energy_per_crack")),
+                                       ("balance per crack [J/m]", q("dissipated_energy_balance_per_crack")),
+                                       ("initiation [µs]", q("initiation_time", 1e6)), ("max tip speed [m/s]", q("max_tip_speed"))]),
+        ("crack_branching", "br_dp", [("branching time [µs]", q("branching_time", 1e6)), ("branching x [mm]", q("branching_x", 1e3)),
+                                      ("U_d balance [J/m]", q("dissipated_energy_balance")), ("max tip speed [m/s]", q("max_tip_speed"))]),
+    ]
+    for case, prefix, quantities in groups:
+        items = sorted([(l, p) for c, l, p in plan if c == case and l.startswith(prefix) and exists(l)],
+                       key=lambda r: -r[1]["dp"])
+        if items:
+            sizes = " / ".join(f"{p['dp']*1e3:g}" for _, p in items)
+            md += objectivity_rows(case, sizes, [l for l, _ in items], quantities)
+    js = sorted([(l, p) for c, l, p in plan if c == "john_shah" and rule_of(l) == "energy" and js_rows(l)[0]],
+                key=lambda r: -r[1]["dp"])
+    if js:
+        sizes = " / ".join(f"{p['dp']*1e3:g}" for _, p in js)
+        md += objectivity_rows("john_shah", sizes, [l for l, _ in js],
+                               [("γ_t", lambda l: js_rows(l)[1]), ("angle at γ = 0.5 [°]", lambda l: js_angle(js_rows(l)[0]))])
+    for U in (3.318, 3.993):
+        ct = [l for l in (f"ct_U{U:g}", f"ct_U{U:g}_dp1mm") if exists(l)]
+        if ct:
+            md += objectivity_rows(f"compact_tension U = {U:g}", "2 / 1", ct,
+                                   [("branching time [µs]", q("branching_time", 1e6)), ("peak reaction [kN]", q("peak_reaction", 1e-3))])
     md.append("")
     return md
 
 
-def report(plan, timings, cal_plan=()):
+def tension_section(plan):
+    """Tension-only damage against the default, case by case."""
+    pairs = [(c, l, p) for c, l, p in plan if rule_of(l) == "tension"]
+    if not pairs:
+        return []
+    md = ["## 6. Tension-only damage (`tension_only_damage = true`) against the default", "",
+          "Damage weakens a bond only while it is elongated, and a particle's volumetric term only while "
+          "its non-local sum is positive (docs/theory.md §1): compressed damaged material carries load. "
+          "Same regularisation (energy), same sizes.", "",
+          "| case | quantity | default | tension-only |", "|---|---|---|---|"]
+    keys = {"kalthoff_winkler": [("angle [°]", "crack_angle_deg", 1), ("U_d [J/m]", "dissipated_energy_per_crack", 1),
+                                 ("balance per crack [J/m]", "dissipated_energy_balance_per_crack", 1),
+                                 ("max tip speed [m/s]", "max_tip_speed", 1)],
+            "crack_branching": [("branching time [µs]", "branching_time", 1e6), ("branching x [mm]", "branching_x", 1e3),
+                                ("U_d balance [J/m]", "dissipated_energy_balance", 1), ("max tip speed [m/s]", "max_tip_speed", 1)],
+            "compact_tension": [("branched", "branched", 1), ("branching time [µs]", "branching_time", 1e6),
+                                ("peak reaction [kN]", "peak_reaction", 1e-3)]}
+    for case, label, p in pairs:
+        base = label[len(RULES["tension"][0]):]
+        if case == "john_shah":
+            (r0, g0), (r1, g1) = js_rows(base), js_rows(label)
+            md.append(f"| John–Shah {p['dp']*1e3:g} mm | γ_t | {fmt(g0)} | {fmt(g1)} |")
+            md.append(f"| John–Shah {p['dp']*1e3:g} mm | angle at γ = 0.5 [°] | {fmt(js_angle(r0))} | {fmt(js_angle(r1))} |")
+            continue
+        if not (exists(base) and exists(label)):
+            continue
+        name = {"kalthoff_winkler": f"KW {p.get('dp', 0)*1e3:g} mm", "crack_branching": f"branching {p.get('dp', 0)*1e3:g} mm",
+                "compact_tension": f"CT U = {p.get('U', 0):g}"}[case]
+        for qn, key, scale in keys[case]:
+            md.append(f"| {name} | {qn} | {fmt(value(base, key, scale))} | {fmt(value(label, key, scale))} |")
+    md.append("")
+    return md
+
+
+def strip_section(quick):
+    md = ["## 7. The stable strip: G_f per unit crack area", "",
+          "`cases/lib/stable_strip.lua` (docs/theory.md §5): an 8 × 40 Dp strip with a 2-particle precrack, "
+          "pulled at 0.02 m/s until it separates; dissipated = W_ext − K − U at the end over G_f × the "
+          "band's area. The default promises 1 for a band along a lattice axis (band ± 3%); `diagonal` runs "
+          "the band along the lattice diagonal (the lattice's fracture-energy anisotropy, reported, not a "
+          "target); `paper` is l* = Dp. In 3D the slab's z faces are free: its surface layers dissipate "
+          "less than the band cell's periodic band, a deficit of fixed depth, so the ratio goes as r_inf − b/L "
+          "in the depth L, and 2 r(16) − r(8) is the periodic limit the regularisation promises.", "",
+          "| material | Dp [mm] | model | band | rule | l*/Dp | ratio | within 3% |", "|---|---|---|---|---|---|---|---|"]
+    for label, p in strip_runs(quick):
+        if not exists(label):
+            continue
+        r = value(label, "ratio")
+        diag = p.get("diagonal", 0) == 1
+        rule = p.get("regularization", "energy")
+        ok = "—" if diag or rule == "paper" else band(abs(r - 1) <= 0.03)
+        model = p.get("model", "plane_stress")
+        if model == "3d":
+            model = f"3d, {p['layers']} layers"
+            ok = "—"
+        md.append(f"| {p['material']} | {p['dp']*1e3:g} | {model} | {'diagonal' if diag else 'axis'} | "
+                  f"{rule} | {lstar_ratio(label):.3g} | {r:.3f} | {ok} |")
+        if p.get("layers") == 16 and exists(label.replace("_l16", "_l8")):
+            rinf = 2 * r - value(label.replace("_l16", "_l8"), "ratio")
+            md.append(f"| {p['material']} | {p['dp']*1e3:g} | 3d, periodic limit 2 r(16) − r(8) | axis | {rule} | "
+                      f"{lstar_ratio(label):.3g} | {rinf:.3f} | {band(abs(rinf - 1) <= 0.03)} |")
+    md.append("")
+    return md
+
+
+def report(quick, full, timings):
     os.makedirs(FIGS, exist_ok=True)
+    plan = [r for r in runs(quick, full) if exists(r[1]) or r[0] == "john_shah"]
     md = ["# Validation: the paper's four benchmarks", "",
           "Regenerated whole by `/usr/bin/python3 tools/validation.py` "
-          f"({time.strftime('%Y-%m-%d')}). Reference values and their status ([C] confirmed, "
-          "[P] paper, [D] derived, [U] uncertain) are from `../shared/reference/benchmarks.md`. "
-          "Bands are those of the project's issue 4.", "",
-          "Every run here uses the paper's rule, `regularization=paper` (l* = lstar_factor × Dp, "
-          "Eq. 10). The engine's default is now the energy-consistent regularisation "
-          "(docs/theory.md §5), whose benchmark runs are not in this report yet.", ""]
+          f"({time.strftime('%Y-%m-%d')}); the runs are in `build/validation/`. Reference values and their "
+          "status ([C] confirmed, [P] paper, [D] derived, [U] uncertain) are given in the case headers.", "",
+          "Rules compared (the `rule` column):",
+          "- **energy**: the engine's default, H_S of Eq. 5 chosen so that a straight crack band of this "
+          "lattice dissipates G_f per unit area (docs/theory.md §5); l*/Dp is what that gives;",
+          "- **paper**: the paper-literal l* = Dp (Eq. 10, `regularization=paper`);",
+          "- **tension**: the default with damage acting on elongated bonds only (section 6).", "",
+          "Bands are marked yes / **no**. Nothing is tuned per case: every run takes the engine's defaults "
+          "but for the rule named.", ""]
     by_case = {}
     for case, label, params in plan:
         by_case.setdefault(case, []).append((label, params))
-
     if "kalthoff_winkler" in by_case:
-        md += kw_section(by_case["kalthoff_winkler"], timings, "## 1. Kalthoff–Winkler", "")
+        md += kw_section(by_case["kalthoff_winkler"], timings)
     if "crack_branching" in by_case:
-        md += br_section(by_case["crack_branching"], timings, "## 2. Dynamic crack branching", "")
+        md += br_section(by_case["crack_branching"], timings)
     if "john_shah" in by_case:
-        label, p = by_case["john_shah"][0]
-        md += js_section(label, p, "## 3. John–Shah three-point bending", "")
-
-    # --- compact tension ---------------------------------------------------------------------
+        md += js_section(by_case["john_shah"])
     if "compact_tension" in by_case:
-        md += ["## 4. Dynamic compact tension (geometry reconstructed [U])", "",
-               "| run | model | U [m/s] | branched (expected) | branching time [µs] (≈125) | branching radius [mm] | most crossings | peak reaction [kN] | peak load force [kN] | max tip speed [m/s] |",
-               "|---|---|---|---|---|---|---|---|---|---|"]
-        rcurves, rcurves3 = [], []
-        for label, p in by_case["compact_tension"]:
-            s = summary(path(label))
-            U = p["U"]
-            expect = 1 if U > 2 else 0
-            br = int(float(s.get("branched", -1)))
-            md.append(f"| {label} | {p.get('model', 'plane_stress')} | {U:g} | {br} ({expect}: {band(br == expect)}) | "
-                      f"{fmt(float(s.get('branching_time', float('nan')))*1e6)} | {fmt(float(s.get('branching_radius', float('nan')))*1e3)} | "
-                      f"{fmt(s.get('max_crossings'))} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
-                      f"{fmt(float(s.get('peak_load_force', float('nan')))/1e3)} | "
-                      f"{fmt(s.get('max_tip_speed'))} |")
-            t, r = series(path(label), "reaction/support")
-            if r is not None:
-                (rcurves3 if U == 3.993 else rcurves).append((t * 1e6, r / 1e3, f"{p.get('model', 'plane_stress')}, U = {U:g}"))
-        md.append("")
-        if rcurves:
-            md.append(f"![CT reactions]({plot('t [µs]', 'reaction Σσ_xx ΔA [kN]', rcurves, os.path.join(FIGS, 'ct_reaction.png'))})")
-        if rcurves3:
-            md.append(f"![CT 2D/3D]({plot('t [µs]', 'reaction Σσ_xx ΔA [kN]', rcurves3, os.path.join(FIGS, 'ct_reaction_models.png'), title='U = 3.993 m/s')})")
-        md.append("")
-        for label, p in by_case["compact_tension"]:
-            md += [f"Damage, {label}:", "", pictures_md(copy_pictures(label)), ""]
-
-    # --- 5. calibrated l* -----------------------------------------------------------------
-    cal = calibration()
-    if cal or cal_plan:
-        md += ["## 5. With l* calibrated to the strip's G_f", "",
-               "`tools/calibrate_lstar.py` bisects `lstar_factor` (l* = factor × Dp) until the pulled strip of "
-               "`cases/lib/strip_energy.lua` dissipates G_f × width × thickness (ratio 1 within 2%), keeping "
-               "l* < l_ch = 2 G_f E/σ_U² (Eq. 10). This is our procedure, not the paper's: the paper calibrated "
-               "l* with three-point bending and Li's method and found l* ~ Dp. The variants rerun the strip at the "
-               "calibrated factor (and at factor 1) with half and twice the pull rate, length and width: they show how "
-               "well defined the target is (see the notes below). 'band columns': particles with D ≥ 0.95 per column "
-               "of the strip; 'partial share': the part of the Eq. 8 bookkeeping of the damage field in particles "
-               "with 0 < D < 0.95. Table: `build/validation/lstar_calibration.csv`.", "",
-               "| material | Dp [mm] | l_ch [mm] | strip L × W [mm] | ratio at l* = Dp (variants) | factor (max l_ch/Dp) | ratio | "
-               "band columns | partial share | KE/diss | ratio over the variants: rate/2, 2 rate, L/2, 2L, W/2, 2W |",
-               "|---|---|---|---|---|---|---|---|---|---|---|"]
-        for r in cal:
-            v = r.get("variants", {})
-            s1 = r.get("spread_factor1")
-            md.append(f"| {r['material']} | {r['dp_mm']:g} | {r['lch_mm']:.3g} | {r['L_mm']:.3g} × {r['W_mm']:.3g} | "
-                      f"{fmt(r['ratio_paper_factor1'], 3)}" + (f" ({s1[0]:.2f}–{s1[1]:.2f})" if s1 else "") + " | "
-                      f"{r['factor']:.4g} ({r['factor_max']:.3g})"
-                      f"{'' if r['status'] == 'calibrated' else ' **' + r['status'] + '**'} | {r['ratio']:.3f} | "
-                      f"{r['per_column']:.2f} | {r['partial_share']:.2f} | {r['KE_over_diss']:.2f} | "
-                      + ", ".join(f"{x:.2f}" for x in v.values()) + " |")
-        md.append("")
-        curves = []
-        for r in cal:
-            ev = sorted(r.get("evaluations", []))
-            if ev:
-                curves.append(([e[0] for e in ev], [e[1] for e in ev], f"{r['material']}, Dp = {r['dp_mm']:g} mm"))
-        if curves:
-            fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
-            for x, y, lab in curves:
-                ax.plot(x, y, "o-", ms=3, lw=0.8, label=lab)
-            ax.axhline(1, color="k", ls="--", lw=0.8)
-            ax.set_xscale("log")
-            ax.set_xlabel("lstar_factor = l*/Dp")
-            ax.set_ylabel("strip: dissipated / (G_f W t)")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-            fig.tight_layout()
-            fig.savefig(os.path.join(FIGS, "cal_strip_ratio.png"))
-            plt.close(fig)
-            md += ["![strip ratio against lstar_factor](validation/cal_strip_ratio.png)", ""]
-        md.append("")
-        by_cal = {}
-        for case, label, params in cal_plan:
-            by_cal.setdefault(case, []).append((label, params))
-        if "kalthoff_winkler" in by_cal:
-            md += kw_section(by_cal["kalthoff_winkler"], timings, "### 5.1 Kalthoff–Winkler, calibrated l*", "cal_")
-        if "crack_branching" in by_cal:
-            md += br_section(by_cal["crack_branching"], timings, "### 5.2 Dynamic crack branching, calibrated l*", "cal_")
-        if "john_shah" in by_cal:
-            label, p = by_cal["john_shah"][0]
-            md += js_section(label, p, "### 5.3 John–Shah, calibrated l*", "cal_", compare=("js_sweep", 1))
-
+        md += ct_section(by_case["compact_tension"], timings)
+    md += objectivity_section(plan)
+    md += tension_section(plan)
+    md += strip_section(quick)
     notes = os.path.join(ROOT, "tools", "validation_notes.md")
     if os.path.exists(notes):
         md += [open(notes).read()]
@@ -423,34 +523,33 @@ def report(plan, timings, cal_plan=()):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="coarse particle sizes only")
-    ap.add_argument("--full", action="store_true", help="add Kalthoff-Winkler at Dp = 0.125 mm")
+    ap.add_argument("--full", action="store_true", help="add Kalthoff-Winkler at Dp = 0.0625 mm")
     ap.add_argument("--report-only", action="store_true", help="reuse existing runs")
-    ap.add_argument("--calibrated", action="store_true",
-                    help="run only section 5: the benchmarks with the factors of build/validation/lstar_calibration.json")
-    ap.add_argument("--only", default="", help="comma-separated case names to run (the report still covers all runs on disk)")
+    ap.add_argument("--runs-only", action="store_true", help="run, do not write the report")
+    ap.add_argument("--only", default="",
+                    help="comma-separated label prefixes to run, e.g. kw_,strip_,paper_ (the report covers all runs on disk)")
     a = ap.parse_args()
-    plan = runs(a.quick, a.full)
+    strip_script = os.path.join(ROOT, "cases", "lib", "stable_strip.lua")
+    plan = [("stable_strip", label, p) for label, p in strip_runs(a.quick)] + runs(a.quick, a.full)
     if a.only:
-        keep = set(a.only.split(","))
-        plan = [r for r in plan if r[0] in keep]
+        keep = tuple(a.only.split(","))
+        plan = [r for r in plan if r[1].startswith(keep)]
     timings = {}
     tfile = os.path.join(RUNS, "timings.txt")
     if os.path.exists(tfile):
         for line in open(tfile):
             k, v = line.split()
             timings[k] = float(v)
-    if a.calibrated:
-        plan = cal_runs()
     if not a.report_only:
         for case, label, params in plan:
-            timings[label] = run(case, label, params)
+            timings[label] = run(case, label, params, strip_script if case == "stable_strip" else None)
             with open(tfile, "w") as f:
                 for k, v in timings.items():
                     f.write(f"{k} {v}\n")
-    # The report covers every run on disk, also those --only did not repeat.
-    on_disk = lambda r: os.path.exists(os.path.join(RUNS, r[1] + ".h5")) or os.path.exists(os.path.join(RUNS, r[1] + "_sweep.csv"))
-    report([r for r in runs(a.quick, a.full) if on_disk(r) or r[0] == "john_shah"], timings,
-           [r for r in cal_runs() if on_disk(r)])
+    if a.runs_only:
+        return 0
+    report(a.quick, a.full, timings)
+    return 0
 
 
 if __name__ == "__main__":

@@ -43,7 +43,8 @@ local threeD = model == "3d"
 local lch = 2 * m.Gf * m.E / m.strength ^ 2
 local L, W = rows * dp, cols * dp
 local t = threeD and dp or 1e-3
-local depth = threeD and 4 * dp or 0  -- 3D: a slab 4 particles deep (z), its faces free
+local layers = lpm.param("layers", 16)  -- 3D: the slab is this many particles deep (z)
+local depth = threeD and layers * dp or 0  -- its faces (z = 0, depth) free
 
 -- In the strip's own frame (s across, n along the pull), a point of the lattice box.
 local c45 = math.sqrt(0.5)

@@ -60,7 +60,7 @@ local left = body:point_set(function(x, y) return x < dp end)
 local right = body:point_set(function(x, y) return x > L - dp end)
 body:fix(left, "x")
 body:velocity_bc(right, "x", lpm.ramp(v, 4 * L / c))
--- l* = lstar_factor × Dp (Eq. 10): the bookkeeping below and tools/calibrate_lstar.py need it.
+-- l* = lstar_factor × Dp (Eq. 10): the bookkeeping below needs it.
 local sim = lpm.simulation{body = body, damage = true, regularization = "paper", lstar_factor = lstar_factor}
 sim:run{t_end = t_end}
 local e = sim:energy()

@@ -225,17 +225,26 @@ TEST_SUITE("strip") {
 TEST_SUITE("strip_full") {
   // Three Dp per material in plane stress; plane strain and 3D; the lattice diagonal is
   // reported in docs/validation.md, not asserted (it is the lattice's anisotropy).
+  // 3D: the slab has free faces in z, and its surface layers dissipate less than the band
+  // cell's periodic (infinitely deep) band, a deficit of fixed depth, so the ratio goes as
+  // r(L) = r_inf - b / L in the slab's depth L (measured: 0.81 / 0.90 / 0.94 at 4 / 8 / 16
+  // layers, John-Shah 2 mm). The check is on r_inf = 2 r(16) - r(8), the periodic limit the
+  // regularisation promises.
   TEST_CASE("stable strip, every material the geometry allows, three Dp, three models") {
     for (const char* m : {"branching", "john_shah", "kw"}) {
       const bool steel = std::string(m) == "kw";
       for (const char* dp : steel ? std::vector<const char*>{"0.5e-3", "0.25e-3", "0.125e-3"}
                                   : std::vector<const char*>{"2e-3", "1e-3", "0.5e-3"}) {
-        for (const char* model : {"plane_stress", "plane_strain", "3d"}) {
-          const double r = strip_ratio({std::string("material=") + m, std::string("dp=") + dp,
-                                        std::string("model=") + model});
+        const std::string mat = std::string("material=") + m, size = std::string("dp=") + dp;
+        for (const char* model : {"plane_stress", "plane_strain"}) {
+          const double r = strip_ratio({mat, size, std::string("model=") + model});
           INFO(m << " dp=" << dp << " " << model << ": " << r);
           CHECK(std::abs(r - 1) < 0.03);
         }
+        const double r8 = strip_ratio({mat, size, "model=3d", "layers=8"});
+        const double r16 = strip_ratio({mat, size, "model=3d", "layers=16"});
+        INFO(m << " dp=" << dp << " 3d: " << r8 << " (8 layers), " << r16 << " (16 layers)");
+        CHECK(std::abs(2 * r16 - r8 - 1) < 0.03);
       }
     }
   }

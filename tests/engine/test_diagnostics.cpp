@@ -442,6 +442,7 @@ TEST_CASE("crack tracking inside a simulation follows a frozen damage field") {
   // simulation is only built, never stepped: dt needs no stability here).
   SimulationOptions coarse = elastic_options();
   coarse.dt = 1e-6;
+  coarse.allow_unstable_dt = true;
   Simulation sim2(lpm::test::block_body(Model::PlaneStress, lpm::test::concrete(), a, 4, 4),
                   coarse);
   const SetId every = sim2.add_set([](const double*) { return true; });

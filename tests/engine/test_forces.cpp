@@ -40,8 +40,11 @@ std::vector<Case> cases() {
   return out;
 }
 
-// Eq. 3 and Eq. 2 written out bond by bond, independent of the matrix form.
-Vec direct_force(const Lattice& l, const Operators& ops, const Vec& u, const Arr& D) {
+// Eq. 3 and Eq. 2 written out bond by bond, independent of the matrix form. tension_only:
+// the damage weakens a bond only while dl > 0 and a particle's volumetric term only while
+// S > 0 (SimulationOptions::tension_only_damage).
+Vec direct_force(const Lattice& l, const Operators& ops, const Vec& u, const Arr& D,
+                 bool tension_only = false) {
   const int d = l.dim();
   const Vec& X = l.reference_position();
   const auto& bonds = l.bonds();
@@ -58,15 +61,18 @@ Vec direct_force(const Lattice& l, const Operators& ops, const Vec& u, const Arr
   Vec F = Vec::Zero(d * l.count());
   for (size_t b = 0; b < bonds.size(); ++b) {
     const int i = bonds[b].i, j = bonds[b].j;
-    const double Dij = 0.5 * (D[i] + D[j]);
-    const double f = -(1 - Dij) * ops.k[b] * dl[b] - 0.5 * ops.T * ((1 - D[i]) * S[i] + (1 - D[j]) * S[j]);
+    const double Dij = tension_only && dl[b] <= 0 ? 0.0 : 0.5 * (D[i] + D[j]);
+    const double Di = tension_only && S[i] <= 0 ? 0.0 : D[i];
+    const double Dj = tension_only && S[j] <= 0 ? 0.0 : D[j];
+    const double f = -(1 - Dij) * ops.k[b] * dl[b] - 0.5 * ops.T * ((1 - Di) * S[i] + (1 - Dj) * S[j]);
     F.segment(d * i, d) += f * n[b];
     F.segment(d * j, d) -= f * n[b];  // n_JI = -n_IJ
   }
   return F;
 }
 
-double direct_energy(const Lattice& l, const Operators& ops, const Vec& u, const Arr& D) {
+double direct_energy(const Lattice& l, const Operators& ops, const Vec& u, const Arr& D,
+                     bool tension_only = false) {
   const int d = l.dim();
   const Vec& X = l.reference_position();
   std::vector<double> S(l.count(), 0.0);
@@ -75,11 +81,13 @@ double direct_energy(const Lattice& l, const Operators& ops, const Vec& u, const
     const Bond& bond = l.bonds()[b];
     Eigen::VectorXd r = X.segment(d * bond.i, d) - X.segment(d * bond.j, d);
     const double dl = 0.5 * (r / r.norm()).dot(u.segment(d * bond.i, d) - u.segment(d * bond.j, d));
-    W += ops.k[b] * (1 - 0.5 * (D[bond.i] + D[bond.j])) * dl * dl;
+    const double Db = tension_only && dl <= 0 ? 0.0 : 0.5 * (D[bond.i] + D[bond.j]);
+    W += ops.k[b] * (1 - Db) * dl * dl;
     S[bond.i] += dl;
     S[bond.j] += dl;
   }
-  for (Index i = 0; i < l.count(); ++i) W += 0.5 * ops.T * (1 - D[i]) * S[i] * S[i];
+  for (Index i = 0; i < l.count(); ++i)
+    W += 0.5 * ops.T * (1 - (tension_only && S[i] <= 0 ? 0.0 : D[i])) * S[i] * S[i];
   return W;
 }
 
@@ -181,6 +189,75 @@ TEST_CASE("F = -dW/du by central differences, undamaged and for frozen random da
         up[k] = um[k] = u[k];
       }
       CHECK(lpm::test::rel_diff(-grad, F) < 1e-9);
+    }
+  }
+}
+
+TEST_CASE("tension-only damage: Eq. 3 bond by bond, and F = -dW/du of its energy") {
+  // W = sum k (1 - D_b [dl > 0]) dl^2 + T/2 sum (1 - D [S > 0]) S^2 is continuous with a
+  // continuous gradient (each switch multiplies a term that vanishes there), so the force is
+  // its gradient. A central difference of step h is exact unless a dl or S lies within h of
+  // zero; h = 1e-4 |u| makes that rare for ~100 bonds, and the round-off is then
+  // ~ eps_mach * n_bonds * |u| / h ~ 1e-10 |F|.
+  auto rng = lpm::test::seeded_rng(303);
+  for (auto& c : cases()) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    InternalForce force(ops);
+    force.set_tension_only(true);
+    const double U = 1e-6;
+    const Vec u = lpm::test::random_vec(ops.dofs, rng, -U, U);
+    const Arr D = lpm::test::random_arr(ops.particles, rng, 0.0, 0.99);
+    force.set_damage(D);
+    Vec F(ops.dofs);
+    force.compute(u, F);
+    CHECK(lpm::test::rel_diff(F, direct_force(c.body.lattice(), ops, u, D, true)) < 1e-12);
+    CHECK(force.strain_energy(u) ==
+          doctest::Approx(direct_energy(c.body.lattice(), ops, u, D, true)).epsilon(1e-12));
+    // It differs from damage on every bond: some random bonds are compressed.
+    CHECK(lpm::test::rel_diff(F, direct_force(c.body.lattice(), ops, u, D, false)) > 1e-3);
+    Vec grad(ops.dofs), up = u, um = u;
+    const double h = 1e-4 * U;
+    for (Index k = 0; k < ops.dofs; ++k) {
+      up[k] = u[k] + h;
+      um[k] = u[k] - h;
+      grad[k] = (force.strain_energy(up) - force.strain_energy(um)) / (2 * h);
+      up[k] = um[k] = u[k];
+    }
+    CHECK(lpm::test::rel_diff(-grad, F) < 1e-7);
+  }
+}
+
+TEST_CASE("tension-only damage: a stretched body feels all the damage, a compressed one none") {
+  // Uniform expansion u = eps x elongates every bond (dl > 0, S > 0): the force is that of
+  // damage on every bond. Uniform contraction compresses every bond: the damaged body
+  // answers with the undamaged force. Tolerance: the same terms, evaluated by differently
+  // vectorised expressions (round-off of a few ulps).
+  auto rng = lpm::test::seeded_rng(404);
+  for (auto& c : cases()) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    const Vec& X = c.body.lattice().reference_position();
+    const Arr D = lpm::test::random_arr(ops.particles, rng, 0.0, 0.9);
+    for (double eps : {1e-4, -1e-4}) {
+      CAPTURE(eps);
+      const Vec u = eps * X;
+      InternalForce tension(ops), all(ops), intact(ops);
+      tension.set_tension_only(true);
+      tension.set_damage(D);
+      all.set_damage(D);
+      Vec Ft(ops.dofs), Fa(ops.dofs), F0(ops.dofs);
+      tension.compute(u, Ft);
+      all.compute(u, Fa);
+      intact.compute(u, F0);
+      if (eps > 0) {
+        CHECK(lpm::test::rel_diff(Ft, Fa) < 1e-14);
+        CHECK(tension.strain_energy(u) == doctest::Approx(all.strain_energy(u)).epsilon(1e-14));
+        CHECK(lpm::test::rel_diff(Ft, F0) > 1e-3);
+      } else {
+        CHECK(lpm::test::rel_diff(Ft, F0) < 1e-14);
+        CHECK(tension.strain_energy(u) == doctest::Approx(intact.strain_energy(u)).epsilon(1e-14));
+      }
     }
   }
 }

@@ -14,6 +14,7 @@
 
 #include "engine/parallel.hpp"
 #include "engine/simulation.hpp"
+#include "engine/stiffness.hpp"
 #include "support.hpp"
 
 // ---- allocation counting -----------------------------------------------------------------
@@ -314,6 +315,44 @@ TEST_CASE("the default time step is Eq. 15 with the model's longitudinal speed; 
   CHECK(sim.step_count() == 21);
 }
 
+TEST_CASE("the default step is stable for every admissible nu; a user step above the limit is refused") {
+  // Eq. 15's 0.8 Dp/c alone is above 2/omega_max for nu < 0 (docs/theory.md §6: 1.02x at
+  // nu = -0.1, 1.27x at -0.7 in plane stress). The default is min(0.8 Dp/c, 0.95 dt_limit):
+  // checked against the dense eigensolver's exact limit; for the benchmark materials'
+  // nu = 0.18-0.3, Eq. 15 still binds and the step is unchanged.
+  for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
+    for (double nu : {-0.9, -0.7, -0.2, -0.1, 0.0, 0.18, 0.2, 0.3}) {
+      CAPTURE(to_string(model));
+      CAPTURE(nu);
+      const Material m = lpm::test::with_nu(lpm::test::steel(), nu);
+      Body body = model == Model::ThreeD ? block_body(model, m, 1e-3, 4, 4, 4) : block_body(model, m, 1e-3, 8, 8);
+      Simulation sim(std::move(body), elastic_options());
+      const SpMat K = stiffness_matrix(sim.operators());
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Eigen::MatrixXd(K) / sim.operators().mass,
+                                                        Eigen::EigenvaluesOnly);
+      const double exact = 2.0 / std::sqrt(es.eigenvalues().maxCoeff());
+      const double paper = 0.8 * 1e-3 / wave_speeds(m, model).longitudinal;
+      CHECK(sim.dt() <= exact);
+      CHECK(sim.dt() == doctest::Approx(std::min(paper, kDtLimitFraction * sim.dt_limit())).epsilon(1e-14));
+      if (nu >= 0.18) CHECK(sim.dt() == paper);
+      if (nu <= -0.7) CHECK(sim.dt() < paper);
+    }
+  }
+  const auto body = [] { return block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 6, 6); };
+  Simulation probe(body(), elastic_options());
+  const double limit = probe.dt_limit();
+  SimulationOptions o = elastic_options();
+  o.dt = 1.01 * limit;
+  CHECK_THROWS_WITH_AS(Simulation(body(), o), doctest::Contains("exceeds the stable limit"), lpm::Error);
+  o.dt = 0.99 * limit;  // a stable user step above the default's fraction is the user's call
+  CHECK(Simulation(body(), o).dt() == 0.99 * limit);
+  o = elastic_options();
+  o.dt_safety = 1.2;  // 1.2 Dp/c > the limit for this steel (0.98 Dp/c)
+  CHECK_THROWS_WITH_AS(Simulation(body(), o), doctest::Contains("dt_safety = 1.2"), lpm::Error);
+  o.allow_unstable_dt = true;
+  CHECK(Simulation(body(), o).dt() > limit);
+}
+
 TEST_CASE("stable_dt is 2 / omega_max of M^-1 K, from a dense eigensolver") {
   // lpm-conventions.md: the exact limit is 2 / omega_max. Lanczos converges to the largest
   // eigenvalue from below; after 80 iterations on these few-hundred-dof problems it agrees
@@ -494,6 +533,7 @@ TEST_CASE("stability: dt above the limit is reported, naming step, time, dt and 
   const double limit = probe.stable_dt();
   SimulationOptions o = elastic_options();
   o.dt = 1.1 * limit;
+  o.allow_unstable_dt = true;
   Simulation sim(std::move(body), o);
   sim.set_velocity(lpm::test::random_vec(sim.operators().dofs, rng, -1e-3, 1e-3));
   // At omega dt = 2.2 the map's eigenvalue is -2.43: |v| passes c_l within ~20 steps.

@@ -93,6 +93,46 @@ TEST_CASE("stable_dt is within 1% of 2 / omega_max from a dense eigensolver, not
   CHECK(dt == doctest::Approx(exact).epsilon(0.01));
 }
 
+TEST_CASE("damage_proof_dt: no damage field has a smaller stable limit (dense eigensolver)") {
+  // docs/theory.md §6: K(D) <= K(0) for T >= 0 and K(D) <= 2 B^T diag(k) B for T < 0
+  // (Loewner order), so 2 / omega_max(D) >= damage_proof_dt for every D. Checked on random
+  // and block damage fields with the dense eigensolver; the tolerance 1e-3 is the Lanczos
+  // error of damage_proof_dt (80 steps; see the next test). For T < 0 the bound sits a
+  // little below the undamaged limit (the local part alone is stiffer): 0.2% here, so the
+  // default step loses almost nothing to it.
+  auto rng = lpm::test::seeded_rng(5151);
+  struct Case { std::string name; Body body; };
+  std::vector<Case> cases;
+  cases.push_back({"plane stress nu=0.2 (T<0)", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
+  cases.push_back({"plane stress nu=-0.5 (T<0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::concrete(), -0.5), 1e-3, 8, 8)});
+  cases.push_back({"plane stress nu=1/3 (T=0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::steel(), 1.0 / 3.0), 1e-3, 8, 7)});
+  cases.push_back({"plane strain nu=0.3 (T>0)", block_body(Model::PlaneStrain, lpm::test::steel(), 1e-3, 8, 8)});
+  cases.push_back({"3D nu=0.2 (T<0)", block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 5, 4, 4)});
+  cases.push_back({"3D nu=0.3 (T>0)", block_body(Model::ThreeD, lpm::test::steel(), 1e-3, 4, 4, 4)});
+  for (auto& c : cases) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    const double proof = damage_proof_dt(ops);
+    const auto exact = [&](const Arr& D) {
+      return 2.0 / std::sqrt(dense_largest(stiffness_matrix(ops, D), ops.mass));
+    };
+    const double undamaged = exact(Arr::Zero(ops.particles));
+    double lowest = undamaged;
+    std::vector<Arr> fields;
+    for (int k = 0; k < 6; ++k) fields.push_back(lpm::test::random_arr(ops.particles, rng, 0.0, 1.0));
+    for (double v : {0.5, 0.9, 1.0}) fields.push_back(block_damage(c.body.lattice(), 1, 3, v));
+    for (const Arr& D : fields) {
+      const double dt = exact(D);
+      lowest = std::min(lowest, dt);
+      CHECK(dt >= proof * (1 - 1e-3));
+    }
+    MESSAGE(c.name << ": undamaged " << undamaged << " s, lowest over the fields " << lowest
+                   << " s, damage_proof_dt " << proof << " s");
+    CHECK(proof <= undamaged * (1 + 1e-3));
+    if (ops.T >= 0) CHECK(proof == doctest::Approx(undamaged).epsilon(1e-3));
+  }
+}
+
 TEST_CASE("plain Lanczos on a large lattice: error in lambda_max at least 1/k^2, < 1e-3 at k = 80") {
   // Lanczos on the dense top of a lattice spectrum converges like a Chebyshev polynomial on a
   // continuous spectrum: the Ritz value's relative error falls as 1/k^2 in the number k of

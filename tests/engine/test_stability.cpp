@@ -40,6 +40,7 @@ SimulationOptions frozen(double dt) {
   SimulationOptions o;
   o.damage = false;
   o.dt = dt;
+  o.allow_unstable_dt = true;  // these tests run at and above the limit on purpose
   return o;
 }
 
@@ -138,6 +139,7 @@ Blowup run_above(Body body, double r, std::uint64_t seed, bool damage) {
   SimulationOptions o;
   o.damage = damage;
   o.dt = r * b.limit;
+  o.allow_unstable_dt = true;
   Simulation sim(std::move(body), o);
   sim.set_velocity(lpm::test::random_vec(sim.operators().dofs, rng, -1.0, 1.0));
   b.dt = sim.dt();
@@ -430,6 +432,7 @@ TEST_CASE("an unstable fracture run reports the step, dt and limit too") {
   body.velocity_bc(probe.impact, 0, ramp(165.0, 1e-6));
   SimulationOptions o;
   o.dt = 1.05 * limit;
+  o.allow_unstable_dt = true;
   Simulation sim(std::move(body), o);
   std::string message;
   try {

@@ -206,6 +206,21 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(stable > 0.85 * a_over_c0);
   CHECK(stable < 1.05 * a_over_c0);
   CHECK(dt < stable);
+  // sim.dt_limit: stable for every damage field, a little below the undamaged limit for this
+  // nu = 0.2 (T < 0; docs/theory.md §6); a user step above it needs allow_unstable_dt.
+  const double limit = eval(lua, "sim.dt_limit");
+  CHECK(limit <= stable * (1 + 1e-3));
+  CHECK(limit > 0.99 * stable);
+  CHECK(contains(run_error(lua, "lpm.simulation{body = body, dt = 1.1 * sim.dt_limit}"),
+                 "exceeds the stable limit"));
+  run_ok(lua, "s6 = lpm.simulation{body = body, dt = 1.1 * sim.dt_limit, allow_unstable_dt = true}");
+  CHECK(eval(lua, "s6.dt") == Approx(1.1 * limit));
+  // tension_only_damage: read back, and refused by the quasi-static solver.
+  run_ok(lua, "s7 = lpm.simulation{body = body, tension_only_damage = true}");
+  CHECK(eval_string(lua, "s7.tension_only_damage") == "true");
+  CHECK(eval_string(lua, "sim.tension_only_damage") == "false");
+  CHECK(contains(run_error(lua, "s7:solve_quasi_static{steps = 1, displacements = {}}"),
+                 "tension_only_damage"));
 }
 
 TEST_CASE("boundary conditions: velocity, fix and traction") {

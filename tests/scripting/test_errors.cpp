@@ -59,11 +59,24 @@ TEST_CASE("an engine error names the script line of the call") {
   // A blow-up in sim:run names the sim:run line (elastic: with damage on, the bonds break
   // before |v| exceeds c, and the blow-up check does not see it).
   error = run_error(lua, std::string(kSmallBody) +
-                             "sim = lpm.simulation{body = body, dt = 1e-5, damage = false}\n"
+                             "sim = lpm.simulation{body = body, dt = 1e-5, damage = false,\n"
+                             "                     allow_unstable_dt = true}\n"
                              "sim:set('velocity', function(x, y) return 0, x end)\n"
                              "sim:run{t_end = 1e-3}\n");
-  CHECK(error.rfind("test:7: numerical instability", 0) == 0);
+  CHECK(error.rfind("test:8: numerical instability", 0) == 0);
   CHECK(contains(error, "in method 'run'"));
+  CHECK(contains(error, "dt is above the stable limit"));
+  // Without allow_unstable_dt that step is refused where it is given, naming both numbers.
+  error = run_error(lua, std::string(kSmallBody) + "sim = lpm.simulation{body = body, dt = 1e-5}\n");
+  CHECK(error.rfind("test:5: dt = 1e-05 s exceeds the stable limit", 0) == 0);
+  CHECK(contains(error, "times the limit 2/omega_max = "));
+  // A stable step with an absurd initial velocity: the message blames the loading, not dt.
+  error = run_error(lua, std::string(kSmallBody) +
+                             "sim = lpm.simulation{body = body, damage = false}\n"
+                             "sim:set('velocity', function(x, y) return 0, 1e9 * x end)\n"
+                             "sim:run{t_end = 1e-4}\n");
+  CHECK(contains(error, "numerical instability"));
+  CHECK(contains(error, "dt is stable, so the likely cause is a loading"));
 }
 
 TEST_CASE("an error in a callback stops the run cleanly and names the callback's line") {
