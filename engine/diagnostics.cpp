@@ -33,6 +33,7 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
               "crack tracker threshold must lie in (0, 1], got ", options.threshold);
   LPM_REQUIRE(std::isfinite(options.path_spacing) && options.path_spacing >= 0.0,
               "crack tracker path_spacing must be >= 0, got ", options.path_spacing);
+  LPM_REQUIRE(options.max_speed > 0.0, "crack tracker max_speed must be > 0, got ", options.max_speed);
   LPM_REQUIRE(std::isfinite(options.dt) && options.dt > 0.0,
               "crack tracker time step must be > 0, got ", options.dt);
   LPM_REQUIRE(std::isfinite(options.speed_window) && options.speed_window >= options.dt,
@@ -63,15 +64,31 @@ void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
       best_p = p;
     }
   }
+  const double elapsed = time_ - last_update_time_;
+  last_update_time_ = time_;
   if (best_p >= 0) {
-    double step = 0;  // Eq. 11/12: |r_{n+1} - r_n|
+    double step = 0, grown = 0;  // Eq. 11/12: |r_{n+1} - r_n|; |old tip - last vertex|
     for (int a = 0; a < dim; ++a) {
-      const double d = X[best_p * dim + a] - tip_[a];
+      const double d = X[best_p * dim + a] - tip_[a], g = tip_[a] - vertex_[a];
       step += d * d;
+      grown += g * g;
       tip_[a] = X[best_p * dim + a];
     }
-    length_ += std::sqrt(step);
+    step = std::sqrt(step);
+    length_ += step;
     distance_ = std::sqrt(best);
+    // The causality bound: a move no crack tip can make in `elapsed` is not growth of this
+    // crack; the resampled path restarts at the new tip (CrackTrackerOptions::max_speed).
+    if (initiated_ && options_.path_spacing > 0 &&
+        step > options_.max_speed * elapsed + options_.path_spacing) {
+      ++jumps_;
+      polyline_ += std::sqrt(grown);  // the path up to the old tip stays
+      vertex_ = tip_;
+      vertex_distance_ = distance_;
+      path_length_ = polyline_;
+      add_sample();
+      return;
+    }
     // The resampled path: a new vertex once the tip is path_spacing farther from the
     // origin than the last one, so hops across the band between vertices add nothing.
     double to_tip = 0;

@@ -34,6 +34,12 @@ struct CrackTrackerOptions {
   double path_spacing = 0.0;
   double speed_window = 2e-6;  // [s] of the least-squares fit of speed()
   double dt = 0.0;             // time between updates [s] (> 0): sizes the fit's buffer
+  // Causality bound of the resampled path [m/s] (Simulation: the longitudinal wave speed
+  // c_l). A tip move longer than max_speed x (time since the last update) + path_spacing
+  // is no growth of this crack (a crack tip cannot outrun c_l): damage ahead of it, or a
+  // second crack, became the farthest. path_length() then restarts from the new tip
+  // without the jump (jumps() counts them). Infinite, or path_spacing = 0: no bound.
+  double max_speed = std::numeric_limits<double>::infinity();
 };
 
 // The farthest fully damaged particle (D >= threshold) from an origin within a region
@@ -59,6 +65,8 @@ struct CrackTrackerOptions {
 //   of n steps has the error of the length (a few Dp) spread over the window: |error| <=
 //   E sum|t_i - t̄| / sum (t_i - t̄)^2 ~ 3 E / window for a length error within ±E. A jump
 //   H of the tip (to damage far ahead, not growth) reads as up to 1.5 H / window.
+//   With max_speed (the causality bound in CrackTrackerOptions) such a jump adds nothing:
+//   the path continues from the new tip, so neither the length nor the speed sees it.
 //   Samples start at initiation (the jump from the origin to the first fully damaged
 //   particle is where the crack starts, not growth), and the speed is 0 until the crack is
 //   one window old.
@@ -82,6 +90,7 @@ class CrackTracker {
   double speed() const { return speed_; }              // fitted [m/s]
   double max_speed() const { return max_speed_; }      // largest speed() so far [m/s]
   double distance() const { return distance_; }        // |tip - origin|
+  int jumps() const { return jumps_; }                 // moves beyond the causality bound
   bool initiated() const { return initiated_; }
   double initiation_time() const { return initiation_time_; }
   double path_spacing() const { return options_.path_spacing; }
@@ -102,7 +111,8 @@ class CrackTracker {
   double window_start_time_ = 0.0, window_start_length_ = 0.0;
   bool initiated_ = false;
   double initiation_time_ = std::numeric_limits<double>::quiet_NaN();
-  double time_ = 0.0;
+  double time_ = 0.0, last_update_time_ = 0.0;
+  int jumps_ = 0;
   // Ring buffer of (time, path_length) since initiation: the newest `count_` samples end at
   // `head_` - 1 (mod capacity).
   std::vector<double> sample_t_, sample_l_;

@@ -12,6 +12,7 @@
 #include <limits>
 #include <utility>
 
+#include "engine/file_lock.hpp"
 #include "engine/xdmf.hpp"
 
 namespace lpm {
@@ -210,6 +211,8 @@ struct OutputFile::Impl {
   std::string path, xmf_path;
   int dim = 2;
   Index particles = 0;
+  // Held for the file's lifetime; declared before the file so that it is released last.
+  FileLock lock;
   // Declared first so that it is closed last, after every object in it.
   Handle file;
   Handle series_group, fields_group, summary_group;
@@ -237,6 +240,8 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
 
   ErrorSilencer silencer;
   Impl& d = *impl_;
+  // Before the file is truncated: a second run on this path stops here (file_lock.hpp).
+  d.lock = FileLock(path);
   d.path = path;
   d.xmf_path = xdmf_path_for(path);
   d.dim = meta.dim;

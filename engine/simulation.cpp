@@ -454,6 +454,7 @@ int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3>
   o.speed_window =
       speed_window.value_or(std::max(kDefaultSpeedWindow, kMinDefaultWindowSteps * dt_));
   o.dt = dt_;
+  o.max_speed = wave_speeds(body_.material(), body_.model()).longitudinal;  // causality
   trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
   trackers_.back().set_time(time_);
   assemble_phases();

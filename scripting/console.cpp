@@ -3,7 +3,12 @@
 #include <readline/history.h>
 #include <readline/readline.h>
 
+#include <signal.h>
+#include <unistd.h>
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
@@ -49,33 +54,104 @@ end
 
 const char* const kFormatterKey = "lpm.console.formatter";
 
+// help() and help(obj): what there is to call. For a handle, its methods and properties
+// (from its metatable's method table, as Tab completion finds them); for a table, its keys.
+const char* const kHelpChunk = R"lua(
+local function names_of(t)
+  local out = {}
+  for k, v in pairs(t) do
+    if type(k) == "string" and k:sub(1, 2) ~= "__" then out[#out + 1] = k .. (type(v) == "function" and "()" or "") end
+  end
+  table.sort(out)
+  return table.concat(out, "  ")
+end
+return function(obj)
+  if obj == nil then
+    print("lpm console. A bare expression prints its value; an unfinished statement continues on a '>>' line.")
+    print("  help(obj)   what obj offers, e.g. help(lpm), help(sim), help(body)")
+    print("  Tab         completes names, fields and methods (sim:<Tab>)")
+    print("  Ctrl-C      drops the line being typed; during sim:run it stops the run")
+    print("  exit, quit, Ctrl-D   leave")
+    print("lpm: " .. names_of(lpm))
+    print("The API: docs/lua-api.md")
+    return
+  end
+  local t = type(obj)
+  if t == "table" then print(names_of(obj)) return end
+  if t == "userdata" then
+    local mt = debug and debug.getmetatable(obj)  -- the handles protect getmetatable
+    local index = type(mt) == "table" and rawget(mt, "__index")
+    local methods = type(index) == "table" and index or (type(index) == "function" and select(2, debug.getupvalue(index, 1)))
+    print(tostring(obj))
+    if type(methods) == "table" then print("methods: " .. names_of(methods)) end
+    return
+  end
+  print(t .. ": " .. tostring(obj))
+end
+)lua";
+
 lua_State* completion_state = nullptr;
 
 // ---- input -------------------------------------------------------------------------------
 
+// Ctrl-C at the prompt: the handler only records it; the terminal read() then fails with
+// EINTR (no SA_RESTART), and readline's own getc would read on. This one instead empties
+// the line and returns Enter, so readline returns at once; the line is dropped and a fresh
+// prompt shown, also in a ">>" continuation. (During a run, Interpreter::docall installs
+// its own handler, which interrupts the run.)
+volatile sig_atomic_t prompt_interrupted = 0;
+void on_prompt_sigint(int) { prompt_interrupted = 1; }
+int interruptible_getc(FILE* in) {
+  for (;;) {
+    if (prompt_interrupted) {
+      rl_replace_line("", 0);
+      return '\n';
+    }
+    unsigned char c = 0;
+    const ssize_t n = ::read(fileno(in), &c, 1);
+    if (n == 1) return c;
+    if (n == 0) return EOF;
+    if (errno != EINTR) return EOF;
+  }
+}
+
+enum class Read { Line, End, Interrupted };
+
 class LineReader {
  public:
   explicit LineReader(const ConsoleOptions& o) : options_(o) {}
-  // false at end of input.
-  bool read(bool first, std::string* line) {
+  Read read(bool first, std::string* line) {
     if (options_.interactive) {
+      struct sigaction sa {}, previous {};
+      sa.sa_handler = on_prompt_sigint;
+      sigemptyset(&sa.sa_mask);
+      sa.sa_flags = 0;  // no SA_RESTART: the terminal read must see EINTR
+      prompt_interrupted = 0;
+      sigaction(SIGINT, &sa, &previous);
       char* text = readline(first ? "> " : ">> ");
-      if (text == nullptr) return false;
+      sigaction(SIGINT, &previous, nullptr);
+      if (prompt_interrupted) {
+        std::free(text);
+        std::fputs("^C\n", options_.output);
+        std::fflush(options_.output);
+        return Read::Interrupted;
+      }
+      if (text == nullptr) return Read::End;
       *line = text;
       std::free(text);
-      return true;
+      return Read::Line;
     }
     char* buffer = nullptr;
     std::size_t capacity = 0;
     const ssize_t n = getline(&buffer, &capacity, options_.input);
     if (n < 0) {
       std::free(buffer);
-      return false;
+      return Read::End;
     }
     line->assign(buffer, static_cast<std::size_t>(n));
     std::free(buffer);
     while (!line->empty() && (line->back() == '\n' || line->back() == '\r')) line->pop_back();
-    return true;
+    return Read::Line;
   }
 
  private:
@@ -90,11 +166,24 @@ bool incomplete(lua_State* L, int status) {
   return msg && len >= mark && std::strcmp(msg + len - mark, "<eof>") == 0;
 }
 
+constexpr int kEndOfInput = -1, kDropped = -2, kLeave = -3, kHelpWord = -4;
+
 // Reads one input (several lines for an unfinished statement) and compiles it: a function
-// on the stack and LUA_OK, a message and an error status, or -1 at end of input.
+// on the stack and LUA_OK, a message and an error status, kEndOfInput, kDropped (Ctrl-C),
+// or the console words kLeave (exit, quit) and kHelpWord (help).
 int load_input(lua_State* L, LineReader& reader, std::string* entry) {
   std::string line;
-  if (!reader.read(true, &line)) return -1;
+  const Read r = reader.read(true, &line);
+  if (r == Read::End) return kEndOfInput;
+  if (r == Read::Interrupted) return kDropped;
+  {
+    std::string word = line;
+    word.erase(0, word.find_first_not_of(" \t"));
+    word.erase(word.find_last_not_of(" \t;") + 1);
+    *entry = line;
+    if (word == "exit" || word == "quit" || word == "exit()" || word == "quit()") return kLeave;
+    if (word == "help") return kHelpWord;
+  }
   if (!line.empty() && line[0] == '=') line = "return " + line.substr(1);  // as lua.c
   // A bare expression: its values are printed.
   const std::string with_return = "return " + line + ";";
@@ -112,7 +201,9 @@ int load_input(lua_State* L, LineReader& reader, std::string* entry) {
     }
     lua_pop(L, 1);
     std::string more;
-    if (!reader.read(false, &more)) {  // end of input inside a statement: report it
+    const Read rm = reader.read(false, &more);
+    if (rm == Read::Interrupted) return kDropped;
+    if (rm == Read::End) {  // end of input inside a statement: report it
       const int final_status = luaL_loadbuffer(L, code.data(), code.size(), "=stdin");
       *entry = code;
       return final_status;
@@ -226,6 +317,11 @@ int run_console(Interpreter& interpreter, const ConsoleOptions& options) {
     return 1;
   }
   lua_setfield(L, LUA_REGISTRYINDEX, kFormatterKey);
+  if (luaL_loadstring(L, kHelpChunk) != LUA_OK || lua_pcall(L, 0, 1, 0) != LUA_OK) {
+    std::fprintf(options.errors, "lpm: console help: %s\n", lua_tostring(L, -1));
+    return 1;
+  }
+  lua_setglobal(L, "help");
 
   if (options.interactive) {
     rl_readline_name = "lpm";
@@ -233,9 +329,17 @@ int run_console(Interpreter& interpreter, const ConsoleOptions& options) {
     rl_attempted_completion_function = complete;
     completion_state = L;
     using_history();
-    if (!options.history_file.empty()) read_history(options.history_file.c_str());
+    rl_catch_signals = 0;  // SIGINT at the prompt is ours (LineReader::read)
+    rl_getc_function = interruptible_getc;
+    if (!options.history_file.empty()) {
+      read_history(options.history_file.c_str());
+      // History is appended entry by entry (append_history needs the file to exist), so a
+      // console that dies keeps what was typed.
+      struct stat st {};
+      if (::stat(options.history_file.c_str(), &st) != 0) write_history(options.history_file.c_str());
+    }
     std::fprintf(options.output,
-                 "lpm %s console (%s). Ctrl-D leaves; a bare expression prints its value.\n",
+                 "lpm %s console (%s). help lists what there is; exit, quit or Ctrl-D leaves.\n",
                  LPM_VERSION, LUA_RELEASE);
     std::fflush(options.output);
   }
@@ -245,8 +349,18 @@ int run_console(Interpreter& interpreter, const ConsoleOptions& options) {
     lua_settop(L, 0);
     std::string entry;
     int status = load_input(L, reader, &entry);
-    if (status == -1) break;
-    if (options.interactive && !entry.empty()) add_history(entry.c_str());
+    if (status == kEndOfInput) break;
+    if (status == kDropped) continue;
+    if (options.interactive && !entry.empty()) {
+      add_history(entry.c_str());
+      if (!options.history_file.empty()) append_history(1, options.history_file.c_str());
+    }
+    if (status == kLeave) break;
+    if (status == kHelpWord) {
+      lua_getglobal(L, "help");
+      status = interpreter.docall(0, 0);
+      if (status == LUA_OK) continue;
+    }
     if (status == LUA_OK) status = interpreter.docall(0, LUA_MULTRET);
     if (status == LUA_OK) {
       print_results(L, 1, options.output, options.errors);
@@ -261,10 +375,7 @@ int run_console(Interpreter& interpreter, const ConsoleOptions& options) {
   lua_settop(L, 0);
   if (options.interactive) {
     std::fputc('\n', options.output);
-    if (!options.history_file.empty()) {
-      write_history(options.history_file.c_str());
-      history_truncate_file(options.history_file.c_str(), 1000);
-    }
+    if (!options.history_file.empty()) history_truncate_file(options.history_file.c_str(), 1000);
     completion_state = nullptr;
   }
   return failures;

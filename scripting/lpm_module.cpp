@@ -1,6 +1,8 @@
 // The `lpm` table: materials, time functions, wave speeds, parameters and the constructors
 // of bodies and simulations.
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <cstring>
 
 #include "engine/material.hpp"
@@ -271,12 +273,31 @@ TimeFunction check_time_function(lua_State* L, int arg, const std::string& what)
 
 std::function<bool(const double*)> stack_predicate(lua_State* L, int index, int dim) {
   index = lua_absindex(L, index);
-  return [L, index, dim](const double* x) {
+  auto warned = std::make_shared<bool>(false);
+  return [L, index, dim, warned](const double* x) {
     ensure_stack(L, dim + 3);
     lua_pushvalue(L, index);
     for (int a = 0; a < dim; ++a) lua_pushnumber(L, x[a]);
     protected_call(L, dim, 1);
+    const int type = lua_type(L, -1);
     const bool result = lua_toboolean(L, -1);
+    // Lua counts every value but nil and false as true, 0 included: a predicate returning
+    // 0 / 1 selects every particle. Say so once per predicate.
+    if (type != LUA_TBOOLEAN && type != LUA_TNIL && !*warned) {
+      *warned = true;
+      const std::string value = type == LUA_TNUMBER ? format_number(lua_tonumber(L, -1))
+                                                    : std::string(luaL_typename(L, -1));
+      lua_Debug ar;
+      std::string where;
+      lua_pushvalue(L, index);
+      if (lua_getinfo(L, ">S", &ar) && ar.linedefined > 0)
+        where = std::string(ar.short_src) + ":" + std::to_string(ar.linedefined) + ": ";
+      std::fprintf(stderr,
+                   "lpm: warning: %sthe predicate returned %s, not a boolean; Lua counts every "
+                   "value but nil and false as true (0 included), so it selects that particle. "
+                   "Return a comparison, e.g. x < 0.01\n",
+                   where.c_str(), value.c_str());
+    }
     lua_pop(L, 1);
     return result;
   };

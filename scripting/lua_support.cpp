@@ -89,7 +89,14 @@ int message_handler(lua_State* L) {
   const char* msg = lua_tostring(L, 1);
   if (msg == nullptr) {  // an error object that is not a string
     if (luaL_callmeta(L, 1, "__tostring") && lua_type(L, -1) == LUA_TSTRING) return 1;
-    msg = lua_pushfstring(L, "(error object is a %s value)", luaL_typename(L, 1));
+    // error({}) and the like carry no position: name the first Lua frame, as error("...")
+    // would have (level 1 is the C function error itself).
+    std::string where;
+    lua_Debug ar;
+    for (int level = 1; where.empty() && lua_getstack(L, level, &ar); ++level)
+      if (lua_getinfo(L, "Sl", &ar) && ar.currentline > 0)
+        where = std::string(ar.short_src) + ":" + std::to_string(ar.currentline) + ": ";
+    msg = lua_pushfstring(L, "%s(error object is a %s value)", where.c_str(), luaL_typename(L, 1));
   }
   // An error from a callback already carries the traceback taken where it happened, which
   // covers the frames of this one too.

@@ -154,9 +154,12 @@ int main(int argc, char** argv) {
     if (command == "run") {
       std::string error;
       const bool ok = interpreter.run_file(script, &error);
-      if (!ok) std::fprintf(stderr, "%s\n", error.c_str());
-      const bool unused_error = report_unused(interpreter, script, allow_unused, false);
-      return ok && !unused_error ? 0 : 1;
+      if (!ok) {
+        // The script stopped early: parameters it had not reached yet are not "unused".
+        std::fprintf(stderr, "%s\n", error.c_str());
+        return 1;
+      }
+      return report_unused(interpreter, script, allow_unused, false) ? 1 : 0;
     }
     // The console.
     bool script_ok = true;
@@ -170,7 +173,7 @@ int main(int argc, char** argv) {
         for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
         std::printf("locals of %s, now globals: %s\n", script.c_str(), list.c_str());
       }
-      report_unused(interpreter, script, allow_unused, true);
+      if (script_ok) report_unused(interpreter, script, allow_unused, true);
     }
     ConsoleOptions console;
     console.interactive = isatty(STDIN_FILENO) != 0;

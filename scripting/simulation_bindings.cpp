@@ -457,6 +457,8 @@ int tracker_index(lua_State* L) {
     lua_pushnumber(L, t.path_spacing());
   else if (key == "speed_window")
     lua_pushnumber(L, t.speed_window());
+  else if (key == "jumps")
+    lua_pushinteger(L, t.jumps());
   else
     lua_pushnil(L);
   return 1;
@@ -647,6 +649,9 @@ int sim_output(lua_State* L) {
   meta.script = ctx.script_path;
   meta.parameters = parameters_text(ctx);
   meta.version = LPM_VERSION;
+  // A simulation the script no longer references may still hold its output file (and its
+  // lock) until Lua collects it: collect first, so that re-running into a file works.
+  lua_gc(L, LUA_GCCOLLECT);
   h.output = std::make_unique<RunOutput>(std::move(spec), sim, meta);
   return 0;
 }

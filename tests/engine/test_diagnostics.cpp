@@ -310,6 +310,62 @@ TEST_CASE("resampled path: a one-particle row is its exact length") {
   CHECK(tracker.distance() == doctest::Approx(36.5 * a));
 }
 
+TEST_CASE("causality bound: damage appearing far ahead is a jump, not growth") {
+  // A row grows one particle per step (v = Dp/dt), then at step 20 a fully damaged particle
+  // appears 16 Dp ahead of the tip. With max_speed = 2 Dp/dt the grown part is counted (a
+  // move of Dp per step is within 2 Dp + path_spacing), the 16 Dp move is not: the
+  // resampled path keeps its length, the fitted speed sees no spike, jumps() is 1, and the
+  // growth after the jump counts again from the new tip. Eq. 12 (length()) is the paper's
+  // measure and still adds the jump. Unbounded (the default), the jump is in the path.
+  const double a = 1e-3, dt = 1.0;
+  const Lattice lattice = lpm::test::block_lattice(2, a, 60, 3);
+  const std::array<double, 3> o{-0.5 * a, 1.5 * a, 0.0};
+  const Vec& X = lattice.reference_position();
+  const auto on_row = [&](Index p) { return std::abs(X[2 * p + 1] - o[1]) < 0.1 * a; };
+  for (bool bounded : {true, false}) {
+    CAPTURE(bounded);
+    CrackTrackerOptions opt;
+    opt.path_spacing = 2 * a;
+    opt.dt = dt;
+    opt.speed_window = 6 * dt;
+    if (bounded) opt.max_speed = 2 * a / dt;
+    CrackTracker tracker("row", o, all_particles(lattice), opt);
+    Arr D = Arr::Zero(lattice.count());
+    double before = 0, max_speed_before = 0;
+    for (int k = 1; k <= 30; ++k) {
+      for (Index p = 0; p < lattice.count(); ++p) {
+        const double x = X[2 * p];
+        if (!on_row(p)) continue;
+        if (x < (std::min(k, 19) + 0.1) * a) D[p] = 1.0;             // the growing crack
+        if (k >= 20 && x > 34.4 * a && x < (34.6 + (k - 20)) * a) D[p] = 1.0;  // ahead, then grows
+      }
+      tracker.set_time(k * dt);
+      tracker.update(X, 2, D);
+      if (k == 19) {
+        before = tracker.path_length();
+        max_speed_before = tracker.max_speed();
+      }
+      if (k == 20) {
+        if (bounded) {
+          CHECK(tracker.jumps() == 1);
+          CHECK(tracker.path_length() == before);
+        } else {
+          CHECK(tracker.jumps() == 0);
+          CHECK(tracker.path_length() == doctest::Approx(before + 16 * a));
+        }
+      }
+    }
+    CHECK(tracker.length() == doctest::Approx(tracker.distance()).epsilon(1e-12));  // Eq. 12: a row
+    if (bounded) {
+      // After the jump the new crack grew 10 Dp more: counted.
+      CHECK(tracker.path_length() == doctest::Approx(before + 10 * a));
+      CHECK(tracker.max_speed() <= max_speed_before * 1.001 + 1e-12);
+    } else {
+      CHECK(tracker.max_speed() > 2 * max_speed_before);
+    }
+  }
+}
+
 TEST_CASE("fitted speed: 0 before initiation, the band's speed after, no Eq. 11 quantisation") {
   // A row that fails one particle every 4 steps: v = Dp / (4 dt). Its length is a staircase
   // within ±Dp/2 of a line of slope v, so the fit over a window of n steps is within

@@ -56,10 +56,27 @@ TEST_CASE("lpm run: parameters, summary, threads, exit codes") {
   CHECK(c.status == 0);
   CHECK(contains(c.err, "lpm: warning: parameter 'tend'"));
 
-  // A parameter that is no number where the script expects one.
-  c = run_lpm({"run", plate, "dp=fine"});
+  // A parameter that is no number where the script expects one. The script stops there,
+  // so the parameters after it are not reported as unused (it never got to read them).
+  c = run_lpm({"run", plate, "dp=fine", "t_end=1e-6"});
   CHECK(c.status == 1);
   CHECK(contains(c.err, plate + ":3: parameter dp=fine: a number expected"));
+  CHECK_FALSE(contains(c.err, "never reads it"));
+}
+
+TEST_CASE("lpm run: a predicate that returns a number warns once; error({}) has a position") {
+  TempDir dir;
+  const std::string script = dir / "pred.lua";
+  write_file(script, std::string(kSmallBody) +
+                         "local s = body:point_set(function(x, y) return 0 end)\n"
+                         "print(s:count())\n"
+                         "error({})\n");
+  const Child c = run_lpm({"run", script});
+  CHECK(c.status == 1);
+  // Once, with the predicate's line, though it was called for every particle.
+  CHECK(contains(c.err, "lpm: warning: " + script + ":5: the predicate returned 0, not a boolean"));
+  CHECK(c.err.find("the predicate returned") == c.err.rfind("the predicate returned"));
+  CHECK(contains(c.err, script + ":7: (error object is a table value)"));
 }
 
 TEST_CASE("lpm run: script errors and refused output paths") {
@@ -134,6 +151,16 @@ TEST_CASE("lpm console evaluates piped input and survives errors") {
   const Child bare = run_lpm({"console"}, "1 + 1\nlpm.console\n");
   CHECK(bare.status == 0);
   CHECK(bare.out == "2\ntrue\n");
+  // exit and quit leave (nothing after them runs); help prints the console's words.
+  const Child left = run_lpm({"console"}, "help\n1 + 2\nquit\nprint('not reached')\n");
+  CHECK(left.status == 0);
+  CHECK(contains(left.out, "exit, quit, Ctrl-D   leave"));
+  CHECK(contains(left.out, "3\n"));
+  CHECK_FALSE(contains(left.out, "not reached"));
+  CHECK(run_lpm({"console"}, "exit\nerror('x')\n").status == 0);
+  const Child methods = run_lpm({"console", data_file("notched_plate.lua")}, "help(sim)\n");
+  CHECK(contains(methods.out, "methods: "));
+  CHECK(contains(methods.out, "run()"));
   // An unfinished statement at the end of input is reported.
   const Child cut = run_lpm({"console"}, "for i = 1, 2 do\n");
   CHECK(cut.status == 1);

@@ -190,6 +190,22 @@ TEST_CASE("output options: fields, series_every, no frames") {
   CHECK_FALSE(b.exists("/fields/0"));
 }
 
+TEST_CASE("one writer per output file: a second is refused, a dropped simulation lets go") {
+  TempDir dir;
+  const std::string file = dir / "one.h5";
+  Interpreter lua;
+  run_ok(lua, std::string(kSmallBody) + "sim = lpm.simulation{body = body}"
+                                        " sim:output{file = '" + file + "', fields = {}} sim:step(3)");
+  // A second simulation of this script on the same file, while the first still writes it.
+  const std::string error = run_error(lua, "s2 = lpm.simulation{body = body}"
+                                           " s2:output{file = '" + file + "', fields = {}}");
+  CHECK(contains(error, "test:1: output file '" + file + "' is already being written by this process"));
+  run_ok(lua, "sim:step(2)");  // the first one's file was not touched
+  // Once the first is dropped, the file can be written again (collected before opening).
+  run_ok(lua, "sim = nil s3 = lpm.simulation{body = body} s3:output{file = '" + file + "', fields = {}} s3:step(1)");
+  CHECK(eval_string(lua, "s3.output_file") == file);
+}
+
 TEST_CASE("a run killed mid-way leaves a readable file") {
   TempDir dir;
   const std::string script = dir / "killed.lua";
