@@ -40,6 +40,11 @@ void Body::velocity_bc(SetId set, int axis, TimeFunction velocity) {
   velocity_bcs_.push_back({set, axis, std::move(velocity)});
 }
 
+void Body::no_damage(SetId set) {
+  lattice_.set(set);  // throws for an unknown set
+  no_damage_sets_.push_back(set);
+}
+
 void Body::traction_bc(SetId set, int axis, TimeFunction traction) {
   check_set_and_axis(set, axis);
   traction_bcs_.push_back({set, axis, std::move(traction)});

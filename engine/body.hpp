@@ -34,6 +34,12 @@ class Body {
   const std::vector<VelocityBC>& velocity_bcs() const { return velocity_bcs_; }
   const std::vector<TractionBC>& traction_bcs() const { return traction_bcs_; }
 
+  // A no-damage (elastic) zone: the particles of the set never damage (D stays 0), e.g.
+  // the rows that carry prescribed velocities, which otherwise fail at moderate rates.
+  // Their bonds to damaged neighbours still weaken, by the neighbour's half of D_IJ.
+  void no_damage(SetId set);
+  const std::vector<SetId>& no_damage_sets() const { return no_damage_sets_; }
+
  private:
   void check_set_and_axis(SetId set, int axis) const;
   Lattice lattice_;
@@ -42,6 +48,7 @@ class Body {
   double thickness_;
   std::vector<VelocityBC> velocity_bcs_;
   std::vector<TractionBC> traction_bcs_;
+  std::vector<SetId> no_damage_sets_;
 };
 
 }  // namespace lpm

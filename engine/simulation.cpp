@@ -92,6 +92,10 @@ Simulation::Simulation(Body body, SimulationOptions options)
   u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
   D_ = sigma_t_ = Arr::Zero(N);
   grew_.assign(N, 0);
+  for (SetId set : body_.no_damage_sets()) {
+    if (elastic_.empty()) elastic_.assign(N, 0);
+    for (Index p : body_.lattice().set(set)) elastic_[p] = 1;
+  }
   changed_.assign(N, 0);
   f0_ = Vec::Zero(ops_.bonds);
   sigma0_ = Vec::Zero(ops_.voigt * N);
@@ -293,8 +297,14 @@ void Simulation::damage_from_f0() {
                                    sigma_t_, grew_);
   if (grew == 0) return;
   Index count = 0;
-  for (Index I = 0; I < ops_.particles; ++I)
-    if (grew_[I]) changed_[count++] = I;
+  if (elastic_.empty()) {
+    for (Index I = 0; I < ops_.particles; ++I)
+      if (grew_[I]) changed_[count++] = I;
+  } else {  // no-damage zones keep D = 0 (Body::no_damage)
+    for (Index I = 0; I < ops_.particles; ++I)
+      if (grew_[I] && !elastic_[I]) changed_[count++] = I;
+  }
+  if (count == 0) return;
   for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
   force_.update_damage(D_, changed_.data(), count);
 }

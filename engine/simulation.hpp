@@ -173,6 +173,7 @@ class Simulation {
   std::optional<DamageLaw> damage_law_;
   double dt_ = 0.0, time_ = 0.0;
   double dt_limit_ = 0.0;
+  std::vector<char> elastic_;  // per particle, 1 in a no-damage zone; empty without zones
   Index step_count_ = 0;
   double inverse_mass_ = 0.0;
 

@@ -231,6 +231,12 @@ int body_fix(lua_State* L) {
   return 1;
 }
 
+int body_no_damage(lua_State* L) {
+  BodyHandle& b = check_mutable_body(L, "mark a no-damage zone");
+  b.body.no_damage(check_bc_set(L, b));
+  return 0;
+}
+
 int velocity_bc_tostring(lua_State* L) {
   const auto* h = static_cast<VelocityBCHandle*>(check_userdata(L, 1, kVelocityBC));
   const std::string s = std::string(kVelocityBC) + " #" + std::to_string(h->index + 1) + ": " +
@@ -337,6 +343,7 @@ void register_body(lua_State* L) {
       {"velocity_bc", guarded<body_velocity_bc>},
       {"traction_bc", guarded<body_traction_bc>},
       {"fix", guarded<body_fix>},
+      {"no_damage", guarded<body_no_damage>},
       {nullptr, nullptr},
   };
   new_metatable(L, kBody, body_methods, guarded<handle_gc<BodyHandle>>, guarded<body_tostring>,

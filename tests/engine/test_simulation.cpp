@@ -353,6 +353,36 @@ TEST_CASE("the default step is stable for every admissible nu; a user step above
   CHECK(Simulation(body(), o).dt() > limit);
 }
 
+TEST_CASE("no-damage zones: their particles keep D = 0, the rest of the body damages as before") {
+  // A hard pull damages the loaded rows themselves (the issue users meet at moderate
+  // rates). Marking the top three rows elastic keeps their D at exactly 0; away from the
+  // zone damage still grows.
+  const int n = 20;
+  const double a = 1e-3;
+  double zone_max[2] = {0, 0}, elsewhere_max[2] = {0, 0};
+  for (int with_zone = 0; with_zone < 2; ++with_zone) {
+    Body body = damaging_plate(n, 20.0);
+    const SetId rows = body.lattice().add_set([&](const double* x) { return x[1] > (n - 3) * a; });
+    if (with_zone) body.no_damage(rows);
+    Simulation sim(std::move(body));
+    sim.run_until(20e-6);
+    const Arr& D = sim.damage();
+    const auto& in_zone = sim.body().lattice().set(rows);
+    std::vector<char> mark(D.size(), 0);
+    for (Index p : in_zone) {
+      mark[p] = 1;
+      zone_max[with_zone] = std::max(zone_max[with_zone], D[p]);
+    }
+    for (Index p = 0; p < D.size(); ++p)
+      if (!mark[p]) elsewhere_max[with_zone] = std::max(elsewhere_max[with_zone], D[p]);
+  }
+  MESSAGE("max D in the top rows: " << zone_max[0] << " without the zone, " << zone_max[1] << " with it");
+  CHECK(zone_max[0] > 0.5);   // the loaded rows do damage without the zone
+  CHECK(zone_max[1] == 0.0);  // exactly: D is never set there
+  CHECK(elsewhere_max[1] > 0.5);
+  CHECK_THROWS_AS(damaging_plate(4, 1.0).no_damage(SetId{99}), lpm::Error);
+}
+
 TEST_CASE("stable_dt is 2 / omega_max of M^-1 K, from a dense eigensolver") {
   // lpm-conventions.md: the exact limit is 2 / omega_max. Lanczos converges to the largest
   // eigenvalue from below; after 80 iterations on these few-hundred-dof problems it agrees

@@ -500,6 +500,28 @@ sim:step(10)
   CHECK(eval(lua, "sim.step_count") == 16);
 }
 
+TEST_CASE("body:no_damage keeps a zone elastic") {
+  Interpreter lua;
+  run_ok(lua, std::string(kSmallBody) +
+                  "top = body:point_set(function(x, y) return y > 0.003 end)\n"
+                  "body:velocity_bc(top, 'y', lpm.ramp(40, 2e-6))\n"
+                  "body:fix(body:point_set(function(x, y) return y < 0.001 end))\n"
+                  "body:no_damage(top)\n"
+                  "sim = lpm.simulation{body = body}\n"
+                  "sim:run{t_end = 10e-6}\n"
+                  "D = sim:get('damage')\n"
+                  "zone, rest = 0, 0\n"
+                  "for i, p in ipairs(top:indices()) do zone = math.max(zone, D[p]) end\n"
+                  "for i = 1, #D do rest = math.max(rest, D[i]) end\n");
+  CHECK(eval(lua, "zone") == 0.0);
+  CHECK(eval(lua, "rest") > 0.0);  // the pull damages the body below the zone
+  CHECK(contains(run_error(lua, "b2 = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.01, 0.01},"
+                                " material = mat} b2:no_damage(42)"),
+                 "bad argument #1 to 'no_damage' (lpm.Set expected, got number)"));
+  // After a simulation is made from it, the body is frozen: the zone must come first.
+  CHECK(contains(run_error(lua, "body:no_damage(top)"), "no-damage zone"));
+}
+
 TEST_CASE("a body is frozen once a simulation uses it") {
   Interpreter lua;
   run_ok(lua, std::string(kSmallBody) +
