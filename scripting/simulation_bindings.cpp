@@ -693,7 +693,26 @@ int sim_summary(lua_State* L) {
   }
   if (!context(L)->quiet && !text.empty()) {
     std::printf("summary:\n");
-    for (const auto& [key, value] : text) std::printf("  %s = %s\n", key.c_str(), value.c_str());
+    std::vector<std::string> missing;
+    for (const auto& [key, value] : text) {
+      std::printf("  %s = %s\n", key.c_str(), value.c_str());
+      if (numbers.count(key) && std::isnan(numbers[key])) missing.push_back(key);
+    }
+    // Say why values are NaN: the run ended before the event they measure.
+    if (!missing.empty()) {
+      Simulation& sim = *h.sim;
+      bool any_crack = false;
+      for (int i = 0; i < sim.crack_tracker_count(); ++i) any_crack |= sim.crack_tracker(i).initiated();
+      std::string keys;
+      for (const auto& k : missing) keys += (keys.empty() ? "" : ", ") + k;
+      std::printf("  (nan: %s %s not reached by t = %s s%s)\n", keys.c_str(),
+                  missing.size() == 1 ? "was" : "were", format_number(sim.time()).c_str(),
+                  sim.crack_tracker_count() > 0 && !any_crack
+                      ? ": no crack tracker saw a fully damaged particle (D >= 0.95); a longer "
+                        "t_end or a stronger load may get there"
+                      : ": the event they measure did not happen in this run (see the case's "
+                        "header)");
+    }
     std::fflush(stdout);
   }
   return 0;

@@ -64,6 +64,21 @@ TEST_CASE("lpm run: parameters, summary, threads, exit codes") {
   CHECK_FALSE(contains(c.err, "never reads it"));
 }
 
+TEST_CASE("lpm run: a summary says why its NaN values are NaN") {
+  TempDir dir;
+  const std::string script = dir / "nan.lua";
+  write_file(script, std::string(kSmallBody) +
+                         "sim = lpm.simulation{body = body}\n"
+                         "t = sim:crack_tracker{name = 'c', origin = {0, 0}, region = function() return true end}\n"
+                         "sim:step(2)\n"
+                         "sim:summary{initiation_time = t:initiation_time() or 0 / 0, steps = 2}\n");
+  const Child c = run_lpm({"run", script});
+  CHECK(c.status == 0);
+  CHECK(contains(c.out, "  initiation_time = nan\n"));
+  CHECK(contains(c.out, "(nan: initiation_time was not reached by t = "));
+  CHECK(contains(c.out, "no crack tracker saw a fully damaged particle"));
+}
+
 TEST_CASE("lpm run: a predicate that returns a number warns once; error({}) has a position") {
   TempDir dir;
   const std::string script = dir / "pred.lua";
