@@ -476,10 +476,16 @@ def strip_section(quick):
             ok = "—"
         md.append(f"| {p['material']} | {p['dp']*1e3:g} | {model} | {'diagonal' if diag else 'axis'} | "
                   f"{rule} | {lstar_ratio(label):.3g} | {r:.3f} | {ok} |")
-        if p.get("layers") == 16 and exists(label.replace("_l16", "_l8")):
-            rinf = 2 * r - value(label.replace("_l16", "_l8"), "ratio")
-            md.append(f"| {p['material']} | {p['dp']*1e3:g} | 3d, periodic limit 2 r(16) − r(8) | axis | {rule} | "
-                      f"{lstar_ratio(label):.3g} | {rinf:.3f} | {band(abs(rinf - 1) <= 0.03)} |")
+        l4, l8 = label.replace("_l16", "_l4"), label.replace("_l16", "_l8")
+        if p.get("layers") == 16 and exists(l8) and exists(l4):
+            r4, r8 = value(l4, "ratio"), value(l8, "ratio")
+            if r4 < r8 < r:  # the 1/L model of a fixed-depth surface deficit holds
+                rinf = 2 * r - r8
+                md.append(f"| {p['material']} | {p['dp']*1e3:g} | 3d, periodic limit 2 r(16) − r(8) | axis | {rule} | "
+                          f"{lstar_ratio(label):.3g} | {rinf:.3f} | {band(abs(rinf - 1) <= 0.03)} |")
+            else:
+                md.append(f"| {p['material']} | {p['dp']*1e3:g} | 3d, periodic limit | axis | {rule} | "
+                          f"{lstar_ratio(label):.3g} | — (not monotone in the depth: no 1/L limit) | **no** |")
     md.append("")
     return md
 

@@ -183,6 +183,18 @@ TEST_SUITE("cases_energy") {
                 {"dissipated_energy", 0.22140926799718105},
                 {"dissipated_energy_balance", 0.3196943607135187}});
   }
+  // The paper's Dp = 2 mm, branching rate, on the default (docs/validation.md §4; values
+  // from build/validation/ct_U3.993.h5, the same parameters).
+  TEST_CASE("compact_tension plane stress, high rate, energy-consistent") {
+    check_case("compact_tension.lua", {"U=3.993"},
+               {{"branched", 1},
+                {"branching_time", 0.00025357525602944783},
+                {"branching_radius", 0.03},
+                {"max_tip_speed", 712.2813498610484},
+                {"peak_reaction", 1832.4195617705468},
+                {"peak_load_force", 14692.81853256688},
+                {"dissipated_energy_balance", 25.26198724892432}});
+  }
   TEST_CASE("john_shah reduced, energy-consistent") {
     check_case("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
                {{"crack_angle_deg", 10.652185049067787}, {"peak_force", 118172.39011106624}},
@@ -244,6 +256,7 @@ TEST_SUITE("strip_full") {
         const double r8 = strip_ratio({mat, size, "model=3d", "layers=8"});
         const double r16 = strip_ratio({mat, size, "model=3d", "layers=16"});
         INFO(m << " dp=" << dp << " 3d: " << r8 << " (8 layers), " << r16 << " (16 layers)");
+        CHECK(r8 < r16);  // the 1/L model holds (a strip that snaps back is not monotone)
         CHECK(std::abs(2 * r16 - r8 - 1) < 0.03);
       }
     }
