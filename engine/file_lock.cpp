@@ -33,6 +33,9 @@ bool same_file(int fd, const std::string& path) {
 }  // namespace
 
 FileLock::FileLock(const std::string& path) : lock_path_(path + ".lock") {
+  // A device or pipe (/dev/full, /dev/null) is no run file that two runs could mix.
+  struct stat target {};
+  if (::stat(path.c_str(), &target) == 0 && !S_ISREG(target.st_mode)) return;
   // Retry while the sidecar is replaced under us: a holder releasing it unlinks it, and a
   // lock on the unlinked inode would protect nothing.
   for (int attempt = 0; attempt < 100; ++attempt) {

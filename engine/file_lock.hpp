@@ -14,8 +14,9 @@ namespace lpm {
 class FileLock {
  public:
   FileLock() = default;
-  // Creates path if needed (without truncating it) and locks it. Throws lpm::Error naming
-  // the path and the owning process when another writer holds it.
+  // Locks path (through its sidecar). Throws lpm::Error naming the path and the owning
+  // process when another writer holds it. A path that is not a regular file (a device such
+  // as /dev/full) is not locked.
   explicit FileLock(const std::string& path);
   ~FileLock();
   FileLock(FileLock&& other) noexcept;

@@ -19,6 +19,12 @@ namespace lpm {
 
 namespace {
 
+// HDF5's own exit handler retries closing objects whose flush fails (a full disk) and then
+// prints "HDF5: infinite loop closing library" over the real error. lpm closes every file
+// itself (and flushes after every sample), so the handler is switched off before the first
+// HDF5 call of the process.
+const bool kNoHdf5Atexit = (H5dont_atexit(), true);
+
 // HDF5 prints its error stack to stderr by default; the messages are collected into the
 // lpm::Error instead. The previous handler is restored so that other HDF5 users in the
 // process keep theirs.
@@ -48,10 +54,18 @@ herr_t collect_error(unsigned depth, const H5E_error2_t* error, void* out) {
 
 // The innermost messages of the current HDF5 error stack (where the failure was detected),
 // then clears it.
+// A failed system call shows in HDF5's stack as "... errno = 28, error message = 'No space
+// left on device', buf = ..., offset = 0": the system's reason is then the whole message.
 std::string hdf5_reason() {
   std::string message;
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, collect_error, &message);
   H5Eclear2(H5E_DEFAULT);
+  const std::string key = "error message = '";
+  const auto at = message.find(key);
+  if (at != std::string::npos) {
+    const auto end = message.find('\'', at + key.size());
+    if (end != std::string::npos) return message.substr(at + key.size(), end - at - key.size());
+  }
   return message.empty() ? "unknown HDF5 error" : message;
 }
 

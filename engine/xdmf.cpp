@@ -123,8 +123,10 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
     file << os.str();
     file.flush();
     if (!file) {
-      throw Error(
-          detail::concat("cannot write XDMF sidecar '", tmp_path, "': ", std::strerror(errno)));
+      const std::string reason = std::strerror(errno);
+      file.close();
+      std::remove(tmp_path.c_str());  // the previous sidecar stays as it was
+      throw Error(detail::concat("cannot write XDMF sidecar '", tmp_path, "': ", reason));
     }
   }
   if (std::rename(tmp_path.c_str(), xmf_path.c_str()) != 0) {

@@ -206,6 +206,19 @@ TEST_CASE("one writer per output file: a second is refused, a dropped simulation
   CHECK(eval_string(lua, "s3.output_file") == file);
 }
 
+TEST_CASE("a full disk: one line with the system's reason, no HDF5 dump") {
+  // /dev/full fails every write with ENOSPC, as a full disk does.
+  TempDir dir;
+  const std::string script = dir / "full.lua";
+  write_file(script, std::string(kSmallBody) + "sim = lpm.simulation{body = body}\n"
+                                               "sim:output{file = '/dev/full', fields = {}}\n");
+  const Child c = run_lpm({"run", script});
+  CHECK(c.status == 1);
+  CHECK(contains(c.err, script + ":6: output file '/dev/full': cannot create the file: No space left on device\n"));
+  CHECK_FALSE(contains(c.err, "HDF5-DIAG"));
+  CHECK_FALSE(contains(c.err, "infinite loop"));
+}
+
 TEST_CASE("a run killed mid-way leaves a readable file") {
   TempDir dir;
   const std::string script = dir / "killed.lua";
