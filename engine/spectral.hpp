@@ -1,5 +1,5 @@
 // The spectral stable time step: dt_crit = 2 / omega_max, omega_max^2 the largest
-// eigenvalue of M^-1 K (lpm-conventions.md: the predictor-corrector is neutral for
+// eigenvalue of M^-1 K (docs/theory.md §6: the predictor-corrector is neutral for
 // omega dt <= 2 and grows beyond), by Lanczos iteration on the force operator.
 #pragma once
 #include <cstdint>
@@ -9,8 +9,6 @@
 
 namespace lpm {
 
-// Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
-// (three vectors, no reorthogonalisation) from a seeded random start.
 struct Operators;
 
 // A time step stable for every damage field of the body (docs/theory.md §6). With
@@ -18,10 +16,13 @@ struct Operators;
 // term is positive semidefinite for T >= 0, so K(D) <= K(0) (Loewner order); for T < 0 the
 // non-local terms are negative semidefinite and K(D) <= 2 B^T diag(k) B, the undamaged local
 // part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator, and
-// 2 / sqrt of its Lanczos estimate is returned. Tension-only damage is covered too (its
-// secant stiffness has the same form).
-double damage_proof_dt(const Operators& ops, int iterations = 80);
+// 2 / sqrt of its Lanczos estimate is returned: 40 steps leave ~1e-3 in lambda, 5e-4 in dt,
+// far inside the default's 0.95 fraction, for 40 x 4 sparse products at set-up.
+// Tension-only damage is covered too (its secant stiffness has the same form).
+double damage_proof_dt(const Operators& ops, int iterations = 40);
 
+// Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
+// (three vectors, no reorthogonalisation) from a seeded random start.
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                           int iterations = 80, std::uint64_t seed = 12345);
 

@@ -136,7 +136,10 @@ return counts, unlocated
 
 TEST_CASE("the Lua API fuzzed: every call errors with a position or succeeds, none crashes") {
   TempDir dir;  // calls that take file names write here
-  const std::string cwd = std::filesystem::current_path().string();
+  struct Cwd {  // back to the previous directory however the test ends
+    std::string saved = std::filesystem::current_path().string();
+    ~Cwd() { (void)!::chdir(saved.c_str()); }
+  } cwd;
   REQUIRE(::chdir(dir.path().c_str()) == 0);
   lpm::scripting::Interpreter lua;
   run_ok(lua, std::string("counts, unlocated = (function() ") + kFuzz + " end)()");
@@ -150,5 +153,4 @@ TEST_CASE("the Lua API fuzzed: every call errors with a position or succeeds, no
   CHECK(errors > 0);
   CHECK(unlocated == 0);
   CHECK(eval(lua, "counts.nonfinite_accepted") == 0);
-  REQUIRE(::chdir(cwd.c_str()) == 0);
 }
