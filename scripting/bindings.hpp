@@ -1,6 +1,7 @@
 // The Lua case API (docs/lua-api.md): the `lpm` module and the userdata types it hands out.
 // Internal to the scripting library; the Interpreter is the public entry point.
 #pragma once
+#include <initializer_list>
 #include <functional>
 #include <memory>
 #include <string>
@@ -92,5 +93,8 @@ SetId check_set(lua_State* L, int arg, int body_id, int set_limit = -1);
 // methods; methods are wrapped in the exception firewall by the caller.
 void new_metatable(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction gc,
                    lua_CFunction tostring, lua_CFunction index = nullptr);
+// Records the names a handle's __index serves as properties (sim.time, tracker.jumps) in its
+// metatable's __properties, for the console's Tab completion of `obj.` (methods: `obj:`).
+void set_properties(lua_State* L, const char* name, std::initializer_list<const char*> names);
 
 }  // namespace lpm::scripting

@@ -84,6 +84,8 @@ return function(obj)
     local methods = type(index) == "table" and index or (type(index) == "function" and select(2, debug.getupvalue(index, 1)))
     print(tostring(obj))
     if type(methods) == "table" then print("methods: " .. names_of(methods)) end
+    local props = mt and rawget(mt, "__properties")
+    if type(props) == "table" then print("properties: " .. names_of(props)) end
     return
   end
   print(t .. ": " .. tostring(obj))
@@ -264,7 +266,14 @@ std::vector<std::string> completion_candidates(const std::string& text, bool* me
     } else {
       lua_pushnil(L);
     }
-    if (lua_type(L, -1) == LUA_TUSERDATA || (lua_type(L, -1) == LUA_TTABLE && *method)) {
+    if (lua_type(L, -1) == LUA_TUSERDATA && !*method) {  // obj. : the handle's properties
+      if (lua_getmetatable(L, -1)) {
+        lua_pushliteral(L, "__properties");
+        lua_rawget(L, -2);
+      } else {
+        lua_pushnil(L);
+      }
+    } else if (lua_type(L, -1) == LUA_TUSERDATA || (lua_type(L, -1) == LUA_TTABLE && *method)) {
       if (lua_getmetatable(L, -1)) {
         lua_pushliteral(L, "__index");
         lua_rawget(L, -2);

@@ -33,6 +33,17 @@ void new_metatable(lua_State* L, const char* name, const luaL_Reg* methods, lua_
   lua_pop(L, 1);
 }
 
+void set_properties(lua_State* L, const char* name, std::initializer_list<const char*> names) {
+  luaL_getmetatable(L, name);
+  lua_createtable(L, 0, static_cast<int>(names.size()));
+  for (const char* n : names) {
+    lua_pushboolean(L, 1);
+    lua_setfield(L, -2, n);
+  }
+  lua_setfield(L, -2, "__properties");
+  lua_pop(L, 1);
+}
+
 // ---- materials ---------------------------------------------------------------------------
 
 namespace {

@@ -974,6 +974,10 @@ void register_simulation(lua_State* L) {
   new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
                 guarded<sim_index>);
   register_matrix(L);
+  set_properties(L, kSimulation,
+                 {"time", "dt", "step_count", "particles", "bonds", "dim", "model", "spacing",
+                  "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "regularization",
+                  "tension_only_damage", "output_file"});
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);
   lua_setfield(L, -2, "__newindex");
@@ -992,6 +996,7 @@ void register_simulation(lua_State* L) {
   };
   new_metatable(L, kCrackTracker, tracker_methods, nullptr, guarded<tracker_tostring>,
                 guarded<tracker_index>);
+  set_properties(L, kCrackTracker, {"name", "path_spacing", "speed_window", "jumps"});
 
   new_metatable(L, kReaction, nullptr, nullptr, guarded<reaction_tostring>);
   luaL_getmetatable(L, kReaction);

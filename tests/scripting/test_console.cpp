@@ -1,6 +1,6 @@
 // The interactive console on a terminal (a pseudo-terminal here, as a user's xterm): Ctrl-C
 // drops the line being typed, also a ">>" continuation, instead of killing the console;
-// the history is written entry by entry; exit leaves with status 0.
+// the history is written entry by entry; Tab completes properties; exit leaves with status 0.
 #include <doctest/doctest.h>
 
 #include <poll.h>
@@ -66,6 +66,14 @@ TEST_CASE("console on a terminal: Ctrl-C drops the line, history is kept as you 
   const std::string history = read_file(home / ".lpm_history");
   CHECK(history.find("print(40 + 2, x)") != std::string::npos);
   CHECK(history.find("half typed") == std::string::npos);
+  // Tab completes a handle's properties after '.' (and its methods after ':').
+  type(fd, "s = lpm.simulation{body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.004, 0.004},"
+           " material = lpm.material{E = 1e9, nu = 0.2, rho = 1000}}}\r");
+  mark = screen.size();
+  type(fd, "s.dt_l\t");
+  CHECK(wait_for(fd, screen, "s.dt_limit", mark));
+  type(fd, " > 0\r");
+  CHECK(wait_for(fd, screen, "true", mark));
   type(fd, "exit\r");
   int status = -1;
   ::waitpid(pid, &status, 0);
