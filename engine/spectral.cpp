@@ -11,16 +11,17 @@
 namespace lpm {
 
 double damage_proof_dt(const Operators& ops, int iterations) {
-  Vec dl(ops.bonds), S(ops.particles), f(ops.bonds);
+  Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
   const double m_inv = 1.0 / ops.mass;
   const bool nonlocal = ops.T > 0.0;
   const double lambda = largest_eigenvalue(
       [&](const Vec& x, Vec& y) {
         multiply(ops.B, x, dl);
         f = 2.0 * ops.k.cwiseProduct(dl);
-        if (nonlocal) {
+        if (nonlocal) {  // the spmv helpers, as the force path: no temporaries per iteration
           multiply(ops.C, dl, S);
-          f.noalias() += ops.T * (ops.Ct * S);
+          multiply(ops.Ct, S, g);
+          f += ops.T * g;
         }
         multiply(ops.Bt, f, y);
         y *= m_inv;
