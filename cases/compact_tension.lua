@@ -65,6 +65,9 @@ local dp    = lpm.param("dp", 2e-3)
 local U     = lpm.param("U", 3.993)
 local model = lpm.param("model", "plane_stress")
 local t_end = lpm.param("t_end", 1000e-6)
+-- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
+-- continues a stopped run from the last one (docs/output.md).
+local checkpoint_every = lpm.param("checkpoint_every")
 local out   = lpm.param("out", "compact_tension.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
 -- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a straight band
@@ -123,25 +126,27 @@ local right = sim:crack_tracker{name = "right", origin = arc_bottom,
   region = function(x, y) return x >= g.slot_centre and y < below_arc end,
   path_spacing = path_spacing, speed_window = speed_window}
 sim:reaction{name = "support", set = support, axis = "x"}
-sim:output{file = out, every = 100e-6, fields = {"damage", "displacement", "stress"}}
+sim:output{file = out, every = 100e-6, fields = {"damage", "displacement", "stress"},
+           checkpoint_every = checkpoint_every}
 
 local rec_l, rec_r = analysis.recorder(), analysis.recorder()
-local peak_reaction, peak_load = 0.0, 0.0
+-- st.P_stem, st.L_stem: the stem's resampled and Eq. 12 lengths at branching
+local st = {peak_reaction = 0.0, peak_load = 0.0, t_branch = 0 / 0, r_branch = 0 / 0, max_crossings = 0}
 local function record()
   analysis.record(rec_l, sim.time, left)
   analysis.record(rec_r, sim.time, right)
-  peak_reaction = math.max(peak_reaction, math.abs(sim:reaction_value("support")))
-  peak_load = math.max(peak_load, math.abs(sim:constraint_force(load_bc)))
+  st.peak_reaction = math.max(st.peak_reaction, math.abs(sim:reaction_value("support")))
+  st.peak_load = math.max(st.peak_load, math.abs(sim:constraint_force(load_bc)))
 end
 record()
+-- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
+sim:persist("records", {left = rec_l, right = rec_r, state = st})
 sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
 
 local counter = analysis.crack_counter(sim, dp, arc_bottom, math.pi / 2, 5,
                                        three_d and g.thickness / 2 or nil)
 local radii = {}
 for r = math.max(5 * dp, 10e-3), 60e-3 + 1e-12, math.max(2 * dp, 5e-3) do radii[#radii + 1] = r end
-local t_branch, r_branch, max_crossings = 0 / 0, 0 / 0, 0
-local P_stem, L_stem = nil, nil  -- the stem's resampled and Eq. 12 lengths at branching
 local function count_cracks()
   local D = sim:get("damage")
   -- Branching is one crack turning into two outwards: count the circles crossed twice or
@@ -149,14 +154,14 @@ local function count_cracks()
   local once, twice, r_first = false, 0, nil
   for _, r in ipairs(radii) do
     local c = counter.crossings(D, r)
-    max_crossings = math.max(max_crossings, c)
+    st.max_crossings = math.max(st.max_crossings, c)
     if c == 1 then once = true end
     if c >= 2 and once then twice = twice + 1; r_first = r_first or r end
   end
-  if twice >= 2 and t_branch ~= t_branch then
-    t_branch, r_branch = sim.time, r_first
-    P_stem = math.min(left:path_length(), right:path_length())
-    L_stem = math.min(left:length(), right:length())
+  if twice >= 2 and st.t_branch ~= st.t_branch then
+    st.t_branch, st.r_branch = sim.time, r_first
+    st.P_stem = math.min(left:path_length(), right:path_length())
+    st.L_stem = math.min(left:length(), right:length())
   end
 end
 sim:on_step(math.max(1, math.floor(5e-6 / sim.dt + 0.5)), count_cracks)
@@ -166,22 +171,22 @@ analysis.run_with_pictures(sim, {125e-6, 250e-6, 500e-6, t_end}, t_end, stem, 4)
 record()
 
 count_cracks()
-P_stem = P_stem or math.min(left:path_length(), right:path_length())
-L_stem = L_stem or math.min(left:length(), right:length())
+st.P_stem = st.P_stem or math.min(left:path_length(), right:path_length())
+st.L_stem = st.L_stem or math.min(left:length(), right:length())
 local e = sim:energy()
 local balance = three_d and e.dissipated_balance / g.thickness or e.dissipated_balance_per_depth
 sim:summary{
   U = U, model = model,
-  branched = (t_branch == t_branch) and 1 or 0,
-  branching_time = t_branch,
-  branching_radius = r_branch,
-  max_crossings = max_crossings,
-  peak_reaction = peak_reaction,
-  peak_load_force = peak_load,
+  branched = (st.t_branch == st.t_branch) and 1 or 0,
+  branching_time = st.t_branch,
+  branching_radius = st.r_branch,
+  max_crossings = st.max_crossings,
+  peak_reaction = st.peak_reaction,
+  peak_load_force = st.peak_load,
   max_tip_speed = math.max(left:max_speed(), right:max_speed()),
   max_tip_speed_eq11 = math.max(analysis.max_speed(rec_l, speed_window), analysis.max_speed(rec_r, speed_window)),
-  dissipated_energy = concrete.Gf * (left:path_length() + right:path_length() - P_stem),  -- J/m
-  dissipated_energy_eq12 = concrete.Gf * (left:length() + right:length() - L_stem),       -- Eq. 12
-  dissipated_energy_balance = balance,                                                    -- J/m
+  dissipated_energy = concrete.Gf * (left:path_length() + right:path_length() - st.P_stem),  -- J/m
+  dissipated_energy_eq12 = concrete.Gf * (left:length() + right:length() - st.L_stem),       -- Eq. 12
+  dissipated_energy_balance = balance,                                                       -- J/m
   initiation_time = math.min(left:initiation_time() or math.huge, right:initiation_time() or math.huge),
 }

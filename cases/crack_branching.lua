@@ -56,6 +56,9 @@ local dp    = lpm.param("dp", 0.5e-3)
 local t_end = lpm.param("t_end", 80e-6)
 local out   = lpm.param("out", "crack_branching.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
+-- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
+-- continues a stopped run from the last one (docs/output.md).
+local checkpoint_every = lpm.param("checkpoint_every")
 -- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
@@ -90,7 +93,8 @@ local low = sim:crack_tracker{name = "lower", origin = {notch, yc},
   region = function(x, y) return y <= yc and x > notch - 2 * dp end,
   path_spacing = path_spacing, speed_window = speed_window}
 
-sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
+sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"},
+           checkpoint_every = checkpoint_every}
 
 local rec_up, rec_low = analysis.recorder(), analysis.recorder()
 local window = 0.5e-6
@@ -99,6 +103,8 @@ local function record()
   analysis.record(rec_low, sim.time, low)
 end
 record()
+-- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
+sim:persist("records", {upper = rec_up, lower = rec_low})
 sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
 
 local stem = out:gsub("%.h5$", "")

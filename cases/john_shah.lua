@@ -62,6 +62,9 @@ local out    = lpm.param("out", "john_shah.h5")
 local gamma  = lpm.param("gamma", 0.5)
 local sweep  = lpm.param("sweep", 0)
 local dt_safety = lpm.param("dt_safety", 0.8)
+-- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
+-- continues a stopped run from the last one (docs/output.md).
+local checkpoint_every = lpm.param("checkpoint_every")
 -- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
@@ -110,21 +113,24 @@ local function run_case(g, file, pictures)
   local mid_tr = sim:crack_tracker{name = "midspan", origin = {mid, 0},
     region = function(x, y) if xn > mid then return x <= split else return x >= split end end,
     path_spacing = path_spacing, speed_window = speed_window}
-  sim:output{file = file, every = 250e-6, fields = {"damage", "displacement", "stress"}}
+  sim:output{file = file, every = 250e-6, fields = {"damage", "displacement", "stress"},
+             checkpoint_every = checkpoint_every}
 
   local rec_n, rec_m = analysis.recorder(), analysis.recorder()
   local force = { t = {}, f = {}, u = {} }
-  local peak, first = 0.0, nil
+  local st = {peak = 0.0}  -- st.first: where the crack started
   local function record()
     analysis.record(rec_n, sim.time, notch_tr)
     analysis.record(rec_m, sim.time, mid_tr)
     local f = -sim:constraint_force(load_bc)     -- load on the beam, downward positive
-    peak = math.max(peak, f)
-    if not first then
-      if notch_tr:distance() >= origin_depth * H then first = "notch"
-      elseif mid_tr:distance() >= origin_depth * H then first = "midspan" end
+    st.peak = math.max(st.peak, f)
+    if not st.first then
+      if notch_tr:distance() >= origin_depth * H then st.first = "notch"
+      elseif mid_tr:distance() >= origin_depth * H then st.first = "midspan" end
     end
   end
+  -- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
+  sim:persist("records", {notch = rec_n, midspan = rec_m, state = st})
   sim:on_step(math.max(1, math.floor(2e-6 / sim.dt + 0.5)), record)
   if pictures then
     analysis.run_with_pictures(sim, {t_end / 2, t_end}, t_end, (file:gsub("%.h5$", "")), 4)
@@ -142,10 +148,10 @@ local function run_case(g, file, pictures)
   end
   local s = {
     gamma = g, notch_x = xn,
-    crack_origin = first or "none",
+    crack_origin = st.first or "none",
     crack_angle_deg = angle,
-    peak_force = peak / thickness,          -- N per metre of thickness
-    peak_force_thickness = peak,            -- N, for the 50.8 mm beam [U]
+    peak_force = st.peak / thickness,       -- N per metre of thickness
+    peak_force_thickness = st.peak,          -- N, for the 50.8 mm beam [U]
     notch_crack_length = notch_tr:length(), midspan_crack_length = mid_tr:length(),
     notch_crack_path_length = notch_tr:path_length(),
     midspan_crack_path_length = mid_tr:path_length(),

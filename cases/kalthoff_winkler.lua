@@ -52,6 +52,9 @@ local dp    = lpm.param("dp", 0.5e-3)          -- particle spacing [m]
 local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
 local out   = lpm.param("out", "kalthoff_winkler.h5")
 local dt_safety = lpm.param("dt_safety", 0.8)
+-- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
+-- continues a stopped run from the last one (docs/output.md).
+local checkpoint_every = lpm.param("checkpoint_every")
 -- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
 -- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
 local regularization = lpm.param("regularization", "energy")
@@ -95,7 +98,8 @@ local lower = sim:crack_tracker{name = "lower", origin = {notch_len, y_low},
   region = function(x, y) return y < y_low + 2 * dp and x > notch_len - 5 * dp end,
   path_spacing = path_spacing, speed_window = speed_window}
 
-sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"}}
+sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"},
+           checkpoint_every = checkpoint_every}
 
 -- Record the tips every 0.5 µs: the Eq. 11 speed over speed_window, and the angle.
 local rec_up, rec_low = analysis.recorder(), analysis.recorder()
@@ -105,6 +109,8 @@ local function record()
   analysis.record(rec_low, sim.time, lower)
 end
 record()
+-- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
+sim:persist("records", {upper = rec_up, lower = rec_low})
 sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
 
 local stem = out:gsub("%.h5$", "")

@@ -159,4 +159,53 @@ double CrackTracker::sample_speed(double time) {
   return speed;
 }
 
+// Layout: 16 scalars + tip (3) + vertex (3) + head, count, capacity + the two buffers.
+// Indices and counts are exact in a double (< 2^53).
+std::vector<double> CrackTracker::save() const {
+  std::vector<double> s{distance_,          length_,     vertex_distance_,  polyline_,
+                        path_length_,       speed_,      max_speed_,        window_start_time_,
+                        window_start_length_, initiated_ ? 1.0 : 0.0, initiation_time_, time_,
+                        last_update_time_,  double(jumps_), 0.0, 0.0};
+  s.insert(s.end(), tip_.begin(), tip_.end());
+  s.insert(s.end(), vertex_.begin(), vertex_.end());
+  s.push_back(double(head_));
+  s.push_back(double(count_));
+  s.push_back(double(sample_t_.size()));
+  s.insert(s.end(), sample_t_.begin(), sample_t_.end());
+  s.insert(s.end(), sample_l_.begin(), sample_l_.end());
+  return s;
+}
+
+void CrackTracker::load(const std::vector<double>& s) {
+  const std::size_t n = sample_t_.size(), scalars = 16 + 6 + 3;
+  LPM_REQUIRE(s.size() == scalars + 2 * n && s[scalars - 1] == double(n), "crack tracker '", name_,
+              "': the saved state holds ", s.size(), " values, this tracker needs ",
+              scalars + 2 * n, " (another speed_window or dt)");
+  std::size_t i = 0;
+  distance_ = s[i++];
+  length_ = s[i++];
+  vertex_distance_ = s[i++];
+  polyline_ = s[i++];
+  path_length_ = s[i++];
+  speed_ = s[i++];
+  max_speed_ = s[i++];
+  window_start_time_ = s[i++];
+  window_start_length_ = s[i++];
+  initiated_ = s[i++] != 0.0;
+  initiation_time_ = s[i++];
+  time_ = s[i++];
+  last_update_time_ = s[i++];
+  jumps_ = static_cast<int>(s[i++]);
+  i += 2;  // reserved
+  for (double& x : tip_) x = s[i++];
+  for (double& x : vertex_) x = s[i++];
+  head_ = static_cast<std::size_t>(s[i++]);
+  count_ = static_cast<std::size_t>(s[i++]);
+  LPM_REQUIRE(head_ < std::max<std::size_t>(n, 1) && count_ <= n, "crack tracker '", name_,
+              "': the saved state is inconsistent");
+  ++i;  // capacity, checked above
+  std::copy(s.begin() + i, s.begin() + i + n, sample_t_.begin());
+  std::copy(s.begin() + i + n, s.begin() + i + 2 * n, sample_l_.begin());
+}
+
 }  // namespace lpm

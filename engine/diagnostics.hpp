@@ -97,6 +97,16 @@ class CrackTracker {
   double speed_window() const { return options_.speed_window; }
   void set_time(double t) { time_ = t; }
 
+  // The tracker's whole evolving state as numbers (checkpoint.hpp): tip, path, speed
+  // window, sample ring buffer. load() takes what save() gave for a tracker of the same
+  // name, region and options; it throws lpm::Error on a size mismatch.
+  std::vector<double> save() const;
+  void load(const std::vector<double>& state);
+  // The region's particle indices and the options: what a checkpoint's fingerprint covers.
+  const std::vector<Index>& region() const { return region_; }
+  const CrackTrackerOptions& options() const { return options_; }
+  const std::array<double, 3>& origin() const { return origin_; }
+
  private:
   void add_sample();
   double fitted_slope() const;

@@ -57,6 +57,20 @@ class OutputFile {
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
 
+  // Reopens a file that OutputFile wrote, for a run restarted from a checkpoint
+  // (checkpoint.hpp): keeps the first `rows` samples of every series and the frames
+  // 0 .. frames - 1, drops whatever a run killed after the checkpoint wrote beyond them, and
+  // empties /summary. The series are then declared again, in the same order, with
+  // add_series, which opens them instead of creating them. field_order orders each frame's
+  // fields in the sidecar as they were written. Throws lpm::Error naming the path when the
+  // file is missing, is not an lpm output file, or holds less than the checkpoint recorded.
+  static OutputFile resume(const std::string& path, Index particles, int dim, Index rows,
+                           int frames, const std::vector<std::string>& field_order);
+
+  // Appends a line to the root attribute "restarts" (created empty with the file's first
+  // resume): the provenance of a continued run.
+  void note_restart(const std::string& line);
+
   // The check the constructor makes, without leaving a file behind (an existing file is
   // left untouched): lets a caller refuse a bad path before a run starts.
   static void check_writable(const std::string& path);
@@ -84,6 +98,7 @@ class OutputFile {
 
  private:
   struct Impl;
+  OutputFile() = default;
   std::unique_ptr<Impl> impl_;
 };
 

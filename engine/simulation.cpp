@@ -484,6 +484,163 @@ double Simulation::stable_dt(int iterations) {
   return 2.0 / std::sqrt(lambda);
 }
 
+// ---- checkpoint and restart ----------------------------------------------------------
+
+SimulationState Simulation::state() const {
+  SimulationState s;
+  s.step = step_count_;
+  s.u = u_;
+  s.v = v_;
+  s.D = D_;
+  s.sigma_t = sigma_t_;
+  s.external_work = external_work_;
+  for (const auto& g : velocity_groups_) {
+    s.boundary.push_back(g.current);
+    s.boundary.push_back(g.force);
+  }
+  for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
+  for (const auto& t : trackers_) s.trackers.push_back(t.save());
+  return s;
+}
+
+void Simulation::restore(const SimulationState& s) {
+  const auto n = ops_.dofs, N = ops_.particles;
+  LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
+              "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
+  const std::size_t nb = 2 * velocity_groups_.size() + traction_groups_.size();
+  LPM_REQUIRE(s.boundary.size() == nb, "the saved state has ", s.boundary.size(),
+              " boundary values, this simulation ", nb);
+  LPM_REQUIRE(s.trackers.size() == trackers_.size(), "the saved state has ", s.trackers.size(),
+              " crack trackers, this simulation ", trackers_.size(),
+              " (declare the trackers before restoring)");
+  LPM_REQUIRE(s.step >= 0, "the saved step ", s.step, " is negative");
+  for (std::size_t k = 0; k < trackers_.size(); ++k) trackers_[k].load(s.trackers[k]);
+  step_count_ = s.step;
+  time_ = static_cast<double>(step_count_) * dt_;  // as step() sets it
+  u_ = s.u;
+  v_ = s.v;
+  D_ = s.D;
+  sigma_t_ = s.sigma_t;
+  external_work_ = s.external_work;
+  std::size_t i = 0;
+  for (auto& g : velocity_groups_) {
+    g.current = s.boundary[i++];
+    g.force = s.boundary[i++];
+  }
+  for (auto& g : traction_groups_) g.current = s.boundary[i++];
+  // The damaged stiffness from D: the same sums, in the same order, as the step's
+  // incremental update (InternalForce::update_damage), so the next force is the same.
+  force_.set_damage(D_);
+  mark_stale();
+}
+
+namespace {
+// 64-bit FNV-1a over raw bytes: a checksum for equality, not a cryptographic hash.
+class Fnv {
+ public:
+  template <class T>
+  void add(const T* data, std::size_t n) {
+    const auto* p = reinterpret_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n * sizeof(T); ++i) h_ = (h_ ^ p[i]) * 1099511628211ull;
+  }
+  template <class T>
+  void value(T v) { add(&v, 1); }
+  void text(const std::string& s) { value(s.size()); add(s.data(), s.size()); }
+  void matrix(const SpMat& A) {
+    value(A.rows());
+    value(A.cols());
+    add(A.outerIndexPtr(), static_cast<std::size_t>(A.outerSize() + 1));
+    add(A.innerIndexPtr(), static_cast<std::size_t>(A.nonZeros()));
+    add(A.valuePtr(), static_cast<std::size_t>(A.nonZeros()));
+  }
+  std::uint64_t get() const { return h_; }
+
+ private:
+  std::uint64_t h_ = 14695981039346656037ull;
+};
+}  // namespace
+
+std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
+  std::vector<FingerprintPart> parts;
+  const Vec& X = body_.lattice().reference_position();
+  {
+    Fnv h;
+    h.value(ops_.dim);
+    h.value(static_cast<int>(body_.model()));
+    h.value(body_.spacing());
+    h.value(body_.thickness());
+    h.add(X.data(), static_cast<std::size_t>(X.size()));
+    parts.push_back({"lattice", h.get(), detail::concat(ops_.particles, " particles, Dp = ",
+                                                        body_.spacing(), " m")});
+  }
+  {
+    Fnv h;
+    h.matrix(ops_.B);
+    h.matrix(ops_.C);
+    h.matrix(ops_.P);
+    h.add(ops_.k.data(), static_cast<std::size_t>(ops_.k.size()));
+    h.value(ops_.T);
+    h.value(ops_.mass);
+    parts.push_back({"operators", h.get(), detail::concat(ops_.bonds, " bonds")});
+  }
+  {
+    const Material& m = body_.material();
+    Fnv h;
+    h.value(m.E);
+    h.value(m.nu);
+    h.value(m.rho);
+    h.value(m.strength.value_or(-1.0));
+    h.value(m.fracture_energy.value_or(-1.0));
+    parts.push_back({"material", h.get(), detail::concat("E = ", m.E, " Pa, nu = ", m.nu)});
+  }
+  {
+    Fnv h;
+    h.value(dt_);
+    h.value(H_S());
+    h.text(regularization_);
+    h.value(static_cast<int>(options_.damage_at));
+    h.value(options_.tension_only_damage);
+    h.value(options_.stability_check_every);
+    h.add(elastic_.data(), elastic_.size());
+    parts.push_back({"parameters", h.get(), detail::concat("dt = ", dt_, " s, H_S = ", H_S())});
+  }
+  {
+    Fnv h;
+    for (const auto* groups : {&velocity_groups_, &traction_groups_}) {
+      h.value(groups->size());
+      for (const auto& g : *groups) {
+        h.add(g.dofs.data(), g.dofs.size());
+        h.value(g.value(0.0));
+        h.value(g.value(time));
+      }
+    }
+    std::string values;
+    for (const auto* groups : {&velocity_groups_, &traction_groups_})
+      for (const auto& g : *groups)
+        values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
+    parts.push_back({"boundary", h.get(),
+                     detail::concat(velocity_groups_.size(), " velocity and ",
+                                    traction_groups_.size(), " traction conditions, values at t = 0 -> ",
+                                    time, " s: ", values)});
+  }
+  {
+    Fnv h;
+    h.value(trackers_.size());
+    for (const auto& t : trackers_) {
+      h.text(t.name());
+      h.add(t.origin().data(), 3);
+      h.add(t.region().data(), t.region().size());
+      const CrackTrackerOptions& o = t.options();
+      h.value(o.threshold);
+      h.value(o.path_spacing);
+      h.value(o.speed_window);
+      h.value(o.max_speed);
+    }
+    parts.push_back({"trackers", h.get(), detail::concat(trackers_.size(), " crack trackers")});
+  }
+  return parts;
+}
+
 std::vector<std::string> Simulation::phase_names() const {
   std::vector<std::string> names;
   for (const auto& p : phases_) names.emplace_back(p.name);

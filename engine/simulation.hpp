@@ -6,6 +6,7 @@
 #pragma once
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -57,6 +58,28 @@ struct SimulationOptions {
   // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
   // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
   bool tension_only_damage = false;
+};
+
+// The whole evolving state of a simulation (engine/checkpoint.hpp, docs/output.md):
+// restoring it into a simulation built the same way (the same fingerprint()) continues the
+// run bit for bit. Scratch of the step (u_{m+1/2}, forces, the stress) is recomputed from it.
+struct SimulationState {
+  Index step = 0;  // time = step * dt
+  Vec u, v;
+  Arr D, sigma_t;  // damage and the Rankine history of Eq. 5
+  double external_work = 0.0;
+  // Per velocity group the sampled value and the constraint force of the last step, then
+  // per traction group its sampled value (the flattened conditions, in order).
+  std::vector<double> boundary;
+  std::vector<std::vector<double>> trackers;  // CrackTracker::save(), in order
+};
+
+// What a checkpoint must match to be restored: a hash (64-bit FNV-1a) per part, so that a
+// mismatch names the part that differs.
+struct FingerprintPart {
+  std::string name;  // "lattice", "operators", "material", "parameters", "boundary", "trackers"
+  std::uint64_t hash = 0;
+  std::string description;  // a few numbers for the message (particles, bonds, dt, ...)
 };
 
 class Simulation {
@@ -135,6 +158,14 @@ class Simulation {
   double dt_limit() const { return dt_limit_; }
   // Internal force F(u) = -K(D) u for any u at the current damage (matrix-form checks).
   void internal_force(const Vec& u, Vec& F);
+
+  // Checkpoint and restart (engine/checkpoint.hpp). restore() checks sizes only; the
+  // fingerprint check is the caller's (restore_checkpoint does it).
+  SimulationState state() const;
+  void restore(const SimulationState& state);
+  // Boundary functions are evaluated at 0 and at `time` (a checkpoint's), so a changed
+  // loading shows even when the function is a Lua closure.
+  std::vector<FingerprintPart> fingerprint(double time) const;
 
   std::vector<std::string> phase_names() const;
   // Wall time spent in each phase since profiling was last switched on (switching it on,

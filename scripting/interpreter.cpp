@@ -73,6 +73,7 @@ Interpreter::Interpreter(InterpreterOptions options) {
   ctx_.console = options.console;
   ctx_.profile = options.profile;
   ctx_.params = std::move(options.params);
+  ctx_.restart_path = std::move(options.restart);
   L_ = luaL_newstate();
   if (L_ == nullptr) throw lpm::Error("cannot create a Lua state (not enough memory)");
   lua_atpanic(L_, panic);

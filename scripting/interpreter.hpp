@@ -17,6 +17,7 @@ struct InterpreterOptions {
   bool console = false;                                     // sets lpm.console
   bool profile = false;                                     // --profile
   std::vector<std::pair<std::string, std::string>> params;  // name=value from the command line
+  std::string restart;  // restart=FILE: a checkpoint (ScriptContext::restart_path)
 };
 
 class Interpreter {

@@ -16,6 +16,10 @@
 
 #include "engine/types.hpp"
 
+namespace lpm {
+struct Checkpoint;
+}
+
 namespace lpm::scripting {
 
 // What the bindings of one Lua state share. Owned by the Interpreter, it outlives the state;
@@ -34,6 +38,11 @@ struct ScriptContext {
   std::set<std::string> params_read;
   int next_id = 1;  // identities of bodies and simulations
   int simulations = 0;  // lpm.simulation calls so far (the number --profile prints)
+  // lpm run CASE restart=FILE: the checkpoint restores the simulation whose sim:output names
+  // the file the checkpoint continues (read at the first sim:output).
+  std::string restart_path;
+  std::shared_ptr<Checkpoint> restart;
+  bool restart_used = false;
 };
 
 inline ScriptContext* context(lua_State* L) {

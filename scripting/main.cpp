@@ -39,6 +39,11 @@ const char* const kHelp =
     "by name when the script ends and makes the exit status non-zero (unless\n"
     "--allow-unused).\n"
     "\n"
+    "restart=FILE is lpm's own: it continues a run from a checkpoint written by\n"
+    "sim:output{checkpoint_every = ...} (docs/output.md). The simulation whose sim:output\n"
+    "names the checkpoint's output file is restored there, and the file's series and\n"
+    "frames continue where the checkpoint left them.\n"
+    "\n"
     "The console runs CASE.lua first (with lpm.console = true), then reads Lua from the\n"
     "terminal (readline, history in ~/.lpm_history) or from piped input: a bare expression\n"
     "prints its value, an unfinished statement continues on the next line.\n"
@@ -50,6 +55,19 @@ const char* const kHelp =
 int usage_error(const std::string& message) {
   std::fprintf(stderr, "lpm: %s\n%s(lpm --help for more)\n", message.c_str(), kUsage);
   return 2;
+}
+
+// restart=FILE names a checkpoint whose output no sim:output of the script opened: the run
+// did not continue anything, which is an error (exit 1).
+bool restart_used(lpm::scripting::Interpreter& interpreter) {
+  const auto& ctx = interpreter.context();
+  if (ctx.restart_path.empty() || ctx.restart_used) return true;
+  std::fprintf(stderr,
+               "lpm: restart=%s was not used: no sim:output of the script names the output file "
+               "the checkpoint continues (checkpoints of sim:checkpoint without an output are "
+               "restored with sim:restore in the script)\n",
+               ctx.restart_path.c_str());
+  return false;
 }
 
 // Reports parameters the script never read; true when that is an error.
@@ -145,6 +163,12 @@ int main(int argc, char** argv) {
     std::pair<std::string, std::string> p;
     if (!lpm::scripting::parse_parameter(positional[i], &p))
       return usage_error("parameters read name=value, got '" + positional[i] + "'");
+    if (p.first == "restart") {  // not the script's: the checkpoint to continue from
+      if (p.second.empty()) return usage_error("restart= needs a checkpoint file");
+      if (!options.restart.empty()) return usage_error("restart= given twice");
+      options.restart = p.second;
+      continue;
+    }
     options.params.push_back(p);
   }
 
@@ -159,6 +183,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s\n", error.c_str());
         return 1;
       }
+      if (!restart_used(interpreter)) return 1;
       return report_unused(interpreter, script, allow_unused, false) ? 1 : 0;
     }
     // The console.

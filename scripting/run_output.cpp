@@ -1,6 +1,7 @@
 #include "scripting/run_output.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include "scripting/fields.hpp"
 
@@ -28,12 +29,78 @@ RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta)
       file_(spec_.path, meta, sim.body().lattice().reference_position()),
       dt_(sim.dt()) {}
 
+namespace {
+OutputFile resume_file(const OutputSpec& spec, Simulation& sim, const Checkpoint& c) {
+  return OutputFile::resume(spec.path, sim.particles(), sim.dim(),
+                            static_cast<Index>(c.numbers.at("output.rows")),
+                            static_cast<int>(c.numbers.at("output.frames")), spec.fields);
+}
+}  // namespace
+
+RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const Checkpoint& c,
+                     const std::string& checkpoint_path)
+    : spec_(std::move(spec)), file_(resume_file(spec_, sim, c)), dt_(sim.dt()) {
+  char line[96];
+  std::snprintf(line, sizeof line, "continued at step %lld (t = %.9g s) from ",
+                static_cast<long long>(sim.step_count()), sim.time());
+  file_.note_restart(line + checkpoint_path);
+  const auto& n = c.numbers;
+  resumed_ = true;
+  start_time_ = n.at("output.start_time");
+  next_row_ = static_cast<Index>(n.at("output.next_row"));
+  next_frame_ = static_cast<Index>(n.at("output.next_frame"));
+  row_k_ = static_cast<long>(n.at("output.row_k"));
+  frame_k_ = static_cast<long>(n.at("output.frame_k"));
+  last_row_step_ = static_cast<Index>(n.at("output.last_row_step"));
+}
+
+void RunOutput::save_cursor(Checkpoint& c) const {
+  auto& n = c.numbers;
+  n["output.started"] = started_ ? 1.0 : 0.0;
+  n["output.start_time"] = start_time_;
+  n["output.next_row"] = static_cast<double>(next_row_);
+  n["output.next_frame"] = static_cast<double>(next_frame_);
+  n["output.row_k"] = static_cast<double>(row_k_);
+  n["output.frame_k"] = static_cast<double>(frame_k_);
+  n["output.last_row_step"] = static_cast<double>(last_row_step_);
+  n["output.rows"] = static_cast<double>(file_.series_length());
+  n["output.frames"] = static_cast<double>(file_.frame_count());
+  c.text["output.path"] = spec_.path;
+  c.text["output.spec"] = spec_text(spec_);
+}
+
+std::string RunOutput::spec_text(const OutputSpec& spec_) {
+  std::string s = "fields =";
+  for (const auto& f : spec_.fields) s += " " + f;
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "; every = %a; series_every = %a", spec_.every.value_or(0.0),
+                spec_.series_every);
+  return s + buf;
+}
+
 Index RunOutput::step_at(double t) const {
   // time = step * dt exactly; a sample is due at the first step within 1e-9 dt of t.
   return static_cast<Index>(std::ceil(t / dt_ - 1e-9));
 }
 
 void RunOutput::start(Simulation& sim, const std::vector<ReactionProbe>& reactions) {
+  declare_series(sim, reactions);
+  started_ = true;
+  if (resumed_) return;  // the cursor and the rows up to it came from the checkpoint
+  start_time_ = sim.time();
+  const Index now = sim.step_count();
+  write_row(sim, reactions);
+  row_k_ = 1;
+  next_row_ = std::max(now + 1, step_at(start_time_ + spec_.series_every));
+  next_frame_ = -1;
+  if (spec_.every && !spec_.fields.empty()) {
+    write_frame(sim);
+    frame_k_ = 1;
+    next_frame_ = std::max(now + 1, step_at(start_time_ + *spec_.every));
+  }
+}
+
+void RunOutput::declare_series(Simulation& sim, const std::vector<ReactionProbe>& reactions) {
   const int dim = sim.dim();
   file_.add_series("time", 1, "s");
   file_.add_series("kinetic_energy", 1, "J");
@@ -52,19 +119,6 @@ void RunOutput::start(Simulation& sim, const std::vector<ReactionProbe>& reactio
   reactions_ = reactions.size();
   for (const auto& r : reactions) file_.add_series("reaction/" + r.name, 1, "N");
   row_.assign(static_cast<std::size_t>(file_.series_width()), 0.0);
-
-  started_ = true;
-  start_time_ = sim.time();
-  const Index now = sim.step_count();
-  write_row(sim, reactions);
-  row_k_ = 1;
-  next_row_ = std::max(now + 1, step_at(start_time_ + spec_.series_every));
-  next_frame_ = -1;
-  if (spec_.every && !spec_.fields.empty()) {
-    write_frame(sim);
-    frame_k_ = 1;
-    next_frame_ = std::max(now + 1, step_at(start_time_ + *spec_.every));
-  }
 }
 
 Index RunOutput::steps_to_next(const Simulation& sim) const {

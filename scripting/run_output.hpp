@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/checkpoint.hpp"
 #include "engine/output_hdf5.hpp"
 #include "engine/simulation.hpp"
 
@@ -37,6 +38,21 @@ class RunOutput {
  public:
   // Opens (creates) the file: throws lpm::Error naming the path when it cannot be written.
   RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta);
+  // Continues the file of a run restored from a checkpoint: the cursor saved by
+  // save_cursor() (the rows and frames written up to it stay; later ones are dropped).
+  // checkpoint_path goes into the file's "restarts" attribute.
+  RunOutput(OutputSpec spec, Simulation& sim, const Checkpoint& cursor,
+            const std::string& checkpoint_path);
+
+  // The sampling cursor and the spec, as checkpoint extras ("output.*"); spec_text() is
+  // what a resumed output must match.
+  void save_cursor(Checkpoint& c) const;
+  static std::string spec_text(const OutputSpec& spec);
+  // A checkpoint saved after the output's first row: the file is continued, not created.
+  static bool has_cursor(const Checkpoint& c) {
+    const auto it = c.numbers.find("output.started");
+    return c.text.count("output.path") && it != c.numbers.end() && it->second != 0.0;
+  }
 
   bool started() const { return started_; }
   const OutputSpec& spec() const { return spec_; }
@@ -58,6 +74,7 @@ class RunOutput {
  private:
   void write_row(Simulation& sim, const std::vector<ReactionProbe>& reactions);
   void write_frame(Simulation& sim);
+  void declare_series(Simulation& sim, const std::vector<ReactionProbe>& reactions);
   // The first step whose time is at or after t.
   Index step_at(double t) const;
 
@@ -65,6 +82,7 @@ class RunOutput {
   OutputFile file_;
   double dt_ = 0.0;
   bool started_ = false;
+  bool resumed_ = false;  // start() declares the series and keeps the restored cursor
   double start_time_ = 0.0;
   Index next_row_ = 0, next_frame_ = 0;  // steps
   long row_k_ = 0, frame_k_ = 0;         // samples taken since start

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <map>
 
+#include "engine/checkpoint.hpp"
 #include "engine/snapshot.hpp"
 #include "scripting/bindings.hpp"
 #include "scripting/fields.hpp"
+#include "scripting/persist.hpp"
 #include "scripting/progress.hpp"
 #include "scripting/run_output.hpp"
 
@@ -30,6 +32,14 @@ struct SimHandle {
   bool stop = false;  // sim:stop() was called
   int id = 0;
   bool print_profile = false;  // lpm --profile: the phase times go to stderr when collected
+  // Checkpoint and restart (docs/output.md).
+  std::vector<std::pair<std::string, std::unique_ptr<LuaRef>>> persisted;  // sim:persist
+  std::map<std::string, std::string> restored_tables;  // saved tables not persisted again yet
+  std::unique_ptr<Checkpoint> resume;  // the output cursor sim:output continues from
+  std::string expected_reactions;      // the restored run's reactions (checked at the start)
+  std::string restored_from;
+  Index checkpoint_every = 0;  // steps between checkpoints of sim:output{checkpoint_every}
+  std::string checkpoint_path;
   ~SimHandle() {
     if (!print_profile || !sim) return;
     try {  // a destructor: nothing may escape
@@ -64,6 +74,98 @@ std::string unknown_name(const std::string& what, const std::string& name,
   return message;
 }
 
+// ---- checkpoints ------------------------------------------------------------------------
+
+std::string reactions_text(const SimHandle& h) {
+  std::string s;
+  for (const auto& r : h.reactions)
+    s += r.name + ":" + std::to_string(r.set) + ":" + std::to_string(r.axis) + ":" +
+         std::to_string(r.velocity_bc) + ";";
+  return s;
+}
+
+// The simulation's state with what the Lua layer keeps beside it: the output cursor, the
+// reactions, the persisted tables (and saved ones not persisted again yet).
+Checkpoint capture(lua_State* L, SimHandle& h) {
+  Checkpoint c = make_checkpoint(*h.sim);
+  if (h.output) h.output->save_cursor(c);
+  c.text["lua.reactions"] = reactions_text(h);
+  c.text["script"] = context(L)->script_path;
+  for (const auto& [name, text] : h.restored_tables) c.text["table." + name] = text;
+  for (const auto& [name, ref] : h.persisted) {
+    ensure_stack(L, 2);
+    ref->push(L);
+    c.text["table." + name] = save_table(L, -1, name);
+    lua_pop(L, 1);
+  }
+  return c;
+}
+
+void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::string& path) {
+  if (h.output)
+    throw lpm::Error("sim:restore must come before sim:output: this simulation writes '" +
+                     h.output->spec().path +
+                     "' already, and a restored run continues the checkpoint's output instead");
+  restore_checkpoint(*h.sim, c, path);
+  h.restored_tables.clear();
+  for (const auto& [key, text] : c.text)
+    if (key.rfind("table.", 0) == 0) h.restored_tables[key.substr(6)] = text;
+  for (const auto& [name, ref] : h.persisted) {
+    auto it = h.restored_tables.find(name);
+    if (it == h.restored_tables.end()) continue;
+    ensure_stack(L, 2);
+    ref->push(L);
+    load_table_into(L, -1, it->second, name);
+    lua_pop(L, 1);
+    h.restored_tables.erase(it);
+  }
+  h.resume.reset();
+  if (RunOutput::has_cursor(c)) {
+    h.resume = std::make_unique<Checkpoint>();  // the cursor only, not the fields
+    h.resume->numbers = c.numbers;
+    h.resume->text = c.text;
+  }
+  const auto r = c.text.find("lua.reactions");
+  h.expected_reactions = r == c.text.end() ? reactions_text(h) : r->second;
+  h.restored_from = path;
+}
+
+int sim_checkpoint(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const std::string path = check_string(L, 2);
+  if (path.empty()) throw ArgError(2, "a file name expected, got ''");
+  if (h.busy)
+    throw lpm::Error("sim:checkpoint cannot be called from a step callback: the step is not "
+                     "complete there (use sim:output{checkpoint_every = ...})");
+  write_checkpoint(path, capture(L, h));
+  return 0;
+}
+
+int sim_restore(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const std::string path = check_string(L, 2);
+  if (h.busy) throw lpm::Error("sim:restore cannot be called from a step callback");
+  restore_into(L, h, read_checkpoint(path), path);
+  return 0;
+}
+
+int sim_persist(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  const std::string name = check_string(L, 2);
+  if (name.empty()) throw ArgError(2, "a name expected, got ''");
+  check_table(L, 3);
+  for (const auto& p : h.persisted)
+    if (p.first == name) throw ArgError(2, "a table named '" + name + "' is persisted already");
+  save_table(L, 3, name);  // fails now, not at the first checkpoint, on what cannot be saved
+  auto it = h.restored_tables.find(name);
+  if (it != h.restored_tables.end()) {
+    load_table_into(L, 3, it->second, name);
+    h.restored_tables.erase(it);
+  }
+  h.persisted.emplace_back(name, std::make_unique<LuaRef>(L, 3));
+  return 0;
+}
+
 // ---- the run loop ------------------------------------------------------------------------
 
 // Advances `steps` steps: straight to the next event (a step callback, a series row, a field
@@ -84,7 +186,13 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
   h.stop = false;
   Progress progress(context(L)->progress && steps > 1, sim.particles(), first, steps, t_end);
   while (!h.stop) {
-    if (h.output && !h.output->started()) h.output->start(sim, h.reactions);
+    if (h.output && !h.output->started()) {
+      if (!h.expected_reactions.empty() && h.expected_reactions != reactions_text(h))
+        throw lpm::Error("the restored run declares other reactions than the checkpoint's (" +
+                         h.expected_reactions + " against " + reactions_text(h) +
+                         "): declare the same ones, before sim:run");
+      h.output->start(sim, h.reactions);
+    }
     if (sim.step_count() >= last) break;
     if (interrupt_pending()) {
       // Acknowledged here: the hook that would stop the next Lua instruction goes too.
@@ -97,6 +205,8 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     Index k = std::min(last - sim.step_count(), progress.chunk());
     for (const auto& hook : h.hooks) k = std::min(k, hook.every - sim.step_count() % hook.every);
     if (h.output) k = std::min(k, h.output->steps_to_next(sim));
+    if (h.checkpoint_every > 0)
+      k = std::min(k, h.checkpoint_every - sim.step_count() % h.checkpoint_every);
     sim.step(k);
     if (h.output) h.output->after_steps(sim, h.reactions);
     const Index now = sim.step_count();
@@ -107,10 +217,17 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
       lua_pushvalue(L, 1);  // the simulation
       protected_call(L, 1, 0);
     }
+    // After the row, frame and callbacks of this step: a run resumed here continues with
+    // the next step, as the uninterrupted one does.
+    if (h.checkpoint_every > 0 && now % h.checkpoint_every == 0)
+      write_checkpoint(h.checkpoint_path, capture(L, h));
     progress.update(now, sim.time());
   }
   progress.finish();
-  if (std::isfinite(t_end) && h.output && h.output->started())
+  // The row at the end of the run, unless t_end lies behind the step this run started from
+  // by a step or more (a restarted script replaying sim:run calls the checkpoint passed).
+  const bool behind = steps == 0 && sim.time() - t_end >= sim.dt() * (1.0 - 1e-6);
+  if (std::isfinite(t_end) && h.output && h.output->started() && !behind)
     h.output->final_row(sim, h.reactions);
 }
 
@@ -588,6 +705,12 @@ int reaction_tostring(lua_State* L) {
 
 // ---- output ------------------------------------------------------------------------------
 
+// "run.h5" -> "run.checkpoint.h5"
+std::string checkpoint_path_for(const std::string& output) {
+  const bool h5 = output.size() > 3 && output.compare(output.size() - 3, 3, ".h5") == 0;
+  return (h5 ? output.substr(0, output.size() - 3) : output) + ".checkpoint.h5";
+}
+
 std::string parameters_text(const ScriptContext& ctx) {
   std::string s;
   for (const auto& [k, v] : ctx.params) s += (s.empty() ? "" : " ") + k + "=" + v;
@@ -597,7 +720,7 @@ std::string parameters_text(const ScriptContext& ctx) {
 int sim_output(lua_State* L) {
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
-  const Options o(L, 2, {"file", "every", "fields", "series_every"});
+  const Options o(L, 2, {"file", "every", "fields", "series_every", "checkpoint_every", "checkpoint"});
   if (h.output)
     throw lpm::Error("this simulation writes its output to '" + h.output->spec().path +
                      "' already (one output file per simulation)");
@@ -627,7 +750,42 @@ int sim_output(lua_State* L) {
     spec.series_every = *se;
   }
 
-  const ScriptContext& ctx = *context(L);
+  if (auto every = o.opt_number("checkpoint_every")) {
+    if (!(std::isfinite(*every) && *every > 0))
+      o.fail("checkpoint_every", "must be > 0, got " + format_number(*every));
+    h.checkpoint_every = std::max<Index>(1, static_cast<Index>(std::ceil(*every / sim.dt() - 1e-9)));
+    h.checkpoint_path = o.has("checkpoint") ? o.string("checkpoint") : checkpoint_path_for(spec.path);
+    if (h.checkpoint_path.empty()) o.fail("checkpoint", "a file name expected, got ''");
+    if (h.checkpoint_path == spec.path) o.fail("checkpoint", "must differ from the output file");
+  } else if (o.has("checkpoint")) {
+    o.fail("checkpoint", "names the file of checkpoint_every: give checkpoint_every too");
+  }
+
+  ScriptContext& ctx = *context(L);
+  // lpm run CASE restart=FILE: the checkpoint belongs to the simulation writing its output.
+  if (!ctx.restart_path.empty() && !ctx.restart_used) {
+    if (!ctx.restart) ctx.restart = std::make_shared<Checkpoint>(read_checkpoint(ctx.restart_path));
+    const auto it = ctx.restart->text.find("output.path");
+    if (it != ctx.restart->text.end() && it->second == spec.path) {
+      restore_into(L, h, *ctx.restart, ctx.restart_path);
+      ctx.restart_used = true;
+      ctx.restart.reset();
+    }
+  }
+  if (h.resume) {
+    const std::string& saved = h.resume->text.at("output.path");
+    if (saved != spec.path)
+      throw lpm::Error("the restored checkpoint continues output '" + saved + "', not '" +
+                       spec.path + "': give sim:output the checkpoint's file");
+    if (h.resume->text.at("output.spec") != RunOutput::spec_text(spec))
+      throw lpm::Error("sim:output asks for other samples than the checkpoint's (" +
+                       h.resume->text.at("output.spec") + " against " +
+                       RunOutput::spec_text(spec) + "): the series could not continue");
+    lua_gc(L, LUA_GCCOLLECT);
+    h.output = std::make_unique<RunOutput>(std::move(spec), sim, *h.resume, h.restored_from);
+    h.resume.reset();
+    return 0;
+  }
   const Body& body = sim.body();
   OutputMeta meta;
   meta.dim = sim.dim();
@@ -841,6 +999,8 @@ int sim_index(lua_State* L) {
     lua_pushboolean(L, sim.options().tension_only_damage);
   else if (key == "output_file" && h.output)
     lua_pushstring(L, h.output->spec().path.c_str());
+  else if (key == "restored_from" && !h.restored_from.empty())
+    lua_pushstring(L, h.restored_from.c_str());
   else
     lua_pushnil(L);
   return 1;
@@ -969,6 +1129,9 @@ void register_simulation(lua_State* L) {
       {"output", guarded<sim_output>},
       {"summary", guarded<sim_summary>},
       {"snapshot", guarded<sim_snapshot>},
+      {"checkpoint", guarded<sim_checkpoint>},
+      {"restore", guarded<sim_restore>},
+      {"persist", guarded<sim_persist>},
       {nullptr, nullptr},
   };
   new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
@@ -977,7 +1140,7 @@ void register_simulation(lua_State* L) {
   set_properties(L, kSimulation,
                  {"time", "dt", "step_count", "particles", "bonds", "dim", "model", "spacing",
                   "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "regularization",
-                  "tension_only_damage", "output_file"});
+                  "tension_only_damage", "output_file", "restored_from"});
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);
   lua_setfield(L, -2, "__newindex");

@@ -73,9 +73,11 @@ end
 
 -- Runs the simulation to each time of `times` not past t_end and writes a damage picture
 -- there, named <stem>_damage_<t in µs, `digits` wide>us.png.
+-- A picture time a restored run (restart=FILE) has passed by a step or more was drawn by
+-- the run that wrote the checkpoint: it is skipped.
 function M.run_with_pictures(sim, times, t_end, stem, digits)
   for _, t in ipairs(times) do
-    if t <= t_end then
+    if t <= t_end and sim.time - t < sim.dt * (1 - 1e-6) then
       sim:run{t_end = t}
       sim:snapshot{field = "damage", file = string.format("%s_damage_%0" .. digits .. "dus.png",
                                                           stem, math.floor(t * 1e6 + 0.5))}

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/body.hpp"
+#include "engine/boundary.hpp"
 #include "engine/lattice.hpp"
 #include "engine/material.hpp"
 #include "engine/types.hpp"
@@ -60,6 +61,22 @@ inline Body block_body(Model model, const Material& material, double a, int nx, 
                        int nz = 1, std::array<double, 3> origin = {0.0, 0.0, 0.0},
                        double thickness = 1.0) {
   return Body(block_lattice(dimension(model), a, nx, ny, nz, origin), material, model, thickness);
+}
+
+// A damaging scene: a notched concrete plate pulled apart at its top and bottom edges (velocity
+// ramps) and pulled on its right edge (a ramped traction function).
+inline Body damaging_plate(int n, double v_pull) {
+  const double a = 1e-3;
+  Body body = block_body(Model::PlaneStress, concrete(true), a, n, n);
+  Lattice& l = body.lattice();
+  l.cut_bonds({-a, n * a / 2.0}, {n * a / 3.0, n * a / 2.0});
+  const SetId top = l.add_set([&](const double* x) { return x[1] > (n - 1) * a; });
+  const SetId bottom = l.add_set([&](const double* x) { return x[1] < a; });
+  const SetId right = l.add_set([&](const double* x) { return x[0] > (n - 1) * a; });
+  body.velocity_bc(top, 1, ramp(v_pull, 5e-6));
+  body.velocity_bc(bottom, 1, ramp(-v_pull, 5e-6));
+  body.traction_bc(right, 0, TimeFunction([](double t) { return 1e6 * std::min(t / 5e-6, 1.0); }));
+  return body;
 }
 
 // Cell index of a particle along an axis (cell-centred lattice).

@@ -101,6 +101,7 @@ long allocations_during(F&& f) {
 
 using namespace lpm;
 using lpm::test::block_body;
+using lpm::test::damaging_plate;
 using lpm::test::with_nu;
 
 namespace {
@@ -160,22 +161,6 @@ Vec rod_mode(const Lattice& l, double amplitude, double ratio) {
     u[2 * i + 1] = -ratio * exx * (y - yc);
   }
   return u;
-}
-
-// A damaging scene: a notched concrete plate pulled apart at its top and bottom edges (velocity
-// ramps) and pulled on its right edge (a ramped traction function).
-Body damaging_plate(int n, double v_pull) {
-  const double a = 1e-3;
-  Body body = block_body(Model::PlaneStress, lpm::test::concrete(true), a, n, n);
-  Lattice& l = body.lattice();
-  l.cut_bonds({-a, n * a / 2.0}, {n * a / 3.0, n * a / 2.0});
-  const SetId top = l.add_set([&](const double* x) { return x[1] > (n - 1) * a; });
-  const SetId bottom = l.add_set([&](const double* x) { return x[1] < a; });
-  const SetId right = l.add_set([&](const double* x) { return x[0] > (n - 1) * a; });
-  body.velocity_bc(top, 1, ramp(v_pull, 5e-6));
-  body.velocity_bc(bottom, 1, ramp(-v_pull, 5e-6));
-  body.traction_bc(right, 0, TimeFunction([](double t) { return 1e6 * std::min(t / 5e-6, 1.0); }));
-  return body;
 }
 
 }  // namespace
