@@ -26,7 +26,8 @@ const char* const kUsage =
 const char* const kHelp =
     "\n"
     "Options:\n"
-    "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core)\n"
+    "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core;\n"
+    "                  waiting threads sleep: OMP_WAIT_POLICY=passive unless set)\n"
     "  -q, --quiet     no progress line, no summary print-out\n"
     "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
     "  --profile       time each phase of the step; print each simulation's times on\n"
@@ -92,7 +93,21 @@ std::string history_path() {
 
 }  // namespace
 
+// OpenMP threads that wait for work spin by default (libgomp: about 300000 polls before they
+// sleep). On a machine whose cores are busy with other work the spinning threads take the
+// cycles the working one needs: a 2-core machine running two other busy processes ran a
+// Kalthoff-Winkler case 2.6x slower (median wall time) with the default than with passive
+// waiting, which costs 5% when the machine is idle (docs/performance.md, "Threads").
+// libgomp reads OMP_WAIT_POLICY when it is loaded, before main, so lpm sets it and starts
+// itself again; a policy (or GOMP_SPINCOUNT) the user set is kept.
+void default_wait_policy(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
+  if (setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  execv("/proc/self/exe", argv);  // returns only on failure: then run with the default
+}
+
 int main(int argc, char** argv) {
+  default_wait_policy(argv);
   bool quiet = false, allow_unused = false, profile = false, end_of_options = false;
   int threads = 0;
   std::vector<std::string> positional;

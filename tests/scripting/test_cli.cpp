@@ -181,3 +181,23 @@ TEST_CASE("lpm console evaluates piped input and survives errors") {
   CHECK(cut.status == 1);
   CHECK(contains(cut.err, "'end' expected"));
 }
+
+TEST_CASE("lpm sets a passive OpenMP wait policy unless the user chose one") {
+  // Spinning waiters slow a shared machine down (docs/threads.md); libgomp reads the policy
+  // at load time, so lpm restarts itself with it: the script sees it in its environment.
+  const char* saved_policy = std::getenv("OMP_WAIT_POLICY");
+  const char* saved_spin = std::getenv("GOMP_SPINCOUNT");
+  const std::string policy = saved_policy ? saved_policy : "", spin = saved_spin ? saved_spin : "";
+  const std::string probe = "print(os.getenv('OMP_WAIT_POLICY'), os.getenv('GOMP_SPINCOUNT'))\n";
+  unsetenv("OMP_WAIT_POLICY");
+  unsetenv("GOMP_SPINCOUNT");
+  CHECK(run_lpm({"console"}, probe).out == "passive\tnil\n");
+  setenv("OMP_WAIT_POLICY", "active", 1);
+  CHECK(run_lpm({"console"}, probe).out == "active\tnil\n");
+  unsetenv("OMP_WAIT_POLICY");
+  setenv("GOMP_SPINCOUNT", "1000", 1);
+  CHECK(run_lpm({"console"}, probe).out == "nil\t1000\n");
+  unsetenv("GOMP_SPINCOUNT");
+  if (saved_policy) setenv("OMP_WAIT_POLICY", policy.c_str(), 1);
+  if (saved_spin) setenv("GOMP_SPINCOUNT", spin.c_str(), 1);
+}
