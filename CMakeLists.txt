@@ -26,20 +26,44 @@ find_library(READLINE_LIBRARY readline REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unknown-pragmas
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC 12 false positives in Eigen AVX-512 code
-if(LPM_NATIVE)
-  add_compile_options(-march=native)
-endif()
 
-# --- engine: the LPM core (no Lua) -------------------------------------------
-file(GLOB LPM_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp)
-add_library(lpm_engine STATIC ${LPM_ENGINE_SOURCES})
-target_include_directories(lpm_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_include_directories(lpm_engine SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS} ${CHOLMOD_INCLUDE_DIRS})
-target_link_libraries(lpm_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
-                      ${HDF5_C_LIBRARIES} ${CHOLMOD_LIBRARIES} PNG::PNG)
-target_compile_definitions(lpm_engine PUBLIC LPM_VERSION="${PROJECT_VERSION}"
+# --- engine: one library per folder, each with its own dependencies ---------
+#   lpm::core      types, threads, sparse products         Eigen, OpenMP
+#   lpm::model     lattice, material, operators, forces    + core
+#   lpm::dynamics  the time step, crack tracking, stable dt + model
+#   lpm::matrix    K(D), modes, static solves              + dynamics, CHOLMOD
+#   lpm::io        run files, checkpoints, operator export + matrix, HDF5, PNG
+# lpm::engine is all of them.
+function(lpm_engine_library name)
+  file(GLOB sources CONFIGURE_DEPENDS engine/${name}/*.cpp)
+  add_library(lpm_${name} STATIC ${sources})
+  add_library(lpm::${name} ALIAS lpm_${name})
+  set_target_properties(lpm_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME lpm_${name})
+  target_include_directories(lpm_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
+endfunction()
+foreach(lib core model dynamics matrix io)
+  lpm_engine_library(${lib})
+endforeach()
+target_link_libraries(lpm_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
+if(LPM_NATIVE)
+  # Public: Eigen's alignment and vector width are part of the ABI, so every user of the
+  # engine's headers (scripting, tests, a find_package project) must compile the same way.
+  target_compile_options(lpm_core PUBLIC -march=native)
+endif()
+target_compile_definitions(lpm_core PUBLIC LPM_VERSION="${PROJECT_VERSION}"
                            # lets tests assert that a time step allocates nothing
                            EIGEN_RUNTIME_NO_MALLOC)
+target_link_libraries(lpm_model PUBLIC lpm_core)
+target_link_libraries(lpm_dynamics PUBLIC lpm_model)
+target_link_libraries(lpm_matrix PUBLIC lpm_dynamics ${CHOLMOD_LIBRARIES})
+target_include_directories(lpm_matrix SYSTEM PUBLIC ${CHOLMOD_INCLUDE_DIRS})
+target_link_libraries(lpm_io PUBLIC lpm_matrix ${HDF5_C_LIBRARIES} PNG::PNG)
+target_include_directories(lpm_io SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+add_library(lpm_engine INTERFACE)
+add_library(lpm::engine ALIAS lpm_engine)
+set_target_properties(lpm_engine PROPERTIES EXPORT_NAME engine)
+target_link_libraries(lpm_engine INTERFACE lpm_io)
 
 # --- scripting: Lua 5.4 front end and the `lpm` executable --------------------
 file(GLOB LPM_SCRIPTING_SOURCES CONFIGURE_DEPENDS scripting/*.cpp)
@@ -49,6 +73,23 @@ target_include_directories(lpm_scripting SYSTEM PUBLIC ${LUA54_INCLUDE_DIRS} ${R
 target_link_libraries(lpm_scripting PUBLIC lpm_engine ${LUA54_LIBRARIES} ${READLINE_LIBRARY})
 add_executable(lpm scripting/main.cpp)
 target_link_libraries(lpm PRIVATE lpm_scripting)
+
+# --- install: bin/lpm, the engine libraries and headers, lib/cmake/lpm ----------
+# A C++ project then uses find_package(lpm) and links lpm::core, lpm::model,
+# lpm::dynamics, lpm::matrix, lpm::io or lpm::engine (tests/downstream does).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS lpm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS lpm_core lpm_model lpm_dynamics lpm_matrix lpm_io lpm_engine EXPORT lpmTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY engine/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/engine FILES_MATCHING PATTERN "*.hpp")
+install(EXPORT lpmTargets NAMESPACE lpm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lpm)
+configure_package_config_file(cmake/lpmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lpmConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lpm)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lpmConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lpmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/lpmConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lpm)
 
 # --- tests ---------------------------------------------------------------------
 enable_testing()

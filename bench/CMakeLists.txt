@@ -10,9 +10,9 @@ endforeach()
 # The stability figures of docs/stability.md are the ones the stress tests check: the same
 # test file, built alone and run with -s so that its MESSAGE lines print.
 add_executable(lpm_bench_stability ${PROJECT_SOURCE_DIR}/tests/doctest_main.cpp
-                                   ${PROJECT_SOURCE_DIR}/tests/engine/test_stability.cpp)
+                                   ${PROJECT_SOURCE_DIR}/tests/engine/dynamics/test_stability.cpp)
 target_link_libraries(lpm_bench_stability PRIVATE doctest::doctest lpm_engine)
-target_include_directories(lpm_bench_stability PRIVATE ${PROJECT_SOURCE_DIR}/tests/engine)
+target_include_directories(lpm_bench_stability PRIVATE ${PROJECT_SOURCE_DIR}/tests/engine/dynamics)
 
 find_program(LPM_LAMMPS lmp)
 find_program(LPM_MPIRUN mpirun)

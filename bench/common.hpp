@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/parallel.hpp"
-#include "engine/simulation.hpp"
+#include "engine/core/parallel.hpp"
+#include "engine/dynamics/simulation.hpp"
 
 namespace lpm::bench {
 
@@ -186,7 +186,7 @@ inline std::unique_ptr<Simulation> make_scene(const SceneSpec& s, std::uint64_t 
 // The compulsory traffic of each phase: every sparse matrix read once (values 8 B + inner
 // indices 4 B per non-zero, outer indices 4 B per row + 1) and every vector read or written
 // once (8 B per entry), counted from the sizes as the phase's code touches them
-// (engine/forces.cpp, engine/simulation.cpp, engine/stress.cpp). Gathered reads of the
+// (engine/model/forces.cpp, engine/dynamics/simulation.cpp, engine/model/stress.cpp). Gathered reads of the
 // right-hand side of a product count once (the minimum, as if the cache kept them); writes
 // count once (no write-allocate), the STREAM convention, so the ratio to the STREAM triad
 // figure compares like with like.

@@ -18,7 +18,7 @@
 #include "bench/common.hpp"
 #include "bench/prototypes.hpp"
 #include "bench/stream.hpp"
-#include "engine/spmv.hpp"
+#include "engine/core/spmv.hpp"
 
 using namespace lpm;
 using namespace lpm::bench;
@@ -201,7 +201,7 @@ void run_products(const Args& a) {
       SceneSpec spec = scene(dim == 2 ? "2d_damage" : "3d_damage", static_cast<Index>(n));
       auto owned = make_scene(spec, a.seed);
       const Operators& o = owned->operators();
-      // The kernel the engine uses for each (engine/forces.cpp): 0 values, 1 pattern, 2 pairs.
+      // The kernel the engine uses for each (engine/model/forces.cpp): 0 values, 1 pattern, 2 pairs.
       struct Item {
         const char* name;
         const SpMat* A;

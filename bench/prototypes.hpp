@@ -27,7 +27,7 @@
 #include "bench/common.hpp"
 #include <Eigen/LU>
 
-#include "engine/stress.hpp"
+#include "engine/model/stress.hpp"
 
 namespace lpm::bench {
 
@@ -158,7 +158,7 @@ class ChainStepper {
       v_.segment(i, n) += dm * F_.segment(i, n);
     });
   }
-  // engine/forces.cpp InternalForce::compute.
+  // engine/model/forces.cpp InternalForce::compute.
   void forces(const Vec& u, Vec& F) {
     const Vec& k = damaged_ ? kd_ : ops_.k;
     const double T = ops_.T;
@@ -194,7 +194,7 @@ class ChainStepper {
       });
     }
   }
-  // sigma_t = max(sigma_t, <sigma_1>) from f0, as engine/simulation.cpp damage_from_f0;
+  // sigma_t = max(sigma_t, <sigma_1>) from f0, as engine/dynamics/simulation.cpp damage_from_f0;
   // collects the particles whose history grew past the strength.
   void history_from_f0() {
     mulP(f0_, sigma0_);
@@ -232,7 +232,7 @@ class ChainStepper {
       }
     }
   }
-  void damage() {  // engine/simulation.cpp update_damage
+  void damage() {  // engine/dynamics/simulation.cpp update_damage
     mulB(u_, dl_);
     if (ops_.T != 0.0) mulC(dl_, S_);
     undamaged_from_dl();

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/body.hpp"
-#include "engine/simulation.hpp"
+#include "engine/model/body.hpp"
+#include "engine/dynamics/simulation.hpp"
 #include "scripting/lua_support.hpp"
 
 namespace lpm::scripting {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "engine/stress.hpp"
+#include "engine/model/stress.hpp"
 
 namespace lpm::scripting {
 

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/simulation.hpp"
+#include "engine/dynamics/simulation.hpp"
 
 namespace lpm::scripting {
 

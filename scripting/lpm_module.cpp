@@ -5,8 +5,8 @@
 #include <memory>
 #include <cstring>
 
-#include "engine/material.hpp"
-#include "engine/parallel.hpp"
+#include "engine/model/material.hpp"
+#include "engine/core/parallel.hpp"
 #include "scripting/bindings.hpp"
 
 namespace lpm::scripting {

@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "engine/types.hpp"
+#include "engine/core/types.hpp"
 
 namespace lpm {
 struct Checkpoint;

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/parallel.hpp"
+#include "engine/core/parallel.hpp"
 #include "scripting/console.hpp"
 #include "scripting/interpreter.hpp"
 

@@ -5,10 +5,10 @@
 #include <cctype>
 #include <cmath>
 
-#include "engine/matrix_io.hpp"
-#include "engine/modal.hpp"
-#include "engine/static_solver.hpp"
-#include "engine/stiffness.hpp"
+#include "engine/io/matrix_io.hpp"
+#include "engine/matrix/modal.hpp"
+#include "engine/matrix/static_solver.hpp"
+#include "engine/matrix/stiffness.hpp"
 #include "scripting/bindings.hpp"
 
 namespace lpm::scripting {

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <set>
 
-#include "engine/types.hpp"
+#include "engine/core/types.hpp"
 #include "scripting/lua_support.hpp"
 
 namespace lpm::scripting {

@@ -5,7 +5,7 @@
 #include <chrono>
 #include <cstdio>
 
-#include "engine/types.hpp"
+#include "engine/core/types.hpp"
 
 namespace lpm::scripting {
 

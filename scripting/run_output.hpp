@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/checkpoint.hpp"
-#include "engine/output_hdf5.hpp"
-#include "engine/simulation.hpp"
+#include "engine/io/checkpoint.hpp"
+#include "engine/io/output_hdf5.hpp"
+#include "engine/dynamics/simulation.hpp"
 
 namespace lpm::scripting {
 
@@ -92,7 +92,7 @@ class RunOutput {
   std::vector<double> row_;
 };
 
-// Which length of a crack tracker (engine/diagnostics.hpp): the Eq. 12 path or the
+// Which length of a crack tracker (engine/dynamics/diagnostics.hpp): the Eq. 12 path or the
 // resampled path.
 enum class TrackerLength { Eq12, Path };
 

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <map>
 
-#include "engine/checkpoint.hpp"
-#include "engine/snapshot.hpp"
+#include "engine/io/checkpoint.hpp"
+#include "engine/io/snapshot.hpp"
 #include "scripting/bindings.hpp"
 #include "scripting/fields.hpp"
 #include "scripting/persist.hpp"

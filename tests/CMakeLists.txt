@@ -1,10 +1,11 @@
-# One doctest executable per source directory; tests/ mirrors the source tree.
+# One doctest executable per source directory (engine/ with its folders, scripting/, cases/);
+# tests/ mirrors the source tree.
 # Labels: "unit" (default ctest run), "stress" (reduced set in CI); "stress_long" and
 # "verification" are long runs that CI does not run.
 add_library(lpm_doctest_main STATIC doctest_main.cpp)
 target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
 
-file(GLOB LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
+file(GLOB_RECURSE LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
 if(LPM_ENGINE_TESTS)
 add_executable(test_engine ${LPM_ENGINE_TESTS})
 target_link_libraries(test_engine PRIVATE lpm_doctest_main lpm_engine)
@@ -48,3 +49,9 @@ endif()
 # a loaded machine) spinning at barriers makes 2-thread tests ~10x slower.
 get_property(lpm_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${lpm_tests} PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=passive")
+
+# An installed lpm used by another project through find_package (tests/downstream).
+add_test(NAME downstream COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+         -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/downstream -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)
+set_tests_properties(downstream PROPERTIES LABELS "unit")

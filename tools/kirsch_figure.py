@@ -2,7 +2,7 @@
 """Regenerates docs/kirsch_convergence.png and the Kirsch table of docs/verification.md.
 
 Runs the verification test "plate with a hole against Kirsch" of the engine test binary
-(tests/engine/test_static_solver.cpp), which writes one CSV row per resolution, then plots
+(tests/engine/matrix/test_static_solver.cpp), which writes one CSV row per resolution, then plots
 the errors against Dp / R on log axes with a first-order reference slope.
 
     /usr/bin/python3 tools/kirsch_figure.py [--build build] [--max-m 128] [--csv out.csv]

@@ -9,11 +9,11 @@
 #include <random>
 #include <vector>
 
-#include "engine/body.hpp"
-#include "engine/boundary.hpp"
-#include "engine/lattice.hpp"
-#include "engine/material.hpp"
-#include "engine/types.hpp"
+#include "engine/model/body.hpp"
+#include "engine/model/boundary.hpp"
+#include "engine/model/lattice.hpp"
+#include "engine/model/material.hpp"
+#include "engine/core/types.hpp"
 
 namespace lpm::test {
 

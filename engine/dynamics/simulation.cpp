@@ -1,0 +1,662 @@
+#include "engine/dynamics/simulation.hpp"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+
+#include "engine/core/parallel.hpp"
+#include "engine/dynamics/spectral.hpp"
+#include "engine/model/stress.hpp"
+
+namespace lpm {
+
+namespace {
+// The energy-consistent H_S of a material, model and spacing, computed once per process
+// (a John-Shah sweep builds many simulations of one material).
+double cached_energy_H_S(const Material& m, Model model, double spacing) {
+  using Key = std::array<double, 6>;
+  static std::mutex mutex;
+  static std::map<Key, double> cache;
+  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing};
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  const double H = energy_consistent_H_S(m, model, spacing);
+  cache.emplace(key, H);
+  return H;
+}
+
+std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt,
+                                         std::string& how) {
+  const Material& m = body.material();
+  const bool on = opt.damage.value_or(m.can_damage());
+  if (!on) return std::nullopt;
+  LPM_REQUIRE(m.can_damage(), "damage = true needs a material with strength and Gf");
+  LPM_REQUIRE(!(opt.lstar && opt.H_S), "give lstar or H_S, not both");
+  const double sU = *m.strength;
+  if (opt.H_S) {
+    how = "H_S";
+    return DamageLaw::with_H_S(sU, *opt.H_S);
+  }
+  if (opt.lstar) {
+    how = "lstar";
+    LPM_REQUIRE(std::isfinite(*opt.lstar) && *opt.lstar > 0, "lstar = ", *opt.lstar, " m must be > 0");
+    return DamageLaw(sU, *m.fracture_energy, m.E, *opt.lstar);
+  }
+  how = to_string(opt.regularization);
+  if (opt.regularization == Regularization::Paper) {
+    // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
+    LPM_REQUIRE(std::isfinite(opt.lstar_factor) && opt.lstar_factor > 0, "lstar_factor = ",
+                opt.lstar_factor, " must be > 0");
+    return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor * body.spacing());
+  }
+  return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
+}
+
+// The time step (SimulationOptions::dt): Eq. 15 with c the longitudinal wave speed, capped
+// at kDtLimitFraction of the damage-proof limit; a user's step above the limit is refused.
+double choose_dt(const Body& body, const SimulationOptions& opt, double limit) {
+  const double c = wave_speeds(body.material(), body.model()).longitudinal;
+  const double safety = opt.dt_safety.value_or(kDefaultDtSafety);
+  LPM_REQUIRE(std::isfinite(safety) && safety > 0, "dt_safety = ", safety, " must be > 0");
+  if (opt.dt) LPM_REQUIRE(std::isfinite(*opt.dt) && *opt.dt > 0, "time step dt = ", *opt.dt, " must be > 0");
+  if (!opt.dt && !opt.dt_safety) return std::min(safety * body.spacing() / c, kDtLimitFraction * limit);
+  const double dt = opt.dt ? *opt.dt : safety * body.spacing() / c;
+  if (dt > limit && !opt.allow_unstable_dt)
+    throw Error(detail::concat(
+        opt.dt ? "dt = " : "dt_safety = ", opt.dt ? *opt.dt : safety, opt.dt ? " s" : "",
+        " exceeds the stable limit: the step ", dt, " s is ", dt / limit,
+        " times the limit 2/omega_max = ", limit, " s (stable for every damage field; "
+        "docs/theory.md §6), so the run would blow up. Use dt <= ", limit, " s (dt_safety <= ",
+        limit * c / body.spacing(), "), or allow_unstable_dt = true to run it anyway"));
+  return dt;
+}
+}  // namespace
+
+Simulation::Simulation(Body body, SimulationOptions options)
+    : body_(std::move(body)),
+      options_(options),
+      ops_(assemble_operators(body_)),
+      force_(ops_),
+      damage_law_(make_damage_law(body_, options_, regularization_)) {
+  LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
+  LPM_REQUIRE(options_.stability_check_every >= 1, "stability_check_every must be >= 1");
+  dt_limit_ = damage_proof_dt(ops_);
+  dt_ = choose_dt(body_, options_, dt_limit_);
+  force_.set_tension_only(options_.tension_only_damage);
+  inverse_mass_ = 1.0 / ops_.mass;
+  const Index n = ops_.dofs, N = ops_.particles;
+  u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
+  D_ = sigma_t_ = Arr::Zero(N);
+  grew_.assign(N, 0);
+  for (SetId set : body_.no_damage_sets()) {
+    if (elastic_.empty()) elastic_.assign(N, 0);
+    for (Index p : body_.lattice().set(set)) elastic_[p] = 1;
+  }
+  changed_.assign(N, 0);
+  f0_ = Vec::Zero(ops_.bonds);
+  sigma0_ = Vec::Zero(ops_.voigt * N);
+
+  // Flatten boundary conditions to dof groups. A later velocity condition overrides an
+  // earlier one on the same dof; tractions add up.
+  const int dim = ops_.dim;
+  const auto& vbcs = body_.velocity_bcs();
+  std::vector<int> owner(n, -1);
+  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g)
+    for (Index p : body_.lattice().set(vbcs[g].set)) owner[p * dim + vbcs[g].axis] = g;
+  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g) {
+    DofGroup grp;
+    grp.value = vbcs[g].velocity;
+    grp.bc = g;
+    for (Index p : body_.lattice().set(vbcs[g].set))
+      if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
+    if (grp.dofs.empty()) continue;
+    grp.does_work = !grp.value.is_zero();
+    grp.u_before.resize(grp.dofs.size());
+    grp.v_free.resize(grp.dofs.size());
+    grp.current = grp.value(0.0);
+    boundary_functions_ |= !grp.value.is_constant();
+    velocity_groups_.push_back(std::move(grp));
+  }
+  for (const auto& t : body_.traction_bcs()) {
+    DofGroup grp;
+    grp.value = t.traction;
+    for (Index p : body_.lattice().set(t.set)) grp.dofs.push_back(p * dim + t.axis);
+    if (grp.dofs.empty()) continue;
+    grp.does_work = !grp.value.is_zero();
+    grp.u_before.resize(grp.dofs.size());
+    boundary_functions_ |= !grp.value.is_constant();
+    traction_groups_.push_back(std::move(grp));
+  }
+  traction_area_ = body_.particle_area();
+  apply_velocity_values();
+  assemble_phases();
+}
+
+double Simulation::lstar() const {
+  if (!damage_law_) return std::nan("");
+  const Material& m = body_.material();
+  return lstar_from_H_S(*m.strength, *m.fracture_energy, m.E, damage_law_->H_S());
+}
+
+double Simulation::H_S() const { return damage_law_ ? damage_law_->H_S() : std::nan(""); }
+
+// ---- the step -------------------------------------------------------------------------
+
+void Simulation::assemble_phases() {
+  phases_.clear();
+  bool work = false;
+  for (const auto& g : velocity_groups_) work |= g.does_work;
+  for (const auto& g : traction_groups_) work |= g.does_work;
+  if (boundary_functions_ || work) phases_.push_back({"boundary_values", &Simulation::sample_boundary_values});
+  phases_.push_back({"predict", &Simulation::predict});
+  const bool midpoint = damage_law_ && options_.damage_at == SimulationOptions::DamageAt::Midpoint;
+  if (midpoint) {
+    phases_.push_back({"forces_damage", &Simulation::forces_and_damage});
+  } else {
+    phases_.push_back({"forces", &Simulation::forces});
+  }
+  if (!traction_groups_.empty()) phases_.push_back({"tractions", &Simulation::tractions});
+  phases_.push_back({"correct", &Simulation::correct});
+  if (!velocity_groups_.empty()) phases_.push_back({"velocity_bcs", &Simulation::velocity_bcs});
+  if (work) phases_.push_back({"boundary_work", &Simulation::boundary_work});
+  if (damage_law_ && !midpoint) phases_.push_back({"damage", &Simulation::update_damage});
+  if (!trackers_.empty()) phases_.push_back({"crack_tracking", &Simulation::track_cracks});
+  phases_.push_back({"stability_check", &Simulation::check_stability});
+}
+
+void Simulation::step(Index n) {
+  LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
+  for (Index s = 0; s < n; ++s) {
+    mark_stale();  // before the phases: the damage phase leaves sigma0 fresh for u_{m+1}
+    if (profiling_) {
+      for (auto& p : phases_) {
+        const auto t0 = std::chrono::steady_clock::now();
+        (this->*p.run)();
+        p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+    } else {
+      for (const auto& p : phases_) (this->*p.run)();
+    }
+    ++step_count_;
+    time_ = static_cast<double>(step_count_) * dt_;
+  }
+}
+
+void Simulation::run_until(double t_end) {
+  LPM_REQUIRE(std::isfinite(t_end), "t_end = ", t_end, " must be finite");
+  const double remaining = t_end - time_;
+  if (remaining <= 1e-9 * dt_) return;
+  step(static_cast<Index>(std::ceil(remaining / dt_ - 1e-9)));
+}
+
+// Every boundary function is sampled here, before the state changes: velocities at t_{m+1}
+// (Eq. 17 then integrates them by the trapezoidal rule), tractions at t_{m+1/2} (where the
+// forces are evaluated). Positions before the step are kept for the work of this step.
+void Simulation::sample_boundary_values() {
+  const double t_next = time_ + dt_, t_half = time_ + 0.5 * dt_;
+  for (auto& g : velocity_groups_) {
+    g.current = g.value(t_next);
+  }
+  for (auto& g : traction_groups_) g.current = g.value(t_half);
+  for (auto* groups : {&velocity_groups_, &traction_groups_})
+    for (auto& g : *groups)
+      if (g.does_work)
+        for (std::size_t i = 0; i < g.dofs.size(); ++i) g.u_before[i] = u_[g.dofs[i]];
+}
+
+void Simulation::predict() {  // Eq. 14
+  const double h = 0.5 * dt_;
+  for_chunks(ops_.dofs, [&](Index i, Index n) {
+    u_half_.segment(i, n) = u_.segment(i, n) + h * v_.segment(i, n);
+  });
+}
+
+void Simulation::forces() { force_.compute(u_half_, F_); }  // Eqs. 2-3
+
+void Simulation::tractions() {
+  for (const auto& g : traction_groups_) {
+    const double f = g.current * traction_area_;
+    for (Index d : g.dofs) F_[d] += f;
+  }
+}
+
+void Simulation::correct() {  // Eqs. 16-17: v += dt a; u += dt/2 (v_old + v_new)
+  const double dt = dt_, h2 = 0.5 * dt_ * dt_ * inverse_mass_, dm = dt_ * inverse_mass_;
+  for_chunks(ops_.dofs, [&](Index i, Index n) {
+    u_.segment(i, n) += dt * v_.segment(i, n) + h2 * F_.segment(i, n);
+    v_.segment(i, n) += dm * F_.segment(i, n);
+  });
+}
+
+// Prescribed components: v = v(t_{m+1}) and u advanced by the trapezoidal rule of Eq. 17
+// with the prescribed velocities. v_free keeps the velocity the forces alone would give,
+// whose difference is the impulse the constraint applied.
+void Simulation::velocity_bcs() {
+  const double h = 0.5 * dt_;
+  for (auto& g : velocity_groups_) {
+    double dv = 0;
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) {
+      const Index d = g.dofs[i];
+      if (g.does_work) g.v_free[i] = v_[d];
+      dv += g.current - v_[d];
+      // correct() gave u_m + dt v_m + dt^2/2 a = u_m + dt/2 (v_m + v_free); Eq. 17 wants
+      // u_m + dt/2 (v_m + v_{m+1}).
+      u_[d] += h * (g.current - v_[d]);
+      v_[d] = g.current;
+    }
+    g.force = ops_.mass * dv / dt_;
+  }
+}
+
+// External work of this step: force times displacement increment, with the constraint
+// force m (v_prescribed - v_free) / dt (plus any traction on those dofs, already in v_free).
+void Simulation::boundary_work() {
+  double W = 0;
+  for (const auto& g : velocity_groups_) {
+    if (!g.does_work) continue;
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) {
+      const Index d = g.dofs[i];
+      W += ops_.mass * (g.current - g.v_free[i]) / dt_ * (u_[d] - g.u_before[i]);
+    }
+  }
+  for (const auto& g : traction_groups_) {
+    if (!g.does_work) continue;
+    const double f = g.current * traction_area_;
+    for (std::size_t i = 0; i < g.dofs.size(); ++i) W += f * (u_[g.dofs[i]] - g.u_before[i]);
+  }
+  external_work_ += W;
+}
+
+// Step 3 of Fig. 4: undamaged stress at u_{m+1} (Eq. 18), Rankine equivalent stress, its
+// history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
+void Simulation::update_damage() {
+  force_.undamaged_bond_forces(u_, f0_);
+  damage_from_f0();
+  stress_fresh_ = true;  // sigma0_ is the stress at u_{m+1}
+}
+
+// damage_at = Midpoint: the same damage update from the undamaged stress at u_{m+1/2}, the
+// displacement of this step's force, which then uses the new damage. sigma0_ is that of
+// u_{m+1/2}, so the stress stays stale for output at u_{m+1}.
+void Simulation::forces_and_damage() {
+  force_.elongations(u_half_);
+  force_.undamaged_from_elongations(f0_);
+  damage_from_f0();
+  force_.force_from_elongations(F_);
+}
+
+void Simulation::damage_from_f0() {
+  particle_stress(ops_, f0_, sigma0_);
+  // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
+  // sigma_t rose above the strength: a handful of particles per step near crack tips.
+  const Index grew = raise_history(sigma0_, ops_.dim, ops_.particles, damage_law_->strength(),
+                                   sigma_t_, grew_);
+  if (grew == 0) return;
+  Index count = 0;
+  if (elastic_.empty()) {
+    for (Index I = 0; I < ops_.particles; ++I)
+      if (grew_[I]) changed_[count++] = I;
+  } else {  // no-damage zones keep D = 0 (Body::no_damage)
+    for (Index I = 0; I < ops_.particles; ++I)
+      if (grew_[I] && !elastic_[I]) changed_[count++] = I;
+  }
+  if (count == 0) return;
+  for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
+  force_.update_damage(D_, changed_.data(), count);
+}
+
+void Simulation::track_cracks() {
+  const Vec& X = body_.lattice().reference_position();
+  for (auto& t : trackers_) {
+    t.set_time(time_ + dt_);
+    t.update(X, ops_.dim, D_);
+  }
+}
+
+void Simulation::check_stability() {
+  if ((step_count_ + 1) % options_.stability_check_every != 0) return;
+  const double c = wave_speeds(body_.material(), body_.model()).longitudinal;
+  const double vmax = v_.lpNorm<Eigen::Infinity>();
+  // A particle faster than the longitudinal wave speed means strains of order one: the
+  // linearised lattice is meaningless there, and an unstable mode has taken over.
+  if (std::isfinite(v_.sum()) && vmax <= c) return;
+  const double limit = stable_dt();
+  // Damage lowers omega_max, so the damaged limit alone can read dt/limit < 1 for a run
+  // started above the undamaged one: report both (error path only, so allocating is fine).
+  std::string undamaged;
+  if (D_.size() > 0 && D_.maxCoeff() > 0.0) {
+    force_.set_damage(Arr::Zero(D_.size()));
+    const double limit0 = stable_dt();
+    force_.set_damage(D_);
+    undamaged = detail::concat("; undamaged ", limit0, " s (dt/limit = ", dt_ / limit0, ")");
+  }
+  // dt is checked against the damage-proof limit at construction, so unless the user allowed
+  // an unstable step the likely cause is a boundary or initial value (strains of order one).
+  const bool dt_cause = dt_ > dt_limit_;
+  double vbc = 0.0;
+  for (const auto& g : velocity_groups_) vbc = std::max(vbc, std::abs(g.current));
+  throw Error(detail::concat(
+      "numerical instability detected at step ", step_count_ + 1, " (t = ", time_ + dt_,
+      " s): max |v| = ", vmax, " m/s ", std::isfinite(vmax) ? "exceeds" : "is not finite; limit",
+      " the longitudinal wave speed ", c, " m/s. dt = ", dt_, " s, stable limit 2/omega_max = ",
+      limit, " s at the current damage (dt/limit = ", dt_ / limit, ")", undamaged,
+      "; damage-proof limit ", dt_limit_, " s. ",
+      dt_cause ? "dt is above the stable limit: reduce dt or dt_safety."
+               : detail::concat("dt is stable, so the likely cause is a loading too strong for a "
+                                "linear lattice: the largest prescribed velocity is ", vbc,
+                                " m/s; check the boundary and initial values.")));
+}
+
+void Simulation::apply_velocity_values() {
+  for (auto& g : velocity_groups_) {
+    for (Index d : g.dofs) v_[d] = g.current;
+  }
+}
+
+// ---- fields and results ---------------------------------------------------------------
+
+Vec Simulation::position() const { return body_.lattice().reference_position() + u_; }
+
+const Vec& Simulation::internal_force() {
+  if (!force_fresh_) {
+    force_.compute(u_, F_current_);
+    force_fresh_ = true;
+  }
+  return F_current_;
+}
+
+void Simulation::internal_force(const Vec& u, Vec& F) {
+  LPM_REQUIRE(u.size() == ops_.dofs, "displacement has ", u.size(), " entries, expected ", ops_.dofs);
+  F.resize(ops_.dofs);
+  force_.compute(u, F);
+  force_fresh_ = false;
+}
+
+const Vec& Simulation::undamaged_stress() {
+  if (!stress_fresh_) {
+    force_.undamaged_bond_forces(u_, f0_);
+    particle_stress(ops_, f0_, sigma0_);
+    stress_fresh_ = true;
+  }
+  return sigma0_;
+}
+
+Vec Simulation::stress() {
+  return to_voigt_rows(undamaged_stress(), ops_.voigt, ops_.particles, &D_);
+}
+
+void Simulation::set_displacement(const Vec& u) {
+  LPM_REQUIRE(u.size() == ops_.dofs, "displacement has ", u.size(), " entries, expected ",
+              ops_.dofs, " (particles x dim)");
+  LPM_REQUIRE(u.allFinite(), "displacement has non-finite entries");
+  u_ = u;
+  mark_stale();
+}
+
+void Simulation::set_velocity(const Vec& v) {
+  LPM_REQUIRE(v.size() == ops_.dofs, "velocity has ", v.size(), " entries, expected ", ops_.dofs,
+              " (particles x dim)");
+  LPM_REQUIRE(v.allFinite(), "velocity has non-finite entries");
+  v_ = v;
+  for (auto& g : velocity_groups_)  // prescribed components keep their prescribed value
+    for (Index d : g.dofs) v_[d] = g.current;
+}
+
+void Simulation::set_damage(const Arr& D) {
+  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ",
+              ops_.particles, " (one per particle)");
+  LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
+  D_ = D;
+  if (damage_law_)
+    for (Index i = 0; i < D_.size(); ++i)
+      sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
+  force_.set_damage(D_);
+  mark_stale();
+}
+
+Energies Simulation::energy() {
+  Energies e;
+  e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
+  e.strain = force_.strain_energy(u_);
+  e.external_work = external_work_;
+  return e;
+}
+
+std::array<double, 3> Simulation::momentum() const {
+  std::array<double, 3> p{0, 0, 0};
+  const int dim = ops_.dim;
+  for (int a = 0; a < dim; ++a)
+    p[a] = ops_.mass * Eigen::Map<const Vec, 0, Eigen::InnerStride<>>(v_.data() + a, ops_.particles,
+                                                                       Eigen::InnerStride<>(dim))
+                           .sum();
+  return p;
+}
+
+double Simulation::reaction(SetId set, int axis) {
+  LPM_REQUIRE(axis >= 0 && axis < ops_.dim, "axis ", axis, " does not exist in a ", ops_.dim,
+              "D body");
+  const auto& members = body_.lattice().set(set);
+  const Vec& s0 = undamaged_stress();
+  double R = 0;
+  for (Index p : members) R += (1.0 - D_[p]) * s0[axis * ops_.particles + p];  // Eq. 4
+  return R * body_.particle_area();
+}
+
+double Simulation::constraint_force(int velocity_bc) const {
+  LPM_REQUIRE(velocity_bc >= 0 && velocity_bc < static_cast<int>(body_.velocity_bcs().size()),
+              "unknown velocity condition ", velocity_bc);
+  double f = 0;
+  for (const auto& g : velocity_groups_)
+    if (g.bc == velocity_bc) f += g.force;
+  return f;
+}
+
+int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
+                                  SetId region, std::optional<double> path_spacing,
+                                  std::optional<double> speed_window) {
+  CrackTrackerOptions o;
+  o.path_spacing = path_spacing.value_or(kDefaultPathSpacing * body_.spacing());
+  // A coarse lattice can have dt > 2 µs: the default then spans kMinDefaultWindowSteps.
+  o.speed_window =
+      speed_window.value_or(std::max(kDefaultSpeedWindow, kMinDefaultWindowSteps * dt_));
+  o.dt = dt_;
+  o.max_speed = wave_speeds(body_.material(), body_.model()).longitudinal;  // causality
+  trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
+  trackers_.back().set_time(time_);
+  assemble_phases();
+  return static_cast<int>(trackers_.size() - 1);
+}
+
+double Simulation::stable_dt(int iterations) {
+  const double m_inv = inverse_mass_;
+  Vec F(ops_.dofs);
+  const double lambda = largest_eigenvalue(
+      [&](const Vec& x, Vec& y) {
+        force_.compute(x, F);
+        y = -m_inv * F;  // M^-1 K x
+      },
+      ops_.dofs, iterations);
+  force_fresh_ = false;
+  return 2.0 / std::sqrt(lambda);
+}
+
+// ---- checkpoint and restart ----------------------------------------------------------
+
+SimulationState Simulation::state() const {
+  SimulationState s;
+  s.step = step_count_;
+  s.u = u_;
+  s.v = v_;
+  s.D = D_;
+  s.sigma_t = sigma_t_;
+  s.external_work = external_work_;
+  for (const auto& g : velocity_groups_) {
+    s.boundary.push_back(g.current);
+    s.boundary.push_back(g.force);
+  }
+  for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
+  for (const auto& t : trackers_) s.trackers.push_back(t.save());
+  return s;
+}
+
+void Simulation::restore(const SimulationState& s) {
+  const auto n = ops_.dofs, N = ops_.particles;
+  LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
+              "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
+  const std::size_t nb = 2 * velocity_groups_.size() + traction_groups_.size();
+  LPM_REQUIRE(s.boundary.size() == nb, "the saved state has ", s.boundary.size(),
+              " boundary values, this simulation ", nb);
+  LPM_REQUIRE(s.trackers.size() == trackers_.size(), "the saved state has ", s.trackers.size(),
+              " crack trackers, this simulation ", trackers_.size(),
+              " (declare the trackers before restoring)");
+  LPM_REQUIRE(s.step >= 0, "the saved step ", s.step, " is negative");
+  for (std::size_t k = 0; k < trackers_.size(); ++k) trackers_[k].load(s.trackers[k]);
+  step_count_ = s.step;
+  time_ = static_cast<double>(step_count_) * dt_;  // as step() sets it
+  u_ = s.u;
+  v_ = s.v;
+  D_ = s.D;
+  sigma_t_ = s.sigma_t;
+  external_work_ = s.external_work;
+  std::size_t i = 0;
+  for (auto& g : velocity_groups_) {
+    g.current = s.boundary[i++];
+    g.force = s.boundary[i++];
+  }
+  for (auto& g : traction_groups_) g.current = s.boundary[i++];
+  // The damaged stiffness from D: the same sums, in the same order, as the step's
+  // incremental update (InternalForce::update_damage), so the next force is the same.
+  force_.set_damage(D_);
+  mark_stale();
+}
+
+namespace {
+// 64-bit FNV-1a over raw bytes: a checksum for equality, not a cryptographic hash.
+class Fnv {
+ public:
+  template <class T>
+  void add(const T* data, std::size_t n) {
+    const auto* p = reinterpret_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n * sizeof(T); ++i) h_ = (h_ ^ p[i]) * 1099511628211ull;
+  }
+  template <class T>
+  void value(T v) { add(&v, 1); }
+  void text(const std::string& s) { value(s.size()); add(s.data(), s.size()); }
+  void matrix(const SpMat& A) {
+    value(A.rows());
+    value(A.cols());
+    add(A.outerIndexPtr(), static_cast<std::size_t>(A.outerSize() + 1));
+    add(A.innerIndexPtr(), static_cast<std::size_t>(A.nonZeros()));
+    add(A.valuePtr(), static_cast<std::size_t>(A.nonZeros()));
+  }
+  std::uint64_t get() const { return h_; }
+
+ private:
+  std::uint64_t h_ = 14695981039346656037ull;
+};
+}  // namespace
+
+std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
+  std::vector<FingerprintPart> parts;
+  const Vec& X = body_.lattice().reference_position();
+  {
+    Fnv h;
+    h.value(ops_.dim);
+    h.value(static_cast<int>(body_.model()));
+    h.value(body_.spacing());
+    h.value(body_.thickness());
+    h.add(X.data(), static_cast<std::size_t>(X.size()));
+    parts.push_back({"lattice", h.get(), detail::concat(ops_.particles, " particles, Dp = ",
+                                                        body_.spacing(), " m")});
+  }
+  {
+    Fnv h;
+    h.matrix(ops_.B);
+    h.matrix(ops_.C);
+    h.matrix(ops_.P);
+    h.add(ops_.k.data(), static_cast<std::size_t>(ops_.k.size()));
+    h.value(ops_.T);
+    h.value(ops_.mass);
+    parts.push_back({"operators", h.get(), detail::concat(ops_.bonds, " bonds")});
+  }
+  {
+    const Material& m = body_.material();
+    Fnv h;
+    h.value(m.E);
+    h.value(m.nu);
+    h.value(m.rho);
+    h.value(m.strength.value_or(-1.0));
+    h.value(m.fracture_energy.value_or(-1.0));
+    parts.push_back({"material", h.get(), detail::concat("E = ", m.E, " Pa, nu = ", m.nu)});
+  }
+  {
+    Fnv h;
+    h.value(dt_);
+    h.value(H_S());
+    h.text(regularization_);
+    h.value(static_cast<int>(options_.damage_at));
+    h.value(options_.tension_only_damage);
+    h.value(options_.stability_check_every);
+    h.add(elastic_.data(), elastic_.size());
+    parts.push_back({"parameters", h.get(), detail::concat("dt = ", dt_, " s, H_S = ", H_S())});
+  }
+  {
+    Fnv h;
+    for (const auto* groups : {&velocity_groups_, &traction_groups_}) {
+      h.value(groups->size());
+      for (const auto& g : *groups) {
+        h.add(g.dofs.data(), g.dofs.size());
+        h.value(g.value(0.0));
+        h.value(g.value(time));
+      }
+    }
+    std::string values;
+    for (const auto* groups : {&velocity_groups_, &traction_groups_})
+      for (const auto& g : *groups)
+        values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
+    parts.push_back({"boundary", h.get(),
+                     detail::concat(velocity_groups_.size(), " velocity and ",
+                                    traction_groups_.size(), " traction conditions, values at t = 0 -> ",
+                                    time, " s: ", values)});
+  }
+  {
+    Fnv h;
+    h.value(trackers_.size());
+    for (const auto& t : trackers_) {
+      h.text(t.name());
+      h.add(t.origin().data(), 3);
+      h.add(t.region().data(), t.region().size());
+      const CrackTrackerOptions& o = t.options();
+      h.value(o.threshold);
+      h.value(o.path_spacing);
+      h.value(o.speed_window);
+      h.value(o.max_speed);
+    }
+    parts.push_back({"trackers", h.get(), detail::concat(trackers_.size(), " crack trackers")});
+  }
+  return parts;
+}
+
+std::vector<std::string> Simulation::phase_names() const {
+  std::vector<std::string> names;
+  for (const auto& p : phases_) names.emplace_back(p.name);
+  return names;
+}
+
+void Simulation::enable_profiling(bool on) {
+  if (on)
+    for (auto& p : phases_) p.seconds = 0.0;
+  profiling_ = on;
+}
+
+std::vector<std::pair<std::string, double>> Simulation::profile() const {
+  std::vector<std::pair<std::string, double>> out;
+  for (const auto& p : phases_) out.emplace_back(p.name, p.seconds);
+  return out;
+}
+
+}  // namespace lpm

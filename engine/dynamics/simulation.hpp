@@ -1,0 +1,238 @@
+// A simulation of a body: its state, the step assembled from the phases the scene needs,
+// and the results it reports. The step (Eqs. 13-17, then Eqs. 18, 5):
+//   predict -> forces -> [tractions] -> correct -> [velocity_bcs] -> [damage]
+//           -> [crack_tracking] -> [stability_check]
+// A phase in brackets is present only when the scene needs it.
+#pragma once
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/model/body.hpp"
+#include "engine/model/damage_law.hpp"
+#include "engine/dynamics/diagnostics.hpp"
+#include "engine/model/forces.hpp"
+#include "engine/model/operators.hpp"
+#include "engine/model/regularization.hpp"
+
+namespace lpm {
+
+inline constexpr double kDefaultDtSafety = 0.8;  // the paper's Eq. 15 factor
+// The default step stays below this fraction of dt_limit(): the Lanczos estimate behind the
+// limit converges from below in omega_max, i.e. from above in dt (spectral.hpp).
+inline constexpr double kDtLimitFraction = 0.95;
+
+struct SimulationOptions {
+  // Evolve damage. Default: on when the material has strength and G_f; true without them
+  // is an error.
+  std::optional<bool> damage;
+  // The time step. Default: the smaller of dt_safety * Dp / c_l (Eq. 15) and
+  // kDtLimitFraction of the damage-proof spectral limit dt_limit() (docs/theory.md §6): the
+  // paper's rule alone exceeds the limit for nu < 0. A given dt, or a given dt_safety whose
+  // step exceeds dt_limit(), is refused unless allow_unstable_dt (the stress tests).
+  std::optional<double> dt;         // explicit time step [s]
+  std::optional<double> dt_safety;  // default 0.8
+  bool allow_unstable_dt = false;
+  // How H_S of Eq. 5 is chosen (engine/model/regularization.hpp, docs/theory.md §5). Energy: a
+  // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
+  // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
+  // overrides both.
+  Regularization regularization = Regularization::Energy;
+  double lstar_factor = 1.0;
+  std::optional<double> lstar;
+  std::optional<double> H_S;
+  int stability_check_every = 10;   // steps between blow-up checks
+  // Where in the step the damage is evaluated. StepEnd (default, Fig. 4 of the paper): from
+  // the stress at u_{m+1} after the corrector; the force of the next step uses it. Midpoint:
+  // from the stress at u_{m+1/2}, inside the force phase, before the force that uses it, so
+  // the damage does not lag the state it weakens, and B u, C dl are shared (fewer sparse
+  // products). docs/performance.md measures both.
+  enum class DamageAt { StepEnd, Midpoint };
+  DamageAt damage_at = DamageAt::StepEnd;
+  // Damage weakens elongated bonds only (one reading of the paper's "damage incurred to an
+  // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
+  // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
+  bool tension_only_damage = false;
+};
+
+// The whole evolving state of a simulation (engine/io/checkpoint.hpp, docs/output.md):
+// restoring it into a simulation built the same way (the same fingerprint()) continues the
+// run bit for bit. Scratch of the step (u_{m+1/2}, forces, the stress) is recomputed from it.
+struct SimulationState {
+  Index step = 0;  // time = step * dt
+  Vec u, v;
+  Arr D, sigma_t;  // damage and the Rankine history of Eq. 5
+  double external_work = 0.0;
+  // Per velocity group the sampled value and the constraint force of the last step, then
+  // per traction group its sampled value (the flattened conditions, in order).
+  std::vector<double> boundary;
+  std::vector<std::vector<double>> trackers;  // CrackTracker::save(), in order
+};
+
+// What a checkpoint must match to be restored: a hash (64-bit FNV-1a) per part, so that a
+// mismatch names the part that differs.
+struct FingerprintPart {
+  std::string name;  // "lattice", "operators", "material", "parameters", "boundary", "trackers"
+  std::uint64_t hash = 0;
+  std::string description;  // a few numbers for the message (particles, bonds, dt, ...)
+};
+
+class Simulation {
+ public:
+  Simulation(Body body, SimulationOptions options = {});
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // Advances n steps. Throws lpm::Error on blow-up (naming step, time, dt, stable limit) or
+  // when a boundary function throws; the state is then that of the last completed step.
+  void step(Index n = 1);
+  // Steps until time >= t_end (within a small fraction of dt).
+  void run_until(double t_end);
+
+  double time() const { return time_; }
+  double dt() const { return dt_; }
+  Index step_count() const { return step_count_; }
+  const Body& body() const { return body_; }
+  const Operators& operators() const { return ops_; }
+  const SimulationOptions& options() const { return options_; }
+  bool damage_enabled() const { return damage_law_.has_value(); }
+  const DamageLaw* damage_law() const { return damage_law_ ? &*damage_law_ : nullptr; }
+  // How H_S was chosen: "energy", "paper", "lstar" or "H_S" (a user value); empty without
+  // damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage).
+  const std::string& regularization() const { return regularization_; }
+  double lstar() const;
+  double H_S() const;
+  Index particles() const { return ops_.particles; }
+  int dim() const { return ops_.dim; }
+
+  // Fields, particle-major (x1, y1, x2, y2, ...).
+  const Vec& displacement() const { return u_; }
+  const Vec& velocity() const { return v_; }
+  Vec position() const;
+  const Vec& internal_force();  // for the current displacement and damage (on demand)
+  const Arr& damage() const { return D_; }
+  // Eq. 4 stress (1 - D) sigma0, particle-major Voigt rows (on demand).
+  Vec stress();
+  // Undamaged stress sigma0, component-major (on demand).
+  const Vec& undamaged_stress();
+  // Rankine history sigma_t = max over time of <sigma_1> per particle (Eq. 5's argument).
+  const Arr& stress_history() const { return sigma_t_; }
+
+  void set_displacement(const Vec& u);
+  void set_velocity(const Vec& v);
+  // Sets damage; the stress history is set to the value that gives it (Eq. 5 inverted), so
+  // later updates keep it. Allowed with damage off too (a frozen damage field).
+  void set_damage(const Arr& D);
+
+  Energies energy();
+  std::array<double, 3> momentum() const;
+  // Sum over a set of the Eq. 4 stress component sigma_aa times the particle area.
+  double reaction(SetId set, int axis);
+  // The force [N] that velocity condition i of the body (in declaration order) applied to
+  // the body during the last step: sum over its dofs of m (v_prescribed - v_free) / dt, the
+  // constraint impulse per unit time. Exact for the discrete scheme, unlike a stress sum.
+  double constraint_force(int velocity_bc) const;
+
+  // A particle set added after construction (e.g. a crack tracker's region). Sets do not
+  // enter the step (boundary dofs were flattened at construction), so this is always safe.
+  SetId add_set(const std::function<bool(const double* x)>& pred) {
+    return body_.lattice().add_set(pred);
+  }
+  // A crack tracker (diagnostics.hpp) updated in the crack_tracking phase; path_spacing
+  // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow (at least
+  // kMinDefaultWindowSteps steps).
+  int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region,
+                        std::optional<double> path_spacing = {},
+                        std::optional<double> speed_window = {});
+  CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
+  int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }
+
+  // Stable limit 2/omega_max for the current damage, by Lanczos (spectral.hpp).
+  double stable_dt(int iterations = 80);
+  // A time step stable for every damage field (damage_proof_dt in spectral.hpp), once.
+  double dt_limit() const { return dt_limit_; }
+  // Internal force F(u) = -K(D) u for any u at the current damage (matrix-form checks).
+  void internal_force(const Vec& u, Vec& F);
+
+  // Checkpoint and restart (engine/io/checkpoint.hpp). restore() checks sizes only; the
+  // fingerprint check is the caller's (restore_checkpoint does it).
+  SimulationState state() const;
+  void restore(const SimulationState& state);
+  // Boundary functions are evaluated at 0 and at `time` (a checkpoint's), so a changed
+  // loading shows even when the function is a Lua closure.
+  std::vector<FingerprintPart> fingerprint(double time) const;
+
+  std::vector<std::string> phase_names() const;
+  // Wall time spent in each phase since profiling was last switched on (switching it on,
+  // also when it is on already, clears the times; two clock reads per phase and step).
+  void enable_profiling(bool on);
+  std::vector<std::pair<std::string, double>> profile() const;
+
+ private:
+  using PhaseFn = void (Simulation::*)();
+  struct Phase {
+    const char* name;
+    PhaseFn run;
+    double seconds = 0.0;
+  };
+  void assemble_phases();
+  void predict();
+  void forces();
+  void tractions();
+  void correct();
+  void velocity_bcs();
+  void update_damage();
+  void forces_and_damage();        // damage_at = Midpoint: one phase for both
+  void damage_from_f0();           // Eqs. 18, 5 from f0_; sets the damaged stiffness
+  void track_cracks();
+  void check_stability();
+  void sample_boundary_values();
+  void boundary_work();
+  void apply_velocity_values();
+  void mark_stale() { force_fresh_ = stress_fresh_ = false; }
+
+  Body body_;
+  SimulationOptions options_;
+  Operators ops_;
+  InternalForce force_;
+  std::string regularization_;
+  std::optional<DamageLaw> damage_law_;
+  double dt_ = 0.0, time_ = 0.0;
+  double dt_limit_ = 0.0;
+  std::vector<char> elastic_;  // per particle, 1 in a no-damage zone; empty without zones
+  Index step_count_ = 0;
+  double inverse_mass_ = 0.0;
+
+  Vec u_, v_, u_half_, F_;
+  Arr D_, sigma_t_;
+  std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
+  std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
+  Vec f0_, sigma0_, F_current_;
+  bool force_fresh_ = false, stress_fresh_ = false;
+
+  // Boundary dofs, flattened from the body's conditions once at construction.
+  struct DofGroup {
+    std::vector<Index> dofs;
+    TimeFunction value;
+    double current = 0.0;  // value for this step: v(t_{m+1}) or traction(t_{m+1/2})
+    std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
+    bool does_work = true;
+    int bc = -1;              // index of the body's condition it comes from
+    double force = 0.0;       // constraint force during the last step (velocity groups)
+  };
+  bool boundary_functions_ = false;  // any non-constant boundary function
+  std::vector<DofGroup> velocity_groups_, traction_groups_;
+  double traction_area_ = 0.0;
+  double external_work_ = 0.0;
+
+  std::vector<CrackTracker> trackers_;
+  std::vector<Phase> phases_;
+  bool profiling_ = false;
+};
+
+}  // namespace lpm

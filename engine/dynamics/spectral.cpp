@@ -1,0 +1,66 @@
+#include "engine/dynamics/spectral.hpp"
+
+#include "engine/model/operators.hpp"
+#include "engine/core/spmv.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace lpm {
+
+double damage_proof_dt(const Operators& ops, int iterations) {
+  Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
+  const double m_inv = 1.0 / ops.mass;
+  const bool nonlocal = ops.T > 0.0;
+  const double lambda = largest_eigenvalue(
+      [&](const Vec& x, Vec& y) {
+        multiply(ops.B, x, dl);
+        f = 2.0 * ops.k.cwiseProduct(dl);
+        if (nonlocal) {  // the spmv helpers, as the force path: no temporaries per iteration
+          multiply(ops.C, dl, S);
+          multiply(ops.Ct, S, g);
+          f += ops.T * g;
+        }
+        multiply(ops.Bt, f, y);
+        y *= m_inv;
+      },
+      ops.dofs, iterations);
+  return 2.0 / std::sqrt(lambda);
+}
+
+double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
+                          int iterations, std::uint64_t seed) {
+  LPM_REQUIRE(n > 0, "largest_eigenvalue of an empty operator");
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  Vec q(n), q_prev = Vec::Zero(n), w(n);
+  for (Index i = 0; i < n; ++i) q[i] = uni(rng);
+  q.normalize();
+  // Plain Lanczos (three vectors): loss of orthogonality only adds ghost copies of converged
+  // Ritz values; it does not spoil the largest one, and memory stays O(n) for 10^6 particles.
+  std::vector<double> alpha, beta;
+  double b = 0.0;
+  for (int k = 0; k < iterations; ++k) {
+    apply(q, w);
+    const double a = q.dot(w);
+    w -= a * q + b * q_prev;
+    alpha.push_back(a);
+    b = w.norm();
+    if (b <= 1e-14 * std::abs(a)) break;  // invariant subspace found
+    beta.push_back(b);
+    q_prev.swap(q);
+    q = w / b;
+  }
+  const Index m = static_cast<Index>(alpha.size());
+  Eigen::MatrixXd Tm = Eigen::MatrixXd::Zero(m, m);
+  for (Index i = 0; i < m; ++i) {
+    Tm(i, i) = alpha[i];
+    if (i + 1 < m) Tm(i, i + 1) = Tm(i + 1, i) = beta[i];
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Tm, Eigen::EigenvaluesOnly);
+  return es.eigenvalues().maxCoeff();
+}
+
+}  // namespace lpm

@@ -1,0 +1,213 @@
+#include "engine/io/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "engine/io/hdf5.hpp"
+
+namespace lpm {
+
+namespace {
+constexpr std::int64_t kFormatVersion = 1;
+
+std::string where_of(const std::string& path) { return "checkpoint '" + path + "'"; }
+
+void write_vector(hid_t group, const char* name, const double* data, Index rows, int cols,
+                  const std::string& where) {
+  h5::write_matrix(group, name, data, rows, cols, where);
+}
+
+// fsync of a closed file by path: the data reach the disk before the rename publishes them.
+void sync_file(const std::string& path, const std::string& where) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const int reason = errno;
+    if (fd >= 0) ::close(fd);
+    throw Error(detail::concat(where, ": cannot sync the file: ", std::strerror(reason)));
+  }
+  ::close(fd);
+}
+
+void write_file(const std::string& tmp, const Checkpoint& c, const std::string& where) {
+  using namespace h5;
+  const SimulationState& s = c.state;
+  Handle file = checked(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+                        where, "cannot create the file");
+  const hid_t root = file.get();
+  write_attribute(root, "format", std::string("lpm-checkpoint"), where);
+  write_attribute(root, "format_version", kFormatVersion, where);
+  write_attribute(root, "version", std::string(LPM_VERSION), where);
+  write_attribute(root, "step", std::int64_t{s.step}, where);
+  write_attribute(root, "time", c.time, where);
+  write_attribute(root, "dt", c.dt, where);
+  write_attribute(root, "dim", std::int64_t{c.dim}, where);
+  {
+    Handle g = create_group(root, "state", where);
+    const Index N = s.D.size();
+    write_vector(g.get(), "u", s.u.data(), N, c.dim, where);
+    write_vector(g.get(), "v", s.v.data(), N, c.dim, where);
+    write_vector(g.get(), "damage", s.D.data(), N, 1, where);
+    write_vector(g.get(), "stress_history", s.sigma_t.data(), N, 1, where);
+    write_vector(g.get(), "boundary", s.boundary.data(), Index(s.boundary.size()), 1, where);
+    write_attribute(g.get(), "external_work", s.external_work, where);
+    Handle t = create_group(g.get(), "trackers", where);
+    write_attribute(t.get(), "count", std::int64_t(s.trackers.size()), where);
+    for (std::size_t k = 0; k < s.trackers.size(); ++k)
+      write_vector(t.get(), std::to_string(k).c_str(), s.trackers[k].data(),
+                   Index(s.trackers[k].size()), 1, where);
+  }
+  {
+    Handle g = create_group(root, "fingerprint", where);
+    for (const auto& p : c.fingerprint) {
+      std::int64_t bits;
+      std::memcpy(&bits, &p.hash, sizeof bits);
+      write_attribute(g.get(), p.name, bits, where);
+      write_attribute(g.get(), p.name + "_about", p.description, where);
+    }
+    write_attribute(g.get(), "parts", std::int64_t(c.fingerprint.size()), where);
+    for (std::size_t i = 0; i < c.fingerprint.size(); ++i)
+      write_attribute(g.get(), "part_" + std::to_string(i), c.fingerprint[i].name, where);
+  }
+  {
+    Handle g = create_group(root, "extra", where);
+    for (const auto& [k, v] : c.numbers) write_attribute(g.get(), k, v, where);
+    for (const auto& [k, v] : c.text) write_attribute(g.get(), k, v, where);
+  }
+  check(H5Fflush(root, H5F_SCOPE_GLOBAL), where, "cannot flush");
+}
+
+herr_t collect_attribute(hid_t, const char* name, const H5A_info_t*, void* out) {
+  static_cast<std::vector<std::string>*>(out)->emplace_back(name);
+  return 0;
+}
+
+Vec to_vec(const std::vector<double>& x) { return Eigen::Map<const Vec>(x.data(), Index(x.size())); }
+}  // namespace
+
+Checkpoint make_checkpoint(const Simulation& sim) {
+  Checkpoint c;
+  c.state = sim.state();
+  c.time = sim.time();
+  c.dt = sim.dt();
+  c.dim = sim.dim();
+  c.fingerprint = sim.fingerprint(sim.time());
+  return c;
+}
+
+void write_checkpoint(const std::string& path, const Checkpoint& c) {
+  LPM_REQUIRE(!path.empty(), "checkpoint path is empty");
+  const std::string where = where_of(path);
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error(where + ": it is a directory");
+  // Beside the target (a rename within one file system is atomic), unique to the process.
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  h5::ErrorSilencer silencer;
+  try {
+    write_file(tmp, c, where);
+    sync_file(tmp, where);
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int reason = errno;
+    ::unlink(tmp.c_str());
+    throw Error(detail::concat(where, ": cannot rename the new checkpoint over it: ",
+                               std::strerror(reason)));
+  }
+}
+
+Checkpoint read_checkpoint(const std::string& path) {
+  const std::string where = where_of(path);
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw Error(where + ": no such file");
+  using namespace h5;
+  ErrorSilencer silencer;
+  Handle file = checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, where,
+                        "cannot open the file");
+  const hid_t root = file.get();
+  if (!has_attribute(root, "format", where) || read_string(root, "format", where) != "lpm-checkpoint")
+    throw Error(where + ": not an lpm checkpoint (no format = \"lpm-checkpoint\")");
+  const std::int64_t version = read_int(root, "format_version", where);
+  if (version != kFormatVersion)
+    throw Error(detail::concat(where, ": format version ", version, ", this lpm reads ",
+                               kFormatVersion));
+  Checkpoint c;
+  c.time = read_double(root, "time", where);
+  c.dt = read_double(root, "dt", where);
+  c.dim = static_cast<int>(read_int(root, "dim", where));
+  SimulationState& s = c.state;
+  s.step = read_int(root, "step", where);
+  {
+    Handle g = open_group(root, "state", where);
+    s.u = to_vec(read_doubles(g.get(), "u", where));
+    s.v = to_vec(read_doubles(g.get(), "v", where));
+    s.D = to_vec(read_doubles(g.get(), "damage", where)).array();
+    s.sigma_t = to_vec(read_doubles(g.get(), "stress_history", where)).array();
+    s.boundary = read_doubles(g.get(), "boundary", where);
+    s.external_work = read_double(g.get(), "external_work", where);
+    Handle t = open_group(g.get(), "trackers", where);
+    const std::int64_t count = read_int(t.get(), "count", where);
+    for (std::int64_t k = 0; k < count; ++k)
+      s.trackers.push_back(read_doubles(t.get(), std::to_string(k), where));
+  }
+  {
+    Handle g = open_group(root, "fingerprint", where);
+    const std::int64_t parts = read_int(g.get(), "parts", where);
+    for (std::int64_t i = 0; i < parts; ++i) {
+      FingerprintPart p;
+      p.name = read_string(g.get(), "part_" + std::to_string(i), where);
+      const std::int64_t bits = read_int(g.get(), p.name, where);
+      std::memcpy(&p.hash, &bits, sizeof bits);
+      p.description = read_string(g.get(), p.name + "_about", where);
+      c.fingerprint.push_back(std::move(p));
+    }
+  }
+  {
+    Handle g = open_group(root, "extra", where);
+    std::vector<std::string> names;
+    check(H5Aiterate2(g.get(), H5_INDEX_NAME, H5_ITER_NATIVE, nullptr, collect_attribute, &names),
+          where, "cannot list /extra");
+    for (const auto& n : names) {
+      Handle a = checked(H5Aopen(g.get(), n.c_str(), H5P_DEFAULT), H5Aclose, where, "cannot read /extra");
+      Handle type = checked(H5Aget_type(a.get()), H5Tclose, where, "cannot read /extra");
+      if (H5Tget_class(type.get()) == H5T_STRING)
+        c.text[n] = read_string(g.get(), n, where);
+      else
+        c.numbers[n] = read_double(g.get(), n, where);
+    }
+  }
+  return c;
+}
+
+void restore_checkpoint(Simulation& sim, const Checkpoint& c, const std::string& path) {
+  const std::string where = where_of(path);
+  const auto mine = sim.fingerprint(c.time);
+  for (const auto& p : c.fingerprint) {
+    const FingerprintPart* match = nullptr;
+    for (const auto& q : mine)
+      if (q.name == p.name) match = &q;
+    if (!match) throw Error(detail::concat(where, ": unknown fingerprint part '", p.name, "'"));
+    if (match->hash != p.hash)
+      throw Error(detail::concat(
+          where, " does not belong to this simulation: its ", p.name, " differs (checkpoint: ",
+          p.description, "; this simulation: ", match->description,
+          "). Restore it into a simulation built by the same script with the same parameters"));
+  }
+  if (c.fingerprint.size() != mine.size())
+    throw Error(detail::concat(where, ": the fingerprint has ", c.fingerprint.size(),
+                               " parts, this lpm makes ", mine.size()));
+  if (c.dt != sim.dt())
+    throw Error(detail::concat(where, " was written with dt = ", c.dt, " s, this simulation has dt = ",
+                               sim.dt(), " s: it was built differently (same script and parameters?)"));
+  sim.restore(c.state);
+}
+
+}  // namespace lpm

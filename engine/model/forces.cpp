@@ -1,0 +1,165 @@
+#include "engine/model/forces.hpp"
+
+#include "engine/core/parallel.hpp"
+#include "engine/core/spmv.hpp"
+
+namespace lpm {
+
+InternalForce::InternalForce(const Operators& ops)
+    : ops_(ops),
+      kd_(ops.k),
+      intact_(Arr::Ones(ops.particles)),
+      dl_(Vec::Zero(ops.bonds)),
+      S_(Vec::Zero(ops.particles)),
+      f_(Vec::Zero(ops.bonds)),
+      w_(Vec::Zero(ops.particles)),
+      unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
+      ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)) {}
+
+void InternalForce::multiply_C(const Vec& x, Vec& y) const {
+  if (unit_incidence_)
+    multiply_pattern(ops_.C, x, y);
+  else
+    multiply(ops_.C, x, y);
+}
+
+void InternalForce::multiply_Ct(const Vec& x, Vec& y) const {
+  if (ct_pairs_)
+    multiply_pairs(ops_.Ct, x, y);
+  else if (unit_incidence_)
+    multiply_pattern(ops_.Ct, x, y);
+  else
+    multiply(ops_.Ct, x, y);
+}
+
+void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
+  LPM_ASSERT(D.size() == ops_.particles);
+  damaged_ = (D > 0.0).any();
+  intact_ = 1.0 - D;
+  // D_IJ = (D_I + D_J)/2 = (C^T D)_b / 2 (Eq. 3).
+  kd_.noalias() = ops_.Ct * D.matrix();
+  kd_ = ops_.k.array() * (1.0 - 0.5 * kd_.array());
+}
+
+void InternalForce::update_damage(const Eigen::Ref<const Arr>& D, const Index* changed, Index count) {
+  LPM_ASSERT(D.size() == ops_.particles);
+  if (count == 0) return;
+  if (!damaged_) {  // kd_ and intact_ are stale while undamaged: start from D = 0
+    kd_ = ops_.k;
+    intact_.setOnes();
+  }
+  const auto* row = ops_.C.outerIndexPtr();
+  const auto* bond = ops_.C.innerIndexPtr();
+  const auto* end_row = ops_.Ct.outerIndexPtr();
+  const auto* end = ops_.Ct.innerIndexPtr();
+  bool any = damaged_;
+  for (Index c = 0; c < count; ++c) {
+    const Index I = changed[c];
+    intact_[I] = 1.0 - D[I];
+    any |= D[I] > 0.0;
+    for (auto j = row[I]; j < row[I + 1]; ++j) {
+      const Index b = bond[j];
+      // (C^T D)_b summed in the order of C^T's row, as in set_damage.
+      double sum = 0.0;
+      for (auto e = end_row[b]; e < end_row[b + 1]; ++e) sum += D[end[e]];
+      kd_[b] = ops_.k[b] * (1.0 - 0.5 * sum);
+    }
+  }
+  damaged_ = any;
+}
+
+void InternalForce::compute(const Vec& u, Vec& F) {
+  elongations(u);
+  force_from_elongations(F);
+}
+
+void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
+  elongations(u);
+  undamaged_from_elongations(f0);
+}
+
+void InternalForce::elongations(const Vec& u) {
+  multiply(ops_.B, u, dl_);
+  if (ops_.T != 0.0) multiply_C(dl_, S_);
+}
+
+void InternalForce::force_from_elongations(Vec& F) {
+  if (damaged_ && tension_only_) {
+    force_tension_only(F);
+    return;
+  }
+  const Vec& k = damaged_ ? kd_ : ops_.k;
+  const double T = ops_.T;
+  // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
+  if (T != 0.0) {
+    if (damaged_) {
+      for_chunks(ops_.particles, [&](Index i, Index n) {
+        w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
+      });
+    }
+    multiply_Ct(damaged_ ? w_ : S_, f_);
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
+    });
+  } else {
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+    });
+  }
+  multiply(ops_.Bt, f_, F);
+}
+
+// Eq. 3 with the damage applied to elongated bonds (dl > 0) and expanded particles (S > 0)
+// only: the gradient of the tension-only energy of strain_energy().
+void InternalForce::force_tension_only(Vec& F) {
+  const double T = ops_.T;
+  if (T != 0.0) {
+    for_chunks(ops_.particles, [&](Index i, Index n) {
+      const auto S = S_.segment(i, n).array();
+      w_.segment(i, n) = (S > 0.0).select(intact_.segment(i, n) * S, S);
+    });
+    multiply_Ct(w_, f_);
+  }
+  for_chunks(ops_.bonds, [&](Index i, Index n) {
+    const auto dl = dl_.segment(i, n).array();
+    const auto k = (dl > 0.0).select(kd_.segment(i, n).array(), ops_.k.segment(i, n).array());
+    if (T != 0.0)
+      f_.segment(i, n) = (-2.0 * k * dl - T * f_.segment(i, n).array()).matrix();
+    else
+      f_.segment(i, n) = (-2.0 * k * dl).matrix();
+  });
+  multiply(ops_.Bt, f_, F);
+}
+
+void InternalForce::undamaged_from_elongations(Vec& f0) {
+  const double T = ops_.T;
+  if (T != 0.0) {
+    multiply_Ct(S_, f0);
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);
+    });
+  } else {
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+    });
+  }
+}
+
+double InternalForce::strain_energy(const Vec& u) {
+  elongations(u);
+  if (damaged_ && tension_only_) {
+    const auto dl = dl_.array();
+    double W = ((dl > 0.0).select(kd_.array(), ops_.k.array()) * dl.square()).sum();
+    if (ops_.T != 0.0) {
+      const auto S = S_.array();
+      W += 0.5 * ops_.T * ((S > 0.0).select(intact_, 1.0) * S.square()).sum();
+    }
+    return W;
+  }
+  const Vec& k = damaged_ ? kd_ : ops_.k;
+  double W = (k.array() * dl_.array().square()).sum();
+  if (ops_.T != 0.0) W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
+  return W;
+}
+
+}  // namespace lpm

@@ -1,0 +1,61 @@
+// Internal forces of Eq. 3 for a displacement and a damage field, as sparse products and
+// element-wise expressions over preallocated vectors (no allocation after construction).
+#pragma once
+#include "engine/model/operators.hpp"
+
+namespace lpm {
+
+class InternalForce {
+ public:
+  explicit InternalForce(const Operators& ops);
+
+  // Damage per particle; updates the damaged bond stiffness k (1 - D_IJ), D_IJ = (D_I+D_J)/2.
+  void set_damage(const Eigen::Ref<const Arr>& D);
+  // The same after D changed only at the given particles: k (1 - D_b) of their bonds alone,
+  // equal to set_damage(D) bit for bit.
+  void update_damage(const Eigen::Ref<const Arr>& D, const Index* changed, Index count);
+  bool damaged() const { return damaged_; }
+  // Damage acts on elongated bonds only (docs/theory.md §1, "tension-only damage"): a bond
+  // with dl <= 0 keeps k, and a particle whose non-local sum S <= 0 keeps its volumetric
+  // term, so compressed damaged material still carries load. The energy stays
+  // sum k (1 - D_b [dl > 0]) dl^2 + T/2 sum (1 - D [S > 0]) S^2, continuous in u, and the
+  // force remains its gradient. Off by default (damage on every bond, as Eq. 3 reads).
+  void set_tension_only(bool on) { tension_only_ = on; }
+  bool tension_only() const { return tension_only_; }
+  bool nonlocal() const { return ops_.T != 0.0; }
+
+  // F = 2 B^T f with f of Eq. 3 at the current damage.
+  void compute(const Vec& u, Vec& F);
+  // Undamaged bond forces f0 (D = 0 in Eq. 3), the input of the stress of Eq. 18.
+  void undamaged_bond_forces(const Vec& u, Vec& f0);
+
+  // The two above in pieces that share dl = B u and S = C dl, so that the damage can be
+  // updated from f0 between them (SimulationOptions::damage_at = Midpoint):
+  //   elongations(u); undamaged_from_elongations(f0); ...set_damage(D)...; force_from_elongations(F)
+  void elongations(const Vec& u);
+  void undamaged_from_elongations(Vec& f0);
+  void force_from_elongations(Vec& F);
+  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (lpm-conventions.md).
+  double strain_energy(const Vec& u);
+
+  const Vec& elongation() const { return dl_; }       // valid after compute()
+  const Vec& nonlocal_sum() const { return S_; }      // valid after compute() when T != 0
+  const Operators& operators() const { return ops_; }
+
+ private:
+  const Operators& ops_;
+  bool damaged_ = false;
+  bool tension_only_ = false;
+  Vec kd_;       // k (1 - D_b)
+  Arr intact_;   // 1 - D per particle
+  Vec dl_, S_, f_, w_;
+  // C and C^T hold only ones (the unsigned incidence), so their products skip the values,
+  // and every row of C^T has the bond's two ends (multiply_pairs); checked once here, for
+  // operators built or edited outside assemble_operators.
+  bool unit_incidence_, ct_pairs_;
+  void multiply_C(const Vec& x, Vec& y) const;   // y = C x
+  void multiply_Ct(const Vec& x, Vec& y) const;  // y = C^T x
+  void force_tension_only(Vec& F);
+};
+
+}  // namespace lpm

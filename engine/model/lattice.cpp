@@ -1,0 +1,199 @@
+#include "engine/model/lattice.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <cmath>
+
+namespace lpm {
+
+namespace {
+
+// Half of the neighbour offsets (the other half is their negatives), so each bond is built
+// once: 2D 2 first + 2 second, 3D 3 first + 6 second.
+struct Offset {
+  int d[3];
+  std::uint8_t kind;
+};
+const std::vector<Offset>& half_offsets(int dim) {
+  static const std::vector<Offset> two{
+      {{1, 0, 0}, 0}, {{0, 1, 0}, 0}, {{1, 1, 0}, 1}, {{1, -1, 0}, 1}};
+  static const std::vector<Offset> three{
+      {{1, 0, 0}, 0},  {{0, 1, 0}, 0},  {{0, 0, 1}, 0},  {{1, 1, 0}, 1},  {{1, -1, 0}, 1},
+      {{1, 0, 1}, 1},  {{1, 0, -1}, 1}, {{0, 1, 1}, 1},  {{0, 1, -1}, 1}};
+  return dim == 2 ? two : three;
+}
+
+double orient(const double* a, const double* b, const double* p) {
+  return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+}
+
+}  // namespace
+
+Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
+    : dim_(dim), spacing_(spacing), box_(box) {
+  LPM_REQUIRE(dim == 2 || dim == 3, "lattice dimension ", dim, " must be 2 or 3");
+  LPM_REQUIRE(std::isfinite(spacing) && spacing > 0, "spacing Dp = ", spacing, " must be > 0");
+  LPM_REQUIRE(static_cast<int>(box.size()) == 2 * dim, "box needs ", 2 * dim, " numbers (",
+              dim == 2 ? "xmin, ymin, xmax, ymax" : "xmin, ymin, zmin, xmax, ymax, zmax",
+              "), got ", box.size());
+  Index total = 1;
+  for (int a = 0; a < dim; ++a) {
+    const double lo = box[a], hi = box[a + dim];
+    LPM_REQUIRE(std::isfinite(lo) && std::isfinite(hi) && hi > lo, "box ", "xyz"[a],
+                " range [", lo, ", ", hi, "] is empty");
+    cells_[a] = static_cast<Index>(std::llround((hi - lo) / spacing));
+    LPM_REQUIRE(cells_[a] >= 1, "box ", "xyz"[a], " length ", hi - lo,
+                " is shorter than one spacing ", spacing);
+    total *= cells_[a];
+  }
+  LPM_REQUIRE(total < (Index(1) << 31) / 4, "lattice of ", total, " particles is too large");
+  grid_index_.resize(total);
+  X_.resize(total * dim);
+  // Particle index = grid index, x fastest: cells at min + (i + 1/2) Dp.
+  for (Index g = 0; g < total; ++g) {
+    grid_index_[g] = g;
+    Index rest = g;
+    for (int a = 0; a < dim; ++a) {
+      const Index i = rest % cells_[a];
+      rest /= cells_[a];
+      X_[g * dim + a] = box[a] + (static_cast<double>(i) + 0.5) * spacing;
+    }
+  }
+  build_bonds();
+}
+
+void Lattice::build_bonds() {
+  bonds_.clear();
+  const Index n = count();
+  bonds_.reserve(n * (dim_ == 2 ? 4 : 9));
+  const auto& offs = half_offsets(dim_);
+  for (Index p = 0; p < n; ++p) {
+    Index g = grid_index_[p];
+    Index c[3] = {0, 0, 0};
+    for (int a = 0; a < dim_; ++a) {
+      c[a] = g % cells_[a];
+      g /= cells_[a];
+    }
+    for (const auto& o : offs) {
+      Index q = 0, stride = 1;
+      bool inside = true;
+      for (int a = 0; a < dim_; ++a) {
+        const Index ca = c[a] + o.d[a];
+        if (ca < 0 || ca >= cells_[a]) inside = false;
+        q += ca * stride;
+        stride *= cells_[a];
+      }
+      if (!inside) continue;
+      // Built on the full grid only (particle index = grid index); removals filter later.
+      bonds_.push_back({static_cast<int>(std::min(p, q)), static_cast<int>(std::max(p, q)), o.kind});
+    }
+  }
+}
+
+std::vector<int> Lattice::bond_counts() const {
+  std::vector<int> nb(count(), 0);
+  for (const auto& b : bonds_) {
+    ++nb[b.i];
+    ++nb[b.j];
+  }
+  return nb;
+}
+
+Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred) {
+  const Index n = count();
+  std::vector<Index> new_index(n, -1);
+  Index kept = 0;
+  for (Index p = 0; p < n; ++p) {
+    if (!pred(&X_[p * dim_])) new_index[p] = kept++;
+  }
+  if (kept == n) return 0;
+  Vec X(kept * dim_);
+  std::vector<Index> grid(kept);
+  for (Index p = 0; p < n; ++p) {
+    const Index q = new_index[p];
+    if (q < 0) continue;
+    X.segment(q * dim_, dim_) = X_.segment(p * dim_, dim_);
+    grid[q] = grid_index_[p];
+  }
+  X_ = std::move(X);
+  grid_index_ = std::move(grid);
+  std::vector<Bond> bonds;
+  bonds.reserve(bonds_.size());
+  for (const auto& b : bonds_) {
+    const Index i = new_index[b.i], j = new_index[b.j];
+    if (i >= 0 && j >= 0) bonds.push_back({static_cast<int>(i), static_cast<int>(j), b.kind});
+  }
+  bonds_ = std::move(bonds);
+  for (auto& s : sets_) {
+    std::vector<Index> kept_members;
+    for (Index p : s)
+      if (new_index[p] >= 0) kept_members.push_back(new_index[p]);
+    s = std::move(kept_members);
+  }
+  return n - kept;
+}
+
+void Lattice::remove_bonds_where(const std::function<bool(const Bond&)>& cut) {
+  std::erase_if(bonds_, cut);
+}
+
+Index Lattice::cut_bonds(const std::array<double, 2>& a, const std::array<double, 2>& b) {
+  LPM_REQUIRE(dim_ == 2, "a segment precrack needs a 2D lattice (use a rectangle in 3D)");
+  LPM_REQUIRE(a != b, "precrack segment has zero length");
+  const std::size_t before = bonds_.size();
+  remove_bonds_where([&](const Bond& bond) {
+    const double* p = &X_[bond.i * 2];
+    const double* q = &X_[bond.j * 2];
+    // The bond's ends strictly on opposite sides of the notch line, and the notch's ends
+    // on opposite sides of (or on) the bond's line.
+    const double d1 = orient(a.data(), b.data(), p), d2 = orient(a.data(), b.data(), q);
+    const double d3 = orient(p, q, a.data()), d4 = orient(p, q, b.data());
+    return d1 * d2 < 0 && d3 * d4 <= 0;
+  });
+  return static_cast<Index>(before - bonds_.size());
+}
+
+Index Lattice::cut_bonds(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
+                         const std::array<double, 3>& p2) {
+  LPM_REQUIRE(dim_ == 3, "a rectangle precrack needs a 3D lattice (use a segment in 2D)");
+  Eigen::Vector3d o(p0[0], p0[1], p0[2]);
+  Eigen::Vector3d e1 = Eigen::Vector3d(p1[0], p1[1], p1[2]) - o;
+  Eigen::Vector3d e2 = Eigen::Vector3d(p2[0], p2[1], p2[2]) - o;
+  Eigen::Vector3d nrm = e1.cross(e2);
+  LPM_REQUIRE(nrm.norm() > 0, "precrack rectangle is degenerate (edges parallel or zero)");
+  Eigen::Matrix2d G;
+  G << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
+  const Eigen::Matrix2d Ginv = G.inverse();
+  const std::size_t before = bonds_.size();
+  remove_bonds_where([&](const Bond& bond) {
+    Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(&X_[bond.i * 3]);
+    Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(&X_[bond.j * 3]);
+    const double sp = (p - o).dot(nrm), sq = (q - o).dot(nrm);
+    if (!(sp * sq < 0)) return false;
+    const Eigen::Vector3d x = p + (q - p) * (sp / (sp - sq)) - o;
+    const Eigen::Vector2d ab = Ginv * Eigen::Vector2d(x.dot(e1), x.dot(e2));
+    return ab[0] >= 0 && ab[0] <= 1 && ab[1] >= 0 && ab[1] <= 1;
+  });
+  return static_cast<Index>(before - bonds_.size());
+}
+
+SetId Lattice::add_set(std::vector<Index> particles) {
+  for (Index p : particles)
+    LPM_REQUIRE(p >= 0 && p < count(), "particle index ", p, " out of range [0, ", count(), ")");
+  sets_.push_back(std::move(particles));
+  return static_cast<SetId>(sets_.size() - 1);
+}
+
+SetId Lattice::add_set(const std::function<bool(const double* x)>& pred) {
+  std::vector<Index> members;
+  for (Index p = 0; p < count(); ++p)
+    if (pred(&X_[p * dim_])) members.push_back(p);
+  return add_set(std::move(members));
+}
+
+const std::vector<Index>& Lattice::set(SetId id) const {
+  LPM_REQUIRE(id >= 0 && id < set_count(), "unknown particle set ", id);
+  return sets_[id];
+}
+
+}  // namespace lpm

@@ -1,0 +1,68 @@
+// The particles of a body: a 2D square or 3D simple-cubic lattice of spacing Dp filling a
+// box, minus removed particles; its bonds to first and second neighbours, minus cut bonds;
+// and the particle sets that boundary conditions and diagnostics refer to.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "engine/core/types.hpp"
+
+namespace lpm {
+
+struct Bond {
+  int i = 0, j = 0;       // particles, i < j
+  std::uint8_t kind = 0;  // 0: first neighbour, 1: second neighbour
+};
+
+// A set of particles by index; kept valid by the Lattice when particles are removed.
+using SetId = int;
+
+class Lattice {
+ public:
+  // box = {xmin, ymin, xmax, ymax} (dim 2) or {xmin, ymin, zmin, xmax, ymax, zmax} (dim 3).
+  // Particles sit at cell centres: n = round((max - min)/Dp) cells along each axis.
+  Lattice(int dim, double spacing, const std::vector<double>& box);
+
+  int dim() const { return dim_; }
+  double spacing() const { return spacing_; }
+  Index count() const { return static_cast<Index>(grid_index_.size()); }
+  const std::vector<double>& box() const { return box_; }
+  // Particle-major reference positions: x1, y1[, z1], x2, ...
+  const Vec& reference_position() const { return X_; }
+  const std::vector<Bond>& bonds() const { return bonds_; }
+  // Number of neighbours of a particle with a full bond set: 8 in 2D, 18 in 3D.
+  int full_bond_count() const { return dim_ == 2 ? 8 : 18; }
+  // Bonds per particle as built (after removals and cuts): the boundary correction of Eq. 18.
+  std::vector<int> bond_counts() const;
+
+  // Removes every particle for which pred(x) is true, with its bonds; sets are remapped.
+  // Returns the number removed.
+  Index remove_particles(const std::function<bool(const double* x)>& pred);
+  // Remove-bond notch: cuts every bond whose segment crosses the segment a-b (2D) ...
+  Index cut_bonds(const std::array<double, 2>& a, const std::array<double, 2>& b);
+  // ... or the planar rectangle with corner p0 and edges p1 - p0, p2 - p0 (3D).
+  Index cut_bonds(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
+                  const std::array<double, 3>& p2);
+
+  SetId add_set(std::vector<Index> particles);
+  SetId add_set(const std::function<bool(const double* x)>& pred);
+  const std::vector<Index>& set(SetId id) const;
+  int set_count() const { return static_cast<int>(sets_.size()); }
+
+ private:
+  void build_bonds();
+  void remove_bonds_where(const std::function<bool(const Bond&)>& cut);
+
+  int dim_;
+  double spacing_;
+  std::vector<double> box_;
+  std::array<Index, 3> cells_{1, 1, 1};
+  std::vector<Index> grid_index_;  // grid cell of each particle
+  Vec X_;
+  std::vector<Bond> bonds_;
+  std::vector<std::vector<Index>> sets_;
+};
+
+}  // namespace lpm

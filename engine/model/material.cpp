@@ -1,0 +1,128 @@
+#include "engine/model/material.hpp"
+
+#include <cmath>
+
+#include "engine/core/types.hpp"
+
+namespace lpm {
+
+std::string to_string(Model model) {
+  switch (model) {
+    case Model::PlaneStress: return "plane_stress";
+    case Model::PlaneStrain: return "plane_strain";
+    case Model::ThreeD: return "3d";
+  }
+  return "?";
+}
+
+Model model_from_string(const std::string& name) {
+  if (name == "plane_stress") return Model::PlaneStress;
+  if (name == "plane_strain") return Model::PlaneStrain;
+  if (name == "3d") return Model::ThreeD;
+  throw Error("unknown model '" + name + "' (expected plane_stress, plane_strain or 3d)");
+}
+
+void validate(const Material& m, Model model) {
+  LPM_REQUIRE(std::isfinite(m.E) && m.E > 0, "Young's modulus E = ", m.E, " must be > 0");
+  LPM_REQUIRE(std::isfinite(m.rho) && m.rho > 0, "density rho = ", m.rho, " must be > 0");
+  // The isotropic range of the 3D material, open at 1/2 where plane strain and 3D
+  // (1 - 2 nu in Table 1) become singular; plane stress stays finite at 1/2.
+  if (model == Model::PlaneStress) {
+    LPM_REQUIRE(m.nu > -1.0 && m.nu <= 0.5, "Poisson's ratio nu = ", m.nu,
+                " is outside the plane-stress range -1 < nu <= 0.5");
+  } else {
+    LPM_REQUIRE(m.nu > -1.0 && m.nu < 0.5, "Poisson's ratio nu = ", m.nu, " is outside the ",
+                to_string(model), " range -1 < nu < 0.5");
+  }
+  if (m.strength) {
+    LPM_REQUIRE(std::isfinite(*m.strength) && *m.strength > 0, "strength = ", *m.strength,
+                " must be > 0");
+  }
+  if (m.fracture_energy) {
+    LPM_REQUIRE(std::isfinite(*m.fracture_energy) && *m.fracture_energy > 0, "fracture energy Gf = ",
+                *m.fracture_energy, " must be > 0");
+  }
+}
+
+BondStiffness bond_stiffness(const Material& m, Model model, double spacing, double thickness) {
+  const double E = m.E, nu = m.nu;
+  const double s2 = std::sqrt(2.0);
+  BondStiffness b;
+  switch (model) {  // Table 1
+    case Model::PlaneStress: {
+      const double Et = E * thickness;
+      b.k1 = 2 * Et / (1 + nu);
+      b.k2 = Et / (1 + nu);
+      b.T = Et * (3 * nu - 1) / (2 * (1 + nu) * (1 - nu) * (1 + s2) * (1 + s2));
+      break;
+    }
+    case Model::PlaneStrain: {
+      const double Et = E * thickness;
+      b.k1 = 2 * Et / (1 + nu);
+      b.k2 = Et / (1 + nu);
+      b.T = Et * (4 * nu - 1) / ((1 + nu) * (1 - 2 * nu) * (2 + s2) * (2 + s2));
+      break;
+    }
+    case Model::ThreeD: {
+      const double Ea = E * spacing;
+      b.k1 = Ea / (1 + nu);
+      b.k2 = Ea / (1 + nu);
+      b.T = Ea * (4 * nu - 1) / (2 * (1 + nu) * (1 - 2 * nu) * (1 + 2 * s2) * (1 + 2 * s2));
+      break;
+    }
+  }
+  // T is exactly zero at nu = 1/3 (plane stress) and 1/4 (otherwise) in exact arithmetic;
+  // round-off in 3 nu - 1 must not switch the non-local products back on.
+  const double scale = std::max(b.k1, b.k2);
+  if (std::abs(b.T) < 1e-14 * scale) b.T = 0.0;
+  return b;
+}
+
+WaveSpeeds wave_speeds(const Material& m, Model model) {
+  WaveSpeeds w;
+  const double E = m.E, nu = m.nu, rho = m.rho;
+  w.longitudinal = model == Model::PlaneStress
+                       ? std::sqrt(E / (rho * (1 - nu * nu)))
+                       : std::sqrt(E * (1 - nu) / (rho * (1 + nu) * (1 - 2 * nu)));
+  w.shear = std::sqrt(E / (2 * rho * (1 + nu)));
+  // Rayleigh: (2 - x)^2 = 4 sqrt(1 - x) sqrt(1 - x cs^2/cl^2), x = (cR/cs)^2 in (0, 1).
+  const double r = (w.shear * w.shear) / (w.longitudinal * w.longitudinal);
+  auto g = [r](double x) {
+    return (2 - x) * (2 - x) - 4 * std::sqrt(1 - x) * std::sqrt(1 - x * r);
+  };
+  // x = 0 is a trivial root with g ~ -2 x (1 - r) < 0 just above it, and g(1) = 1 > 0: the
+  // Rayleigh root is the sign change g(lo) < 0 < g(hi) in between.
+  double lo = 1e-6, hi = 1 - 1e-15;
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (g(mid) > 0 ? hi : lo) = mid;
+  }
+  w.rayleigh = w.shear * std::sqrt(0.5 * (lo + hi));
+  return w;
+}
+
+void hooke_matrix(const Material& m, Model model, double* C) {
+  const double E = m.E, nu = m.nu;
+  if (model == Model::ThreeD) {
+    for (int i = 0; i < 36; ++i) C[i] = 0;
+    const double f = E / ((1 + nu) * (1 - 2 * nu));
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) C[i * 6 + j] = f * (i == j ? 1 - nu : nu);
+    for (int i = 3; i < 6; ++i) C[i * 6 + i] = f * (1 - 2 * nu) / 2;
+    return;
+  }
+  for (int i = 0; i < 9; ++i) C[i] = 0;
+  if (model == Model::PlaneStress) {
+    const double f = E / (1 - nu * nu);
+    C[0] = C[4] = f;
+    C[1] = C[3] = f * nu;
+    C[8] = f * (1 - nu) / 2;
+  } else {
+    const double f = E / ((1 + nu) * (1 - 2 * nu));
+    C[0] = C[4] = f * (1 - nu);
+    C[1] = C[3] = f * nu;
+    C[8] = f * (1 - 2 * nu) / 2;
+  }
+}
+
+}  // namespace lpm

@@ -1,0 +1,412 @@
+#include "engine/model/regularization.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "engine/core/types.hpp"
+
+namespace lpm {
+
+std::string to_string(Regularization r) { return r == Regularization::Energy ? "energy" : "paper"; }
+
+Regularization regularization_from_string(const std::string& name) {
+  if (name == "energy") return Regularization::Energy;
+  if (name == "paper") return Regularization::Paper;
+  throw Error("unknown regularization '" + name + "' (expected 'energy' or 'paper')");
+}
+
+namespace {
+
+// One bond direction of the half set from a row to itself (dy = 0) or to the row above.
+struct Direction {
+  double alpha;  // dl per unit gap: n_y / 2
+  double beta;   // dl per unit lateral strain: r/2 (n_x^2 + n_z^2)
+  double k;      // Table 1
+  double r;      // bond length
+  double ny2, nlat2;  // n_y^2 and n_x^2 (2D) / n_x^2 (3D; n_z^2 is the same by symmetry)
+  double nz2;
+  bool up;       // dy = 1
+};
+
+class Cell {
+ public:
+  Cell(const Material& m, Model model, double a, int rows) : R_(rows), dim_(dimension(model)) {
+    const BondStiffness s = bond_stiffness(m, model, a, 1.0);
+    T_ = s.T;
+    V_ = dim_ == 2 ? a * a : a * a * a;
+    area_ = dim_ == 2 ? a : a * a;
+    // Far-field uniaxial stress: the lateral strain of every row (compatibility along the
+    // band) is that of the elastic far field.
+    lateral_ = (model == Model::PlaneStrain ? -m.nu * (1 + m.nu) : -m.nu) / m.E / area_;
+    std::vector<std::array<int, 3>> half;
+    if (dim_ == 2) {
+      half = {{1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}};
+    } else {
+      half = {{1, 0, 0}, {0, 0, 1}, {1, 0, 1}, {-1, 0, 1},
+              {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}, {0, 1, 1}, {0, 1, -1}};
+    }
+    for (const auto& d : half) {
+      const double len = std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+      Direction dir;
+      const double nx = d[0] / len, ny = d[1] / len, nz = d[2] / len;
+      dir.alpha = 0.5 * ny;
+      dir.beta = 0.5 * a * len * (nx * nx + nz * nz);
+      dir.k = len < 1.1 ? s.k1 : s.k2;
+      dir.r = a * len;
+      dir.ny2 = ny * ny;
+      dir.nlat2 = nx * nx;
+      dir.nz2 = nz * nz;
+      dir.up = d[1] != 0;
+      dirs_.push_back(dir);
+    }
+    nd_ = static_cast<int>(dirs_.size());
+    A1_ = 0;
+    B1_ = 0;
+    for (const auto& d : dirs_) {
+      if (d.up) A1_ += d.alpha;
+      B1_ += 2 * d.beta;
+    }
+    dl_.resize(R_ * nd_);
+    S_.resize(R_);
+    g_.resize(R_);
+    sigma1_.resize(R_);
+    M_.resize(R_, R_);
+    rhs_.resize(R_);
+  }
+
+  int rows() const { return R_; }
+  double area() const { return area_; }
+
+  // Equilibrium for the damage D with the gap of the band (between rows band and band+1)
+  // held at w: fills the gaps, dl, S, the force F and the Rankine stress of every particle.
+  void solve(const Eigen::VectorXd& D, int band, double w) {
+    // dW/dg_p = F for every p, eps = lateral_ F: unknowns the other gaps and F (column
+    // `band` of the system holds F), so the band's vanishing stiffness never makes it
+    // singular.
+    M_.setZero();
+    rhs_.setZero();
+    auto add = [&](int p, int q, double v) {  // coefficient of g_q in row p
+      if (q == band) {
+        rhs_[p] -= v * w;
+      } else {
+        M_(p, q) += v;
+      }
+    };
+    for (int p = 0; p < R_; ++p) {
+      const int above = (p + 1) % R_, below = (p + R_ - 1) % R_;
+      for (int j = 0; j < nd_; ++j) {
+        const Direction& d = dirs_[j];
+        if (!d.up) continue;
+        const double kd = d.k * (1 - 0.5 * (D[p] + D[above]));
+        add(p, p, 2 * kd * d.alpha * d.alpha);
+        M_(p, band) += 2 * kd * d.alpha * d.beta * lateral_;
+      }
+      // S_p = A1 (g_p + g_{p-1}) + B1 eps enters dW/dg_p and dW/dg_{p-1}.
+      const double c = T_ * (1 - D[p]);
+      for (int row : {p, below}) {
+        add(row, p, c * A1_ * A1_);
+        add(row, below, c * A1_ * A1_);
+        M_(row, band) += c * A1_ * B1_ * lateral_;
+      }
+    }
+    for (int p = 0; p < R_; ++p) M_(p, band) -= 1.0;  // ... = F
+    const Eigen::VectorXd x = M_.partialPivLu().solve(rhs_);
+    F_ = x[band];
+    for (int p = 0; p < R_; ++p) g_[p] = p == band ? w : x[p];
+    const double eps = lateral_ * F_;
+    for (int p = 0; p < R_; ++p)
+      for (int j = 0; j < nd_; ++j)
+        dl_[p * nd_ + j] = (dirs_[j].up ? dirs_[j].alpha * g_[p] : 0.0) + dirs_[j].beta * eps;
+    for (int p = 0; p < R_; ++p) {
+      const int below = (p + R_ - 1) % R_;
+      double s = 0;
+      for (int j = 0; j < nd_; ++j)
+        s += dirs_[j].up ? dl_[p * nd_ + j] + dl_[below * nd_ + j] : 2 * dl_[p * nd_ + j];
+      S_[p] = s;
+    }
+    // Eq. 18 with the undamaged bond forces -f0 = k dl + T/2 (S_I + S_J); the shear
+    // components vanish by symmetry, so the principal values are the normal components.
+    for (int p = 0; p < R_; ++p) {
+      const int above = (p + 1) % R_, below = (p + R_ - 1) % R_;
+      double sx = 0, sy = 0, sz = 0;
+      auto bond = [&](const Direction& d, double dl, double S_other, double count) {
+        const double f = count * 0.5 * d.r * (d.k * dl + 0.5 * T_ * (S_[p] + S_other));
+        sx += f * d.nlat2;
+        sy += f * d.ny2;
+        sz += f * d.nz2;
+      };
+      for (int j = 0; j < nd_; ++j) {
+        const Direction& d = dirs_[j];
+        if (d.up) {
+          bond(d, dl_[p * nd_ + j], S_[above], 1);
+          bond(d, dl_[below * nd_ + j], S_[below], 1);
+        } else {
+          bond(d, dl_[p * nd_ + j], S_[p], 2);
+        }
+      }
+      sigma1_[p] = std::max({0.0, sx, sy, dim_ == 3 ? sz : 0.0}) / V_;
+    }
+  }
+
+  const Eigen::VectorXd& sigma1() const { return sigma1_; }
+  const Eigen::VectorXd& elongations() const { return dl_; }
+  const Eigen::VectorXd& nonlocal_sums() const { return S_; }
+
+  // sum_b k_b dl_b^2 dD_b + T/2 sum_I S_I^2 dD_I for the current state and a damage change.
+  double dissipation_rate(const Eigen::VectorXd& dD) const { return dissipation_rate(dD, dl_, S_); }
+  double dissipation_rate(const Eigen::VectorXd& dD, const Eigen::VectorXd& dl,
+                          const Eigen::VectorXd& S) const {
+    double e = 0;
+    for (int p = 0; p < R_; ++p) {
+      const int above = (p + 1) % R_;
+      for (int j = 0; j < nd_; ++j) {
+        const double dDb = dirs_[j].up ? 0.5 * (dD[p] + dD[above]) : dD[p];
+        e += dirs_[j].k * dl[p * nd_ + j] * dl[p * nd_ + j] * dDb;
+      }
+      e += 0.5 * T_ * S[p] * S[p] * dD[p];
+    }
+    return e;
+  }
+
+ private:
+  int R_, dim_, nd_ = 0;
+  double T_ = 0, V_ = 0, area_ = 0, lateral_ = 0, A1_ = 0, B1_ = 0, F_ = 0;
+  std::vector<Direction> dirs_;
+  Eigen::VectorXd dl_, S_, g_, sigma1_, rhs_;
+  Eigen::MatrixXd M_;
+};
+
+}  // namespace
+
+BandResult band_dissipation(const Material& m, Model model, double a, double H_S,
+                            const BandCell& opt) {
+  LPM_REQUIRE(m.can_damage(), "the band cell needs a material with strength and Gf");
+  LPM_REQUIRE(std::isfinite(H_S) && H_S > 0, "H_S = ", H_S, " must be > 0");
+  LPM_REQUIRE(opt.rows >= 6 && opt.rows % 2 == 0, "band cell rows = ", opt.rows,
+              " must be even and >= 6");
+  LPM_REQUIRE(opt.path_points >= 20, "band cell path_points must be >= 20");
+  const double sU = *m.strength;
+  // Eq. 5 in the history over the strength, x = sigma_t / sigma_U.
+  const DamageLaw law = DamageLaw::with_H_S(1.0, H_S);
+  Cell cell(m, model, a, opt.rows);
+  const int R = cell.rows(), band = R / 2 - 1;
+  // The band's two rows are weaker by 1e-9, so that the band forms there and nowhere else.
+  Eigen::VectorXd seed = Eigen::VectorXd::Ones(R);
+  seed[band] = seed[band + 1] = 1 + 1e-9;
+
+  // The peak: undamaged, the band rows reach the strength.
+  Eigen::VectorXd D = Eigen::VectorXd::Zero(R), Dprev = D, dD(R);
+  cell.solve(D, band, 1.0);
+  const double w_peak = sU / (cell.sigma1()[band] * seed[band]);
+  Eigen::VectorXd h = (cell.sigma1() * w_peak).cwiseProduct(seed) / sU;  // histories / sigma_U
+  Eigen::VectorXd h_step = h;
+
+  // Openings from the peak: half the points uniform in the band's damage, half uniform in
+  // -log(1 - D) up to D = 1 - 1e-10 (the exponential tail), mapped through Eq. 5 to the
+  // band's history; the band's stress grows nearly in proportion to its gap.
+  const int n = opt.path_points;
+  std::vector<double> targets;
+  for (int i = 1; i <= n / 2; ++i) targets.push_back(double(i) / (n / 2 + 1));
+  const double s_max = -std::log(1e-10);
+  for (int i = 1; i <= n / 2; ++i) targets.push_back(1 - std::exp(-s_max * double(i) / (n / 2)));
+  std::sort(targets.begin(), targets.end());
+
+  BandResult out;
+  cell.solve(D, band, w_peak);
+  Eigen::VectorXd dl_prev = cell.elongations(), S_prev = cell.nonlocal_sums();
+  Eigen::VectorXd s(R), s_try(R), h_try(R), DD(R);
+  std::vector<unsigned char> may_damage(R);
+  std::vector<int> active;
+  // The band is kept symmetric about its centre line, row p mirroring row R-1-p: round-off
+  // would otherwise let one neighbour row take off and the band grow to one side, a second
+  // mode as near neutral as the uniform one (docs/theory.md §5).
+  auto symmetric = [R](Eigen::VectorXd& v) {
+    for (int p = 0; p < R / 2; ++p) v[p] = v[R - 1 - p] = 0.5 * (v[p] + v[R - 1 - p]);
+  };
+  // A step whose histories do not converge is halved (up to twice) and taken again.
+  std::reverse(targets.begin(), targets.end());
+  double D_done = 0.0;
+  int halvings = 0;
+  while (!targets.empty()) {
+    const double Dt = targets.back();
+    const double w = w_peak * law.history_for(Dt);
+    // Damage spreads from the band row by row: a row may start to damage only beside a row
+    // that has. This keeps the path on the localised branch; the uniform branch, every row
+    // softening together, is an equilibrium too, and near it when the softening is slow.
+    for (int p = 0; p < R; ++p)
+      may_damage[p] = h_step[p] > 1 || h_step[(p + 1) % R] > 1 || h_step[(p + R - 1) % R] > 1 ||
+                      p == band || p == band + 1;
+    auto stress_of = [&](const Eigen::VectorXd& hh, Eigen::VectorXd& ss) {
+      for (int p = 0; p < R; ++p) DD[p] = law.damage(hh[p]);
+      cell.solve(DD, band, w);
+      ss = cell.sigma1().cwiseProduct(seed) / sU;
+      symmetric(ss);
+    };
+    // The history a particle takes from its stress: Eq. 5's max over time, held below the
+    // strength where the row may not damage yet.
+    auto target = [&](int p, double sp) {
+      return std::max(h_step[p], may_damage[p] ? sp : std::min(sp, 1.0));
+    };
+    auto residual = [&](const Eigen::VectorXd& hh, const Eigen::VectorXd& ss) {
+      double res = 0;
+      for (int p = 0; p < R; ++p) res = std::max(res, std::abs(target(p, ss[p]) - hh[p]) / hh[p]);
+      return res;
+    };
+    // Start from the band's history at its target: close to the solution, whose band stress
+    // grows nearly in proportion to the gap.
+    const double x_target = law.history_for(Dt);
+    h[band] = std::max(h[band], x_target);
+    h[band + 1] = std::max(h[band + 1], x_target);
+    stress_of(h, s);
+    double res = residual(h, s);
+    int it = 0;
+    // Semi-smooth Newton on the histories h = target(sigma1(D(h))): the Newton step on the
+    // particles that damage and load (the derivative by differences), or the plain
+    // substitution when Newton does not lower the residual.
+    for (; it < 100 && res > 1e-12; ++it) {
+      // Newton over mirror pairs (q, R-1-q), the lower row standing for both.
+      active.clear();
+      for (int q = 0; q < R / 2; ++q)
+        if (may_damage[q] && s[q] > h_step[q] && h[q] > 1.0) active.push_back(q);
+      bool took_newton = false;
+      if (!active.empty()) {
+        const int na = static_cast<int>(active.size());
+        Eigen::MatrixXd J = Eigen::MatrixXd::Identity(na, na);
+        Eigen::VectorXd r(na);
+        for (int i = 0; i < na; ++i) r[i] = s[active[i]] - h[active[i]];
+        for (int jq = 0; jq < na; ++jq) {
+          const int q = active[jq];
+          h_try = h;
+          const double dh = 1e-7 * h[q];
+          h_try[q] += dh;
+          h_try[R - 1 - q] += dh;
+          stress_of(h_try, s_try);
+          for (int i = 0; i < na; ++i) J(i, jq) -= (s_try[active[i]] - s[active[i]]) / dh;
+        }
+        const Eigen::VectorXd step = J.partialPivLu().solve(r);
+        for (int p = 0; p < R; ++p) h_try[p] = target(p, s[p]);
+        for (int i = 0; i < na; ++i) {
+          const int q = active[i];
+          h_try[q] = h_try[R - 1 - q] = std::max(h_step[q], h[q] + step[i]);
+        }
+        stress_of(h_try, s_try);
+        const double res_try = residual(h_try, s_try);
+        if (res_try < res) {
+          h = h_try;
+          s = s_try;
+          res = res_try;
+          took_newton = true;
+        }
+      }
+      if (!took_newton) {
+        // Substitution, relaxed when it has not converged quickly (it can cycle where the
+        // stress falls steeply with the history, right after the peak of a brittle law).
+        const double relax = it < 20 ? 1.0 : it < 50 ? 0.5 : 0.2;
+        for (int p = 0; p < R; ++p) h[p] += relax * (target(p, s[p]) - h[p]);
+        symmetric(h);
+        stress_of(h, s);
+        res = residual(h, s);
+      }
+    }
+    out.max_newton = std::max(out.max_newton, it);
+    if (res > 1e-9 && halvings < 2) {
+      h = h_step;
+      targets.push_back(0.5 * (D_done + Dt));
+      ++halvings;
+      continue;
+    }
+    targets.pop_back();
+    D_done = Dt;
+    halvings = 0;
+    out.worst_residual = std::max(out.worst_residual, res);
+    out.converged = out.worst_residual <= 1e-2;
+    for (int p = 0; p < R; ++p)
+      if (!may_damage[p]) out.held = std::max(out.held, s[p] - 1.0);
+    for (int p = 0; p < R; ++p) D[p] = law.damage(h[p]);
+    cell.solve(D, band, w);
+    h_step = h;
+    dD = D - Dprev;
+    // Trapezoid in D: the quadratic forms at both ends of the step times its damage change.
+    out.dissipation += 0.5 * (cell.dissipation_rate(dD) + cell.dissipation_rate(dD, dl_prev, S_prev));
+    dl_prev = cell.elongations();
+    S_prev = cell.nonlocal_sums();
+    Dprev = D;
+  }
+  // The band spread to the rows farthest from it: the cell is too short for it, or the
+  // softening too slow for the damage to localise.
+  out.localised = D[0] < 1e-3 && D[R - 1] < 1e-3 && std::isfinite(out.dissipation);
+  out.dissipation /= cell.area();
+  out.ratio = out.dissipation / *m.fracture_energy;
+  out.band_rows = D.sum();
+  return out;
+}
+
+double energy_consistent_H_S(const Material& m, Model model, double a, const BandCell& cell) {
+  LPM_REQUIRE(m.can_damage(), "the energy-consistent regularisation needs strength and Gf");
+  const double sU = *m.strength, Gf = *m.fracture_energy, E = m.E;
+  const double lch = DamageLaw::max_length(sU, Gf, E);
+  // A band wider than the cell is computed again in a cell twice as tall.
+  // The band widens with l_ch / Dp (about 2 rows at 5, 4 at 76, 6 at 160): the cell starts
+  // at 16 rows, 32 past l_ch / Dp = 50, 64 past 200.
+  BandCell first = cell;
+  const double slender = lch / a;
+  if (slender > 50) first.rows = std::max(first.rows, 32);
+  if (slender > 200) first.rows = std::max(first.rows, 64);
+  auto evaluate = [&](double H) {
+    BandCell c = first;
+    for (;;) {
+      const BandResult r = band_dissipation(m, model, a, H, c);
+      if (r.localised || c.rows >= 2 * first.rows) return r;
+      c.rows *= 2;
+    }
+  };
+  // The root in log H_S; a band that does not localise in the cell counts as too tough.
+  auto excess = [&](double H) {
+    const BandResult r = evaluate(H);
+    return r.localised ? r.ratio - 1 : 1.0;
+  };
+  double lo = H_S_from_lstar(sU, Gf, E, std::min(2 * a, 0.5 * lch));
+  double rlo = excess(lo);
+  while (rlo < 0) rlo = excess(lo *= 0.25);
+  // A nearly instantaneous drop (H_S = H_max) dissipates the least a band can; when even
+  // that is more than G_f, nothing fits.
+  const double H_max = 1e3;
+  double hi = lo, rhi = rlo;
+  while (rhi > 0) {
+    LPM_REQUIRE(hi < H_max, "the material's characteristic length l_ch = 2 Gf E / strength^2 = ",
+                lch, " m is too small for the lattice spacing Dp = ", a,
+                " m: even a brittle drop of the stress dissipates ", rhi + 1,
+                " Gf per unit crack area on this lattice (docs/theory.md §5). Refine Dp (below about ",
+                a / (rhi + 1), " m) or use a tougher material");
+    rhi = excess(hi = std::min(4 * hi, H_max));
+  }
+  double llo = std::log(lo), lhi = std::log(hi), root = 0.5 * (llo + lhi);
+  for (int it = 0; it < 100 && lhi - llo > 1e-12; ++it) {
+    // Regula falsi (Illinois), kept inside the bracket.
+    root = (llo * rhi - lhi * rlo) / (rhi - rlo);
+    const double rm = excess(std::exp(root));
+    if (std::abs(rm) < 1e-7) break;
+    if ((rm > 0) == (rlo > 0)) {
+      llo = root;
+      rlo = rm;
+      rhi *= 0.5;
+    } else {
+      lhi = root;
+      rhi = rm;
+      rlo *= 0.5;
+    }
+  }
+  const double H_S = std::exp(root);
+  const BandResult r = evaluate(H_S);
+  LPM_REQUIRE(r.localised && r.converged && std::abs(r.ratio - 1) < 1e-4,
+              "the energy-consistent regularisation found no H_S for this material and spacing "
+              "(Dp = ", a, " m, l_ch = ", lch, " m): at H_S = ", H_S, " the band cell dissipates ",
+              r.ratio, " Gf (localised: ", r.localised ? "yes" : "no", "; worst history residual ",
+              r.worst_residual,
+              "). Give lstar= or H_S= explicitly, or regularization = 'paper'");
+  return H_S;
+}
+
+}  // namespace lpm

@@ -1,0 +1,23 @@
+// Particle stress of Eq. 18, its principal values and the Rankine equivalent stress.
+// Fields are component-major: component c of particle I at c * N + I.
+#pragma once
+#include <vector>
+
+#include "engine/model/operators.hpp"
+
+namespace lpm {
+
+// sigma0 = P f0 (Eq. 18 with the boundary correction built into P).
+void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma);
+// Largest principal value per particle: 2D closed form, 3D trigonometric eigenvalues.
+void max_principal(const Vec& sigma, int dim, Index particles, Eigen::Ref<Arr> sigma1);
+// The Rankine history of Eq. 5, sigma_t = max(sigma_t, <sigma_1>) (sigma_t >= 0), from the
+// stress in one pass, the 3D eigenvalue only where the bound q + 2p could raise it. Sets
+// grew[I] = 1 where sigma_t rose and is now above the strength (the particles whose damage
+// changes), 0 elsewhere; returns their number.
+Index raise_history(const Vec& sigma, int dim, Index particles, double strength,
+                    Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew);
+// Component-major -> particle-major Voigt, multiplied by (1 - D) (Eq. 4) when D is given.
+Vec to_voigt_rows(const Vec& sigma, int voigt, Index particles, const Arr* D = nullptr);
+
+}  // namespace lpm

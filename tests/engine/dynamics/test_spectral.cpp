@@ -1,0 +1,296 @@
+// Spectral analysis of the model in matrix form (spectral.hpp, modal.hpp): the largest
+// eigenvalue of M^-1 K behind stable_dt (lpm-conventions.md: dt_crit = 2 / omega_max), the
+// lowest modes of a free body (3 zero modes in 2D, 6 in 3D) and the smallest eigenvalue of
+// K(D) away from the rigid-body null space. The CHOLMOD shift-invert path is checked against
+// the dense solver on lattices small enough for both.
+#include <doctest/doctest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "engine/matrix/modal.hpp"
+#include "engine/dynamics/simulation.hpp"
+#include "engine/dynamics/spectral.hpp"
+#include "engine/matrix/stiffness.hpp"
+#include "../support.hpp"
+
+using namespace lpm;
+using lpm::test::block_body;
+
+namespace {
+
+constexpr double eps = std::numeric_limits<double>::epsilon();
+
+SimulationOptions elastic() {
+  SimulationOptions o;
+  o.damage = false;
+  return o;
+}
+
+ModalOptions dense_solver() {
+  ModalOptions o;
+  o.dense_limit = std::numeric_limits<Index>::max();
+  return o;
+}
+ModalOptions sparse_solver() {
+  ModalOptions o;
+  o.dense_limit = 0;  // shift-invert Lanczos with CHOLMOD even on a small lattice
+  return o;
+}
+
+double dense_largest(const SpMat& K, double mass) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Eigen::MatrixXd(K) / mass, Eigen::EigenvaluesOnly);
+  return es.eigenvalues().maxCoeff();
+}
+
+// Particles of a full block whose cell indices all lie in [lo, hi]: a cube of damage.
+Arr block_damage(const Lattice& lattice, int lo, int hi, double value) {
+  Arr D = Arr::Zero(lattice.count());
+  for (Index p = 0; p < lattice.count(); ++p) {
+    bool inside = true;
+    for (int a = 0; a < lattice.dim(); ++a) {
+      const int c = lpm::test::cell_of(lattice, p, a);
+      inside = inside && c >= lo && c <= hi;
+    }
+    if (inside) D[p] = value;
+  }
+  return D;
+}
+
+struct FreeBody {
+  std::string name;
+  Body body;
+};
+std::vector<FreeBody> free_bodies() {
+  std::vector<FreeBody> out;
+  out.push_back({"plane stress nu=0.2", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
+  out.push_back({"plane strain nu=0.3", block_body(Model::PlaneStrain, lpm::test::steel(), 1e-3, 8, 8)});
+  out.push_back({"3D nu=0.2", block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 5, 4, 4)});
+  return out;
+}
+
+}  // namespace
+
+TEST_SUITE("spectral") {
+
+TEST_CASE("stable_dt is within 1% of 2 / omega_max from a dense eigensolver, notched and damaged") {
+  // lpm-conventions.md: dt_crit = 2 / omega_max, omega_max^2 the largest eigenvalue of
+  // M^-1 K. 1% is the requirement; on a few hundred dofs 80 Lanczos steps are converged far
+  // below it (the ~1e-6 difference is shown by the message).
+  auto rng = lpm::test::seeded_rng(4242);
+  Body body = block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 14, 10);
+  body.lattice().cut_bonds({7e-3, -1e-3}, {7e-3, 5.2e-3});
+  Simulation sim(std::move(body), elastic());
+  const Arr D = lpm::test::random_arr(sim.particles(), rng, 0.0, 1.0);
+  sim.set_damage(D);
+  const double lambda = dense_largest(stiffness_matrix(sim.operators(), D), sim.operators().mass);
+  const double exact = 2.0 / std::sqrt(lambda);
+  const double dt = sim.stable_dt();
+  MESSAGE("stable_dt " << dt << " s, dense 2/omega_max " << exact << " s, relative " << dt / exact - 1);
+  CHECK(dt == doctest::Approx(exact).epsilon(0.01));
+}
+
+TEST_CASE("damage_proof_dt: no damage field has a smaller stable limit (dense eigensolver)") {
+  // docs/theory.md §6: K(D) <= K(0) for T >= 0 and K(D) <= 2 B^T diag(k) B for T < 0
+  // (Loewner order), so 2 / omega_max(D) >= damage_proof_dt for every D. Checked on random
+  // and block damage fields with the dense eigensolver; the tolerance 1e-3 is the Lanczos
+  // error of damage_proof_dt (80 steps; see the next test). For T < 0 the bound sits a
+  // little below the undamaged limit (the local part alone is stiffer): 0.2% here, so the
+  // default step loses almost nothing to it.
+  auto rng = lpm::test::seeded_rng(5151);
+  struct Case { std::string name; Body body; };
+  std::vector<Case> cases;
+  cases.push_back({"plane stress nu=0.2 (T<0)", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
+  cases.push_back({"plane stress nu=-0.5 (T<0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::concrete(), -0.5), 1e-3, 8, 8)});
+  cases.push_back({"plane stress nu=1/3 (T=0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::steel(), 1.0 / 3.0), 1e-3, 8, 7)});
+  cases.push_back({"plane strain nu=0.3 (T>0)", block_body(Model::PlaneStrain, lpm::test::steel(), 1e-3, 8, 8)});
+  cases.push_back({"3D nu=0.2 (T<0)", block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 5, 4, 4)});
+  cases.push_back({"3D nu=0.3 (T>0)", block_body(Model::ThreeD, lpm::test::steel(), 1e-3, 4, 4, 4)});
+  for (auto& c : cases) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    const double proof = damage_proof_dt(ops);
+    const auto exact = [&](const Arr& D) {
+      return 2.0 / std::sqrt(dense_largest(stiffness_matrix(ops, D), ops.mass));
+    };
+    const double undamaged = exact(Arr::Zero(ops.particles));
+    double lowest = undamaged;
+    std::vector<Arr> fields;
+    for (int k = 0; k < 6; ++k) fields.push_back(lpm::test::random_arr(ops.particles, rng, 0.0, 1.0));
+    for (double v : {0.5, 0.9, 1.0}) fields.push_back(block_damage(c.body.lattice(), 1, 3, v));
+    for (const Arr& D : fields) {
+      const double dt = exact(D);
+      lowest = std::min(lowest, dt);
+      CHECK(dt >= proof * (1 - 1e-3));
+    }
+    MESSAGE(c.name << ": undamaged " << undamaged << " s, lowest over the fields " << lowest
+                   << " s, damage_proof_dt " << proof << " s");
+    CHECK(proof <= undamaged * (1 + 1e-3));
+    if (ops.T >= 0) CHECK(proof == doctest::Approx(undamaged).epsilon(1e-3));
+  }
+}
+
+TEST_CASE("plain Lanczos on a large lattice: error in lambda_max at least 1/k^2, < 1e-3 at k = 80") {
+  // Lanczos on the dense top of a lattice spectrum converges like a Chebyshev polynomial on a
+  // continuous spectrum: the Ritz value's relative error falls as 1/k^2 in the number k of
+  // steps, independent of the lattice size (measured: 3.6e-3, 9.4e-4, 2.4e-4 for k = 20, 40,
+  // 80 on both 200^2 and 1000^2 lattices). So the 80 steps of stable_dt leave ~2e-4 in
+  // lambda_max, ~1e-4 in dt: plain Lanczos is accurate enough. Reference: 500 steps, whose
+  // own error (~(80/500)^2 e80 < 1e-5) is negligible here.
+  Simulation sim(block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 80, 80), elastic());
+  const SpMat K = stiffness_matrix(sim.operators());
+  const double m = sim.operators().mass;
+  const auto apply = [&](const Vec& x, Vec& y) { y = K * x / m; };
+  const Index n = sim.operators().dofs;
+  const double ref = largest_eigenvalue(apply, n, 500);
+  const double e40 = 1.0 - largest_eigenvalue(apply, n, 40) / ref;
+  const double e80 = 1.0 - largest_eigenvalue(apply, n, 80) / ref;
+  MESSAGE("relative error of lambda_max: 40 steps " << e40 << ", 80 steps " << e80);
+  CHECK(e80 > 0);          // Ritz values approach from below
+  CHECK(e80 < 1e-3);  // 4x the 2.4e-4 measured on the large lattices (seeds within 20%)
+  // At least second order (ratio 4 on large lattices; faster on this smaller one, whose
+  // discrete top of the spectrum the 80-step polynomial starts to resolve).
+  CHECK(e40 / e80 > 3.0);
+  // stable_dt runs the same iteration on the force path: within half the error of lambda.
+  CHECK(sim.stable_dt() == doctest::Approx(2.0 / std::sqrt(ref)).epsilon(1e-3));
+}
+
+TEST_CASE("a free body has 3 (2D) or 6 (3D) zero modes; CHOLMOD shift-invert agrees with dense") {
+  for (FreeBody& fb : free_bodies()) {
+    CAPTURE(fb.name);
+    const Operators ops = assemble_operators(fb.body);
+    const SpMat K = stiffness_matrix(ops);
+    const Vec mass = mass_vector(ops);
+    const int rigid = ops.dim == 2 ? 3 : 6;
+    const int count = rigid + 8;
+    const double lmax = dense_largest(K, ops.mass);
+    const Modes dense = lowest_modes(K, mass, count, dense_solver());
+    const Modes sparse = lowest_modes(K, mass, count, sparse_solver());
+    CHECK(dense.method == "dense");
+    CHECK(sparse.method.find("CHOLMOD") != std::string::npos);
+    MESSAGE(fb.name << ": lambda_" << rigid + 1 << " / lambda_max = " << dense.values[rigid] / lmax
+                    << ", largest |zero eigenvalue| / lambda_max = "
+                    << dense.values.head(rigid).cwiseAbs().maxCoeff() / lmax << ", Lanczos basis "
+                    << sparse.steps << ", largest residual dense " << dense.residuals.maxCoeff() << ", CHOLMOD "
+                    << sparse.residuals.maxCoeff());
+    CHECK(count_zero_modes(dense, lmax) == rigid);
+    CHECK(count_zero_modes(sparse, lmax) == rigid);
+    // The lowest elastic mode of these ~10-particle-wide bodies sits at ~1e-2 lambda_max, the
+    // zeros at round-off (~1e-15): the threshold 1e-9 of count_zero_modes is far from both.
+    CHECK(dense.values[rigid] > 1e-3 * lmax);
+    for (int i = 0; i < count; ++i) {
+      CAPTURE(i);
+      // Shift-invert pairs converge to |A y - mu y| <= 1e-10 mu, so eigenvalue errors are
+      // ~1e-10 (lambda + sigma) or less; 1e-9 lambda_max bounds them for all modes here.
+      CHECK(std::abs(sparse.values[i] - dense.values[i]) <= 1e-9 * lmax);
+      CHECK(dense.residuals[i] < 1e-12);  // dense: round-off
+      // Shift-invert pairs carry the round-off of the shifted solves, eps cond(K + sigma M)
+      // ~ 1e-10, which the final Rayleigh-Ritz step reduces (modal.cpp); 1e-8 bounds both.
+      CHECK(sparse.residuals[i] < 1e-8);
+    }
+    // M-orthonormal vectors.
+    const Eigen::MatrixXd G = sparse.vectors.transpose() * mass.asDiagonal() * sparse.vectors;
+    CHECK((G - Eigen::MatrixXd::Identity(count, count)).cwiseAbs().maxCoeff() < 1e-10);
+    // The zero modes span the rigid motions: projecting the rigid modes on them loses nothing.
+    const Eigen::MatrixXd R = rigid_body_modes(fb.body.lattice().reference_position(), ops.dim);
+    const Eigen::MatrixXd Phi = sparse.vectors.leftCols(rigid);  // M-orthonormal: Phi^T M Phi = I
+    const Eigen::MatrixXd residual = R - Phi * (Phi.transpose() * mass.asDiagonal() * R);
+    CHECK(residual.cwiseAbs().maxCoeff() < 1e-8);
+  }
+}
+
+TEST_CASE("a particle held only by fully damaged neighbours adds dim zero modes") {
+  // Bonds between two D = 1 particles have k (1 - D_b) = 0, and D = 1 removes a particle's
+  // non-local term: the centre of a fully damaged 3 x 3 (x 3) block is held by nothing, a
+  // free particle with dim translations. Closed form: 3 + 2 zero modes in 2D, 6 + 3 in 3D.
+  struct Row {
+    Body body;
+    int expected;
+  };
+  std::vector<Row> rows;
+  rows.push_back({block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 9), 3 + 2});
+  rows.push_back({block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 6, 6, 6), 6 + 3});
+  for (Row& r : rows) {
+    const Operators ops = assemble_operators(r.body);
+    const Arr D = block_damage(r.body.lattice(), 2, 4, 1.0);
+    const SpMat K = stiffness_matrix(ops, D);
+    const double lmax = dense_largest(K, ops.mass);
+    const Modes modes = lowest_modes(K, mass_vector(ops), r.expected + 3, sparse_solver());
+    CHECK(count_zero_modes(modes, lmax) == r.expected);
+    CHECK(count_zero_modes(lowest_modes(K, mass_vector(ops), r.expected + 3, dense_solver()), lmax) ==
+          r.expected);
+    // The same block at D = 0.999 holds the centre: back to the rigid modes alone.
+    const SpMat K2 = stiffness_matrix(ops, block_damage(r.body.lattice(), 2, 4, 0.999));
+    CHECK(count_zero_modes(lowest_modes(K2, mass_vector(ops), r.expected + 3, sparse_solver()), lmax) ==
+          (ops.dim == 2 ? 3 : 6));
+  }
+}
+
+TEST_CASE("smallest eigenvalue of K(D) without the rigid modes: dense and CHOLMOD agree") {
+  auto rng = lpm::test::seeded_rng(99);
+  for (FreeBody& fb : free_bodies()) {
+    CAPTURE(fb.name);
+    const Operators ops = assemble_operators(fb.body);
+    const Eigen::MatrixXd R = rigid_body_modes(fb.body.lattice().reference_position(), ops.dim);
+    const int rigid = static_cast<int>(R.cols());
+    {
+      // Undamaged, M = m I: the smallest eigenvalue of K on the complement is m lambda_{r+1}.
+      const SpMat K = stiffness_matrix(ops);
+      const Modes modes = lowest_modes(K, mass_vector(ops), rigid + 1, dense_solver());
+      const StiffnessCheck dense = smallest_stiffness_eigenvalue(K, R, dense_solver());
+      const StiffnessCheck sparse = smallest_stiffness_eigenvalue(K, R, sparse_solver());
+      CHECK(dense.removed == rigid);
+      // Two dense solves of the same spectrum: round-off ~1e-15 of lambda_max, about 1e-13
+      // of this lowest eigenvalue (~1e-2 lambda_max).
+      CHECK(dense.smallest == doctest::Approx(ops.mass * modes.values[rigid]).epsilon(1e-11));
+      // Shift-invert converged to 1e-10 relative in mu = 1 / (lambda + sigma).
+      CHECK(sparse.smallest == doctest::Approx(dense.smallest).epsilon(1e-9));
+      CHECK(sparse.largest == doctest::Approx(dense.largest).epsilon(1e-3));  // 120 Lanczos steps
+      CHECK(dense.positive_semidefinite());
+      CHECK(dense.smallest > 0);
+    }
+    for (int trial = 0; trial < 6; ++trial) {
+      // Damage anywhere in [0, 1], exact 0 and 1 included: K(D) stays PSD (lpm-conventions.md:
+      // "positive semidefinite in every case tried"; here T < 0 for nu = 0.2 too).
+      const Arr D = lpm::test::random_arr(ops.particles, rng, -0.2, 1.2).max(0.0).min(1.0);
+      const SpMat K = stiffness_matrix(ops, D);
+      const StiffnessCheck dense = smallest_stiffness_eigenvalue(K, R, dense_solver());
+      const StiffnessCheck sparse = smallest_stiffness_eigenvalue(K, R, sparse_solver());
+      CAPTURE(dense.smallest / dense.largest);
+      CHECK(dense.positive_semidefinite());
+      CHECK(sparse.positive_semidefinite());
+      // Loose particles (zero modes beyond the rigid ones) make smallest ~ 0; both solvers
+      // then agree to round-off of lambda_max, otherwise to 1e-9 relative.
+      CHECK(std::abs(sparse.smallest - dense.smallest) <=
+            1e-9 * std::abs(dense.smallest) + 1e-12 * dense.largest);
+    }
+  }
+}
+
+TEST_CASE("an indefinite matrix is reported with its negative eigenvalue") {
+  // K - c I with c = 2 m lambda_{r+1}: the rigid modes stay eigenvectors (at -c), the
+  // complement's smallest eigenvalue is m lambda_{r+1} - c = -m lambda_{r+1}. The CHOLMOD path
+  // must raise its shift past it (K + sigma I is not positive definite for small sigma).
+  Body body = block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7);
+  const Operators ops = assemble_operators(body);
+  const SpMat K = stiffness_matrix(ops);
+  const Eigen::MatrixXd R = rigid_body_modes(body.lattice().reference_position(), 2);
+  const double low = ops.mass * lowest_modes(K, mass_vector(ops), 4, dense_solver()).values[3];
+  SpMat I(ops.dofs, ops.dofs);
+  I.setIdentity();
+  const SpMat shifted = K - 2.0 * low * I;
+  for (const ModalOptions& o : {dense_solver(), sparse_solver()}) {
+    const StiffnessCheck c = smallest_stiffness_eigenvalue(shifted, R, o);
+    CAPTURE(c.method);
+    CHECK(c.smallest == doctest::Approx(-low).epsilon(1e-9));
+    CHECK_FALSE(c.positive_semidefinite());
+  }
+  // lowest_modes needs K + sigma M positive definite and says why it is not.
+  CHECK_THROWS_WITH_AS(lowest_modes(shifted, mass_vector(ops), 4, sparse_solver()),
+                       doctest::Contains("not positive semidefinite"), Error);
+}
+
+}  // TEST_SUITE

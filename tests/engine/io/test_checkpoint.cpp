@@ -1,0 +1,213 @@
+// Checkpoint and restart (engine/io/checkpoint.hpp): a run continued from a checkpoint equals
+// the uninterrupted run bit for bit, a checkpoint refuses a simulation built differently,
+// and a resumed output file keeps what the checkpoint recorded.
+#include <doctest/doctest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "../../h5_reader.hpp"
+#include "engine/io/checkpoint.hpp"
+#include "engine/io/output_hdf5.hpp"
+#include "engine/dynamics/simulation.hpp"
+#include "../support.hpp"
+
+namespace fs = std::filesystem;
+using namespace lpm;
+using lpm::test::damaging_plate;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& tag) {
+    path = fs::temp_directory_path() / ("lpm_test_ckpt_" + tag + "_" + std::to_string(::getpid()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+// The damaging plate with a crack tracker along the notch.
+std::unique_ptr<Simulation> plate_simulation(double v_pull = 2.0, int n = 40) {
+  auto sim = std::make_unique<Simulation>(damaging_plate(n, v_pull));
+  const double a = 1e-3;
+  const SetId region = sim->add_set([&](const double* x) { return x[0] > n * a / 3.0 - 2 * a; });
+  sim->add_crack_tracker("notch", {n * a / 3.0, n * a / 2.0, 0.0}, region);
+  return sim;
+}
+
+// Bitwise equality of the states (== on doubles: NaN never appears in these fields).
+void check_same(Simulation& a, Simulation& b) {
+  CHECK(a.step_count() == b.step_count());
+  CHECK(a.time() == b.time());
+  CHECK(a.displacement() == b.displacement());
+  CHECK(a.velocity() == b.velocity());
+  CHECK((a.damage() == b.damage()).all());
+  CHECK((a.stress_history() == b.stress_history()).all());
+  const Energies ea = a.energy(), eb = b.energy();
+  CHECK(ea.kinetic == eb.kinetic);
+  CHECK(ea.strain == eb.strain);
+  CHECK(ea.external_work == eb.external_work);
+  CHECK(a.constraint_force(0) == b.constraint_force(0));
+  const CrackTracker &ta = a.crack_tracker(0), &tb = b.crack_tracker(0);
+  CHECK(ta.length() == tb.length());
+  CHECK(ta.path_length() == tb.path_length());
+  CHECK(ta.speed() == tb.speed());
+  CHECK(ta.max_speed() == tb.max_speed());
+  CHECK(ta.tip() == tb.tip());
+  CHECK(ta.jumps() == tb.jumps());
+}
+
+}  // namespace
+
+TEST_SUITE("checkpoint") {
+
+TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit for bit") {
+  TempDir dir("continue");
+  // 60 steps: the crack starts near step 25 and runs; the checkpoint at 35 falls mid-growth,
+  // with damage, history and tracker windows all in flight.
+  auto whole = plate_simulation();
+  whole->step(60);
+  REQUIRE(whole->damage().maxCoeff() > 0.95);
+  REQUIRE(whole->crack_tracker(0).initiated());
+
+  auto first = plate_simulation();
+  first->step(35);
+  REQUIRE(first->damage().maxCoeff() > 0.0);
+  const std::string path = dir.file("run.checkpoint.h5");
+  write_checkpoint(path, make_checkpoint(*first));
+  first->step(25);
+  check_same(*first, *whole);  // writing a checkpoint does not disturb the run
+
+  auto resumed = plate_simulation();
+  restore_checkpoint(*resumed, read_checkpoint(path), path);
+  CHECK(resumed->step_count() == 35);
+  resumed->step(25);
+  check_same(*resumed, *whole);
+  // Derived quantities follow from the state: the stress of Eq. 4 and the force.
+  CHECK(resumed->stress() == whole->stress());
+  CHECK(resumed->internal_force() == whole->internal_force());
+}
+
+TEST_CASE("a checkpoint refuses a simulation built differently, naming what differs") {
+  TempDir dir("mismatch");
+  auto sim = plate_simulation();
+  sim->step(10);
+  const std::string path = dir.file("c.h5");
+  write_checkpoint(path, make_checkpoint(*sim));
+  const Checkpoint c = read_checkpoint(path);
+  const auto message = [&](Simulation& other) {
+    try {
+      restore_checkpoint(other, c, path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  auto faster = plate_simulation(3.0);  // another loading
+  CHECK(message(*faster).find("its boundary differs") != std::string::npos);
+  CHECK(faster->step_count() == 0);  // unchanged
+  auto larger = plate_simulation(2.0, 41);  // another lattice
+  CHECK(message(*larger).find("its lattice differs (checkpoint: 1600 particles") != std::string::npos);
+  auto untracked = std::make_unique<Simulation>(damaging_plate(40, 2.0));
+  CHECK(message(*untracked).find("its trackers differs") != std::string::npos);
+  SimulationOptions paper;
+  paper.regularization = Regularization::Paper;
+  Simulation other_law(damaging_plate(40, 2.0), paper);
+  const SetId region = other_law.add_set([](const double* x) { return x[0] > 40e-3 / 3.0 - 2e-3; });
+  other_law.add_crack_tracker("notch", {40e-3 / 3.0, 20e-3, 0.0}, region);
+  CHECK(message(other_law).find("its parameters differs") != std::string::npos);
+}
+
+TEST_CASE("checkpoint files: atomic replacement, clear errors") {
+  TempDir dir("files");
+  auto sim = plate_simulation();
+  const std::string path = dir.file("c.h5");
+  write_checkpoint(path, make_checkpoint(*sim));
+  sim->step(5);
+  write_checkpoint(path, make_checkpoint(*sim));  // replaces it
+  CHECK(read_checkpoint(path).state.step == 5);
+  std::size_t entries = 0;
+  for (const auto& e : fs::directory_iterator(dir.path)) entries += e.is_regular_file();
+  CHECK(entries == 1);  // no temporary left behind
+  {
+    lpm::test::Reader r(path);  // what h5py sees
+    CHECK(r.attribute_string("/", "format") == "lpm-checkpoint");
+    CHECK(r.attribute_int("/", "step") == 5);
+    CHECK(r.shape("/state/u") == std::vector<hsize_t>{1600, 2});
+  }
+  // A failed write leaves the previous checkpoint whole.
+  CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("missing/c.h5"), make_checkpoint(*sim)),
+                       doctest::Contains("checkpoint '"), Error);
+  CHECK_THROWS_WITH_AS(read_checkpoint(dir.file("none.h5")), doctest::Contains("no such file"), Error);
+  {
+    OutputMeta meta;
+    OutputFile not_a_checkpoint(dir.file("run.h5"), meta, Vec::Zero(4));
+  }
+  CHECK_THROWS_WITH_AS(read_checkpoint(dir.file("run.h5")),
+                       doctest::Contains("not an lpm checkpoint"), Error);
+  std::ofstream(dir.file("text.h5")) << "not HDF5\n";
+  CHECK_THROWS_WITH_AS(read_checkpoint(dir.file("text.h5")), doctest::Contains("cannot open the file"),
+                       Error);
+}
+
+TEST_CASE("a resumed output file keeps the checkpoint's rows and frames and drops the rest") {
+  TempDir dir("resume");
+  const std::string path = dir.file("run.h5");
+  OutputMeta meta;
+  const Vec X = Vec::LinSpaced(6, 0.0, 5.0);  // 3 particles in 2D
+  const Vec field = Vec::Constant(3, 7.0);
+  {
+    OutputFile f(path, meta, X);
+    f.add_series("time", 1, "s");
+    f.add_series("tip", 2, "m");
+    for (int i = 0; i < 5; ++i) {
+      const double row[3] = {double(i), 10.0 * i, 20.0 * i};
+      f.append_series(row);
+    }
+    for (int k = 0; k < 3; ++k) f.write_fields(k * 1.0, k * 10, {{"damage", field.data(), 3, 1}});
+    f.write_summary("done", 1.0);
+  }
+  {
+    // The checkpoint saw 3 rows and 2 frames; the run went on to 5 and 3 before it stopped.
+    OutputFile f = OutputFile::resume(path, 3, 2, 3, 2, {"damage"});
+    f.add_series("time", 1, "s");
+    f.add_series("tip", 2, "m");
+    CHECK(f.series_length() == 3);
+    CHECK(f.frame_count() == 2);
+    const double row[3] = {30.0, 31.0, 32.0};
+    f.append_series(row);
+    f.write_fields(9.0, 90, {{"damage", field.data(), 3, 1}});
+  }
+  {
+    lpm::test::Reader r(path);
+    CHECK(r.values("/series/time") == std::vector<double>{0, 1, 2, 30});
+    CHECK(r.values("/series/tip") == std::vector<double>{0, 0, 10, 20, 20, 40, 31, 32});
+    CHECK(r.attribute_double("/fields/2", "time") == 9.0);  // the new frame 2, not the old one
+    CHECK_FALSE(r.exists("/fields/3"));
+    CHECK_FALSE(r.has_attribute("/summary", "done"));  // the continued run writes it again
+  }
+  {
+    OutputFile f = OutputFile::resume(path, 3, 2, 4, 3, {"damage"});
+    CHECK_THROWS_WITH_AS(f.add_series("tip", 3), doctest::Contains("has 4 x 2 values"), Error);
+  }
+  {
+    OutputFile f = OutputFile::resume(path, 3, 2, 9, 3, {"damage"});  // more rows than it has
+    CHECK_THROWS_WITH_AS(f.add_series("time", 1), doctest::Contains("needs 9 x 1"), Error);
+  }
+  CHECK_THROWS_WITH_AS(OutputFile::resume(path, 3, 2, 0, 5, {}),
+                       doctest::Contains("frame /fields/3 of the checkpoint is missing"), Error);
+  CHECK_THROWS_WITH_AS(OutputFile::resume(dir.file("gone.h5"), 3, 2, 0, 0, {}),
+                       doctest::Contains("does not exist"), Error);
+  CHECK_THROWS_WITH_AS(OutputFile::resume(path, 4, 2, 0, 0, {}),
+                       doctest::Contains("another lattice"), Error);
+}
+
+}  // TEST_SUITE

@@ -1,0 +1,112 @@
+// The output file's run lock (file_lock.hpp): a second writer, in another process or in
+// this one, is refused before it can truncate the file; the lock goes with its holder,
+// also when the holder dies without cleaning up.
+#include <doctest/doctest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "engine/io/file_lock.hpp"
+#include "engine/core/types.hpp"
+
+namespace fs = std::filesystem;
+using lpm::FileLock;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("lpm_test_lock_" + std::to_string(::getpid()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// A child process that takes the lock, reports through a pipe, and holds it until killed.
+pid_t holder(const std::string& path) {
+  int ready[2];
+  REQUIRE(::pipe(ready) == 0);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::close(ready[0]);
+    char ok = 'n';
+    try {
+      FileLock lock(path);
+      ok = 'y';
+      (void)!::write(ready[1], &ok, 1);
+      for (;;) ::pause();
+    } catch (...) {
+      (void)!::write(ready[1], &ok, 1);
+    }
+    ::_exit(1);
+  }
+  ::close(ready[1]);
+  char ok = 0;
+  REQUIRE(::read(ready[0], &ok, 1) == 1);
+  ::close(ready[0]);
+  REQUIRE(ok == 'y');
+  return pid;
+}
+
+}  // namespace
+
+TEST_SUITE("file_lock") {
+
+TEST_CASE("another process's lock is refused, naming the path and the process") {
+  TempDir dir;
+  const std::string path = (dir.path / "run.h5").string();
+  { std::ofstream(path) << "the first run's data"; }
+  const pid_t pid = holder(path);
+  std::string message;
+  try {
+    FileLock second(path);
+  } catch (const lpm::Error& e) {
+    message = e.what();
+  }
+  CHECK(message.find("'" + path + "' is being written by another run") != std::string::npos);
+  CHECK(message.find("(process " + std::to_string(pid) + ")") != std::string::npos);
+  // The refused writer touched nothing: the first run's file is as it was.
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(text == "the first run's data");
+  // kill -9 drops the lock with the process; the stale sidecar is taken over.
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  CHECK(fs::exists(path + ".lock"));
+  FileLock after(path);
+  CHECK(after.locked());
+}
+
+TEST_CASE("a second writer in the same process is refused; release removes the sidecar") {
+  TempDir dir;
+  const std::string path = (dir.path / "run.h5").string();
+  {
+    FileLock first(path);
+    CHECK(fs::exists(path + ".lock"));
+    CHECK_THROWS_WITH_AS(FileLock{path}, doctest::Contains("already being written by this process"),
+                         lpm::Error);
+    FileLock moved(std::move(first));
+    CHECK(moved.locked());
+    CHECK_FALSE(first.locked());
+  }
+  CHECK_FALSE(fs::exists(path + ".lock"));
+  FileLock again(path);  // free again
+  CHECK(again.locked());
+  // An unwritable place is an error naming the lock file.
+  CHECK_THROWS_WITH_AS(FileLock{"/proc/no/such/dir/run.h5"}, doctest::Contains("lock file"),
+                       lpm::Error);
+}
+
+}

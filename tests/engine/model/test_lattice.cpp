@@ -1,0 +1,363 @@
+// The lattice: cell-centred particles, first and second neighbour bonds, removals, notches
+// and particle sets (lpm-conventions.md, "Lattice and bonds"; lattice.hpp).
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "engine/model/body.hpp"
+#include "engine/model/lattice.hpp"
+#include "../support.hpp"
+
+using namespace lpm;
+using lpm::test::block_lattice;
+
+namespace {
+
+// Closed-form bond counts of a full block: first neighbours along each axis, and two
+// diagonals per unit square in each coordinate plane.
+long bonds_2d(long nx, long ny) { return (nx - 1) * ny + nx * (ny - 1) + 2 * (nx - 1) * (ny - 1); }
+long bonds_3d(long nx, long ny, long nz) {
+  const long first = (nx - 1) * ny * nz + nx * (ny - 1) * nz + nx * ny * (nz - 1);
+  const long second = 2 * ((nx - 1) * (ny - 1) * nz + (nx - 1) * ny * (nz - 1) + nx * (ny - 1) * (nz - 1));
+  return first + second;
+}
+
+// Bonds as pairs of particle positions rounded to the grid, so that bond sets of lattices
+// with different particle numbering can be compared.
+using Cell = std::array<long, 3>;
+Cell cell(const Lattice& l, Index i) {
+  Cell c{0, 0, 0};
+  for (int d = 0; d < l.dim(); ++d) c[d] = lpm::test::cell_of(l, i, d);
+  return c;
+}
+std::set<std::pair<Cell, Cell>> bond_cells(const Lattice& l) {
+  std::set<std::pair<Cell, Cell>> out;
+  for (const Bond& b : l.bonds()) {
+    Cell ci = cell(l, b.i), cj = cell(l, b.j);
+    if (cj < ci) std::swap(ci, cj);
+    out.insert({ci, cj});
+  }
+  return out;
+}
+
+double orient(const std::array<double, 2>& p, const std::array<double, 2>& q, const double* r) {
+  return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+}
+// Proper crossing of segment a-b with the bond segment xi-xj (touching has measure zero).
+bool crosses(const std::array<double, 2>& a, const std::array<double, 2>& b, const double* xi,
+             const double* xj) {
+  const std::array<double, 2> pi{xi[0], xi[1]}, pj{xj[0], xj[1]};
+  return orient(a, b, xi) * orient(a, b, xj) < 0 && orient(pi, pj, a.data()) * orient(pi, pj, b.data()) < 0;
+}
+// Bond segment xi-xj crosses the rectangle p0 + s (p1 - p0) + r (p2 - p0), s, r in [0, 1],
+// whose edges are orthogonal.
+bool crosses(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
+             const std::array<double, 3>& p2, const double* xi, const double* xj) {
+  Eigen::Vector3d o(p0.data()), e1 = Eigen::Vector3d(p1.data()) - o, e2 = Eigen::Vector3d(p2.data()) - o;
+  Eigen::Vector3d a(xi), d = Eigen::Vector3d(xj) - a;
+  const Eigen::Vector3d n = e1.cross(e2);
+  const double denom = n.dot(d);
+  if (denom == 0.0) return false;
+  const double s = n.dot(o - a) / denom;
+  if (s <= 0.0 || s >= 1.0) return false;
+  const Eigen::Vector3d q = a + s * d - o;
+  const double u = q.dot(e1) / e1.squaredNorm(), v = q.dot(e2) / e2.squaredNorm();
+  return u > 0.0 && u < 1.0 && v > 0.0 && v < 1.0;
+}
+
+}  // namespace
+
+TEST_SUITE("lattice") {
+
+TEST_CASE("particle counts: n = round((max - min) / Dp) cells per axis, particles at centres") {
+  // Paper Section 3.2: the 100 x 40 mm branching plate at Dp = 0.5 mm has ~16,000 particles.
+  const Lattice plate(2, 0.5e-3, {0.0, 0.0, 0.1, 0.04});
+  CHECK(plate.count() == 200 * 80);
+  CHECK(plate.reference_position().size() == 2 * 16000);
+  CHECK(plate.dim() == 2);
+  CHECK(plate.spacing() == 0.5e-3);
+
+  const Lattice cube(3, 1e-3, {-1e-3, 0.0, 2e-3, 4e-3, 4e-3, 5e-3});
+  CHECK(cube.count() == 5 * 4 * 3);
+  // Rounding of a box that is not a whole number of cells.
+  CHECK(Lattice(2, 1e-3, {0.0, 0.0, 10.4e-3, 3.6e-3}).count() == 10 * 4);
+
+  // Cell centres: every coordinate is min + (i + 1/2) Dp, all distinct, all in the box.
+  for (const Lattice* l : {&plate, &cube}) {
+    const int d = l->dim();
+    const double a = l->spacing();
+    std::set<Cell> cells;
+    double worst = 0.0;
+    for (Index i = 0; i < l->count(); ++i) {
+      for (int axis = 0; axis < d; ++axis) {
+        const double x = l->reference_position()[d * i + axis];
+        const double t = (x - l->box()[axis]) / a - 0.5;
+        worst = std::max(worst, std::abs(t - std::round(t)));
+        CHECK(x > l->box()[axis]);
+        CHECK(x < l->box()[d + axis]);
+      }
+      cells.insert(cell(*l, i));
+    }
+    CHECK(worst < 1e-9);  // positions are computed, not accumulated: a few ulp of x / a
+    CHECK(static_cast<Index>(cells.size()) == l->count());
+  }
+}
+
+TEST_CASE("bond counts of full blocks equal the closed form, with the right geometry") {
+  for (auto [nx, ny] : std::vector<std::pair<int, int>>{{1, 1}, {1, 5}, {2, 2}, {7, 5}, {13, 4}}) {
+    CAPTURE(nx);
+    CAPTURE(ny);
+    CHECK(static_cast<long>(block_lattice(2, 1e-3, nx, ny).bonds().size()) == bonds_2d(nx, ny));
+  }
+  for (auto [nx, ny, nz] : std::vector<std::array<int, 3>>{{1, 1, 1}, {2, 2, 2}, {4, 3, 5}, {1, 3, 2}}) {
+    CAPTURE(nx);
+    CAPTURE(ny);
+    CAPTURE(nz);
+    CHECK(static_cast<long>(block_lattice(3, 1e-3, nx, ny, nz).bonds().size()) == bonds_3d(nx, ny, nz));
+  }
+  // Geometry and completeness against an O(N^2) search of all pairs within sqrt(2) Dp.
+  for (const Lattice& l : {block_lattice(2, 2e-3, 6, 5, 1, {0.3, -0.1, 0}),
+                           block_lattice(3, 2e-3, 4, 3, 3, {0.3, -0.1, 1.0})}) {
+    const int d = l.dim();
+    const double a = l.spacing();
+    std::set<std::pair<Index, Index>> seen;
+    int wrong_length = 0, wrong_order = 0;
+    for (const Bond& b : l.bonds()) {
+      wrong_order += !(b.i < b.j);
+      seen.insert({b.i, b.j});
+      const double len = (l.reference_position().segment(d * b.i, d) -
+                          l.reference_position().segment(d * b.j, d)).norm();
+      const double expected = b.kind == 0 ? a : std::sqrt(2.0) * a;
+      wrong_length += std::abs(len - expected) > 1e-9 * a || b.kind > 1;
+    }
+    CHECK(wrong_order == 0);
+    CHECK(wrong_length == 0);
+    CHECK(seen.size() == l.bonds().size());  // no duplicates
+    size_t neighbours = 0;
+    for (Index i = 0; i < l.count(); ++i)
+      for (Index j = i + 1; j < l.count(); ++j) {
+        const double len = (l.reference_position().segment(d * i, d) -
+                            l.reference_position().segment(d * j, d)).norm();
+        if (len < 1.5 * a) {
+          ++neighbours;
+          CHECK(seen.count({i, j}) == 1);
+        }
+      }
+    CHECK(neighbours == l.bonds().size());
+    CHECK(l.full_bond_count() == (d == 2 ? 8 : 18));
+  }
+}
+
+TEST_CASE("bond_counts: interior 8 (2D) / 18 (3D), fewer at surfaces, summing to 2 x bonds") {
+  for (const Lattice& l : {block_lattice(2, 1e-3, 6, 5), block_lattice(3, 1e-3, 5, 4, 4)}) {
+    const int d = l.dim();
+    const auto counts = l.bond_counts();
+    REQUIRE(static_cast<Index>(counts.size()) == l.count());
+    long sum = 0;
+    int mismatches = 0;
+    for (Index i = 0; i < l.count(); ++i) {
+      sum += counts[i];
+      // Expected: lattice offsets with one or two non-zero unit components that stay inside.
+      const Cell c = cell(l, i);
+      int expected = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = (d == 3 ? -1 : 0); dz <= (d == 3 ? 1 : 0); ++dz) {
+            const int nonzero = (dx != 0) + (dy != 0) + (dz != 0);
+            if (nonzero < 1 || nonzero > 2) continue;
+            const long q[3] = {c[0] + dx, c[1] + dy, c[2] + dz};
+            bool inside = true;
+            for (int axis = 0; axis < d; ++axis)
+              inside &= q[axis] >= 0 && q[axis] < lpm::test::cells_along(l, axis);
+            expected += inside;
+          }
+      mismatches += counts[i] != expected;
+      if (lpm::test::is_inner(l, i, 1)) mismatches += counts[i] != l.full_bond_count();
+    }
+    CHECK(mismatches == 0);
+    CHECK(sum == 2 * static_cast<long>(l.bonds().size()));
+  }
+  // Hand counts: a 2D corner has 2 first + 1 second neighbours, an edge 3 + 2; a 3D corner
+  // 3 + 3.
+  const Lattice l2 = block_lattice(2, 1e-3, 3, 3);
+  const auto c2 = l2.bond_counts();
+  for (Index i = 0; i < l2.count(); ++i) {
+    const Cell c = cell(l2, i);
+    const int on_edge = (c[0] != 1) + (c[1] != 1);
+    CHECK(c2[i] == (on_edge == 2 ? 3 : on_edge == 1 ? 5 : 8));
+  }
+  const Lattice l3 = block_lattice(3, 1e-3, 2, 2, 2);
+  for (int n : l3.bond_counts()) CHECK(n == 6);
+}
+
+TEST_CASE("remove_particles removes particles with their bonds and remaps sets") {
+  const double a = 1e-3;
+  Lattice l = block_lattice(2, a, 6, 5);
+  const SetId left = l.add_set([&](const double* x) { return x[0] < 2 * a; });
+  CHECK(l.set(left).size() == 10);
+  // An explicit set; remember where its particles are.
+  std::vector<Index> chosen = {0, 3, 7, 12, 29};
+  std::set<Cell> chosen_cells;
+  for (Index i : chosen) chosen_cells.insert(cell(l, i));
+  const SetId picked = l.add_set(chosen);
+  CHECK(l.set_count() == 2);
+
+  const Index removed = l.remove_particles([&](const double* x) { return x[0] < a; });
+  CHECK(removed == 5);
+  CHECK(l.count() == 25);
+  CHECK(static_cast<long>(l.bonds().size()) == bonds_2d(5, 5));
+  for (const Bond& b : l.bonds()) {
+    CHECK(b.i >= 0);
+    CHECK(b.j < l.count());
+  }
+  // "left" keeps the second column only.
+  CHECK(l.set(left).size() == 5);
+  for (Index i : l.set(left)) CHECK(cell(l, i)[0] == 1);
+  // "picked" keeps exactly the survivors among the chosen cells.
+  std::set<Cell> survivors;
+  for (const Cell& c : chosen_cells)
+    if (c[0] != 0) survivors.insert(c);
+  std::set<Cell> now;
+  for (Index i : l.set(picked)) now.insert(cell(l, i));
+  CHECK(now == survivors);
+  CHECK(l.set(picked).size() == survivors.size());
+
+  // One interior particle: its 8 bonds go and each neighbour loses one.
+  Lattice hole = block_lattice(2, a, 5, 5);
+  CHECK(hole.remove_particles([&](const double* x) {
+    return std::abs(x[0] - 2.5 * a) < 0.1 * a && std::abs(x[1] - 2.5 * a) < 0.1 * a;
+  }) == 1);
+  CHECK(static_cast<long>(hole.bonds().size()) == bonds_2d(5, 5) - 8);
+  long lost = 0;
+  for (int n : hole.bond_counts()) lost += n;
+  CHECK(lost == 2 * (bonds_2d(5, 5) - 8));
+
+  // Removing nothing changes nothing.
+  Lattice same = block_lattice(3, a, 3, 3, 3);
+  CHECK(same.remove_particles([](const double*) { return false; }) == 0);
+  CHECK(static_cast<long>(same.bonds().size()) == bonds_3d(3, 3, 3));
+}
+
+TEST_CASE("cut_bonds (2D) removes exactly the bonds crossing the segment: hand count") {
+  // 4 x 4 cells of 1 mm, particles at 0.5 ... 3.5 mm. The segment x = 2 mm, y from -1 to
+  // 2.7 mm crosses: horizontal bonds at y = 0.5, 1.5, 2.5 (3), and the two diagonals of each
+  // unit square between the middle columns crossing x = 2 at y = 1 and y = 2 (4); the pair
+  // crossing at y = 3 lies beyond the end. Total 7.
+  const double a = 1e-3;
+  Lattice l = block_lattice(2, a, 4, 4);
+  const auto total = l.bonds().size();
+  CHECK(l.cut_bonds({2 * a, -a}, {2 * a, 2.7 * a}) == 7);
+  CHECK(l.bonds().size() == total - 7);
+  // bond_counts after the cut: the particle at (1.5, 0.5) mm (bottom edge, 5 bonds) loses its
+  // right and up-right bonds -> 3; (1.5, 1.5) loses right, up-right, down-right -> 5;
+  // (1.5, 2.5) loses right and down-right -> 6; (1.5, 3.5) (top edge, 5) loses none.
+  const auto counts = l.bond_counts();
+  std::map<std::pair<long, long>, int> by_cell;
+  for (Index i = 0; i < l.count(); ++i) by_cell[{cell(l, i)[0], cell(l, i)[1]}] = counts[i];
+  CHECK(by_cell[{1, 0}] == 3);
+  CHECK(by_cell[{1, 1}] == 5);
+  CHECK(by_cell[{1, 2}] == 6);
+  CHECK(by_cell[{1, 3}] == 5);
+  CHECK(by_cell[{2, 0}] == 3);  // mirror images
+  CHECK(by_cell[{2, 1}] == 5);
+  CHECK(by_cell[{2, 2}] == 6);
+  // A segment crossing nothing.
+  CHECK(l.cut_bonds({-a, -a}, {-a, 5 * a}) == 0);
+}
+
+TEST_CASE("cut_bonds (3D) through a whole plane between two layers: hand count") {
+  // 3 x 3 x 3 cells; the plane x = 1 mm between the first two layers is crossed by the n^2 = 9
+  // first-neighbour bonds along x and by 2 (n - 1) n = 12 diagonals in each of the xy and
+  // xz planes: 33.
+  const double a = 1e-3;
+  Lattice l = block_lattice(3, a, 3, 3, 3);
+  const auto total = l.bonds().size();
+  CHECK(l.cut_bonds({a, -a, -a}, {a, 4 * a, -a}, {a, -a, 4 * a}) == 33);
+  CHECK(l.bonds().size() == total - 33);
+}
+
+TEST_CASE("cut_bonds agrees with an independent crossing test for random notches") {
+  auto rng = lpm::test::seeded_rng(20240611);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double a = 1e-3;
+  for (int trial = 0; trial < 20; ++trial) {
+    CAPTURE(trial);
+    const Lattice full = block_lattice(2, a, 8, 6);
+    const std::array<double, 2> p{8 * a * unit(rng), 6 * a * unit(rng)}, q{8 * a * unit(rng), 6 * a * unit(rng)};
+    Lattice cut = full;
+    const Index n = cut.cut_bonds(p, q);
+    auto expected = bond_cells(full);
+    const auto& X = full.reference_position();
+    Index crossing = 0;
+    for (const Bond& b : full.bonds())
+      if (crosses(p, q, &X[2 * b.i], &X[2 * b.j])) {
+        ++crossing;
+        Cell ci = cell(full, b.i), cj = cell(full, b.j);
+        if (cj < ci) std::swap(ci, cj);
+        expected.erase({ci, cj});
+      }
+    CHECK(n == crossing);
+    CHECK(bond_cells(cut) == expected);
+  }
+  for (int trial = 0; trial < 10; ++trial) {
+    CAPTURE(trial);
+    const Lattice full = block_lattice(3, a, 5, 4, 4);
+    Eigen::Vector3d p0(5 * a * unit(rng), 4 * a * unit(rng), 4 * a * unit(rng));
+    Eigen::Vector3d e1 = 4 * a * Eigen::Vector3d(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    Eigen::Vector3d e2 = 4 * a * Eigen::Vector3d(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    e2 -= e2.dot(e1) / e1.squaredNorm() * e1;  // a rectangle: orthogonal edges
+    const std::array<double, 3> c0{p0[0], p0[1], p0[2]};
+    const std::array<double, 3> c1{p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]};
+    const std::array<double, 3> c2{p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]};
+    Lattice cut = full;
+    const Index n = cut.cut_bonds(c0, c1, c2);
+    auto expected = bond_cells(full);
+    const auto& X = full.reference_position();
+    Index crossing = 0;
+    for (const Bond& b : full.bonds())
+      if (crosses(c0, c1, c2, &X[3 * b.i], &X[3 * b.j])) {
+        ++crossing;
+        Cell ci = cell(full, b.i), cj = cell(full, b.j);
+        if (cj < ci) std::swap(ci, cj);
+        expected.erase({ci, cj});
+      }
+    CHECK(n == crossing);
+    CHECK(bond_cells(cut) == expected);
+  }
+}
+
+TEST_CASE("invalid lattices are refused with a message naming the value") {
+  CHECK_THROWS_WITH_AS(Lattice(2, -0.25, {0.0, 0.0, 1.0, 1.0}), doctest::Contains("-0.25"), lpm::Error);
+  CHECK_THROWS_AS(Lattice(2, 0.0, {0.0, 0.0, 1.0, 1.0}), lpm::Error);
+  CHECK_THROWS_AS(Lattice(2, std::nan(""), {0.0, 0.0, 1.0, 1.0}), lpm::Error);
+  // min >= max on an axis: the message names the offending bounds.
+  CHECK_THROWS_WITH_AS(Lattice(2, 0.1, {0.0, 0.75, 1.0, 0.25}), doctest::Contains("0.75"), lpm::Error);
+  CHECK_THROWS_AS(Lattice(2, 0.1, {0.0, 0.5, 1.0, 0.5}), lpm::Error);
+  CHECK_THROWS_WITH_AS(Lattice(3, 0.1, {0.0, 0.0, 3.5, 1.0, 1.0, 1.25}), doctest::Contains("3.5"), lpm::Error);
+  // Wrong box length: 4 values for 2D, 6 for 3D.
+  CHECK_THROWS_WITH_AS(Lattice(2, 0.1, {0.0, 0.0, 1.0}), doctest::Contains("got 3"), lpm::Error);
+  CHECK_THROWS_WITH_AS(Lattice(3, 0.1, {0.0, 0.0, 1.0, 1.0}), doctest::Contains("got 4"), lpm::Error);
+  CHECK_THROWS_WITH_AS(Lattice(4, 0.1, {0, 0, 0, 0, 1, 1, 1, 1}), doctest::Contains("dimension 4"), lpm::Error);
+  // A box smaller than half a cell has no particles.
+  CHECK_THROWS_AS(Lattice(2, 1e-3, {0.0, 0.0, 0.4e-3, 1e-3}), lpm::Error);
+  // Unknown set.
+  const Lattice l = block_lattice(2, 1e-3, 3, 3);
+  CHECK_THROWS_WITH_AS(l.set(17), doctest::Contains("17"), lpm::Error);
+  CHECK_THROWS_AS(l.set(-1), lpm::Error);
+  // A body with no particles left after removal.
+  CHECK_THROWS_WITH_AS(([] {
+                         Lattice empty = block_lattice(2, 1e-3, 3, 3);
+                         empty.remove_particles([](const double*) { return true; });
+                         Body body(std::move(empty), lpm::test::steel(), Model::PlaneStress);
+                       }()),
+                       doctest::Contains("particles"), lpm::Error);
+}
+
+}  // TEST_SUITE
