@@ -8,7 +8,7 @@ the paper).
 
 Sources. Paper Section 3.4 (material, Dp = 2 mm, t0 = 200 µs, the four rates, reaction
 Σ σ_xx ΔA over the support with ΔA = t_h Dp, plane stress / plane strain / 3D);
-../shared/reference/benchmarks.md §4.
+docs/benchmarks.md §4.
 
 GEOMETRY IS A RECONSTRUCTION [U]: the experiment's drawing was not available. Everything
 about it is in the `geometry` table below — change it there. Slot 50 mm wide centred at

@@ -6,7 +6,7 @@ bottom edges and held. The crack runs from the notch tip, accelerates and branch
 two symmetric branches.
 
 Sources. Paper Section 3.2 (material, remove-bond notch, particle sizes, "0.5 mm ≈ 16,000
-particles"); ../shared/reference/benchmarks.md §2 (geometry, loading, time span; the
+particles"); docs/benchmarks.md §2 (geometry, loading, time span; the
 branching onset 31–34 µs near x ≈ 65 mm and the energies are phase-field data of Mandal,
 Nguyen & Wu, EFM 2020, marked [D]/[C] there).
 

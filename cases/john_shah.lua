@@ -7,7 +7,7 @@ tip; above a transition γ_t it starts at the midspan instead. John & Shah measu
 γ_t ≈ 0.77; the paper's LPM gives 0.76.
 
 Sources. Paper Section 3.3 (material, Dp = 1 mm, the ramp t0 = 196 µs, v0 = 60 mm/s,
-remove-bond notch, γ_t); ../shared/reference/benchmarks.md §3 (geometry and supports from
+remove-bond notch, γ_t); docs/benchmarks.md §3 (geometry and supports from
 the DevasmitDutta input [C]; notch depth and beam thickness [U]).
 
 Model. Plane stress, square lattice of spacing dp. The lattice rounds each side to a whole

@@ -7,7 +7,7 @@ notches; it is modelled as a prescribed velocity in +x on that edge, ramped over
 cracks run at about 70° from the x axis towards the far corners (Kalthoff & Winkler 1987).
 
 Sources. Paper Section 3.1 (material, ramp, remove-particle notches, the 1766.27 J/m
-reference); ../shared/reference/benchmarks.md §1 (geometry confirmed from CabanaPD,
+reference); docs/benchmarks.md §1 (geometry confirmed from CabanaPD,
 Peridynamics.jl and RACCOON inputs).
 
 Model. Full plate (no symmetry used), plane stress, 2D square lattice with spacing dp.

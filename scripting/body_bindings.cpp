@@ -24,13 +24,11 @@ BodyHandle& check_mutable_body(lua_State* L, const char* what) {
 int check_axis(lua_State* L, int arg, int dim) {
   if (lua_type(L, arg) != LUA_TSTRING)
     throw ArgError(arg, expected(L, arg, dim == 2 ? "axis 'x' or 'y'" : "axis 'x', 'y' or 'z'"));
-  const std::string a = lua_tostring(L, arg);
-  const int axis = a == "x" ? 0 : a == "y" ? 1 : a == "z" ? 2 : -1;
-  if (axis < 0 || axis >= dim)
-    throw ArgError(arg, "axis '" + a + "' " + (axis < 0 ? "is not an axis" : "does not exist") +
-                            " in a " + std::to_string(dim) + "D body (" +
-                            (dim == 2 ? "x or y" : "x, y or z") + ")");
-  return axis;
+  try {
+    return axis_from_string(lua_tostring(L, arg), dim);
+  } catch (const lpm::Error& e) {
+    throw ArgError(arg, e.what());
+  }
 }
 
 void push_set(lua_State* L, int body_index, int body_id, SetId id) {
@@ -143,9 +141,7 @@ int body_precrack(lua_State* L) {
     } else {
       // The segment from -> to swept along `through` over `span` (default: the whole box).
       const auto a = o.numbers("from", {3}), c = o.numbers("to", {3});
-      const std::string through = o.opt_string("through").value_or("z");
-      const int ax = through == "x" ? 0 : through == "y" ? 1 : through == "z" ? 2 : -1;
-      if (ax < 0) o.fail("through", "'x', 'y' or 'z' expected, got '" + through + "'");
+      const int ax = o.axis("through", 3, "z");
       const auto& box = lattice.box();
       std::vector<double> span{box[ax], box[ax + 3]};
       if (o.has("span")) {
@@ -160,7 +156,7 @@ int body_precrack(lua_State* L) {
       for (int k = 0; k < 3; ++k)
         if (k != ax && a[k] != c[k]) along = false;
       if (along)
-        o.fail("to", "the segment from -> to has no extent across the '" + through +
+        o.fail("to", "the segment from -> to has no extent across the '" + std::string(1, "xyz"[ax]) +
                          "' direction it is swept along");
     }
     cut = lattice.cut_bonds(p0, p1, p2);

@@ -1,5 +1,7 @@
 #include "scripting/lua_support.hpp"
 
+#include "engine/model/boundary.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <csignal>
@@ -319,6 +321,16 @@ std::string Options::string(const char* name) const {
   auto v = opt_string(name);
   if (!v) fail(name, "string expected, got nil");
   return *v;
+}
+
+int Options::axis(const char* name, int dim, const char* fallback) const {
+  const auto a = fallback ? std::optional<std::string>(opt_string(name).value_or(fallback))
+                          : std::optional<std::string>(string(name));
+  try {
+    return axis_from_string(*a, dim);
+  } catch (const Error& e) {
+    fail(name, e.what());
+  }
 }
 
 std::optional<bool> Options::opt_boolean(const char* name) const {

@@ -1,4 +1,4 @@
-// The Lua boundary's plumbing (shared/style.md): the per-state context, the exception
+// The Lua boundary's plumbing (docs/ARCHITECTURE.md): the per-state context, the exception
 // firewall every binding runs behind, registry references held by RAII, protected calls
 // from C++ into Lua, and argument readers that throw instead of longjmp-ing, so that no
 // Lua error ever unwinds through a C++ frame with live objects.
@@ -148,6 +148,9 @@ class Options {
   // An array of numbers whose length is one of `sizes`.
   std::vector<double> numbers(const char* name, std::initializer_list<std::size_t> sizes) const;
   std::vector<std::string> strings(const char* name) const;
+  // An axis name of a dim-D body (axis_from_string); `fallback` when the field is nil, if
+  // given.
+  int axis(const char* name, int dim, const char* fallback = nullptr) const;
   [[noreturn]] void fail(const char* name, const std::string& message) const;
 
  private:

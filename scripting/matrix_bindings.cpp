@@ -315,15 +315,7 @@ struct Entry {
   std::vector<double> values;  // per particle (a function value)
 };
 
-int parse_axis(const Options& e, int dim) {
-  const std::string a = e.string("axis");
-  const int axis = a == "x" ? 0 : a == "y" ? 1 : a == "z" ? 2 : -1;
-  if (axis < 0 || axis >= dim)
-    e.fail("axis", "axis '" + a + "' " + (axis < 0 ? "is not an axis" : "does not exist") +
-                       " in a " + std::to_string(dim) + "D body (" +
-                       (dim == 2 ? "x or y" : "x, y or z") + ")");
-  return axis;
-}
+int parse_axis(const Options& e, int dim) { return e.axis("axis", dim); }
 
 // The entry table at `index`. Displacement values may be functions of the reference position.
 Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef& s) {

@@ -247,12 +247,7 @@ int sim_run(lua_State* L) {
   const Options o(L, 2, {"t_end"});
   const double t_end = o.number("t_end");
   if (!std::isfinite(t_end)) o.fail("t_end", "must be finite");
-  const Simulation& sim = *h.sim;
-  const double remaining = t_end - sim.time();
-  // As Simulation::run_until: time >= t_end within a small fraction of dt.
-  const Index steps =
-      remaining <= 1e-9 * sim.dt() ? 0 : static_cast<Index>(std::ceil(remaining / sim.dt() - 1e-9));
-  advance(L, h, steps, t_end);
+  advance(L, h, h.sim->steps_until(t_end), t_end);
   return 0;
 }
 
@@ -633,13 +628,8 @@ int sim_reaction(lua_State* L) {
     lua_pop(L, 1);
     if (s->body_id != h.body_id || s->id >= h.body_sets)
       o.fail("set", "the set belongs to another body");
-    const std::string axis = o.string("axis");
-    const int dim = h.sim->dim();
-    const int a = axis == "x" ? 0 : axis == "y" ? 1 : axis == "z" ? 2 : -1;
-    if (a < 0 || a >= dim)
-      o.fail("axis", "'" + axis + "' is not an axis of a " + std::to_string(dim) + "D body");
     probe.set = s->id;
-    probe.axis = a;
+    probe.axis = o.axis("axis", h.sim->dim());
   }
   check_series_open(h, "a reaction");
   h.reactions.push_back(probe);

@@ -26,8 +26,9 @@ void rows(const SpMat& A, const Vec& x, Vec& y) {
     out[r] = s;
   };
   // Serial runs stay out of OpenMP (a one-thread region allocates in libgomp, see
-  // parallel.hpp). A plain static row loop measured ~25% faster on 2 threads than the same
-  // kernel through for_chunks.
+  // parallel.hpp). The parallel case is a plain static row loop: rows differ in length, and
+  // the chunked kernel of for_chunks adds a per-chunk dispatch that a product this short
+  // does not pay back.
   if (threads() == 1 || n < kParallelRows) {
     for (long r = 0; r < n; ++r) row(r);
     return;

@@ -186,11 +186,13 @@ void Simulation::step(Index n) {
   }
 }
 
-void Simulation::run_until(double t_end) {
+void Simulation::run_until(double t_end) { step(steps_until(t_end)); }
+
+Index Simulation::steps_until(double t_end) const {
   LPM_REQUIRE(std::isfinite(t_end), "t_end = ", t_end, " must be finite");
   const double remaining = t_end - time_;
-  if (remaining <= 1e-9 * dt_) return;
-  step(static_cast<Index>(std::ceil(remaining / dt_ - 1e-9)));
+  if (remaining <= 1e-9 * dt_) return 0;
+  return static_cast<Index>(std::ceil(remaining / dt_ - 1e-9));
 }
 
 // Every boundary function is sampled here, before the state changes: velocities at t_{m+1}

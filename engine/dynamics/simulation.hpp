@@ -1,8 +1,9 @@
 // A simulation of a body: its state, the step assembled from the phases the scene needs,
-// and the results it reports. The step (Eqs. 13-17, then Eqs. 18, 5):
-//   predict -> forces -> [tractions] -> correct -> [velocity_bcs] -> [damage]
-//           -> [crack_tracking] -> [stability_check]
-// A phase in brackets is present only when the scene needs it.
+// and the results it reports. The step (Eqs. 13-17, then Eqs. 18, 5; assemble_phases):
+//   [boundary_values] -> predict -> forces | forces_damage -> [tractions] -> correct
+//     -> [velocity_bcs] -> [boundary_work] -> [damage] -> [crack_tracking] -> stability_check
+// A phase in brackets is present only when the scene needs it; forces_damage replaces
+// forces and damage when damage_at = Midpoint (docs/ARCHITECTURE.md, "A time step").
 #pragma once
 #include <array>
 #include <chrono>
@@ -91,8 +92,10 @@ class Simulation {
   // Advances n steps. Throws lpm::Error on blow-up (naming step, time, dt, stable limit) or
   // when a boundary function throws; the state is then that of the last completed step.
   void step(Index n = 1);
-  // Steps until time >= t_end (within a small fraction of dt).
+  // Steps until time >= t_end (within a small fraction of dt): steps_until(t_end) steps,
+  // 0 when t_end is not ahead.
   void run_until(double t_end);
+  Index steps_until(double t_end) const;
 
   double time() const { return time_; }
   double dt() const { return dt_; }

@@ -1,7 +1,8 @@
-// The model in matrix form (lpm-conventions.md): with dl = B u, S = C dl and the bond force
+// The model in matrix form (docs/theory.md §3): with dl = B u, S = C dl and the bond force
 // of Eq. 3, the internal force is F = 2 B^T f = -K(D) u with
 //   K(D) = 2 B^T [diag(k (1 - D_b)) + (T/2) C^T diag(1 - D) C] B,   D_b = (D_I + D_J)/2,
-// symmetric for every damage field, positive semidefinite, and singular on the linearised
+// symmetric for every damage field, positive semidefinite in every case tried (proved for
+// T >= 0; for T < 0 observed, docs/verification.md §2), and singular on the linearised
 // rigid motions (3 in 2D, 6 in 3D). The mass matrix is M = rho V I (one mass per particle).
 #pragma once
 #include <Eigen/Core>

@@ -8,9 +8,9 @@ TimeFunction ramp(double v0, double t0) {
 }
 
 int axis_from_string(const std::string& axis, int dim) {
-  int a = axis == "x" ? 0 : axis == "y" ? 1 : axis == "z" ? 2 : -1;
-  LPM_REQUIRE(a >= 0, "unknown axis '", axis, "' (expected x, y or z)");
-  LPM_REQUIRE(a < dim, "axis '", axis, "' does not exist in a ", dim, "D body");
+  const int a = axis == "x" ? 0 : axis == "y" ? 1 : axis == "z" ? 2 : -1;
+  LPM_REQUIRE(a >= 0 && a < dim, "axis '", axis, "' ", a < 0 ? "is not an axis" : "does not exist",
+              " in a ", dim, "D body (", dim == 2 ? "x or y" : "x, y or z", ")");
   return a;
 }
 

@@ -35,7 +35,7 @@ class InternalForce {
   void elongations(const Vec& u);
   void undamaged_from_elongations(Vec& f0);
   void force_from_elongations(Vec& F);
-  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (lpm-conventions.md).
+  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (docs/theory.md §2).
   double strain_energy(const Vec& u);
 
   const Vec& elongation() const { return dl_; }       // valid after compute()

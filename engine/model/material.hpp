@@ -1,5 +1,5 @@
 // Elastic and fracture constants, the plane/3D model, Table 1's bond stiffness and the
-// wave speeds that set the stable time step (lpm-conventions.md).
+// wave speeds that set the stable time step (docs/theory.md §6).
 #pragma once
 #include <optional>
 #include <string>

@@ -1,4 +1,4 @@
-// The bond operators, assembled once from the bond list (lpm-conventions.md, matrix form):
+// The bond operators, assembled once from the bond list (docs/theory.md §3):
 //   dl = B u            half-bond elongations, dl_IJ = 1/2 n_IJ . (u_I - u_J)   (Eq. 3)
 //   S  = C dl           non-local sums over first and second neighbours together (Eq. 3)
 //   F  = 2 B^T f        particle forces from bond forces                         (Eq. 2)

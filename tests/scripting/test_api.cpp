@@ -11,7 +11,7 @@ using namespace lpm::test;
 namespace {
 // Particle mass of kSmallBody: rho Dp^2 t = 2450 * 1e-6 * 0.01 [kg].
 constexpr double kMass = 2450 * 1e-6 * 0.01;
-// Plane-stress longitudinal speed of kSmallBody's material (lpm-conventions.md).
+// Plane-stress longitudinal speed of kSmallBody's material (docs/theory.md §7).
 const double kCl = std::sqrt(32e9 / (2450 * (1 - 0.2 * 0.2)));
 }  // namespace
 
@@ -40,7 +40,7 @@ TEST_CASE("lpm.version, lpm.ramp and lpm.wave_speeds") {
   CHECK(eval(lua, "r(0.5e-6)") == Approx(1.0));
   CHECK(eval(lua, "r(3e-6)") == 2.0);
   CHECK(eval_string(lua, "r") == "lpm.ramp(2, 1e-06)");
-  // Kalthoff-Winkler steel, lpm-conventions.md's table (rounded to 1 m/s there).
+  // Kalthoff-Winkler steel, docs/theory.md §7's table (rounded to 1 m/s there).
   run_ok(lua,
          "steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}"
          " ps = lpm.wave_speeds(steel, 'plane_stress')"
@@ -199,7 +199,7 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   run_ok(lua, "s5:step(2) s5:profile(true)");  // on already: cleared all the same
   CHECK(eval(lua, "(function() local t = 0 for _, p in ipairs(s5:profile()) do t = t + p.seconds end return t end)()") == 0);
   CHECK(contains(run_error(lua, "s5:profile('yes')"), "test:1: bad argument #1 to 'profile' (boolean expected, got string)"));
-  // The spectral limit: 0.90-0.96 a / sqrt(E / rho) on free lattices (lpm-conventions.md);
+  // The spectral limit: 0.90-0.96 a / sqrt(E / rho) on free lattices (docs/theory.md §6);
   // this lattice is small, so the band is taken wider.
   const double stable = eval(lua, "sim:stable_dt()");
   const double a_over_c0 = 1e-3 / std::sqrt(32e9 / 2450);
@@ -306,7 +306,7 @@ TEST_CASE("sim:get and sim:set") {
   CHECK(eval(lua, "sim:get('reference_position')[3]") == Approx(1.5e-3));  // x of particle 2
 
   // A uniform strain exx = 1e-4: interior particles carry Hooke's stress exactly
-  // (lpm-conventions.md); (4.5, 2.5) mm is particle 25, two layers in from every surface.
+  // (docs/theory.md §3); (4.5, 2.5) mm is particle 25, two layers in from every surface.
   run_ok(lua,
          "sim:set('displacement', function(x, y) return 1e-4 * x, 0 end)"
          " s = sim:get('stress') p = sim:get('position') u = sim:get('displacement')");

@@ -229,7 +229,7 @@ TEST_CASE("each bad argument gives an error that names it") {
       {"sim:reaction{name = 'r', set = foreign, axis = 'y'}",
        "(field 'set': the set belongs to another body)"},
       {"sim:reaction{name = 'r', set = all_sim, axis = 'w'}",
-       "(field 'axis': 'w' is not an axis of a 2D body)"},
+       "(field 'axis': axis 'w' is not an axis in a 2D body (x or y))"},
       {"sim:reaction{name = 'r', set = all_sim, axis = 'x', velocity_bc = 1}",
        "(field 'velocity_bc': give either velocity_bc or set and axis, not both)"},
       {"sim:reaction{name = 'r', velocity_bc = all_sim}",

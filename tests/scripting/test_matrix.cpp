@@ -170,7 +170,7 @@ TEST_CASE("op:transpose() is the adjoint: x . (A y) = (A^T x) . y") {
     // (number of terms per sum ~ 100) eps times the sum of their magnitudes.
     CHECK(eval(lua, "math.abs(lhs - rhs)") <= 200 * kEps * eval(lua, "size"));
   }
-  // K(D) is symmetric for every damage field (lpm-conventions.md).
+  // K(D) is symmetric for every damage field (docs/theory.md §3).
   run_ok(lua, "K = sim:operator('K') y = random_vector(100)");
   CHECK(eval(lua, "maxdiff(K:apply(y), K:transpose():apply(y)) / maxabs(K:apply(y))") <=
         100 * kEps);
@@ -224,7 +224,7 @@ TEST_CASE("sim:modes, sim:stiffness_check and sim:stable_dt agree") {
   // All 100 eigenvalues (dense solver below 1500 dofs).
   run_ok(lua, "m = sim:modes{count = 100} c = sim:stiffness_check()");
   CHECK(eval_string(lua, "m.method") == "dense");
-  // A free 2D body: 3 zero modes, the linearised rigid motions (lpm-conventions.md).
+  // A free 2D body: 3 zero modes, the linearised rigid motions (docs/theory.md §3).
   CHECK(eval(lua, "m.zero_modes") == 3);
   CHECK(eval(lua, "#m.values") == 100);
   CHECK(eval(lua, "m.values[3] / m.values[100]") < 1e-12);  // round-off (test_spectral: ~1e-15)
@@ -236,7 +236,7 @@ TEST_CASE("sim:modes, sim:stiffness_check and sim:stable_dt agree") {
   CHECK(rel(eval(lua, "sim:stable_dt()"), eval(lua, "2 / math.sqrt(m.values[100])")) < 1e-9);
   CHECK(rel(eval(lua, "m.lambda_max"), eval(lua, "m.values[100]")) < 1e-9);
   // The default dt is 0.8 Dp / c_l (Eq. 15), below the limit (80-88% of it per
-  // lpm-conventions.md).
+  // docs/theory.md §6).
   const double cl = std::sqrt(32e9 / (2450 * (1 - 0.2 * 0.2)));
   CHECK(rel(eval(lua, "sim.dt"), 0.8e-3 / cl) < 1e-14);
   const double ratio = eval(lua, "sim.dt / sim:stable_dt()");

@@ -83,7 +83,7 @@ Vec with_negative_zeros(Vec x) {
 }  // namespace
 
 TEST_CASE("multiply_pattern and multiply_pairs on the incidence C and C^T equal Eigen's product bit for bit") {
-  // C holds ones only (lpm-conventions.md, matrix form), so skipping the values must not
+  // C holds ones only (docs/theory.md §3), so skipping the values must not
   // change a bit: 1 * x_j == x_j in IEEE arithmetic and the order of the sum is kept.
   const double a = 1e-3;
   Body notched = lpm::test::block_body(Model::PlaneStrain, lpm::test::concrete(), a, 80, 70);

@@ -26,7 +26,7 @@ TEST_SUITE("diagnostics") {
 
 TEST_CASE("kinetic and strain energy, and momentum, from their definitions") {
   // Energies: K = 1/2 m |v|^2 with m = rho V for every particle; strain = 1/2 u^T K(D) u =
-  // -1/2 u . F(u) (lpm-conventions.md). Momentum m sum v. Tolerance: round-off of sums.
+  // -1/2 u . F(u) (docs/theory.md §2). Momentum m sum v. Tolerance: round-off of sums.
   auto rng = lpm::test::seeded_rng(99);
   for (Model model : {Model::PlaneStress, Model::ThreeD}) {
     CAPTURE(to_string(model));

@@ -136,7 +136,7 @@ double vKv(Simulation& sim, const Vec& v) {
   return -v.dot(F);
 }
 
-// lpm-conventions.md: for x'' = -w^2 x Eqs. 13-17 are the map [[1 - h^2/2, dt (1 - h^2/4)],
+// docs/theory.md §6: for x'' = -w^2 x Eqs. 13-17 are the map [[1 - h^2/2, dt (1 - h^2/4)],
 // [-w^2 dt, 1 - h^2/2]] (h = w dt), of determinant 1, which conserves w^2 x^2 + (1 - h^2/4) v^2
 // exactly. Summed over the modes of M^-1 K (M = m I):
 //   Q = 1/2 u^T K u + 1/2 m |v|^2 - dt^2/8 v^T K v
@@ -369,7 +369,7 @@ TEST_CASE("no-damage zones: their particles keep D = 0, the rest of the body dam
 }
 
 TEST_CASE("stable_dt is 2 / omega_max of M^-1 K, from a dense eigensolver") {
-  // lpm-conventions.md: the exact limit is 2 / omega_max. Lanczos converges to the largest
+  // docs/theory.md §6: the exact limit is 2 / omega_max. Lanczos converges to the largest
   // eigenvalue from below; after 80 iterations on these few-hundred-dof problems it agrees
   // with the dense value to ~1e-6 (tolerance), far inside the few % that matter.
   auto rng = lpm::test::seeded_rng(1234);
@@ -389,8 +389,8 @@ TEST_CASE("stable_dt is 2 / omega_max of M^-1 K, from a dense eigensolver") {
   }
 }
 
-TEST_CASE("stable_dt on free square lattices matches the conventions' values") {
-  // lpm-conventions.md, "Time integration": steel (190 GPa, 0.3, 8000) at a = 1 mm: 1.93e-7 s,
+TEST_CASE("stable_dt on free square lattices matches docs/theory.md §6") {
+  // docs/theory.md §6: steel (190 GPa, 0.3, 8000) at a = 1 mm: 1.93e-7 s,
   // concrete (32 GPa, 0.2, 2450): 2.50e-7 s, i.e. 0.90-0.96 a / sqrt(E / rho). Quoted to 3
   // digits; the tolerance of 2% covers that rounding and the lattice size (a 40 x 40 block).
   const double a = 1e-3;
@@ -426,7 +426,7 @@ TEST_CASE("stable_dt converges at second order in 1/n as a free lattice grows") 
   const double ratio = (dts[0] - dts[1]) / (dts[1] - dts[2]);
   const double extrapolated = dts[2] - (dts[1] - dts[2]) / 3.0;  // Richardson, order 2
   MESSAGE("stable_dt n=20,40,80: " << dts[0] << ", " << dts[1] << ", " << dts[2] << "; ratio " << ratio
-                                    << "; extrapolated " << extrapolated << " s (conventions: 1.93e-7)");
+                                    << "; extrapolated " << extrapolated << " s (theory.md §6: 1.93e-7)");
   CHECK(dts[0] > dts[1]);
   CHECK(dts[1] > dts[2]);
   CHECK(ratio == doctest::Approx(4.0).epsilon(0.15));  // the order, not its constant
@@ -439,7 +439,7 @@ TEST_CASE("free vibration: the discrete invariant is exact and K + W stays withi
   // frequency w this is (w dt)^2 / 4 K(t), so max |dE| / E = (w dt)^2 / 4. The initial field
   // is the rod-theory fundamental of an 80-cell strip, w = pi c_rod / L with c_rod = sqrt(E' /
   // rho), E' = E (plane stress) or E / (1 - nu^2) (plane strain), at the default dt (Eq. 15):
-  // (w dt)^2 / 4 ~ 2.3e-4, inside the brief's 0.1%. The measured maximum is compared with it
+  // (w dt)^2 / 4 ~ 2.3e-4, inside the 0.1% of the test's name. The measured maximum is compared with it
   // within 20%: rod theory is approximate for a strip 1/4 as wide as long, and the initial shape
   // is not exactly a lattice mode. Tolerance on Q: round-off over 2000 steps.
   for (Model model : {Model::PlaneStress, Model::PlaneStrain}) {
@@ -660,8 +660,8 @@ TEST_CASE("no heap allocation inside a step, 1 and 2 threads, 2D and 3D, every p
 
 TEST_CASE("1 vs 2 threads: a damaging run gives the same results") {
   // parallel.hpp: chunk boundaries are multiples of 64 whatever the thread count, and the
-  // sparse products are row-parallel, so results should even be bitwise equal; the brief
-  // asks for 1e-12 relative. 70 x 70 particles: every kernel splits into several chunks and
+  // sparse products are row-parallel, so results should even be bitwise equal; 1e-12
+  // relative is checked, which any race or order change would exceed. 70 x 70 particles: every kernel splits into several chunks and
   // the sparse products pass Eigen's threshold for going parallel.
   std::vector<Vec> u, v;
   std::vector<Arr> D;

@@ -1,5 +1,5 @@
 // Spectral analysis of the model in matrix form (spectral.hpp, modal.hpp): the largest
-// eigenvalue of M^-1 K behind stable_dt (lpm-conventions.md: dt_crit = 2 / omega_max), the
+// eigenvalue of M^-1 K behind stable_dt (docs/theory.md §6: dt_crit = 2 / omega_max), the
 // lowest modes of a free body (3 zero modes in 2D, 6 in 3D) and the smallest eigenvalue of
 // K(D) away from the rigid-body null space. The CHOLMOD shift-invert path is checked against
 // the dense solver on lattices small enough for both.
@@ -77,7 +77,7 @@ std::vector<FreeBody> free_bodies() {
 TEST_SUITE("spectral") {
 
 TEST_CASE("stable_dt is within 1% of 2 / omega_max from a dense eigensolver, notched and damaged") {
-  // lpm-conventions.md: dt_crit = 2 / omega_max, omega_max^2 the largest eigenvalue of
+  // docs/theory.md §6: dt_crit = 2 / omega_max, omega_max^2 the largest eigenvalue of
   // M^-1 K. 1% is the requirement; on a few hundred dofs 80 Lanczos steps are converged far
   // below it (the ~1e-6 difference is shown by the message).
   auto rng = lpm::test::seeded_rng(4242);
@@ -253,7 +253,7 @@ TEST_CASE("smallest eigenvalue of K(D) without the rigid modes: dense and CHOLMO
       CHECK(dense.smallest > 0);
     }
     for (int trial = 0; trial < 6; ++trial) {
-      // Damage anywhere in [0, 1], exact 0 and 1 included: K(D) stays PSD (lpm-conventions.md:
+      // Damage anywhere in [0, 1], exact 0 and 1 included: K(D) stays PSD (docs/theory.md §3:
       // "positive semidefinite in every case tried"; here T < 0 for nu = 0.2 too).
       const Arr D = lpm::test::random_arr(ops.particles, rng, -0.2, 1.2).max(0.0).min(1.0);
       const SpMat K = stiffness_matrix(ops, D);

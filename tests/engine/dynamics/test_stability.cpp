@@ -7,7 +7,7 @@
 // (which excludes only "stress" and "verification") does not pick them up:
 //   test_engine --test-suite=stress_long --no-skip
 //
-// The energy argument used throughout (lpm-conventions.md, "Time integration"): for
+// The energy argument used throughout (docs/theory.md §6): for
 // x'' = -omega^2 x the predictor-corrector is the map
 //   [x, v] -> [(1 - th^2/2) x + dt (1 - th^2/4) v,  -omega^2 dt x + (1 - th^2/2) v],  th = omega dt,
 // with determinant 1, which conserves Q = omega^2 x^2 + (1 - th^2/4) v^2 exactly. Summed over
@@ -160,7 +160,7 @@ double number_after(const std::string& text, const std::string& key) {
   return std::strtod(text.c_str() + pos + key.size(), nullptr);
 }
 
-// Kalthoff-Winkler geometry (shared/reference/benchmarks.md, section 1) scaled by `scale`
+// Kalthoff-Winkler geometry (docs/benchmarks.md §1) scaled by `scale`
 // (1 = the 100 x 200 mm plate), two RB notches 50 long at y = 75 and 125, impact on the left
 // edge between them: a ramp to v0 in 1 us (Eq. 19). The paper's v0 is 16.5 m/s.
 struct Impact {
@@ -223,8 +223,8 @@ TEST_CASE("1e5 steps at dt = 0.5 to 0.99 of the spectral limit: Q conserved, K +
 }
 
 TEST_CASE("1e5 steps at 0.99 of the limit with a frozen random damage field, 2D and 3D") {
-  // K(D) is symmetric positive semidefinite for every D (lpm-conventions.md), so the same
-  // invariant and bound hold; the limit is that of the damaged stiffness.
+  // K(D) is symmetric, and positive semidefinite in every case tried (docs/theory.md §3), so
+  // the same invariant and bound hold; the limit is that of the damaged stiffness.
   const Index steps = 100000;
   auto rng = lpm::test::seeded_rng(2718);
   {

@@ -181,7 +181,7 @@ TEST_CASE("HDF5: every operator in CSR, and K rebuilt from the file's own B, C, 
     REQUIRE(position.size() == static_cast<std::size_t>(ops.dofs));
     CHECK(position[1] == body.lattice().reference_position()[1]);
     // K = 2 B^T [diag(k (1 - D_b)) + (T/2) C^T diag(1 - D) C] B from the file alone
-    // (lpm-conventions.md), against the stored K: the same sums in another order, round-off.
+    // (docs/theory.md §3), against the stored K: the same sums in another order, round-off.
     const Eigen::Map<const Vec> kv(k.data(), static_cast<Index>(k.size()));
     const Eigen::Map<const Vec> Dv(damage.data(), static_cast<Index>(damage.size()));
     const SpMat Ct = C.transpose();

@@ -111,7 +111,7 @@ TEST_SUITE("static_solver") {
 TEST_CASE("patch test: an affine field on two boundary layers is reproduced inside, with Hooke's stress") {
   // Closed form: for u = H x the interior equilibrium of Eq. 3 holds exactly (every bond
   // direction has the same elongation and its opposite cancels it), and particles two layers
-  // in carry sigma = C : eps exactly (lpm-conventions.md). So the solve must return the affine
+  // in carry sigma = C : eps exactly (docs/theory.md §3). So the solve must return the affine
   // field in the interior. Tolerance: a backward-stable Cholesky solve has relative forward
   // error <= c kappa(K_ff) eps; kappa is computed here (~1e2-1e3 on these blocks) and c = 10
   // stands for the growth with the problem size. The interior stress is a difference of

@@ -1,4 +1,4 @@
-// The stiffness matrix K(D) of stiffness.hpp (lpm-conventions.md, "matrix form"):
+// The stiffness matrix K(D) of stiffness.hpp (docs/theory.md §3):
 //   K(D) = 2 B^T [diag(k (1 - D_b)) + (T/2) C^T diag(1 - D) C] B,  F = -K(D) u,
 // symmetric for every damage field, null on the linearised rigid motions, and the same map
 // as the dynamic force path (InternalForce through Simulation::internal_force).
@@ -100,7 +100,7 @@ TEST_CASE("K(D) u = -F(u) of the dynamic force path, for random u and D") {
       // round-off of ~50 terms of size max|K| max|u| per entry.
       const double scale = max_abs(K) * u.cwiseAbs().maxCoeff();
       CHECK(lpm::test::max_abs(K * u + F) <= 50 * eps * scale);
-      // Stored energy for a frozen damage field: 1/2 u^T K u = W (lpm-conventions.md).
+      // Stored energy for a frozen damage field: 1/2 u^T K u = W (docs/theory.md §2).
       InternalForce force(ops);
       force.set_damage(D);
       const double W = force.strain_energy(u);

@@ -56,8 +56,11 @@ TEST_CASE("axis names, and axes that do not exist in the body") {
   CHECK(axis_from_string("x", 2) == 0);
   CHECK(axis_from_string("y", 2) == 1);
   CHECK(axis_from_string("z", 3) == 2);
-  CHECK_THROWS_WITH_AS(axis_from_string("z", 2), doctest::Contains("'z'"), lpm::Error);
-  CHECK_THROWS_WITH_AS(axis_from_string("w", 3), doctest::Contains("'w'"), lpm::Error);
+  // One message for every binding that reads an axis (velocity_bc, reaction, solve_static...).
+  CHECK_THROWS_WITH_AS(axis_from_string("z", 2), "axis 'z' does not exist in a 2D body (x or y)",
+                       lpm::Error);
+  CHECK_THROWS_WITH_AS(axis_from_string("w", 3), "axis 'w' is not an axis in a 3D body (x, y or z)",
+                       lpm::Error);
 }
 
 TEST_CASE("bad boundary arguments are refused with a message naming the value") {

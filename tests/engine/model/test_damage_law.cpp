@@ -1,4 +1,4 @@
-// The exponential damage law, Eqs. 5-10 of the paper, and its limits (lpm-conventions.md).
+// The exponential damage law, Eqs. 5-10 of the paper, and its limits (docs/theory.md §4).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -15,7 +15,7 @@ namespace {
 struct Fracture {
   const char* name;
   double strength, fracture_energy, E;
-  double max_length_mm;  // lpm-conventions.md, "Damage", rounded to 3 significant figures
+  double max_length_mm;  // docs/theory.md §4, rounded to 3 significant figures
 };
 const Fracture kMaterials[] = {
     {"Kalthoff-Winkler", 1.9e9, 22130.0, 190e9, 2.33},
@@ -37,7 +37,7 @@ double simpson(F&& f, double lo, double hi, int n) {
 
 TEST_SUITE("damage_law") {
 
-TEST_CASE("max_length reproduces the conventions' limits for the paper's materials") {
+TEST_CASE("max_length reproduces l_ch of docs/theory.md §4 for the paper's materials") {
   for (const Fracture& m : kMaterials) {
     CAPTURE(m.name);
     const double lmax_mm = DamageLaw::max_length(m.strength, m.fracture_energy, m.E) * 1e3;
@@ -69,7 +69,7 @@ TEST_CASE("H_S follows Eq. 10, and beta = 2 H_S / eps_U follows Eq. 9") {
 
 TEST_CASE("the area under the 1D stress-strain curve is G_f / l* (Eq. 8)") {
   // sigma(eps) = (1 - D(E eps)) E eps (Eq. 7), integrated numerically to a strain where the
-  // tail left out is below 1e-9 of the total. lpm-conventions.md: "< 0.1% numerically".
+  // tail left out is below 1e-9 of the total. docs/theory.md §4: "< 0.1% numerically".
   for (const Fracture& m : kMaterials) {
     for (double Dp_mm : {0.0625, 0.25, 0.5, 1.0, 2.0}) {
       const double lstar = Dp_mm * 1e-3;

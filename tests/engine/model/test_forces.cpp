@@ -1,4 +1,4 @@
-// Internal forces of Eq. 3 (lpm-conventions.md, "Forces" and "Strain energy"): the force is
+// Internal forces of Eq. 3 (docs/theory.md §2–3): the force is
 // the energy gradient, the stiffness is symmetric and has only rigid zero modes, and the
 // net force vanishes for any damage field.
 #include <doctest/doctest.h>
@@ -125,7 +125,7 @@ TEST_CASE("the matrix-form force equals Eq. 3 written bond by bond, with and wit
       CHECK(lpm::test::rel_diff(force.elongation(), ops.B * u) < 1e-14);
       CHECK(force.strain_energy(u) ==
             doctest::Approx(direct_energy(c.body.lattice(), ops, u, D)).epsilon(1e-12));
-      // 1/2 u^T K u = -1/2 u . F (lpm-conventions.md).
+      // 1/2 u^T K u = -1/2 u . F (docs/theory.md §2).
       CHECK(force.strain_energy(u) == doctest::Approx(-0.5 * u.dot(F)).epsilon(1e-12));
     }
   }
@@ -263,7 +263,7 @@ TEST_CASE("tension-only damage: a stretched body feels all the damage, a compres
 }
 
 TEST_CASE("K(D) is symmetric and positive semidefinite with only rigid zero modes") {
-  // lpm-conventions.md: K(D) symmetric for every damage field, PSD in every case tried, with
+  // docs/theory.md §3: K(D) symmetric for every damage field, PSD in every case tried, with
   // 3 (2D) or 6 (3D) zero modes. Eigenvalues of a dense K: zero modes are |lambda| below
   // 1e-10 lambda_max (round-off of K is ~1e-15 lambda_max; the smallest elastic mode of these
   // few-cell bodies is > 1e-3 lambda_max).

@@ -1,5 +1,5 @@
 // The lattice: cell-centred particles, first and second neighbour bonds, removals, notches
-// and particle sets (lpm-conventions.md, "Lattice and bonds"; lattice.hpp).
+// and particle sets (docs/theory.md §3; lattice.hpp).
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>

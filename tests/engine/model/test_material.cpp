@@ -1,4 +1,4 @@
-// Material constants, Table 1 and wave speeds (paper Table 1, lpm-conventions.md).
+// Material constants, Table 1 and wave speeds (paper Table 1, docs/theory.md §3 and §7).
 #include <doctest/doctest.h>
 
 #include <array>
@@ -81,7 +81,7 @@ TEST_CASE("hooke_matrix is the isotropic plane-stress, plane-strain and 3D stiff
   }
 }
 
-TEST_CASE("bond_stiffness follows Table 1 and T vanishes where the conventions say") {
+TEST_CASE("bond_stiffness follows Table 1 and T vanishes at nu = 1/3 (plane stress) and 1/4 (plane strain, 3D)") {
   const double t = 0.009, a = 1e-3;
   const double s2 = std::sqrt(2.0);
   for (double nu : {0.2, 0.3, 1.0 / 3.0, 0.25, -0.1}) {
@@ -110,7 +110,7 @@ TEST_CASE("bond_stiffness follows Table 1 and T vanishes where the conventions s
                       .epsilon(1e-14)
                       .scale(E * a));
   }
-  // lpm-conventions.md: T = 0 at nu = 1/3 (plane stress) and 1/4 (plane strain, 3D), and
+  // docs/theory.md §3: T = 0 at nu = 1/3 (plane stress) and 1/4 (plane strain, 3D), and
   // negative below. Exact zeros are what lets the engine skip the non-local term.
   CHECK(bond_stiffness(with_nu(steel(), 1.0 / 3.0), Model::PlaneStress, a, t).T ==
         doctest::Approx(0.0).scale(steel().E * t * 1e-15));
@@ -122,7 +122,7 @@ TEST_CASE("bond_stiffness follows Table 1 and T vanishes where the conventions s
 }
 
 TEST_CASE("Table 1 with Eq. 3 and Eq. 18 gives Hooke's law on the infinite lattice") {
-  // lpm-conventions.md: under uniform strain every bond of an interior particle has
+  // docs/theory.md §3: under uniform strain every bond of an interior particle has
   // dl = 1/2 L n.eps.n, every particle the same S = sum dl, so f = -k dl - T S and
   // sigma = -(1/V) sum (L/2) f n(x)n. That must equal C eps exactly, for every nu: this is the
   // claim that Table 1 is exact. Independent of the lattice code; uses only Table 1 and C.
@@ -174,8 +174,8 @@ TEST_CASE("Table 1 with Eq. 3 and Eq. 18 gives Hooke's law on the infinite latti
   }
 }
 
-TEST_CASE("wave speeds match the conventions table") {
-  // lpm-conventions.md, "Wave speeds": values rounded to 1 m/s, hence a 0.5 m/s tolerance
+TEST_CASE("wave speeds match the table of docs/theory.md §7") {
+  // docs/theory.md §7: values rounded to 1 m/s, hence a 0.5 m/s tolerance
   // (+ a hair for the rounding of the table itself).
   struct Row {
     Material m;

@@ -1,4 +1,4 @@
-// The bond operators B, C, P and their transposes (lpm-conventions.md, "matrix form";
+// The bond operators B, C, P and their transposes (docs/theory.md §3;
 // operators.hpp), checked entry by entry against the bond list.
 #include <doctest/doctest.h>
 
@@ -68,7 +68,7 @@ TEST_CASE("shapes, sizes and per-bond stiffness") {
     CHECK(ops.Ct.cols() == N);
     CHECK(ops.P.rows() == ops.voigt * N);
     CHECK(ops.P.cols() == nb);
-    // Table 1 per bond kind, and the conventions' mass rho V.
+    // Table 1 per bond kind, and the mass rho V of docs/theory.md §3.
     const auto ks = bond_stiffness(body.material(), body.model(), l.spacing(), body.thickness());
     REQUIRE(ops.k.size() == nb);
     for (Index b = 0; b < nb; ++b)
@@ -123,7 +123,7 @@ TEST_CASE("Bt and Ct are exactly the transposes of B and C") {
 }
 
 TEST_CASE("B u for an affine displacement is 1/2 L n.eps.n per bond") {
-  // lpm-conventions.md: dl_IJ = 1/2 n.(u_I - u_J); with u = eps X + c, u_I - u_J = eps L n.
+  // docs/theory.md §3: dl_IJ = 1/2 n.(u_I - u_J); with u = eps X + c, u_I - u_J = eps L n.
   auto rng = lpm::test::seeded_rng(7);
   for (const Body& body : sample_bodies()) {
     const Lattice& l = body.lattice();

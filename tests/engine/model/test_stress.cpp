@@ -1,5 +1,5 @@
 // Particle stress of Eq. 18 and Eq. 4: the patch test (Hooke's law for affine displacements,
-// lpm-conventions.md "Stress"), the boundary-corrected volume, principal values.
+// docs/theory.md §3), the boundary-corrected volume, principal values.
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
@@ -96,9 +96,10 @@ Vec direct_stress(const Body& body, const Operators& ops, const Vec& u) {
 TEST_SUITE("particle_stress") {
 
 TEST_CASE("patch test: an affine displacement gives Hooke's law two layers in from surfaces") {
-  // lpm-conventions.md: interior particles (full bond set, neighbours with full sets) carry
-  // exactly C : eps; "checked numerically ... to 1e-16 relative". Tolerance 1e-10: the brief's
-  // bound, far above the round-off of u_I - u_J (|X| / Dp ~ 30 digits-of-cancellation factor).
+  // docs/theory.md §3: interior particles (full bond set, neighbours with full sets) carry
+  // exactly C : eps, so only round-off separates them. Tolerance 1e-10: far above the
+  // round-off of u_I - u_J (a cancellation factor |X| / Dp ~ 30), far below any error of
+  // a convention (a wrong factor of T or of the volume is O(1)).
   const double a = 1e-3;
   const Eigen::Vector3d shift(2e-4, -1e-4, 3e-4);  // a rigid translation on top
   for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
