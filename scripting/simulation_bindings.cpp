@@ -43,13 +43,7 @@ struct SimHandle {
   ~SimHandle() {
     if (!print_profile || !sim) return;
     try {  // a destructor: nothing may escape
-      const auto prof = sim->profile();
-      double total = 0.0;
-      for (const auto& [name, sec] : prof) total += sec;
-      std::fprintf(stderr, "profile of simulation %d (at step %lld, %d particles, %.3f s timed):\n", id,
-                   static_cast<long long>(sim->step_count()), static_cast<int>(sim->particles()), total);
-      for (const auto& [name, sec] : prof)
-        std::fprintf(stderr, "  %-16s %10.3f s  %5.1f%%\n", name.c_str(), sec, total > 0 ? 100.0 * sec / total : 0.0);
+      std::fputs(sim->profile_report("simulation " + std::to_string(id)).c_str(), stderr);
     } catch (...) {
     }
   }
@@ -776,27 +770,7 @@ int sim_output(lua_State* L) {
     h.resume.reset();
     return 0;
   }
-  const Body& body = sim.body();
-  OutputMeta meta;
-  meta.dim = sim.dim();
-  meta.model = to_string(body.model());
-  meta.spacing = body.spacing();
-  meta.thickness = body.thickness();
-  meta.E = body.material().E;
-  meta.nu = body.material().nu;
-  meta.rho = body.material().rho;
-  if (body.material().strength) meta.strength = *body.material().strength;
-  if (body.material().fracture_energy) meta.fracture_energy = *body.material().fracture_energy;
-  meta.dt = sim.dt();
-  if (sim.damage_enabled()) {
-    meta.regularization = sim.regularization();
-    meta.lstar = sim.lstar();
-    meta.H_S = sim.H_S();
-    meta.tension_only_damage = sim.options().tension_only_damage ? 1 : 0;
-  }
-  meta.script = ctx.script_path;
-  meta.parameters = parameters_text(ctx);
-  meta.version = LPM_VERSION;
+  const OutputMeta meta = output_meta(sim, ctx.script_path, parameters_text(ctx));
   // A simulation the script no longer references may still hold its output file (and its
   // lock) until Lua collects it: collect first, so that re-running into a file works.
   lua_gc(L, LUA_GCCOLLECT);
@@ -1033,19 +1007,14 @@ int lpm_simulation(lua_State* L) {
   }
   BodyHandle& body = check_handle<BodyHandle>(L, -1, kBody);
   lua_pop(L, 1);  // the options table keeps it alive
+  // Read here, checked by the engine (validate_options), reported against the field.
   SimulationOptions options;
   options.damage = o.opt_boolean("damage");
-  if (options.damage.value_or(false) && !body.body.material().can_damage())
-    o.fail("damage", "true needs a material with strength and Gf");
   options.dt = o.opt_number("dt");
-  if (options.dt && !(std::isfinite(*options.dt) && *options.dt > 0))
-    o.fail("dt", "must be > 0, got " + format_number(*options.dt));
-  if (auto s = o.opt_number("dt_safety")) {
-    if (!(std::isfinite(*s) && *s > 0))
-      o.fail("dt_safety", "must be > 0, got " + format_number(*s));
-    if (options.dt) o.fail("dt_safety", "give dt or dt_safety, not both");
-    options.dt_safety = *s;
-  }
+  options.dt_safety = o.opt_number("dt_safety");
+  options.lstar_factor = o.opt_number("lstar_factor");
+  options.lstar = o.opt_number("lstar");
+  options.H_S = o.opt_number("H_S");
   if (auto r = o.opt_string("regularization")) {
     try {
       options.regularization = regularization_from_string(*r);
@@ -1053,21 +1022,6 @@ int lpm_simulation(lua_State* L) {
       o.fail("regularization", e.what());
     }
   }
-  if (auto f = o.opt_number("lstar_factor")) {
-    if (!(std::isfinite(*f) && *f > 0))
-      o.fail("lstar_factor", "must be > 0, got " + format_number(*f));
-    if (options.regularization != Regularization::Paper)
-      o.fail("lstar_factor", "applies to regularization = 'paper' (l* = lstar_factor x Dp); give "
-                             "regularization = 'paper' too, or lstar = <length in m>");
-    options.lstar_factor = *f;
-  }
-  for (const char* key : {"lstar", "H_S"}) {
-    if (auto v = o.opt_number(key)) {
-      if (!(std::isfinite(*v) && *v > 0)) o.fail(key, "must be > 0, got " + format_number(*v));
-      (std::string(key) == "lstar" ? options.lstar : options.H_S) = *v;
-    }
-  }
-  if (options.lstar && options.H_S) o.fail("H_S", "give lstar or H_S, not both");
   if (auto where = o.opt_string("damage_at")) {
     if (*where == "step_end") {
       options.damage_at = SimulationOptions::DamageAt::StepEnd;
@@ -1080,9 +1034,14 @@ int lpm_simulation(lua_State* L) {
   if (auto t = o.opt_boolean("tension_only_damage")) options.tension_only_damage = *t;
   if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
   if (auto c = o.opt_number("stability_check_every")) {
-    if (!(*c >= 1 && std::floor(*c) == *c))
+    if (!(std::isfinite(*c) && *c >= 1 && std::floor(*c) == *c))
       o.fail("stability_check_every", "a whole number of steps >= 1 expected");
-    options.stability_check_every = static_cast<int>(*c);
+    options.stability_check_every = static_cast<int>(std::min(*c, 1e9));
+  }
+  try {
+    validate_options(options, body.body.material());
+  } catch (const OptionError& e) {
+    o.fail(e.option().c_str(), e.detail());
   }
   auto& holder = new_handle<SimHandle>(L, kSimulation);
   auto h = std::make_unique<SimHandle>();

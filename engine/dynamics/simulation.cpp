@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <mutex>
 
@@ -29,6 +30,12 @@ double cached_energy_H_S(const Material& m, Model model, double spacing) {
   return H;
 }
 
+// The options, validated before anything is built from them.
+const SimulationOptions& validated(const SimulationOptions& options, const Material& material) {
+  validate_options(options, material);
+  return options;
+}
+
 std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt,
                                          std::string& how) {
   const Material& m = body.material();
@@ -49,9 +56,7 @@ std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptio
   how = to_string(opt.regularization);
   if (opt.regularization == Regularization::Paper) {
     // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
-    LPM_REQUIRE(std::isfinite(opt.lstar_factor) && opt.lstar_factor > 0, "lstar_factor = ",
-                opt.lstar_factor, " must be > 0");
-    return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor * body.spacing());
+    return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor.value_or(1.0) * body.spacing());
   }
   return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
 }
@@ -76,14 +81,34 @@ double choose_dt(const Body& body, const SimulationOptions& opt, double limit) {
 }
 }  // namespace
 
+void validate_options(const SimulationOptions& o, const Material& m) {
+  const auto positive = [](const char* name, const std::optional<double>& v) {
+    if (v && !(std::isfinite(*v) && *v > 0)) throw OptionError(name, detail::concat("must be > 0, got ", *v));
+  };
+  positive("dt", o.dt);
+  positive("dt_safety", o.dt_safety);
+  positive("lstar", o.lstar);
+  positive("H_S", o.H_S);
+  positive("lstar_factor", o.lstar_factor);
+  if (o.dt && o.dt_safety) throw OptionError("dt_safety", "give dt or dt_safety, not both");
+  if (o.lstar && o.H_S) throw OptionError("H_S", "give lstar or H_S, not both");
+  if (o.lstar_factor && o.regularization != Regularization::Paper)
+    throw OptionError("lstar_factor",
+                      "applies to regularization = 'paper' (l* = lstar_factor x Dp); give "
+                      "regularization = 'paper' too, or lstar = <length in m>");
+  if (o.damage.value_or(false) && !m.can_damage())
+    throw OptionError("damage", "true needs a material with strength and Gf");
+  if (o.stability_check_every < 1)
+    throw OptionError("stability_check_every", detail::concat("must be >= 1, got ", o.stability_check_every));
+}
+
 Simulation::Simulation(Body body, SimulationOptions options)
     : body_(std::move(body)),
-      options_(options),
+      options_(validated(options, body_.material())),
       ops_(assemble_operators(body_)),
       force_(ops_),
       damage_law_(make_damage_law(body_, options_, regularization_)) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
-  LPM_REQUIRE(options_.stability_check_every >= 1, "stability_check_every must be >= 1");
   dt_limit_ = damage_proof_dt(ops_);
   dt_ = choose_dt(body_, options_, dt_limit_);
   force_.set_tension_only(options_.tension_only_damage);
@@ -653,6 +678,22 @@ void Simulation::enable_profiling(bool on) {
   if (on)
     for (auto& p : phases_) p.seconds = 0.0;
   profiling_ = on;
+}
+
+std::string Simulation::profile_report(const std::string& label) const {
+  double total = 0.0;
+  for (const auto& p : phases_) total += p.seconds;
+  char line[160];
+  std::snprintf(line, sizeof line, "profile of %s (at step %lld, %lld particles, %.3f s timed):\n",
+                label.c_str(), static_cast<long long>(step_count_),
+                static_cast<long long>(ops_.particles), total);
+  std::string text = line;
+  for (const auto& p : phases_) {
+    std::snprintf(line, sizeof line, "  %-16s %10.3f s  %5.1f%%\n", p.name, p.seconds,
+                  total > 0 ? 100.0 * p.seconds / total : 0.0);
+    text += line;
+  }
+  return text;
 }
 
 std::vector<std::pair<std::string, double>> Simulation::profile() const {

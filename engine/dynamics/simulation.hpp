@@ -44,7 +44,7 @@ struct SimulationOptions {
   // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
   // overrides both.
   Regularization regularization = Regularization::Energy;
-  double lstar_factor = 1.0;
+  std::optional<double> lstar_factor;  // default 1 (the paper's l* = Dp); Paper only
   std::optional<double> lstar;
   std::optional<double> H_S;
   int stability_check_every = 10;   // steps between blow-up checks
@@ -82,6 +82,25 @@ struct FingerprintPart {
   std::uint64_t hash = 0;
   std::string description;  // a few numbers for the message (particles, bonds, dt, ...)
 };
+
+// A SimulationOptions field with a bad value: the field's name and what is wrong with it
+// (front ends report it against their own name of the option, e.g. "field 'dt': ...").
+class OptionError : public Error {
+ public:
+  OptionError(std::string option, std::string detail)
+      : Error("option " + option + ": " + detail), option_(std::move(option)), detail_(std::move(detail)) {}
+  const std::string& option() const { return option_; }
+  const std::string& detail() const { return detail_; }
+
+ private:
+  std::string option_, detail_;
+};
+
+// Every rule on the options of one body's simulation (also what the Simulation constructor
+// checks first): positive finite dt, dt_safety, lstar, H_S, lstar_factor; dt or dt_safety,
+// lstar or H_S, not both; lstar_factor with the paper's rule only; damage = true with a
+// material that can damage; stability_check_every >= 1. Throws OptionError.
+void validate_options(const SimulationOptions& options, const Material& material);
 
 class Simulation {
  public:
@@ -175,6 +194,9 @@ class Simulation {
   // also when it is on already, clears the times; two clock reads per phase and step).
   void enable_profiling(bool on);
   std::vector<std::pair<std::string, double>> profile() const;
+  // The profile as text, one line per phase with seconds and share, under a title line
+  // naming `label`, the step and the particles (what lpm --profile prints).
+  std::string profile_report(const std::string& label) const;
 
  private:
   using PhaseFn = void (Simulation::*)();

@@ -123,31 +123,27 @@ std::string read_string(hid_t object, const std::string& name, const std::string
   return value;
 }
 
-void write_matrix(hid_t parent, const std::string& name, const double* data, Index rows, int cols,
-                  const std::string& where) {
+void write_dataset(hid_t parent, const std::string& name, hid_t file_type, hid_t mem_type,
+                   const void* data, Index rows, int cols, const std::string& where) {
   const std::string what = "cannot write dataset '" + name + "'";
   const hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
   Handle space = checked(H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr), H5Sclose, where, what);
-  Handle dataset = checked(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(),
-                                      H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  Handle dataset = checked(H5Dcreate2(parent, name.c_str(), file_type, space.get(), H5P_DEFAULT,
+                                      H5P_DEFAULT, H5P_DEFAULT),
                            H5Dclose, where, what);
   if (rows > 0)
-    check(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where,
-          what);
+    check(H5Dwrite(dataset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where, what);
+}
+
+void write_matrix(hid_t parent, const std::string& name, const double* data, Index rows, int cols,
+                  const std::string& where) {
+  write_dataset(parent, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data, rows, cols, where);
 }
 
 void write_index(hid_t parent, const std::string& name, Index n, const std::string& where) {
-  const std::string what = "cannot write dataset '" + name + "'";
   std::vector<std::int32_t> index(n);
   for (Index i = 0; i < n; ++i) index[i] = static_cast<std::int32_t>(i);
-  const hsize_t dims[1] = {static_cast<hsize_t>(n)};
-  Handle space = checked(H5Screate_simple(1, dims, nullptr), H5Sclose, where, what);
-  Handle dataset = checked(H5Dcreate2(parent, name.c_str(), H5T_STD_I32LE, space.get(), H5P_DEFAULT,
-                                      H5P_DEFAULT, H5P_DEFAULT),
-                           H5Dclose, where, what);
-  if (n > 0)
-    check(H5Dwrite(dataset.get(), H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, index.data()),
-          where, what);
+  write_dataset(parent, name, H5T_STD_I32LE, H5T_NATIVE_INT32, index.data(), n, 1, where);
 }
 
 std::vector<hsize_t> dataset_dims(hid_t dataset, const std::string& where) {

@@ -1,4 +1,5 @@
-// The one thin HDF5 layer of the engine's files (run output, checkpoints): owned
+// The one thin HDF5 layer of the engine's files (run output, checkpoints, the operator
+// export of matrix_io): owned
 // identifiers, errors turned into lpm::Error with HDF5's own reason in one line, and the
 // few attribute and dataset shapes the files use. `where` names the file in messages, e.g.
 // "output file 'run.h5'"; a failure reads "<where>: <what>: <HDF5's reason>".
@@ -83,6 +84,9 @@ std::string read_string(hid_t object, const std::string& name, const std::string
 // A contiguous rows x cols f64 dataset (1D when cols == 1), written at once.
 void write_matrix(hid_t parent, const std::string& name, const double* data, Index rows, int cols,
                   const std::string& where);
+// Any rows x cols dataset (1D when cols == 1) of the given file and memory types.
+void write_dataset(hid_t parent, const std::string& name, hid_t file_type, hid_t mem_type,
+                   const void* data, Index rows, int cols, const std::string& where);
 // 0, 1, ..., n - 1 as int32.
 void write_index(hid_t parent, const std::string& name, Index n, const std::string& where);
 // A whole f64 dataset, flattened row-major.

@@ -1,7 +1,5 @@
 #include "engine/io/matrix_io.hpp"
 
-#include <hdf5.h>
-
 #include <cerrno>
 #include <charconv>
 #include <cstdint>
@@ -9,6 +7,7 @@
 #include <cstring>
 #include <vector>
 
+#include "engine/io/hdf5.hpp"
 #include "engine/matrix/stiffness.hpp"
 
 namespace lpm {
@@ -91,92 +90,21 @@ void write_matrix_market(const std::string& path, const Vec& v) {
 
 namespace {
 
-// HDF5 prints its error stack to stderr by default; the failure becomes an lpm::Error instead.
-class QuietHdf5 {
- public:
-  QuietHdf5() {
-    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  ~QuietHdf5() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
-  QuietHdf5(const QuietHdf5&) = delete;
-  QuietHdf5& operator=(const QuietHdf5&) = delete;
-
- private:
-  H5E_auto2_t func_ = nullptr;
-  void* data_ = nullptr;
-};
-
-class Id {
- public:
-  Id(hid_t id, herr_t (*close)(hid_t), const std::string& path, const std::string& what)
-      : id_(id), close_(close) {
-    if (id < 0) throw Error(detail::concat("cannot write '", path, "': ", what));
-  }
-  ~Id() { close_(id_); }
-  Id(const Id&) = delete;
-  Id& operator=(const Id&) = delete;
-  hid_t get() const { return id_; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
-
-struct Writer {
-  std::string path;
-  void check(herr_t status, const std::string& what) const {
-    if (status < 0) throw Error(detail::concat("cannot write '", path, "': ", what));
-  }
-  void dataset(hid_t parent, const char* name, hid_t file_type, hid_t mem_type, const void* data,
-               Index rows, Index cols = 1) const {
-    const std::string what = std::string("dataset '") + name + "'";
-    const hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
-    Id space(H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr), H5Sclose, path, what);
-    Id set(H5Dcreate2(parent, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-           H5Dclose, path, what);
-    if (rows > 0) check(H5Dwrite(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), what);
-  }
-  void doubles(hid_t parent, const char* name, const double* data, Index rows,
-               Index cols = 1) const {
-    dataset(parent, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data, rows, cols);
-  }
-  void attribute(hid_t object, const char* name, hid_t file_type, hid_t mem_type,
-                 const void* value) const {
-    const std::string what = std::string("attribute '") + name + "'";
-    Id space(H5Screate(H5S_SCALAR), H5Sclose, path, what);
-    Id attr(H5Acreate2(object, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
-            path, what);
-    check(H5Awrite(attr.get(), mem_type, value), what);
-  }
-  void attribute(hid_t object, const char* name, double v) const {
-    attribute(object, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &v);
-  }
-  void attribute(hid_t object, const char* name, std::int64_t v) const {
-    attribute(object, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &v);
-  }
-  void attribute(hid_t object, const char* name, const std::string& v) const {
-    const std::string what = std::string("attribute '") + name + "'";
-    Id type(H5Tcopy(H5T_C_S1), H5Tclose, path, what);
-    check(H5Tset_size(type.get(), H5T_VARIABLE), what);
-    check(H5Tset_cset(type.get(), H5T_CSET_UTF8), what);  // h5py reads it as str
-    const char* text = v.c_str();
-    attribute(object, name, type.get(), type.get(), &text);
-  }
-  void csr(hid_t file, const char* name, const SpMat& A) const {
-    LPM_REQUIRE(A.isCompressed(), "matrix '", name, "' is not compressed");
-    Id group(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, path,
-             std::string("group '") + name + "'");
-    const Index nnz = A.nonZeros();
-    doubles(group.get(), "data", A.valuePtr(), nnz);
-    dataset(group.get(), "indices", H5T_STD_I32LE, H5T_NATIVE_INT32, A.innerIndexPtr(), nnz);
-    std::vector<std::int64_t> indptr(A.outerIndexPtr(), A.outerIndexPtr() + A.rows() + 1);
-    dataset(group.get(), "indptr", H5T_STD_I64LE, H5T_NATIVE_INT64, indptr.data(), A.rows() + 1);
-    const std::int64_t shape[2] = {A.rows(), A.cols()};
-    dataset(group.get(), "shape", H5T_STD_I64LE, H5T_NATIVE_INT64, shape, 2);
-    attribute(group.get(), "format", std::string("csr"));
-  }
-};
+// CSR in the layout scipy.sparse.csr_matrix((data, indices, indptr), shape) reads.
+void write_csr(hid_t file, const char* name, const SpMat& A, const std::string& where) {
+  LPM_REQUIRE(A.isCompressed(), "matrix '", name, "' is not compressed");
+  h5::Handle group = h5::create_group(file, name, where);
+  const Index nnz = A.nonZeros();
+  h5::write_matrix(group.get(), "data", A.valuePtr(), nnz, 1, where);
+  h5::write_dataset(group.get(), "indices", H5T_STD_I32LE, H5T_NATIVE_INT32, A.innerIndexPtr(), nnz, 1,
+                    where);
+  std::vector<std::int64_t> indptr(A.outerIndexPtr(), A.outerIndexPtr() + A.rows() + 1);
+  h5::write_dataset(group.get(), "indptr", H5T_STD_I64LE, H5T_NATIVE_INT64, indptr.data(), A.rows() + 1,
+                    1, where);
+  const std::int64_t shape[2] = {A.rows(), A.cols()};
+  h5::write_dataset(group.get(), "shape", H5T_STD_I64LE, H5T_NATIVE_INT64, shape, 2, 1, where);
+  h5::write_attribute(group.get(), "format", std::string("csr"), where);
+}
 
 }  // namespace
 
@@ -188,28 +116,29 @@ void write_operators_hdf5(const std::string& path, const Operators& ops, const A
   const SpMat K = stiffness_matrix(ops, D);  // checks D
   const Arr damage = D.size() ? D : Arr::Zero(ops.particles);
   const Vec mass = mass_vector(ops);
-  QuietHdf5 quiet;
-  const Writer w{path};
-  Id file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, path,
-          "cannot create the file (does the directory exist and is it writable?)");
+  const std::string where = "cannot write '" + path + "'";
+  h5::ErrorSilencer silencer;
+  h5::Handle file = h5::checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+                                H5Fclose, where,
+                                "cannot create the file (does the directory exist and is it writable?)");
   const hid_t f = file.get();
-  w.csr(f, "B", ops.B);
-  w.csr(f, "C", ops.C);
-  w.csr(f, "P", ops.P);
-  w.csr(f, "K", K);
-  w.doubles(f, "mass", mass.data(), mass.size());
-  w.doubles(f, "k", ops.k.data(), ops.k.size());
-  w.doubles(f, "damage", damage.data(), damage.size());
+  write_csr(f, "B", ops.B, where);
+  write_csr(f, "C", ops.C, where);
+  write_csr(f, "P", ops.P, where);
+  write_csr(f, "K", K, where);
+  h5::write_matrix(f, "mass", mass.data(), mass.size(), 1, where);
+  h5::write_matrix(f, "k", ops.k.data(), ops.k.size(), 1, where);
+  h5::write_matrix(f, "damage", damage.data(), damage.size(), 1, where);
   if (reference_position.size())
-    w.doubles(f, "position", reference_position.data(), ops.particles, ops.dim);
-  w.attribute(f, "T", ops.T);
-  w.attribute(f, "particle_mass", ops.mass);
-  w.attribute(f, "dim", std::int64_t{ops.dim});
-  w.attribute(f, "voigt", std::int64_t{ops.voigt});
-  w.attribute(f, "particles", std::int64_t{ops.particles});
-  w.attribute(f, "bonds", std::int64_t{ops.bonds});
-  w.attribute(f, "dofs", std::int64_t{ops.dofs});
-  w.check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flush");
+    h5::write_matrix(f, "position", reference_position.data(), ops.particles, ops.dim, where);
+  h5::write_attribute(f, "T", ops.T, where);
+  h5::write_attribute(f, "particle_mass", ops.mass, where);
+  h5::write_attribute(f, "dim", std::int64_t{ops.dim}, where);
+  h5::write_attribute(f, "voigt", std::int64_t{ops.voigt}, where);
+  h5::write_attribute(f, "particles", std::int64_t{ops.particles}, where);
+  h5::write_attribute(f, "bonds", std::int64_t{ops.bonds}, where);
+  h5::write_attribute(f, "dofs", std::int64_t{ops.dofs}, where);
+  h5::check(H5Fflush(f, H5F_SCOPE_GLOBAL), where, "cannot flush");
 }
 
 }  // namespace lpm

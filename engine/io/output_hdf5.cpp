@@ -13,6 +13,7 @@
 #include <limits>
 #include <utility>
 
+#include "engine/dynamics/simulation.hpp"
 #include "engine/io/file_lock.hpp"
 #include "engine/io/hdf5.hpp"
 #include "engine/io/xdmf.hpp"
@@ -93,6 +94,32 @@ struct OutputFile::Impl {
 
   void flush() { check(H5Fflush(file.get(), H5F_SCOPE_LOCAL), where, "cannot flush"); }
 };
+
+OutputMeta output_meta(const Simulation& sim, std::string script, std::string parameters) {
+  const Body& body = sim.body();
+  const Material& m = body.material();
+  OutputMeta meta;
+  meta.dim = sim.dim();
+  meta.model = to_string(body.model());
+  meta.spacing = body.spacing();
+  meta.thickness = body.thickness();
+  meta.E = m.E;
+  meta.nu = m.nu;
+  meta.rho = m.rho;
+  if (m.strength) meta.strength = *m.strength;
+  if (m.fracture_energy) meta.fracture_energy = *m.fracture_energy;
+  meta.dt = sim.dt();
+  if (sim.damage_enabled()) {
+    meta.regularization = sim.regularization();
+    meta.lstar = sim.lstar();
+    meta.H_S = sim.H_S();
+    meta.tension_only_damage = sim.options().tension_only_damage ? 1 : 0;
+  }
+  meta.script = std::move(script);
+  meta.parameters = std::move(parameters);
+  meta.version = LPM_VERSION;
+  return meta;
+}
 
 OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
                        const Vec& reference_position)

@@ -38,6 +38,11 @@ struct OutputMeta {
   std::string version{};     // lpm version
 };
 
+class Simulation;
+// The metadata of a simulation's run: model, material, spacing, dt, the damage law's
+// regularisation, with the script and parameters that made it and lpm's version.
+OutputMeta output_meta(const Simulation& sim, std::string script, std::string parameters);
+
 // One field of a frame: rows x cols doubles, row-major (particle-major for particle fields).
 struct FieldData {
   std::string name;
