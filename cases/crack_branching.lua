@@ -96,16 +96,7 @@ local low = sim:crack_tracker{name = "lower", origin = {notch, yc},
 sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "velocity", "stress"},
            checkpoint_every = checkpoint_every}
 
-local rec_up, rec_low = analysis.recorder(), analysis.recorder()
-local window = 0.5e-6
-local function record()
-  analysis.record(rec_up, sim.time, up)
-  analysis.record(rec_low, sim.time, low)
-end
-record()
--- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
-sim:persist("records", {upper = rec_up, lower = rec_low})
-sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
+local rec_up, rec_low, record = analysis.record_tips(sim, up, low, 0.5e-6)
 
 local stem = out:gsub("%.h5$", "")
 analysis.run_with_pictures(sim, {30e-6, 40e-6, 60e-6, t_end}, t_end, stem, 2)

@@ -102,16 +102,7 @@ sim:output{file = out, every = 10e-6, fields = {"damage", "displacement", "veloc
            checkpoint_every = checkpoint_every}
 
 -- Record the tips every 0.5 µs: the Eq. 11 speed over speed_window, and the angle.
-local rec_up, rec_low = analysis.recorder(), analysis.recorder()
-local window = 0.5e-6
-local function record()
-  analysis.record(rec_up, sim.time, upper)
-  analysis.record(rec_low, sim.time, lower)
-end
-record()
--- The records are persisted: a run continued from a checkpoint (restart=FILE) gets them back.
-sim:persist("records", {upper = rec_up, lower = rec_low})
-sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
+local rec_up, rec_low, record = analysis.record_tips(sim, upper, lower, 0.5e-6)
 
 local stem = out:gsub("%.h5$", "")
 analysis.run_with_pictures(sim, {25e-6, 45e-6, 64e-6, t_end}, t_end, stem, 2)

@@ -48,6 +48,22 @@ function M.record(rec, t, tracker)
   rec.len[n], rec.path[n] = tracker:length(), tracker:path_length()
 end
 
+-- Records two trackers now and every `window` seconds of the run (Eq. 11 speeds and angles
+-- are read from the records afterwards). The records are persisted (sim:persist), so a run
+-- continued from a checkpoint (restart=FILE) gets them back. Returns both records and the
+-- function that records, for one more sample after the run.
+function M.record_tips(sim, upper, lower, window)
+  local rec_up, rec_low = M.recorder(), M.recorder()
+  local function record()
+    M.record(rec_up, sim.time, upper)
+    M.record(rec_low, sim.time, lower)
+  end
+  record()
+  sim:persist("records", {upper = rec_up, lower = rec_low})
+  sim:on_step(math.max(1, math.floor(window / sim.dt + 0.5)), record)
+  return rec_up, rec_low, record
+end
+
 -- Largest crack speed in a record by Eq. 11 over a sliding window of `window` seconds (the
 -- Eq. 12 length gained in the window over its duration): the paper's measure, kept as
 -- max_tip_speed_eq11. Over one step the tip of Fig. 3 moves 0 or >= dp, and the tip hops

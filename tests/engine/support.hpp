@@ -6,9 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <string>
 #include <random>
 #include <vector>
 
+#include <unistd.h>
+
+#include "engine/dynamics/simulation.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/boundary.hpp"
 #include "engine/model/lattice.hpp"
@@ -78,6 +83,31 @@ inline Body damaging_plate(int n, double v_pull) {
   body.traction_bc(right, 0, TimeFunction([](double t) { return 1e6 * std::min(t / 5e-6, 1.0); }));
   return body;
 }
+
+// Options of an elastic run (damage off whatever the material).
+inline SimulationOptions elastic_options() {
+  SimulationOptions o;
+  o.damage = false;
+  return o;
+}
+
+// A fresh directory per test case (unique to the tag and the process), removed at the end.
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& tag = "tmp") {
+    path = std::filesystem::temp_directory_path() /
+           ("lpm_test_" + tag + "_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
 
 // Cell index of a particle along an axis (cell-centred lattice).
 inline int cell_of(const Lattice& lattice, Index particle, int axis) {

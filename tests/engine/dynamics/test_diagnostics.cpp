@@ -11,16 +11,7 @@
 
 using namespace lpm;
 using lpm::test::block_body;
-
-namespace {
-
-SimulationOptions elastic_options() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
-
-}  // namespace
+using lpm::test::elastic_options;
 
 TEST_SUITE("diagnostics") {
 

@@ -101,16 +101,11 @@ long allocations_during(F&& f) {
 
 using namespace lpm;
 using lpm::test::block_body;
+using lpm::test::elastic_options;
 using lpm::test::damaging_plate;
 using lpm::test::with_nu;
 
 namespace {
-
-SimulationOptions elastic_options() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
 
 bool has(const std::vector<std::string>& names, const std::string& name) {
   return std::find(names.begin(), names.end(), name) != names.end();

@@ -18,21 +18,9 @@ namespace fs = std::filesystem;
 using namespace lpm;
 using lpm::test::damaging_plate;
 
-namespace {
+using lpm::test::TempDir;
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    path = fs::temp_directory_path() / ("lpm_test_ckpt_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
+namespace {
 
 // The damaging plate with a crack tracker along the notch.
 std::unique_ptr<Simulation> plate_simulation(double v_pull = 2.0, int n = 40) {
@@ -70,7 +58,7 @@ void check_same(Simulation& a, Simulation& b) {
 TEST_SUITE("checkpoint") {
 
 TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit for bit") {
-  TempDir dir("continue");
+  TempDir dir("ckpt_continue");
   // 60 steps: the crack starts near step 25 and runs; the checkpoint at 35 falls mid-growth,
   // with damage, history and tracker windows all in flight.
   auto whole = plate_simulation();
@@ -97,7 +85,7 @@ TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit fo
 }
 
 TEST_CASE("a checkpoint refuses a simulation built differently, naming what differs") {
-  TempDir dir("mismatch");
+  TempDir dir("ckpt_mismatch");
   auto sim = plate_simulation();
   sim->step(10);
   const std::string path = dir.file("c.h5");
@@ -127,7 +115,7 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
 }
 
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {
-  TempDir dir("files");
+  TempDir dir("ckpt_files");
   auto sim = plate_simulation();
   const std::string path = dir.file("c.h5");
   write_checkpoint(path, make_checkpoint(*sim));
@@ -159,7 +147,7 @@ TEST_CASE("checkpoint files: atomic replacement, clear errors") {
 }
 
 TEST_CASE("a resumed output file keeps the checkpoint's rows and frames and drops the rest") {
-  TempDir dir("resume");
+  TempDir dir("ckpt_resume");
   const std::string path = dir.file("run.h5");
   OutputMeta meta;
   const Vec X = Vec::LinSpaced(6, 0.0, 5.0);  // 3 particles in 2D

@@ -11,26 +11,16 @@
 #include <fstream>
 #include <string>
 
+#include "../support.hpp"
 #include "engine/io/file_lock.hpp"
 #include "engine/core/types.hpp"
 
 namespace fs = std::filesystem;
 using lpm::FileLock;
 
-namespace {
+using lpm::test::TempDir;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("lpm_test_lock_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
+namespace {
 
 // A child process that takes the lock, reports through a pipe, and holds it until killed.
 pid_t holder(const std::string& path) {
@@ -64,7 +54,7 @@ pid_t holder(const std::string& path) {
 TEST_SUITE("file_lock") {
 
 TEST_CASE("another process's lock is refused, naming the path and the process") {
-  TempDir dir;
+  TempDir dir("lock");
   const std::string path = (dir.path / "run.h5").string();
   { std::ofstream(path) << "the first run's data"; }
   const pid_t pid = holder(path);
@@ -90,7 +80,7 @@ TEST_CASE("another process's lock is refused, naming the path and the process") 
 }
 
 TEST_CASE("a second writer in the same process is refused; release removes the sidecar") {
-  TempDir dir;
+  TempDir dir("lock");
   const std::string path = (dir.path / "run.h5").string();
   {
     FileLock first(path);

@@ -22,21 +22,9 @@ using namespace lpm;
 using lpm::test::block_body;
 namespace fs = std::filesystem;
 
-namespace {
+using lpm::test::TempDir;
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    path = fs::temp_directory_path() / ("lpm_test_matrix_io_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
+namespace {
 
 // A Matrix Market reader for the two formats written (coordinate and array, real general).
 struct MarketFile {
@@ -121,7 +109,7 @@ bool same(const SpMat& a, const SpMat& b) {
 TEST_SUITE("matrix_io") {
 
 TEST_CASE("Matrix Market: K and a vector read back to the same doubles") {
-  TempDir dir("mm");
+  TempDir dir("matrix_io_mm");
   auto rng = lpm::test::seeded_rng(515);
   Body body = block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 6, 5);
   const Operators ops = assemble_operators(body);
@@ -148,7 +136,7 @@ TEST_CASE("Matrix Market: K and a vector read back to the same doubles") {
 }
 
 TEST_CASE("HDF5: every operator in CSR, and K rebuilt from the file's own B, C, k, T, damage") {
-  TempDir dir("h5");
+  TempDir dir("matrix_io_h5");
   auto rng = lpm::test::seeded_rng(616);
   for (Model model : {Model::PlaneStress, Model::ThreeD}) {
     CAPTURE(to_string(model));

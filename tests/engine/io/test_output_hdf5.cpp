@@ -22,26 +22,13 @@
 #include "../../h5_reader.hpp"
 #include "engine/io/output_hdf5.hpp"
 #include "engine/io/xdmf.hpp"
+#include "../support.hpp"
 
 namespace fs = std::filesystem;
 
-namespace {
+using lpm::test::TempDir;
 
-// A fresh directory per test case, removed at the end.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    path =
-        fs::temp_directory_path() / ("lpm_test_output_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
+namespace {
 
 using lpm::test::Reader;
 
@@ -128,7 +115,7 @@ int count_of(const std::string& text, const std::string& what) {
 
 TEST_CASE("OutputFile: everything written reads back unchanged") {
   std::mt19937 rng(test_seed());
-  TempDir dir("roundtrip");
+  TempDir dir("output_roundtrip");
   const std::string path = dir.file("run.h5");
   const lpm::OutputMeta meta = sample_meta();
   const lpm::Index n = 37;
@@ -224,7 +211,7 @@ TEST_CASE("OutputFile: everything written reads back unchanged") {
 
 TEST_CASE("OutputFile: a run stopped mid-way leaves a readable, consistent file") {
   std::mt19937 rng(test_seed());
-  TempDir dir("stopped");
+  TempDir dir("output_stopped");
   const lpm::Vec X = random_positions(rng, 12, 2);
   const auto rows = random_rows(rng, 5);
   const lpm::OutputMeta meta = sample_meta();
@@ -291,7 +278,7 @@ TEST_CASE("OutputFile: an unwritable path is refused with its name and the reaso
   const std::string checked = message_of([&] { lpm::OutputFile::check_writable(bad); });
   CHECK(checked == constructed);
 
-  TempDir dir("unwritable");
+  TempDir dir("output_unwritable");
   const std::string is_dir =
       message_of([&] { lpm::OutputFile::check_writable(dir.path.string()); });
   CHECK_MESSAGE(is_dir.find("is a directory") != std::string::npos, is_dir);
@@ -308,7 +295,7 @@ TEST_CASE("OutputFile: an unwritable path is refused with its name and the reaso
 }
 
 TEST_CASE("OutputFile: an HDF5 failure is an lpm::Error, and HDF5 prints nothing") {
-  TempDir dir("hdf5_error");
+  TempDir dir("output_hdf5_error");
   const std::string path = dir.file("busy.h5");
   { lpm::OutputFile first(path, sample_meta(), lpm::Vec::Zero(4)); }
   // HDF5 refuses to truncate a file that is open in the same process.
@@ -337,7 +324,7 @@ TEST_CASE("OutputFile: an HDF5 failure is an lpm::Error, and HDF5 prints nothing
 
 TEST_CASE("OutputFile: misuse is reported, not written") {
   std::mt19937 rng(test_seed());
-  TempDir dir("misuse");
+  TempDir dir("output_misuse");
   lpm::OutputFile out(dir.file("misuse.h5"), sample_meta(), random_positions(rng, 3, 2));
   out.add_series("time");
   CHECK_THROWS_AS(out.add_series("time"), lpm::Error);
@@ -370,7 +357,7 @@ TEST_CASE("OutputFile: misuse is reported, not written") {
 
 TEST_CASE("OutputFile: an elastic 3D run keeps NaN for absent strength and G_f") {
   std::mt19937 rng(test_seed());
-  TempDir dir("elastic3d");
+  TempDir dir("output_elastic3d");
   lpm::OutputMeta meta = sample_meta();
   meta.dim = 3;
   meta.model = "3d";

@@ -13,14 +13,9 @@
 
 using namespace lpm;
 using lpm::test::block_body;
+using lpm::test::elastic_options;
 
 namespace {
-
-SimulationOptions elastic_options() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
 
 SetId left_column(Lattice& l) {
   const double a = l.spacing(), x0 = l.box()[0];

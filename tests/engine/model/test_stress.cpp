@@ -14,15 +14,10 @@
 
 using namespace lpm;
 using lpm::test::block_body;
+using lpm::test::elastic_options;
 using lpm::test::with_nu;
 
 namespace {
-
-SimulationOptions elastic_options() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
 
 // A general symmetric strain with all shear components, as a tensor.
 Eigen::Matrix3d general_strain(int dim) {
