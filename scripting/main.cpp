@@ -91,7 +91,6 @@ std::string history_path() {
   return home && *home ? std::string(home) + "/.lpm_history" : "";
 }
 
-}  // namespace
 
 // OpenMP threads that wait for work spin by default (libgomp: about 300000 polls before they
 // sleep). On a machine whose cores are busy with other work the spinning threads take the
@@ -106,78 +105,89 @@ void default_wait_policy(char** argv) {
   execv("/proc/self/exe", argv);  // returns only on failure: then run with the default
 }
 
-int main(int argc, char** argv) {
-  default_wait_policy(argv);
-  bool quiet = false, allow_unused = false, profile = false, end_of_options = false;
+// The command line, parsed: options, the command and its script, the name=value parameters.
+struct CommandLine {
+  bool quiet = false, allow_unused = false, profile = false;
   int threads = 0;
-  std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (!end_of_options && a == "--") {
-      end_of_options = true;
-    } else if (!end_of_options && a.size() > 1 && a[0] == '-') {
-      if (a == "-h" || a == "--help") {
-        std::printf("lpm %s: Lattice Particle Method dynamic fracture simulator\n\n%s%s",
-                    LPM_VERSION, kUsage, kHelp);
-        return 0;
-      } else if (a == "--version") {
-        std::printf("lpm %s (%s)\n", LPM_VERSION, LUA_RELEASE);
-        return 0;
-      } else if (a == "-q" || a == "--quiet") {
-        quiet = true;
-      } else if (a == "--profile") {
-        profile = true;
-      } else if (a == "--allow-unused") {
-        allow_unused = true;
-      } else if (a == "--threads" || a.rfind("--threads=", 0) == 0) {
-        std::string value;
-        if (a == "--threads") {
-          if (i + 1 >= argc) return usage_error("--threads needs a number");
-          value = argv[++i];
-        } else {
-          value = a.substr(10);
-        }
-        char* end = nullptr;
-        const long n = std::strtol(value.c_str(), &end, 10);
-        if (value.empty() || *end != '\0' || n < 1 || n > 4096)
-          return usage_error("--threads needs a whole number >= 1, got '" + value + "'");
-        threads = static_cast<int>(n);
-      } else {
-        return usage_error("unknown option '" + a + "'");
-      }
-    } else {
-      positional.push_back(a);
-    }
-  }
-  if (positional.empty()) return usage_error("no command given");
+  std::string command, script;
+  std::vector<std::string> parameters;
+  int exit = -1;  // >= 0: exit with this status now (--help, --version, a usage error)
+};
 
-  std::string command = positional[0];
-  std::size_t next = 1;
-  std::string script;
-  if (command == "run") {
-    if (positional.size() < 2) return usage_error("run needs a case script");
-    script = positional[1];
-    next = 2;
-  } else if (command == "console") {
-    if (positional.size() >= 2 && !lpm::scripting::parse_parameter(positional[1], nullptr)) {
-      script = positional[1];
-      next = 2;
+int parse_threads(const std::string& value, int* threads) {
+  char* end = nullptr;
+  const long n = std::strtol(value.c_str(), &end, 10);
+  if (value.empty() || *end != '\0' || n < 1 || n > 4096)
+    return usage_error("--threads needs a whole number >= 1, got '" + value + "'");
+  *threads = static_cast<int>(n);
+  return -1;
+}
+
+// Options anywhere on the line (until "--"); the rest in order.
+CommandLine parse_command_line(int argc, char** argv) {
+  CommandLine c;
+  bool end_of_options = false;
+  std::vector<std::string> positional;
+  for (int i = 1; i < argc && c.exit < 0; ++i) {
+    const std::string a = argv[i];
+    if (end_of_options || a.size() < 2 || a[0] != '-') {
+      positional.push_back(a);
+    } else if (a == "--") {
+      end_of_options = true;
+    } else if (a == "-h" || a == "--help") {
+      std::printf("lpm %s: Lattice Particle Method dynamic fracture simulator\n\n%s%s",
+                  LPM_VERSION, kUsage, kHelp);
+      c.exit = 0;
+    } else if (a == "--version") {
+      std::printf("lpm %s (%s)\n", LPM_VERSION, LUA_RELEASE);
+      c.exit = 0;
+    } else if (a == "-q" || a == "--quiet") {
+      c.quiet = true;
+    } else if (a == "--profile") {
+      c.profile = true;
+    } else if (a == "--allow-unused") {
+      c.allow_unused = true;
+    } else if (a == "--threads") {
+      c.exit = i + 1 < argc ? parse_threads(argv[++i], &c.threads) : usage_error("--threads needs a number");
+    } else if (a.rfind("--threads=", 0) == 0) {
+      c.exit = parse_threads(a.substr(10), &c.threads);
+    } else {
+      c.exit = usage_error("unknown option '" + a + "'");
     }
-  } else if (command.size() > 4 && command.compare(command.size() - 4, 4, ".lua") == 0) {
-    script = command;
-    command = "run";
-  } else {
-    return usage_error("unknown command '" + command + "'");
   }
-  InterpreterOptions options;
-  options.quiet = quiet;
-  options.profile = profile;
-  options.progress = isatty(STDERR_FILENO) != 0;
-  options.console = command == "console";
-  for (std::size_t i = next; i < positional.size(); ++i) {
+  if (c.exit >= 0) return c;
+  if (positional.empty()) {
+    c.exit = usage_error("no command given");
+    return c;
+  }
+  c.command = positional[0];
+  std::size_t next = 1;
+  if (c.command == "run") {
+    if (positional.size() < 2) {
+      c.exit = usage_error("run needs a case script");
+      return c;
+    }
+    c.script = positional[next++];
+  } else if (c.command == "console") {
+    if (positional.size() >= 2 && !lpm::scripting::parse_parameter(positional[1], nullptr))
+      c.script = positional[next++];
+  } else if (c.command.size() > 4 && c.command.compare(c.command.size() - 4, 4, ".lua") == 0) {
+    c.script = c.command;
+    c.command = "run";
+  } else {
+    c.exit = usage_error("unknown command '" + c.command + "'");
+    return c;
+  }
+  c.parameters.assign(positional.begin() + static_cast<long>(next), positional.end());
+  return c;
+}
+
+// name=value parameters into the interpreter's options; restart=FILE is lpm's own.
+int read_parameters(const CommandLine& c, InterpreterOptions& options) {
+  for (const std::string& text : c.parameters) {
     std::pair<std::string, std::string> p;
-    if (!lpm::scripting::parse_parameter(positional[i], &p))
-      return usage_error("parameters read name=value, got '" + positional[i] + "'");
+    if (!lpm::scripting::parse_parameter(text, &p))
+      return usage_error("parameters read name=value, got '" + text + "'");
     if (p.first == "restart") {  // not the script's: the checkpoint to continue from
       if (p.second.empty()) return usage_error("restart= needs a checkpoint file");
       if (!options.restart.empty()) return usage_error("restart= given twice");
@@ -186,41 +196,58 @@ int main(int argc, char** argv) {
     }
     options.params.push_back(p);
   }
+  return -1;
+}
 
+int run_case(Interpreter& interpreter, const CommandLine& c) {
+  std::string error;
+  if (!interpreter.run_file(c.script, &error)) {
+    // The script stopped early: parameters it had not reached yet are not "unused".
+    std::fprintf(stderr, "%s\n", error.c_str());
+    return 1;
+  }
+  if (!restart_used(interpreter)) return 1;
+  return report_unused(interpreter, c.script, c.allow_unused, false) ? 1 : 0;
+}
+
+int console(Interpreter& interpreter, const CommandLine& c) {
+  bool script_ok = true;
+  if (!c.script.empty()) {
+    std::string error;
+    script_ok = interpreter.run_file(c.script, &error, true);
+    if (!script_ok) std::fprintf(stderr, "%s\n", error.c_str());
+    const auto& names = interpreter.exported_locals();
+    if (!names.empty() && isatty(STDIN_FILENO)) {
+      std::string list;
+      for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+      std::printf("locals of %s, now globals: %s\n", c.script.c_str(), list.c_str());
+    }
+    if (script_ok) report_unused(interpreter, c.script, c.allow_unused, true);
+  }
+  ConsoleOptions options;
+  options.interactive = isatty(STDIN_FILENO) != 0;
+  if (options.interactive) options.history_file = history_path();
+  const int failures = lpm::scripting::run_console(interpreter, options);
+  if (options.interactive) return 0;
+  return script_ok && failures == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  default_wait_policy(argv);
+  const CommandLine c = parse_command_line(argc, argv);
+  if (c.exit >= 0) return c.exit;
+  InterpreterOptions options;
+  options.quiet = c.quiet;
+  options.profile = c.profile;
+  options.progress = isatty(STDERR_FILENO) != 0;
+  options.console = c.command == "console";
+  if (const int status = read_parameters(c, options); status >= 0) return status;
   try {
-    if (threads > 0) lpm::set_threads(threads);
+    if (c.threads > 0) lpm::set_threads(c.threads);
     Interpreter interpreter(std::move(options));
-    if (command == "run") {
-      std::string error;
-      const bool ok = interpreter.run_file(script, &error);
-      if (!ok) {
-        // The script stopped early: parameters it had not reached yet are not "unused".
-        std::fprintf(stderr, "%s\n", error.c_str());
-        return 1;
-      }
-      if (!restart_used(interpreter)) return 1;
-      return report_unused(interpreter, script, allow_unused, false) ? 1 : 0;
-    }
-    // The console.
-    bool script_ok = true;
-    if (!script.empty()) {
-      std::string error;
-      script_ok = interpreter.run_file(script, &error, true);
-      if (!script_ok) std::fprintf(stderr, "%s\n", error.c_str());
-      const auto& names = interpreter.exported_locals();
-      if (!names.empty() && isatty(STDIN_FILENO)) {
-        std::string list;
-        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-        std::printf("locals of %s, now globals: %s\n", script.c_str(), list.c_str());
-      }
-      if (script_ok) report_unused(interpreter, script, allow_unused, true);
-    }
-    ConsoleOptions console;
-    console.interactive = isatty(STDIN_FILENO) != 0;
-    if (console.interactive) console.history_file = history_path();
-    const int failures = lpm::scripting::run_console(interpreter, console);
-    if (console.interactive) return 0;
-    return script_ok && failures == 0 ? 0 : 1;
+    return c.command == "run" ? run_case(interpreter, c) : console(interpreter, c);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lpm: %s\n", e.what());
     return 1;
