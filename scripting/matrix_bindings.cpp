@@ -475,6 +475,56 @@ int sim_solve_static(lua_State* L) {
   return 1;
 }
 
+// The load factors of sim:solve_quasi_static: steps = n (1/n ... 1) or factors = {...}.
+std::vector<double> read_load_factors(lua_State* L, const Options& o) {
+  std::vector<double> factors;
+  if (o.has("steps") == o.has("factors"))
+    o.fail("steps", "give either steps (load factors 1/steps ... 1) or factors = {...}");
+  if (o.has("steps")) {
+    const double n = o.number("steps");
+    if (!(n >= 1 && std::floor(n) == n && n <= 1e7))
+      o.fail("steps", "a whole number >= 1 expected, got " + format_number(n));
+    for (int k = 1; k <= static_cast<int>(n); ++k) factors.push_back(k / n);
+    return factors;
+  }
+  if (o.push("factors") != LUA_TTABLE) {
+    const std::string message = expected(L, -1, "table of numbers");
+    lua_pop(L, 1);
+    o.fail("factors", message);
+  }
+  factors = read_numbers(L, -1, o.arg(), "field 'factors'", lua_rawlen(L, -1));
+  lua_pop(L, 1);
+  if (factors.empty()) o.fail("factors", "at least one load factor expected");
+  for (double f : factors)
+    if (!std::isfinite(f)) o.fail("factors", "load factors must be finite");
+  return factors;
+}
+
+QuasiStaticOptions read_quasi_static_options(const Options& o) {
+  QuasiStaticOptions options;
+  if (auto m = o.opt_number("max_iterations")) {
+    if (!(*m >= 1 && std::floor(*m) == *m && *m <= 1e6))
+      o.fail("max_iterations", "a whole number >= 1 expected, got " + format_number(*m));
+    options.max_iterations = static_cast<int>(*m);
+  }
+  if (auto tol = o.opt_number("damage_tolerance")) {
+    if (!(std::isfinite(*tol) && *tol >= 0))
+      o.fail("damage_tolerance", "must be >= 0, got " + format_number(*tol));
+    options.damage_tolerance = *tol;
+  }
+  return options;
+}
+
+// One load step's result table, left on the stack.
+void push_load_step(lua_State* L, const LoadStepReport& r, const Problem& p, double area) {
+  push_solution(L, r.solution, p, r.load_factor, area);
+  set_number(L, "load_factor", r.load_factor);
+  set_integer(L, "iterations", r.iterations);
+  set_boolean(L, "converged", r.converged);
+  set_number(L, "damage_change", r.damage_change);
+  set_number(L, "max_damage", r.max_damage);
+}
+
 int sim_solve_quasi_static(lua_State* L) {
   const SimulationRef s = check_simulation(L, 1);
   const Options o(L, 2,
@@ -491,37 +541,8 @@ int sim_solve_quasi_static(lua_State* L) {
         "sign of each bond's elongation; the quasi-static solver's K(D) weakens every damaged "
         "bond. Use a simulation without tension_only_damage for matrix-form solves");
   const Problem p = read_problem(L, o, s);
-  std::vector<double> factors;
-  if (o.has("steps") == o.has("factors"))
-    o.fail("steps", "give either steps (load factors 1/steps ... 1) or factors = {...}");
-  if (o.has("steps")) {
-    const double n = o.number("steps");
-    if (!(n >= 1 && std::floor(n) == n && n <= 1e7))
-      o.fail("steps", "a whole number >= 1 expected, got " + format_number(n));
-    for (int k = 1; k <= static_cast<int>(n); ++k) factors.push_back(k / n);
-  } else {
-    if (o.push("factors") != LUA_TTABLE) {
-      const std::string message = expected(L, -1, "table of numbers");
-      lua_pop(L, 1);
-      o.fail("factors", message);
-    }
-    factors = read_numbers(L, -1, o.arg(), "field 'factors'", lua_rawlen(L, -1));
-    lua_pop(L, 1);
-    if (factors.empty()) o.fail("factors", "at least one load factor expected");
-    for (double f : factors)
-      if (!std::isfinite(f)) o.fail("factors", "load factors must be finite");
-  }
-  QuasiStaticOptions options;
-  if (auto m = o.opt_number("max_iterations")) {
-    if (!(*m >= 1 && std::floor(*m) == *m && *m <= 1e6))
-      o.fail("max_iterations", "a whole number >= 1 expected, got " + format_number(*m));
-    options.max_iterations = static_cast<int>(*m);
-  }
-  if (auto tol = o.opt_number("damage_tolerance")) {
-    if (!(std::isfinite(*tol) && *tol >= 0))
-      o.fail("damage_tolerance", "must be >= 0, got " + format_number(*tol));
-    options.damage_tolerance = *tol;
-  }
+  const std::vector<double> factors = read_load_factors(L, o);
+  const QuasiStaticOptions options = read_quasi_static_options(o);
   int callback = 0;
   if (o.has("on_step")) {
     if (o.push("on_step") != LUA_TFUNCTION) {
@@ -541,12 +562,7 @@ int sim_solve_quasi_static(lua_State* L) {
     const LoadStepReport r = solver.step(factors[k]);
     sim.set_displacement(solver.displacement());
     sim.set_damage(solver.damage());
-    push_solution(L, r.solution, p, r.load_factor, area);
-    set_number(L, "load_factor", r.load_factor);
-    set_integer(L, "iterations", r.iterations);
-    set_boolean(L, "converged", r.converged);
-    set_number(L, "damage_change", r.damage_change);
-    set_number(L, "max_damage", r.max_damage);
+    push_load_step(L, r, p, area);
     lua_pushvalue(L, -1);
     lua_rawseti(L, curve, static_cast<lua_Integer>(k + 1));
     if (callback == 0) {
