@@ -19,7 +19,9 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CHOLMOD REQUIRED)          # SuiteSparse; cmake/FindCHOLMOD.cmake
 find_package(Lua54 REQUIRED)            # cmake/FindLua54.cmake
 find_package(HDF5 REQUIRED COMPONENTS C)
-find_package(PNG REQUIRED)
+find_package(PNG REQUIRED)               # the tests decode the snapshots
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # PNG snapshots (engine/io/snapshot.cpp)
 find_package(doctest REQUIRED)
 find_path(READLINE_INCLUDE_DIR readline/readline.h REQUIRED)
 find_library(READLINE_LIBRARY readline REQUIRED)
@@ -32,7 +34,7 @@ add_compile_options(-Wall -Wextra -Wno-unknown-pragmas
 #   lpm::model     lattice, material, operators, forces    + core
 #   lpm::dynamics  the time step, crack tracking, stable dt + model
 #   lpm::matrix    K(D), modes, static solves              + dynamics, CHOLMOD
-#   lpm::io        run files, checkpoints, operator export + matrix, HDF5, PNG
+#   lpm::io        run files, checkpoints, operator export + matrix, HDF5, Cairo
 # lpm::engine is all of them.
 function(lpm_engine_library name)
   file(GLOB sources CONFIGURE_DEPENDS engine/${name}/*.cpp)
@@ -58,7 +60,12 @@ target_link_libraries(lpm_model PUBLIC lpm_core)
 target_link_libraries(lpm_dynamics PUBLIC lpm_model)
 target_link_libraries(lpm_matrix PUBLIC lpm_dynamics ${CHOLMOD_LIBRARIES})
 target_include_directories(lpm_matrix SYSTEM PUBLIC ${CHOLMOD_INCLUDE_DIRS})
-target_link_libraries(lpm_io PUBLIC lpm_matrix ${HDF5_C_LIBRARIES} PNG::PNG)
+target_link_libraries(lpm_io PUBLIC lpm_matrix ${HDF5_C_LIBRARIES})
+# Cairo is private (no header shows it), but lpm_io is static, so its users still link
+# libcairo: the install names the library file rather than the pkg-config target, which an
+# installed lpmConfig does not define.
+target_link_libraries(lpm_io PRIVATE $<BUILD_INTERFACE:PkgConfig::CAIRO>
+                      "$<INSTALL_INTERFACE:${CAIRO_LINK_LIBRARIES}>")
 target_include_directories(lpm_io SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 add_library(lpm_engine INTERFACE)
 add_library(lpm::engine ALIAS lpm_engine)

@@ -11,7 +11,8 @@ packages=(
   liblua5.4-dev        # Lua 5.4: case scripts and console
   libhdf5-dev          # HDF5: output files
   doctest-dev          # tests
-  libpng-dev           # PNG snapshots
+  libpng-dev           # the tests decode PNG snapshots
+  libcairo2-dev        # Cairo: PNG snapshots (axes, scale bar, colour bar)
   libreadline-dev      # console history and line editing
   python3-numpy python3-h5py python3-matplotlib   # plotting and report scripts (/usr/bin/python3)
 )

@@ -1,6 +1,6 @@
 #include "engine/io/snapshot.hpp"
 
-#include <png.h>
+#include <cairo.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <memory>
+#include <numbers>
 #include <vector>
 
 namespace lpm {
@@ -16,9 +18,6 @@ namespace {
 
 using Rgb = std::array<std::uint8_t, 3>;
 
-constexpr Rgb kWhite{255, 255, 255};
-constexpr Rgb kBlack{0, 0, 0};
-constexpr Rgb kFrame{170, 170, 170};
 constexpr Rgb kNaN{128, 128, 128};
 
 // matplotlib's viridis and coolwarm sampled at 17 evenly spaced knots, interpolated linearly
@@ -32,167 +31,6 @@ constexpr Rgb kCoolWarm[17] = {{59, 76, 192},   {78, 104, 216},  {98, 130, 234},
                                {221, 220, 220}, {236, 211, 197}, {245, 196, 172}, {247, 176, 147},
                                {244, 152, 122}, {235, 125, 98},  {221, 95, 75},   {202, 59, 55},
                                {180, 4, 38}};
-
-// A 5-wide bitmap font: rows 0-6 hold capitals and digits, rows 7-8 descenders; rows left
-// out are blank. Characters not in the table are drawn as '?'.
-struct Glyph {
-  const char* code;  // UTF-8 of the character
-  const char* rows[9];
-};
-
-// clang-format off
-constexpr Glyph kFont[] = {
-  {" ", {}},
-  {"0", {" ### ", "#   #", "#  ##", "# # #", "##  #", "#   #", " ### "}},
-  {"1", {"  #  ", " ##  ", "  #  ", "  #  ", "  #  ", "  #  ", " ### "}},
-  {"2", {" ### ", "#   #", "    #", "   # ", "  #  ", " #   ", "#####"}},
-  {"3", {"#####", "   # ", "  #  ", "   # ", "    #", "#   #", " ### "}},
-  {"4", {"   # ", "  ## ", " # # ", "#  # ", "#####", "   # ", "   # "}},
-  {"5", {"#####", "#    ", "#### ", "    #", "    #", "#   #", " ### "}},
-  {"6", {"  ## ", " #   ", "#    ", "#### ", "#   #", "#   #", " ### "}},
-  {"7", {"#####", "    #", "   # ", "  #  ", " #   ", " #   ", " #   "}},
-  {"8", {" ### ", "#   #", "#   #", " ### ", "#   #", "#   #", " ### "}},
-  {"9", {" ### ", "#   #", "#   #", " ####", "    #", "   # ", " ##  "}},
-  {".", {"     ", "     ", "     ", "     ", "     ", " ##  ", " ##  "}},
-  {",", {"     ", "     ", "     ", "     ", "     ", " ##  ", " ##  ", "  #  ", " #   "}},
-  {"-", {"     ", "     ", "     ", "#####"}},
-  {"+", {"     ", "  #  ", "  #  ", "#####", "  #  ", "  #  "}},
-  {"=", {"     ", "     ", "#####", "     ", "#####"}},
-  {":", {"     ", " ##  ", " ##  ", "     ", " ##  ", " ##  "}},
-  {"(", {"   # ", "  #  ", " #   ", " #   ", " #   ", "  #  ", "   # "}},
-  {")", {" #   ", "  #  ", "   # ", "   # ", "   # ", "  #  ", " #   "}},
-  {"[", {" ### ", " #   ", " #   ", " #   ", " #   ", " #   ", " ### "}},
-  {"]", {" ### ", "   # ", "   # ", "   # ", "   # ", "   # ", " ### "}},
-  {"/", {"     ", "    #", "   # ", "  #  ", " #   ", "#    "}},
-  {"_", {"     ", "     ", "     ", "     ", "     ", "     ", "#####"}},
-  {"%", {"##   ", "##  #", "   # ", "  #  ", " #   ", "#  ##", "   ##"}},
-  {"*", {"     ", "  #  ", "# # #", " ### ", "# # #", "  #  "}},
-  {"!", {"  #  ", "  #  ", "  #  ", "  #  ", "  #  ", "     ", "  #  "}},
-  {"?", {" ### ", "#   #", "    #", "   # ", "  #  ", "     ", "  #  "}},
-  {"|", {"  #  ", "  #  ", "  #  ", "  #  ", "  #  ", "  #  ", "  #  "}},
-  {"'", {"  #  ", "  #  "}},
-  {"A", {" ### ", "#   #", "#   #", "#####", "#   #", "#   #", "#   #"}},
-  {"B", {"#### ", "#   #", "#   #", "#### ", "#   #", "#   #", "#### "}},
-  {"C", {" ### ", "#   #", "#    ", "#    ", "#    ", "#   #", " ### "}},
-  {"D", {"#### ", "#   #", "#   #", "#   #", "#   #", "#   #", "#### "}},
-  {"E", {"#####", "#    ", "#    ", "#### ", "#    ", "#    ", "#####"}},
-  {"F", {"#####", "#    ", "#    ", "#### ", "#    ", "#    ", "#    "}},
-  {"G", {" ### ", "#   #", "#    ", "# ###", "#   #", "#   #", " ####"}},
-  {"H", {"#   #", "#   #", "#   #", "#####", "#   #", "#   #", "#   #"}},
-  {"I", {" ### ", "  #  ", "  #  ", "  #  ", "  #  ", "  #  ", " ### "}},
-  {"J", {"  ###", "   # ", "   # ", "   # ", "   # ", "#  # ", " ##  "}},
-  {"K", {"#   #", "#  # ", "# #  ", "##   ", "# #  ", "#  # ", "#   #"}},
-  {"L", {"#    ", "#    ", "#    ", "#    ", "#    ", "#    ", "#####"}},
-  {"M", {"#   #", "## ##", "# # #", "# # #", "#   #", "#   #", "#   #"}},
-  {"N", {"#   #", "#   #", "##  #", "# # #", "#  ##", "#   #", "#   #"}},
-  {"O", {" ### ", "#   #", "#   #", "#   #", "#   #", "#   #", " ### "}},
-  {"P", {"#### ", "#   #", "#   #", "#### ", "#    ", "#    ", "#    "}},
-  {"Q", {" ### ", "#   #", "#   #", "#   #", "# # #", "#  # ", " ## #"}},
-  {"R", {"#### ", "#   #", "#   #", "#### ", "# #  ", "#  # ", "#   #"}},
-  {"S", {" ####", "#    ", "#    ", " ### ", "    #", "    #", "#### "}},
-  {"T", {"#####", "  #  ", "  #  ", "  #  ", "  #  ", "  #  ", "  #  "}},
-  {"U", {"#   #", "#   #", "#   #", "#   #", "#   #", "#   #", " ### "}},
-  {"V", {"#   #", "#   #", "#   #", "#   #", "#   #", " # # ", "  #  "}},
-  {"W", {"#   #", "#   #", "#   #", "# # #", "# # #", "# # #", " # # "}},
-  {"X", {"#   #", "#   #", " # # ", "  #  ", " # # ", "#   #", "#   #"}},
-  {"Y", {"#   #", "#   #", " # # ", "  #  ", "  #  ", "  #  ", "  #  "}},
-  {"Z", {"#####", "    #", "   # ", "  #  ", " #   ", "#    ", "#####"}},
-  {"a", {"     ", "     ", " ### ", "    #", " ####", "#   #", " ####"}},
-  {"b", {"#    ", "#    ", "#### ", "#   #", "#   #", "#   #", "#### "}},
-  {"c", {"     ", "     ", " ####", "#    ", "#    ", "#    ", " ####"}},
-  {"d", {"    #", "    #", " ####", "#   #", "#   #", "#   #", " ####"}},
-  {"e", {"     ", "     ", " ### ", "#   #", "#####", "#    ", " ### "}},
-  {"f", {"  ## ", " #   ", " #   ", "#### ", " #   ", " #   ", " #   "}},
-  {"g", {"     ", "     ", " ####", "#   #", "#   #", "#   #", " ####", "    #", " ### "}},
-  {"h", {"#    ", "#    ", "#### ", "#   #", "#   #", "#   #", "#   #"}},
-  {"i", {"  #  ", "     ", " ##  ", "  #  ", "  #  ", "  #  ", " ### "}},
-  {"j", {"   # ", "     ", "  ## ", "   # ", "   # ", "   # ", "   # ", "#  # ", " ##  "}},
-  {"k", {"#    ", "#    ", "#  # ", "# #  ", "##   ", "# #  ", "#  # "}},
-  {"l", {" ##  ", "  #  ", "  #  ", "  #  ", "  #  ", "  #  ", " ### "}},
-  {"m", {"     ", "     ", "## # ", "# # #", "# # #", "# # #", "# # #"}},
-  {"n", {"     ", "     ", "#### ", "#   #", "#   #", "#   #", "#   #"}},
-  {"o", {"     ", "     ", " ### ", "#   #", "#   #", "#   #", " ### "}},
-  {"p", {"     ", "     ", "#### ", "#   #", "#   #", "#   #", "#### ", "#    ", "#    "}},
-  {"q", {"     ", "     ", " ####", "#   #", "#   #", "#   #", " ####", "    #", "    #"}},
-  {"r", {"     ", "     ", "# ## ", "##  #", "#    ", "#    ", "#    "}},
-  {"s", {"     ", "     ", " ####", "#    ", " ### ", "    #", "#### "}},
-  {"t", {" #   ", " #   ", "#### ", " #   ", " #   ", " #  #", "  ## "}},
-  {"u", {"     ", "     ", "#   #", "#   #", "#   #", "#  ##", " ## #"}},
-  {"v", {"     ", "     ", "#   #", "#   #", "#   #", " # # ", "  #  "}},
-  {"w", {"     ", "     ", "#   #", "#   #", "# # #", "# # #", " # # "}},
-  {"x", {"     ", "     ", "#   #", " # # ", "  #  ", " # # ", "#   #"}},
-  {"y", {"     ", "     ", "#   #", "#   #", "#   #", "#   #", " ####", "    #", " ### "}},
-  {"z", {"     ", "     ", "#####", "   # ", "  #  ", " #   ", "#####"}},
-  {"\xc2\xb5", {"     ", "     ", "#   #", "#   #", "#   #", "#  ##", "# ## ", "#    ", "#    "}},
-};
-// clang-format on
-
-constexpr int kGlyphAdvance = 6;  // 5 columns and a gap
-constexpr int kLineHeight = 10;   // 9 rows and a gap
-
-// The glyph of the UTF-8 character at text[i]; advances i past it. Unknown -> '?'.
-const Glyph& next_glyph(const std::string& text, std::size_t& i) {
-  const Glyph* unknown = nullptr;
-  for (const Glyph& glyph : kFont) {
-    const std::size_t len = std::strlen(glyph.code);
-    if (text.compare(i, len, glyph.code) == 0) {
-      i += len;
-      return glyph;
-    }
-    if (std::strcmp(glyph.code, "?") == 0) unknown = &glyph;
-  }
-  // Skip one whole UTF-8 sequence: a lead byte and its continuation bytes.
-  ++i;
-  while (i < text.size() && (static_cast<unsigned char>(text[i]) & 0xC0) == 0x80) ++i;
-  return *unknown;
-}
-
-class Image {
- public:
-  Image(int width, int height)
-      : width_(width), height_(height), pixels_(3 * std::size_t(width) * height, 255) {}
-
-  int width() const { return width_; }
-  int height() const { return height_; }
-  const std::uint8_t* data() const { return pixels_.data(); }
-
-  void set(int x, int y, const Rgb& c) {
-    if (x < 0 || y < 0 || x >= width_ || y >= height_) return;
-    std::uint8_t* p = &pixels_[3 * (std::size_t(y) * width_ + x)];
-    p[0] = c[0], p[1] = c[1], p[2] = c[2];
-  }
-  void fill(int x0, int y0, int w, int h, const Rgb& c) {
-    for (int y = y0; y < y0 + h; ++y)
-      for (int x = x0; x < x0 + w; ++x) set(x, y, c);
-  }
-  // A one-pixel outline just outside the rectangle.
-  void outline(int x0, int y0, int w, int h, const Rgb& c) {
-    fill(x0 - 1, y0 - 1, w + 2, 1, c);
-    fill(x0 - 1, y0 + h, w + 2, 1, c);
-    fill(x0 - 1, y0, 1, h, c);
-    fill(x0 + w, y0, 1, h, c);
-  }
-  // Text with its cap line at y; each font pixel becomes scale x scale pixels.
-  void text(int x, int y, const std::string& s, int scale, const Rgb& c) {
-    for (std::size_t i = 0; i < s.size();) {
-      const Glyph& glyph = next_glyph(s, i);
-      for (int row = 0; row < 9 && glyph.rows[row]; ++row)
-        for (int col = 0; col < 5; ++col)
-          if (glyph.rows[row][col] == '#') fill(x + col * scale, y + row * scale, scale, scale, c);
-      x += kGlyphAdvance * scale;
-    }
-  }
-
- private:
-  int width_, height_;
-  std::vector<std::uint8_t> pixels_;
-};
-
-int text_width(const std::string& s, int scale) {
-  int glyphs = 0;
-  for (std::size_t i = 0; i < s.size(); ++glyphs) next_glyph(s, i);
-  return glyphs == 0 ? 0 : (glyphs * kGlyphAdvance - 1) * scale;
-}
 
 // Ticks at 1, 2 or 5 times a power of ten, about target of them over the range.
 std::vector<double> nice_ticks(double lo, double hi, int target) {
@@ -221,6 +59,29 @@ std::vector<std::string> tick_labels(const std::vector<double>& ticks) {
     }
     if (std::adjacent_find(labels.begin(), labels.end()) == labels.end()) break;
   }
+  return labels;
+}
+
+// Labels of ticks at a 1-2-5 step: fixed point with the decimals the step needs ("0", "2.5"),
+// the fewest significant digits (tick_labels) only for very large or small numbers. A
+// leading minus is the typographic one (U+2212).
+std::vector<std::string> format_ticks(const std::vector<double>& ticks) {
+  double largest = 0.0;
+  for (double v : ticks) largest = std::max(largest, std::abs(v));
+  const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : largest;
+  std::vector<std::string> labels;
+  if (step >= 1e-4 && largest < 1e6) {
+    const int decimals = std::clamp(static_cast<int>(std::ceil(-std::log10(step) - 1e-6)), 0, 4);
+    char buffer[48];
+    for (double v : ticks) {
+      std::snprintf(buffer, sizeof buffer, "%.*f", decimals, v);
+      labels.emplace_back(buffer);
+    }
+  } else {
+    labels = tick_labels(ticks);
+  }
+  for (std::string& label : labels)
+    if (!label.empty() && label[0] == '-') label.replace(0, 1, "\xe2\x88\x92");
   return labels;
 }
 
@@ -271,8 +132,136 @@ std::string caption(const SnapshotData& d) {
   return text;
 }
 
-void write_png(const std::string& path, const Image& image) {
-  FILE* file = std::fopen(path.c_str(), "wb");
+// The unit of the colour bar, from the start of the title (the field name).
+struct Unit {
+  const char* field;
+  const char* name;  // "" for none
+  double scale;      // shown value = SI value * scale
+};
+
+constexpr Unit kUnits[] = {
+    {"damage", "", 1.0},     {"displacement", "mm", 1e3}, {"reference_position", "mm", 1e3},
+    {"position", "mm", 1e3}, {"velocity", "m/s", 1.0},    {"force", "N", 1.0},
+    {"stress", "MPa", 1e-6},
+};
+
+Unit unit_of(const std::string& title) {
+  for (const Unit& unit : kUnits)
+    if (title.rfind(unit.field, 0) == 0) return unit;
+  return {"", "", 1.0};
+}
+
+// "stress yy [MPa]"; damage has no unit but its symbol: "damage D".
+std::string colorbar_title(const std::string& title, const Unit& unit) {
+  if (std::strcmp(unit.field, "damage") == 0) return title + " D";
+  if (unit.name[0] == '\0') return title;
+  return title + " [" + unit.name + "]";
+}
+
+// The largest 1, 2 or 5 times a power of ten that is at most q (> 0).
+double round_down_125(double q) {
+  const double magnitude = std::pow(10.0, std::floor(std::log10(q)));
+  const double norm = q / magnitude;
+  return (norm >= 5.0 ? 5.0 : norm >= 2.0 ? 2.0 : 1.0) * magnitude;
+}
+
+struct SurfaceDeleter {
+  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
+};
+struct ContextDeleter {
+  void operator()(cairo_t* c) const { cairo_destroy(c); }
+};
+using Surface = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
+using Context = std::unique_ptr<cairo_t, ContextDeleter>;
+
+// Antialiased text in one size of Cairo's toy "sans" face, anchored at a point.
+class Pen {
+ public:
+  Pen(cairo_t* cr, double size) : cr_(cr) {
+    cairo_select_font_face(cr, "sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, size);
+    // Grey antialiasing whatever the system's font configuration (no subpixel colours).
+    cairo_font_options_t* options = cairo_font_options_create();
+    cairo_font_options_set_antialias(options, CAIRO_ANTIALIAS_GRAY);
+    cairo_set_font_options(cr, options);
+    cairo_font_options_destroy(options);
+    cairo_font_extents_t font;
+    cairo_font_extents(cr, &font);
+    ascent_ = font.ascent, descent_ = font.descent;
+    cairo_text_extents_t digit;
+    cairo_text_extents(cr, "0", &digit);
+    digit_height_ = digit.height;
+  }
+  double ascent() const { return ascent_; }
+  double descent() const { return descent_; }
+  double digit_height() const { return digit_height_; }
+  double width(const std::string& s) const {
+    cairo_text_extents_t extents;
+    cairo_text_extents(cr_, s.c_str(), &extents);
+    return extents.x_advance;
+  }
+  double widest(const std::vector<std::string>& strings) const {
+    double w = 0.0;
+    for (const std::string& s : strings) w = std::max(w, width(s));
+    return w;
+  }
+  // s with its advance anchored at x by ax (0 left, 0.5 centre, 1 right) and the height of
+  // its digits at y by ay (0: y is their top, 0.5 their middle, 1 the baseline).
+  void text(double x, double y, const std::string& s, double ax, double ay) const {
+    cairo_move_to(cr_, x - ax * width(s), y + (1.0 - ay) * digit_height_);
+    cairo_show_text(cr_, s.c_str());
+  }
+
+ private:
+  cairo_t* cr_;
+  double ascent_ = 0.0, descent_ = 0.0, digit_height_ = 0.0;
+};
+
+struct Ticks {
+  std::vector<double> values;
+  std::vector<std::string> labels;
+};
+
+// 1-2-5 ticks over [lo, hi] drawn over length_px pixels, about one per wanted_px, fewer until
+// neighbours are at least room(label) pixels apart (one tick when even two do not fit).
+template <class Room>
+Ticks axis_ticks(double lo, double hi, double length_px, double wanted_px, Room room) {
+  Ticks crowded;
+  for (int target = std::clamp(static_cast<int>(length_px / wanted_px), 1, 8); target >= 1;
+       --target) {
+    Ticks ticks{nice_ticks(lo, hi, target), {}};
+    if (ticks.values.empty()) continue;
+    ticks.labels = format_ticks(ticks.values);
+    if (ticks.values.size() == 1) return ticks;
+    double need = 0.0;
+    for (const std::string& label : ticks.labels) need = std::max(need, room(label));
+    const double step_px = (ticks.values[1] - ticks.values[0]) / (hi - lo) * length_px;
+    if (step_px >= need) return ticks;
+    crowded = std::move(ticks);
+  }
+  if (!crowded.values.empty()) {  // keep the first
+    crowded.values.erase(crowded.values.begin() + 1, crowded.values.end());
+    crowded.labels.erase(crowded.labels.begin() + 1, crowded.labels.end());
+  }
+  return crowded;
+}
+
+struct PngSink {
+  std::FILE* file;
+  int error = 0;  // errno of the first failed write
+};
+
+cairo_status_t write_chunk(void* closure, const unsigned char* data, unsigned int length) {
+  auto* sink = static_cast<PngSink*>(closure);
+  if (std::fwrite(data, 1, length, sink->file) != length) {
+    if (sink->error == 0) sink->error = errno;
+    return CAIRO_STATUS_WRITE_ERROR;
+  }
+  return CAIRO_STATUS_SUCCESS;
+}
+
+void write_png(const std::string& path, cairo_surface_t* surface) {
+  std::FILE* file = std::fopen(path.c_str(), "wb");
   if (!file) {
     const int reason = errno;
     const std::filesystem::path parent = std::filesystem::path(path).parent_path();
@@ -283,21 +272,18 @@ void write_png(const std::string& path, const Image& image) {
     }
     throw Error(detail::concat("cannot write snapshot '", path, "': ", std::strerror(reason)));
   }
-  // libpng's simplified API reports errors through the image, with no setjmp in our frames.
-  png_image png;
-  std::memset(&png, 0, sizeof png);
-  png.version = PNG_IMAGE_VERSION;
-  png.width = static_cast<png_uint_32>(image.width());
-  png.height = static_cast<png_uint_32>(image.height());
-  png.format = PNG_FORMAT_RGB;
-  const int ok = png_image_write_to_stdio(&png, file, 0, image.data(), 0, nullptr);
-  const std::string message = png.message;
-  png_image_free(&png);
+  PngSink sink{file};
+  const cairo_status_t status = cairo_surface_write_to_png_stream(surface, write_chunk, &sink);
   const bool closed = std::fclose(file) == 0;
-  if (!ok || !closed) {
-    std::remove(path.c_str());
-    throw Error(detail::concat("cannot write snapshot '", path,
-                               "': ", ok ? std::strerror(errno) : message));
+  const int close_error = errno;
+  if (status != CAIRO_STATUS_SUCCESS || !closed) {
+    // Remove the partial picture, but never what is not a regular file (/dev/full).
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(path, ec)) std::filesystem::remove(path, ec);
+    const std::string reason = sink.error != 0                  ? std::strerror(sink.error)
+                               : status != CAIRO_STATUS_SUCCESS ? cairo_status_to_string(status)
+                                                                : std::strerror(close_error);
+    throw Error(detail::concat("cannot write snapshot '", path, "': ", reason));
   }
 }
 
@@ -358,54 +344,187 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   const int ppp = info.pixels_per_particle;
   const int plot_w = info.cells_x * ppp, plot_h = info.cells_y * ppp;
 
-  // Layout: caption above, colour bar and its labels to the right; sizes scale with the font.
-  const int scale =
-      std::clamp(static_cast<int>(std::lround(std::max(plot_w, plot_h) / 600.0)), 2, 4);
-  const int margin = 6 * scale, line = kLineHeight * scale;
-  const int bar_w = 12 * scale, tick_len = 3 * scale;
-  const int bar_h = std::max(plot_h, 8 * line);
-  // At most one label per three lines of bar (the 1-2-5 rounding can add half as many again).
-  const std::vector<double> ticks =
-      nice_ticks(range.lo, range.hi, std::clamp(bar_h / (3 * line), 2, 8));
-  const std::vector<std::string> labels = tick_labels(ticks);
-  int label_w = 0;
-  for (const std::string& label : labels) label_w = std::max(label_w, text_width(label, scale));
-  info.plot_left = margin;
-  info.plot_top = margin + line + margin;
-  const int bar_left = info.plot_left + plot_w + 4 * margin;
-  const int bar_top = info.plot_top;
-  const int label_left = bar_left + bar_w + tick_len + scale;
-  const std::string caption_text = caption(d);
-  info.width =
-      std::max(label_left + label_w + margin, margin + text_width(caption_text, scale) + margin);
-  // Half a line below the bar for the lowest label, which is centred on its tick.
-  info.height = info.plot_top + std::max(plot_h, bar_h) + line / 2 + margin;
+  // Layout, in pixels; sizes follow the font, which follows the lattice area. Left of the
+  // lattice: the y axis (title, labels, ticks); below it: the x axis and the scale bar; to its
+  // right: the colour bar with its title above it; the caption on top.
+  const double font = std::clamp(std::round(std::max(plot_w, plot_h) / 60.0), 14.0, 32.0);
+  const int margin = static_cast<int>(std::lround(0.8 * font));
+  const int gap = static_cast<int>(std::lround(0.3 * font));
+  const int tick_len = static_cast<int>(std::lround(0.4 * font));
+  const int lw = std::max(1, static_cast<int>(std::lround(font / 16.0)));  // lines and ticks
+  const int bar_w = static_cast<int>(std::lround(1.1 * font));
 
-  Image image(info.width, info.height);
-  image.outline(info.plot_left, info.plot_top, plot_w, plot_h, kFrame);
+  Surface scratch(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1));
+  Context measure(cairo_create(scratch.get()));
+  const Pen metrics(measure.get(), font);
+  const double ascent = metrics.ascent(), descent = metrics.descent();
+  const double digit_h = metrics.digit_height();
+  const int line = static_cast<int>(std::ceil(ascent + descent));
+
+  // Axes in mm, from the outer edges of the lattice cells.
+  const double mm = 1e3;
+  const double px_per_mm = ppp / (d.spacing * mm);
+  const double x_lo = (info.origin_x - 0.5 * d.spacing) * mm, x_hi = x_lo + plot_w / px_per_mm;
+  const double y_lo = (info.origin_y - 0.5 * d.spacing) * mm, y_hi = y_lo + plot_h / px_per_mm;
+  const Ticks xt = axis_ticks(x_lo, x_hi, plot_w, 6.0 * font,
+                              [&](const std::string& s) { return metrics.width(s) + font; });
+  const Ticks yt =
+      axis_ticks(y_lo, y_hi, plot_h, 4.0 * font, [&](const std::string&) { return 2.0 * digit_h; });
+  const std::string x_title = "x [mm]", y_title = "y [mm]";
+  const double y_title_w = metrics.width(y_title);
+
+  // The colour bar's labels, in its unit.
+  const Unit unit = unit_of(d.title);
+  info.unit = unit.name, info.unit_scale = unit.scale;
+  const std::string bar_title = colorbar_title(d.title, unit);
+  const int bar_h = std::max(plot_h, 8 * line);
+  // At most one label per three lines of bar (the 1-2-5 rounding can add half as many again),
+  // but at least two labels.
+  std::vector<double> bar_ticks;
+  for (int target = std::clamp(bar_h / (3 * line), 2, 8); bar_ticks.size() < 2 && target <= 16;
+       ++target)
+    bar_ticks = nice_ticks(range.lo * unit.scale, range.hi * unit.scale, target);
+  const std::vector<std::string> bar_labels = format_ticks(bar_ticks);
+
+  // The scale bar: a 1-2-5 length in mm of at most a quarter of the lattice's width.
+  const double scale_mm = round_down_125(plot_w / px_per_mm / 4.0);
+  info.scale_bar_length = scale_mm / mm;
+  info.scale_bar_width = std::max(1, static_cast<int>(std::lround(scale_mm * px_per_mm)));
+  info.scale_bar_height = std::max(2, static_cast<int>(std::lround(0.35 * font)));
+  char scale_label[48];
+  std::snprintf(scale_label, sizeof scale_label, "%g mm", scale_mm);
+
+  // Across.
+  info.plot_left = margin + line + gap + static_cast<int>(std::ceil(metrics.widest(yt.labels))) +
+                   gap + tick_len + lw;
+  const int plot_right = info.plot_left + plot_w;
+  const double last_x_label = xt.labels.empty() ? 0.0 : metrics.width(xt.labels.back());
+  int bar_left = plot_right + lw +
+                 std::max(static_cast<int>(std::lround(1.5 * font)),
+                          static_cast<int>(std::ceil(0.5 * last_x_label)) + margin);
+  if (bar_h > plot_h) {
+    // The colour bar reaches below the lattice: keep it clear of the x axis and scale bar.
+    const double below_right =
+        std::max(info.plot_left + 0.5 * (plot_w + metrics.width(x_title)),
+                 info.plot_left + info.scale_bar_width + gap + metrics.width(scale_label));
+    bar_left = std::max(bar_left, static_cast<int>(std::ceil(below_right)) + 2 * margin);
+  }
+  const int bar_label_left = bar_left + bar_w + lw + tick_len + gap;
+  const std::string caption_text = caption(d);
+  const double caption_right = margin + metrics.width(caption_text);
+  info.width =
+      static_cast<int>(std::ceil(std::max({bar_label_left + metrics.widest(bar_labels),
+                                           bar_left + metrics.width(bar_title), caption_right}))) +
+      margin;
+
+  // Down: the caption, then the colour bar's title (on the caption's line when they fit).
+  const bool title_line_free = caption_right + 2 * margin <= bar_left;
+  // Room below it for the top tick labels, which are centred on the top edge.
+  const int label_overhang = static_cast<int>(std::ceil(0.5 * digit_h));
+  info.plot_top = margin + (title_line_free ? 1 : 2) * line + gap + label_overhang;
+  const int plot_bottom = info.plot_top + plot_h;
+  const double x_label_top = plot_bottom + lw + tick_len + gap;
+  const double x_title_base = x_label_top + digit_h + line;
+  const int scale_row = static_cast<int>(std::ceil(x_title_base + descent)) + gap;
+  const int scale_row_h = std::max(info.scale_bar_height, static_cast<int>(std::ceil(digit_h)));
+  info.scale_bar_left = info.plot_left;
+  info.scale_bar_top = scale_row + (scale_row_h - info.scale_bar_height) / 2;
+  const double y_title_span = std::max<double>(plot_h, y_title_w);
+  info.height = std::max({scale_row + scale_row_h, info.plot_top + bar_h + line / 2,
+                          info.plot_top + static_cast<int>(std::ceil(y_title_span))}) +
+                margin;
+  info.colorbar_left = bar_left, info.colorbar_top = info.plot_top;
+  info.colorbar_width = bar_w, info.colorbar_height = bar_h;
+
+  Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, info.width, info.height));
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
+    throw Error(
+        detail::concat("cannot draw snapshot '", path, "' (", info.width, " x ", info.height,
+                       " px): ", cairo_status_to_string(cairo_surface_status(surface.get()))));
+  }
+  Context context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
+  cairo_paint(cr);
+
+  // The lattice cells and the colour bar's gradient go straight into the pixels, unblended,
+  // so that each has exactly its colour map colour.
+  cairo_surface_flush(surface.get());
+  unsigned char* pixels = cairo_image_surface_get_data(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  auto fill = [&](int x0, int y0, int w, int h, const Rgb& c) {
+    const std::uint32_t argb =
+        0xff000000u | std::uint32_t(c[0]) << 16 | std::uint32_t(c[1]) << 8 | std::uint32_t(c[2]);
+    const int xa = std::max(0, x0), xb = std::min(info.width, x0 + w);
+    for (int y = std::max(0, y0); y < std::min(info.height, y0 + h); ++y) {
+      auto* row = reinterpret_cast<std::uint32_t*>(pixels + std::ptrdiff_t(y) * stride);
+      std::fill(row + xa, row + std::max(xa, xb), argb);
+    }
+  };
   const double span = range.hi - range.lo;
   for (Index i = 0; i < d.n; ++i) {
     const double v = d.value[i];
     const Rgb c = std::isnan(v) ? kNaN : colormap_rgb(range.map, (v - range.lo) / span);
     const auto [cx, cy] = info.pixel_of(d.x[i * d.dim], d.x[i * d.dim + 1]);
-    image.fill(cx - ppp / 2, cy - ppp / 2, ppp, ppp, c);
+    fill(cx - ppp / 2, cy - ppp / 2, ppp, ppp, c);
   }
-
   for (int row = 0; row < bar_h; ++row) {
     const double t = bar_h == 1 ? 1.0 : 1.0 - double(row) / (bar_h - 1);
-    image.fill(bar_left, bar_top + row, bar_w, 1, colormap_rgb(range.map, t));
+    fill(bar_left, info.plot_top + row, bar_w, 1, colormap_rgb(range.map, t));
   }
-  image.outline(bar_left, bar_top, bar_w, bar_h, kBlack);
-  const int glyph_h = 7 * scale;
-  for (std::size_t k = 0; k < ticks.size(); ++k) {
-    const double t = (ticks[k] - range.lo) / span;
-    const int y = bar_top + static_cast<int>(std::lround((1.0 - t) * (bar_h - 1)));
-    image.fill(bar_left + bar_w, y - scale / 2, tick_len, std::max(1, scale / 2), kBlack);
-    image.text(label_left, y - glyph_h / 2, labels[k], scale, kBlack);
-  }
-  image.text(margin, margin, caption_text, scale, kBlack);
+  cairo_surface_mark_dirty(surface.get());
 
-  write_png(path, image);
+  // Frames, ticks and the scale bar: black rectangles on whole pixels, outside the lattice.
+  cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+  auto rect = [&](double x, double y, double w, double h) {
+    cairo_rectangle(cr, std::round(x), std::round(y), std::round(w), std::round(h));
+  };
+  auto frame = [&](int x0, int y0, int w, int h) {
+    rect(x0 - lw, y0 - lw, w + 2 * lw, lw);
+    rect(x0 - lw, y0 + h, w + 2 * lw, lw);
+    rect(x0 - lw, y0, lw, h);
+    rect(x0 + w, y0, lw, h);
+  };
+  frame(info.plot_left, info.plot_top, plot_w, plot_h);
+  frame(bar_left, info.plot_top, bar_w, bar_h);
+  auto tick_x = [&](double v) { return info.plot_left + (v - x_lo) * px_per_mm; };
+  auto tick_y = [&](double v) { return plot_bottom - (v - y_lo) * px_per_mm; };
+  for (double v : xt.values) rect(tick_x(v) - 0.5 * lw, plot_bottom + lw, lw, tick_len);
+  for (double v : yt.values)
+    rect(info.plot_left - lw - tick_len, tick_y(v) - 0.5 * lw, tick_len, lw);
+  std::vector<double> bar_rows;  // the centre of each colour bar label's row
+  for (double v : bar_ticks) {
+    const double t = (v / unit.scale - range.lo) / span;
+    bar_rows.push_back(info.plot_top + std::lround((1.0 - t) * (bar_h - 1)) + 0.5);
+    rect(bar_left + bar_w, bar_rows.back() - 0.5 * lw, lw + tick_len, lw);
+  }
+  rect(info.scale_bar_left, info.scale_bar_top, info.scale_bar_width, info.scale_bar_height);
+  cairo_fill(cr);
+
+  const Pen pen(cr, font);
+  for (std::size_t k = 0; k < xt.values.size(); ++k)
+    pen.text(tick_x(xt.values[k]), x_label_top, xt.labels[k], 0.5, 0.0);
+  for (std::size_t k = 0; k < yt.values.size(); ++k)
+    pen.text(info.plot_left - lw - tick_len - gap, tick_y(yt.values[k]), yt.labels[k], 1.0, 0.5);
+  pen.text(info.plot_left + 0.5 * plot_w, x_title_base, x_title, 0.5, 1.0);
+  cairo_save(cr);
+  cairo_translate(cr, margin + ascent, info.plot_top + 0.5 * y_title_span);
+  cairo_rotate(cr, -0.5 * std::numbers::pi);
+  pen.text(0.0, 0.0, y_title, 0.5, 1.0);
+  cairo_restore(cr);
+  for (std::size_t k = 0; k < bar_ticks.size(); ++k)
+    pen.text(bar_label_left, bar_rows[k], bar_labels[k], 0.0, 0.5);
+  pen.text(bar_left, info.plot_top - label_overhang - gap - descent, bar_title, 0.0, 1.0);
+  pen.text(info.scale_bar_left + info.scale_bar_width + gap,
+           info.scale_bar_top + 0.5 * info.scale_bar_height, scale_label, 0.0, 0.5);
+  pen.text(margin, margin + ascent, caption_text, 0.0, 1.0);
+  if (cairo_status(cr) != CAIRO_STATUS_SUCCESS) {
+    throw Error(detail::concat("cannot draw snapshot '", path,
+                               "': ", cairo_status_to_string(cairo_status(cr))));
+  }
+  cairo_surface_flush(surface.get());
+
+  write_png(path, surface.get());
   return info;
 }
 

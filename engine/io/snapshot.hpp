@@ -1,8 +1,9 @@
-// A PNG picture of one scalar per particle over a 2D lattice (docs/output.md): each
-// particle fills a square block of pixels at its lattice cell, removed particles and the
-// background stay white, and a colour bar with tick labels and a caption (field name and
-// time) are drawn with a small built-in bitmap font. For 3D runs the caller passes the
-// particles of one slice; x and y of each position are used.
+// A PNG picture of one scalar per particle over a 2D lattice (docs/output.md), drawn with
+// Cairo: each particle fills a square block of pixels at its lattice cell, removed particles
+// and the background stay white; around the lattice, axes in mm with ticks and labels along
+// the bottom and left edges, a scale bar, a colour bar titled with the field and its unit, and
+// a caption (field name and time), in antialiased sans text. For 3D runs the caller passes
+// the particles of one slice; x and y of each position are used.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -28,7 +29,10 @@ struct SnapshotData {
   int dim = 2;
   const double* value = nullptr;  // n values; NaN is drawn grey
   double spacing = 0.0;           // lattice spacing Dp [m]: the size of a particle's cell
-  std::string title{};            // the field name, drawn in the caption
+  // The field name, drawn in the caption and the colour bar's title. The unit comes from its
+  // start: damage (none), displacement and position (shown in mm), velocity (m/s), force (N),
+  // stress (shown in MPa); any other title gets no unit.
+  std::string title{};
   // Colour range. Absent limits come from the data (made symmetric about zero when the
   // data change sign), except for a title starting with "damage", which gets 0..1.
   std::optional<double> vmin{}, vmax{};
@@ -46,6 +50,13 @@ struct SnapshotInfo {
   double spacing = 0.0;
   double vmin = 0.0, vmax = 0.0;             // the colour range used
   ColorMap colormap = ColorMap::Sequential;  // the map used (never Automatic)
+  std::string unit{};       // of the colour bar's labels ("MPa", "mm", ...; "" for none)
+  double unit_scale = 1.0;  // colour bar label = value [SI] * unit_scale
+  // The colour bar's gradient (top row: vmax, bottom row: vmin) [px].
+  int colorbar_left = 0, colorbar_top = 0, colorbar_width = 0, colorbar_height = 0;
+  // The scale bar: a filled black rectangle [px] that is scale_bar_length [m] long.
+  int scale_bar_left = 0, scale_bar_top = 0, scale_bar_width = 0, scale_bar_height = 0;
+  double scale_bar_length = 0.0;
 
   // Centre pixel (column, row) of the cell that holds the point (x, y).
   std::pair<int, int> pixel_of(double x, double y) const;

@@ -1,4 +1,5 @@
-// Snapshots are decoded back with libpng and checked where the layout says each particle is.
+// Snapshots are decoded back with libpng and checked where the layout (SnapshotInfo) says
+// each particle, the colour bar and the scale bar are; text is only checked to be there.
 #include <doctest/doctest.h>
 #include <png.h>
 #include <unistd.h>
@@ -70,6 +71,85 @@ Lattice2D make_lattice(int nx, int ny, double dp, double hole_radius, F f) {
   return lattice;
 }
 
+bool dark(const Rgb& c) { return std::max({c[0], c[1], c[2]}) < 100; }
+
+// Dark pixels (text, ticks, frames) in the columns x0 <= x < x1 and rows y0 <= y < y1.
+int dark_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
+  int count = 0;
+  for (int y = std::max(0, y0); y < std::min(png.height, y1); ++y)
+    for (int x = std::max(0, x0); x < std::min(png.width, x1); ++x) count += dark(png.at(x, y));
+  return count;
+}
+
+// Greys strictly between black and white: the edges of antialiased text.
+int grey_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
+  int count = 0;
+  for (int y = std::max(0, y0); y < std::min(png.height, y1); ++y)
+    for (int x = std::max(0, x0); x < std::min(png.width, x1); ++x) {
+      const Rgb c = png.at(x, y);
+      count += c[0] == c[1] && c[1] == c[2] && c[0] > 0 && c[0] < 255;
+    }
+  return count;
+}
+
+// The colour bar's gradient: its top row is the map's end, its bottom row the start, all of
+// it exact map colours.
+void check_colorbar(const Decoded& png, const lpm::SnapshotInfo& info) {
+  const int x = info.colorbar_left + info.colorbar_width / 2;
+  const int top = info.colorbar_top, bottom = top + info.colorbar_height - 1;
+  REQUIRE(info.colorbar_width > 0);
+  REQUIRE(info.colorbar_height > 1);
+  CHECK(info.colorbar_left > info.plot_left + info.cells_x * info.pixels_per_particle);
+  CHECK(png.at(x, top) == lpm::colormap_rgb(info.colormap, 1.0));
+  CHECK(png.at(x, bottom) == lpm::colormap_rgb(info.colormap, 0.0));
+  CHECK(png.at(info.colorbar_left, (top + bottom) / 2) ==
+        lpm::colormap_rgb(info.colormap, 1.0 - double((bottom - top) / 2) / (bottom - top)));
+  // Labels right of the bar.
+  CHECK(dark_pixels(png, info.colorbar_left + info.colorbar_width + 2, top, png.width, bottom + 1) >
+        30);
+}
+
+// The scale bar: a black bar of a 1-2-5 length in mm, at most a quarter of the lattice wide,
+// below the lattice and its axis.
+void check_scale_bar(const Decoded& png, const lpm::SnapshotInfo& info) {
+  const double mm = info.scale_bar_length * 1e3;
+  REQUIRE(mm > 0.0);
+  const double mantissa = mm / std::pow(10.0, std::floor(std::log10(mm) + 1e-9));
+  CHECK((std::abs(mantissa - 1.0) < 1e-9 || std::abs(mantissa - 2.0) < 1e-9 ||
+         std::abs(mantissa - 5.0) < 1e-9));
+  CHECK(info.scale_bar_length <= 0.25 * info.cells_x * info.spacing * (1 + 1e-12));
+  CHECK(info.scale_bar_length > 0.1 * info.cells_x * info.spacing);
+  CHECK(info.scale_bar_width ==
+        std::lround(info.scale_bar_length / info.spacing * info.pixels_per_particle));
+  CHECK(info.scale_bar_top > info.plot_top + info.cells_y * info.pixels_per_particle);
+  CHECK(info.scale_bar_top + info.scale_bar_height <= info.height);
+  int black = 0;
+  for (int y = info.scale_bar_top; y < info.scale_bar_top + info.scale_bar_height; ++y)
+    for (int x = info.scale_bar_left; x < info.scale_bar_left + info.scale_bar_width; ++x)
+      black += png.at(x, y) == Rgb{0, 0, 0};
+  CHECK(black == info.scale_bar_width * info.scale_bar_height);
+  // White just beyond its end, then its label.
+  const int mid = info.scale_bar_top + info.scale_bar_height / 2;
+  CHECK(png.at(info.scale_bar_left + info.scale_bar_width, mid) == Rgb{255, 255, 255});
+  CHECK(dark_pixels(png, info.scale_bar_left + info.scale_bar_width + 1,
+                    info.scale_bar_top - info.scale_bar_height * 2, png.width,
+                    info.scale_bar_top + info.scale_bar_height * 3) > 20);
+}
+
+// Tick labels left of and below the lattice area, nothing drawn over it.
+void check_axes(const Decoded& png, const lpm::SnapshotInfo& info) {
+  const int ppp = info.pixels_per_particle;
+  const int right = info.plot_left + info.cells_x * ppp;
+  const int bottom = info.plot_top + info.cells_y * ppp;
+  CHECK(dark_pixels(png, 0, info.plot_top - 10, info.plot_left - 2, bottom + 10) > 50);
+  CHECK(dark_pixels(png, info.plot_left - 10, bottom + 2, right + 10, info.scale_bar_top) > 50);
+  // The frame: dark just outside each edge of the lattice area, at its middle.
+  CHECK(dark(png.at(info.plot_left - 1, (info.plot_top + bottom) / 2)));
+  CHECK(dark(png.at(right, (info.plot_top + bottom) / 2)));
+  CHECK(dark(png.at((info.plot_left + right) / 2, info.plot_top - 1)));
+  CHECK(dark(png.at((info.plot_left + right) / 2, bottom)));
+}
+
 std::string temp_png(const std::string& tag) {
   return (fs::temp_directory_path() /
           ("lpm_test_snapshot_" + tag + "_" + std::to_string(::getpid()) + ".png"))
@@ -120,11 +200,32 @@ TEST_CASE("snapshot: a positive field is drawn in viridis with its extremes at t
   // The removed particles at the centre of the hole are white.
   const auto hole = info.pixel_of(30 * dp, 15 * dp);
   CHECK(png.at(hole.first, hole.second) == Rgb{255, 255, 255});
-  // Text is drawn in black: the caption and the tick labels.
-  int black = 0;
-  for (int y = 0; y < info.plot_top; ++y)
-    for (int x = 0; x < png.width; ++x) black += png.at(x, y) == Rgb{0, 0, 0};
-  CHECK(black > 50);
+  // Nothing is drawn over the lattice: each of its pixels is white or a particle's colour.
+  std::set<Rgb> field_colours{Rgb{255, 255, 255}};
+  for (double v : lattice.value)
+    field_colours.insert(
+        lpm::colormap_rgb(info.colormap, (v - info.vmin) / (info.vmax - info.vmin)));
+  int foreign = 0;
+  for (int y = info.plot_top; y < info.plot_top + 30 * 20; ++y)
+    for (int x = info.plot_left; x < info.plot_left + 60 * 20; ++x)
+      foreign += field_colours.count(png.at(x, y)) == 0;
+  CHECK(foreign == 0);
+
+  // The caption above the lattice, in antialiased text (greys at the glyphs' edges).
+  CHECK(dark_pixels(png, 0, 0, png.width, info.plot_top - 1) > 100);
+  CHECK(grey_pixels(png, 0, 0, png.width, info.plot_top - 1) > 50);
+  check_axes(png, info);
+  check_colorbar(png, info);
+  check_scale_bar(png, info);
+  // 60 mm wide: a 10 mm scale bar of 10 cells of 20 px.
+  CHECK(info.scale_bar_length == doctest::Approx(10e-3));
+  CHECK(info.scale_bar_width == 200);
+  CHECK(info.unit == "");  // not a field with a known unit
+  // Sensible size: the lattice area plus a margin for axes, labels and the colour bar.
+  CHECK(png.width > 1200);
+  CHECK(png.width < 1200 + 500);
+  CHECK(png.height > 600);
+  CHECK(png.height < 600 + 300);
 }
 
 TEST_CASE("snapshot: a signed field uses the diverging map, symmetric about zero") {
@@ -163,6 +264,12 @@ TEST_CASE("snapshot: a signed field uses the diverging map, symmetric about zero
   // The neutral centre is grey, not the white of the background.
   CHECK(pixel(1) != Rgb{255, 255, 255});
   CHECK(png.distinct_colours() > 10);
+  // Stress is labelled in MPa.
+  CHECK(info.unit == "MPa");
+  CHECK(info.unit_scale == 1e-6);
+  check_colorbar(png, info);
+  check_scale_bar(png, info);
+  check_axes(png, info);
 }
 
 TEST_CASE("snapshot: damage has the fixed range 0..1, and limits can be given") {
@@ -183,6 +290,12 @@ TEST_CASE("snapshot: damage has the fixed range 0..1, and limits can be given") 
   const Decoded png = decode(path);
   const auto [px, py] = info.pixel_of(lattice.x[0], lattice.x[1]);
   CHECK(png.at(px, py) == lpm::colormap_rgb(lpm::ColorMap::Sequential, 0.2));
+  CHECK(info.unit == "");
+  check_colorbar(png, info);
+  // A 10 x 10 lattice keeps the long side near 1200 px: 120 px per particle.
+  CHECK(info.pixels_per_particle == 120);
+  CHECK(png.width < 1200 + 500);
+  CHECK(png.height < 1200 + 300);
 
   data.title = "velocity_x";
   data.vmin = 0.2;
@@ -190,6 +303,40 @@ TEST_CASE("snapshot: damage has the fixed range 0..1, and limits can be given") 
   info = lpm::write_png_snapshot(path, data);
   CHECK(info.vmin == 0.2);
   CHECK(info.vmax == 0.4);
+  CHECK(info.unit == "m/s");
+  fs::remove(path);
+}
+
+TEST_CASE("snapshot: the colour bar's unit follows the field at the start of the title") {
+  const std::vector<double> x{0.0, 0.0, 1e-3, 0.0}, value{1.0, 2.0};
+  lpm::SnapshotData data{.x = x.data(), .n = 2, .dim = 2, .value = value.data(), .spacing = 1e-3};
+  const std::string path = temp_png("units");
+  const struct {
+    const char* title;
+    const char* unit;
+    double scale;
+  } cases[] = {{"damage", "", 1.0},
+               {"displacement magnitude", "mm", 1e3},
+               {"position x", "mm", 1e3},
+               {"reference_position y", "mm", 1e3},
+               {"velocity x", "m/s", 1.0},
+               {"force y", "N", 1.0},
+               {"stress max_principal", "MPa", 1e-6},
+               {"stress_xx", "MPa", 1e-6},
+               {"my own title", "", 1.0},
+               {"", "", 1.0}};
+  for (const auto& c : cases) {
+    CAPTURE(c.title);
+    data.title = c.title;
+    const lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
+    CHECK(info.unit == c.unit);
+    CHECK(info.unit_scale == c.scale);
+    // The range stays in SI units whatever the labels show.
+    if (std::string(c.title) != "damage") {
+      CHECK(info.vmin == 1.0);
+      CHECK(info.vmax == 2.0);
+    }
+  }
   fs::remove(path);
 }
 
@@ -215,6 +362,9 @@ TEST_CASE("snapshot: a 3D slice and a large lattice") {
     CHECK(info.cells_y == 20);
     const auto [px, py] = info.pixel_of(29e-3, 0.0);
     CHECK(png.at(px, py) == lpm::colormap_rgb(lpm::ColorMap::Sequential, 1.0));
+    CHECK(info.unit == "mm");
+    check_colorbar(png, info);
+    check_scale_bar(png, info);
   }
   SUBCASE("more cells than pixels wanted: one pixel per particle") {
     const Lattice2D lattice = make_lattice(2000, 4, 1e-3, 0.0, [](double x, double) { return x; });
@@ -230,6 +380,14 @@ TEST_CASE("snapshot: a 3D slice and a large lattice") {
     fs::remove(path);
     CHECK(info.pixels_per_particle == 1);
     CHECK(png.width >= 2000);
+    CHECK(png.width < 2000 + 700);
+    // The lattice is 4 px tall; the colour bar keeps a readable height below it.
+    CHECK(info.colorbar_height > 100);
+    check_colorbar(png, info);
+    check_scale_bar(png, info);
+    // The x axis: 2 m wide, labelled along its 2000 px.
+    CHECK(dark_pixels(png, info.plot_left, info.plot_top + 4 + 20, info.plot_left + 2000,
+                      info.scale_bar_top - 2) > 200);
   }
 }
 
@@ -240,6 +398,16 @@ TEST_CASE("snapshot: an unwritable path is refused with its name") {
   const std::string bad = "/nonexistent-dir/x.png";
   CHECK_THROWS_WITH_AS(lpm::write_png_snapshot(bad, data),
                        doctest::Contains("'/nonexistent-dir/x.png'"), lpm::Error);
+  CHECK_THROWS_WITH_AS(lpm::write_png_snapshot(bad, data),
+                       doctest::Contains("directory '/nonexistent-dir' does not exist"),
+                       lpm::Error);
+  // A directory in the way of the file: the system's reason, and the directory stays.
+  const std::string dir = temp_png("dir");
+  fs::create_directory(dir);
+  CHECK_THROWS_WITH_AS(lpm::write_png_snapshot(dir, data),
+                       doctest::Contains(("'" + dir + "': ").c_str()), lpm::Error);
+  CHECK(fs::is_directory(dir));
+  fs::remove(dir);
   data.spacing = 0.0;
   CHECK_THROWS_AS(lpm::write_png_snapshot(temp_png("bad"), data), lpm::Error);
 }
