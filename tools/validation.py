@@ -333,9 +333,10 @@ def js_section(items):
 def ct_section(items, timings):
     md = ["## 4. Dynamic compact tension (geometry reconstructed [U])", "",
           "Expected: one crack at U = 0.304 and 1.375 m/s, branching at 3.318 and 3.993 m/s, at 100–160 µs "
-          "(paper ≈ 125 µs), alike in 2D and 3D. Tip speeds are checked against c_R ≈ 2200 m/s of this concrete.", "",
+          "(paper ≈ 125 µs), alike in 2D and 3D. Tip speeds are checked against the Rayleigh speed of this concrete "
+          "(docs/theory.md §7): 2276 m/s in plane stress, 2288 m/s in plane strain and 3D.", "",
           "| rule | model | Dp [mm] | U [m/s] | l*/Dp | run time [s] | branched (expected) | branching time [µs] (100–160) | "
-          "branching radius [mm] | most crossings | peak reaction [kN] | max tip speed [m/s] (< 2200) | Eq. 11 max [m/s] | "
+          "branching radius [mm] | most crossings | peak reaction [kN] | max tip speed [m/s] (< c_R) | Eq. 11 max [m/s] | "
           "balance [J/m] |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rcurves = []
@@ -347,12 +348,13 @@ def ct_section(items, timings):
         tb = float(s.get("branching_time", float("nan"))) * 1e6
         vmax = float(s.get("max_tip_speed", float("nan")))
         tb_ok = band(100 <= tb <= 160) if expect else "—"
+        c_R = 2276.0 if p.get("model", "plane_stress") == "plane_stress" else 2288.0  # theory.md §7
         dp = float(attr(label, "spacing"))
         md.append(f"| {rule_of(label)} | {p.get('model', 'plane_stress')} | {dp*1e3:g} | {U:g} | "
                   f"{lstar_ratio(label):.3g} | {timings.get(label, float('nan')):.0f} | {br} ({expect}: {band(br == expect)}) | "
                   f"{fmt(tb)} ({tb_ok}) | {fmt(float(s.get('branching_radius', float('nan')))*1e3)} | "
                   f"{fmt(s.get('max_crossings'))} | {fmt(float(s.get('peak_reaction', float('nan')))/1e3)} | "
-                  f"{fmt(vmax)} ({band(vmax < 2200)}) | {fmt(s.get('max_tip_speed_eq11'))} | "
+                  f"{fmt(vmax)} ({band(vmax < c_R)}) | {fmt(s.get('max_tip_speed_eq11'))} | "
                   f"{fmt(s.get('dissipated_energy_balance'))} |")
         if U == 3.993 and rule_of(label) == "energy":
             t, r = series(path(label), "reaction/support")
