@@ -877,31 +877,15 @@ int sim_snapshot(lua_State* L) {
   if (slice_z && dim == 2) o.fail("slice_z", "a 2D body has no slices");
 
   const Vec values = scalar_field(sim, name, component);
-  const Vec& X = sim.body().lattice().reference_position();
-  const Index n = sim.particles();
-  Vec xs, vs;
+  Slice slice;
   if (dim == 2) {
-    xs = X;
-    vs = values;
+    slice.x = sim.body().lattice().reference_position();
+    slice.value = values;
   } else {
-    // The layer of particles nearest to slice_z (default: the middle of the box).
-    const auto& box = sim.body().lattice().box();
-    const double a = sim.body().spacing();
-    const double target = slice_z.value_or(0.5 * (box[2] + box[5]));
-    const Index layers = std::max<Index>(1, std::llround((box[5] - box[2]) / a));
-    const Index k = std::clamp<Index>(std::llround((target - box[2]) / a - 0.5), 0, layers - 1);
-    const double z = box[2] + (static_cast<double>(k) + 0.5) * a;
-    std::vector<Index> picked;
-    for (Index p = 0; p < n; ++p)
-      if (std::abs(X[p * 3 + 2] - z) < 0.25 * a) picked.push_back(p);
-    if (picked.empty()) throw lpm::Error("no particle in the slice z = " + format_number(z) + " m");
-    xs.resize(static_cast<Index>(picked.size()) * 3);
-    vs.resize(static_cast<Index>(picked.size()));
-    for (std::size_t i = 0; i < picked.size(); ++i) {
-      xs.segment(static_cast<Index>(i) * 3, 3) = X.segment(picked[i] * 3, 3);
-      vs[static_cast<Index>(i)] = values[picked[i]];
-    }
+    slice = slice_nearest(sim.body().lattice(), values, slice_z);
   }
+  const Vec& xs = slice.x;
+  const Vec& vs = slice.value;
   data.x = xs.data();
   data.n = vs.size();
   data.dim = dim;

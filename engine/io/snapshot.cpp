@@ -528,4 +528,29 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   return info;
 }
 
+Slice slice_nearest(const Lattice& lattice, const Vec& values, std::optional<double> z) {
+  LPM_REQUIRE(lattice.dim() == 3, "slices are of 3D lattices; this one is ", lattice.dim(), "D");
+  const Vec& X = lattice.reference_position();
+  const Index n = lattice.count();
+  LPM_REQUIRE(values.size() == n, "slice: ", values.size(), " values for ", n, " particles");
+  const auto& box = lattice.box();
+  const double a = lattice.spacing();
+  const double target = z.value_or(0.5 * (box[2] + box[5]));
+  const Index layers = std::max<Index>(1, std::llround((box[5] - box[2]) / a));
+  const Index k = std::clamp<Index>(std::llround((target - box[2]) / a - 0.5), 0, layers - 1);
+  Slice s;
+  s.z = box[2] + (static_cast<double>(k) + 0.5) * a;
+  std::vector<Index> picked;
+  for (Index p = 0; p < n; ++p)
+    if (std::abs(X[p * 3 + 2] - s.z) < 0.25 * a) picked.push_back(p);
+  LPM_REQUIRE(!picked.empty(), "no particle in the slice z = ", s.z, " m");
+  s.x.resize(static_cast<Index>(picked.size()) * 3);
+  s.value.resize(static_cast<Index>(picked.size()));
+  for (std::size_t i = 0; i < picked.size(); ++i) {
+    s.x.segment(static_cast<Index>(i) * 3, 3) = X.segment(picked[i] * 3, 3);
+    s.value[static_cast<Index>(i)] = values[picked[i]];
+  }
+  return s;
+}
+
 }  // namespace lpm

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "engine/core/types.hpp"
+#include "engine/model/lattice.hpp"
 
 namespace lpm {
 
@@ -66,6 +67,15 @@ struct SnapshotInfo {
 // lattice has more cells than that: at least one pixel per particle). Throws lpm::Error
 // naming the path when it cannot be written, or on inconsistent data.
 SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& data);
+
+// What a 3D snapshot draws: the particles of the lattice layer nearest to z (default: the
+// middle of the box), their reference positions (n x 3) and their values. Throws
+// lpm::Error when the layer holds no particle (all removed there).
+struct Slice {
+  Vec x, value;
+  double z = 0.0;  // the layer's height [m]
+};
+Slice slice_nearest(const Lattice& lattice, const Vec& values, std::optional<double> z);
 
 // The colour of t in [0, 1] (clamped) in a map (Automatic counts as Sequential).
 std::array<std::uint8_t, 3> colormap_rgb(ColorMap map, double t);

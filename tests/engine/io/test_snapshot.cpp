@@ -411,3 +411,31 @@ TEST_CASE("snapshot: an unwritable path is refused with its name") {
   data.spacing = 0.0;
   CHECK_THROWS_AS(lpm::write_png_snapshot(temp_png("bad"), data), lpm::Error);
 }
+
+TEST_CASE("slice_nearest picks the lattice layer nearest to z, the middle one by default") {
+  // 3 x 3 x 4 cells of 1 mm: layers at z = 0.5, 1.5, 2.5, 3.5 mm; the value is each particle's z.
+  const double a = 1e-3;
+  lpm::Lattice lattice(3, a, {0, 0, 0, 3 * a, 3 * a, 4 * a});
+  const lpm::Index n = lattice.count();
+  lpm::Vec z(n);
+  for (lpm::Index p = 0; p < n; ++p) z[p] = lattice.reference_position()[3 * p + 2];
+  const auto check_layer = [&](std::optional<double> at, double expected) {
+    const lpm::Slice s = lpm::slice_nearest(lattice, z, at);
+    CHECK(s.z == doctest::Approx(expected).epsilon(1e-12));
+    REQUIRE(s.value.size() == 9);
+    REQUIRE(s.x.size() == 27);
+    for (lpm::Index i = 0; i < 9; ++i) {
+      CHECK(s.value[i] == doctest::Approx(expected).epsilon(1e-12));
+      CHECK(s.x[3 * i + 2] == s.value[i]);  // positions and values of the same particles
+    }
+  };
+  check_layer(std::nullopt, 2.5e-3);  // box middle 2 mm: rounds to the layer above
+  check_layer(0.0, 0.5e-3);           // below the box: the lowest layer
+  check_layer(1.4e-3, 1.5e-3);
+  check_layer(9.0, 3.5e-3);           // above the box: the highest layer
+  lattice.remove_particles([&](const double* x) { return x[2] < a; });
+  lpm::Vec z2(lattice.count());
+  for (lpm::Index p = 0; p < lattice.count(); ++p) z2[p] = lattice.reference_position()[3 * p + 2];
+  CHECK_THROWS_WITH_AS(lpm::slice_nearest(lattice, z2, 0.0), doctest::Contains("no particle in the slice"),
+                       lpm::Error);
+}
