@@ -203,6 +203,20 @@ def exists(label):
     return os.path.exists(path(label))
 
 
+def energy_figure_and_pictures(items, curves, alt, ylabel, png, reference, times_us):
+    """The end of the Kalthoff-Winkler and branching sections: the energy figure against its
+    reference line, then the damage pictures of the default rule's runs."""
+    md = [""]
+    if curves:
+        md.append(f"![{alt}]({plot('t [µs]', ylabel, curves, os.path.join(FIGS, png), reference)})")
+    md.append("")
+    for label, p in items:
+        if rule_of(label) == "energy":
+            md += [f"Damage, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm ({times_us} µs):", "",
+                   pictures_md(copy_pictures(label)), ""]
+    return md
+
+
 def kw_section(items, timings):
     md = ["## 1. Kalthoff–Winkler", "",
           "Angle: mean over the first 64 µs of the upper crack's direction. U_d: G_f × the forward tip "
@@ -229,15 +243,8 @@ def kw_section(items, timings):
         t, L = series(path(label), "crack/upper/path_length")
         if L is not None:
             ecurves.append((t * 1e6, 22130 * L, f"{rule_of(label)}, Dp = {p['dp']*1e3:g} mm"))
-    md.append("")
-    if ecurves:
-        md.append(f"![KW energy]({plot('t [µs]', 'G_f × upper crack path [J/m]', ecurves, os.path.join(FIGS, 'kw_energy.png'), (1766.27, '1766.27 J/m'))})")
-    md.append("")
-    for label, p in items:
-        if rule_of(label) == "energy":
-            md += [f"Damage, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm (25, 45, 64, 90 µs):", "",
-                   pictures_md(copy_pictures(label)), ""]
-    return md
+    return md + energy_figure_and_pictures(items, ecurves, "KW energy", "G_f × upper crack path [J/m]",
+                                           "kw_energy.png", (1766.27, "1766.27 J/m"), "25, 45, 64, 90")
 
 
 def br_section(items, timings):
@@ -268,15 +275,8 @@ def br_section(items, timings):
                 th = float(f.attrs["thickness"])
                 e = (np.array(sr["external_work"]) - np.array(sr["kinetic_energy"]) - np.array(sr["strain_energy"])) / th
                 ecurves.append((np.array(sr["time"]) * 1e6, e, f"{rule_of(label)}, Dp = {p['dp']*1e3:g} mm"))
-    md.append("")
-    if ecurves:
-        md.append(f"![branching energy]({plot('t [µs]', 'W_ext − K − U [J/m]', ecurves, os.path.join(FIGS, 'br_energy.png'), (0.34, '0.34 J/m'))})")
-    md.append("")
-    for label, p in items:
-        if rule_of(label) == "energy":
-            md += [f"Damage, {rule_of(label)}, Dp = {p['dp']*1e3:g} mm (30, 40, 60, 80 µs):", "",
-                   pictures_md(copy_pictures(label)), ""]
-    return md
+    return md + energy_figure_and_pictures(items, ecurves, "branching energy", "W_ext − K − U [J/m]",
+                                           "br_energy.png", (0.34, "0.34 J/m"), "30, 40, 60, 80")
 
 
 def js_rows(label):
