@@ -309,14 +309,53 @@ std::pair<int, int> SnapshotInfo::pixel_of(double x, double y) const {
           plot_top + (cells_y - 1 - j) * pixels_per_particle + pixels_per_particle / 2};
 }
 
-SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) {
-  LPM_REQUIRE(d.dim == 2 || d.dim == 3, "snapshot '", path, "': dim must be 2 or 3, got ", d.dim);
-  LPM_REQUIRE(d.spacing > 0.0, "snapshot '", path, "': spacing must be positive, got ", d.spacing);
-  LPM_REQUIRE(d.n >= 0 && (d.n == 0 || (d.x && d.value)), "snapshot '", path,
-              "': no positions or values");
-  LPM_REQUIRE(!(d.vmin && d.vmax) || *d.vmin < *d.vmax, "snapshot '", path, "': vmin (", *d.vmin,
-              ") must be below vmax (", *d.vmax, ")");
+// Where everything of a picture goes, in pixels, and what its labels say (lay_out).
+struct Layout {
+  SnapshotInfo info{};
+  Range range{};
+  double font{};
+  int margin{};
+  int gap{};
+  int tick_len{};
+  int lw{};
+  int bar_w{};
+  double ascent{};
+  double descent{};
+  double digit_h{};
+  int line{};
+  double px_per_mm{};
+  double x_lo{};
+  double y_lo{};
+  Ticks xt{};
+  Ticks yt{};
+  std::string x_title{};
+  std::string y_title{};
+  double y_title_span{};
+  Unit unit{};
+  std::string bar_title{};
+  int bar_h{};
+  std::vector<double> bar_ticks{};
+  std::vector<std::string> bar_labels{};
+  std::string scale_label_text{};
+  int bar_left{};
+  int bar_label_left{};
+  std::string caption_text{};
+  int label_overhang{};
+  int plot_w{};
+  int plot_h{};
+  int plot_bottom{};
+  double x_label_top{};
+  double x_title_base{};
+  int ppp{};
+  // Pixel column of x and row of y [mm] on the axes.
+  double tick_x(double v) const { return info.plot_left + (v - x_lo) * px_per_mm; }
+  double tick_y(double v) const { return plot_bottom - (v - y_lo) * px_per_mm; }
+};
 
+// The picture's layout: sizes follow the font, which follows the lattice area. Left of the
+// lattice: the y axis (title, labels, ticks); below it: the x axis and the scale bar; to its
+// right: the colour bar with its title above it; the caption on top.
+Layout lay_out(const std::string& path, const SnapshotData& d) {
   SnapshotInfo info;
   info.spacing = d.spacing;
   const Range range = colour_range(d);
@@ -436,22 +475,58 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   info.colorbar_left = bar_left, info.colorbar_top = info.plot_top;
   info.colorbar_width = bar_w, info.colorbar_height = bar_h;
 
-  Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, info.width, info.height));
-  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
-    throw Error(
-        detail::concat("cannot draw snapshot '", path, "' (", info.width, " x ", info.height,
-                       " px): ", cairo_status_to_string(cairo_surface_status(surface.get()))));
-  }
-  Context context(cairo_create(surface.get()));
-  cairo_t* cr = context.get();
-  cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
-  cairo_paint(cr);
+  Layout L;
+  L.info = info;
+  L.range = range;
+  L.font = font;
+  L.margin = margin;
+  L.gap = gap;
+  L.tick_len = tick_len;
+  L.lw = lw;
+  L.bar_w = bar_w;
+  L.ascent = ascent;
+  L.descent = descent;
+  L.digit_h = digit_h;
+  L.line = line;
+  L.px_per_mm = px_per_mm;
+  L.x_lo = x_lo;
+  L.y_lo = y_lo;
+  L.xt = xt;
+  L.yt = yt;
+  L.x_title = x_title;
+  L.y_title = y_title;
+  L.y_title_span = y_title_span;
+  L.unit = unit;
+  L.bar_title = bar_title;
+  L.bar_h = bar_h;
+  L.bar_ticks = bar_ticks;
+  L.bar_labels = bar_labels;
+  L.scale_label_text = std::string(scale_label);
+  L.bar_left = bar_left;
+  L.bar_label_left = bar_label_left;
+  L.caption_text = caption_text;
+  L.label_overhang = label_overhang;
+  L.plot_w = plot_w;
+  L.plot_h = plot_h;
+  L.plot_bottom = plot_bottom;
+  L.x_label_top = x_label_top;
+  L.x_title_base = x_title_base;
+  L.ppp = ppp;
+  return L;
+}
 
-  // The lattice cells and the colour bar's gradient go straight into the pixels, unblended,
-  // so that each has exactly its colour map colour.
-  cairo_surface_flush(surface.get());
-  unsigned char* pixels = cairo_image_surface_get_data(surface.get());
-  const int stride = cairo_image_surface_get_stride(surface.get());
+// The lattice cells and the colour bar's gradient, written straight into the pixels,
+// unblended, so that each has exactly its colour map colour.
+void paint_cells(cairo_surface_t* surface_ptr, const Layout& L, const SnapshotData& d) {
+  const SnapshotInfo& info = L.info;
+  const auto& range = L.range;
+  const auto& bar_w = L.bar_w;
+  const auto& bar_h = L.bar_h;
+  const auto& bar_left = L.bar_left;
+  const auto& ppp = L.ppp;
+  cairo_surface_flush(surface_ptr);
+  unsigned char* pixels = cairo_image_surface_get_data(surface_ptr);
+  const int stride = cairo_image_surface_get_stride(surface_ptr);
   auto fill = [&](int x0, int y0, int w, int h, const Rgb& c) {
     const std::uint32_t argb =
         0xff000000u | std::uint32_t(c[0]) << 16 | std::uint32_t(c[1]) << 8 | std::uint32_t(c[2]);
@@ -472,9 +547,30 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
     const double t = bar_h == 1 ? 1.0 : 1.0 - double(row) / (bar_h - 1);
     fill(bar_left, info.plot_top + row, bar_w, 1, colormap_rgb(range.map, t));
   }
-  cairo_surface_mark_dirty(surface.get());
+  cairo_surface_mark_dirty(surface_ptr);
 
-  // Frames, ticks and the scale bar: black rectangles on whole pixels, outside the lattice.
+}
+
+// Frames, ticks and the scale bar: black rectangles on whole pixels, outside the lattice.
+// Returns the centre row of each colour bar label.
+std::vector<double> draw_frames(cairo_t* cr, const Layout& L) {
+  const SnapshotInfo& info = L.info;
+  const auto& range = L.range;
+  const auto& tick_len = L.tick_len;
+  const auto& lw = L.lw;
+  const auto& bar_w = L.bar_w;
+  const auto& px_per_mm = L.px_per_mm;
+  const auto& x_lo = L.x_lo;
+  const auto& y_lo = L.y_lo;
+  const auto& xt = L.xt;
+  const auto& yt = L.yt;
+  const auto& unit = L.unit;
+  const auto& bar_h = L.bar_h;
+  const auto& bar_ticks = L.bar_ticks;
+  const auto& bar_left = L.bar_left;
+  const auto& plot_w = L.plot_w;
+  const auto& plot_h = L.plot_h;
+  const auto& plot_bottom = L.plot_bottom;
   cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
   auto rect = [&](double x, double y, double w, double h) {
     cairo_rectangle(cr, std::round(x), std::round(y), std::round(w), std::round(h));
@@ -487,11 +583,10 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   };
   frame(info.plot_left, info.plot_top, plot_w, plot_h);
   frame(bar_left, info.plot_top, bar_w, bar_h);
-  auto tick_x = [&](double v) { return info.plot_left + (v - x_lo) * px_per_mm; };
-  auto tick_y = [&](double v) { return plot_bottom - (v - y_lo) * px_per_mm; };
-  for (double v : xt.values) rect(tick_x(v) - 0.5 * lw, plot_bottom + lw, lw, tick_len);
+  for (double v : xt.values) rect(L.tick_x(v) - 0.5 * lw, plot_bottom + lw, lw, tick_len);
   for (double v : yt.values)
-    rect(info.plot_left - lw - tick_len, tick_y(v) - 0.5 * lw, tick_len, lw);
+    rect(info.plot_left - lw - tick_len, L.tick_y(v) - 0.5 * lw, tick_len, lw);
+  const double span = range.hi - range.lo;
   std::vector<double> bar_rows;  // the centre of each colour bar label's row
   for (double v : bar_ticks) {
     const double t = (v / unit.scale - range.lo) / span;
@@ -501,11 +596,41 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   rect(info.scale_bar_left, info.scale_bar_top, info.scale_bar_width, info.scale_bar_height);
   cairo_fill(cr);
 
+  return bar_rows;
+}
+
+// Tick labels, axis titles, the colour bar's labels and title, the scale bar's label and
+// the caption, antialiased.
+void draw_text(cairo_t* cr, const Layout& L, const std::vector<double>& bar_rows) {
+  const SnapshotInfo& info = L.info;
+  const auto& scale_label_text = L.scale_label_text;
+  const auto& font = L.font;
+  const auto& margin = L.margin;
+  const auto& gap = L.gap;
+  const auto& tick_len = L.tick_len;
+  const auto& lw = L.lw;
+  const auto& ascent = L.ascent;
+  const auto& descent = L.descent;
+  const auto& xt = L.xt;
+  const auto& yt = L.yt;
+  const auto& x_title = L.x_title;
+  const auto& y_title = L.y_title;
+  const auto& y_title_span = L.y_title_span;
+  const auto& bar_title = L.bar_title;
+  const auto& bar_ticks = L.bar_ticks;
+  const auto& bar_labels = L.bar_labels;
+  const auto& bar_left = L.bar_left;
+  const auto& bar_label_left = L.bar_label_left;
+  const auto& caption_text = L.caption_text;
+  const auto& label_overhang = L.label_overhang;
+  const auto& plot_w = L.plot_w;
+  const auto& x_label_top = L.x_label_top;
+  const auto& x_title_base = L.x_title_base;
   const Pen pen(cr, font);
   for (std::size_t k = 0; k < xt.values.size(); ++k)
-    pen.text(tick_x(xt.values[k]), x_label_top, xt.labels[k], 0.5, 0.0);
+    pen.text(L.tick_x(xt.values[k]), x_label_top, xt.labels[k], 0.5, 0.0);
   for (std::size_t k = 0; k < yt.values.size(); ++k)
-    pen.text(info.plot_left - lw - tick_len - gap, tick_y(yt.values[k]), yt.labels[k], 1.0, 0.5);
+    pen.text(info.plot_left - lw - tick_len - gap, L.tick_y(yt.values[k]), yt.labels[k], 1.0, 0.5);
   pen.text(info.plot_left + 0.5 * plot_w, x_title_base, x_title, 0.5, 1.0);
   cairo_save(cr);
   cairo_translate(cr, margin + ascent, info.plot_top + 0.5 * y_title_span);
@@ -516,8 +641,32 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
     pen.text(bar_label_left, bar_rows[k], bar_labels[k], 0.0, 0.5);
   pen.text(bar_left, info.plot_top - label_overhang - gap - descent, bar_title, 0.0, 1.0);
   pen.text(info.scale_bar_left + info.scale_bar_width + gap,
-           info.scale_bar_top + 0.5 * info.scale_bar_height, scale_label, 0.0, 0.5);
+           info.scale_bar_top + 0.5 * info.scale_bar_height, scale_label_text, 0.0, 0.5);
   pen.text(margin, margin + ascent, caption_text, 0.0, 1.0);
+}
+
+SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) {
+  LPM_REQUIRE(d.dim == 2 || d.dim == 3, "snapshot '", path, "': dim must be 2 or 3, got ", d.dim);
+  LPM_REQUIRE(d.spacing > 0.0, "snapshot '", path, "': spacing must be positive, got ", d.spacing);
+  LPM_REQUIRE(d.n >= 0 && (d.n == 0 || (d.x && d.value)), "snapshot '", path,
+              "': no positions or values");
+  LPM_REQUIRE(!(d.vmin && d.vmax) || *d.vmin < *d.vmax, "snapshot '", path, "': vmin (", *d.vmin,
+              ") must be below vmax (", *d.vmax, ")");
+
+  const Layout L = lay_out(path, d);
+  const SnapshotInfo& info = L.info;
+  Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, info.width, info.height));
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
+    throw Error(
+        detail::concat("cannot draw snapshot '", path, "' (", info.width, " x ", info.height,
+                       " px): ", cairo_status_to_string(cairo_surface_status(surface.get()))));
+  }
+  Context context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
+  cairo_paint(cr);
+  paint_cells(surface.get(), L, d);
+  draw_text(cr, L, draw_frames(cr, L));
   if (cairo_status(cr) != CAIRO_STATUS_SUCCESS) {
     throw Error(detail::concat("cannot draw snapshot '", path,
                                "': ", cairo_status_to_string(cairo_status(cr))));
