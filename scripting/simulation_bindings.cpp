@@ -376,13 +376,8 @@ std::string parameters_text(const ScriptContext& ctx) {
   return s;
 }
 
-int sim_output(lua_State* L) {
-  SimHandle& h = check_sim(L);
-  Simulation& sim = *h.sim;
-  const Options o(L, 2, {"file", "every", "fields", "series_every", "checkpoint_every", "checkpoint"});
-  if (h.output)
-    throw lpm::Error("this simulation writes its output to '" + h.output->spec().path +
-                     "' already (one output file per simulation)");
+// The fields and sampling of sim:output{...}.
+OutputSpec read_output_spec(const Options& o, const Simulation& sim) {
   OutputSpec spec;
   spec.path = o.string("file");
   if (spec.path.empty()) o.fail("file", "a file name expected, got ''");
@@ -409,6 +404,12 @@ int sim_output(lua_State* L) {
     spec.series_every = *se;
   }
 
+  return spec;
+}
+
+// sim:output{checkpoint_every=, checkpoint=}: the step interval and file of the checkpoints.
+void read_checkpoint_options(const Options& o, SimHandle& h, const OutputSpec& spec) {
+  const Simulation& sim = *h.sim;
   if (auto every = o.opt_number("checkpoint_every")) {
     if (!(std::isfinite(*every) && *every > 0))
       o.fail("checkpoint_every", "must be > 0, got " + format_number(*every));
@@ -419,19 +420,36 @@ int sim_output(lua_State* L) {
   } else if (o.has("checkpoint")) {
     o.fail("checkpoint", "names the file of checkpoint_every: give checkpoint_every too");
   }
+}
 
+// lpm run CASE restart=FILE: the checkpoint belongs to the simulation writing its output, and
+// is restored at its sim:output.
+void restore_from_restart(lua_State* L, SimHandle& h, const OutputSpec& spec) {
   ScriptContext& ctx = *context(L);
-  // lpm run CASE restart=FILE: the checkpoint belongs to the simulation writing its output.
-  if (!ctx.restart_path.empty() && !ctx.restart_used) {
-    if (!ctx.restart) ctx.restart = std::make_shared<Checkpoint>(read_checkpoint(ctx.restart_path));
-    const auto it = ctx.restart->text.find("output.path");
-    if (it != ctx.restart->text.end() && it->second == spec.path) {
-      restore_into(L, h, *ctx.restart, ctx.restart_path);
-      ctx.restart_used = true;
-      ctx.restart.reset();
-    }
+  if (ctx.restart_path.empty() || ctx.restart_used) return;
+  if (!ctx.restart) ctx.restart = std::make_shared<Checkpoint>(read_checkpoint(ctx.restart_path));
+  const auto it = ctx.restart->text.find("output.path");
+  if (it != ctx.restart->text.end() && it->second == spec.path) {
+    restore_into(L, h, *ctx.restart, ctx.restart_path);
+    ctx.restart_used = true;
+    ctx.restart.reset();
   }
-  if (h.resume) {
+}
+
+int sim_output(lua_State* L) {
+  SimHandle& h = check_sim(L);
+  Simulation& sim = *h.sim;
+  const Options o(L, 2, {"file", "every", "fields", "series_every", "checkpoint_every", "checkpoint"});
+  if (h.output)
+    throw lpm::Error("this simulation writes its output to '" + h.output->spec().path +
+                     "' already (one output file per simulation)");
+  OutputSpec spec = read_output_spec(o, sim);
+  read_checkpoint_options(o, h, spec);
+  restore_from_restart(L, h, spec);
+  // A simulation the script no longer references may still hold its output file (and its
+  // lock) until Lua collects it: collect first, so that re-running into a file works.
+  lua_gc(L, LUA_GCCOLLECT);
+  if (h.resume) {  // a restored run: continue the checkpoint's file
     const std::string& saved = h.resume->text.at("output.path");
     if (saved != spec.path)
       throw lpm::Error("the restored checkpoint continues output '" + saved + "', not '" +
@@ -440,16 +458,13 @@ int sim_output(lua_State* L) {
       throw lpm::Error("sim:output asks for other samples than the checkpoint's (" +
                        h.resume->text.at("output.spec") + " against " +
                        RunOutput::spec_text(spec) + "): the series could not continue");
-    lua_gc(L, LUA_GCCOLLECT);
     h.output = std::make_unique<RunOutput>(std::move(spec), sim, *h.resume, h.restored_from);
     h.resume.reset();
     return 0;
   }
-  const OutputMeta meta = output_meta(sim, ctx.script_path, parameters_text(ctx));
-  // A simulation the script no longer references may still hold its output file (and its
-  // lock) until Lua collects it: collect first, so that re-running into a file works.
-  lua_gc(L, LUA_GCCOLLECT);
-  h.output = std::make_unique<RunOutput>(std::move(spec), sim, meta);
+  const ScriptContext& ctx = *context(L);
+  h.output = std::make_unique<RunOutput>(std::move(spec), sim,
+                                         output_meta(sim, ctx.script_path, parameters_text(ctx)));
   return 0;
 }
 
