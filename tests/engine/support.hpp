@@ -13,6 +13,8 @@
 
 #include <unistd.h>
 
+#include <Eigen/Dense>
+
 #include "engine/dynamics/simulation.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/boundary.hpp"
@@ -82,6 +84,20 @@ inline Body damaging_plate(int n, double v_pull) {
   body.velocity_bc(bottom, 1, ramp(-v_pull, 5e-6));
   body.traction_bc(right, 0, TimeFunction([](double t) { return 1e6 * std::min(t / 5e-6, 1.0); }));
   return body;
+}
+
+// K(D) of a simulation as a dense matrix, column j = -F(e_j) (small bodies only).
+inline Eigen::MatrixXd dense_stiffness(Simulation& sim) {
+  const Index n = sim.operators().dofs;
+  Eigen::MatrixXd K(n, n);
+  Vec e = Vec::Zero(n), F;
+  for (Index k = 0; k < n; ++k) {
+    e[k] = 1.0;
+    sim.internal_force(e, F);
+    K.col(k) = -F;
+    e[k] = 0.0;
+  }
+  return K;
 }
 
 // Options of an elastic run (damage off whatever the material).

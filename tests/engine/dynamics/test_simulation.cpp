@@ -101,6 +101,7 @@ long allocations_during(F&& f) {
 
 using namespace lpm;
 using lpm::test::block_body;
+using lpm::test::dense_stiffness;
 using lpm::test::elastic_options;
 using lpm::test::damaging_plate;
 using lpm::test::with_nu;
@@ -109,19 +110,6 @@ namespace {
 
 bool has(const std::vector<std::string>& names, const std::string& name) {
   return std::find(names.begin(), names.end(), name) != names.end();
-}
-
-Eigen::MatrixXd dense_stiffness(Simulation& sim) {
-  const Index n = sim.operators().dofs;
-  Eigen::MatrixXd K(n, n);
-  Vec e = Vec::Zero(n), F;
-  for (Index k = 0; k < n; ++k) {
-    e[k] = 1.0;
-    sim.internal_force(e, F);
-    K.col(k) = -F;
-    e[k] = 0.0;
-  }
-  return K;
 }
 
 // v^T K(D) v at the current damage.

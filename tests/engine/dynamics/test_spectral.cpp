@@ -24,11 +24,6 @@ namespace {
 
 constexpr double eps = std::numeric_limits<double>::epsilon();
 
-SimulationOptions elastic() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
 
 ModalOptions dense_solver() {
   ModalOptions o;
@@ -83,7 +78,7 @@ TEST_CASE("stable_dt is within 1% of 2 / omega_max from a dense eigensolver, not
   auto rng = lpm::test::seeded_rng(4242);
   Body body = block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 14, 10);
   body.lattice().cut_bonds({7e-3, -1e-3}, {7e-3, 5.2e-3});
-  Simulation sim(std::move(body), elastic());
+  Simulation sim(std::move(body), lpm::test::elastic_options());
   const Arr D = lpm::test::random_arr(sim.particles(), rng, 0.0, 1.0);
   sim.set_damage(D);
   const double lambda = dense_largest(stiffness_matrix(sim.operators(), D), sim.operators().mass);
@@ -140,7 +135,7 @@ TEST_CASE("plain Lanczos on a large lattice: error in lambda_max at least 1/k^2,
   // 80 on both 200^2 and 1000^2 lattices). So the 80 steps of stable_dt leave ~2e-4 in
   // lambda_max, ~1e-4 in dt: plain Lanczos is accurate enough. Reference: 500 steps, whose
   // own error (~(80/500)^2 e80 < 1e-5) is negligible here.
-  Simulation sim(block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 80, 80), elastic());
+  Simulation sim(block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 80, 80), lpm::test::elastic_options());
   const SpMat K = stiffness_matrix(sim.operators());
   const double m = sim.operators().mass;
   const auto apply = [&](const Vec& x, Vec& y) { y = K * x / m; };

@@ -46,15 +46,7 @@ SimulationOptions frozen(double dt) {
 
 // The exact spectral limit 2 / omega_max from a dense eigensolver: K's columns are -F(e_j).
 double exact_limit(Simulation& sim) {
-  const Index n = sim.operators().dofs;
-  Eigen::MatrixXd K(n, n);
-  Vec e = Vec::Zero(n), F;
-  for (Index j = 0; j < n; ++j) {
-    e[j] = 1.0;
-    sim.internal_force(e, F);
-    K.col(j) = -F;
-    e[j] = 0.0;
-  }
+  const Eigen::MatrixXd K = lpm::test::dense_stiffness(sim);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (K + K.transpose()), Eigen::EigenvaluesOnly);
   return 2.0 / std::sqrt(eig.eigenvalues().maxCoeff() / sim.operators().mass);
 }

@@ -33,11 +33,6 @@ namespace {
 
 constexpr double eps = std::numeric_limits<double>::epsilon();
 
-SimulationOptions elastic() {
-  SimulationOptions o;
-  o.damage = false;
-  return o;
-}
 
 int voigt_of(int dim) { return dim == 2 ? 3 : 6; }
 
@@ -52,7 +47,7 @@ Eigen::VectorXd voigt_strain(const Eigen::MatrixXd& H) {
 // Undamaged particle stress (Eq. 18) of a displacement, component-major, by the engine's
 // stress path (Simulation::undamaged_stress).
 Vec stress_of(const Body& body, const Vec& u) {
-  Simulation sim(Body(body), elastic());
+  Simulation sim(Body(body), lpm::test::elastic_options());
   sim.set_displacement(u);
   return sim.undamaged_stress();
 }
@@ -472,7 +467,7 @@ TEST_CASE("quasi-static damage, notched bar: the converged state satisfies equil
   options.damage_tolerance = 1e-9;
   options.max_iterations = 200;
   QuasiStaticSolver qs(body, ops, law, problem, options);
-  Simulation sim(Body(body), elastic());
+  Simulation sim(Body(body), lpm::test::elastic_options());
   Arr history_before = qs.history();
   Arr D_before = qs.damage();
   int damaged_steps = 0;
