@@ -1,6 +1,7 @@
 #include "scripting/interpreter.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cctype>
 #include <csignal>
 #include <cstdio>
@@ -98,7 +99,27 @@ Interpreter::Interpreter(InterpreterOptions options) {
   }
 }
 
+namespace {
+// lpm --profile: the outermost lpm calls of the script by wall time (set-up and runs).
+void print_call_times(const ScriptContext& ctx, double wall) {
+  std::vector<std::pair<std::string, std::pair<double, long>>> calls(ctx.call_times.begin(),
+                                                                     ctx.call_times.end());
+  std::sort(calls.begin(), calls.end(),
+            [](const auto& a, const auto& b) { return a.second.first > b.second.first; });
+  double total = 0.0;
+  for (const auto& c : calls) total += c.second.first;
+  std::fprintf(stderr, "profile of the script's lpm calls (%.3f s of %.3f s wall; outermost "
+                       "calls, callbacks included):\n", total, wall);
+  for (const auto& [name, t] : calls)
+    if (t.first >= 1e-3)
+      std::fprintf(stderr, "  %-20s %10.3f s  %5.1f%%  x%ld\n", name.c_str(), t.first,
+                   wall > 0 ? 100.0 * t.first / wall : 0.0, t.second);
+}
+}  // namespace
+
 Interpreter::~Interpreter() {
+  if (ctx_.profile)
+    print_call_times(ctx_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
   if (L_ != nullptr) {
     lua_close(L_);  // collects every userdata (their __gc release the registry references)
     ctx_.main = nullptr;

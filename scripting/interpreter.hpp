@@ -2,6 +2,7 @@
 // console lines the way lua.c does (docall with a traceback, chunk name "@path", Ctrl-C
 // stops the running code), and keeps the command-line parameters for lpm.param.
 #pragma once
+#include <chrono>
 #include <lua.hpp>
 #include <string>
 #include <utility>
@@ -52,6 +53,7 @@ class Interpreter {
  private:
   ScriptContext ctx_;
   lua_State* L_ = nullptr;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 // Parses "name=value"; false if it is not of that form (name: letters, digits, '_', '.').

@@ -3,6 +3,7 @@
 #include "engine/model/boundary.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -26,6 +27,15 @@ namespace {
 thread_local std::string pending_message;
 }
 
+namespace {
+// The name a guarded function was called by (lua_getinfo "n": the field or method name).
+std::string called_name(lua_State* L) {
+  lua_Debug ar;
+  if (lua_getstack(L, 0, &ar) && lua_getinfo(L, "n", &ar) && ar.name) return ar.name;
+  return "?";
+}
+}  // namespace
+
 int run_guarded(lua_State* L, lua_CFunction fn) {
   ScriptContext* ctx = context(L);
   lua_State* const saved = ctx->current;
@@ -33,6 +43,9 @@ int run_guarded(lua_State* L, lua_CFunction fn) {
   enum { kNone, kArg, kRaw, kLocated } kind = kNone;
   int arg = 0;
   int results = 0;
+  const bool timed = ctx->profile && ctx->call_depth == 0;
+  const auto t0 = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+  ++ctx->call_depth;
   try {
     results = fn(L);
   } catch (const ArgError& e) {
@@ -51,6 +64,12 @@ int run_guarded(lua_State* L, lua_CFunction fn) {
   } catch (const std::exception& e) {
     kind = kLocated;
     pending_message = std::string("internal error: ") + e.what();
+  }
+  --ctx->call_depth;
+  if (timed) {
+    auto& [seconds, calls] = ctx->call_times[called_name(L)];
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++calls;
   }
   ctx->current = saved;
   switch (kind) {

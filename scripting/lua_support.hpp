@@ -8,6 +8,7 @@
 #include <lua.hpp>
 #include <memory>
 #include <optional>
+#include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -32,6 +33,10 @@ struct ScriptContext {
   bool progress = false;  // progress line on stderr (a terminal, and not quiet)
   bool console = false;   // lpm.console
   bool profile = false;   // --profile: time every simulation's phases, print them at the end
+  // --profile: wall time of each outermost lpm call by name (set-up included), and how often
+  // it ran; calls made from inside another (a hook's sim:get inside sim:run) count in it.
+  std::map<std::string, std::pair<double, long>> call_times;
+  int call_depth = 0;
   std::string script_path;
   // Parameters from the command line, in order, and the names the script asked for.
   std::vector<std::pair<std::string, std::string>> params;

@@ -92,17 +92,45 @@ std::string history_path() {
 }
 
 
-// OpenMP threads that wait for work spin by default (libgomp: about 300000 polls before they
-// sleep). On a machine whose cores are busy with other work the spinning threads take the
-// cycles the working one needs: a 2-core machine running two other busy processes ran a
-// Kalthoff-Winkler case 2.6x slower (median wall time) with the default than with passive
-// waiting, which costs 5% when the machine is idle (docs/performance.md, "Threads").
-// libgomp reads OMP_WAIT_POLICY when it is loaded, before main, so lpm sets it and starts
-// itself again; a policy (or GOMP_SPINCOUNT) the user set is kept.
-void default_wait_policy(char** argv) {
-  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
-  if (setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
-  execv("/proc/self/exe", argv);  // returns only on failure: then run with the default
+// The process defaults lpm starts with (docs/threads.md). Both are read by the C runtime and
+// by libgomp when they are loaded, before main, so lpm sets them and starts itself again once;
+// whatever the user set is kept.
+//  - OMP_WAIT_POLICY=passive. OpenMP threads that wait for work spin by default (libgomp:
+//    about 300000 polls before they sleep). On a machine whose cores are busy with other work
+//    the spinning threads take the cycles the working one needs: a 2-core machine running two
+//    other busy processes ran a Kalthoff-Winkler case 2.6x slower (median wall time) with the
+//    default than with passive waiting, which costs 5% when the machine is idle. Kept when
+//    OMP_WAIT_POLICY or GOMP_SPINCOUNT is set.
+//  - GLIBC_TUNABLES glibc.malloc.hugetlb=1 (transparent huge pages for what malloc obtains),
+//    mmap_max=0 and a large trim_threshold (freed blocks stay in the heap for the next
+//    allocation). A 10^6-particle lattice touches gigabytes at set-up; with 4 KiB pages every
+//    first touch is a page fault (1.5 M of them, 14 s of system time, for the 850k-particle 3D
+//    compact tension), and glibc gives every block above 32 MiB back to the kernel when it
+//    is freed, so the next one faults again. The 3D step's gathers also miss the TLB less.
+//    Kept per tunable when GLIBC_TUNABLES names it already.
+bool default_wait_policy() {
+  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return false;
+  return setenv("OMP_WAIT_POLICY", "passive", 1) == 0;
+}
+
+bool default_malloc_tunables() {
+  const char* given = std::getenv("GLIBC_TUNABLES");
+  std::string tunables = given ? given : "";
+  bool changed = false;
+  for (const char* t : {"glibc.malloc.hugetlb=1", "glibc.malloc.mmap_max=0",
+                        "glibc.malloc.trim_threshold=1099511627776"}) {
+    const std::string name = std::string(t).substr(0, std::string(t).find('=') + 1);
+    if (tunables.find(name) != std::string::npos) continue;
+    tunables += (tunables.empty() ? "" : ":") + std::string(t);
+    changed = true;
+  }
+  return changed && setenv("GLIBC_TUNABLES", tunables.c_str(), 1) == 0;
+}
+
+void process_defaults(char** argv) {
+  const bool wait = default_wait_policy();
+  const bool malloc = default_malloc_tunables();
+  if (wait || malloc) execv("/proc/self/exe", argv);  // returns only on failure: run as is
 }
 
 // The command line, parsed: options, the command and its script, the name=value parameters.
@@ -235,7 +263,7 @@ int console(Interpreter& interpreter, const CommandLine& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  default_wait_policy(argv);
+  process_defaults(argv);
   const CommandLine c = parse_command_line(argc, argv);
   if (c.exit >= 0) return c.exit;
   InterpreterOptions options;

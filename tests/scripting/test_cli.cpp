@@ -201,3 +201,22 @@ TEST_CASE("lpm sets a passive OpenMP wait policy unless the user chose one") {
   if (saved_policy) setenv("OMP_WAIT_POLICY", policy.c_str(), 1);
   if (saved_spin) setenv("GOMP_SPINCOUNT", spin.c_str(), 1);
 }
+
+TEST_CASE("lpm asks glibc for huge pages and a heap that keeps freed blocks, unless told otherwise") {
+  // First touches of a large lattice are page faults, and freed blocks above 32 MiB go back
+  // to the kernel (docs/threads.md, "Memory"): lpm restarts itself with these tunables; a
+  // tunable the user set keeps its value, and the others are added beside it.
+  const char* saved = std::getenv("GLIBC_TUNABLES");
+  const std::string kept = saved ? saved : "";
+  const std::string probe = "print(os.getenv('GLIBC_TUNABLES'))\n";
+  unsetenv("GLIBC_TUNABLES");
+  CHECK(run_lpm({"console"}, probe).out ==
+        "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776\n");
+  setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=0", 1);
+  CHECK(run_lpm({"console"}, probe).out ==
+        "glibc.malloc.hugetlb=0:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776\n");
+  if (saved)
+    setenv("GLIBC_TUNABLES", kept.c_str(), 1);
+  else
+    unsetenv("GLIBC_TUNABLES");
+}
