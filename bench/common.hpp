@@ -202,6 +202,12 @@ inline double sp_pattern_bytes(const SpMat& A) {
 // C^T, two entries per row, needs no row pointers either (multiply_pairs).
 inline double sp_pairs_bytes(const SpMat& A) { return 4.0 * static_cast<double>(A.nonZeros()); }
 
+// Eq. 18 in factored form (particle_stress): C's pattern, one direction byte per entry and
+// the per-particle scale -1/V*; the weight table (9 x 6 doubles) stays in cache.
+inline double stress_factor_bytes(const Operators& o) {
+  return sp_pattern_bytes(o.C) + static_cast<double>(o.C.nonZeros()) + 8.0 * static_cast<double>(o.particles);
+}
+
 struct PhaseBytes {
   std::map<std::string, double> by_phase;
   double total = 0.0;
@@ -229,10 +235,10 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
     f += 3 * nb * w;
   }
   f += sp_bytes(o.Bt) + nb * w + nd * w;
-  // Eq. 18 sigma0 = P f0, then the history pass: read sigma0 and sigma_t, write the flags
+  // Eq. 18 sigma0 = P f0 (factored), then the history pass: read sigma0 and sigma_t, write the flags
   // (1 byte) and sigma_t where it rises (counted in full). Eq. 5 and the damaged stiffness
   // touch only the particles whose history passed the strength (none in these scenes).
-  const double stress = sp_bytes(o.P) + nb * w + nv * N * w + nv * N * w + 2 * N * w + N;
+  const double stress = stress_factor_bytes(o) + nb * w + nv * N * w + nv * N * w + 2 * N * w + N;
   add("correct", 5 * nd * w);  // read u, v, F; write u, v
   add("stability_check", 2 * nd * w / 10.0);  // two passes over v every 10 steps
   if (!sim.damage_enabled()) {

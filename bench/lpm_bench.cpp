@@ -188,6 +188,28 @@ void run_throughput(const Args& a) {
   }
 }
 
+// Eq. 18 by particle_stress (Operators::stress_weight) beside its local twin: C's inner
+// indices replaced by a monotone sweep over the bonds, as for the products below.
+void run_factored_stress(const Args& a, const Operators& o, int dim, int reps) {
+  Operators twin = o;
+  const double ratio = static_cast<double>(o.bonds) / static_cast<double>(o.C.nonZeros());
+  for (Index k = 0; k < twin.C.nonZeros(); ++k)
+    twin.C.innerIndexPtr()[k] = static_cast<int>(static_cast<double>(k) * ratio);
+  const Vec f0 = Vec::Random(o.bonds);
+  Vec sigma(o.voigt * o.particles);
+  const double bytes = stress_factor_bytes(o) + 8.0 * static_cast<double>(o.bonds + sigma.size());
+  for (int th : a.threads) {
+    set_threads(th);
+    const double t = median(time_reps(reps, [&] { particle_stress(o, f0, sigma); }));
+    const double tl = median(time_reps(reps, [&] { particle_stress(twin, f0, sigma); }));
+    Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))(
+        "operator", "P")("kernel", "factored")("threads", th)(
+        "rows", static_cast<long long>(sigma.size()))("nnz", static_cast<long long>(o.C.nonZeros()))(
+        "bytes", bytes)("sec", t)("GBs", bytes / t / 1e9)("local_sec", tl)("local_GBs", bytes / tl / 1e9)
+        .print();
+  }
+}
+
 // Each sparse product of the step, alone, beside its "local twin": the same row pointers and
 // values, the column indices replaced by a monotone sweep over the columns (inner[k] =
 // k cols / nnz), so that x is read once in stream order. The twin moves the same compulsory
@@ -207,8 +229,16 @@ void run_products(const Args& a) {
         const SpMat* A;
         int kernel;
       };
-      const Item items[] = {{"B", &o.B, 0}, {"C", &o.C, 1}, {"Ct", &o.Ct, 2}, {"Bt", &o.Bt, 0}, {"P", &o.P, 0}};
+      // P of Eq. 18 twice: as the sparse matrix the engine multiplied by before (values per
+      // Voigt row, the matrix form's stress_matrix) and factored (particle_stress), item 3.
+      const SpMat P = stress_matrix(o);
+      const Item items[] = {{"B", &o.B, 0}, {"C", &o.C, 1}, {"Ct", &o.Ct, 2}, {"Bt", &o.Bt, 0},
+                            {"P", &P, 0}, {"P_factored", &o.C, 3}};
       for (const Item& it : items) {
+        if (it.kernel == 3) {
+          run_factored_stress(a, o, dim, reps);
+          continue;
+        }
         const SpMat& A = *it.A;
         SpMat twin = A;
         const double ratio = static_cast<double>(A.cols()) / static_cast<double>(A.nonZeros());

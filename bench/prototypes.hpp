@@ -82,7 +82,8 @@ class ChainStepper {
   // Starts from the simulation's current state (u, v, D, and the history it implies).
   // region: particles where damage may change (Variant::Region only).
   ChainStepper(Simulation& sim, Variant variant, const std::vector<Index>& region = {})
-      : ops_(sim.operators()), variant_(variant), law_(sim.damage_law()), dt_(sim.dt()) {
+      : ops_(sim.operators()), P_(stress_matrix(ops_)), variant_(variant), law_(sim.damage_law()),
+        dt_(sim.dt()) {
     const Index N = ops_.particles, nb = ops_.bonds, nd = ops_.dofs;
     u_ = sim.displacement();
     v_ = sim.velocity();
@@ -100,10 +101,10 @@ class ChainStepper {
     if (variant_ == Variant::Float32 || variant_ == Variant::Csr64) {
       if (variant_ == Variant::Float32) {
         B32_ = Csr<float>(ops_.B), Bt32_ = Csr<float>(ops_.Bt), C32_ = Csr<float>(ops_.C);
-        Ct32_ = Csr<float>(ops_.Ct), P32_ = Csr<float>(ops_.P);
+        Ct32_ = Csr<float>(ops_.Ct), P32_ = Csr<float>(P_);
       } else {
         B64_ = Csr<double>(ops_.B), Bt64_ = Csr<double>(ops_.Bt), C64_ = Csr<double>(ops_.C);
-        Ct64_ = Csr<double>(ops_.Ct), P64_ = Csr<double>(ops_.P);
+        Ct64_ = Csr<double>(ops_.Ct), P64_ = Csr<double>(P_);
       }
     }
     if (variant_ == Variant::Region) build_region(region);
@@ -145,7 +146,7 @@ class ChainStepper {
   void mulBt(const Vec& x, Vec& y) { mul(ops_.Bt, Bt32_, Bt64_, x, y); }
   void mulC(const Vec& x, Vec& y) { mul(ops_.C, C32_, C64_, x, y); }
   void mulCt(const Vec& x, Vec& y) { mul(ops_.Ct, Ct32_, Ct64_, x, y); }
-  void mulP(const Vec& x, Vec& y) { mul(ops_.P, P32_, P64_, x, y); }
+  void mulP(const Vec& x, Vec& y) { mul(P_, P32_, P64_, x, y); }
 
   void predict() {
     const double h = 0.5 * dt_;
@@ -317,7 +318,7 @@ class ChainStepper {
     std::vector<int> rows;
     for (int c = 0; c < ops_.voigt; ++c)
       for (Index p : region) rows.push_back(static_cast<int>(c * N + p));
-    rP_ = pick(ops_.P, rows, map_b1, b1.size());
+    rP_ = pick(P_, rows, map_b1, b1.size());
     // dl on b1 is a sub-vector of dl on b2.
     b1_in_b2_.resize(b1.size());
     for (std::size_t i = 0; i < b1.size(); ++i) b1_in_b2_[i] = map_b2[b1[i]];
@@ -354,6 +355,7 @@ class ChainStepper {
   }
 
   const Operators& ops_;
+  const SpMat P_;  // Eq. 18 as a sparse matrix (stress_matrix): the prototypes multiply by it
   Variant variant_;
   const DamageLaw* law_;
   double dt_;

@@ -61,7 +61,7 @@ int sim_operator(lua_State* L) {
   } else if (name == "C") {
     A = ops.C;
   } else if (name == "P") {
-    A = ops.P;
+    A = stress_matrix(ops);
   } else if (name == "K") {
     A = stiffness_matrix(ops, sim.damage());
   } else if (name == "mass") {
@@ -204,7 +204,7 @@ int sim_export_operators(lua_State* L) {
     };
     matrix("B", ops.B);
     matrix("C", ops.C);
-    matrix("P", ops.P);
+    matrix("P", stress_matrix(ops));
     matrix("K", stiffness_matrix(ops, sim.damage()));
     vector("mass", mass_vector(ops));
     vector("k", ops.k);

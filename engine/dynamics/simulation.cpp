@@ -105,11 +105,12 @@ void validate_options(const SimulationOptions& o, const Material& m) {
 Simulation::Simulation(Body body, SimulationOptions options)
     : body_(std::move(body)),
       options_(validated(options, body_.material())),
-      ops_(assemble_operators(body_)),
+      ops_(timed("operators", [&] { return assemble_operators(body_); })),
       force_(ops_),
-      damage_law_(make_damage_law(body_, options_, regularization_)) {
+      damage_law_(timed("damage_law", [&] { return make_damage_law(body_, options_, regularization_); })) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
-  dt_limit_ = damage_proof_dt(ops_);
+  const auto t_state = std::chrono::steady_clock::now();
+  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_); });
   dt_ = choose_dt(body_, options_, dt_limit_);
   force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
@@ -159,6 +160,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
   traction_area_ = body_.particle_area();
   apply_velocity_values();
   assemble_phases();
+  setup_.emplace_back("state", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_state).count() -
+                                   setup_.back().second);
 }
 
 double Simulation::lstar() const {
@@ -604,7 +607,10 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     Fnv h;
     h.matrix(ops_.B);
     h.matrix(ops_.C);
-    h.matrix(ops_.P);
+    h.add(ops_.stress_weight.data()->data(), 6 * ops_.stress_weight.size());
+    h.add(ops_.entry_code.data(), ops_.entry_code.size());
+    h.add(ops_.bond_code.data(), ops_.bond_code.size());
+    h.add(ops_.stress_scale.data(), static_cast<std::size_t>(ops_.stress_scale.size()));
     h.add(ops_.k.data(), static_cast<std::size_t>(ops_.k.size()));
     h.value(ops_.T);
     h.value(ops_.mass);
@@ -691,6 +697,14 @@ std::string Simulation::profile_report(const std::string& label) const {
   for (const auto& p : phases_) {
     std::snprintf(line, sizeof line, "  %-16s %10.3f s  %5.1f%%\n", p.name, p.seconds,
                   total > 0 ? 100.0 * p.seconds / total : 0.0);
+    text += line;
+  }
+  double setup = 0.0;
+  for (const auto& [name, seconds] : setup_) setup += seconds;
+  std::snprintf(line, sizeof line, "  set-up of the simulation: %.3f s\n", setup);
+  text += line;
+  for (const auto& [name, seconds] : setup_) {
+    std::snprintf(line, sizeof line, "    %-14s %10.3f s\n", name.c_str(), seconds);
     text += line;
   }
   return text;

@@ -195,8 +195,11 @@ class Simulation {
   void enable_profiling(bool on);
   std::vector<std::pair<std::string, double>> profile() const;
   // The profile as text, one line per phase with seconds and share, under a title line
-  // naming `label`, the step and the particles (what lpm --profile prints).
+  // naming `label`, the step and the particles (what lpm --profile prints), then the set-up.
   std::string profile_report(const std::string& label) const;
+  // Wall time of each part of the construction (always recorded: a few clock reads):
+  // operators, damage_law (the energy calibration), dt_limit, state (vectors, boundary dofs).
+  const std::vector<std::pair<std::string, double>>& setup_profile() const { return setup_; }
 
  private:
   using PhaseFn = void (Simulation::*)();
@@ -221,6 +224,16 @@ class Simulation {
   void apply_velocity_values();
   void mark_stale() { force_fresh_ = stress_fresh_ = false; }
 
+  // Runs f, adding its wall time to setup_ under `name` (the constructor's parts).
+  template <class F>
+  auto timed(const char* name, F&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto result = f();
+    setup_.emplace_back(name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    return result;
+  }
+
+  std::vector<std::pair<std::string, double>> setup_;  // first: filled while the rest is built
   Body body_;
   SimulationOptions options_;
   Operators ops_;

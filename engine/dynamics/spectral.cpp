@@ -2,6 +2,7 @@
 
 #include "engine/model/operators.hpp"
 #include "engine/core/spmv.hpp"
+#include "engine/model/directional.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
@@ -14,16 +15,17 @@ double damage_proof_dt(const Operators& ops, int iterations) {
   Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
   const double m_inv = 1.0 / ops.mass;
   const bool nonlocal = ops.T > 0.0;
+  const bool factored = has_directions(ops);  // the same bits as the CSR products, faster
   const double lambda = largest_eigenvalue(
       [&](const Vec& x, Vec& y) {
-        multiply(ops.B, x, dl);
+        if (factored) multiply_B(ops, x, dl); else multiply(ops.B, x, dl);
         f = 2.0 * ops.k.cwiseProduct(dl);
         if (nonlocal) {  // the spmv helpers, as the force path: no temporaries per iteration
           multiply(ops.C, dl, S);
           multiply(ops.Ct, S, g);
           f += ops.T * g;
         }
-        multiply(ops.Bt, f, y);
+        if (factored) multiply_Bt(ops, f, y); else multiply(ops.Bt, f, y);
         y *= m_inv;
       },
       ops.dofs, iterations);

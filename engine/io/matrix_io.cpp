@@ -124,7 +124,7 @@ void write_operators_hdf5(const std::string& path, const Operators& ops, const A
   const hid_t f = file.get();
   write_csr(f, "B", ops.B, where);
   write_csr(f, "C", ops.C, where);
-  write_csr(f, "P", ops.P, where);
+  write_csr(f, "P", stress_matrix(ops), where);
   write_csr(f, "K", K, where);
   h5::write_matrix(f, "mass", mass.data(), mass.size(), 1, where);
   h5::write_matrix(f, "k", ops.k.data(), ops.k.size(), 1, where);

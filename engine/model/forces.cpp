@@ -2,6 +2,7 @@
 
 #include "engine/core/parallel.hpp"
 #include "engine/core/spmv.hpp"
+#include "engine/model/directional.hpp"
 
 namespace lpm {
 
@@ -14,7 +15,22 @@ InternalForce::InternalForce(const Operators& ops)
       f_(Vec::Zero(ops.bonds)),
       w_(Vec::Zero(ops.particles)),
       unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
-      ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)) {}
+      ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)),
+      factored_(ct_pairs_ && has_directions(ops)) {}
+
+void InternalForce::multiply_B(const Vec& u, Vec& dl) const {
+  if (factored_)
+    lpm::multiply_B(ops_, u, dl);
+  else
+    multiply(ops_.B, u, dl);
+}
+
+void InternalForce::multiply_Bt(const Vec& f, Vec& F) const {
+  if (factored_)
+    lpm::multiply_Bt(ops_, f, F);
+  else
+    multiply(ops_.Bt, f, F);
+}
 
 void InternalForce::multiply_C(const Vec& x, Vec& y) const {
   if (unit_incidence_)
@@ -79,7 +95,7 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 }
 
 void InternalForce::elongations(const Vec& u) {
-  multiply(ops_.B, u, dl_);
+  multiply_B(u, dl_);
   if (ops_.T != 0.0) multiply_C(dl_, S_);
 }
 
@@ -106,7 +122,7 @@ void InternalForce::force_from_elongations(Vec& F) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
     });
   }
-  multiply(ops_.Bt, f_, F);
+  multiply_Bt(f_, F);
 }
 
 // Eq. 3 with the damage applied to elongated bonds (dl > 0) and expanded particles (S > 0)
@@ -128,7 +144,7 @@ void InternalForce::force_tension_only(Vec& F) {
     else
       f_.segment(i, n) = (-2.0 * k * dl).matrix();
   });
-  multiply(ops_.Bt, f_, F);
+  multiply_Bt(f_, F);
 }
 
 void InternalForce::undamaged_from_elongations(Vec& f0) {

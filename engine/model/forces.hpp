@@ -53,6 +53,11 @@ class InternalForce {
   // and every row of C^T has the bond's two ends (multiply_pairs); checked once here, for
   // operators built or edited outside assemble_operators.
   bool unit_incidence_, ct_pairs_;
+  // B and B^T by bond direction (directional.hpp; the same bits as the CSR product) when the
+  // operators carry the direction codes, as assemble_operators makes them.
+  bool factored_;
+  void multiply_B(const Vec& u, Vec& dl) const;   // dl = B u
+  void multiply_Bt(const Vec& f, Vec& F) const;   // F = B^T f
   void multiply_C(const Vec& x, Vec& y) const;   // y = C x
   void multiply_Ct(const Vec& x, Vec& y) const;  // y = C^T x
   void force_tension_only(Vec& F);

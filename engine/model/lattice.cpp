@@ -8,26 +8,22 @@ namespace lpm {
 
 namespace {
 
-// Half of the neighbour offsets (the other half is their negatives), so each bond is built
-// once: 2D 2 first + 2 second, 3D 3 first + 6 second.
-struct Offset {
-  int d[3];
-  std::uint8_t kind;
-};
-const std::vector<Offset>& half_offsets(int dim) {
-  static const std::vector<Offset> two{
-      {{1, 0, 0}, 0}, {{0, 1, 0}, 0}, {{1, 1, 0}, 1}, {{1, -1, 0}, 1}};
-  static const std::vector<Offset> three{
-      {{1, 0, 0}, 0},  {{0, 1, 0}, 0},  {{0, 0, 1}, 0},  {{1, 1, 0}, 1},  {{1, -1, 0}, 1},
-      {{1, 0, 1}, 1},  {{1, 0, -1}, 1}, {{0, 1, 1}, 1},  {{0, 1, -1}, 1}};
-  return dim == 2 ? two : three;
-}
-
 double orient(const double* a, const double* b, const double* p) {
   return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
 }
 
 }  // namespace
+
+// Half of the neighbour offsets (the other half is their negatives), so each bond is built
+// once: 2D 2 first + 2 second, 3D 3 first + 6 second.
+const std::vector<LatticeDirection>& lattice_directions(int dim) {
+  static const std::vector<LatticeDirection> two{
+      {{1, 0, 0}, 0}, {{0, 1, 0}, 0}, {{1, 1, 0}, 1}, {{1, -1, 0}, 1}};
+  static const std::vector<LatticeDirection> three{
+      {{1, 0, 0}, 0},  {{0, 1, 0}, 0},  {{0, 0, 1}, 0},  {{1, 1, 0}, 1},  {{1, -1, 0}, 1},
+      {{1, 0, 1}, 1},  {{1, 0, -1}, 1}, {{0, 1, 1}, 1},  {{0, 1, -1}, 1}};
+  return dim == 2 ? two : three;
+}
 
 Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
     : dim_(dim), spacing_(spacing), box_(box) {
@@ -66,7 +62,7 @@ void Lattice::build_bonds() {
   bonds_.clear();
   const Index n = count();
   bonds_.reserve(n * (dim_ == 2 ? 4 : 9));
-  const auto& offs = half_offsets(dim_);
+  const auto& offs = lattice_directions(dim_);
   for (Index p = 0; p < n; ++p) {
     Index g = grid_index_[p];
     Index c[3] = {0, 0, 0};
@@ -74,7 +70,8 @@ void Lattice::build_bonds() {
       c[a] = g % cells_[a];
       g /= cells_[a];
     }
-    for (const auto& o : offs) {
+    for (std::size_t d = 0; d < offs.size(); ++d) {
+      const LatticeDirection& o = offs[d];
       Index q = 0, stride = 1;
       bool inside = true;
       for (int a = 0; a < dim_; ++a) {
@@ -85,7 +82,8 @@ void Lattice::build_bonds() {
       }
       if (!inside) continue;
       // Built on the full grid only (particle index = grid index); removals filter later.
-      bonds_.push_back({static_cast<int>(std::min(p, q)), static_cast<int>(std::max(p, q)), o.kind});
+      bonds_.push_back({static_cast<int>(std::min(p, q)), static_cast<int>(std::max(p, q)), o.kind,
+                        static_cast<std::uint8_t>(d)});
     }
   }
 }
@@ -121,7 +119,7 @@ Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred
   bonds.reserve(bonds_.size());
   for (const auto& b : bonds_) {
     const Index i = new_index[b.i], j = new_index[b.j];
-    if (i >= 0 && j >= 0) bonds.push_back({static_cast<int>(i), static_cast<int>(j), b.kind});
+    if (i >= 0 && j >= 0) bonds.push_back({static_cast<int>(i), static_cast<int>(j), b.kind, b.direction});
   }
   bonds_ = std::move(bonds);
   for (auto& s : sets_) {

@@ -14,7 +14,19 @@ namespace lpm {
 struct Bond {
   int i = 0, j = 0;       // particles, i < j
   std::uint8_t kind = 0;  // 0: first neighbour, 1: second neighbour
+  // Which of the lattice's bond directions (up to sign) it lies along: an index into
+  // lattice_directions(dim), 4 in 2D, 9 in 3D.
+  std::uint8_t direction = 0;
 };
+
+// The bond directions of the square (2D) and simple-cubic (3D) lattice, one per pair +-d,
+// as integer grid offsets: 2D (1,0), (0,1), (1,1), (1,-1); 3D the three axes, then the six
+// face diagonals. Bond::direction indexes this list.
+struct LatticeDirection {
+  int d[3];
+  std::uint8_t kind;  // 0 for an axis (first neighbour), 1 for a diagonal (second)
+};
+const std::vector<LatticeDirection>& lattice_directions(int dim);
 
 // A set of particles by index; kept valid by the Lattice when particles are removed.
 using SetId = int;

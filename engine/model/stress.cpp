@@ -9,10 +9,49 @@
 
 namespace lpm {
 
+namespace {
+// Eq. 18 for the particles [i, i + n): one pass over C's rows, each bond force gathered once
+// and spread over the Voigt components by its direction's weights (Operators::stress_weight),
+// as one 8-wide multiply-add per bond (a SIMD register of the components, padded), with two
+// accumulators so that consecutive bonds do not wait on each other.
+using Lanes = Eigen::Matrix<double, 8, 1>;
+
+template <int Voigt>
+void stress_rows(const Operators& ops, const double* f0, double* sigma, Index i, Index n) {
+  const int* outer = ops.C.outerIndexPtr();
+  const int* inner = ops.C.innerIndexPtr();
+  const std::uint8_t* code = ops.entry_code.data();
+  const double* scale = ops.stress_scale.data();
+  const int dirs = static_cast<int>(ops.stress_weight.size());
+  Lanes G[9];
+  for (int d = 0; d < dirs; ++d) {
+    G[d].setZero();
+    for (int c = 0; c < Voigt; ++c) G[d][c] = ops.stress_weight[d][c];
+  }
+  const Index N = ops.particles;
+  for (Index I = i; I < i + n; ++I) {
+    Lanes even = Lanes::Zero(), odd = Lanes::Zero();
+    int e = outer[I];
+    const int end = outer[I + 1];
+    for (; e + 1 < end; e += 2) {
+      even += G[code[e] & Operators::kDirection] * f0[inner[e]];
+      odd += G[code[e + 1] & Operators::kDirection] * f0[inner[e + 1]];
+    }
+    if (e < end) even += G[code[e] & Operators::kDirection] * f0[inner[e]];
+    even += odd;
+    for (int c = 0; c < Voigt; ++c) sigma[c * N + I] = scale[I] * even[c];
+  }
+}
+}  // namespace
+
 void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma) {
-  // Eq. 18. (Taking the voigt rows of a particle together, to gather its bond forces once,
-  // was measured slower in 3D: 6 row streams defeat the prefetcher.)
-  multiply(ops.P, f0, sigma);
+  LPM_ASSERT(f0.size() == ops.bonds && sigma.size() == ops.voigt * ops.particles);
+  for_chunks(ops.particles, [&](Index i, Index n) {
+    if (ops.voigt == 3)
+      stress_rows<3>(ops, f0.data(), sigma.data(), i, n);
+    else
+      stress_rows<6>(ops, f0.data(), sigma.data(), i, n);
+  });
 }
 
 namespace {

@@ -382,10 +382,16 @@ TEST_CASE("sim:solve_quasi_static: damage between solves, load-reaction curve") 
   CHECK(eval(lua, "#curve") == 8);
   CHECK(eval(lua, "seen") == 8);
   CHECK(eval(lua, "curve[1].load_factor") == 0.125);
-  // First step: mean strain 1.25e-4 x 40/39 over the free length... the elastic part: the two
-  // ends carry opposite reactions (no external force) to round-off.
+  // First step: the two ends carry opposite reactions (no external force) to the round-off of
+  // K u at the held dofs. That round-off scales with the internal forces, not with the net
+  // reaction: at a mean strain of 1.25e-4 (past the strength) the bar has softened to
+  // 0.068 N, 2e-4 of the elastic E eps W t = 360 N whose size the bond forces keep. Measured
+  // against that scale: 1e-11, machine epsilon times the ~1e5 condition number of a stiffness
+  // softened 1e4-fold (the imbalance measured 1.4e-10 N, 4e-13 of it).
+  const double elastic_force = 32e9 * 1.25e-4 * 0.009 * 0.01;
   CHECK(std::abs(eval(lua, "curve[1].reactions.left + curve[1].reactions.right")) <
-        1e-9 * std::abs(eval(lua, "curve[1].reactions.right")));
+        1e-11 * elastic_force);
+  CHECK(std::abs(eval(lua, "curve[1].reactions.right")) < 1e-3 * elastic_force);  // softened
   CHECK(eval(lua, "curve[1].reactions.right") > 0);  // the support pulls the right end outwards
   // Damage grew and was written into the simulation, with the displacement of the last step.
   CHECK(eval(lua, "curve[8].max_damage") > 0.5);

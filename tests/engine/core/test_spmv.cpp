@@ -53,8 +53,9 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
   bodies.push_back({"3D", lpm::test::block_body(Model::ThreeD, lpm::test::concrete(), a, 17, 17, 17)});
   for (auto& b : bodies) {
     const Operators ops = assemble_operators(b.body);
+    const SpMat P = stress_matrix(ops);  // the matrix form's P (the step uses its factors)
     const std::pair<const char*, const SpMat*> mats[] = {
-        {"B", &ops.B}, {"Bt", &ops.Bt}, {"C", &ops.C}, {"Ct", &ops.Ct}, {"P", &ops.P}};
+        {"B", &ops.B}, {"Bt", &ops.Bt}, {"C", &ops.C}, {"Ct", &ops.Ct}, {"P", &P}};
     for (const auto& [name, A] : mats) {
       INFO(b.name << ", " << name);
       REQUIRE(A->rows() > 4096);

@@ -151,7 +151,7 @@ TEST_CASE("HDF5: every operator in CSR, and K rebuilt from the file's own B, C, 
     const SpMat B = read_csr(f, "B"), C = read_csr(f, "C"), P = read_csr(f, "P"), K = read_csr(f, "K");
     CHECK(same(B, ops.B));
     CHECK(same(C, ops.C));
-    CHECK(same(P, ops.P));
+    CHECK(same(P, stress_matrix(ops)));
     CHECK(same(K, stiffness_matrix(ops, D)));
     const auto mass = read_dataset<double>(f, "mass", H5T_NATIVE_DOUBLE);
     const auto k = read_dataset<double>(f, "k", H5T_NATIVE_DOUBLE);

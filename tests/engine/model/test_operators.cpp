@@ -66,8 +66,8 @@ TEST_CASE("shapes, sizes and per-bond stiffness") {
     CHECK(ops.C.cols() == nb);
     CHECK(ops.Ct.rows() == nb);
     CHECK(ops.Ct.cols() == N);
-    CHECK(ops.P.rows() == ops.voigt * N);
-    CHECK(ops.P.cols() == nb);
+    CHECK(stress_matrix(ops).rows() == ops.voigt * N);
+    CHECK(stress_matrix(ops).cols() == nb);
     // Table 1 per bond kind, and the mass rho V of docs/theory.md §3.
     const auto ks = bond_stiffness(body.material(), body.model(), l.spacing(), body.thickness());
     REQUIRE(ops.k.size() == nb);
@@ -168,7 +168,7 @@ TEST_CASE("P is Eq. 18 with the boundary-corrected volume V* = V n_bonds / n_ful
         for (int c = 0; c < nv; ++c) Pexp(c * N + end, b) = -(L / 2) / Vstar * nn[c];
       }
     }
-    const Eigen::MatrixXd P = dense(ops.P);
+    const Eigen::MatrixXd P = dense(stress_matrix(ops));
     // Tolerance: the same product in another order, a few ulp of the largest entry.
     CHECK((P - Pexp).cwiseAbs().maxCoeff() <= 1e-14 * Pexp.cwiseAbs().maxCoeff());
   }

@@ -4,8 +4,10 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <random>
 #include <vector>
 
+#include "engine/core/parallel.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/material.hpp"
 #include "engine/dynamics/simulation.hpp"
@@ -89,6 +91,35 @@ Vec direct_stress(const Body& body, const Operators& ops, const Vec& u) {
 }  // namespace
 
 TEST_SUITE("particle_stress") {
+
+TEST_CASE("the factored stress kernel is P f0, the same on 1 and 2 threads") {
+  // Operators keeps Eq. 18 as weights per bond direction over C's pattern; stress_matrix()
+  // is the matrix form's P (itself checked against Eq. 18 in test_operators.cpp). The two
+  // round differently (the kernel scales the particle's sum by -1/V* once, P each entry):
+  // tolerance a few ulp of the largest component, 1e-14 relative. The threads split the
+  // particles, each summed in C's row order by one thread, so 1 and 2 threads agree exactly.
+  const double a = 1e-3;
+  std::mt19937_64 rng(11);
+  for (Model model : {Model::PlaneStress, Model::ThreeD}) {
+    Body body = dimension(model) == 2 ? block_body(model, lpm::test::steel(), a, 90, 60)
+                                      : block_body(model, lpm::test::concrete(), a, 18, 17, 16);
+    body.lattice().remove_particles([&](const double* x) { return x[0] < 3.2 * a && x[1] < 5.3 * a; });
+    const Operators ops = assemble_operators(body);
+    REQUIRE(ops.particles > 4096);  // more than one chunk
+    const Vec f0 = lpm::test::random_vec(ops.bonds, rng, -1.0, 1.0);
+    const Vec expected = stress_matrix(ops) * f0;
+    const int before = threads();
+    Vec s1(expected.size()), s2(expected.size());
+    set_threads(1);
+    particle_stress(ops, f0, s1);
+    set_threads(2);
+    particle_stress(ops, f0, s2);
+    set_threads(before);
+    CAPTURE(to_string(model));
+    CHECK((s1 - expected).cwiseAbs().maxCoeff() <= 1e-14 * expected.cwiseAbs().maxCoeff());
+    CHECK((s1 - s2).cwiseAbs().maxCoeff() == 0.0);
+  }
+}
 
 TEST_CASE("patch test: an affine displacement gives Hooke's law two layers in from surfaces") {
   // docs/theory.md §3: interior particles (full bond set, neighbours with full sets) carry

@@ -1,0 +1,21 @@
+// The step's products with B and B^T in factored form (Operators::bond_code, entry_code,
+// half_normal; docs/theory.md §3): the lattice's bonds lie along 4 (2D) or 9 (3D)
+// directions, so a bond needs its two ends (C^T's row) and one byte, not the 2 to 6 values
+// and column indices of its CSR row. Each product sums the same terms in the same order as
+// multiply() on the CSR matrix (the exact zeros of axis-aligned bonds add +-0, which leaves
+// a sum unchanged), so the results are those of the CSR product bit for bit.
+#pragma once
+#include "engine/model/operators.hpp"
+
+namespace lpm {
+
+// True when ops carries the direction codes for its bonds and C's entries, with C^T's rows
+// the bonds' two ends (what assemble_operators builds; operators made otherwise use the CSR).
+bool has_directions(const Operators& ops);
+
+// dl = B u (Eq. 3): dl_b = 1/2 n_b . (u_i - u_j).
+void multiply_B(const Operators& ops, const Vec& u, Vec& dl);
+// F = B^T f: F_I = sum over I's bonds of +-1/2 n_b f_b, in the order of C's row I.
+void multiply_Bt(const Operators& ops, const Vec& f, Vec& F);
+
+}  // namespace lpm
