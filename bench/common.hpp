@@ -202,6 +202,13 @@ inline double sp_pattern_bytes(const SpMat& A) {
 // C^T, two entries per row, needs no row pointers either (multiply_pairs).
 inline double sp_pairs_bytes(const SpMat& A) { return 4.0 * static_cast<double>(A.nonZeros()); }
 
+// B and B^T in factored form (engine/model/directional.hpp): C^T's two ends and a code byte
+// per bond; C's pattern and a code byte per entry.
+inline double factored_B_bytes(const Operators& o) { return sp_pairs_bytes(o.Ct) + static_cast<double>(o.bonds); }
+inline double factored_Bt_bytes(const Operators& o) {
+  return sp_pattern_bytes(o.C) + static_cast<double>(o.C.nonZeros());
+}
+
 // Eq. 18 in factored form (particle_stress): C's pattern, one direction byte per entry and
 // the per-particle scale -1/V*; the weight table (9 x 6 doubles) stays in cache.
 inline double stress_factor_bytes(const Operators& o) {
@@ -223,7 +230,7 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   auto add = [&](const std::string& phase, double b) { pb.by_phase[phase] += b; };
   add("predict", 3 * nd * w);  // read u, v; write u_half
   // dl = B u; S = C dl
-  const double elongations = sp_bytes(o.B) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
+  const double elongations = factored_B_bytes(o) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
   // f0 = -k dl - T/2 Ct S
   const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
   // forces: [w = (1-D) S; f = Ct w]; f = -2k dl - T f; F = Bt f
@@ -234,7 +241,7 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   } else {
     f += 3 * nb * w;
   }
-  f += sp_bytes(o.Bt) + nb * w + nd * w;
+  f += factored_Bt_bytes(o) + nb * w + nd * w;
   // Eq. 18 sigma0 = P f0 (factored), then the history pass: read sigma0 and sigma_t, write the flags
   // (1 byte) and sigma_t where it rises (counted in full). Eq. 5 and the damaged stiffness
   // touch only the particles whose history passed the strength (none in these scenes).

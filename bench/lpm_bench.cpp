@@ -13,12 +13,14 @@
 // steps for about --rep-seconds of work (at least 3 steps).
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <iostream>
 
 #include "bench/common.hpp"
 #include "bench/prototypes.hpp"
 #include "bench/stream.hpp"
 #include "engine/core/spmv.hpp"
+#include "engine/model/directional.hpp"
 
 using namespace lpm;
 using namespace lpm::bench;
@@ -188,25 +190,41 @@ void run_throughput(const Args& a) {
   }
 }
 
-// Eq. 18 by particle_stress (Operators::stress_weight) beside its local twin: C's inner
-// indices replaced by a monotone sweep over the bonds, as for the products below.
-void run_factored_stress(const Args& a, const Operators& o, int dim, int reps) {
+// The factored products of the step (engine/model/directional.hpp, particle_stress) beside
+// their local twins: the index arrays they gather through (C^T's ends for B, C's pattern for
+// B^T and P) replaced by a monotone sweep, as for the CSR products below.
+void run_factored(const Args& a, const Operators& o, int dim, int reps) {
   Operators twin = o;
-  const double ratio = static_cast<double>(o.bonds) / static_cast<double>(o.C.nonZeros());
-  for (Index k = 0; k < twin.C.nonZeros(); ++k)
-    twin.C.innerIndexPtr()[k] = static_cast<int>(static_cast<double>(k) * ratio);
-  const Vec f0 = Vec::Random(o.bonds);
-  Vec sigma(o.voigt * o.particles);
-  const double bytes = stress_factor_bytes(o) + 8.0 * static_cast<double>(o.bonds + sigma.size());
-  for (int th : a.threads) {
-    set_threads(th);
-    const double t = median(time_reps(reps, [&] { particle_stress(o, f0, sigma); }));
-    const double tl = median(time_reps(reps, [&] { particle_stress(twin, f0, sigma); }));
-    Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))(
-        "operator", "P")("kernel", "factored")("threads", th)(
-        "rows", static_cast<long long>(sigma.size()))("nnz", static_cast<long long>(o.C.nonZeros()))(
-        "bytes", bytes)("sec", t)("GBs", bytes / t / 1e9)("local_sec", tl)("local_GBs", bytes / tl / 1e9)
-        .print();
+  auto sweep = [](SpMat& A, Index cols) {
+    const double ratio = static_cast<double>(cols) / static_cast<double>(A.nonZeros());
+    for (Index k = 0; k < A.nonZeros(); ++k) A.innerIndexPtr()[k] = static_cast<int>(static_cast<double>(k) * ratio);
+  };
+  sweep(twin.C, o.bonds);
+  sweep(twin.Ct, o.particles);
+  const Vec u = Vec::Random(o.dofs), f = Vec::Random(o.bonds);
+  Vec dl(o.bonds), F(o.dofs), sigma(o.voigt * o.particles);
+  struct Item {
+    const char* name;
+    double rows, nnz, bytes;
+    std::function<void(const Operators&)> run;
+  };
+  const double w = 8.0, nb = static_cast<double>(o.bonds), nd = static_cast<double>(o.dofs);
+  const Item items[] = {
+      {"B", nb, 2 * nb, factored_B_bytes(o) + w * (nd + nb), [&](const Operators& x) { multiply_B(x, u, dl); }},
+      {"Bt", nd, 2 * nb, factored_Bt_bytes(o) + w * (nb + nd), [&](const Operators& x) { multiply_Bt(x, f, F); }},
+      {"P", static_cast<double>(sigma.size()), 2 * nb, stress_factor_bytes(o) + w * (nb + static_cast<double>(sigma.size())),
+       [&](const Operators& x) { particle_stress(x, f, sigma); }}};
+  for (const Item& it : items) {
+    for (int th : a.threads) {
+      set_threads(th);
+      const double t = median(time_reps(reps, [&] { it.run(o); }));
+      const double tl = median(time_reps(reps, [&] { it.run(twin); }));
+      Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))(
+          "operator", it.name)("kernel", "factored")("threads", th)(
+          "rows", static_cast<long long>(it.rows))("nnz", static_cast<long long>(it.nnz))(
+          "bytes", it.bytes)("sec", t)("GBs", it.bytes / t / 1e9)("local_sec", tl)("local_GBs", it.bytes / tl / 1e9)
+          .print();
+    }
   }
 }
 
@@ -229,16 +247,12 @@ void run_products(const Args& a) {
         const SpMat* A;
         int kernel;
       };
-      // P of Eq. 18 twice: as the sparse matrix the engine multiplied by before (values per
-      // Voigt row, the matrix form's stress_matrix) and factored (particle_stress), item 3.
+      // B, B^T and P of Eq. 18 as the CSR matrices the engine multiplied by before (P: the
+      // matrix form's stress_matrix) here, and factored (what the step uses) in run_factored.
       const SpMat P = stress_matrix(o);
-      const Item items[] = {{"B", &o.B, 0}, {"C", &o.C, 1}, {"Ct", &o.Ct, 2}, {"Bt", &o.Bt, 0},
-                            {"P", &P, 0}, {"P_factored", &o.C, 3}};
+      const Item items[] = {{"B", &o.B, 0}, {"C", &o.C, 1}, {"Ct", &o.Ct, 2}, {"Bt", &o.Bt, 0}, {"P", &P, 0}};
+      run_factored(a, o, dim, reps);
       for (const Item& it : items) {
-        if (it.kernel == 3) {
-          run_factored_stress(a, o, dim, reps);
-          continue;
-        }
         const SpMat& A = *it.A;
         SpMat twin = A;
         const double ratio = static_cast<double>(A.cols()) / static_cast<double>(A.nonZeros());

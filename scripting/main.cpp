@@ -30,9 +30,10 @@ const char* const kHelp =
     "                  waiting threads sleep: OMP_WAIT_POLICY=passive unless set)\n"
     "  -q, --quiet     no progress line, no summary print-out\n"
     "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
-    "  --profile       time each phase of the step; print each simulation's times on\n"
-    "                  stderr when it is collected, at the latest when the script ends\n"
-    "                  (sim:profile() reads them in the script)\n"
+    "  --profile       time each phase of the step and the parts of each simulation's\n"
+    "                  set-up; print them on stderr when it is collected, at the latest\n"
+    "                  when the script ends (sim:profile() reads the phases), after the\n"
+    "                  wall time of the script's outermost lpm calls by name\n"
     "  --              end of options\n"
     "\n"
     "Parameters name=value reach the script through lpm.param(name, default); a value\n"
@@ -92,7 +93,7 @@ std::string history_path() {
 }
 
 
-// The process defaults lpm starts with (docs/threads.md). Both are read by the C runtime and
+// The process defaults lpm starts with (docs/threads.md, docs/memory.md). Both are read by the C runtime and
 // by libgomp when they are loaded, before main, so lpm sets them and starts itself again once;
 // whatever the user set is kept.
 //  - OMP_WAIT_POLICY=passive. OpenMP threads that wait for work spin by default (libgomp:
@@ -107,7 +108,8 @@ std::string history_path() {
 //    first touch is a page fault (1.5 M of them, 14 s of system time, for the 850k-particle 3D
 //    compact tension), and glibc gives every block above 32 MiB back to the kernel when it
 //    is freed, so the next one faults again. The 3D step's gathers also miss the TLB less.
-//    Kept per tunable when GLIBC_TUNABLES names it already.
+//    Not added when GLIBC_TUNABLES sets any glibc.malloc tunable (GLIBC_TUNABLES=
+//    glibc.malloc.hugetlb=0 runs with glibc's defaults; docs/memory.md measures both).
 bool default_wait_policy() {
   if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return false;
   return setenv("OMP_WAIT_POLICY", "passive", 1) == 0;
@@ -115,16 +117,11 @@ bool default_wait_policy() {
 
 bool default_malloc_tunables() {
   const char* given = std::getenv("GLIBC_TUNABLES");
-  std::string tunables = given ? given : "";
-  bool changed = false;
-  for (const char* t : {"glibc.malloc.hugetlb=1", "glibc.malloc.mmap_max=0",
-                        "glibc.malloc.trim_threshold=1099511627776"}) {
-    const std::string name = std::string(t).substr(0, std::string(t).find('=') + 1);
-    if (tunables.find(name) != std::string::npos) continue;
-    tunables += (tunables.empty() ? "" : ":") + std::string(t);
-    changed = true;
-  }
-  return changed && setenv("GLIBC_TUNABLES", tunables.c_str(), 1) == 0;
+  const std::string tunables = given ? given : "";
+  if (tunables.find("glibc.malloc.") != std::string::npos) return false;  // the user's choice
+  const std::string ours =
+      "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776";
+  return setenv("GLIBC_TUNABLES", (tunables.empty() ? ours : tunables + ":" + ours).c_str(), 1) == 0;
 }
 
 void process_defaults(char** argv) {

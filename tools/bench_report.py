@@ -66,7 +66,8 @@ class JsonlLog(list):
 
 def machine_info():
     info = {"kind": "machine", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-            "host": platform.node(), "cores": os.cpu_count()}
+            "host": platform.node(), "cores": os.cpu_count(),
+            "environment": {k: os.environ.get(k, "") for k in ("GLIBC_TUNABLES", "OMP_WAIT_POLICY")}}
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
@@ -337,7 +338,9 @@ def performance_md(rows, docs_dir, command):
               f"{', '.join(f'{x:.1f}' for x in mach.get('load_average', []))}, at the end "
               f"{', '.join(f'{x:.1f}' for x in (by('machine_end') or [{}])[0].get('load_average', []))}; a load "
               f"above about 1 means other work shared the 2 cores, which hurts the 2-thread figures most). "
-              f"Command: `{mach.get('command', command)}`.\n")
+              f"Command: `{mach.get('command', command)}`. Environment of the bench programs, as lpm sets "
+              f"it for itself (docs/memory.md, docs/threads.md): "
+              f"{'; '.join(f'`{k}={v}`' for k, v in mach.get('environment', {}).items()) or 'not recorded'}.\n")
     reps_seen = sorted({int(r["reps"]) for r in rows if isinstance(r.get("reps"), (int, float))})
     md.append(f"Every timing is the median of {', '.join(map(str, reps_seen)) or 'several'} repetitions after a warm-up (each repetition runs enough steps for "
               "≥ 0.5 s); ratios compare figures measured in the same run. The peer comparison needs LAMMPS: "
@@ -366,7 +369,8 @@ def performance_md(rows, docs_dir, command):
               "history (3–17% of the particles in these scenes).\n")
     md.append("*Bytes/step* is the traffic the operator chain must move (bench/common.hpp `bytes_per_step`: "
               "each sparse matrix's values, inner and outer indices once, as the engine's kernels read them (C without "
-              "its values, Cᵀ without values or row pointers), each vector read or written by a phase "
+              "its values, Cᵀ without values or row pointers; B, Bᵀ and P factored by bond direction: Cᵀ's ends "
+              "or C's pattern and one code byte per bond or entry), each vector read or written by a phase "
               "once; no write-allocate, as STREAM); *GB/s* is that divided by the time, and *% STREAM* compares "
               "it with the triad at the same thread count. At 10⁴ particles the working set fits in the caches, "
               "so that figure can exceed 100%.\n")
@@ -406,7 +410,12 @@ def performance_md(rows, docs_dir, command):
                   "gather, so its GB/s is what a CSR product of that shape reaches here: the ceiling for the "
                   "engine's kernel, measured beside the STREAM figure above. C and Cᵀ hold only ones: C is "
                   "multiplied by its pattern (`multiply_pattern`, 4 B per entry instead of 12) and Cᵀ, two "
-                  "entries per row, as pairs (`multiply_pairs`, no row pointers).\n")
+                  "entries per row, as pairs (`multiply_pairs`, no row pointers). *values* rows of B, Bᵀ and P "
+                  "are the CSR matrices (what the step multiplied by before; P is the matrix form's "
+                  "`stress_matrix`); *factored* rows are what the step uses now (engine/model/directional.hpp, "
+                  "`particle_stress`): the lattice's 4 (2D) or 9 (3D) bond directions make a bond's row of B "
+                  "its two ends (Cᵀ) and a code byte, Bᵀ and P a pass over C's pattern with a code byte per "
+                  "entry; B and Bᵀ give the CSR product's bits. Their twins sweep those index arrays.\n")
         prow = []
         for r in sorted(prod, key=lambda r: (r["dim"], r["threads"], r["operator"])):
             prow.append([f"{r['dim']}D", r["operator"], r.get("kernel", ""), f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
@@ -714,6 +723,15 @@ def main():
     p.add_argument("--kalthoff-safety", type=float, nargs="*", default=[0.4, 0.8, 0.9])
     p.add_argument("--kalthoff-damage-at", nargs="*", default=["step_end", "midpoint"])
     args = p.parse_args()
+    # The bench programs run as lpm runs (scripting/main.cpp, docs/memory.md, docs/threads.md):
+    # huge pages and a heap that keeps freed blocks, sleeping OpenMP waiters, unless the
+    # caller chose otherwise.
+    if "glibc.malloc." not in os.environ.get("GLIBC_TUNABLES", ""):
+        ours = "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776"
+        given = os.environ.get("GLIBC_TUNABLES", "")
+        os.environ["GLIBC_TUNABLES"] = given + ":" + ours if given else ours
+    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+        os.environ["OMP_WAIT_POLICY"] = "passive"
     command = "cmake --build build --target bench" if not args.quick else "cmake --build build --target bench (LPM_BENCH_ARGS=--quick)"
 
     if args.from_results:

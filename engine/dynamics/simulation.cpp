@@ -105,12 +105,28 @@ void validate_options(const SimulationOptions& o, const Material& m) {
 Simulation::Simulation(Body body, SimulationOptions options)
     : body_(std::move(body)),
       options_(validated(options, body_.material())),
-      ops_(timed("operators", [&] { return assemble_operators(body_); })),
-      force_(ops_),
-      damage_law_(timed("damage_law", [&] { return make_damage_law(body_, options_, regularization_); })) {
+      pending_law_(std::async(threads() > 1 ? std::launch::async : std::launch::deferred,
+                              [this] {
+                                PendingLaw p;
+                                const auto t0 = std::chrono::steady_clock::now();
+                                p.law = make_damage_law(body_, options_, p.how);
+                                p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                                return p;
+                              })),
+      ops_(timed("operators", [&] { return assemble_operators(body_, /*with_B_csr=*/false); })),
+      force_(ops_) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   const auto t_state = std::chrono::steady_clock::now();
   dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_); });
+  {
+    const auto t_wait = std::chrono::steady_clock::now();
+    PendingLaw p = pending_law_.get();  // rethrows the calibration's error
+    damage_law_ = std::move(p.law);
+    regularization_ = std::move(p.how);
+    // Its own time, and how long the constructor waited for it (0 when it ran alongside).
+    setup_.emplace_back("damage_law", p.seconds);
+    setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
+  }
   dt_ = choose_dt(body_, options_, dt_limit_);
   force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
@@ -160,8 +176,18 @@ Simulation::Simulation(Body body, SimulationOptions options)
   traction_area_ = body_.particle_area();
   apply_velocity_values();
   assemble_phases();
-  setup_.emplace_back("state", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_state).count() -
-                                   setup_.back().second);
+  double others = 0.0;  // dt_limit and the wait, timed inside this span
+  for (const auto& [name, seconds] : setup_)
+    if (name == "dt_limit" || name == "(waited)") others += seconds;
+  const auto t_end = std::chrono::steady_clock::now();
+  setup_.emplace_back("state", std::chrono::duration<double>(t_end - t_state).count() - others);
+  setup_wall_ = std::chrono::duration<double>(t_end - constructed_).count();
+}
+
+const Operators& Simulation::operators() const {
+  // Logically const: the matrix form's CSR arrays of B, from the codes, C and C^T.
+  assemble_B_csr(const_cast<Operators&>(ops_));
+  return ops_;
 }
 
 double Simulation::lstar() const {
@@ -605,8 +631,8 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
   }
   {
     Fnv h;
-    h.matrix(ops_.B);
     h.matrix(ops_.C);
+    h.matrix(ops_.Ct);
     h.add(ops_.stress_weight.data()->data(), 6 * ops_.stress_weight.size());
     h.add(ops_.entry_code.data(), ops_.entry_code.size());
     h.add(ops_.bond_code.data(), ops_.bond_code.size());
@@ -699,9 +725,7 @@ std::string Simulation::profile_report(const std::string& label) const {
                   total > 0 ? 100.0 * p.seconds / total : 0.0);
     text += line;
   }
-  double setup = 0.0;
-  for (const auto& [name, seconds] : setup_) setup += seconds;
-  std::snprintf(line, sizeof line, "  set-up of the simulation: %.3f s\n", setup);
+  std::snprintf(line, sizeof line, "  set-up of the simulation: %.3f s wall\n", setup_wall_);
   text += line;
   for (const auto& [name, seconds] : setup_) {
     std::snprintf(line, sizeof line, "    %-14s %10.3f s\n", name.c_str(), seconds);

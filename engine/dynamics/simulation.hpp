@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -120,7 +121,9 @@ class Simulation {
   double dt() const { return dt_; }
   Index step_count() const { return step_count_; }
   const Body& body() const { return body_; }
-  const Operators& operators() const { return ops_; }
+  // The operators, with the CSR B and B^T of the matrix form, built on the first call (the
+  // step uses their factored form only, and at 10^6 particles they are hundreds of MB).
+  const Operators& operators() const;
   const SimulationOptions& options() const { return options_; }
   bool damage_enabled() const { return damage_law_.has_value(); }
   const DamageLaw* damage_law() const { return damage_law_ ? &*damage_law_ : nullptr; }
@@ -197,9 +200,12 @@ class Simulation {
   // The profile as text, one line per phase with seconds and share, under a title line
   // naming `label`, the step and the particles (what lpm --profile prints), then the set-up.
   std::string profile_report(const std::string& label) const;
-  // Wall time of each part of the construction (always recorded: a few clock reads):
-  // operators, damage_law (the energy calibration), dt_limit, state (vectors, boundary dofs).
+  // Wall time of each part of the construction (always recorded: a few clock reads), in
+  // order: operators, dt_limit, damage_law (the energy calibration; on a second thread while
+  // the two before run, when there are threads), (waited) for it, state (vectors, boundary
+  // dofs); and the constructor's whole wall time.
   const std::vector<std::pair<std::string, double>>& setup_profile() const { return setup_; }
+  double setup_seconds() const { return setup_wall_; }
 
  private:
   using PhaseFn = void (Simulation::*)();
@@ -233,9 +239,20 @@ class Simulation {
     return result;
   }
 
-  std::vector<std::pair<std::string, double>> setup_;  // first: filled while the rest is built
+  std::chrono::steady_clock::time_point constructed_ = std::chrono::steady_clock::now();  // first
+  double setup_wall_ = 0.0;                                // the constructor's wall time
+  std::vector<std::pair<std::string, double>> setup_;  // filled while the rest is built
   Body body_;
   SimulationOptions options_;
+  // The damage law (with the energy calibration, seconds of a serial computation on a fine
+  // lattice), started on a second thread before the operators are assembled and collected
+  // after the stable-step estimate: the two are independent. Deferred with one thread.
+  struct PendingLaw {
+    std::optional<DamageLaw> law;
+    std::string how;
+    double seconds = 0.0;
+  };
+  std::future<PendingLaw> pending_law_;
   Operators ops_;
   InternalForce force_;
   std::string regularization_;

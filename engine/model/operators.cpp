@@ -94,9 +94,11 @@ void incidence(Operators& ops, const std::vector<Bond>& bonds) {
 
 // B (Eq. 3): row b holds +-1/2 n_a at dof (i, a) and the opposite at dof (j, a), the exact
 // zeros of axis-aligned bonds left out; B^T from C's rows, so its columns ascend as Eigen's
-// would. The values are those of half_normal with the codes' signs.
-void elongation(Operators& ops, const std::vector<Bond>& bonds) {
+// would. The values are those of half_normal with the codes' signs: all from C, C^T and the
+// codes, so that it can run after the body is gone.
+void elongation(Operators& ops) {
   const Index nb = ops.bonds, N = ops.particles;
+  const int* ends = ops.Ct.innerIndexPtr();  // bond b joins ends[2b] < ends[2b + 1]
   const int dim = ops.dim;
   auto coefficient = [&](std::uint8_t code, int a) {
     const double w = ops.half_normal[code & Operators::kDirection][a];
@@ -107,21 +109,21 @@ void elongation(Operators& ops, const std::vector<Bond>& bonds) {
     for (int a = 0; a < dim; ++a) nonzero[d] += ops.half_normal[d][a] != 0.0;
   std::vector<int> row_start(nb + 1);
   row_start[0] = 0;
-  for (Index b = 0; b < nb; ++b) row_start[b + 1] = row_start[b] + 2 * nonzero[bonds[b].direction];
+  for (Index b = 0; b < nb; ++b)
+    row_start[b + 1] = row_start[b] + 2 * nonzero[ops.bond_code[b] & Operators::kDirection];
   ops.B = csr(nb, ops.dofs, row_start[nb]);
   std::copy(row_start.begin(), row_start.end(), ops.B.outerIndexPtr());
   int* inner = ops.B.innerIndexPtr();
   double* value = ops.B.valuePtr();
   for_chunks(nb, [&](Index i, Index n) {
     for (Index b = i; b < i + n; ++b) {
-      const Bond& bond = bonds[b];
       const std::uint8_t code = ops.bond_code[b];
       int e = row_start[b];
       for (int end = 0; end < 2; ++end)  // i < j: the i columns come first
         for (int a = 0; a < dim; ++a) {
           const double w = coefficient(code, a);
           if (w == 0.0) continue;
-          inner[e] = (end == 0 ? bond.i : bond.j) * dim + a;
+          inner[e] = ends[2 * b + end] * dim + a;
           value[e++] = end == 0 ? w : -w;
         }
     }
@@ -171,7 +173,12 @@ void stress(Operators& ops, const Directions& dirs, double spacing, double V) {
 }
 }  // namespace
 
-Operators assemble_operators(const Body& body) {
+void assemble_B_csr(Operators& ops) {
+  if (ops.B.rows() == ops.bonds && ops.Bt.rows() == ops.dofs) return;
+  elongation(ops);
+}
+
+Operators assemble_operators(const Body& body, bool with_B_csr) {
   const Lattice& lat = body.lattice();
   const auto& bonds = lat.bonds();
   Operators ops;
@@ -194,7 +201,7 @@ Operators assemble_operators(const Body& body) {
   for (const auto& n : dirs.n) ops.half_normal.push_back({0.5 * n[0], 0.5 * n[1], 0.5 * n[2]});
   bond_codes(ops, lat);
   incidence(ops, bonds);
-  elongation(ops, bonds);
+  if (with_B_csr) elongation(ops);
   stress(ops, dirs, body.spacing(), V);
   return ops;
 }

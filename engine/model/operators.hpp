@@ -25,7 +25,7 @@ struct Operators {
   Index particles = 0, bonds = 0, dofs = 0;
   int dim = 2;
   int voigt = 3;  // stress components: 3 in 2D (xx, yy, xy), 6 in 3D (xx, yy, zz, yz, xz, xy)
-  SpMat B, Bt;    // bonds x dofs, and its transpose
+  SpMat B, Bt;    // bonds x dofs, and its transpose (empty until assemble_B_csr, see below)
   SpMat C, Ct;    // particles x bonds unsigned incidence, and its transpose
   // Eq. 18, P_(c,I),b = -(L_b/2) / V*_I (n_b (x) n_b)_c for both ends I of bond b, with the
   // boundary-corrected volume V*_I = V n_bonds(I) / n_full, by bond direction: the lattice
@@ -53,7 +53,10 @@ struct Operators {
   std::vector<int> bond_counts;  // per particle, as built (notches count as missing)
 };
 
-Operators assemble_operators(const Body& body);
+// with_B_csr = false leaves B and B^T empty (the step needs only their factored form):
+// assemble_B_csr adds them later from the operators alone, for the matrix form.
+Operators assemble_operators(const Body& body, bool with_B_csr = true);
+void assemble_B_csr(Operators& ops);
 
 // P of Eq. 18 as a sparse matrix, (voigt * particles) x bonds, component-major rows
 // (row c * particles + I), exact zeros left out: what particle_stress multiplies by.

@@ -204,17 +204,19 @@ TEST_CASE("lpm sets a passive OpenMP wait policy unless the user chose one") {
 
 TEST_CASE("lpm asks glibc for huge pages and a heap that keeps freed blocks, unless told otherwise") {
   // First touches of a large lattice are page faults, and freed blocks above 32 MiB go back
-  // to the kernel (docs/threads.md, "Memory"): lpm restarts itself with these tunables; a
-  // tunable the user set keeps its value, and the others are added beside it.
+  // to the kernel (docs/memory.md): lpm restarts itself with these tunables, added to other
+  // tunables the user set, and none when the user set a glibc.malloc one.
   const char* saved = std::getenv("GLIBC_TUNABLES");
   const std::string kept = saved ? saved : "";
   const std::string probe = "print(os.getenv('GLIBC_TUNABLES'))\n";
+  const std::string ours =
+      "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776";
   unsetenv("GLIBC_TUNABLES");
-  CHECK(run_lpm({"console"}, probe).out ==
-        "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776\n");
+  CHECK(run_lpm({"console"}, probe).out == ours + "\n");
+  setenv("GLIBC_TUNABLES", "glibc.rtld.optional_static_tls=2048", 1);
+  CHECK(run_lpm({"console"}, probe).out == "glibc.rtld.optional_static_tls=2048:" + ours + "\n");
   setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=0", 1);
-  CHECK(run_lpm({"console"}, probe).out ==
-        "glibc.malloc.hugetlb=0:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776\n");
+  CHECK(run_lpm({"console"}, probe).out == "glibc.malloc.hugetlb=0\n");
   if (saved)
     setenv("GLIBC_TUNABLES", kept.c_str(), 1);
   else
