@@ -164,7 +164,7 @@ inline std::unique_ptr<Simulation> make_scene(const SceneSpec& s, std::uint64_t 
   Simulation& sim = *owned;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  Vec v(sim.operators().dofs);
+  Vec v(sim.dofs());
   for (Index i = 0; i < v.size(); ++i) v[i] = uni(rng);
   sim.set_velocity(v);
   if (s.preset_damage) {

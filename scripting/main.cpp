@@ -125,9 +125,17 @@ bool default_malloc_tunables() {
 }
 
 void process_defaults(char** argv) {
+  // Once: if the C runtime dropped a variable (a secure-mode process drops GLIBC_TUNABLES),
+  // the restarted lpm would otherwise set it and start again, for ever.
+  if (std::getenv("LPM_RESTARTED")) {
+    unsetenv("LPM_RESTARTED");
+    return;
+  }
   const bool wait = default_wait_policy();
   const bool malloc = default_malloc_tunables();
-  if (wait || malloc) execv("/proc/self/exe", argv);  // returns only on failure: run as is
+  if (!(wait || malloc) || setenv("LPM_RESTARTED", "1", 1) != 0) return;
+  execv("/proc/self/exe", argv);  // returns only on failure: run as is
+  unsetenv("LPM_RESTARTED");
 }
 
 // The command line, parsed: options, the command and its script, the name=value parameters.

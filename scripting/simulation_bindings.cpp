@@ -614,7 +614,7 @@ int sim_index(lua_State* L) {
   else if (key == "particles")
     lua_pushinteger(L, sim.particles());
   else if (key == "bonds")
-    lua_pushinteger(L, sim.operators().bonds);
+    lua_pushinteger(L, sim.bonds());
   else if (key == "dim")
     lua_pushinteger(L, sim.dim());
   else if (key == "model")

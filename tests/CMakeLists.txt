@@ -8,6 +8,11 @@ target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
 file(GLOB_RECURSE LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
 if(LPM_ENGINE_TESTS)
 add_executable(test_engine ${LPM_ENGINE_TESTS})
+# These compare the engine's products with Eigen's bit for bit: compiled, like the engine's
+# kernels (spmv.cpp, directional.cpp), without fused multiply-adds, so that a CPU whose tuning
+# makes GCC fuse Eigen's row loop does not change the reference.
+set_source_files_properties(engine/core/test_spmv.cpp engine/model/test_directional.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_link_libraries(test_engine PRIVATE lpm_doctest_main lpm_engine PNG::PNG)
 add_test(NAME engine COMMAND test_engine --test-suite-exclude=stress,stress_long,verification)
 set_tests_properties(engine PROPERTIES LABELS "unit")

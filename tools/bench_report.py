@@ -462,6 +462,25 @@ def performance_md(rows, docs_dir, command):
                      (f", {mps(big2[0]['particle_steps_per_s'])} M at {big2[0]['particles']:,}" if big2 else "") +
                      f": **{'met' if best['particle_steps_per_s'] >= 1e7 else 'not met'}** by the engine" +
                      ("." if best['particle_steps_per_s'] >= 1e7 else " (see the prototypes below for what would meet it)."))
+    # The goals of the 3D performance issue: 2 threads, 10^6 particles.
+    def at_million(scene):
+        r = [t for t in thr if t["scene"] == scene and t["threads"] == 2 and t["particles"] >= 5e5]
+        return r[0] if r else None
+    d3, d2m = at_million("3d_damage"), at_million("2d_damage")
+    if d3:
+        pct = 100 * d3["GBs"] / stream[2]["best_GBs"] if 2 in stream else float("nan")
+        lines.append(f"- 3D with damage ≥ 10 M particle-steps/s at 10⁶ particles, 2 threads: "
+                     f"{mps(d3['particle_steps_per_s'])} M: **{'met' if d3['particle_steps_per_s'] >= 1e7 else 'not met'}**; "
+                     f"≥ 60% of STREAM: {pct:.0f}% of the bytes the factored chain must move: "
+                     f"**{'met' if pct >= 60 else 'not met'}**.")
+        lammps = [p for p in by("peer") if p["ranks"] == 2 and abs(p["particles"] - d3["particles"]) / d3["particles"] < 0.05]
+        if lammps:
+            ratio = d3["particle_steps_per_s"] / lammps[0]["particle_steps_per_s"]
+            lines.append(f"- ≥ 3× LAMMPS peri/pmb on the same 2 cores (3D with damage, 10⁶): {ratio:.1f}×: "
+                         f"**{'met' if ratio >= 3 else 'not met'}**.")
+    if d2m:
+        lines.append(f"- 2D with damage ≥ 25 M particle-steps/s at 10⁶, 2 threads: {mps(d2m['particle_steps_per_s'])} M: "
+                     f"**{'met' if d2m['particle_steps_per_s'] >= 2.5e7 else 'not met'}**.")
     md.append("\n".join(lines) + "\n")
 
     # Profile
@@ -594,10 +613,11 @@ def performance_md(rows, docs_dir, command):
         png = os.path.join(docs_dir, "performance_kalthoff.png")
         plot_kalthoff(kw, png)
         md.append("`lpm run cases/kalthoff_winkler.lua dp=… dt_safety=… damage_at=…` (90 µs, 2 threads, wall time of the "
-                  "whole run including set-up and output). Errors against the paper's references: crack angle "
-                  "70° and dissipated energy per crack 1766.27 J/m (docs/validation.md). Both errors are "
-                  "dominated by the model (the excess toughness of l* = Dp discussed there), not by Dp or dt: "
-                  "the column *change* gives the self-convergence of U_d from the next coarser Dp. *damage at*: "
+                  "whole run including set-up and output), with the case's default regularisation (`energy`: a "
+                  "straight band dissipates G_f per unit area, docs/theory.md §5). Errors against the paper's "
+                  "references: crack angle 70° and dissipated energy per crack 1766.27 J/m (docs/validation.md, "
+                  "which discusses why the angle misses); the column *change* gives the self-convergence of U_d "
+                  "from the next coarser Dp. *damage at*: "
                   "`step_end` is the paper's order (Fig. 4, the default), `midpoint` evaluates the damage at "
                   "u_{m+1/2} inside the force phase (`damage_at = 'midpoint'`).\n")
         md.append("![Kalthoff-Winkler error against run time](performance_kalthoff.png)\n")
@@ -623,11 +643,17 @@ def performance_md(rows, docs_dir, command):
         md.append(table(["damage at", "Dp [mm]", "dt [Dp/c_l]", "run time [s]", "angle [°]", "vs 70°", "U_d [J/m]",
                          "vs 1766.27", "U_d change from coarser Dp", "exit"], krows))
         md.append("")
-        for name, key, tol, ref, unit in (("angle within 5°", "crack_angle_deg", 5.0, 70.0, "abs"),
-                                          ("angle within 15°", "crack_angle_deg", 15.0, 70.0, "abs"),
+        for name, key, tol, ref, unit in (("angle within 5% (3.5°)", "crack_angle_deg", 0.05, 70.0, "rel"),
+                                          ("angle within 10% (7°)", "crack_angle_deg", 0.10, 70.0, "rel"),
+                                          ("U_d within 5%", "dissipated_energy_per_crack", 0.05, 1766.27, "rel"),
                                           ("U_d within 10%", "dissipated_energy_per_crack", 0.10, 1766.27, "rel"),
-                                          ("U_d within 50%", "dissipated_energy_per_crack", 0.50, 1766.27, "rel")):
-            def err(r):
+                                          ("angle and U_d within 10%", None, 0.10, None, "both")):
+            def err(r, key=key, ref=ref, unit=unit):
+                if unit == "both":
+                    a, u = r["summary"].get("crack_angle_deg"), r["summary"].get("dissipated_energy_per_crack")
+                    if a is None or u is None:
+                        return math.inf
+                    return max(abs(a - 70.0) / 70.0, abs(u - 1766.27) / 1766.27)
                 v = r["summary"].get(key)
                 if v is None:
                     return math.inf

@@ -1,6 +1,8 @@
-// The sparse matrix-vector product of the time step, y = A x, on the CSR arrays of a
+// The sparse matrix-vector products of the time step (C and C^T; B and B^T go by bond
+// direction, engine/model/directional.hpp, with the same sums), y = A x, on the CSR arrays of a
 // row-major Eigen matrix: one accumulator per row in the order of the row's entries, the
-// same sums as Eigen's product (so the same bits, on any thread count), with a static
+// same sums as Eigen's product when neither is contracted into fused multiply-adds (this
+// file is compiled with -ffp-contract=off; so the same bits, on any thread count), with a static
 // OpenMP row split instead of Eigen's per-row iterator and dynamic schedule, which are
 // slower on the step's short rows (docs/performance.md compares the two).
 #pragma once

@@ -133,6 +133,8 @@ class Simulation {
   double lstar() const;
   double H_S() const;
   Index particles() const { return ops_.particles; }
+  Index bonds() const { return ops_.bonds; }
+  Index dofs() const { return ops_.dofs; }
   int dim() const { return ops_.dim; }
 
   // Fields, particle-major (x1, y1, x2, y2, ...).

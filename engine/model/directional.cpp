@@ -1,6 +1,7 @@
 #include "engine/model/directional.hpp"
 
 #include "engine/core/parallel.hpp"
+#include "engine/core/spmv.hpp"
 
 namespace lpm {
 
@@ -72,7 +73,7 @@ void forces(const Operators& ops, const Vec& f, Vec& F) {
 bool has_directions(const Operators& ops) {
   return static_cast<Index>(ops.bond_code.size()) == ops.bonds &&
          static_cast<Index>(ops.entry_code.size()) == ops.C.nonZeros() && ops.C.isCompressed() &&
-         ops.Ct.isCompressed() && ops.Ct.nonZeros() == 2 * ops.bonds && !ops.half_normal.empty();
+         two_per_row(ops.Ct) && !ops.half_normal.empty();
 }
 
 void multiply_B(const Operators& ops, const Vec& u, Vec& dl) {

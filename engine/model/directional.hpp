@@ -3,7 +3,8 @@
 // directions, so a bond needs its two ends (C^T's row) and one byte, not the 2 to 6 values
 // and column indices of its CSR row. Each product sums the same terms in the same order as
 // multiply() on the CSR matrix (the exact zeros of axis-aligned bonds add +-0, which leaves
-// a sum unchanged), so the results are those of the CSR product bit for bit.
+// a sum unchanged), so the results are those of the CSR product bit for bit, for finite
+// inputs (0 x inf is NaN where the CSR product, which leaves the zero out, has none).
 #pragma once
 #include "engine/model/operators.hpp"
 

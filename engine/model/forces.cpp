@@ -16,7 +16,7 @@ InternalForce::InternalForce(const Operators& ops)
       w_(Vec::Zero(ops.particles)),
       unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
       ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)),
-      factored_(has_directions(ops) && two_per_row(ops.Ct)) {}
+      factored_(has_directions(ops)) {}
 
 void InternalForce::multiply_B(const Vec& u, Vec& dl) const {
   if (factored_)

@@ -25,7 +25,7 @@ struct Operators {
   Index particles = 0, bonds = 0, dofs = 0;
   int dim = 2;
   int voigt = 3;  // stress components: 3 in 2D (xx, yy, xy), 6 in 3D (xx, yy, zz, yz, xz, xy)
-  SpMat B, Bt;    // bonds x dofs, and its transpose (empty until assemble_B_csr, see below)
+  SpMat B, Bt;    // bonds x dofs, and its transpose (empty when assembled without, see below)
   SpMat C, Ct;    // particles x bonds unsigned incidence, and its transpose
   // Eq. 18, P_(c,I),b = -(L_b/2) / V*_I (n_b (x) n_b)_c for both ends I of bond b, with the
   // boundary-corrected volume V*_I = V n_bonds(I) / n_full, by bond direction: the lattice
@@ -59,7 +59,8 @@ Operators assemble_operators(const Body& body, bool with_B_csr = true);
 void assemble_B_csr(Operators& ops);
 
 // P of Eq. 18 as a sparse matrix, (voigt * particles) x bonds, component-major rows
-// (row c * particles + I), exact zeros left out: what particle_stress multiplies by.
+// (row c * particles + I), exact zeros left out: particle_stress's operator, to round-off
+// (the kernel scales each particle's sum by -1/V* once, P holds the scaled entries).
 SpMat stress_matrix(const Operators& ops);
 
 }  // namespace lpm

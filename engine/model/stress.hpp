@@ -7,7 +7,7 @@
 
 namespace lpm {
 
-// sigma0 = P f0 (Eq. 18 with the boundary correction built into P).
+// sigma0 = P f0 (Eq. 18 with the boundary correction V*), from the factored P of Operators.
 void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma);
 // Largest principal value per particle: 2D closed form, 3D trigonometric eigenvalues.
 void max_principal(const Vec& sigma, int dim, Index particles, Eigen::Ref<Arr> sigma1);

@@ -385,12 +385,15 @@ TEST_CASE("sim:solve_quasi_static: damage between solves, load-reaction curve") 
   // First step: the two ends carry opposite reactions (no external force) to the round-off of
   // K u at the held dofs. That round-off scales with the internal forces, not with the net
   // reaction: at a mean strain of 1.25e-4 (past the strength) the bar has softened to
-  // 0.068 N, 2e-4 of the elastic E eps W t = 360 N whose size the bond forces keep. Measured
-  // against that scale: 1e-11, machine epsilon times the ~1e5 condition number of a stiffness
-  // softened 1e4-fold (the imbalance measured 1.4e-10 N, 4e-13 of it).
+  // 0.068 N, 2e-4 of the elastic E eps W t = 360 N whose size the bond forces keep. (A bound
+  // of 1e-9 of the softened reaction held by luck of rounding; B's values from the exact
+  // lattice directions, which differ from the coordinates' in the last bits, moved the
+  // imbalance from below 6.8e-11 N to 1.4e-10 N, 4e-13 of the elastic force.) Tolerance
+  // 2e-12 of the elastic force: 5x the measured round-off, still 4 orders below the net
+  // reaction, so a real imbalance (a missing or doubled force) fails.
   const double elastic_force = 32e9 * 1.25e-4 * 0.009 * 0.01;
   CHECK(std::abs(eval(lua, "curve[1].reactions.left + curve[1].reactions.right")) <
-        1e-11 * elastic_force);
+        2e-12 * elastic_force);
   CHECK(std::abs(eval(lua, "curve[1].reactions.right")) < 1e-3 * elastic_force);  // softened
   CHECK(eval(lua, "curve[1].reactions.right") > 0);  // the support pulls the right end outwards
   // Damage grew and was written into the simulation, with the displacement of the last step.

@@ -1,8 +1,10 @@
 // The factored B and B^T products against the CSR ones (engine/model/directional.hpp).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <random>
+#include <utility>
 
 #include "engine/core/parallel.hpp"
 #include "engine/core/spmv.hpp"
@@ -75,5 +77,24 @@ TEST_CASE("B's rows are 1/2 n of the exact lattice direction, signed from j to i
     }
     // Coordinates near 0.5 m with Dp = 1 mm: their differences carry ~1e-16 x 500 relative error.
     CHECK(worst < 1e-12);
+  }
+}
+
+TEST_CASE("B and B^T built later from the operators alone equal those assembled with the rest") {
+  // Simulation assembles without the CSR B (the step uses the factored form) and builds it
+  // on the first operators() call: the same arrays as assemble_operators(body) makes.
+  Body body = lpm::test::block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 7, 6, 5);
+  body.lattice().remove_particles([](const double* x) { return x[0] < 2.1e-3 && x[1] < 3.1e-3; });
+  const Operators eager = assemble_operators(body);
+  Operators later = assemble_operators(body, /*with_B_csr=*/false);
+  CHECK(later.B.nonZeros() == 0);
+  CHECK(has_directions(later));
+  assemble_B_csr(later);
+  for (const auto& [a, b] : {std::pair{&eager.B, &later.B}, std::pair{&eager.Bt, &later.Bt}}) {
+    REQUIRE(a->rows() == b->rows());
+    REQUIRE(a->nonZeros() == b->nonZeros());
+    CHECK(std::equal(a->outerIndexPtr(), a->outerIndexPtr() + a->rows() + 1, b->outerIndexPtr()));
+    CHECK(std::equal(a->innerIndexPtr(), a->innerIndexPtr() + a->nonZeros(), b->innerIndexPtr()));
+    CHECK(std::memcmp(a->valuePtr(), b->valuePtr(), sizeof(double) * a->nonZeros()) == 0);
   }
 }
