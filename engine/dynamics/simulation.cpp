@@ -116,7 +116,6 @@ Simulation::Simulation(Body body, SimulationOptions options)
       ops_(timed("operators", [&] { return assemble_operators(body_, /*with_B_csr=*/false); })),
       force_(ops_) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
-  const auto t_state = std::chrono::steady_clock::now();
   dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_); });
   {
     const auto t_wait = std::chrono::steady_clock::now();
@@ -127,6 +126,7 @@ Simulation::Simulation(Body body, SimulationOptions options)
     setup_.emplace_back("damage_law", p.seconds);
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
   }
+  const auto t_state = std::chrono::steady_clock::now();
   dt_ = choose_dt(body_, options_, dt_limit_);
   force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
@@ -176,11 +176,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
   traction_area_ = body_.particle_area();
   apply_velocity_values();
   assemble_phases();
-  double others = 0.0;  // dt_limit and the wait, timed inside this span
-  for (const auto& [name, seconds] : setup_)
-    if (name == "dt_limit" || name == "(waited)") others += seconds;
   const auto t_end = std::chrono::steady_clock::now();
-  setup_.emplace_back("state", std::chrono::duration<double>(t_end - t_state).count() - others);
+  setup_.emplace_back("state", std::chrono::duration<double>(t_end - t_state).count());
   setup_wall_ = std::chrono::duration<double>(t_end - constructed_).count();
 }
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <random>
@@ -15,6 +16,7 @@
 
 #include <Eigen/Dense>
 
+#include "engine/core/parallel.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/boundary.hpp"
@@ -23,6 +25,20 @@
 #include "engine/core/types.hpp"
 
 namespace lpm::test {
+
+// Same bits, signed zeros included (a difference of -0.0 and +0.0 would read as 0).
+inline bool same_bits(const Vec& a, const Vec& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+// Runs fn() with the engine on n threads, then restores the thread count.
+template <class F>
+void on_threads(int n, F&& fn) {
+  const int before = threads();
+  set_threads(n);
+  fn();
+  set_threads(before);
+}
 
 // Kalthoff-Winkler maraging steel (paper Section 3.1).
 inline Material steel(bool fracture = false) {

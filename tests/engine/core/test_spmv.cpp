@@ -28,13 +28,9 @@ Vec random_vector(Index n, std::uint64_t seed) {
 // y = A x by a kernel of spmv.hpp on 1 and then on 2 threads (the thread count restored).
 template <class Kernel>
 std::pair<Vec, Vec> on_1_and_2_threads(Kernel kernel, const SpMat& A, const Vec& x) {
-  const int before = threads();
   Vec y1(A.rows()), y2(A.rows());
-  set_threads(1);
-  kernel(A, x, y1);
-  set_threads(2);
-  kernel(A, x, y2);
-  set_threads(before);
+  lpm::test::on_threads(1, [&] { kernel(A, x, y1); });
+  lpm::test::on_threads(2, [&] { kernel(A, x, y2); });
   return {y1, y2};
 }
 }  // namespace
@@ -69,10 +65,7 @@ TEST_CASE("multiply(A, x, y) equals Eigen's A * x bit for bit, on 1 and 2 thread
 }
 
 namespace {
-// Same bits, signed zeros included (a difference of -0.0 and +0.0 would read as 0).
-bool same_bits(const Vec& a, const Vec& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
-}
+using lpm::test::same_bits;
 
 // x with exact -0.0 in a third of the entries: sums of -0.0 alone are where an accumulator
 // that does not start at +0.0 (e.g. x_i + x_j without the leading 0.0) gives other bits.

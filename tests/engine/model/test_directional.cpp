@@ -13,11 +13,7 @@
 
 using namespace lpm;
 
-namespace {
-bool same_bits(const Vec& a, const Vec& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
-}
-}  // namespace
+using lpm::test::same_bits;
 
 TEST_CASE("multiply_B and multiply_Bt equal the CSR products bit for bit, on 1 and 2 threads") {
   // Same terms in the same order (directional.hpp); the zeros the CSR leaves out add +-0.
@@ -40,18 +36,17 @@ TEST_CASE("multiply_B and multiply_Bt equal the CSR products bit for bit, on 1 a
     Vec dl_csr(ops.bonds), F_csr(ops.dofs);
     multiply(ops.B, u, dl_csr);
     multiply(ops.Bt, f, F_csr);
-    const int before = threads();
     for (int t : {1, 2}) {
-      set_threads(t);
       Vec dl(ops.bonds), F(ops.dofs);
-      multiply_B(ops, u, dl);
-      multiply_Bt(ops, f, F);
+      lpm::test::on_threads(t, [&] {
+        multiply_B(ops, u, dl);
+        multiply_Bt(ops, f, F);
+      });
       CAPTURE(body.dim());
       CAPTURE(t);
       CHECK(same_bits(dl, dl_csr));
       CHECK(same_bits(F, F_csr));
     }
-    set_threads(before);
   }
 }
 

@@ -108,13 +108,9 @@ TEST_CASE("the factored stress kernel is P f0, the same on 1 and 2 threads") {
     REQUIRE(ops.particles > 4096);  // more than one chunk
     const Vec f0 = lpm::test::random_vec(ops.bonds, rng, -1.0, 1.0);
     const Vec expected = stress_matrix(ops) * f0;
-    const int before = threads();
     Vec s1(expected.size()), s2(expected.size());
-    set_threads(1);
-    particle_stress(ops, f0, s1);
-    set_threads(2);
-    particle_stress(ops, f0, s2);
-    set_threads(before);
+    lpm::test::on_threads(1, [&] { particle_stress(ops, f0, s1); });
+    lpm::test::on_threads(2, [&] { particle_stress(ops, f0, s2); });
     CAPTURE(to_string(model));
     CHECK((s1 - expected).cwiseAbs().maxCoeff() <= 1e-14 * expected.cwiseAbs().maxCoeff());
     CHECK((s1 - s2).cwiseAbs().maxCoeff() == 0.0);
