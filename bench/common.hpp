@@ -231,13 +231,13 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   add("predict", 3 * nd * w);  // read u, v; write u_half
   // dl = B u; S = C dl
   const double elongations = factored_B_bytes(o) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
-  // f0 = -k dl - T/2 Ct S
-  const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + nb * w + 4 * nb * w : 3 * nb * w;
-  // forces: [w = (1-D) S; f = Ct w]; f = -2k dl - T f; F = Bt f
+  // f0 = -k dl - T/2 Ct S, one pass (forces.cpp): C^T's ends, S gathered, k and dl read, f0 written
+  const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w : 3 * nb * w;
+  // forces: [w = (1-D) S]; f = -2k dl - T Ct w in one pass; F = Bt f
   double f = 0.0;
   if (T) {
     if (damaged) f += 3 * N * w;
-    f += sp_pairs_bytes(o.Ct) + N * w + nb * w + 4 * nb * w;
+    f += sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w;
   } else {
     f += 3 * nb * w;
   }

@@ -73,6 +73,7 @@ Interpreter::Interpreter(InterpreterOptions options) {
   ctx_.progress = options.progress && !options.quiet;
   ctx_.console = options.console;
   ctx_.profile = options.profile;
+  ctx_.started = start_;
   ctx_.params = std::move(options.params);
   ctx_.restart_path = std::move(options.restart);
   L_ = luaL_newstate();
@@ -114,6 +115,8 @@ void print_call_times(const ScriptContext& ctx, double wall) {
     if (t.first >= 1e-3)
       std::fprintf(stderr, "  %-20s %10.3f s  %5.1f%%  x%ld\n", name.c_str(), t.first,
                    wall > 0 ? 100.0 * t.first / wall : 0.0, t.second);
+  if (ctx.first_step_at >= 0)
+    std::fprintf(stderr, "  before the first step   %.3f s (from the start of the script)\n", ctx.first_step_at);
 }
 }  // namespace
 

@@ -4,6 +4,7 @@
 // Lua error ever unwinds through a C++ frame with live objects.
 #pragma once
 #include <array>
+#include <chrono>
 #include <initializer_list>
 #include <lua.hpp>
 #include <memory>
@@ -37,6 +38,10 @@ struct ScriptContext {
   // it ran; calls made from inside another (a hook's sim:get inside sim:run) count in it.
   std::map<std::string, std::pair<double, long>> call_times;
   int call_depth = 0;
+  // --profile: when the interpreter started, and how long after that the first time step of
+  // any simulation began (< 0 until then): the set-up a user waits for.
+  std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+  double first_step_at = -1.0;
   std::string script_path;
   // Parameters from the command line, in order, and the names the script asked for.
   std::vector<std::pair<std::string, std::string>> params;

@@ -2,6 +2,7 @@
 // line, checkpoints; fields in and out; energies, snapshots and summaries. Crack trackers
 // and reactions have files of their own (tracker_bindings.cpp, reaction_bindings.cpp).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 
@@ -148,6 +149,9 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     if (h.output) k = std::min(k, h.output->steps_to_next(sim));
     if (h.checkpoint_every > 0)
       k = std::min(k, h.checkpoint_every - sim.step_count() % h.checkpoint_every);
+    if (k > 0 && context(L)->first_step_at < 0)
+      context(L)->first_step_at =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - context(L)->started).count();
     sim.step(k);
     if (h.output) h.output->after_steps(sim, h.reactions);
     const Index now = sim.step_count();

@@ -27,7 +27,7 @@ import tempfile
 import time
 
 ALL_SECTIONS = ["stream", "products", "throughput", "skips", "prototypes", "accuracy", "convergence", "peer",
-                "kalthoff", "stability"]
+                "setup", "kalthoff", "stability"]
 
 
 def log(msg):
@@ -180,6 +180,90 @@ def run_peer(args, sizes, reps, lpm_rows):
 
 
 # ---- Kalthoff-Winkler hook --------------------------------------------------------------
+
+# The 3D compact tension at Dp = 1 mm (850,300 particles): everything before its first step.
+SETUP_CASE = ["model=3d", "U=3.993", "dp=1e-3", "t_end=1e-9"]
+
+
+def run_setup(args, reps):
+    case = os.path.abspath(os.path.join(args.cases_dir, "compact_tension.lua"))
+    lpm = os.path.abspath(args.lpm) if args.lpm not in ("", "none") else args.lpm
+    if lpm in ("", "none") or not os.path.exists(lpm) or not os.path.exists(case):
+        return [{"kind": "setup_skipped", "reason": "the lpm runner or cases/compact_tension.lua is missing"}]
+    rows = []
+    # `lpm --profile` prints the set-up parts of the simulation and the time from the start of
+    # the script to its first step; one step (t_end = 1 ns) ends the run. Each repetition is a
+    # new process, as a user's run is.
+    for rep in range(max(reps, 3)):
+        outdir = tempfile.mkdtemp(prefix="lpm_setup_")
+        env = dict(os.environ, OMP_NUM_THREADS="2")
+        proc = subprocess.run([lpm, "--profile", "-q", "run", case] + SETUP_CASE +
+                              [f"out={os.path.join(outdir, 'ct.h5')}"], cwd=outdir, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        shutil.rmtree(outdir, ignore_errors=True)
+        row = {"kind": "setup", "rep": rep, "returncode": proc.returncode, "parts": {}, "calls": {}}
+        part = False
+        for line in proc.stdout.splitlines():
+            m = re.match(r"\s+before the first step\s+([0-9.]+) s", line)
+            if m:
+                row["before_first_step"] = float(m.group(1))
+            m = re.match(r"\s+set-up of the simulation: ([0-9.]+) s wall", line)
+            if m:
+                row["simulation"] = float(m.group(1))
+                part = True
+                continue
+            m = re.match(r"\s+(\(?[a-z_]+\)?)\s+([0-9.]+) s$", line)
+            if m and part:
+                row["parts"][m.group(1)] = float(m.group(2))
+                continue
+            part = False
+            m = re.match(r"\s+([a-z_]+)\s+([0-9.]+) s\s+[0-9.]+%\s+x\d+$", line)
+            if m:
+                row["calls"][m.group(1)] = float(m.group(2))
+        rows.append(row)
+        log(f"set-up of the 3D compact tension: {row.get('before_first_step')} s before the first step")
+    return rows
+
+
+BASELINE_SCENES = "3d_damage,3d_elastic,2d_damage,2d_elastic"
+
+
+def whole_run_seconds(lpm, case, params, reps):
+    """Wall time of whole `lpm run` processes (set-up, the steps, output, exit), one list."""
+    out = []
+    for _ in range(reps):
+        outdir = tempfile.mkdtemp(prefix="lpm_whole_")
+        env = dict(os.environ, OMP_NUM_THREADS="2")
+        t0 = time.time()
+        proc = subprocess.run([lpm, "-q", "run", case] + params + [f"out={os.path.join(outdir, 'x.h5')}"],
+                              cwd=outdir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out.append(time.time() - t0 if proc.returncode == 0 else math.nan)
+        shutil.rmtree(outdir, ignore_errors=True)
+    return out
+
+
+def run_baseline(args, bench, rep_args):
+    """An earlier build beside this one, in turn, in this run: throughput at 10^6 and the
+    whole-process time of the set-up command (SETUP_CASE, one step)."""
+    old = os.path.join(args.baseline_bin_dir, "lpm_bench")
+    if not os.path.exists(old):
+        return [{"kind": "baseline_skipped", "reason": f"{old} does not exist"}]
+    rows = []
+    for which, prog in (("baseline", old), ("current", bench), ("baseline", old), ("current", bench)):
+        for r in run_jsonl([prog, "throughput", "--sizes", "1e6", "--threads", "1,2", "--scenes", BASELINE_SCENES] + rep_args):
+            if r.get("kind") == "throughput":
+                rows.append(dict(r, kind="before_after", build=which, label=args.baseline_label))
+    case = os.path.abspath(os.path.join(args.cases_dir, "compact_tension.lua"))
+    lpm_new = os.path.abspath(args.lpm)
+    lpm_old = os.path.abspath(args.baseline_lpm) if args.baseline_lpm != "none" else None
+    if lpm_old and os.path.exists(lpm_old) and os.path.exists(lpm_new):
+        for _ in range(3):
+            for which, prog in (("baseline", lpm_old), ("current", lpm_new)):
+                for t in whole_run_seconds(prog, case, SETUP_CASE, 1):
+                    rows.append({"kind": "before_after_setup", "build": which, "seconds": t})
+    log(f"before/after: {len(rows)} rows")
+    return rows
+
 
 def run_kalthoff(args):
     case = os.path.abspath(os.path.join(args.cases_dir, "kalthoff_winkler.lua"))
@@ -481,7 +565,64 @@ def performance_md(rows, docs_dir, command):
     if d2m:
         lines.append(f"- 2D with damage ≥ 25 M particle-steps/s at 10⁶, 2 threads: {mps(d2m['particle_steps_per_s'])} M: "
                      f"**{'met' if d2m['particle_steps_per_s'] >= 2.5e7 else 'not met'}**.")
+    su = [r for r in by("setup") if r.get("returncode") == 0 and "before_first_step" in r]
+    if su:
+        t = statistics.median(r["before_first_step"] for r in su)
+        lines.append(f"- Set-up of the 3D compact tension at Dp = 1 mm (850,300 particles) ≤ 3 s: {fmt(t)} s "
+                     f"(median of {len(su)}, section below): **{'met' if t <= 3 else 'not met'}**.")
     md.append("\n".join(lines) + "\n")
+    if su:
+        md.append("### Set-up\n")
+        md.append("`lpm --profile -q run cases/compact_tension.lua " + " ".join(SETUP_CASE) + "` (2 threads), "
+                  f"{len(su)} processes: *before the first step* is the time from the start of the script to the "
+                  "first time step (everything a user waits for: the body and its notch, the point sets, the "
+                  "simulation, its trackers and first output frame); the simulation's own set-up parts are those of "
+                  "`--profile` (docs/lua-api.md): the energy calibration of the damage law (`damage_law`) runs on a "
+                  "second thread beside the operators and the damage-proof time step (`dt_limit`). Medians; "
+                  "min–max in brackets. The first touch of fresh memory is slow on this virtual machine, so "
+                  "a process started after a pause can read higher (mostly in `operators`).\n")
+        def med(vals):
+            vals = [v for v in vals if v is not None]
+            return f"{fmt(statistics.median(vals))} ({fmt(min(vals))}–{fmt(max(vals))})" if vals else "–"
+        srows = [["before the first step", med([r["before_first_step"] for r in su])],
+                 ["lpm.simulation (set-up wall)", med([r.get("simulation") for r in su])]]
+        for k in ["operators", "dt_limit", "damage_law", "(waited)", "state"]:
+            srows.append([f"  {k}", med([r["parts"].get(k) for r in su])])
+        for k in ["body", "remove_particles", "point_set", "crack_tracker"]:
+            srows.append([f"lpm call: {k}", med([r["calls"].get(k) for r in su])])
+        md.append(table(["part", "seconds"], srows))
+        md.append("")
+    ba = by("before_after")
+    if ba:
+        md.append("### Before and after\n")
+        label = next((r.get("label") for r in ba if r.get("label")), "")
+        md.append("The previous build's bench (`--baseline-bin-dir`" + (f": commit {label}" if label else "") +
+                  ") and this one's, in turn (baseline, current, "
+                  "baseline, current) in this run, at 10⁶ particles; each cell is the median over both turns of the "
+                  "per-turn medians. *Whole set-up run*: wall time of the whole process of the set-up command "
+                  "above (set-up, one step, output, exit), 3 processes of each build in turn. Commands: "
+                  + ", ".join(sorted({f"`{r['command']}`" for r in [mach] if r.get('command')})) + ".\n")
+        brows = []
+        for sc in BASELINE_SCENES.split(","):
+            for th in (1, 2):
+                def turns(build, sc=sc, th=th):
+                    return [r["particle_steps_per_s"] for r in ba if r["scene"] == sc and r["threads"] == th and r["build"] == build]
+                tb, tc = turns("baseline"), turns("current")
+                b = statistics.median(tb) if tb else math.nan
+                c = statistics.median(tc) if tc else math.nan
+                brows.append([sc, th, mps(b), " / ".join(mps(x) for x in tb), mps(c), " / ".join(mps(x) for x in tc),
+                              f"{c / b:.2f}×" if b == b and c == c else "–"])
+        md.append("Each turn's figure is listed, so that the spread shows: on this virtual machine two turns of the "
+                  "same build can differ by 20% or more, and a ratio inside that spread is no measured change.\n")
+        md.append(table(["scene", "threads", "before: M particle-steps/s", "before, per turn", "now", "now, per turn",
+                         "now / before"], brows))
+        md.append("")
+        bs = by("before_after_setup")
+        if bs:
+            sb = [r["seconds"] for r in bs if r["build"] == "baseline"]
+            sn = [r["seconds"] for r in bs if r["build"] == "current"]
+            md.append(f"Whole set-up run (3D compact tension, Dp = 1 mm, one step): before {fmt(statistics.median(sb))} s, "
+                      f"now {fmt(statistics.median(sn))} s (medians of {len(sb)} and {len(sn)}).\n")
 
     # Profile
     md.append("## Profile: share of each phase of a step\n")
@@ -749,6 +890,11 @@ def main():
     p.add_argument("--kalthoff-dp", type=float, nargs="*", default=[1e-3, 0.5e-3, 0.25e-3])
     p.add_argument("--kalthoff-safety", type=float, nargs="*", default=[0.4, 0.8, 0.9])
     p.add_argument("--kalthoff-damage-at", nargs="*", default=["step_end", "midpoint"])
+    p.add_argument("--baseline-bin-dir", default="none",
+                   help="the bench programs of an earlier build: its throughput at 10^6 and its set-up, "
+                        "measured in this run beside this build's (docs/performance.md 'Before and after')")
+    p.add_argument("--baseline-lpm", default="none", help="that build's lpm (for the set-up)")
+    p.add_argument("--baseline-label", default="", help="what the earlier build is (a commit), for the report")
     args = p.parse_args()
     # The bench programs run as lpm runs (scripting/main.cpp, docs/memory.md, docs/threads.md):
     # huge pages and a heap that keeps freed blocks, sleeping OpenMP waiters, unless the
@@ -802,6 +948,10 @@ def main():
         if "peer" in sections:
             rows += run_peer(args, [2e3] if args.quick else [1e4, 1e5, 1e6], 1 if args.quick else args.reps,
                              [r for r in rows if r.get("kind") == "throughput"])
+        if "setup" in sections:
+            rows += run_setup(args, 1 if args.quick else args.reps)
+        if args.baseline_bin_dir != "none" and not args.quick:
+            rows += run_baseline(args, bench, reps + rep_s)
         if "kalthoff" in sections:
             rows += run_kalthoff(args)
         if "stability" in sections:

@@ -1,6 +1,7 @@
 #include "engine/dynamics/spectral.hpp"
 
 #include "engine/model/operators.hpp"
+#include "engine/core/parallel.hpp"
 #include "engine/core/spmv.hpp"
 #include "engine/model/directional.hpp"
 
@@ -15,18 +16,32 @@ double damage_proof_dt(const Operators& ops, int iterations) {
   Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
   const double m_inv = 1.0 / ops.mass;
   const bool nonlocal = ops.T > 0.0;
-  const bool factored = has_directions(ops);  // the same bits as the CSR products, faster
+  // The force path's kernels (InternalForce): B and B^T by direction, C by its pattern and
+  // C^T as pairs where the operators allow, all with the CSR products' sums, and the
+  // element-wise parts in parallel chunks: the same bits as the plain products, in less time.
+  const bool factored = has_directions(ops);
+  const bool unit = unit_values(ops.C) && unit_values(ops.Ct);
+  const bool pairs = unit && two_per_row(ops.Ct);
   const double lambda = largest_eigenvalue(
       [&](const Vec& x, Vec& y) {
         if (factored) multiply_B(ops, x, dl); else multiply(ops.B, x, dl);
-        f = 2.0 * ops.k.cwiseProduct(dl);
-        if (nonlocal) {  // the spmv helpers, as the force path: no temporaries per iteration
-          multiply(ops.C, dl, S);
-          multiply(ops.Ct, S, g);
-          f += ops.T * g;
+        if (nonlocal) {
+          if (unit) multiply_pattern(ops.C, dl, S); else multiply(ops.C, dl, S);
+          if (pairs) multiply_pairs(ops.Ct, S, g);
+          else if (unit) multiply_pattern(ops.Ct, S, g);
+          else multiply(ops.Ct, S, g);
+          const double T = ops.T;
+          for_chunks(ops.bonds, [&](Index i, Index n) {
+            f.segment(i, n) = 2.0 * ops.k.segment(i, n).cwiseProduct(dl.segment(i, n));
+            f.segment(i, n) += T * g.segment(i, n);
+          });
+        } else {
+          for_chunks(ops.bonds, [&](Index i, Index n) {
+            f.segment(i, n) = 2.0 * ops.k.segment(i, n).cwiseProduct(dl.segment(i, n));
+          });
         }
         if (factored) multiply_Bt(ops, f, y); else multiply(ops.Bt, f, y);
-        y *= m_inv;
+        for_chunks(ops.dofs, [&](Index i, Index n) { y.segment(i, n) *= m_inv; });
       },
       ops.dofs, iterations);
   return 2.0 / std::sqrt(lambda);

@@ -58,12 +58,37 @@ void forces(const Operators& ops, const Vec& f, Vec& F) {
   const std::uint8_t* code = ops.entry_code.data();
   const double* in = f.data();
   double* out = F.data();
-  rows(static_cast<long>(ops.particles), [&, outer, bond, code, in, out](long I) {
-    double s[Dim] = {};
-    for (int e = outer[I]; e < outer[I + 1]; ++e) {
+  // Particles I and I + 1 together: 2 Dim independent sums in flight instead of Dim, each
+  // particle's in its own order (the same bits as one at a time).
+  const long n = static_cast<long>(ops.particles);
+  rows((n + 1) / 2, [&, n, outer, bond, code, in, out](long half) {
+    const long I = 2 * half;
+    double s[Dim] = {}, t[Dim] = {};
+    int e = outer[I];
+    const int end = outer[I + 1];
+    if (I + 1 < n) {
+      int g = outer[I + 1];
+      const int end_g = outer[I + 2];
+      for (; e < end && g < end_g; ++e, ++g) {
+        const double* w = table.w[code[e]];
+        const double* v = table.w[code[g]];
+        const double fe = in[bond[e]], fg = in[bond[g]];
+        for (int a = 0; a < Dim; ++a) {
+          s[a] += w[a] * fe;
+          t[a] += v[a] * fg;
+        }
+      }
+      for (; g < end_g; ++g) {
+        const double* v = table.w[code[g]];
+        const double fg = in[bond[g]];
+        for (int a = 0; a < Dim; ++a) t[a] += v[a] * fg;
+      }
+      for (int a = 0; a < Dim; ++a) out[(I + 1) * Dim + a] = t[a];
+    }
+    for (; e < end; ++e) {
       const double* w = table.w[code[e]];
-      const double fb = in[bond[e]];
-      for (int a = 0; a < Dim; ++a) s[a] += w[a] * fb;
+      const double fe = in[bond[e]];
+      for (int a = 0; a < Dim; ++a) s[a] += w[a] * fe;
     }
     for (int a = 0; a < Dim; ++a) out[I * Dim + a] = s[a];
   });

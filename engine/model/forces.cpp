@@ -113,10 +113,24 @@ void InternalForce::force_from_elongations(Vec& F) {
         w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
       });
     }
-    multiply_Ct(damaged_ ? w_ : S_, f_);
-    for_chunks(ops_.bonds, [&](Index i, Index n) {
-      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
-    });
+    const Vec& s = damaged_ ? w_ : S_;
+    if (ct_pairs_) {
+      // C^T s and the bond force in one pass: s is gathered at the bond's two ends and
+      // summed as multiply_pairs does, so no bond-length vector is written and read back.
+      const int* ends = ops_.Ct.innerIndexPtr();
+      const double* sp = s.data();
+      for_chunks(ops_.bonds, [&](Index i, Index n) {
+        for (Index b = i; b < i + n; ++b) {
+          const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
+          f_[b] = -2.0 * k[b] * dl_[b] - T * ct;
+        }
+      });
+    } else {
+      multiply_Ct(s, f_);
+      for_chunks(ops_.bonds, [&](Index i, Index n) {
+        f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
+      });
+    }
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
@@ -149,7 +163,18 @@ void InternalForce::force_tension_only(Vec& F) {
 
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
-  if (T != 0.0) {
+  if (T != 0.0 && ct_pairs_) {  // C^T S fused into the bond force, as in force_from_elongations
+    const int* ends = ops_.Ct.innerIndexPtr();
+    const double* sp = S_.data();
+    const double* k = ops_.k.data();
+    const double h = 0.5 * T;
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      for (Index b = i; b < i + n; ++b) {
+        const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
+        f0[b] = -k[b] * dl_[b] - h * ct;
+      }
+    });
+  } else if (T != 0.0) {
     multiply_Ct(S_, f0);
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);

@@ -72,8 +72,12 @@ class Cell {
     S_.resize(R_);
     g_.resize(R_);
     sigma1_.resize(R_);
-    M_.resize(R_, R_);
-    rhs_.resize(R_);
+    diag_.resize(R_);
+    upper_.resize(R_);
+    fcol_.resize(R_);
+    r1_.resize(R_);
+    r2_.resize(R_);
+    cprime_.resize(R_);
   }
 
   int rows() const { return R_; }
@@ -82,39 +86,66 @@ class Cell {
   // Equilibrium for the damage D with the gap of the band (between rows band and band+1)
   // held at w: fills the gaps, dl, S, the force F and the Rankine stress of every particle.
   void solve(const Eigen::VectorXd& D, int band, double w) {
-    // dW/dg_p = F for every p, eps = lateral_ F: unknowns the other gaps and F (column
-    // `band` of the system holds F), so the band's vanishing stiffness never makes it
-    // singular.
-    M_.setZero();
-    rhs_.setZero();
-    auto add = [&](int p, int q, double v) {  // coefficient of g_q in row p
-      if (q == band) {
-        rhs_[p] -= v * w;
-      } else {
-        M_(p, q) += v;
-      }
-    };
+    // dW/dg_p = F for every p, eps = lateral_ F. The stiffness of the gaps is cyclic
+    // tridiagonal (a gap couples to its neighbours through the rows' non-local sums); with
+    // the band's gap held at w, the other R-1 gaps form an open chain, tridiagonal and
+    // symmetric positive definite, bordered by the column of F and the band's own row. Two
+    // Thomas sweeps (right-hand sides: the load of the held gap, and F's column) and the
+    // band's row give F, then the gaps: O(R) instead of a dense LU of the bordered system,
+    // whose unknown F keeps it regular as the band's stiffness vanishes.
+    diag_.setZero();
+    upper_.setZero();
+    fcol_.setZero();
     for (int p = 0; p < R_; ++p) {
       const int above = (p + 1) % R_, below = (p + R_ - 1) % R_;
       for (int j = 0; j < nd_; ++j) {
         const Direction& d = dirs_[j];
         if (!d.up) continue;
         const double kd = d.k * (1 - 0.5 * (D[p] + D[above]));
-        add(p, p, 2 * kd * d.alpha * d.alpha);
-        M_(p, band) += 2 * kd * d.alpha * d.beta * lateral_;
+        diag_[p] += 2 * kd * d.alpha * d.alpha;
+        fcol_[p] += 2 * kd * d.alpha * d.beta * lateral_;
       }
-      // S_p = A1 (g_p + g_{p-1}) + B1 eps enters dW/dg_p and dW/dg_{p-1}.
+      // S_p = A1 (g_p + g_{p-1}) + B1 eps enters dW/dg_p and dW/dg_{p-1}: upper_[q] is the
+      // coupling of gaps q and q+1 (mod R).
       const double c = T_ * (1 - D[p]);
-      for (int row : {p, below}) {
-        add(row, p, c * A1_ * A1_);
-        add(row, below, c * A1_ * A1_);
-        M_(row, band) += c * A1_ * B1_ * lateral_;
-      }
+      diag_[p] += c * A1_ * A1_;
+      diag_[below] += c * A1_ * A1_;
+      upper_[below] += c * A1_ * A1_;
+      fcol_[p] += c * A1_ * B1_ * lateral_;
+      fcol_[below] += c * A1_ * B1_ * lateral_;
     }
-    for (int p = 0; p < R_; ++p) M_(p, band) -= 1.0;  // ... = F
-    const Eigen::VectorXd x = M_.partialPivLu().solve(rhs_);
-    F_ = x[band];
-    for (int p = 0; p < R_; ++p) g_[p] = p == band ? w : x[p];
+    for (int p = 0; p < R_; ++p) fcol_[p] -= 1.0;  // ... = F
+    // The chain k = 0 .. R-2 holds the gaps band+1+k (mod R).
+    const int n = R_ - 1;
+    auto gap = [&](int k) { return (band + 1 + k) % R_; };
+    for (int k = 0; k < n; ++k) {
+      const int q = gap(k);
+      r1_[k] = 0.0;
+      r2_[k] = fcol_[q];
+    }
+    r1_[0] -= upper_[band] * w;          // gap band+1 couples to the held gap below it
+    r1_[n - 1] -= upper_[gap(n - 1)] * w;  // gap band-1 couples to it above
+    // Forward elimination (no pivoting: the chain's matrix is SPD), then back substitution.
+    double prev_c = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const double off_below = k > 0 ? upper_[gap(k - 1)] : 0.0;
+      const double m = diag_[gap(k)] - off_below * prev_c;
+      const double up = k + 1 < n ? upper_[gap(k)] : 0.0;
+      cprime_[k] = up / m;
+      r1_[k] = (r1_[k] - off_below * (k > 0 ? r1_[k - 1] : 0.0)) / m;
+      r2_[k] = (r2_[k] - off_below * (k > 0 ? r2_[k - 1] : 0.0)) / m;
+      prev_c = cprime_[k];
+    }
+    for (int k = n - 2; k >= 0; --k) {
+      r1_[k] -= cprime_[k] * r1_[k + 1];
+      r2_[k] -= cprime_[k] * r2_[k + 1];
+    }
+    // The band's row: couplings to gaps band+1 (k = 0) and band-1 (k = n-1).
+    const double a_up = upper_[band], a_down = upper_[gap(n - 1)];
+    F_ = (-diag_[band] * w - a_up * r1_[0] - a_down * r1_[n - 1]) /
+         (fcol_[band] - a_up * r2_[0] - a_down * r2_[n - 1]);
+    g_[band] = w;
+    for (int k = 0; k < n; ++k) g_[gap(k)] = r1_[k] - F_ * r2_[k];
     const double eps = lateral_ * F_;
     for (int p = 0; p < R_; ++p)
       for (int j = 0; j < nd_; ++j)
@@ -174,8 +205,10 @@ class Cell {
   int R_, dim_, nd_ = 0;
   double T_ = 0, V_ = 0, area_ = 0, lateral_ = 0, A1_ = 0, B1_ = 0, F_ = 0;
   std::vector<Direction> dirs_;
-  Eigen::VectorXd dl_, S_, g_, sigma1_, rhs_;
-  Eigen::MatrixXd M_;
+  Eigen::VectorXd dl_, S_, g_, sigma1_;
+  // The tridiagonal system of solve(): diagonal, coupling of gaps q and q+1, F's column, and
+  // the Thomas sweep's two right-hand sides and modified upper diagonal.
+  Eigen::VectorXd diag_, upper_, fcol_, r1_, r2_, cprime_;
 };
 
 }  // namespace
@@ -362,44 +395,53 @@ double energy_consistent_H_S(const Material& m, Model model, double a, const Ban
       c.rows *= 2;
     }
   };
-  // The root in log H_S; a band that does not localise in the cell counts as too tough.
-  auto excess = [&](double H) {
-    const BandResult r = evaluate(H);
-    return r.localised ? r.ratio - 1 : 1.0;
+  // The root of g(x) = log(ratio) in x = log H_S: nearly linear (the dissipation falls
+  // about as a power of H_S), so that regula falsi lands close in a few evaluations. A band
+  // that does not localise in the cell counts as too tough (ratio 2).
+  double last_H = std::nan("");
+  BandResult last;
+  auto g = [&](double H) {
+    last = evaluate(H);
+    last_H = H;
+    return last.localised ? std::log(last.ratio) : std::log(2.0);
   };
   double lo = H_S_from_lstar(sU, Gf, E, std::min(2 * a, 0.5 * lch));
-  double rlo = excess(lo);
-  while (rlo < 0) rlo = excess(lo *= 0.25);
+  double glo = g(lo);
+  while (glo < 0) glo = g(lo *= 0.25);
   // A nearly instantaneous drop (H_S = H_max) dissipates the least a band can; when even
   // that is more than G_f, nothing fits.
   const double H_max = 1e3;
-  double hi = lo, rhi = rlo;
-  while (rhi > 0) {
+  double hi = lo, ghi = glo;
+  while (ghi > 0) {
     LPM_REQUIRE(hi < H_max, "the material's characteristic length l_ch = 2 Gf E / strength^2 = ",
                 lch, " m is too small for the lattice spacing Dp = ", a,
-                " m: even a brittle drop of the stress dissipates ", rhi + 1,
+                " m: even a brittle drop of the stress dissipates ", std::exp(ghi),
                 " Gf per unit crack area on this lattice (docs/theory.md §5). Refine Dp (below about ",
-                a / (rhi + 1), " m) or use a tougher material");
-    rhi = excess(hi = std::min(4 * hi, H_max));
+                a / std::exp(ghi), " m) or use a tougher material");
+    ghi = g(hi = std::min(4 * hi, H_max));
   }
   double llo = std::log(lo), lhi = std::log(hi), root = 0.5 * (llo + lhi);
+  int kept = 0;  // which end the last step kept: -1 lo, +1 hi
   for (int it = 0; it < 100 && lhi - llo > 1e-12; ++it) {
-    // Regula falsi (Illinois), kept inside the bracket.
-    root = (llo * rhi - lhi * rlo) / (rhi - rlo);
-    const double rm = excess(std::exp(root));
-    if (std::abs(rm) < 1e-7) break;
-    if ((rm > 0) == (rlo > 0)) {
+    // Regula falsi, Illinois: an end kept twice in a row has its value halved, so that
+    // both ends move and the bracket closes superlinearly.
+    root = (llo * ghi - lhi * glo) / (ghi - glo);
+    const double gm = g(std::exp(root));
+    if (std::abs(gm) < 1e-7) break;
+    if ((gm > 0) == (glo > 0)) {
       llo = root;
-      rlo = rm;
-      rhi *= 0.5;
+      glo = gm;
+      if (kept == +1) ghi *= 0.5;
+      kept = +1;
     } else {
       lhi = root;
-      rhi = rm;
-      rlo *= 0.5;
+      ghi = gm;
+      if (kept == -1) glo *= 0.5;
+      kept = -1;
     }
   }
   const double H_S = std::exp(root);
-  const BandResult r = evaluate(H_S);
+  const BandResult r = H_S == last_H ? last : evaluate(H_S);
   LPM_REQUIRE(r.localised && r.converged && std::abs(r.ratio - 1) < 1e-4,
               "the energy-consistent regularisation found no H_S for this material and spacing "
               "(Dp = ", a, " m, l_ch = ", lch, " m): at H_S = ", H_S, " the band cell dissipates ",

@@ -29,17 +29,52 @@ void stress_rows(const Operators& ops, const double* f0, double* sigma, Index i,
     for (int c = 0; c < Voigt; ++c) G[d][c] = ops.stress_weight[d][c];
   }
   const Index N = ops.particles;
-  for (Index I = i; I < i + n; ++I) {
+  constexpr int kDir = Operators::kDirection;
+  auto term = [&](int e) { return G[code[e] & kDir] * f0[inner[e]]; };
+  auto store = [&](Index I, const Lanes& sum) {
+    for (int c = 0; c < Voigt; ++c) sigma[c * N + I] = scale[I] * sum[c];
+  };
+  // Two particles at a time, so that four independent multiply-add chains are in flight
+  // instead of two (the kernel is bound by their latency, not by memory). Each particle's
+  // sum keeps its own order (even entries, odd entries, the odd tail into the even ones,
+  // then even + odd), so the result is the same bit for bit as one particle at a time.
+  Index I = i;
+  for (; I + 1 < i + n; I += 2) {
+    Lanes even_a = Lanes::Zero(), odd_a = Lanes::Zero(), even_b = Lanes::Zero(), odd_b = Lanes::Zero();
+    int a = outer[I], b = outer[I + 1];
+    const int end_a = outer[I + 1], end_b = outer[I + 2];
+    for (; a + 1 < end_a && b + 1 < end_b; a += 2, b += 2) {
+      even_a += term(a);
+      even_b += term(b);
+      odd_a += term(a + 1);
+      odd_b += term(b + 1);
+    }
+    for (; a + 1 < end_a; a += 2) {
+      even_a += term(a);
+      odd_a += term(a + 1);
+    }
+    if (a < end_a) even_a += term(a);
+    for (; b + 1 < end_b; b += 2) {
+      even_b += term(b);
+      odd_b += term(b + 1);
+    }
+    if (b < end_b) even_b += term(b);
+    even_a += odd_a;
+    even_b += odd_b;
+    store(I, even_a);
+    store(I + 1, even_b);
+  }
+  if (I < i + n) {
     Lanes even = Lanes::Zero(), odd = Lanes::Zero();
     int e = outer[I];
     const int end = outer[I + 1];
     for (; e + 1 < end; e += 2) {
-      even += G[code[e] & Operators::kDirection] * f0[inner[e]];
-      odd += G[code[e + 1] & Operators::kDirection] * f0[inner[e + 1]];
+      even += term(e);
+      odd += term(e + 1);
     }
-    if (e < end) even += G[code[e] & Operators::kDirection] * f0[inner[e]];
+    if (e < end) even += term(e);
     even += odd;
-    for (int c = 0; c < Voigt; ++c) sigma[c * N + I] = scale[I] * even[c];
+    store(I, even);
   }
 }
 }  // namespace

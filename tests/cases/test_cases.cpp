@@ -26,6 +26,7 @@
 // bands is docs/validation.md (tools/validation.py). Where a stored value misses a band
 // (the Kalthoff-Winkler angle, for one), that is the model's current result, reported there.
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
@@ -54,7 +55,9 @@ void check_summary(const Reader& file, const std::vector<Number>& numbers,
                    const std::vector<Text>& texts = {}) {
   for (const Number& n : numbers) {
     const double got = file.attribute("/summary", n.key);
-    INFO(n.key << " = " << std::to_string(got) << " (" << got << "), stored " << n.value);
+    char shown[160];  // the key by name and both numbers to 17 digits, to regenerate the table
+    std::snprintf(shown, sizeof shown, "%s = %.17g, stored %.17g", n.key, got, n.value);
+    INFO(shown);
     if (std::isnan(n.value)) {
       CHECK(std::isnan(got));
     } else if (n.abs_tol > 0) {
@@ -169,7 +172,7 @@ TEST_SUITE("cases_energy") {
                {{"crack_angle_deg", 91.66833744829331},
                 {"dissipated_energy_per_crack", 1564.6104107872197},
                 {"dissipated_energy_eq12", 1709.2767868510293},
-                {"dissipated_energy_balance_per_crack", 3310.2776646536036},
+                {"dissipated_energy_balance_per_crack", 3309.9227325534539},
                 {"initiation_time", 2.2549731145555643e-05},
                 {"max_tip_speed", 1649.102286265726},
                 {"symmetry_error", 0.0, 1e-8}});
