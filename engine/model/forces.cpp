@@ -99,6 +99,27 @@ void InternalForce::elongations(const Vec& u) {
   if (ops_.T != 0.0) multiply_C(dl_, S_);
 }
 
+// out = -a k o dl - t C^T s. With C^T as pairs (assemble_operators), C^T s is gathered at each
+// bond's two ends and summed as multiply_pairs does, in the pass that forms the bond force,
+// so no bond-length vector is written and read back.
+void InternalForce::bond_forces(const Vec& k, double a, const Vec& s, double t, Vec& out) const {
+  if (ct_pairs_) {
+    const int* ends = ops_.Ct.innerIndexPtr();
+    const double* sp = s.data();
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      for (Index b = i; b < i + n; ++b) {
+        const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
+        out[b] = -a * k[b] * dl_[b] - t * ct;
+      }
+    });
+    return;
+  }
+  multiply_Ct(s, out);
+  for_chunks(ops_.bonds, [&](Index i, Index n) {
+    out.segment(i, n) = -a * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - t * out.segment(i, n);
+  });
+}
+
 void InternalForce::force_from_elongations(Vec& F) {
   if (damaged_ && tension_only_) {
     force_tension_only(F);
@@ -113,24 +134,7 @@ void InternalForce::force_from_elongations(Vec& F) {
         w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
       });
     }
-    const Vec& s = damaged_ ? w_ : S_;
-    if (ct_pairs_) {
-      // C^T s and the bond force in one pass: s is gathered at the bond's two ends and
-      // summed as multiply_pairs does, so no bond-length vector is written and read back.
-      const int* ends = ops_.Ct.innerIndexPtr();
-      const double* sp = s.data();
-      for_chunks(ops_.bonds, [&](Index i, Index n) {
-        for (Index b = i; b < i + n; ++b) {
-          const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
-          f_[b] = -2.0 * k[b] * dl_[b] - T * ct;
-        }
-      });
-    } else {
-      multiply_Ct(s, f_);
-      for_chunks(ops_.bonds, [&](Index i, Index n) {
-        f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
-      });
-    }
+    bond_forces(k, 2.0, damaged_ ? w_ : S_, T, f_);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
@@ -163,22 +167,8 @@ void InternalForce::force_tension_only(Vec& F) {
 
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
-  if (T != 0.0 && ct_pairs_) {  // C^T S fused into the bond force, as in force_from_elongations
-    const int* ends = ops_.Ct.innerIndexPtr();
-    const double* sp = S_.data();
-    const double* k = ops_.k.data();
-    const double h = 0.5 * T;
-    for_chunks(ops_.bonds, [&](Index i, Index n) {
-      for (Index b = i; b < i + n; ++b) {
-        const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
-        f0[b] = -k[b] * dl_[b] - h * ct;
-      }
-    });
-  } else if (T != 0.0) {
-    multiply_Ct(S_, f0);
-    for_chunks(ops_.bonds, [&](Index i, Index n) {
-      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - 0.5 * T * f0.segment(i, n);
-    });
+  if (T != 0.0) {
+    bond_forces(ops_.k, 1.0, S_, 0.5 * T, f0);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));

@@ -61,6 +61,8 @@ class InternalForce {
   void multiply_C(const Vec& x, Vec& y) const;   // y = C x
   void multiply_Ct(const Vec& x, Vec& y) const;  // y = C^T x
   void force_tension_only(Vec& F);
+  // out = -a k o dl - t C^T s, the bond forces of Eq. 3 (f_, a = 2) and of f0 (a = 1).
+  void bond_forces(const Vec& k, double a, const Vec& s, double t, Vec& out) const;
 };
 
 }  // namespace lpm
