@@ -13,6 +13,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 option(LPM_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# Distributed runs on PETSc and MPI (engine/distributed/, docs/ARCHITECTURE.md): Debian's
+# petsc-dev, found by pkg-config (tools/install-deps.sh --mpi installs it).
+option(LPM_WITH_MPI "Build the distributed engine on PETSc and MPI (lpm::distributed)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -47,6 +50,14 @@ endfunction()
 foreach(lib core model dynamics matrix io)
   lpm_engine_library(${lib})
 endforeach()
+if(LPM_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS C CXX)
+  pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc>=3.18)
+  lpm_engine_library(distributed)
+  #   lpm::distributed  a body's part, its halo and reductions  + dynamics, PETSc, MPI
+  target_link_libraries(lpm_distributed PUBLIC lpm_dynamics PkgConfig::PETSC MPI::MPI_CXX)
+  target_compile_definitions(lpm_distributed PUBLIC LPM_WITH_MPI=1)
+endif()
 target_link_libraries(lpm_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 if(LPM_NATIVE)
   # Public: Eigen's alignment and vector width are part of the ABI, so every user of the
@@ -81,6 +92,9 @@ list(FILTER LPM_SCRIPTING_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(lpm_scripting STATIC ${LPM_SCRIPTING_SOURCES})
 target_include_directories(lpm_scripting SYSTEM PUBLIC ${LUA54_INCLUDE_DIRS} ${READLINE_INCLUDE_DIR})
 target_link_libraries(lpm_scripting PUBLIC lpm_engine ${LUA54_LIBRARIES} ${READLINE_LIBRARY})
+if(LPM_WITH_MPI)  # lpm run under mpirun (scripting/distributed.cpp)
+  target_link_libraries(lpm_scripting PUBLIC lpm_distributed)
+endif()
 add_executable(lpm scripting/main.cpp)
 target_link_libraries(lpm PRIVATE lpm_scripting)
 
@@ -92,7 +106,12 @@ include(CMakePackageConfigHelpers)
 install(TARGETS lpm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS lpm_core lpm_model lpm_dynamics lpm_matrix lpm_io lpm_engine EXPORT lpmTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY engine/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/engine FILES_MATCHING PATTERN "*.hpp")
+if(LPM_WITH_MPI)
+  install(DIRECTORY engine/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/engine FILES_MATCHING PATTERN "*.hpp")
+else()  # engine/distributed/ needs PETSc and MPI, which this build did not find
+  install(DIRECTORY engine/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/engine FILES_MATCHING PATTERN "*.hpp"
+          PATTERN "distributed" EXCLUDE)
+endif()
 install(EXPORT lpmTargets NAMESPACE lpm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lpm)
 configure_package_config_file(cmake/lpmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lpmConfig.cmake
                               INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lpm)

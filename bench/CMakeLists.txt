@@ -14,6 +14,13 @@ add_executable(lpm_bench_stability ${PROJECT_SOURCE_DIR}/tests/doctest_main.cpp
 target_link_libraries(lpm_bench_stability PRIVATE doctest::doctest lpm_engine)
 target_include_directories(lpm_bench_stability PRIVATE ${PROJECT_SOURCE_DIR}/tests/engine/dynamics)
 
+# Strong scaling of distributed runs (docs/scaling.md, tools/scaling_report.py).
+if(LPM_WITH_MPI)
+  add_executable(lpm_bench_distributed lpm_bench_distributed.cpp)
+  target_link_libraries(lpm_bench_distributed PRIVATE lpm_distributed)
+  target_include_directories(lpm_bench_distributed PRIVATE ${PROJECT_SOURCE_DIR})
+endif()
+
 find_program(LPM_LAMMPS lmp)
 find_program(LPM_MPIRUN mpirun)
 find_package(Python3 COMPONENTS Interpreter)

@@ -1,5 +1,7 @@
 #include "scripting/fields.hpp"
 
+#include "scripting/distributed.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -36,7 +38,8 @@ int field_width(const std::string& name, int dim) {
   return 0;
 }
 
-Vec field_values(Simulation& sim, const std::string& name) {
+namespace {
+Vec own_field(Simulation& sim, const std::string& name) {  // this process's particles
   if (name == "position") return sim.position();
   if (name == "reference_position") return sim.body().lattice().reference_position();
   if (name == "displacement") return sim.displacement();
@@ -45,6 +48,12 @@ Vec field_values(Simulation& sim, const std::string& name) {
   if (name == "damage") return sim.damage().matrix();
   if (name == "stress") return sim.stress();
   throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
+}
+}  // namespace
+
+Vec field_values(Simulation& sim, const std::string& name) {
+  // The whole body's: gathered under mpirun (collective), the field itself serially.
+  return whole_field(sim, own_field(sim, name), field_width(name, sim.dim()));
 }
 
 std::vector<std::string> component_names(const std::string& name, int dim) {
@@ -69,13 +78,13 @@ std::string default_component(const std::string& name) {
 
 Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component) {
   const int dim = sim.dim();
-  const Index n = sim.particles();
+  const Index n = whole_particles(sim);  // every result is the whole body's
   if (field_width(name, dim) == 0)
     throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
   const auto components = component_names(name, dim);
   if (name == "damage") {
     if (!component.empty()) throw Error("damage has no components (got '" + component + "')");
-    return sim.damage().matrix();
+    return whole_field(sim, sim.damage().matrix(), 1);
   }
   if (std::find(components.begin(), components.end(), component) == components.end())
     throw Error("unknown component '" + component + "' of " + name + " (expected " +
@@ -83,10 +92,10 @@ Vec scalar_field(Simulation& sim, const std::string& name, const std::string& co
   Vec out(n);
   if (name == "stress" && component == "max_principal") {
     // (1 - D) sigma_1(sigma0) = sigma_1((1 - D) sigma0), since 1 - D >= 0 (Eq. 4).
-    Arr s1(n);
-    max_principal(sim.undamaged_stress(), dim, n, s1);
-    out = ((1.0 - sim.damage()) * s1).matrix();
-    return out;
+    const Index own = sim.particles();
+    Arr s1(own);
+    max_principal(sim.undamaged_stress(), dim, own, s1);
+    return whole_field(sim, ((1.0 - sim.damage()) * s1).matrix(), 1);
   }
   const Vec values = field_values(sim, name);
   const int w = field_width(name, dim);

@@ -7,6 +7,7 @@
 
 #include "engine/model/material.hpp"
 #include "engine/core/parallel.hpp"
+#include "scripting/distributed.hpp"
 #include "scripting/bindings.hpp"
 
 namespace lpm::scripting {
@@ -349,6 +350,12 @@ void push_lpm_module(lua_State* L) {
   lua_setfield(L, -2, "console");
   lua_pushinteger(L, threads());
   lua_setfield(L, -2, "threads");
+  // Under mpirun (a distributed build): this process's rank, from 0, and the number of
+  // processes; 0 and 1 otherwise. Every process runs the script; rank 0 prints.
+  lua_pushinteger(L, process_rank());
+  lua_setfield(L, -2, "rank");
+  lua_pushinteger(L, process_count());
+  lua_setfield(L, -2, "processes");
 }
 
 }  // namespace lpm::scripting

@@ -2,12 +2,15 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
+#include <thread>
 #include <string>
 #include <vector>
 
 #include "engine/core/parallel.hpp"
 #include "scripting/console.hpp"
+#include "scripting/distributed.hpp"
 #include "scripting/interpreter.hpp"
 
 namespace {
@@ -232,11 +235,23 @@ int read_parameters(const CommandLine& c, InterpreterOptions& options) {
   return -1;
 }
 
+// Under mpirun only rank 0 prints; the others keep their stderr for an error of their own.
+FILE* error_stream = stderr;
+
+void quiet_other_processes() {
+  using lpm::scripting::is_root;
+  if (is_root()) return;
+  const int fd = dup(STDERR_FILENO);
+  if (fd >= 0) error_stream = fdopen(fd, "w");
+  if (!error_stream) error_stream = stderr;
+  if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr)) return;
+}
+
 int run_case(Interpreter& interpreter, const CommandLine& c) {
   std::string error;
   if (!interpreter.run_file(c.script, &error)) {
     // The script stopped early: parameters it had not reached yet are not "unused".
-    std::fprintf(stderr, "%s\n", error.c_str());
+    lpm::scripting::fail_processes(error, error_stream);
     return 1;
   }
   if (!restart_used(interpreter)) return 1;
@@ -277,12 +292,37 @@ int main(int argc, char** argv) {
   options.progress = isatty(STDERR_FILENO) != 0;
   options.console = c.command == "console";
   if (const int status = read_parameters(c, options); status >= 0) return status;
+  int processes = 1;
   try {
-    if (c.threads > 0) lpm::set_threads(c.threads);
+    processes = lpm::scripting::init_processes(&argc, &argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lpm: %s\n", e.what());
+    return 1;
+  }
+  struct Finalize {
+    ~Finalize() { lpm::scripting::finalize_processes(); }
+  } finalize;
+  if (processes > 1 && c.command == "console") {
+    if (lpm::scripting::is_root())
+      std::fprintf(stderr, "lpm: the console runs on one process; use lpm run under mpirun\n");
+    return 2;
+  }
+  quiet_other_processes();
+  if (!lpm::scripting::is_root()) options.progress = false;
+  try {
+    if (c.threads > 0) {
+      lpm::set_threads(c.threads);
+    } else if (processes > 1 && !std::getenv("OMP_NUM_THREADS")) {
+      // Under mpirun the processes on a machine share its cores: each takes its share
+      // (Open MPI names the processes on this node), not every core.
+      const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+      const int here = local ? std::max(1, std::atoi(local)) : processes;
+      lpm::set_threads(std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / here));
+    }
     Interpreter interpreter(std::move(options));
     return c.command == "run" ? run_case(interpreter, c) : console(interpreter, c);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "lpm: %s\n", e.what());
+    lpm::scripting::fail_processes(std::string("lpm: ") + e.what(), error_stream);
     return 1;
   }
 }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "scripting/distributed.hpp"
 #include "scripting/fields.hpp"
 
 namespace lpm::scripting {
@@ -24,16 +25,25 @@ double dissipated_energy(Simulation& sim, TrackerLength which) {
   return *gf * length;  // Eq. 12
 }
 
+namespace {
+// Rank 0 writes the file; under mpirun the other processes keep the counts only. The
+// reference positions are the whole body's (gathered: every process calls this).
+OutputFile open_file(const OutputSpec& spec, Simulation& sim, const OutputMeta& meta) {
+  const Vec X = whole_field(sim, sim.body().lattice().reference_position(), sim.dim());
+  if (!is_root()) return OutputFile::discard(spec.path, whole_particles(sim), sim.dim());
+  return OutputFile(spec.path, meta, X);
+}
+}  // namespace
+
 RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta)
-    : spec_(std::move(spec)),
-      file_(spec_.path, meta, sim.body().lattice().reference_position()),
-      dt_(sim.dt()) {}
+    : spec_(std::move(spec)), file_(open_file(spec_, sim, meta)), dt_(sim.dt()) {}
 
 namespace {
 OutputFile resume_file(const OutputSpec& spec, Simulation& sim, const Checkpoint& c) {
-  return OutputFile::resume(spec.path, sim.particles(), sim.dim(),
-                            static_cast<Index>(c.numbers.at("output.rows")),
-                            static_cast<int>(c.numbers.at("output.frames")), spec.fields);
+  const auto rows = static_cast<Index>(c.numbers.at("output.rows"));
+  const auto frames = static_cast<int>(c.numbers.at("output.frames"));
+  if (!is_root()) return OutputFile::discard(spec.path, whole_particles(sim), sim.dim(), rows, frames);
+  return OutputFile::resume(spec.path, whole_particles(sim), sim.dim(), rows, frames, spec.fields);
 }
 }  // namespace
 
@@ -177,7 +187,7 @@ void RunOutput::write_frame(Simulation& sim) {
   for (const auto& name : spec_.fields) {
     storage.push_back(field_values(sim, name));
     const int w = field_width(name, dim);
-    fields.push_back(FieldData{name, storage.back().data(), sim.particles(), w});
+    fields.push_back(FieldData{name, storage.back().data(), whole_particles(sim), w});
   }
   file_.write_fields(sim.time(), sim.step_count(), fields);
 }

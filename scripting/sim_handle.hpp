@@ -23,6 +23,10 @@ struct SimHandle {
   int body_id = 0;
   int body_sets = 0;  // sets of the body when the simulation was made: the valid ones
   std::unique_ptr<Simulation> sim;
+  // Under mpirun (scripting/distributed.hpp) sim holds this process's part; the whole body
+  // stays here for what the API shows of it (positions, sets, counts). Null serially.
+  std::unique_ptr<Body> whole;
+  const Body& body() const { return whole ? *whole : sim->body(); }
   std::vector<StepHook> hooks;
   std::vector<ReactionProbe> reactions;
   std::unique_ptr<RunOutput> output;

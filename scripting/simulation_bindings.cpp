@@ -10,6 +10,7 @@
 #include "scripting/fields.hpp"
 #include "scripting/persist.hpp"
 #include "scripting/progress.hpp"
+#include "scripting/distributed.hpp"
 #include "scripting/sim_handle.hpp"
 
 namespace lpm::scripting {
@@ -72,6 +73,12 @@ void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::st
   h.restored_from = path;
 }
 
+// Under mpirun the state is the whole body's on every process (Simulation::state); rank 0
+// writes the file, in the serial layout.
+void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
+  if (is_root()) write_checkpoint(path, c);
+}
+
 int sim_checkpoint(lua_State* L) {
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
@@ -79,7 +86,7 @@ int sim_checkpoint(lua_State* L) {
   if (h.busy)
     throw lpm::Error("sim:checkpoint cannot be called from a step callback: the step is not "
                      "complete there (use sim:output{checkpoint_every = ...})");
-  write_checkpoint(path, capture(L, h));
+  write_checkpoint_file(path, capture(L, h));
   return 0;
 }
 
@@ -165,7 +172,7 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     // After the row, frame and callbacks of this step: a run resumed here continues with
     // the next step, as the uninterrupted one does.
     if (h.checkpoint_every > 0 && now % h.checkpoint_every == 0)
-      write_checkpoint(h.checkpoint_path, capture(L, h));
+      write_checkpoint_file(h.checkpoint_path, capture(L, h));
     progress.update(now, sim.time());
   }
   progress.finish();
@@ -224,7 +231,7 @@ int sim_get(lua_State* L) {
     return 1;
   }
   const SetId set = check_set(L, 3, h.body_id, h.body_sets);
-  const auto& members = sim.body().lattice().set(set);
+  const auto& members = h.body().lattice().set(set);
   Vec picked(static_cast<Index>(members.size()) * w);
   for (std::size_t i = 0; i < members.size(); ++i)
     picked.segment(static_cast<Index>(i) * w, w) = values.segment(members[i] * w, w);
@@ -241,14 +248,14 @@ int sim_set(lua_State* L) {
     throw ArgError(2, unknown_name("field to set", name, settable));
   const int dim = sim.dim();
   const int w = name == "damage" ? 1 : dim;
-  const Index n = sim.particles();
+  const Index n = whole_particles(sim);  // the whole body's, also under mpirun
   Vec values(n * w);
   if (lua_type(L, 3) == LUA_TTABLE) {
     const auto v = read_numbers(L, 3, 3, name, static_cast<std::size_t>(n * w));
     values = Eigen::Map<const Vec>(v.data(), n * w);
   } else if (lua_type(L, 3) == LUA_TFUNCTION) {
     const LuaRef fn(L, 3);
-    const Vec& X = sim.body().lattice().reference_position();
+    const Vec& X = h.body().lattice().reference_position();
     ensure_stack(L, dim + w + 3);
     for (Index p = 0; p < n; ++p) {
       lua_pushvalue(L, 3);
@@ -271,6 +278,7 @@ int sim_set(lua_State* L) {
   } else {
     throw ArgError(3, expected(L, 3, "table or function"));
   }
+  values = part_field(sim, values, w);  // this process's particles (all of them serially)
   if (name == "displacement")
     sim.set_displacement(values);
   else if (name == "velocity")
@@ -499,7 +507,7 @@ int sim_summary(lua_State* L) {
     }
     lua_pop(L, 1);
   }
-  if (h.output) {
+  if (h.output && is_root()) {
     for (const auto& [key, value] : text) {
       if (numbers.count(key))
         h.output->file().write_summary(key, numbers[key]);
@@ -570,13 +578,13 @@ int sim_snapshot(lua_State* L) {
   const auto slice_z = o.opt_number("slice_z");
   if (slice_z && dim == 2) o.fail("slice_z", "a 2D body has no slices");
 
-  const Vec values = scalar_field(sim, name, component);
+  const Vec values = scalar_field(sim, name, component);  // the whole body's
   Slice slice;
   if (dim == 2) {
-    slice.x = sim.body().lattice().reference_position();
+    slice.x = h.body().lattice().reference_position();
     slice.value = values;
   } else {
-    slice = slice_nearest(sim.body().lattice(), values, slice_z);
+    slice = slice_nearest(h.body().lattice(), values, slice_z);
   }
   const Vec& xs = slice.x;
   const Vec& vs = slice.value;
@@ -587,7 +595,18 @@ int sim_snapshot(lua_State* L) {
   data.spacing = sim.body().spacing();
   data.title = o.opt_string("title").value_or(component.empty() ? name : name + " " + component);
   data.time = sim.time();
-  const SnapshotInfo info = write_png_snapshot(file, data);
+  // Under mpirun rank 0 draws the picture; every process returns its figures.
+  SnapshotInfo info{};
+  if (is_root()) info = write_png_snapshot(file, data);
+  if (const Halo* halo = sim.halo()) {
+    double figures[4] = {double(info.width), double(info.height), info.vmin, info.vmax};
+    if (!is_root()) figures[0] = figures[1] = figures[2] = figures[3] = 0.0;
+    halo->sum(figures, 4);  // rank 0's values plus zeros: rank 0's, exactly
+    info.width = static_cast<int>(figures[0]);
+    info.height = static_cast<int>(figures[1]);
+    info.vmin = figures[2];
+    info.vmax = figures[3];
+  }
   lua_createtable(L, 0, 5);
   lua_pushstring(L, file.c_str());
   lua_setfield(L, -2, "file");
@@ -615,10 +634,10 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.dt());
   else if (key == "step_count")
     lua_pushinteger(L, sim.step_count());
-  else if (key == "particles")
-    lua_pushinteger(L, sim.particles());
+  else if (key == "particles")  // the whole body's, also under mpirun
+    lua_pushinteger(L, whole_particles(sim));
   else if (key == "bonds")
-    lua_pushinteger(L, sim.bonds());
+    lua_pushinteger(L, static_cast<lua_Integer>(h.body().lattice().bonds().size()));
   else if (key == "dim")
     lua_pushinteger(L, sim.dim());
   else if (key == "model")
@@ -671,6 +690,10 @@ int sim_tostring(lua_State* L) {
 
 SimulationRef check_simulation(lua_State* L, int arg) {
   SimHandle& h = check_sim(L, arg);
+  // (The matrix form's users: operators, modes, static solves.)
+  if (h.sim->halo())
+    throw lpm::Error("the matrix form (sim:operator, modes, static solves) is not available under "
+                     "mpirun yet: run it on one process");
   return SimulationRef{*h.sim, h.body_id, h.body_sets};
 }
 
@@ -725,7 +748,8 @@ int lpm_simulation(lua_State* L) {
   auto h = std::make_unique<SimHandle>();
   h->body_id = body.id;
   h->body_sets = body.body.lattice().set_count();
-  h->sim = std::make_unique<Simulation>(Body(body.body), options);
+  h->sim = make_simulation(body.body, options);
+  if (h->sim->halo()) h->whole = std::make_unique<Body>(body.body);
   h->id = ++context(L)->simulations;
   if (context(L)->profile) {
     h->print_profile = true;

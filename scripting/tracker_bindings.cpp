@@ -139,7 +139,10 @@ int sim_crack_tracker(lua_State* L) {
     o.fail("region", message);
   }
   lua_pop(L, 1);
-  if (sim.body().lattice().set(region).empty()) o.fail("region", "the region holds no particle");
+  // Under mpirun each process holds the region's owned members: count them all.
+  double members = static_cast<double>(sim.body().lattice().set(region).size());
+  if (sim.halo()) members = sim.halo()->sum(members);
+  if (members == 0) o.fail("region", "the region holds no particle");
   std::array<double, 3> o3{0, 0, 0};
   for (int a = 0; a < dim; ++a) o3[a] = origin[a];
   const int id = sim.add_crack_tracker(name, o3, region, spacing, window);

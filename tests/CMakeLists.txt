@@ -6,6 +6,7 @@ add_library(lpm_doctest_main STATIC doctest_main.cpp)
 target_link_libraries(lpm_doctest_main PUBLIC doctest::doctest lpm_engine)
 
 file(GLOB_RECURSE LPM_ENGINE_TESTS CONFIGURE_DEPENDS engine/*.cpp)
+list(FILTER LPM_ENGINE_TESTS EXCLUDE REGEX ".*/engine/distributed/.*")  # below, with MPI
 if(LPM_ENGINE_TESTS)
 add_executable(test_engine ${LPM_ENGINE_TESTS})
 # These compare the engine's products with Eigen's bit for bit: compiled, like the engine's
@@ -60,3 +61,30 @@ add_test(NAME downstream COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_D
          -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/downstream -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream
          -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)
 set_tests_properties(downstream PROPERTIES LABELS "unit")
+
+# Distributed runs (LPM_WITH_MPI): the same doctest executable on 1, 2 and 4 processes
+# (--oversubscribe: more processes than the 2 cores of CI), label "mpi".
+if(LPM_WITH_MPI)
+  file(GLOB LPM_DISTRIBUTED_TESTS CONFIGURE_DEPENDS engine/distributed/*.cpp)
+  add_executable(test_distributed ${LPM_DISTRIBUTED_TESTS})
+  target_link_libraries(test_distributed PRIVATE doctest::doctest lpm_distributed)
+  foreach(n 1 2 4)
+    add_test(NAME mpi_${n} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n}
+             --oversubscribe ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_distributed> ${MPIEXEC_POSTFLAGS})
+    # One thread per process: the processes share the 2 cores.
+    set_tests_properties(mpi_${n} PROPERTIES LABELS "mpi" TIMEOUT 900
+                         ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  endforeach()
+  # lpm run under mpirun: the cases' run files against the serial ones (tests/scripting/
+  # distributed mirrors scripting/distributed.cpp); it starts lpm and mpirun itself.
+  if(TARGET lpm)
+    add_executable(test_mpirun scripting/distributed/test_mpirun.cpp)
+    target_link_libraries(test_mpirun PRIVATE doctest::doctest ${HDF5_C_LIBRARIES})
+    target_include_directories(test_mpirun SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+    target_compile_definitions(test_mpirun PRIVATE LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      LPM_BINARY="$<TARGET_FILE:lpm>" LPM_MPIRUN="${MPIEXEC_EXECUTABLE}")
+    add_dependencies(test_mpirun lpm)
+    add_test(NAME mpirun COMMAND test_mpirun)
+    set_tests_properties(mpirun PROPERTIES LABELS "mpi" TIMEOUT 900 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  endif()
+endif()

@@ -3,6 +3,8 @@
 #   tools/install-deps.sh          build, tests, report scripts
 #   tools/install-deps.sh --bench  also LAMMPS and MPI, for the peer comparison of the
 #                                  benchmarks (cmake --build build --target bench)
+#   tools/install-deps.sh --mpi    also PETSc, Open MPI and parallel HDF5, for distributed
+#                                  runs (-DLPM_WITH_MPI=ON; tools/build_mpi.sh)
 set -euo pipefail
 packages=(
   g++ cmake make pkg-config
@@ -18,6 +20,9 @@ packages=(
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(lammps openmpi-bin)
+fi
+if [[ "${1:-}" == "--mpi" ]]; then
+  packages+=(petsc-dev openmpi-bin libhdf5-openmpi-dev)
 fi
 missing=()
 for p in "${packages[@]}"; do

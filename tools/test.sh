@@ -1,8 +1,18 @@
 #!/usr/bin/env bash
 # Install what is missing, build, and run the test suite CI runs: the "unit" tests and the
-# reduced "stress" set. Long verification/validation runs: ctest --test-dir build -L verification
+# reduced "stress" set, then the "mpi" tests of the distributed build (build-mpi/). Long
+# verification/validation runs: ctest --test-dir build -L verification
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
 bash tools/build.sh
 ctest --test-dir build -L "^(unit|stress)$" --output-on-failure -j1
+# The distributed variant (PETSc, MPI): its own build directory and the "mpi" tests, 1, 2
+# and 4 processes, so that it cannot rot. LPM_SKIP_MPI=1 leaves it out.
+if [[ "${LPM_SKIP_MPI:-0}" != 1 ]]; then
+  bash tools/install-deps.sh --mpi
+  bash tools/build_mpi.sh
+  # mpirun refuses root unless told (CI and fresh machines run as root).
+  OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    ctest --test-dir build-mpi -L "^mpi$" --output-on-failure -j1
+fi

@@ -47,7 +47,7 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
   sample_l_.assign(n, 0.0);
 }
 
-void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
+void CrackTracker::update(const Vec& X, int dim, const Arr& D, const Halo* halo) {
   // Fig. 3: the farthest fully damaged particle from the origin. Damage never decreases,
   // so this distance never decreases either and the tip only moves when it grows.
   double best = distance_ * distance_;
@@ -64,15 +64,23 @@ void CrackTracker::update(const Vec& X, int dim, const Arr& D) {
       best_p = p;
     }
   }
+  double at[3] = {0, 0, 0};  // the new tip
+  if (best_p >= 0)
+    for (int a = 0; a < dim; ++a) at[a] = X[best_p * dim + a];
+  if (halo) {
+    Index global = best_p >= 0 ? halo->global_index(best_p) : -1;
+    halo->max_location(best, global, at, dim);
+    best_p = global;
+  }
   const double elapsed = time_ - last_update_time_;
   last_update_time_ = time_;
   if (best_p >= 0) {
     double step = 0, grown = 0;  // Eq. 11/12: |r_{n+1} - r_n|; |old tip - last vertex|
     for (int a = 0; a < dim; ++a) {
-      const double d = X[best_p * dim + a] - tip_[a], g = tip_[a] - vertex_[a];
+      const double d = at[a] - tip_[a], g = tip_[a] - vertex_[a];
       step += d * d;
       grown += g * g;
-      tip_[a] = X[best_p * dim + a];
+      tip_[a] = at[a];
     }
     step = std::sqrt(step);
     length_ += step;

@@ -1,5 +1,6 @@
 // What a run reports: energies, momentum, crack tips (Eqs. 11-12) and reactions.
 #pragma once
+#include "engine/core/halo.hpp"
 #include <array>
 #include <limits>
 #include <string>
@@ -79,7 +80,10 @@ class CrackTracker {
                const CrackTrackerOptions& options);
 
   // Called once per step with the reference positions and damage, after set_time.
-  void update(const Vec& X, int dim, const Arr& D);
+  // With a halo (a distributed run; the region holds this process's owned particles) the
+  // farthest particle is the farthest over processes, the lowest global index among ties,
+  // which is the serial choice; every process then holds the same tracker.
+  void update(const Vec& X, int dim, const Arr& D, const Halo* halo = nullptr);
   // Speed over the window since the previous sample (Eq. 11), then starts a new window.
   double sample_speed(double time);
 

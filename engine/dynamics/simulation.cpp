@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -103,7 +104,25 @@ void validate_options(const SimulationOptions& o, const Material& m) {
 }
 
 Simulation::Simulation(Body body, SimulationOptions options)
-    : body_(std::move(body)),
+    : Simulation(std::move(body), std::move(options), nullptr) {}
+
+namespace {
+Body&& checked_part(Body& body, const Halo* halo) {
+  if (!halo) return std::move(body);
+  const Lattice& lat = body.lattice();
+  LPM_REQUIRE(lat.is_part(), "a distributed simulation needs a part of a lattice (Lattice::part)");
+  LPM_REQUIRE(halo->local_count() == lat.count() && halo->owned_begin() == lat.owned_begin() &&
+                  halo->owned_end() == lat.owned_end(),
+              "the halo's particles (", halo->local_count(), ", owned [", halo->owned_begin(), ", ",
+              halo->owned_end(), ")) are not the part's (", lat.count(), ", owned [",
+              lat.owned_begin(), ", ", lat.owned_end(), "))");
+  return std::move(body);
+}
+}  // namespace
+
+Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<const Halo> halo)
+    : halo_(std::move(halo)),
+      body_(checked_part(body, halo_.get())),
       options_(validated(options, body_.material())),
       pending_law_(std::async(threads() > 1 ? std::launch::async : std::launch::deferred,
                               [this] {
@@ -116,7 +135,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
       ops_(timed("operators", [&] { return assemble_operators(body_, /*with_B_csr=*/false); })),
       force_(ops_) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
-  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_); });
+  if (halo_) force_.set_halo(halo_.get());
+  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, 40, halo_.get()); });
   {
     const auto t_wait = std::chrono::steady_clock::now();
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error
@@ -139,6 +159,7 @@ Simulation::Simulation(Body body, SimulationOptions options)
     for (Index p : body_.lattice().set(set)) elastic_[p] = 1;
   }
   changed_.assign(N, 0);
+  if (halo_) ghost_D_.assign(N - (halo_->owned_end() - halo_->owned_begin()), 0.0);
   f0_ = Vec::Zero(ops_.bonds);
   sigma0_ = Vec::Zero(ops_.voigt * N);
 
@@ -155,7 +176,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
     grp.bc = g;
     for (Index p : body_.lattice().set(vbcs[g].set))
       if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
-    if (grp.dofs.empty()) continue;
+    // A part keeps the groups it has no dofs of, so every process runs the same phases.
+    if (grp.dofs.empty() && !halo_) continue;
     grp.does_work = !grp.value.is_zero();
     grp.u_before.resize(grp.dofs.size());
     grp.v_free.resize(grp.dofs.size());
@@ -167,7 +189,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
     DofGroup grp;
     grp.value = t.traction;
     for (Index p : body_.lattice().set(t.set)) grp.dofs.push_back(p * dim + t.axis);
-    if (grp.dofs.empty()) continue;
+    // A part keeps the groups it has no dofs of, so every process runs the same phases.
+    if (grp.dofs.empty() && !halo_) continue;
     grp.does_work = !grp.value.is_zero();
     grp.u_before.resize(grp.dofs.size());
     boundary_functions_ |= !grp.value.is_constant();
@@ -266,6 +289,7 @@ void Simulation::predict() {  // Eq. 14
   for_chunks(ops_.dofs, [&](Index i, Index n) {
     u_half_.segment(i, n) = u_.segment(i, n) + h * v_.segment(i, n);
   });
+  if (halo_) halo_->update_ghosts(u_half_.data(), ops_.dim);
 }
 
 void Simulation::forces() { force_.compute(u_half_, F_); }  // Eqs. 2-3
@@ -327,6 +351,7 @@ void Simulation::boundary_work() {
 // Step 3 of Fig. 4: undamaged stress at u_{m+1} (Eq. 18), Rankine equivalent stress, its
 // history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
 void Simulation::update_damage() {
+  update_ghost_displacement();
   force_.undamaged_bond_forces(u_, f0_);
   damage_from_f0();
   stress_fresh_ = true;  // sigma0_ is the stress at u_{m+1}
@@ -346,42 +371,77 @@ void Simulation::damage_from_f0() {
   particle_stress(ops_, f0_, sigma0_);
   // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
   // sigma_t rose above the strength: a handful of particles per step near crack tips.
+  // (A part's ghosts get a history from their partial stress too; only owners set D.)
   const Index grew = raise_history(sigma0_, ops_.dim, ops_.particles, damage_law_->strength(),
                                    sigma_t_, grew_);
-  if (grew == 0) return;
   Index count = 0;
-  if (elastic_.empty()) {
-    for (Index I = 0; I < ops_.particles; ++I)
-      if (grew_[I]) changed_[count++] = I;
-  } else {  // no-damage zones keep D = 0 (Body::no_damage)
-    for (Index I = 0; I < ops_.particles; ++I)
-      if (grew_[I] && !elastic_[I]) changed_[count++] = I;
+  if (grew > 0) {
+    const Index begin = owned_begin(), end = owned_end();
+    if (elastic_.empty()) {
+      for (Index I = begin; I < end; ++I)
+        if (grew_[I]) changed_[count++] = I;
+    } else {  // no-damage zones keep D = 0 (Body::no_damage)
+      for (Index I = begin; I < end; ++I)
+        if (grew_[I] && !elastic_[I]) changed_[count++] = I;
+    }
+    for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
   }
+  if (halo_) count = exchange_damage(count);  // collective: every process, every step
   if (count == 0) return;
-  for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
   force_.update_damage(D_, changed_.data(), count);
+}
+
+void Simulation::update_ghost_displacement() {
+  if (halo_) halo_->update_ghosts(u_.data(), ops_.dim);
+}
+
+Index Simulation::exchange_damage(Index count) {
+  const Index begin = halo_->owned_begin(), end = halo_->owned_end(), N = ops_.particles;
+  std::size_t g = 0;
+  for (Index I = 0; I < begin; ++I) ghost_D_[g++] = D_[I];
+  for (Index I = end; I < N; ++I) ghost_D_[g++] = D_[I];
+  halo_->update_ghosts(D_.data(), 1);
+  g = 0;
+  for (Index I = 0; I < begin; ++I)
+    if (D_[I] != ghost_D_[g++]) changed_[count++] = I;
+  for (Index I = end; I < N; ++I)
+    if (D_[I] != ghost_D_[g++]) changed_[count++] = I;
+  return count;
 }
 
 void Simulation::track_cracks() {
   const Vec& X = body_.lattice().reference_position();
   for (auto& t : trackers_) {
     t.set_time(time_ + dt_);
-    t.update(X, ops_.dim, D_);
+    t.update(X, ops_.dim, D_, halo_.get());
   }
 }
 
 void Simulation::check_stability() {
   if ((step_count_ + 1) % options_.stability_check_every != 0) return;
   const double c = wave_speeds(body_.material(), body_.model()).longitudinal;
-  const double vmax = v_.lpNorm<Eigen::Infinity>();
+  double vmax;
+  bool finite;
+  if (halo_) {  // the owned dofs, then the largest over processes (+inf for a non-finite one)
+    const int dim = ops_.dim;
+    const auto v = v_.segment(halo_->owned_begin() * dim, (halo_->owned_end() - halo_->owned_begin()) * dim);
+    const double local = std::isfinite(v.sum()) ? v.lpNorm<Eigen::Infinity>()
+                                                : std::numeric_limits<double>::infinity();
+    vmax = halo_->max(local);
+    finite = std::isfinite(vmax);
+  } else {
+    vmax = v_.lpNorm<Eigen::Infinity>();
+    finite = std::isfinite(v_.sum());
+  }
   // A particle faster than the longitudinal wave speed means strains of order one: the
   // linearised lattice is meaningless there, and an unstable mode has taken over.
-  if (std::isfinite(v_.sum()) && vmax <= c) return;
+  if (finite && vmax <= c) return;
   const double limit = stable_dt();
   // Damage lowers omega_max, so the damaged limit alone can read dt/limit < 1 for a run
   // started above the undamaged one: report both (error path only, so allocating is fine).
   std::string undamaged;
-  if (D_.size() > 0 && D_.maxCoeff() > 0.0) {
+  const double Dmax = D_.size() > 0 ? D_.maxCoeff() : 0.0;
+  if ((halo_ ? halo_->max(Dmax) : Dmax) > 0.0) {
     force_.set_damage(Arr::Zero(D_.size()));
     const double limit0 = stable_dt();
     force_.set_damage(D_);
@@ -416,6 +476,7 @@ Vec Simulation::position() const { return body_.lattice().reference_position() +
 
 const Vec& Simulation::internal_force() {
   if (!force_fresh_) {
+    update_ghost_displacement();
     force_.compute(u_, F_current_);
     force_fresh_ = true;
   }
@@ -431,6 +492,7 @@ void Simulation::internal_force(const Vec& u, Vec& F) {
 
 const Vec& Simulation::undamaged_stress() {
   if (!stress_fresh_) {
+    update_ghost_displacement();
     force_.undamaged_bond_forces(u_, f0_);
     particle_stress(ops_, f0_, sigma0_);
     stress_fresh_ = true;
@@ -464,6 +526,7 @@ void Simulation::set_damage(const Arr& D) {
               ops_.particles, " (one per particle)");
   LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
   D_ = D;
+  if (halo_) halo_->update_ghosts(D_.data(), 1);  // the owners' values
   if (damage_law_)
     for (Index i = 0; i < D_.size(); ++i)
       sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
@@ -473,6 +536,19 @@ void Simulation::set_damage(const Arr& D) {
 
 Energies Simulation::energy() {
   Energies e;
+  if (halo_) {  // each process's share, summed
+    const int dim = ops_.dim;
+    update_ghost_displacement();
+    double part[3] = {
+        0.5 * ops_.mass *
+            v_.segment(halo_->owned_begin() * dim, (halo_->owned_end() - halo_->owned_begin()) * dim).squaredNorm(),
+        force_.strain_energy(u_), external_work_};
+    halo_->sum(part, 3);
+    e.kinetic = part[0];
+    e.strain = part[1];
+    e.external_work = part[2];
+    return e;
+  }
   e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
   e.strain = force_.strain_energy(u_);
   e.external_work = external_work_;
@@ -482,10 +558,12 @@ Energies Simulation::energy() {
 std::array<double, 3> Simulation::momentum() const {
   std::array<double, 3> p{0, 0, 0};
   const int dim = ops_.dim;
+  const Index begin = owned_begin(), count = owned_end() - begin;
   for (int a = 0; a < dim; ++a)
-    p[a] = ops_.mass * Eigen::Map<const Vec, 0, Eigen::InnerStride<>>(v_.data() + a, ops_.particles,
+    p[a] = ops_.mass * Eigen::Map<const Vec, 0, Eigen::InnerStride<>>(v_.data() + begin * dim + a, count,
                                                                        Eigen::InnerStride<>(dim))
                            .sum();
+  if (halo_) halo_->sum(p.data(), dim);
   return p;
 }
 
@@ -496,6 +574,7 @@ double Simulation::reaction(SetId set, int axis) {
   const Vec& s0 = undamaged_stress();
   double R = 0;
   for (Index p : members) R += (1.0 - D_[p]) * s0[axis * ops_.particles + p];  // Eq. 4
+  if (halo_) R = halo_->sum(R);  // a part's sets hold its owned particles only
   return R * body_.particle_area();
 }
 
@@ -505,7 +584,7 @@ double Simulation::constraint_force(int velocity_bc) const {
   double f = 0;
   for (const auto& g : velocity_groups_)
     if (g.bc == velocity_bc) f += g.force;
-  return f;
+  return halo_ ? halo_->sum(f) : f;
 }
 
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
@@ -532,7 +611,7 @@ double Simulation::stable_dt(int iterations) {
         force_.compute(x, F);
         y = -m_inv * F;  // M^-1 K x
       },
-      ops_.dofs, iterations);
+      ops_.dofs, iterations, 12345, halo_.get());
   force_fresh_ = false;
   return 2.0 / std::sqrt(lambda);
 }
@@ -542,6 +621,26 @@ double Simulation::stable_dt(int iterations) {
 SimulationState Simulation::state() const {
   SimulationState s;
   s.step = step_count_;
+  if (halo_) {  // the whole body's state, the same on every process (collective)
+    const Index b = halo_->owned_begin();
+    const int dim = ops_.dim;
+    const auto whole = [&](const double* local, int width) {
+      const std::vector<double> all = halo_->all_gather(local + b * width, width);
+      return Vec(Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size())));
+    };
+    s.u = whole(u_.data(), dim);
+    s.v = whole(v_.data(), dim);
+    s.D = whole(D_.data(), 1).array();
+    s.sigma_t = whole(sigma_t_.data(), 1).array();
+    s.external_work = halo_->sum(external_work_);
+    for (const auto& g : velocity_groups_) {
+      s.boundary.push_back(g.current);
+      s.boundary.push_back(halo_->sum(g.force));
+    }
+    for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
+    for (const auto& t : trackers_) s.trackers.push_back(t.save());
+    return s;
+  }
   s.u = u_;
   s.v = v_;
   s.D = D_;
@@ -557,6 +656,34 @@ SimulationState Simulation::state() const {
 }
 
 void Simulation::restore(const SimulationState& s) {
+  if (halo_) {  // a whole body's state (state()): this part's entries, the sums on rank 0
+    const Index N = halo_->global_count(), local = ops_.particles;
+    const int dim = ops_.dim;
+    LPM_REQUIRE(s.u.size() == N * dim && s.v.size() == N * dim && s.D.size() == N && s.sigma_t.size() == N,
+                "the saved state is for ", s.D.size(), " particles, this body has ", N);
+    SimulationState mine = s;
+    mine.u.resize(local * dim);
+    mine.v.resize(local * dim);
+    mine.D.resize(local);
+    mine.sigma_t.resize(local);
+    for (Index q = 0; q < local; ++q) {
+      const Index g = halo_->global_index(q);
+      mine.u.segment(q * dim, dim) = s.u.segment(g * dim, dim);
+      mine.v.segment(q * dim, dim) = s.v.segment(g * dim, dim);
+      mine.D[q] = s.D[g];
+      mine.sigma_t[q] = s.sigma_t[g];
+    }
+    const bool root = halo_->rank() == 0;
+    if (!root) mine.external_work = 0.0;
+    for (std::size_t i = 1; i < 2 * velocity_groups_.size() && i < mine.boundary.size(); i += 2)
+      if (!root) mine.boundary[i] = 0.0;  // a constraint force is summed over processes
+    restore_local(mine);
+    return;
+  }
+  restore_local(s);
+}
+
+void Simulation::restore_local(const SimulationState& s) {
   const auto n = ops_.dofs, N = ops_.particles;
   LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
               "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
@@ -614,6 +741,32 @@ class Fnv {
 }  // namespace
 
 std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
+  std::vector<FingerprintPart> parts = local_fingerprint(time);
+  if (!halo_) return parts;
+  // Distributed: each part's hash over every process's, in rank order (the same on every
+  // process), after the process count, so a checkpoint restarts on the same count only.
+  std::vector<double> halves;
+  for (const auto& p : parts) {
+    halves.push_back(static_cast<double>(p.hash >> 32));
+    halves.push_back(static_cast<double>(p.hash & 0xffffffffu));
+  }
+  const std::vector<double> all = halo_->gather_per_process(halves.data(), static_cast<int>(halves.size()));
+  const int procs = halo_->size();
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    Fnv h;
+    for (int r = 0; r < procs; ++r) {
+      h.value(all[r * halves.size() + 2 * k]);
+      h.value(all[r * halves.size() + 2 * k + 1]);
+    }
+    parts[k].hash = h.get();
+  }
+  Fnv h;
+  h.value(procs);
+  parts.insert(parts.begin(), {"processes", h.get(), detail::concat(procs, " processes")});
+  return parts;
+}
+
+std::vector<FingerprintPart> Simulation::local_fingerprint(double time) const {
   std::vector<FingerprintPart> parts;
   const Vec& X = body_.lattice().reference_position();
   {

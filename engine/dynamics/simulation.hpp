@@ -106,6 +106,14 @@ void validate_options(const SimulationOptions& options, const Material& material
 class Simulation {
  public:
   Simulation(Body body, SimulationOptions options = {});
+  // A part of a distributed run (docs/ARCHITECTURE.md, "Distributed runs"): body is this
+  // process's part (Lattice::part), halo moves the ghosts' values and sums over processes.
+  // Fields are the part's (owned particles, then ghosts, in the whole body's order); results
+  // (energy, momentum, reactions, constraint forces, trackers, the stability check, the
+  // stable step) are the whole body's on every process. Every member that reads or moves
+  // another process's values is collective: all processes call it in the same order.
+  Simulation(Body body, SimulationOptions options, std::shared_ptr<const Halo> halo);
+  const Halo* halo() const { return halo_.get(); }
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
@@ -188,6 +196,9 @@ class Simulation {
 
   // Checkpoint and restart (engine/io/checkpoint.hpp). restore() checks sizes only; the
   // fingerprint check is the caller's (restore_checkpoint does it).
+  // Distributed (a halo): state() is the whole body's, the same on every process, and
+  // restore() takes such a state and keeps this part's entries; the fingerprint combines
+  // every process's, after a "processes" part, so a checkpoint restarts on the same count.
   SimulationState state() const;
   void restore(const SimulationState& state);
   // Boundary functions are evaluated at 0 and at `time` (a checkpoint's), so a changed
@@ -217,6 +228,8 @@ class Simulation {
     double seconds = 0.0;
   };
   void assemble_phases();
+  void restore_local(const SimulationState& state);
+  std::vector<FingerprintPart> local_fingerprint(double time) const;
   void predict();
   void forces();
   void tractions();
@@ -231,6 +244,12 @@ class Simulation {
   void boundary_work();
   void apply_velocity_values();
   void mark_stale() { force_fresh_ = stress_fresh_ = false; }
+  // Distributed runs: u's ghosts from their owners (before a product at u_); the changed
+  // ghosts' damage after the owners updated it, appended to changed_ from `count` on.
+  void update_ghost_displacement();
+  Index exchange_damage(Index count);
+  Index owned_begin() const { return halo_ ? halo_->owned_begin() : 0; }
+  Index owned_end() const { return halo_ ? halo_->owned_end() : ops_.particles; }
 
   // Runs f, adding its wall time to setup_ under `name` (the constructor's parts).
   template <class F>
@@ -242,6 +261,7 @@ class Simulation {
   }
 
   std::chrono::steady_clock::time_point constructed_ = std::chrono::steady_clock::now();  // first
+  std::shared_ptr<const Halo> halo_;                       // null: the whole body here
   double setup_wall_ = 0.0;                                // the constructor's wall time
   std::vector<std::pair<std::string, double>> setup_;  // filled while the rest is built
   Body body_;
@@ -269,6 +289,7 @@ class Simulation {
   Arr D_, sigma_t_;
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
+  std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
 

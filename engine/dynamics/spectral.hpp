@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 
+#include "engine/core/halo.hpp"
 #include "engine/core/types.hpp"
 
 namespace lpm {
@@ -19,11 +20,16 @@ struct Operators;
 // 2 / sqrt of its Lanczos estimate is returned: 40 steps leave ~1e-3 in lambda, 5e-4 in dt,
 // far inside the default's 0.95 fraction, for 40 x 4 sparse products at set-up.
 // Tension-only damage is covered too (its secant stiffness has the same form).
-double damage_proof_dt(const Operators& ops, int iterations = 40);
-
+// With a halo (a part of a distributed body, halo.hpp) the iteration runs on the whole body:
+// the same start vector, ghosts updated before each product, dot products summed over
+// processes; the limit then differs from the serial one at round-off.
+double damage_proof_dt(const Operators& ops, int iterations = 40, const Halo* halo = nullptr);
 // Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
-// (three vectors, no reorthogonalisation) from a seeded random start.
+// (three vectors, no reorthogonalisation) from a seeded random start. With a halo, n is the
+// part's local unknowns (width per particle), x's ghosts are current when apply is called,
+// and the start vector is the whole body's, entry by global index.
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
-                          int iterations = 80, std::uint64_t seed = 12345);
+                          int iterations = 80, std::uint64_t seed = 12345,
+                          const Halo* halo = nullptr);
 
 }  // namespace lpm

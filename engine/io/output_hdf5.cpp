@@ -91,6 +91,7 @@ struct OutputFile::Impl {
   Index resumed_rows = -1;  // >= 0: a resumed file; add_series opens series of this length
   int next_frame = 0;  // advances even when a frame fails half-written, so k never repeats
   std::vector<XdmfFrame> frames;
+  bool discard = false;  // OutputFile::discard: counts only
 
   void flush() { check(H5Fflush(file.get(), H5F_SCOPE_LOCAL), where, "cannot flush"); }
 };
@@ -300,6 +301,24 @@ OutputFile::~OutputFile() {
 OutputFile::OutputFile(OutputFile&&) noexcept = default;
 OutputFile& OutputFile::operator=(OutputFile&&) noexcept = default;
 
+OutputFile OutputFile::discard(const std::string& path, Index particles, int dim, Index rows,
+                               int frames) {
+  OutputFile out;
+  out.impl_ = std::make_unique<Impl>();
+  out.impl_->discard = true;
+  out.impl_->length = rows;
+  out.impl_->resumed_rows = rows > 0 ? rows : -1;
+  for (int k = 0; k < frames; ++k) out.impl_->frames.push_back(XdmfFrame{k, 0.0, 0, {}});
+  out.impl_->next_frame = frames;
+  out.impl_->path = path;
+  out.impl_->where = "output file '" + path + "'";
+  out.impl_->particles = particles;
+  out.impl_->dim = dim;
+  return out;
+}
+
+bool OutputFile::discarding() const { return impl_->discard; }
+
 void OutputFile::check_writable(const std::string& path) {
   LPM_REQUIRE(!path.empty(), "output file path is empty");
   probe_writable(path, "output file");
@@ -317,6 +336,11 @@ void OutputFile::add_series(const std::string& name, int width, const std::strin
     const bool clash =
         s.name == name || s.name.starts_with(name + "/") || name.starts_with(s.name + "/");
     LPM_REQUIRE(!clash, "series '", name, "' clashes with series '", s.name, "'");
+  }
+  if (d.discard) {
+    d.series.push_back({name, width, Handle{}});
+    d.total_width += width;
+    return;
   }
 
   ErrorSilencer silencer;
@@ -364,6 +388,10 @@ void OutputFile::append_series(const double* row) {
   Impl& d = *impl_;
   LPM_REQUIRE(!d.series.empty() && row, "output file '", d.path,
               "': append_series with no series or no row");
+  if (d.discard) {
+    ++d.length;
+    return;
+  }
   ErrorSilencer silencer;
   const hsize_t n = static_cast<hsize_t>(d.length);
   const double* column = row;
@@ -403,6 +431,10 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
     }
   }
 
+  if (d.discard) {
+    d.frames.push_back(XdmfFrame{d.next_frame++, time, step, {}});
+    return;
+  }
   ErrorSilencer silencer;
   XdmfFrame frame{d.next_frame++, time, step, {}};
   const std::string name = std::to_string(frame.index);
@@ -423,6 +455,7 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
 }
 
 void OutputFile::note_restart(const std::string& line) {
+  if (impl_->discard) return;
   ErrorSilencer silencer;
   const hid_t root = impl_->file.get();
   std::string text = h5::has_attribute(root, "restarts", impl_->where)
@@ -436,6 +469,7 @@ int OutputFile::frame_count() const { return static_cast<int>(impl_->frames.size
 
 void OutputFile::write_summary(const std::string& key, double value) {
   check_name(key, "summary", false);
+  if (impl_->discard) return;
   ErrorSilencer silencer;
   write_attribute(impl_->summary_group.get(), key, value, impl_->where);
   impl_->flush();
@@ -443,6 +477,7 @@ void OutputFile::write_summary(const std::string& key, double value) {
 
 void OutputFile::write_summary(const std::string& key, const std::string& value) {
   check_name(key, "summary", false);
+  if (impl_->discard) return;
   ErrorSilencer silencer;
   write_attribute(impl_->summary_group.get(), key, value, impl_->where);
   impl_->flush();

@@ -72,6 +72,13 @@ class OutputFile {
   static OutputFile resume(const std::string& path, Index particles, int dim, Index rows,
                            int frames, const std::vector<std::string>& field_order);
 
+  // An output file that writes nothing but keeps the counts (series, rows, frames): what
+  // the processes other than rank 0 of a distributed run hold, so that every process runs
+  // the same output schedule while one writes (scripting/distributed.hpp).
+  // (rows and frames: a resumed run's counts so far.)
+  static OutputFile discard(const std::string& path, Index particles, int dim, Index rows = 0,
+                            int frames = 0);
+  bool discarding() const;
   // Appends a line to the root attribute "restarts" (created empty with the file's first
   // resume): the provenance of a continued run.
   void note_restart(const std::string& line);

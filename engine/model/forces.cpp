@@ -1,5 +1,7 @@
 #include "engine/model/forces.hpp"
 
+#include <algorithm>
+
 #include "engine/core/parallel.hpp"
 #include "engine/core/spmv.hpp"
 #include "engine/model/directional.hpp"
@@ -96,7 +98,28 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 
 void InternalForce::elongations(const Vec& u) {
   multiply_B(u, dl_);
-  if (ops_.T != 0.0) multiply_C(dl_, S_);
+  if (ops_.T != 0.0) {
+    multiply_C(dl_, S_);
+    if (halo_) halo_->update_ghosts(S_.data(), 1);
+  }
+}
+
+void InternalForce::set_halo(const Halo* halo) {
+  halo_ = halo;
+  if (!halo) {
+    owned_bond_ = owned_particle_ = Arr();
+    return;
+  }
+  owned_particle_ = Arr::Zero(ops_.particles);
+  owned_particle_.segment(halo->owned_begin(), halo->owned_end() - halo->owned_begin()) = 1.0;
+  // C^T's row b lists the bond's two ends; the lower is its first end in the whole body too
+  // (a part keeps the order of the particles).
+  owned_bond_ = Arr::Zero(ops_.bonds);
+  for (Index b = 0; b < ops_.bonds; ++b) {
+    Index first = ops_.particles;
+    for (SpMat::InnerIterator it(ops_.Ct, b); it; ++it) first = std::min<Index>(first, it.col());
+    owned_bond_[b] = first >= halo->owned_begin() && first < halo->owned_end() ? 1.0 : 0.0;
+  }
 }
 
 // out = -a k o dl - t C^T s. With C^T as pairs (assemble_operators), C^T s is gathered at each
@@ -178,6 +201,18 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
 
 double InternalForce::strain_energy(const Vec& u) {
   elongations(u);
+  if (halo_) {  // this process's share (on demand, so the temporaries are allowed)
+    const auto dl = dl_.array();
+    const Arr kb = damaged_ && tension_only_ ? Arr((dl > 0.0).select(kd_.array(), ops_.k.array()))
+                                              : Arr((damaged_ ? kd_ : ops_.k).array());
+    double W = (owned_bond_ * kb * dl.square()).sum();
+    if (ops_.T != 0.0) {
+      const auto S = S_.array();
+      const Arr a = damaged_ && tension_only_ ? Arr((S > 0.0).select(intact_, 1.0)) : intact_;
+      W += 0.5 * ops_.T * (owned_particle_ * a * S.square()).sum();
+    }
+    return W;
+  }
   if (damaged_ && tension_only_) {
     const auto dl = dl_.array();
     double W = ((dl > 0.0).select(kd_.array(), ops_.k.array()) * dl.square()).sum();

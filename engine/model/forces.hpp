@@ -1,6 +1,7 @@
 // Internal forces of Eq. 3 for a displacement and a damage field, as sparse products and
 // element-wise expressions over preallocated vectors (no allocation after construction).
 #pragma once
+#include "engine/core/halo.hpp"
 #include "engine/model/operators.hpp"
 
 namespace lpm {
@@ -35,8 +36,13 @@ class InternalForce {
   void elongations(const Vec& u);
   void undamaged_from_elongations(Vec& f0);
   void force_from_elongations(Vec& F);
-  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (docs/theory.md §2).
+  // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (docs/theory.md §2). With a
+  // halo, this process's share: its owned particles and the bonds whose first end it owns
+  // (the caller sums over processes; u's ghosts must be current).
   double strain_energy(const Vec& u);
+  // A distributed run (halo.hpp): after S = C dl the ghosts' S come from their owners, since
+  // a ghost's row of C lacks the bonds it has on other processes. Null: a whole body.
+  void set_halo(const Halo* halo);
 
   const Vec& elongation() const { return dl_; }       // valid after compute()
   const Vec& nonlocal_sum() const { return S_; }      // valid after compute() when T != 0
@@ -44,6 +50,8 @@ class InternalForce {
 
  private:
   const Operators& ops_;
+  const Halo* halo_ = nullptr;
+  Arr owned_bond_, owned_particle_;  // 1 where this process counts it (strain_energy)
   bool damaged_ = false;
   bool tension_only_ = false;
   Vec kd_;       // k (1 - D_b)

@@ -98,6 +98,7 @@ std::vector<int> Lattice::bond_counts() const {
 }
 
 Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred) {
+  LPM_REQUIRE(!is_part(), "particles cannot be removed from a part of a distributed lattice");
   const Index n = count();
   std::vector<Index> new_index(n, -1);
   Index kept = 0;
@@ -132,6 +133,7 @@ Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred
 }
 
 void Lattice::remove_bonds_where(const std::function<bool(const Bond&)>& cut) {
+  LPM_REQUIRE(!is_part(), "bonds cannot be cut in a part of a distributed lattice");
   std::erase_if(bonds_, cut);
 }
 
@@ -184,7 +186,7 @@ SetId Lattice::add_set(std::vector<Index> particles) {
 
 SetId Lattice::add_set(const std::function<bool(const double* x)>& pred) {
   std::vector<Index> members;
-  for (Index p = 0; p < count(); ++p)
+  for (Index p = owned_begin(); p < owned_end(); ++p)
     if (pred(&X_[p * dim_])) members.push_back(p);
   return add_set(std::move(members));
 }
@@ -192,6 +194,54 @@ SetId Lattice::add_set(const std::function<bool(const double* x)>& pred) {
 const std::vector<Index>& Lattice::set(SetId id) const {
   LPM_REQUIRE(id >= 0 && id < set_count(), "unknown particle set ", id);
   return sets_[id];
+}
+
+}  // namespace lpm
+
+namespace lpm {
+
+Lattice Lattice::part(const std::vector<Index>& particles, Index owned_begin, Index owned_end) const {
+  LPM_REQUIRE(!is_part(), "a part of a lattice cannot be split again");
+  LPM_REQUIRE(owned_begin <= owned_end, "owned range [", owned_begin, ", ", owned_end, ") is empty");
+  const Index n = count();
+  std::vector<Index> local(n, -1);
+  Index first_owned = -1, last_owned = -1;
+  for (std::size_t q = 0; q < particles.size(); ++q) {
+    const Index p = particles[q];
+    LPM_REQUIRE(p >= 0 && p < n, "particle index ", p, " out of range [0, ", n, ")");
+    LPM_REQUIRE(q == 0 || p > particles[q - 1], "the particles of a part must be sorted and distinct");
+    local[p] = static_cast<Index>(q);
+    if (p == owned_begin) first_owned = static_cast<Index>(q);
+    if (p == owned_end - 1) last_owned = static_cast<Index>(q);
+  }
+  LPM_REQUIRE(owned_begin == owned_end || (first_owned >= 0 && last_owned - first_owned == owned_end - owned_begin - 1),
+              "the part's particles must include its whole owned range [", owned_begin, ", ", owned_end, ")");
+  Lattice out = *this;
+  out.sets_.clear();
+  const Index m = static_cast<Index>(particles.size());
+  out.grid_index_.resize(m);
+  out.X_.resize(m * dim_);
+  for (Index q = 0; q < m; ++q) {
+    out.grid_index_[q] = grid_index_[particles[q]];
+    out.X_.segment(q * dim_, dim_) = X_.segment(particles[q] * dim_, dim_);
+  }
+  const auto owned = [&](Index p) { return p >= owned_begin && p < owned_end; };
+  out.bonds_.clear();
+  for (const auto& b : bonds_) {
+    if (!owned(b.i) && !owned(b.j)) continue;
+    const Index i = local[b.i], j = local[b.j];
+    LPM_REQUIRE(i >= 0 && j >= 0, "the part lacks a neighbour of an owned particle (bond ", b.i, "-", b.j, ")");
+    out.bonds_.push_back({static_cast<int>(i), static_cast<int>(j), b.kind, b.direction});
+  }
+  for (const auto& s : sets_) {
+    std::vector<Index> members;
+    for (Index p : s)
+      if (owned(p)) members.push_back(local[p]);
+    out.sets_.push_back(std::move(members));
+  }
+  out.owned_begin_ = owned_begin == owned_end ? 0 : first_owned;
+  out.owned_end_ = out.owned_begin_ + (owned_end - owned_begin);
+  return out;
 }
 
 }  // namespace lpm

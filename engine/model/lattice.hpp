@@ -59,9 +59,23 @@ class Lattice {
                   const std::array<double, 3>& p2);
 
   SetId add_set(std::vector<Index> particles);
+  // The particles for which pred(x) is true; on a part() only the owned ones, so that a
+  // set's sums (reactions, trackers, boundary dofs) count each particle on one process.
   SetId add_set(const std::function<bool(const double* x)>& pred);
   const std::vector<Index>& set(SetId id) const;
   int set_count() const { return static_cast<int>(sets_.size()); }
+
+  // The part of this lattice one process of a distributed run holds (docs/ARCHITECTURE.md,
+  // "Distributed runs"): the given particles (sorted, global indices; the contiguous range
+  // [owned_begin, owned_end) among them, the rest its ghosts), renumbered in the same order,
+  // so every row of an operator keeps the serial order of its entries. It has the bonds
+  // with at least one owned end, in their order here, and every set restricted to its owned
+  // members. A part cannot have particles removed or bonds cut: edit the whole lattice.
+  Lattice part(const std::vector<Index>& particles, Index owned_begin, Index owned_end) const;
+  bool is_part() const { return owned_end_ >= 0; }
+  // Local indices [owned_begin, owned_end) of a part's owned particles (all for a whole).
+  Index owned_begin() const { return is_part() ? owned_begin_ : 0; }
+  Index owned_end() const { return is_part() ? owned_end_ : count(); }
 
  private:
   void build_bonds();
@@ -75,6 +89,7 @@ class Lattice {
   Vec X_;
   std::vector<Bond> bonds_;
   std::vector<std::vector<Index>> sets_;
+  Index owned_begin_ = 0, owned_end_ = -1;  // a part's owned local range; -1: a whole lattice
 };
 
 }  // namespace lpm

@@ -361,3 +361,47 @@ TEST_CASE("invalid lattices are refused with a message naming the value") {
 }
 
 }  // TEST_SUITE
+
+TEST_CASE("part: the owned range and given ghosts, renumbered in order, with the bonds of owned particles") {
+  // A distributed run's part (docs/ARCHITECTURE.md, "Distributed runs"): a 6 x 4 square
+  // lattice, rows y = 1, 2 owned (particles 6..17), ghosts the rows below and above.
+  Lattice whole(2, 1.0, {0, 0, 6, 4});
+  const SetId left = whole.add_set([](const double* x) { return x[0] < 1; });
+  std::vector<Index> particles;
+  for (Index p = 0; p < 24; ++p) particles.push_back(p);
+  const Lattice part = whole.part(particles, 6, 18);
+  CHECK(part.is_part());
+  CHECK(part.owned_begin() == 6);
+  CHECK(part.owned_end() == 18);
+  // Bonds with at least one owned end, in the whole's order, with the same local indices
+  // (here every particle is in the part, so local = global).
+  std::vector<Bond> expected;
+  for (const auto& b : whole.bonds())
+    if ((b.i >= 6 && b.i < 18) || (b.j >= 6 && b.j < 18)) expected.push_back(b);
+  REQUIRE(part.bonds().size() == expected.size());
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    CHECK(part.bonds()[k].i == expected[k].i);
+    CHECK(part.bonds()[k].j == expected[k].j);
+    CHECK(part.bonds()[k].direction == expected[k].direction);
+  }
+  // The bottom row's bonds among themselves are not the part's: 5 along x in row 0.
+  CHECK(whole.bonds().size() - part.bonds().size() == 2 * 5);
+  // Sets keep their owned members; sets made on the part see owned particles only.
+  CHECK(part.set(left) == std::vector<Index>{6, 12});
+  Lattice editable = part;
+  CHECK(editable.set(editable.add_set([](const double*) { return true; })).size() == 12);
+  CHECK_THROWS_WITH_AS(editable.remove_particles([](const double*) { return true; }),
+                       doctest::Contains("part of a distributed lattice"), Error);
+  CHECK_THROWS_WITH_AS(editable.cut_bonds(std::array<double, 2>{0, 2}, std::array<double, 2>{6, 2}),
+                       doctest::Contains("part of a distributed lattice"), Error);
+  CHECK_THROWS_WITH_AS(part.part(particles, 6, 18), doctest::Contains("cannot be split again"), Error);
+
+  // Without the row above (particles 18..23), the owned row y = 2 lacks its neighbours.
+  std::vector<Index> short_of(particles.begin(), particles.begin() + 18);
+  CHECK_THROWS_WITH_AS(whole.part(short_of, 6, 18), doctest::Contains("lacks a neighbour"), Error);
+  // A subset renumbers in order: owned row 1 (6..11) with its ghost rows 0 and 2.
+  std::vector<Index> rows(particles.begin(), particles.begin() + 18);
+  const Lattice middle = whole.part(rows, 6, 12);
+  CHECK(middle.count() == 18);
+  CHECK(middle.reference_position()[2 * 13 + 1] == whole.reference_position()[2 * 13 + 1]);
+}

@@ -1,0 +1,34 @@
+// How a body is split over the processes of a distributed run (docs/ARCHITECTURE.md,
+// "Distributed runs"). Each process owns a contiguous range of the body's particle indices:
+// the lattice numbers particles x fastest, so a range is a slab across the slowest axis (y in
+// 2D, z in 3D). Contiguous ranges keep each process's rows of B, C and P in the serial order
+// of their entries (so the products are the serial ones, bit for bit) and make the owned
+// particles one contiguous block of every field in the run file. Its ghosts are the
+// particles its bonds reach on other processes: one layer, since S = C dl and D are
+// exchanged rather than recomputed (halo.hpp).
+#pragma once
+#include <vector>
+
+#include "engine/model/body.hpp"
+
+namespace lpm {
+
+// ranks + 1 boundaries: process r owns particles [bounds[r], bounds[r + 1]) of `particles`,
+// as equal as whole particles allow.
+std::vector<Index> slab_bounds(Index particles, int ranks);
+
+struct PartPlan {
+  int rank = 0;
+  std::vector<Index> bounds;      // slab_bounds of the whole body
+  std::vector<Index> particles;   // sorted global indices: the owned range and the ghosts
+  Index owned_begin = 0, owned_end = 0;  // global owned range
+  std::vector<int> ghost_owner;   // per particle of `particles`, its owner (rank for owned)
+};
+
+PartPlan plan_part(const Lattice& whole, int rank, int ranks);
+
+// The body restricted to a plan: Lattice::part, the same material, model and thickness, and
+// every boundary condition and no-damage zone on the owned members of its set.
+Body part_of(const Body& whole, const PartPlan& plan);
+
+}  // namespace lpm

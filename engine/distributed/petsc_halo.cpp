@@ -1,0 +1,132 @@
+#include "engine/distributed/petsc_halo.hpp"
+
+#include <limits>
+
+namespace lpm {
+
+namespace {
+void check(PetscErrorCode code, const char* what) {
+  if (code) throw Error(detail::concat("PETSc error ", static_cast<int>(code), " in ", what));
+}
+void check_mpi(int code, const char* what) {
+  if (code != MPI_SUCCESS) throw Error(detail::concat("MPI error ", code, " in ", what));
+}
+}  // namespace
+
+PetscHalo::PetscHalo(MPI_Comm comm, const PartPlan& plan)
+    : comm_(comm), global_(plan.particles), bounds_(plan.bounds) {
+  check_mpi(MPI_Comm_rank(comm, &rank_), "MPI_Comm_rank");
+  check_mpi(MPI_Comm_size(comm, &size_), "MPI_Comm_size");
+  LPM_REQUIRE(plan.rank == rank_ && static_cast<int>(plan.bounds.size()) == size_ + 1,
+              "the part was planned for rank ", plan.rank, " of ", plan.bounds.size() - 1,
+              ", not rank ", rank_, " of ", size_);
+  owned_count_ = plan.owned_end - plan.owned_begin;
+  local_owned_begin_ = 0;
+  while (local_owned_begin_ < local_count() && global_[local_owned_begin_] < plan.owned_begin) ++local_owned_begin_;
+  // Leaves: the ghosts' local indices; each points at (owner, index among its owned).
+  std::vector<PetscInt> leaves;
+  std::vector<PetscSFNode> remote;
+  for (Index q = 0; q < local_count(); ++q) {
+    if (q >= owned_begin() && q < owned_end()) continue;
+    const int owner = plan.ghost_owner[q];
+    leaves.push_back(static_cast<PetscInt>(q));
+    remote.push_back({owner, static_cast<PetscInt>(global_[q] - bounds_[owner])});
+  }
+  check(PetscSFCreate(comm_, &sf_), "PetscSFCreate");
+  check(PetscSFSetGraph(sf_, static_cast<PetscInt>(owned_count_), static_cast<PetscInt>(leaves.size()),
+                        leaves.data(), PETSC_COPY_VALUES, remote.data(), PETSC_COPY_VALUES),
+        "PetscSFSetGraph");
+  check(PetscSFSetUp(sf_), "PetscSFSetUp");
+}
+
+PetscHalo::~PetscHalo() {
+  if (sf_) PetscSFDestroy(&sf_);
+  for (auto& [w, t] : units_) MPI_Type_free(&t);
+}
+
+MPI_Datatype PetscHalo::unit(int width) const {
+  if (width == 1) return MPI_DOUBLE;
+  auto it = units_.find(width);
+  if (it != units_.end()) return it->second;
+  MPI_Datatype t;
+  check_mpi(MPI_Type_contiguous(width, MPI_DOUBLE, &t), "MPI_Type_contiguous");
+  check_mpi(MPI_Type_commit(&t), "MPI_Type_commit");
+  units_.emplace(width, t);
+  return t;
+}
+
+void PetscHalo::update_ghosts(double* field, int width) const {
+  // Roots are the owned block of the same array; the leaves (ghosts) lie outside it.
+  const double* roots = field + owned_begin() * width;
+  const MPI_Datatype u = unit(width);
+  check(PetscSFBcastBegin(sf_, u, roots, field, MPI_REPLACE), "PetscSFBcastBegin");
+  check(PetscSFBcastEnd(sf_, u, roots, field, MPI_REPLACE), "PetscSFBcastEnd");
+  bytes_received_ += static_cast<double>(ghost_count() * width) * sizeof(double);
+  ++exchanges_;
+}
+
+void PetscHalo::sum(double* values, int n) const {
+  // Then rank 0's result everywhere: MPI does not promise every rank the same rounding,
+  // and processes branch on these sums together (the Lanczos stop, a script's test).
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_SUM, comm_), "MPI_Allreduce");
+  check_mpi(MPI_Bcast(values, n, MPI_DOUBLE, 0, comm_), "MPI_Bcast");
+}
+
+double PetscHalo::max(double x) const {
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, &x, 1, MPI_DOUBLE, MPI_MAX, comm_), "MPI_Allreduce");
+  return x;
+}
+
+void PetscHalo::max_location(double& key, Index& global, double* payload, int n) const {
+  // MAXLOC keeps the lowest rank among equal keys, and ranks own increasing index ranges,
+  // so the winner's candidate is the lowest global index among the ties.
+  struct {
+    double value;
+    int rank;
+  } in{global >= 0 ? key : -std::numeric_limits<double>::infinity(), rank_}, out{};
+  check_mpi(MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm_), "MPI_Allreduce");
+  if (out.value == -std::numeric_limits<double>::infinity()) {
+    global = -1;
+    return;
+  }
+  LPM_REQUIRE(n >= 0 && n <= 6, "max_location carries at most 6 values, got ", n);
+  double message[8];  // no allocation: trackers call this every step
+  if (rank_ == out.rank) {
+    message[0] = key;
+    message[1] = static_cast<double>(global);
+    for (int a = 0; a < n; ++a) message[a + 2] = payload[a];
+  }
+  check_mpi(MPI_Bcast(message, n + 2, MPI_DOUBLE, out.rank, comm_), "MPI_Bcast");
+  key = message[0];
+  global = static_cast<Index>(message[1]);
+  for (int a = 0; a < n; ++a) payload[a] = message[a + 2];
+}
+
+std::vector<double> PetscHalo::all_gather(const double* owned, int width) const {
+  std::vector<int> counts(size_), displs(size_);
+  for (int r = 0; r < size_; ++r) {
+    counts[r] = static_cast<int>((bounds_[r + 1] - bounds_[r]) * width);
+    displs[r] = static_cast<int>(bounds_[r] * width);
+  }
+  std::vector<double> whole(bounds_.back() * width);
+  check_mpi(MPI_Allgatherv(owned, counts[rank_], MPI_DOUBLE, whole.data(), counts.data(), displs.data(),
+                           MPI_DOUBLE, comm_),
+            "MPI_Allgatherv");
+  return whole;
+}
+
+std::vector<double> PetscHalo::gather_per_process(const double* values, int n) const {
+  std::vector<double> all(static_cast<std::size_t>(n) * size_);
+  check_mpi(MPI_Allgather(values, n, MPI_DOUBLE, all.data(), n, MPI_DOUBLE, comm_), "MPI_Allgather");
+  return all;
+}
+
+DistributedPart distribute(const Body& whole, MPI_Comm comm) {
+  int rank = 0, size = 1;
+  check_mpi(MPI_Comm_rank(comm, &rank), "MPI_Comm_rank");
+  check_mpi(MPI_Comm_size(comm, &size), "MPI_Comm_size");
+  const PartPlan plan = plan_part(whole.lattice(), rank, size);
+  return {part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
+}
+
+}  // namespace lpm

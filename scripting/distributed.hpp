@@ -1,0 +1,41 @@
+// The processes of a run under mpirun (a -DLPM_WITH_MPI=ON build; docs/ARCHITECTURE.md,
+// "Distributed runs"). Every process runs the same script: bodies and sets are built whole
+// everywhere; a simulation holds this process's part (engine/distributed/), and the Lua API
+// shows whole-body fields, gathered from their owners. Rank 0 prints and writes files. In a
+// serial build, or with one process, all of this is the plain serial run.
+#pragma once
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "engine/dynamics/simulation.hpp"
+
+namespace lpm::scripting {
+
+// Starts and stops MPI and PETSc around main (no-ops in a serial build). init returns the
+// number of processes.
+int init_processes(int* argc, char*** argv);
+void finalize_processes();
+int process_rank();
+int process_count();
+inline bool is_root() { return process_rank() == 0; }
+// After an error seen on this process: prints the message once on `stream`. When every
+// process failed (the usual case: the same script, the same error) they agree within a
+// second on a side communicator, rank 0 prints and this returns: the caller ends the run
+// normally (exit code 1). When only some failed, the others may wait in a collective for
+// ever, so those that failed print their message (with their rank) and MPI_Abort ends every
+// process.
+void fail_processes(const std::string& message, std::FILE* stream);
+
+// The simulation of a body: the whole body with one process, else this process's part.
+std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options);
+
+// A whole-body field (width values per particle) from the simulation's own: the same vector
+// serially; gathered from every owner in a distributed run (collective: every process).
+Vec whole_field(const Simulation& sim, const Vec& local, int width);
+// This process's entries of a whole-body field (no communication).
+Vec part_field(const Simulation& sim, const Vec& whole, int width);
+// Particles of the whole body (the part's owned and ghost count are not it).
+Index whole_particles(const Simulation& sim);
+
+}  // namespace lpm::scripting

@@ -1,0 +1,225 @@
+// Distributed runs (engine/distributed/, docs/ARCHITECTURE.md "Distributed runs"): run on 1,
+// 2 and 4 processes by ctest (label mpi). Every process also runs the serial simulation of
+// the whole body and compares its fields with the gathered distributed ones.
+//
+// Why 1e-12 (relative to the field's largest value): the parts keep each row's serial order
+// of entries, so the step's products are the serial ones bit for bit; what differs is only
+// the order of the sums over processes (energies, the Lanczos products of the stable step,
+// which the default dt of these scenes does not reach). A wrong ghost, a missed exchange or
+// a bond counted twice shows at 1e-3 or more within a few steps.
+#define DOCTEST_CONFIG_IMPLEMENT
+#include <doctest/doctest.h>
+#include <petscsys.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "engine/distributed/partition.hpp"
+#include "engine/distributed/petsc_halo.hpp"
+#include "engine/dynamics/simulation.hpp"
+
+using namespace lpm;
+
+namespace {
+
+int world_rank() {
+  int r = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &r);
+  return r;
+}
+int world_size() {
+  int s = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &s);
+  return s;
+}
+
+// max |a - b| / max |a| over the whole body's field.
+double relative_difference(const std::vector<double>& a, const Eigen::Ref<const lpm::Vec>& b) {
+  REQUIRE(static_cast<Index>(a.size()) == b.size());
+  double diff = 0, scale = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    diff = std::max(diff, std::abs(a[i] - b[i]));
+    scale = std::max(scale, std::abs(b[i]));
+  }
+  return scale > 0 ? diff / scale : diff;
+}
+
+// Kalthoff-Winkler as cases/kalthoff_winkler.lua builds it (docs/benchmarks.md §1): a steel
+// plate with two remove-particle notches, a velocity ramp on the impacted edge between them.
+Body kalthoff_winkler(double dp) {
+  Material steel{190e9, 0.3, 8000, 1.9e9, 22130};
+  Body body(Lattice(2, dp, {0, 0, 0.100, 0.200}), steel, Model::PlaneStress, 0.009);
+  body.lattice().remove_particles([&](const double* x) {
+    return x[0] < 0.050 && ((x[1] < 0.075 && x[1] > 0.075 - dp) || (x[1] > 0.125 && x[1] < 0.125 + dp));
+  });
+  const SetId impact = body.lattice().add_set([&](const double* x) { return x[0] < dp && x[1] > 0.075 && x[1] < 0.125; });
+  body.velocity_bc(impact, 0, ramp(16.5, 1e-6));
+  return body;
+}
+
+// Dynamic crack branching as cases/crack_branching.lua builds it (docs/benchmarks.md §2): a
+// remove-bond precrack along y = 20 mm, tractions of 1 MPa on the top and bottom rows.
+Body crack_branching(double dp) {
+  Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
+  Body body(Lattice(2, dp, {0, 0, 0.100, 0.040}), concrete, Model::PlaneStress, 1e-3);
+  body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
+  const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
+  const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
+  body.traction_bc(top, 1, 1e6);
+  body.traction_bc(bottom, 1, -1e6);
+  return body;
+}
+
+struct Trackers {
+  int upper, lower;
+};
+Trackers add_trackers(Simulation& sim, std::array<double, 3> up, std::array<double, 3> low,
+                      double above, double below, double dp) {
+  const SetId ru = sim.add_set([=](const double* x) { return x[1] > above && x[0] > up[0] - 5 * dp; });
+  const SetId rl = sim.add_set([=](const double* x) { return x[1] < below && x[0] > low[0] - 5 * dp; });
+  return {sim.add_crack_tracker("upper", up, ru), sim.add_crack_tracker("lower", low, rl)};
+}
+
+// Runs `steps` of the whole body here and of this process's part, and compares.
+void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> up, std::array<double, 3> low,
+                         double above, double below) {
+  SimulationOptions options;
+  options.damage = true;
+  const double dp = whole.spacing();
+  Simulation serial(Body(whole), options);
+  const Trackers ts = add_trackers(serial, up, low, above, below, dp);
+  auto part = distribute(whole, PETSC_COMM_WORLD);
+  const PetscHalo& halo = *part.halo;
+  Simulation dist(std::move(part.body), options, part.halo);
+  const Trackers td = add_trackers(dist, up, low, above, below, dp);
+  REQUIRE(dist.dt() == serial.dt());
+  REQUIRE(dist.phase_names() == serial.phase_names());
+  serial.step(steps);
+  dist.step(steps);
+
+  const int dim = whole.dim();
+  const Index b = halo.owned_begin(), n = halo.owned_end() - b;
+  const auto gather = [&](const double* local, int width) { return halo.all_gather(local + b * width, width); };
+  const Arr Dd = dist.damage();
+  INFO("rank ", halo.rank(), " of ", halo.size());
+  CHECK(serial.damage().maxCoeff() > 0.9);  // the comparison covers fracture
+  CHECK(relative_difference(gather(dist.displacement().data(), dim), serial.displacement()) <= 1e-12);
+  CHECK(relative_difference(gather(dist.velocity().data(), dim), serial.velocity()) <= 1e-12);
+  CHECK(relative_difference(gather(Dd.data(), 1), serial.damage().matrix()) <= 1e-12);
+  CHECK(relative_difference(gather(dist.stress_history().data(), 1), serial.stress_history().matrix()) <= 1e-12);
+  const lpm::Vec sd = dist.stress(), ss = serial.stress();  // Voigt rows, particle-major
+  const int nv = dim == 2 ? 3 : 6;
+  CHECK(relative_difference(gather(sd.data(), nv), ss) <= 1e-12);
+  (void)n;
+
+  const Energies es = serial.energy(), ed = dist.energy();
+  CHECK(ed.kinetic == doctest::Approx(es.kinetic).epsilon(1e-12));
+  CHECK(ed.strain == doctest::Approx(es.strain).epsilon(1e-12));
+  CHECK(ed.external_work == doctest::Approx(es.external_work).epsilon(1e-12));
+  // Momentum is a sum that nearly cancels (branching: opposite tractions), so its round-off
+  // scale is the sum of the magnitudes, m sum |v|, not the result.
+  const auto ms = serial.momentum(), md = dist.momentum();
+  const double p_scale = whole.material().rho * whole.particle_volume() * serial.velocity().cwiseAbs().sum();
+  for (int a = 0; a < dim; ++a) CHECK(std::abs(md[a] - ms[a]) <= 1e-12 * p_scale);
+  for (int c = 0; c < static_cast<int>(whole.velocity_bcs().size()); ++c)
+    CHECK(dist.constraint_force(c) == doctest::Approx(serial.constraint_force(c)).epsilon(1e-12));
+  for (SetId s = 0; s < whole.lattice().set_count(); ++s)
+    for (int a = 0; a < dim; ++a)
+      CHECK(dist.reaction(s, a) == doctest::Approx(serial.reaction(s, a)).scale(1.0).epsilon(1e-12));
+  for (auto [i, j] : {std::pair{ts.upper, td.upper}, std::pair{ts.lower, td.lower}}) {
+    const CrackTracker& a = serial.crack_tracker(i);
+    const CrackTracker& c = dist.crack_tracker(j);
+    CHECK(a.initiated());
+    CHECK(c.initiated() == a.initiated());
+    CHECK(c.path_length() == doctest::Approx(a.path_length()).epsilon(1e-12));
+    for (int k = 0; k < dim; ++k) CHECK(c.tip()[k] == a.tip()[k]);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("slabs: contiguous, balanced ranges; every bond of an owned particle is in the part") {
+  const Body whole = crack_branching(2e-3);
+  const int ranks = 3;
+  const auto bounds = slab_bounds(whole.lattice().count(), ranks);
+  CHECK(bounds.front() == 0);
+  CHECK(bounds.back() == whole.lattice().count());
+  Index bonds = 0;
+  for (int r = 0; r < ranks; ++r) {
+    CHECK(bounds[r + 1] - bounds[r] >= whole.lattice().count() / ranks);
+    const PartPlan plan = plan_part(whole.lattice(), r, ranks);
+    const Lattice part = whole.lattice().part(plan.particles, plan.owned_begin, plan.owned_end);
+    CHECK(part.owned_end() - part.owned_begin() == bounds[r + 1] - bounds[r]);
+    // Owned particles keep all their bonds: the boundary-corrected volume of Eq. 18 and the
+    // rows of C and B^T are whole.
+    const auto whole_counts = whole.lattice().bond_counts(), counts = part.bond_counts();
+    for (Index q = part.owned_begin(); q < part.owned_end(); ++q)
+      CHECK(counts[q] == whole_counts[plan.particles[q]]);
+    // Bonds are counted once over the parts by their first end.
+    for (const auto& b : part.bonds()) bonds += (b.i >= part.owned_begin() && b.i < part.owned_end());
+    // A set keeps its owned members only.
+    for (SetId s = 0; s < whole.lattice().set_count(); ++s)
+      for (Index q : part.set(s)) CHECK((q >= part.owned_begin() && q < part.owned_end()));
+  }
+  CHECK(bonds == static_cast<Index>(whole.lattice().bonds().size()));
+}
+
+TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 values per particle") {
+  const Body whole = kalthoff_winkler(4e-3);
+  auto part = distribute(whole, PETSC_COMM_WORLD);
+  const PetscHalo& halo = *part.halo;
+  for (int width : {1, 2}) {
+    std::vector<double> f(halo.local_count() * width, -1.0);
+    for (Index q = halo.owned_begin(); q < halo.owned_end(); ++q)
+      for (int a = 0; a < width; ++a) f[q * width + a] = 10.0 * halo.global_index(q) + a;
+    halo.update_ghosts(f.data(), width);
+    for (Index q = 0; q < halo.local_count(); ++q)
+      for (int a = 0; a < width; ++a) CHECK(f[q * width + a] == 10.0 * halo.global_index(q) + a);
+  }
+  CHECK(halo.sum(1.0) == world_size());
+  CHECK(halo.max(static_cast<double>(world_rank())) == world_size() - 1);
+  // The farthest candidate wins; among equal keys the lowest global index.
+  double key = 1.0, payload[2] = {double(world_rank()), 0.0};
+  Index global = halo.global_index(halo.owned_begin());
+  halo.max_location(key, global, payload, 2);
+  CHECK(global == 0);
+  CHECK(payload[0] == 0.0);
+  key = world_rank() == world_size() - 1 ? 2.0 : 1.0;
+  global = world_rank() == 0 ? -1 : halo.global_index(halo.owned_begin());
+  payload[0] = world_rank();
+  halo.max_location(key, global, payload, 1);
+  // (One process: rank 0 offers nothing, so key and payload stay as they were.)
+  CHECK(key == 2.0);
+  CHECK(payload[0] == world_size() - 1);
+  global = -1;
+  key = 5.0;
+  halo.max_location(key, global, payload, 1);
+  CHECK(global == -1);
+  CHECK(key == 5.0);
+}
+
+TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fields to 1e-12") {
+  // Slabs along y: the impacted edge (75 < y < 125 mm) straddles y = 100 mm, the boundary of
+  // 2 processes, and the cracks cross y = 150 mm, a boundary of 4; 1000 steps are 157 µs.
+  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
+                      0.075 + 2e-3);
+}
+
+TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial fields to 1e-12") {
+  // The precrack lies on y = 20 mm, the boundary of 2 processes: its cut bonds and the
+  // crack's damaged bonds straddle it; the tractions act on the first and last process.
+  compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,
+                      0.020 + 2e-3);
+}
+
+int main(int argc, char** argv) {
+  PetscInitialize(&argc, &argv, nullptr, nullptr);
+  doctest::Context context(argc, argv);
+  if (world_rank() != 0) context.setOption("minimal", true);  // failures only, from any rank
+  int failed = context.run();
+  // Every process's verdict: a failure on one rank fails the run on all.
+  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, PETSC_COMM_WORLD);
+  PetscFinalize();
+  return failed ? 1 : 0;
+}

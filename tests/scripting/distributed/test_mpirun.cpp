@@ -1,0 +1,283 @@
+// lpm run under mpirun (scripting/distributed.hpp, docs/ARCHITECTURE.md "Distributed runs"),
+// label mpi: the cases unchanged on 2 and 4 processes against the serial run, compared
+// object by object in the run files; checkpoints and restarts; errors on one process and on
+// all. Each run is a separate lpm (or mpirun) process started from here.
+//
+// Why 1e-12 relative (to each dataset's largest value): the step's products are the serial
+// ones bit for bit (engine/distributed/partition.hpp), and only sums over processes are
+// taken in another order, so the files agree to a few ulps (2e-15 seen); a wrong ghost, a
+// field gathered in the wrong order or a row written twice shows at 1e-3 or more.
+#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
+#include <doctest/doctest.h>
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kLpm = LPM_BINARY;
+const std::string kSource = LPM_SOURCE_DIR;
+const std::string kMpirun = LPM_MPIRUN;
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Runs `command` in dir (created afresh), with stdout and stderr captured.
+Result run_in(const fs::path& dir, const std::string& command) {
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string line = "cd '" + dir.string() + "' && export OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 "
+                           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 && (" + command + ") > out.txt 2> err.txt";
+  Result r;
+  const int s = std::system(line.c_str());
+  r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  r.out = slurp(dir / "out.txt");
+  r.err = slurp(dir / "err.txt");
+  return r;
+}
+
+std::string mpirun(int n) { return kMpirun + " -n " + std::to_string(n) + " --oversubscribe " + kLpm; }
+
+// Every object of an HDF5 file: datasets' shapes and values, and every attribute (strings
+// as text, numbers as doubles), by path.
+struct Contents {
+  std::map<std::string, std::vector<double>> numbers;  // datasets and numeric attributes
+  std::map<std::string, std::vector<hsize_t>> shapes;
+  std::map<std::string, std::string> text;             // string attributes
+};
+
+void read_attributes(hid_t obj, const std::string& path, Contents& c) {
+  struct Ctx {
+    const std::string* path;
+    Contents* c;
+  } ctx{&path, &c};
+  H5Aiterate2(obj, H5_INDEX_NAME, H5_ITER_INC, nullptr,
+              [](hid_t loc, const char* name, const H5A_info_t*, void* data) -> herr_t {
+                auto* x = static_cast<Ctx*>(data);
+                const std::string key = *x->path + "@" + name;
+                const hid_t a = H5Aopen(loc, name, H5P_DEFAULT);
+                const hid_t type = H5Aget_type(a);
+                const hid_t space = H5Aget_space(a);
+                const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+                if (H5Tget_class(type) == H5T_STRING) {
+                  const hid_t mem = H5Tcopy(H5T_C_S1);
+                  if (H5Tis_variable_str(type) > 0) {
+                    H5Tset_size(mem, H5T_VARIABLE);
+                    char* s = nullptr;
+                    H5Aread(a, mem, &s);
+                    x->c->text[key] = s ? s : "";
+                    H5free_memory(s);
+                  } else {
+                    const std::size_t size = H5Tget_size(type);
+                    H5Tset_size(mem, size);
+                    std::string s(size, '\0');
+                    H5Aread(a, mem, s.data());
+                    x->c->text[key] = s.c_str();
+                  }
+                  H5Tclose(mem);
+                } else {
+                  std::vector<double> v(n);
+                  H5Aread(a, H5T_NATIVE_DOUBLE, v.data());
+                  x->c->numbers[key] = v;
+                }
+                H5Sclose(space);
+                H5Tclose(type);
+                H5Aclose(a);
+                return 0;
+              },
+              &ctx);
+}
+
+Contents read_file(const fs::path& file) {
+  Contents c;
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  REQUIRE_MESSAGE(f >= 0, "cannot open ", file.string());
+  read_attributes(f, "/", c);
+  H5Ovisit2(f, H5_INDEX_NAME, H5_ITER_INC,
+            [](hid_t root, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+              auto* c = static_cast<Contents*>(data);
+              if (std::string(name) == ".") return 0;
+              const std::string path = std::string("/") + name;
+              const hid_t obj = H5Oopen(root, name, H5P_DEFAULT);
+              read_attributes(obj, path, *c);
+              if (info->type == H5O_TYPE_DATASET) {
+                const hid_t space = H5Dget_space(obj);
+                std::vector<hsize_t> dims(H5Sget_simple_extent_ndims(space));
+                H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+                std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+                if (!v.empty()) H5Dread(obj, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+                c->shapes[path] = dims;
+                c->numbers[path] = v;
+                H5Sclose(space);
+              } else {
+                c->shapes[path] = {};
+              }
+              H5Oclose(obj);
+              return 0;
+            },
+            &c, H5O_INFO_BASIC);
+  H5Fclose(f);
+  return c;
+}
+
+// The same objects, shapes, texts, and numbers to 1e-12 of each one's largest magnitude.
+void check_same_file(const fs::path& a, const fs::path& b) {
+  INFO(a.string(), " against ", b.string());
+  const Contents x = read_file(a), y = read_file(b);
+  std::vector<std::string> kx, ky;
+  for (const auto& [k, v] : x.shapes) kx.push_back(k);
+  for (const auto& [k, v] : y.shapes) ky.push_back(k);
+  CHECK(kx == ky);
+  CHECK(x.shapes == y.shapes);
+  CHECK(x.text == y.text);
+  REQUIRE(x.numbers.size() == y.numbers.size());
+  double worst = 0.0;
+  std::string where;
+  for (const auto& [k, v] : x.numbers) {
+    const auto it = y.numbers.find(k);
+    REQUIRE_MESSAGE(it != y.numbers.end(), k);
+    REQUIRE_MESSAGE(it->second.size() == v.size(), k);
+    double scale = 0.0, diff = 0.0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (std::isnan(v[i]) || std::isnan(it->second[i])) {
+        CHECK_MESSAGE(std::isnan(v[i]) == std::isnan(it->second[i]), k, "[", i, "]");
+        continue;
+      }
+      scale = std::max(scale, std::abs(v[i]));
+      diff = std::max(diff, std::abs(v[i] - it->second[i]));
+    }
+    const double rel = scale > 0 ? diff / scale : diff;
+    if (rel > worst) {
+      worst = rel;
+      where = k;
+    }
+  }
+  INFO("largest relative difference ", worst, " in ", where);
+  CHECK(worst <= 1e-12);
+}
+
+std::string summary_lines(const std::string& out) {  // what lpm printed after "summary:"
+  const auto at = out.find("summary:");
+  return at == std::string::npos ? "" : out.substr(at);
+}
+
+const fs::path kWork = fs::current_path() / "mpirun_runs";
+
+}  // namespace
+
+TEST_CASE("Kalthoff-Winkler at 1 mm on 2 and 4 processes: the serial run file, summary and sidecar") {
+  // The impacted edge straddles the boundary of 2 processes (y = 100 mm); the cracks cross
+  // those of 4 (y = 50, 150 mm).
+  const std::string args = " -q run " + kSource + "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5";
+  const Result serial = run_in(kWork / "kw1", kLpm + args);
+  REQUIRE_MESSAGE(serial.status == 0, serial.err);
+  for (int n : {2, 4}) {
+    const fs::path dir = kWork / ("kw" + std::to_string(n));
+    const Result r = run_in(dir, mpirun(n) + " run " + kSource + "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5");
+    INFO(n, " processes: ", r.err);
+    REQUIRE(r.status == 0);
+    check_same_file(kWork / "kw1" / "kw.h5", dir / "kw.h5");
+    CHECK(slurp(kWork / "kw1" / "kw.xmf") == slurp(dir / "kw.xmf"));
+    // Printed once, by rank 0, and the same as the serial run's.
+    CHECK(summary_lines(r.out) == summary_lines(run_in(kWork / "kw1p", kLpm + " run " + kSource +
+                                                       "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5").out));
+    CHECK(fs::exists(dir / "kw_damage_64us.png"));
+  }
+}
+
+TEST_CASE("crack branching at 1 mm on 2 processes: the precrack on the process boundary") {
+  const std::string script = kSource + "/cases/crack_branching.lua dp=1e-3 out=b.h5";
+  const Result serial = run_in(kWork / "b1", kLpm + " -q run " + script);
+  REQUIRE_MESSAGE(serial.status == 0, serial.err);
+  const Result r = run_in(kWork / "b2", mpirun(2) + " -q run " + script);
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  check_same_file(kWork / "b1" / "b.h5", kWork / "b2" / "b.h5");
+}
+
+TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninterrupted serial one") {
+  const std::string script = kSource + "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5 checkpoint_every=20e-6";
+  const Result whole = run_in(kWork / "c1", kLpm + " -q run " + script);
+  REQUIRE_MESSAGE(whole.status == 0, whole.err);
+  const fs::path dir = kWork / "c2";
+  Result r = run_in(dir, mpirun(2) + " -q run " + script + " t_end=50e-6");
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  REQUIRE(fs::exists(dir / "kw.checkpoint.h5"));
+  // Continue in the same directory (run_in would empty it).
+  const std::string env = "cd '" + dir.string() + "' && OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+  REQUIRE(std::system((env + mpirun(2) + " -q run " + script + " restart=kw.checkpoint.h5 > out.txt 2> err.txt").c_str()) == 0);
+  // The restarted file carries its provenance ("restarts"); everything else is the run's.
+  Contents a = read_file(kWork / "c1" / "kw.h5"), b = read_file(dir / "kw.h5");
+  CHECK(b.text.count("/@restarts") == 1);
+  CHECK(a.numbers.at("/fields/8/damage") .size() == b.numbers.at("/fields/8/damage").size());
+  double diff = 0, scale = 0;
+  for (const char* k : {"/fields/8/damage", "/fields/8/displacement", "/series/crack/upper/path_length"}) {
+    const auto& x = a.numbers.at(k);
+    const auto& y = b.numbers.at(k);
+    REQUIRE(x.size() == y.size());
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      diff = std::max(diff, std::abs(x[i] - y[i]));
+      scale = std::max(scale, std::abs(x[i]));
+    }
+    CHECK(diff <= 1e-12 * scale);
+  }
+  // A checkpoint of 2 processes does not restart on 4: its fingerprint names the count.
+  const Result four = run_in(kWork / "c4", "cp '" + (dir / "kw.checkpoint.h5").string() + "' . && " + mpirun(4) +
+                                               " -q run " + script + " restart=kw.checkpoint.h5");
+  CHECK(four.status != 0);
+  CHECK(four.err.find("its processes differs (checkpoint: 2 processes; this simulation: 4 processes)") !=
+        std::string::npos);
+}
+
+TEST_CASE("a Lua error ends the run on every process with its message") {
+  const fs::path dir = kWork / "errors";
+  fs::create_directories(dir);
+  {
+    std::ofstream one(dir / "one.lua");
+    one << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+           "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+           "                      model = 'plane_stress', material = steel}\n"
+           "if lpm.rank == lpm.processes - 1 then error('only the last process fails') end\n"
+           "local sim = lpm.simulation{body = body}\n"  // the others wait here, collectively
+           "sim:run{t_end = 1e-6}\n";
+    std::ofstream all(dir / "all.lua");
+    all << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+           "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+           "                      model = 'plane_stress', material = steel}\n"
+           "local sim = lpm.simulation{body = body}\n"
+           "sim:run{t_end = 1e-6}\n"
+           "error('every process fails here')\n";
+  }
+  // One process of two: it prints its message with its rank; MPI_Abort ends the other.
+  const Result one = run_in(kWork / "err1", mpirun(2) + " -q run " + (dir / "one.lua").string());
+  CHECK(one.status != 0);
+  CHECK(one.err.find("lpm (process 1 of 2): ") != std::string::npos);
+  CHECK(one.err.find("one.lua:4: only the last process fails") != std::string::npos);
+  // Every process of three: rank 0's message, once, and a normal exit with status 1.
+  const Result all = run_in(kWork / "err3", mpirun(3) + " -q run " + (dir / "all.lua").string());
+  CHECK(all.status == 1);
+  const std::string message = "all.lua:6: every process fails here";
+  const auto first = all.err.find(message);
+  CHECK(first != std::string::npos);
+  CHECK(all.err.find(message, first + 1) == std::string::npos);
+  CHECK(all.err.find("MPI_ABORT") == std::string::npos);
+}
