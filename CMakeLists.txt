@@ -54,8 +54,8 @@ if(LPM_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS C CXX)
   pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc>=3.18)
   lpm_engine_library(distributed)
-  #   lpm::distributed  a body's part, its halo and reductions  + dynamics, PETSc, MPI
-  target_link_libraries(lpm_distributed PUBLIC lpm_dynamics PkgConfig::PETSC MPI::MPI_CXX)
+  #   lpm::distributed  a body's part, its halo, reductions, KSP solves  + matrix, PETSc, MPI
+  target_link_libraries(lpm_distributed PUBLIC lpm_matrix PkgConfig::PETSC MPI::MPI_CXX)
   target_compile_definitions(lpm_distributed PUBLIC LPM_WITH_MPI=1)
 endif()
 target_link_libraries(lpm_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -71,8 +71,11 @@ struct SimulationRef {
   Simulation& sim;
   int body_id;
   int body_sets;
+  const Body& body;  // the whole body (sim's own, except under mpirun)
 };
-SimulationRef check_simulation(lua_State* L, int arg);
+// The matrix form's simulation argument. It refuses a distributed simulation unless
+// `distributed` (the solves that have a distributed version).
+SimulationRef check_simulation(lua_State* L, int arg, bool distributed = false);
 
 // Constructors exposed in the lpm table.
 int lpm_body(lua_State* L);

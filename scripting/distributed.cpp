@@ -7,6 +7,7 @@
 #ifdef LPM_WITH_MPI
 #include <petscsys.h>
 
+#include "engine/distributed/ksp_static.hpp"
 #include "engine/distributed/petsc_halo.hpp"
 #endif
 
@@ -77,7 +78,93 @@ std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationO
   auto part = distribute(whole, PETSC_COMM_WORLD);
   return std::make_unique<Simulation>(std::move(part.body), options, part.halo);
 }
+
+namespace {
+const PetscHalo& petsc_halo(const Simulation& sim) {
+  const auto* halo = dynamic_cast<const PetscHalo*>(sim.halo());
+  LPM_REQUIRE(halo, "a distributed solve needs a distributed simulation");
+  return *halo;
+}
+
+// The whole body's problem restricted to the part's owned particles, in its local indices
+// (the owned particles are the whole body's [g0, g0 + n) in order).
+StaticProblem part_problem(const Simulation& sim, const StaticProblem& whole_problem) {
+  const PetscHalo& halo = petsc_halo(sim);
+  const Index b = halo.owned_begin(), n = halo.owned_end() - b, g0 = halo.global_index(b);
+  const auto keep = [&](const std::vector<Index>& whole, const std::vector<double>* values,
+                        std::vector<Index>& part, std::vector<double>* part_values) {
+    for (std::size_t i = 0; i < whole.size(); ++i) {
+      const Index g = whole[i];
+      if (g < g0 || g >= g0 + n) continue;
+      part.push_back(b + (g - g0));
+      if (values && !values->empty()) part_values->push_back((*values)[i]);
+    }
+  };
+  StaticProblem p;
+  for (const auto& d : whole_problem.displacements) {
+    DirichletDofs e{{}, d.axis, d.value, {}};
+    keep(d.particles, &d.values, e.particles, &e.values);
+    p.displacements.push_back(std::move(e));
+  }
+  for (const auto& t : whole_problem.tractions) {
+    Traction e{{}, t.axis, t.value};
+    keep(t.particles, nullptr, e.particles, nullptr);
+    p.tractions.push_back(std::move(e));
+  }
+  if (whole_problem.forces.size()) p.forces = part_field(sim, whole_problem.forces, sim.dim());
+  return p;
+}
+}  // namespace
+
+PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& whole_problem) {
+  const PartStaticSolution s =
+      solve_static_part(sim.body(), sim.operators(), petsc_halo(sim), part_problem(sim, whole_problem), sim.damage());
+  return {s.displacement, s.reaction_totals, s.residual, s.constrained};
+}
+
+struct PartsQuasiStatic::Impl {
+  Simulation& sim;
+  PartQuasiStaticSolver solver;
+  Index constrained = 0;
+};
+
+PartsQuasiStatic::PartsQuasiStatic(Simulation& sim, const StaticProblem& whole_problem,
+                                   const QuasiStaticOptions& options)
+    : impl_(new Impl{sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim), *sim.damage_law(),
+                                                part_problem(sim, whole_problem), options)}) {
+  impl_->solver.set_damage(sim.damage());
+}
+
+PartsQuasiStatic::~PartsQuasiStatic() = default;
+
+LoadStepReport PartsQuasiStatic::step(double load_factor) {
+  const PartLoadStep r = impl_->solver.step(load_factor);
+  impl_->sim.set_displacement(impl_->solver.displacement());
+  impl_->sim.set_damage(impl_->solver.damage());
+  impl_->constrained = r.solution.constrained;
+  LoadStepReport out;
+  out.load_factor = r.load_factor;
+  out.iterations = r.iterations;
+  out.damage_change = r.damage_change;
+  out.converged = r.converged;
+  out.max_damage = r.max_damage;
+  out.solution.reaction_totals = r.solution.reaction_totals;
+  out.solution.residual = r.solution.residual;
+  return out;
+}
+
+Index PartsQuasiStatic::constrained() const { return impl_->constrained; }
 #else
+PartsSolution solve_static_parts(Simulation&, const StaticProblem&) {
+  throw Error("a distributed static solve needs the distributed build (-DLPM_WITH_MPI=ON)");
+}
+struct PartsQuasiStatic::Impl {};
+PartsQuasiStatic::PartsQuasiStatic(Simulation&, const StaticProblem&, const QuasiStaticOptions&) {
+  throw Error("a distributed quasi-static solve needs the distributed build (-DLPM_WITH_MPI=ON)");
+}
+PartsQuasiStatic::~PartsQuasiStatic() = default;
+LoadStepReport PartsQuasiStatic::step(double) { return {}; }
+Index PartsQuasiStatic::constrained() const { return 0; }
 int init_processes(int*, char***) { return 1; }
 void finalize_processes() {}
 int process_rank() { return 0; }

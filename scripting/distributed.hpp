@@ -9,6 +9,7 @@
 #include <string>
 
 #include "engine/dynamics/simulation.hpp"
+#include "engine/matrix/static_solver.hpp"
 
 namespace lpm::scripting {
 
@@ -37,5 +38,30 @@ Vec whole_field(const Simulation& sim, const Vec& local, int width);
 Vec part_field(const Simulation& sim, const Vec& whole, int width);
 // Particles of the whole body (the part's owned and ghost count are not it).
 Index whole_particles(const Simulation& sim);
+
+// sim:solve_static of a distributed simulation: the problem in the whole body's particle
+// indices, solved on the parts by PETSc KSP (engine/distributed/ksp_static.hpp).
+struct PartsSolution {
+  Vec displacement;  // the part's dofs
+  std::vector<double> reaction_totals;
+  double residual = 0.0;
+  Index constrained = 0;
+};
+PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& whole_problem);
+
+// sim:solve_quasi_static of a distributed simulation: the load steps on the parts (KSP
+// solves, engine/distributed/ksp_static.hpp). Each step leaves its displacement and damage
+// in the simulation; the report's solution holds the reaction totals and the residual.
+class PartsQuasiStatic {
+ public:
+  PartsQuasiStatic(Simulation& sim, const StaticProblem& whole_problem, const QuasiStaticOptions& options);
+  ~PartsQuasiStatic();
+  LoadStepReport step(double load_factor);
+  Index constrained() const;  // prescribed dofs over every process
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace lpm::scripting

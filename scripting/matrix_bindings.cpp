@@ -9,6 +9,7 @@
 #include "engine/matrix/modal.hpp"
 #include "engine/matrix/static_solver.hpp"
 #include "engine/matrix/stiffness.hpp"
+#include "scripting/distributed.hpp"
 #include "scripting/bindings.hpp"
 
 namespace lpm::scripting {
@@ -335,7 +336,7 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
   lua_pop(L, 1);
   if (set->body_id != s.body_id) e.fail("set", "the set belongs to another body");
   if (set->id >= s.body_sets) e.fail("set", "the set was made after the simulation");
-  entry.particles = sim.body().lattice().set(set->id);
+  entry.particles = s.body.lattice().set(set->id);  // the whole body's, also under mpirun
   if (entry.particles.empty()) e.fail("set", "the set is empty");
   entry.axis = parse_axis(e, dim);
   const int t = e.push("value");
@@ -348,7 +349,7 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
   } else if (t == LUA_TFUNCTION && displacement) {
     const int fn = lua_gettop(L);
     const LuaRef where(L, fn);
-    const Vec& X = sim.body().lattice().reference_position();
+    const Vec& X = s.body.lattice().reference_position();
     ensure_stack(L, dim + 3);
     entry.values.reserve(entry.particles.size());
     for (Index p : entry.particles) {
@@ -426,7 +427,7 @@ Problem read_problem(lua_State* L, const Options& o, const SimulationRef& s) {
   for (const Entry& e : p.tractions)
     p.problem.tractions.push_back(Traction{e.particles, e.axis, e.value});
   if (o.has("forces")) {
-    const auto f = o.numbers("forces", {static_cast<std::size_t>(s.sim.operators().dofs)});
+    const auto f = o.numbers("forces", {static_cast<std::size_t>(s.body.lattice().count() * s.body.dim())});
     p.problem.forces = Eigen::Map<const Vec>(f.data(), static_cast<Index>(f.size()));
   }
   return p;
@@ -450,24 +451,40 @@ void set_entry_values(lua_State* L, const char* key, const std::vector<Entry>& e
 
 // The result table of a solve: reactions per displacement entry [N], applied force per
 // traction entry [N], the residual and the number of prescribed dofs.
-void push_solution(lua_State* L, const StaticSolution& sol, const Problem& p, double factor,
-                   double area) {
+void push_solution(lua_State* L, const std::vector<double>& reaction_totals, double residual,
+                   Index constrained, const Problem& p, double factor, double area) {
   lua_createtable(L, 0, 8);
-  set_entry_values(L, "reactions", p.displacements, sol.reaction_totals);
+  set_entry_values(L, "reactions", p.displacements, reaction_totals);
   std::vector<double> applied;
   for (const Entry& e : p.tractions)
     applied.push_back(factor * e.value * area * static_cast<double>(e.particles.size()));
   set_entry_values(L, "applied", p.tractions, applied);
-  set_number(L, "residual", sol.residual);
-  set_integer(L, "constrained", static_cast<lua_Integer>(sol.constrained.size()));
+  set_number(L, "residual", residual);
+  set_integer(L, "constrained", static_cast<lua_Integer>(constrained));
+}
+
+void push_solution(lua_State* L, const StaticSolution& sol, const Problem& p, double factor,
+                   double area) {
+  push_solution(L, sol.reaction_totals, sol.residual, static_cast<Index>(sol.constrained.size()), p,
+                factor, area);
 }
 
 int sim_solve_static(lua_State* L) {
-  const SimulationRef s = check_simulation(L, 1);
+  const SimulationRef s = check_simulation(L, 1, /*distributed=*/true);
   const Options o(L, 2, {"displacements", "tractions", "forces", "update"});
   const Problem p = read_problem(L, o, s);
   const bool update = o.opt_boolean("update").value_or(true);
   Simulation& sim = s.sim;
+  if (sim.halo()) {  // under mpirun: PETSc KSP on the parts (the same problem, whole-body sets)
+    const PartsSolution sol = solve_static_parts(sim, p.problem);
+    if (update) sim.set_displacement(sol.displacement);
+    push_solution(L, sol.reaction_totals, sol.residual, sol.constrained, p, 1.0, s.body.particle_area());
+    if (!update) {
+      const Vec whole = whole_field(sim, sol.displacement, sim.dim());
+      set_array(L, "displacement", whole);
+    }
+    return 1;
+  }
   const StaticSolution sol = solve_static(sim.body(), sim.operators(), p.problem, sim.damage());
   if (update) sim.set_displacement(sol.displacement);
   push_solution(L, sol, p, 1.0, sim.body().particle_area());
@@ -516,8 +533,9 @@ QuasiStaticOptions read_quasi_static_options(const Options& o) {
 }
 
 // One load step's result table, left on the stack.
-void push_load_step(lua_State* L, const LoadStepReport& r, const Problem& p, double area) {
-  push_solution(L, r.solution, p, r.load_factor, area);
+void push_load_step(lua_State* L, const LoadStepReport& r, const Problem& p, double area,
+                    Index constrained) {
+  push_solution(L, r.solution.reaction_totals, r.solution.residual, constrained, p, r.load_factor, area);
   set_number(L, "load_factor", r.load_factor);
   set_integer(L, "iterations", r.iterations);
   set_boolean(L, "converged", r.converged);
@@ -526,7 +544,7 @@ void push_load_step(lua_State* L, const LoadStepReport& r, const Problem& p, dou
 }
 
 int sim_solve_quasi_static(lua_State* L) {
-  const SimulationRef s = check_simulation(L, 1);
+  const SimulationRef s = check_simulation(L, 1, /*distributed=*/true);
   const Options o(L, 2,
                   {"displacements", "tractions", "forces", "steps", "factors", "on_step",
                    "max_iterations", "damage_tolerance"});
@@ -553,16 +571,31 @@ int sim_solve_quasi_static(lua_State* L) {
     callback = lua_gettop(L);  // stays on the stack during the loop
   }
 
-  QuasiStaticSolver solver(sim.body(), sim.operators(), *sim.damage_law(), p.problem, options);
-  solver.set_damage(sim.damage());
-  const double area = sim.body().particle_area();
+  // Serially CHOLMOD (QuasiStaticSolver); under mpirun PETSc KSP on the parts.
+  std::unique_ptr<QuasiStaticSolver> serial;
+  std::unique_ptr<PartsQuasiStatic> parts;
+  if (sim.halo()) {
+    parts = std::make_unique<PartsQuasiStatic>(sim, p.problem, options);
+  } else {
+    serial = std::make_unique<QuasiStaticSolver>(sim.body(), sim.operators(), *sim.damage_law(), p.problem, options);
+    serial->set_damage(sim.damage());
+  }
+  const double area = s.body.particle_area();
   lua_createtable(L, static_cast<int>(factors.size()), 0);
   const int curve = lua_gettop(L);
   for (std::size_t k = 0; k < factors.size(); ++k) {
-    const LoadStepReport r = solver.step(factors[k]);
-    sim.set_displacement(solver.displacement());
-    sim.set_damage(solver.damage());
-    push_load_step(L, r, p, area);
+    LoadStepReport r;
+    Index constrained = 0;
+    if (parts) {
+      r = parts->step(factors[k]);
+      constrained = parts->constrained();
+    } else {
+      r = serial->step(factors[k]);
+      sim.set_displacement(serial->displacement());
+      sim.set_damage(serial->damage());
+      constrained = static_cast<Index>(r.solution.constrained.size());
+    }
+    push_load_step(L, r, p, area, constrained);
     lua_pushvalue(L, -1);
     lua_rawseti(L, curve, static_cast<lua_Integer>(k + 1));
     if (callback == 0) {

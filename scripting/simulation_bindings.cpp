@@ -688,13 +688,15 @@ int sim_tostring(lua_State* L) {
 
 }  // namespace
 
-SimulationRef check_simulation(lua_State* L, int arg) {
+SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
   SimHandle& h = check_sim(L, arg);
-  // (The matrix form's users: operators, modes, static solves.)
-  if (h.sim->halo())
-    throw lpm::Error("the matrix form (sim:operator, modes, static solves) is not available under "
-                     "mpirun yet: run it on one process");
-  return SimulationRef{*h.sim, h.body_id, h.body_sets};
+  // (The matrix form's users: operators and modes refuse a distributed simulation; the
+  // static and quasi-static solves run distributed.)
+  if (h.sim->halo() && !distributed)
+    throw lpm::Error("the matrix form's operators and modes (sim:operator, sim:modes, sim:stiffness_check, "
+                     "sim:export_operators) are not available under mpirun: run them on one process "
+                     "(sim:solve_static and sim:solve_quasi_static are)");
+  return SimulationRef{*h.sim, h.body_id, h.body_sets, h.body()};
 }
 
 int lpm_simulation(lua_State* L) {

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <memory>
 
+#include "engine/distributed/ksp_static.hpp"
 #include "engine/distributed/partition.hpp"
 #include "engine/distributed/petsc_halo.hpp"
 #include "engine/dynamics/simulation.hpp"
@@ -211,6 +212,57 @@ TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial field
   // crack's damaged bonds straddle it; the tractions act on the first and last process.
   compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,
                       0.020 + 2e-3);
+}
+
+TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole body") {
+  // A damaged concrete strip (non-local term on, nu = 0.2) fixed along x on its left edge and
+  // at one corner along y, pulled by a traction on its right edge and pushed by a prescribed
+  // displacement on its top right corner. Why 1e-10: both are direct factorisations of the
+  // same K_ff (CHOLMOD's Cholesky serially, MUMPS's LU here), which agree to round-off times
+  // the condition number, about (L/Dp)^2 = 1.6e3 here: ~1e-13; 1e-10 leaves room for the
+  // pivoting, and a missing or doubled contribution of a bond or particle shows at 1e-3.
+  Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
+  Body whole(Lattice(2, 1e-3, {0, 0, 0.040, 0.020}), concrete, Model::PlaneStress, 1e-3);
+  const SetId left = whole.lattice().add_set([](const double* x) { return x[0] < 1e-3; });
+  const SetId corner = whole.lattice().add_set([](const double* x) { return x[0] < 1e-3 && x[1] < 1e-3; });
+  const SetId right = whole.lattice().add_set([](const double* x) { return x[0] > 0.039; });
+  const SetId top_right = whole.lattice().add_set([](const double* x) { return x[0] > 0.035 && x[1] > 0.019; });
+  const auto problem_on = [&](const Lattice& lat) {
+    StaticProblem p;
+    p.displacements.push_back({lat.set(left), 0, 0.0, {}});
+    p.displacements.push_back({lat.set(corner), 1, 0.0, {}});
+    p.displacements.push_back({lat.set(top_right), 1, -2e-6, {}});
+    p.tractions.push_back({lat.set(right), 0, 1e6});
+    return p;
+  };
+  Arr D_whole = Arr::Zero(whole.lattice().count());
+  const lpm::Vec& X = whole.lattice().reference_position();
+  for (Index p = 0; p < D_whole.size(); ++p)  // a damaged band across the middle
+    if (std::abs(X[2 * p] - 0.020) < 1.5e-3) D_whole[p] = 0.6;
+  const Operators ops_whole = assemble_operators(whole, true);
+  const StaticSolution serial = solve_static(whole, ops_whole, problem_on(whole.lattice()), D_whole);
+
+  auto part = distribute(whole, PETSC_COMM_WORLD);
+  const PetscHalo& halo = *part.halo;
+  const Operators ops = assemble_operators(part.body, true);
+  Arr D(halo.local_count());
+  for (Index q = 0; q < D.size(); ++q) D[q] = D_whole[halo.global_index(q)];
+  const PartStaticSolution dist = solve_static_part(part.body, ops, halo, problem_on(part.body.lattice()), D);
+  INFO("rank ", halo.rank(), " of ", halo.size(), ", ", dist.method);
+  CHECK(dist.constrained == static_cast<Index>(serial.constrained.size()));
+  CHECK(dist.residual < 1e-12);
+  const Index b = halo.owned_begin();
+  const double rd = relative_difference(halo.all_gather(dist.displacement.data() + b * 2, 2), serial.displacement);
+  if (halo.rank() == 0) MESSAGE(halo.size(), " processes, ", dist.method, ": |u - u_CHOLMOD| / |u| = ", rd);
+  CHECK(rd <= 1e-10);
+  // Ghosts hold their owners' values.
+  for (Index q = 0; q < halo.local_count(); ++q)
+    CHECK(std::abs(dist.displacement[2 * q] - serial.displacement[2 * halo.global_index(q)]) <=
+          1e-10 * serial.displacement.cwiseAbs().maxCoeff());
+  REQUIRE(dist.reaction_totals.size() == serial.reaction_totals.size());
+  const double force_scale = 1e6 * whole.particle_area() * static_cast<double>(whole.lattice().set(right).size());
+  for (std::size_t e = 0; e < serial.reaction_totals.size(); ++e)
+    CHECK(std::abs(dist.reaction_totals[e] - serial.reaction_totals[e]) <= 1e-10 * force_scale);
 }
 
 int main(int argc, char** argv) {

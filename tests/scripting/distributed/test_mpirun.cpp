@@ -248,6 +248,112 @@ TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninter
         std::string::npos);
 }
 
+TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CHOLMOD solve") {
+  // A damaged concrete strip, fixed on the left, a shear displacement and a traction on the
+  // right. Why 1e-10 of the scales (the applied 20 N, the largest displacement): both are
+  // direct factorisations of the same K_ff, agreeing to round-off times cond(K_ff), about
+  // (L/Dp)^2 = 1.6e3: 1e-13 (tests/engine/distributed checks the engine's solve the same way).
+  const fs::path dir = kWork / "static";
+  fs::create_directories(dir);
+  {
+    std::ofstream f(dir / "static.lua");
+    f << "local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}\n"
+         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.040, 0.020}, thickness = 1e-3,\n"
+         "                      model = 'plane_stress', material = concrete}\n"
+         "local left = body:point_set(function(x, y) return x < 1e-3 end)\n"
+         "local corner = body:point_set(function(x, y) return x < 1e-3 and y < 1e-3 end)\n"
+         "local right = body:point_set(function(x, y) return x > 0.039 end)\n"
+         "local sim = lpm.simulation{body = body}\n"
+         "sim:set('damage', function(x, y) return math.abs(x - 0.020) < 1.5e-3 and 0.6 or 0 end)\n"
+         "local r = sim:solve_static{displacements = {{set = left, axis = 'x', name = 'left'},\n"
+         "  {set = corner, axis = 'y', name = 'corner'},\n"
+         "  {set = right, axis = 'y', value = function(x, y) return 1e-7 * y end, name = 'shear'}},\n"
+         "  tractions = {{set = right, axis = 'x', value = 1e6}}}\n"
+         "local u = sim:get('displacement')\n"
+         "local umax = 0\n"
+         "for i = 1, #u do umax = math.max(umax, math.abs(u[i])) end\n"
+         "print(string.format('%.17g %.17g %.17g %.3g %d %.17g %.17g %.17g', r.reactions.left,\n"
+         "  r.reactions.corner, r.reactions.shear, r.residual, r.constrained, r.applied[1], umax, u[#u - 1]))\n";
+  }
+  const auto numbers = [](const std::string& out) {
+    std::vector<double> v;
+    std::istringstream in(out);
+    double x;
+    while (in >> x) v.push_back(x);
+    return v;
+  };
+  const Result serial = run_in(kWork / "static1", kLpm + " -q run " + (dir / "static.lua").string());
+  REQUIRE_MESSAGE(serial.status == 0, serial.err);
+  const std::vector<double> a = numbers(serial.out);
+  REQUIRE(a.size() == 8);
+  for (int n : {2, 3}) {
+    const Result r = run_in(kWork / ("static" + std::to_string(n)), mpirun(n) + " -q run " + (dir / "static.lua").string());
+    INFO(n, " processes: ", r.out, r.err);
+    REQUIRE(r.status == 0);
+    const std::vector<double> b = numbers(r.out);  // printed once, by rank 0
+    REQUIRE(b.size() == 8);
+    for (int k : {0, 1, 2}) CHECK(std::abs(a[k] - b[k]) <= 1e-10 * a[5]);  // reactions [N]
+    CHECK(b[3] < 1e-12);                                                    // residual
+    CHECK(b[4] == a[4]);                                                    // prescribed dofs
+    CHECK(b[5] == a[5]);                                                    // applied force
+    for (int k : {6, 7}) CHECK(std::abs(a[k] - b[k]) <= 1e-10 * a[6]);      // displacements
+  }
+}
+
+TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterations and damage") {
+  // A precracked strip pulled in 6 displacement steps, through the peak (damage near 1 at
+  // step 3). Why 1e-10 of the peak reaction: each iteration's solve agrees to ~1e-13
+  // (the solve_static test), and the damage law maps stress differences smoothly; the
+  // iteration counts, being integers, must be equal.
+  const fs::path dir = kWork / "quasi";
+  fs::create_directories(dir);
+  {
+    std::ofstream f(dir / "qs.lua");
+    f << "local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}\n"
+         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.040, 0.020}, thickness = 1e-3,\n"
+         "                      model = 'plane_stress', material = concrete}\n"
+         "body:precrack{from = {0.020, 0}, to = {0.020, 0.006}}\n"
+         "local left = body:point_set(function(x, y) return x < 1e-3 end)\n"
+         "local corner = body:point_set(function(x, y) return x < 1e-3 and y < 1e-3 end)\n"
+         "local right = body:point_set(function(x, y) return x > 0.039 end)\n"
+         "local sim = lpm.simulation{body = body}\n"
+         "local curve = sim:solve_quasi_static{displacements = {{set = left, axis = 'x'}, {set = corner, axis = 'y'},\n"
+         "  {set = right, axis = 'x', value = 8e-6, name = 'pull'}}, steps = 6, max_iterations = 30}\n"
+         "for k, r in ipairs(curve) do\n"
+         "  print(string.format('%.17g %d %d %.17g', r.reactions.pull, r.iterations, r.converged and 1 or 0, r.max_damage))\n"
+         "end\n"
+         "local D, s = sim:get('damage'), 0\n"
+         "for i = 1, #D do s = s + D[i] end\n"
+         "print(string.format('%.17g', s))\n";
+  }
+  const auto numbers = [](const std::string& out) {
+    std::vector<double> v;
+    std::istringstream in(out);
+    double x;
+    while (in >> x) v.push_back(x);
+    return v;
+  };
+  const Result serial = run_in(kWork / "quasi1", kLpm + " -q run " + (dir / "qs.lua").string());
+  REQUIRE_MESSAGE(serial.status == 0, serial.err);
+  const Result two = run_in(kWork / "quasi2", mpirun(2) + " -q run " + (dir / "qs.lua").string());
+  REQUIRE_MESSAGE(two.status == 0, two.err);
+  const std::vector<double> a = numbers(serial.out), b = numbers(two.out);
+  REQUIRE(a.size() == 6 * 4 + 1);
+  REQUIRE(b.size() == a.size());
+  double peak = 0;
+  for (int k = 0; k < 6; ++k) peak = std::max(peak, std::abs(a[4 * k]));
+  CHECK(peak > 1.0);  // the strip carried load before it broke
+  for (int k = 0; k < 6; ++k) {
+    INFO("load step ", k + 1);
+    CHECK(std::abs(a[4 * k] - b[4 * k]) <= 1e-10 * peak);
+    CHECK(a[4 * k + 1] == b[4 * k + 1]);
+    CHECK(a[4 * k + 2] == b[4 * k + 2]);
+    CHECK(std::abs(a[4 * k + 3] - b[4 * k + 3]) <= 1e-10);
+  }
+  CHECK(a[5 * 4 + 3] > 0.99);  // the crack went through
+  CHECK(std::abs(a[24] - b[24]) <= 1e-10 * a[24]);
+}
+
 TEST_CASE("a Lua error ends the run on every process with its message") {
   const fs::path dir = kWork / "errors";
   fs::create_directories(dir);

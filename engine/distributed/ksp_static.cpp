@@ -1,0 +1,267 @@
+#include "engine/distributed/ksp_static.hpp"
+
+#include <petscksp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/model/forces.hpp"
+#include "engine/model/stress.hpp"
+
+namespace lpm {
+
+namespace {
+void check(PetscErrorCode code, const char* what) {
+  if (code) throw Error(detail::concat("PETSc error ", static_cast<int>(code), " in ", what));
+}
+
+// This process's share of K(D) = H^T W H (stiffness.hpp), over the part's dofs: the bonds
+// whose first end is owned and the owned particles' non-local rows, whose rows of B and C B
+// are whole here; over every process the shares add up to the whole body's K.
+SpMat owned_stiffness(const Operators& ops, const Halo& halo, const Arr& D) {
+  const Index ob = halo.owned_begin(), oe = halo.owned_end();
+  Vec wb = 2.0 * ops.k;
+  if (D.size() > 0) wb.array() *= 1.0 - 0.5 * (ops.Ct * D.matrix()).array();
+  for (Index b = 0; b < ops.bonds; ++b) {
+    Index first = ops.particles;
+    for (SpMat::InnerIterator it(ops.Ct, b); it; ++it) first = std::min<Index>(first, it.col());
+    if (first < ob || first >= oe) wb[b] = 0.0;
+  }
+  SpMat K = SpMat(ops.B.transpose()) * wb.asDiagonal() * ops.B;
+  if (ops.T != 0.0) {
+    Vec wp = Vec::Zero(ops.particles);
+    for (Index p = ob; p < oe; ++p) wp[p] = ops.T * (D.size() > 0 ? 1.0 - D[p] : 1.0);
+    const SpMat CB = ops.C * ops.B;
+    K += SpMat(SpMat(CB.transpose()) * wp.asDiagonal() * CB);
+  }
+  K.prune(0.0);
+  return K;
+}
+
+struct PetscObjects {  // destroyed in any case
+  Mat A = nullptr, A0 = nullptr, pre = nullptr;
+  ::Vec x = nullptr, b = nullptr, r = nullptr, f = nullptr;
+  KSP ksp = nullptr;
+  ~PetscObjects() {
+    if (ksp) KSPDestroy(&ksp);
+    for (Mat* m : {&A, &A0, &pre})
+      if (*m) MatDestroy(m);
+    for (::Vec* v : {&x, &b, &r, &f})
+      if (*v) VecDestroy(v);
+  }
+};
+}  // namespace
+
+PartStaticSolution solve_static_part(const Body& part, const Operators& ops, const PetscHalo& halo,
+                                     const StaticProblem& problem, const Arr& D) {
+  LPM_REQUIRE(ops.B.rows() == ops.bonds, "solve_static_part needs the operators' CSR B");
+  const int dim = part.dim();
+  const Index ob = halo.owned_begin(), oe = halo.owned_end();
+  const PetscInt n_own = static_cast<PetscInt>((oe - ob) * dim);
+  const PetscInt first_dof = static_cast<PetscInt>(halo.global_index(ob) * dim);
+  const auto global_dof = [&](Index local_dof) {
+    return static_cast<PetscInt>(halo.global_index(local_dof / dim) * dim + local_dof % dim);
+  };
+  const Constraints c = constraints_of(problem, part);
+  const Vec f_local = external_force(problem, part);
+  const SpMat K = owned_stiffness(ops, halo, D);
+
+  PetscObjects o;
+  const MPI_Comm comm = halo.comm();
+  // Preallocation from the same insertions (MATPREALLOCATOR), then the values.
+  const auto add_all = [&](Mat M) {
+    std::vector<PetscInt> cols;
+    std::vector<PetscScalar> vals;
+    for (Index r = 0; r < K.rows(); ++r) {
+      cols.clear();
+      vals.clear();
+      for (SpMat::InnerIterator it(K, r); it; ++it) {
+        cols.push_back(global_dof(it.col()));
+        vals.push_back(it.value());
+      }
+      if (cols.empty()) continue;
+      const PetscInt row = global_dof(r);
+      check(MatSetValues(M, 1, &row, static_cast<PetscInt>(cols.size()), cols.data(), vals.data(), ADD_VALUES),
+            "MatSetValues");
+    }
+    check(MatAssemblyBegin(M, MAT_FINAL_ASSEMBLY), "MatAssemblyBegin");
+    check(MatAssemblyEnd(M, MAT_FINAL_ASSEMBLY), "MatAssemblyEnd");
+  };
+  check(MatCreate(comm, &o.pre), "MatCreate");
+  check(MatSetType(o.pre, MATPREALLOCATOR), "MatSetType");
+  check(MatSetSizes(o.pre, n_own, n_own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
+  check(MatSetUp(o.pre), "MatSetUp");
+  add_all(o.pre);
+  check(MatCreate(comm, &o.A), "MatCreate");
+  check(MatSetType(o.A, MATAIJ), "MatSetType");
+  check(MatSetSizes(o.A, n_own, n_own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
+  check(MatPreallocatorPreallocate(o.pre, PETSC_TRUE, o.A), "MatPreallocatorPreallocate");
+  add_all(o.A);
+  check(MatDuplicate(o.A, MAT_COPY_VALUES, &o.A0), "MatDuplicate");  // for the reactions
+
+  check(MatCreateVecs(o.A, &o.x, &o.b), "MatCreateVecs");
+  check(VecDuplicate(o.b, &o.f), "VecDuplicate");
+  check(VecDuplicate(o.b, &o.r), "VecDuplicate");
+  {  // f_ext and the prescribed values, owned dofs only
+    PetscScalar* fb;
+    check(VecGetArray(o.f, &fb), "VecGetArray");
+    for (PetscInt i = 0; i < n_own; ++i) fb[i] = f_local[ob * dim + i];
+    check(VecRestoreArray(o.f, &fb), "VecRestoreArray");
+  }
+  check(VecCopy(o.f, o.b), "VecCopy");
+  check(VecSet(o.x, 0.0), "VecSet");
+  std::vector<PetscInt> rows;
+  {
+    PetscScalar* xb;
+    check(VecGetArray(o.x, &xb), "VecGetArray");
+    for (std::size_t i = 0; i < c.dofs.size(); ++i) {
+      const PetscInt g = global_dof(c.dofs[i]);
+      rows.push_back(g);
+      xb[g - first_dof] = c.values[static_cast<Index>(i)];
+    }
+    check(VecRestoreArray(o.x, &xb), "VecRestoreArray");
+  }
+  // K_ff u_f = f_f - K_fc u_c, the prescribed rows and columns replaced by the identity.
+  check(MatZeroRowsColumns(o.A, static_cast<PetscInt>(rows.size()), rows.data(), 1.0, o.x, o.b),
+        "MatZeroRowsColumns");
+
+  check(KSPCreate(comm, &o.ksp), "KSPCreate");
+  check(KSPSetOperators(o.ksp, o.A, o.A), "KSPSetOperators");
+  PC pc;
+  check(KSPGetPC(o.ksp, &pc), "KSPGetPC");
+#if defined(PETSC_HAVE_MUMPS)
+  check(KSPSetType(o.ksp, KSPPREONLY), "KSPSetType");
+  check(PCSetType(pc, PCLU), "PCSetType");
+  check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType");
+#else
+  check(KSPSetType(o.ksp, KSPCG), "KSPSetType");
+  check(PCSetType(pc, PCGAMG), "PCSetType");
+  check(KSPSetTolerances(o.ksp, 1e-12, 1e-50, PETSC_DEFAULT, 10000), "KSPSetTolerances");
+#endif
+  check(KSPSetFromOptions(o.ksp), "KSPSetFromOptions");
+  check(KSPSetInitialGuessNonzero(o.ksp, PETSC_FALSE), "KSPSetInitialGuessNonzero");
+  check(KSPSolve(o.ksp, o.b, o.x), "KSPSolve");
+  KSPConvergedReason reason;
+  check(KSPGetConvergedReason(o.ksp, &reason), "KSPGetConvergedReason");
+  if (reason < 0) {
+    PCFailedReason pcr;
+    PCGetFailedReason(pc, &pcr);
+    throw Error(detail::concat(
+        "the distributed static solve failed (KSP reason ", static_cast<int>(reason), ", PC reason ",
+        static_cast<int>(pcr), "): K_ff is singular when the prescribed displacements leave a rigid "
+        "motion free or a part of the body is loose"));
+  }
+
+  PartStaticSolution s;
+  {
+    KSPType kt;
+    PCType pt;
+    MatSolverType st = nullptr;
+    KSPGetType(o.ksp, &kt);
+    PCGetType(pc, &pt);
+    PCFactorGetMatSolverType(pc, &st);
+    s.method = detail::concat(kt, " + ", pt, st ? detail::concat(" (", st, ")") : std::string());
+  }
+  // Residual of the eliminated system, and K u - f_ext at the prescribed dofs.
+  PetscReal rn = 0, bn = 0;
+  check(MatMult(o.A, o.x, o.r), "MatMult");
+  check(VecAXPY(o.r, -1.0, o.b), "VecAXPY");
+  check(VecNorm(o.r, NORM_2, &rn), "VecNorm");
+  check(VecNorm(o.b, NORM_2, &bn), "VecNorm");
+  s.residual = bn > 0 ? rn / bn : rn;
+  check(MatMult(o.A0, o.x, o.r), "MatMult");
+  check(VecAXPY(o.r, -1.0, o.f), "VecAXPY");
+  s.reaction_totals.assign(problem.displacements.size(), 0.0);
+  s.displacement = Vec::Zero(ops.dofs);
+  {
+    const PetscScalar *rb, *xb;
+    check(VecGetArrayRead(o.r, &rb), "VecGetArrayRead");
+    check(VecGetArrayRead(o.x, &xb), "VecGetArrayRead");
+    for (std::size_t i = 0; i < c.dofs.size(); ++i)
+      s.reaction_totals[static_cast<std::size_t>(c.owner[i])] += rb[global_dof(c.dofs[i]) - first_dof];
+    for (PetscInt i = 0; i < n_own; ++i) s.displacement[ob * dim + i] = xb[i];
+    check(VecRestoreArrayRead(o.x, &xb), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(o.r, &rb), "VecRestoreArrayRead");
+  }
+  if (!s.reaction_totals.empty()) halo.sum(s.reaction_totals.data(), static_cast<int>(s.reaction_totals.size()));
+  halo.update_ghosts(s.displacement.data(), dim);
+  s.constrained = static_cast<Index>(halo.sum(static_cast<double>(c.dofs.size())));
+  return s;
+}
+
+struct PartQuasiStaticSolver::Scratch {
+  InternalForce force;
+  Vec f0, sigma;
+  Arr sigma1;
+  explicit Scratch(const Operators& ops, const Halo& halo)
+      : force(ops), f0(ops.bonds), sigma(ops.voigt * ops.particles), sigma1(ops.particles) {
+    force.set_halo(&halo);  // the ghosts' non-local sums from their owners
+  }
+};
+
+PartQuasiStaticSolver::PartQuasiStaticSolver(const Body& part, const Operators& ops, const PetscHalo& halo,
+                                             const DamageLaw& law, StaticProblem problem,
+                                             QuasiStaticOptions options)
+    : part_(part),
+      ops_(ops),
+      halo_(halo),
+      law_(law),
+      problem_(std::move(problem)),
+      options_(options),
+      scratch_(std::make_unique<Scratch>(ops, halo)),
+      D_(Arr::Zero(ops.particles)),
+      history_(Arr::Zero(ops.particles)),
+      u_(Vec::Zero(ops.dofs)) {
+  LPM_REQUIRE(options_.max_iterations >= 1, "max_iterations = ", options_.max_iterations, " must be >= 1");
+  LPM_REQUIRE(options_.damage_tolerance >= 0, "damage_tolerance = ", options_.damage_tolerance, " must be >= 0");
+}
+
+PartQuasiStaticSolver::~PartQuasiStaticSolver() = default;
+
+void PartQuasiStaticSolver::set_damage(const Arr& D) {
+  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ", ops_.particles);
+  D_ = D;
+  for (Index i = 0; i < D.size(); ++i) history_[i] = std::max(history_[i], law_.history_for(D[i]));
+}
+
+PartLoadStep PartQuasiStaticSolver::step(double load_factor) {
+  LPM_REQUIRE(std::isfinite(load_factor), "load factor ", load_factor, " is not finite");
+  StaticProblem scaled = problem_;
+  for (auto& d : scaled.displacements) {
+    d.value *= load_factor;
+    for (double& v : d.values) v *= load_factor;
+  }
+  for (auto& t : scaled.tractions) t.value *= load_factor;
+  if (scaled.forces.size()) scaled.forces *= load_factor;
+  PartLoadStep report;
+  report.load_factor = load_factor;
+  const Index N = ops_.particles, ob = halo_.owned_begin(), oe = halo_.owned_end();
+  Arr D = D_, trial(N), D_new(N);
+  Scratch& s = *scratch_;
+  for (int it = 1; it <= options_.max_iterations; ++it) {
+    report.solution = solve_static_part(part_, ops_, halo_, scaled, D);
+    report.iterations = it;
+    s.force.undamaged_bond_forces(report.solution.displacement, s.f0);
+    particle_stress(ops_, s.f0, s.sigma);
+    max_principal(s.sigma, ops_.dim, N, s.sigma1);
+    trial = history_.max(s.sigma1.max(0.0));
+    law_.damage(trial, D_new);
+    D_new = D_new.max(D_);  // irreversible, as QuasiStaticSolver
+    halo_.update_ghosts(D_new.data(), 1);  // a ghost's stress is partial: its owner's value
+    double change = 0.0;
+    for (Index p = ob; p < oe; ++p) change = std::max(change, std::abs(D_new[p] - D[p]));
+    report.damage_change = halo_.max(change);
+    if (report.damage_change <= options_.damage_tolerance) {
+      report.converged = true;
+      break;
+    }
+    D = D_new;
+  }
+  history_ = trial;
+  D_ = D;
+  u_ = report.solution.displacement;
+  report.max_damage = halo_.max(D_.segment(ob, oe - ob).maxCoeff());
+  return report;
+}
+
+}  // namespace lpm
