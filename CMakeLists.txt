@@ -21,6 +21,12 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CHOLMOD REQUIRED)          # SuiteSparse; cmake/FindCHOLMOD.cmake
 find_package(Lua54 REQUIRED)            # cmake/FindLua54.cmake
+if(LPM_WITH_MPI)
+  # The distributed build writes its run files collectively: parallel HDF5 (Debian's
+  # libhdf5-openmpi-dev, the one PETSc links too).
+  find_package(MPI REQUIRED COMPONENTS C CXX)
+  set(HDF5_PREFER_PARALLEL TRUE)
+endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PNG REQUIRED)               # the tests decode the snapshots
 find_package(PkgConfig REQUIRED)
@@ -51,7 +57,6 @@ foreach(lib core model dynamics matrix io)
   lpm_engine_library(${lib})
 endforeach()
 if(LPM_WITH_MPI)
-  find_package(MPI REQUIRED COMPONENTS C CXX)
   pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc>=3.18)
   lpm_engine_library(distributed)
   #   lpm::distributed  a body's part, its halo, reductions, KSP solves  + matrix, PETSc, MPI
@@ -81,6 +86,13 @@ target_link_libraries(lpm_io PUBLIC lpm_matrix ${HDF5_C_LIBRARIES})
 target_link_libraries(lpm_io PRIVATE $<BUILD_INTERFACE:PkgConfig::CAIRO>
                       "$<INSTALL_INTERFACE:${CAIRO_LINK_LIBRARIES}>")
 target_include_directories(lpm_io SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+if(LPM_WITH_MPI)
+  if(NOT HDF5_IS_PARALLEL)
+    message(FATAL_ERROR "LPM_WITH_MPI needs parallel HDF5 (libhdf5-openmpi-dev; tools/install-deps.sh --mpi)")
+  endif()
+  target_compile_definitions(lpm_io PUBLIC LPM_HDF5_PARALLEL=1)
+  target_link_libraries(lpm_io PUBLIC MPI::MPI_C)
+endif()
 add_library(lpm_engine INTERFACE)
 add_library(lpm::engine ALIAS lpm_engine)
 set_target_properties(lpm_engine PROPERTIES EXPORT_NAME engine)

@@ -192,12 +192,14 @@ else
   end
   local gt = (lo and hi) and 0.5 * (lo + hi) or 0 / 0
   print(string.format("gamma_t = %.4f (between %s and %s)", gt, tostring(lo), tostring(hi)))
-  local f = io.open(stem .. "_sweep.csv", "w")
-  f:write("gamma,crack_origin,crack_angle_deg,peak_force_N_per_m\n")
-  table.sort(results, function(a, b) return a.gamma < b.gamma end)
-  for _, s in ipairs(results) do
-    f:write(string.format("%.4f,%s,%.2f,%.3f\n", s.gamma, s.crack_origin, s.crack_angle_deg, s.peak_force))
+  if lpm.rank == 0 then  -- under mpirun, one process writes the table (plain Lua only here)
+    local f = io.open(stem .. "_sweep.csv", "w")
+    f:write("gamma,crack_origin,crack_angle_deg,peak_force_N_per_m\n")
+    table.sort(results, function(a, b) return a.gamma < b.gamma end)
+    for _, s in ipairs(results) do
+      f:write(string.format("%.4f,%s,%.2f,%.3f\n", s.gamma, s.crack_origin, s.crack_angle_deg, s.peak_force))
+    end
+    f:write(string.format("# gamma_t,%.4f\n", gt))
+    f:close()
   end
-  f:write(string.format("# gamma_t,%.4f\n", gt))
-  f:close()
 end

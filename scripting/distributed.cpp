@@ -20,9 +20,15 @@ MPI_Comm error_comm = MPI_COMM_NULL;  // only for fail_processes' agreement
 }
 
 int init_processes(int* argc, char*** argv) {
-  if (PetscInitializeNoArguments() != 0) throw Error("PETSc could not be initialised");
   (void)argc;
   (void)argv;
+  // Only under a launcher (mpirun sets these): a plain `lpm run` of this build stays the
+  // serial process, without MPI's singleton daemon or PETSc's signal handlers.
+  if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMI_SIZE") && !std::getenv("PMIX_RANK"))
+    return 1;
+  // lpm's own handling of Ctrl-C, SIGPIPE, ... stays (PETSc would print a crash banner).
+  PetscOptionsSetValue(nullptr, "-no_signal_handler", nullptr);
+  if (PetscInitializeNoArguments() != 0) throw Error("PETSc could not be initialised");
   started = true;
   MPI_Comm_dup(MPI_COMM_WORLD, &error_comm);
   return process_count();
@@ -59,7 +65,7 @@ void fail_processes(const std::string& message, std::FILE* stream) {
     MPI_Request request;
     MPI_Ibarrier(error_comm, &request);
     int all = 0;
-    for (int k = 0; k < 100 && !all; ++k) {  // up to a second
+    for (int k = 0; k < 300 && !all; ++k) {  // up to 3 s
       MPI_Test(&request, &all, MPI_STATUS_IGNORE);
       if (!all) usleep(10000);
     }
@@ -71,6 +77,28 @@ void fail_processes(const std::string& message, std::FILE* stream) {
       MPI_Abort(MPI_COMM_WORLD, 1);
     }
   }
+}
+
+void on_root(const std::function<void()>& fn) {
+  if (process_count() == 1) {
+    fn();
+    return;
+  }
+  std::string error;
+  if (process_rank() == 0) {
+    try {
+      fn();
+    } catch (const std::exception& e) {
+      error = e.what();
+      if (error.empty()) error = "rank 0 failed";
+    }
+  }
+  int length = static_cast<int>(error.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, PETSC_COMM_WORLD);
+  if (length == 0) return;
+  error.resize(static_cast<std::size_t>(length));
+  MPI_Bcast(error.data(), length, MPI_CHAR, 0, PETSC_COMM_WORLD);
+  throw Error(error);
 }
 
 std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {
@@ -172,6 +200,7 @@ int process_count() { return 1; }
 void fail_processes(const std::string& message, std::FILE* stream) {
   std::fprintf(stream, "%s\n", message.c_str());
 }
+void on_root(const std::function<void()>& fn) { fn(); }
 std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {
   return std::make_unique<Simulation>(Body(whole), options);
 }
@@ -191,6 +220,20 @@ Vec part_field(const Simulation& sim, const Vec& whole, int width) {
   for (Index q = 0; q < halo->local_count(); ++q)
     part.segment(q * width, width) = whole.segment(halo->global_index(q) * width, width);
   return part;
+}
+
+std::optional<OutputRows> output_rows(const Simulation& sim) {
+  const Halo* halo = sim.halo();
+  if (!halo) return std::nullopt;
+  OutputRows rows;
+#ifdef LPM_WITH_MPI
+  rows.comm = &PETSC_COMM_WORLD;
+#endif
+  rows.first = halo->global_index(halo->owned_begin());
+  rows.count = halo->owned_end() - halo->owned_begin();
+  rows.total = halo->global_count();
+  rows.root = halo->rank() == 0;
+  return rows;
 }
 
 Index whole_particles(const Simulation& sim) {

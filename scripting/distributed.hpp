@@ -5,10 +5,14 @@
 // serial build, or with one process, all of this is the plain serial run.
 #pragma once
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 
+#include <optional>
+
 #include "engine/dynamics/simulation.hpp"
+#include "engine/io/output_hdf5.hpp"
 #include "engine/matrix/static_solver.hpp"
 
 namespace lpm::scripting {
@@ -21,8 +25,8 @@ int process_rank();
 int process_count();
 inline bool is_root() { return process_rank() == 0; }
 // After an error seen on this process: prints the message once on `stream`. When every
-// process failed (the usual case: the same script, the same error) they agree within a
-// second on a side communicator, rank 0 prints and this returns: the caller ends the run
+// process failed (the usual case: the same script, the same error) they agree within 3 s
+// on a side communicator, rank 0 prints and this returns: the caller ends the run
 // normally (exit code 1). When only some failed, the others may wait in a collective for
 // ever, so those that failed print their message (with their rank) and MPI_Abort ends every
 // process.
@@ -31,6 +35,12 @@ void fail_processes(const std::string& message, std::FILE* stream);
 // The simulation of a body: the whole body with one process, else this process's part.
 std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options);
 
+// Work that rank 0 alone does (a checkpoint file, a picture): fn runs there, and every
+// process then learns whether it failed and throws the same lpm::Error, so no process waits
+// in a collective for one that has failed, and none reads a file before it is complete.
+// Serially fn just runs. Collective.
+void on_root(const std::function<void()>& fn);
+
 // A whole-body field (width values per particle) from the simulation's own: the same vector
 // serially; gathered from every owner in a distributed run (collective: every process).
 Vec whole_field(const Simulation& sim, const Vec& local, int width);
@@ -38,6 +48,10 @@ Vec whole_field(const Simulation& sim, const Vec& local, int width);
 Vec part_field(const Simulation& sim, const Vec& whole, int width);
 // Particles of the whole body (the part's owned and ghost count are not it).
 Index whole_particles(const Simulation& sim);
+
+// The rows this process writes of a collectively written run file (engine/io/output_hdf5.hpp),
+// or nothing serially.
+std::optional<OutputRows> output_rows(const Simulation& sim);
 
 // sim:solve_static of a distributed simulation: the problem in the whole body's particle
 // indices, solved on the parts by PETSc KSP (engine/distributed/ksp_static.hpp).

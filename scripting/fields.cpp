@@ -51,6 +51,8 @@ Vec own_field(Simulation& sim, const std::string& name) {  // this process's par
 }
 }  // namespace
 
+Vec own_field_values(Simulation& sim, const std::string& name) { return own_field(sim, name); }
+
 Vec field_values(Simulation& sim, const std::string& name) {
   // The whole body's: gathered under mpirun (collective), the field itself serially.
   return whole_field(sim, own_field(sim, name), field_width(name, sim.dim()));

@@ -13,6 +13,9 @@ const std::vector<std::string>& field_names();
 int field_width(const std::string& name, int dim);
 // The field, computed on demand when stale. Throws lpm::Error for an unknown name.
 Vec field_values(Simulation& sim, const std::string& name);
+// The same for this process's part only (owned particles and ghosts; the whole body
+// serially), without gathering.
+Vec own_field_values(Simulation& sim, const std::string& name);
 
 // Component names of a field for snapshots: "x", "y"[, "z"], "magnitude" for vectors; the
 // Voigt names, "max_principal" and "mises" for stress; none for damage.

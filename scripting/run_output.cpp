@@ -26,11 +26,21 @@ double dissipated_energy(Simulation& sim, TrackerLength which) {
 }
 
 namespace {
-// Rank 0 writes the file; under mpirun the other processes keep the counts only. The
-// reference positions are the whole body's (gathered: every process calls this).
+// Under mpirun every process writes its rows of one file collectively (parallel HDF5,
+// OutputRows); serially the whole body's.
+Vec owned_rows(const Simulation& sim, const Vec& local, int width) {
+  const Halo* halo = sim.halo();
+  if (!halo) return local;
+  return local.segment(halo->owned_begin() * width, (halo->owned_end() - halo->owned_begin()) * width);
+}
+
 OutputFile open_file(const OutputSpec& spec, Simulation& sim, const OutputMeta& meta) {
-  const Vec X = whole_field(sim, sim.body().lattice().reference_position(), sim.dim());
-  if (!is_root()) return OutputFile::discard(spec.path, whole_particles(sim), sim.dim());
+  const Vec& X = sim.body().lattice().reference_position();
+  if (const auto rows = output_rows(sim)) {
+    // A path rank 0 cannot write fails on every process, before the collective create.
+    on_root([&] { OutputFile::check_writable(spec.path); });
+    return OutputFile(spec.path, meta, owned_rows(sim, X, sim.dim()), *rows);
+  }
   return OutputFile(spec.path, meta, X);
 }
 }  // namespace
@@ -42,8 +52,9 @@ namespace {
 OutputFile resume_file(const OutputSpec& spec, Simulation& sim, const Checkpoint& c) {
   const auto rows = static_cast<Index>(c.numbers.at("output.rows"));
   const auto frames = static_cast<int>(c.numbers.at("output.frames"));
-  if (!is_root()) return OutputFile::discard(spec.path, whole_particles(sim), sim.dim(), rows, frames);
-  return OutputFile::resume(spec.path, whole_particles(sim), sim.dim(), rows, frames, spec.fields);
+  const auto distributed = output_rows(sim);
+  return OutputFile::resume(spec.path, whole_particles(sim), sim.dim(), rows, frames, spec.fields,
+                            distributed ? &*distributed : nullptr);
 }
 }  // namespace
 
@@ -184,10 +195,10 @@ void RunOutput::write_frame(Simulation& sim) {
   std::vector<Vec> storage;
   storage.reserve(spec_.fields.size());
   std::vector<FieldData> fields;
-  for (const auto& name : spec_.fields) {
-    storage.push_back(field_values(sim, name));
+  for (const auto& name : spec_.fields) {  // this process's rows (all of them serially)
     const int w = field_width(name, dim);
-    fields.push_back(FieldData{name, storage.back().data(), whole_particles(sim), w});
+    storage.push_back(owned_rows(sim, own_field_values(sim, name), w));
+    fields.push_back(FieldData{name, storage.back().data(), storage.back().size() / w, w});
   }
   file_.write_fields(sim.time(), sim.step_count(), fields);
 }

@@ -76,7 +76,7 @@ void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::st
 // Under mpirun the state is the whole body's on every process (Simulation::state); rank 0
 // writes the file, in the serial layout.
 void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
-  if (is_root()) write_checkpoint(path, c);
+  on_root([&] { write_checkpoint(path, c); });  // complete before any process reads it
 }
 
 int sim_checkpoint(lua_State* L) {
@@ -133,7 +133,7 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
   Simulation& sim = *h.sim;
   const Index first = sim.step_count(), last = first + steps;
   h.stop = false;
-  Progress progress(context(L)->progress && steps > 1, sim.particles(), first, steps, t_end);
+  Progress progress(context(L)->progress && steps > 1, whole_particles(sim), first, steps, t_end);
   while (!h.stop) {
     if (h.output && !h.output->started()) {
       if (!h.expected_reactions.empty() && h.expected_reactions != reactions_text(h))
@@ -507,7 +507,7 @@ int sim_summary(lua_State* L) {
     }
     lua_pop(L, 1);
   }
-  if (h.output && is_root()) {
+  if (h.output) {  // collective under mpirun: every process writes the same attributes
     for (const auto& [key, value] : text) {
       if (numbers.count(key))
         h.output->file().write_summary(key, numbers[key]);
@@ -597,7 +597,7 @@ int sim_snapshot(lua_State* L) {
   data.time = sim.time();
   // Under mpirun rank 0 draws the picture; every process returns its figures.
   SnapshotInfo info{};
-  if (is_root()) info = write_png_snapshot(file, data);
+  on_root([&] { info = write_png_snapshot(file, data); });
   if (const Halo* halo = sim.halo()) {
     double figures[4] = {double(info.width), double(info.height), info.vmin, info.vmax};
     if (!is_root()) figures[0] = figures[1] = figures[2] = figures[3] = 0.0;
@@ -678,7 +678,7 @@ int sim_tostring(lua_State* L) {
   SimHandle& h = check_sim(L);
   const Simulation& sim = *h.sim;
   const std::string s = std::string(kSimulation) + ": " + to_string(sim.body().model()) + ", " +
-                        std::to_string(sim.particles()) +
+                        std::to_string(whole_particles(sim)) +
                         " particles, t = " + format_short(sim.time()) + " s, step " +
                         std::to_string(sim.step_count()) + ", dt = " + format_short(sim.dt()) +
                         " s" + (sim.damage_enabled() ? ", damage on" : ", damage off");

@@ -79,7 +79,7 @@ if(LPM_WITH_MPI)
   # distributed mirrors scripting/distributed.cpp); it starts lpm and mpirun itself.
   if(TARGET lpm)
     add_executable(test_mpirun scripting/distributed/test_mpirun.cpp)
-    target_link_libraries(test_mpirun PRIVATE doctest::doctest ${HDF5_C_LIBRARIES})
+    target_link_libraries(test_mpirun PRIVATE doctest::doctest ${HDF5_C_LIBRARIES} MPI::MPI_C)
     target_include_directories(test_mpirun SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
     target_compile_definitions(test_mpirun PRIVATE LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       LPM_BINARY="$<TARGET_FILE:lpm>" LPM_MPIRUN="${MPIEXEC_EXECUTABLE}")

@@ -23,29 +23,35 @@ PetscHalo::PetscHalo(MPI_Comm comm, const PartPlan& plan)
   owned_count_ = plan.owned_end - plan.owned_begin;
   local_owned_begin_ = 0;
   while (local_owned_begin_ < local_count() && global_[local_owned_begin_] < plan.owned_begin) ++local_owned_begin_;
-  // Leaves: the ghosts' local indices; each points at (owner, index among its owned).
-  std::vector<PetscInt> leaves;
-  std::vector<PetscSFNode> remote;
-  for (Index q = 0; q < local_count(); ++q) {
-    if (q >= owned_begin() && q < owned_end()) continue;
-    const int owner = plan.ghost_owner[q];
-    leaves.push_back(static_cast<PetscInt>(q));
-    remote.push_back({owner, static_cast<PetscInt>(global_[q] - bounds_[owner])});
+  // Leaves: the ghosts' local values; each points at (owner, index among its owned values).
+  for (int w = 1; w <= 3; ++w) {
+    std::vector<PetscInt> leaves;
+    std::vector<PetscSFNode> remote;
+    for (Index q = 0; q < local_count(); ++q) {
+      if (q >= owned_begin() && q < owned_end()) continue;
+      const int owner = plan.ghost_owner[q];
+      for (int a = 0; a < w; ++a) {
+        leaves.push_back(static_cast<PetscInt>(q * w + a));
+        remote.push_back({owner, static_cast<PetscInt>((global_[q] - bounds_[owner]) * w + a)});
+      }
+    }
+    PetscSF& sf = sf_[w - 1];
+    check(PetscSFCreate(comm_, &sf), "PetscSFCreate");
+    check(PetscSFSetGraph(sf, static_cast<PetscInt>(owned_count_ * w), static_cast<PetscInt>(leaves.size()),
+                          leaves.data(), PETSC_COPY_VALUES, remote.data(), PETSC_COPY_VALUES),
+          "PetscSFSetGraph");
+    check(PetscSFSetUp(sf), "PetscSFSetUp");
   }
-  check(PetscSFCreate(comm_, &sf_), "PetscSFCreate");
-  check(PetscSFSetGraph(sf_, static_cast<PetscInt>(owned_count_), static_cast<PetscInt>(leaves.size()),
-                        leaves.data(), PETSC_COPY_VALUES, remote.data(), PETSC_COPY_VALUES),
-        "PetscSFSetGraph");
-  check(PetscSFSetUp(sf_), "PetscSFSetUp");
 }
 
 PetscHalo::~PetscHalo() {
-  if (sf_) PetscSFDestroy(&sf_);
+  for (PetscSF& sf : sf_)
+    if (sf) PetscSFDestroy(&sf);
   for (auto& [w, t] : units_) MPI_Type_free(&t);
 }
 
 MPI_Datatype PetscHalo::unit(int width) const {
-  if (width == 1) return MPI_DOUBLE;
+  LPM_REQUIRE(width >= 1, "a field of ", width, " values per particle");
   auto it = units_.find(width);
   if (it != units_.end()) return it->second;
   MPI_Datatype t;
@@ -58,9 +64,10 @@ MPI_Datatype PetscHalo::unit(int width) const {
 void PetscHalo::update_ghosts(double* field, int width) const {
   // Roots are the owned block of the same array; the leaves (ghosts) lie outside it.
   const double* roots = field + owned_begin() * width;
-  const MPI_Datatype u = unit(width);
-  check(PetscSFBcastBegin(sf_, u, roots, field, MPI_REPLACE), "PetscSFBcastBegin");
-  check(PetscSFBcastEnd(sf_, u, roots, field, MPI_REPLACE), "PetscSFBcastEnd");
+  PetscSF sf = width <= 3 ? sf_[width - 1] : sf_[0];
+  const MPI_Datatype u = width <= 3 ? MPI_DOUBLE : unit(width);
+  check(PetscSFBcastBegin(sf, u, roots, field, MPI_REPLACE), "PetscSFBcastBegin");
+  check(PetscSFBcastEnd(sf, u, roots, field, MPI_REPLACE), "PetscSFBcastEnd");
   bytes_received_ += static_cast<double>(ghost_count() * width) * sizeof(double);
   ++exchanges_;
 }

@@ -51,7 +51,10 @@ class PetscHalo final : public Halo {
   std::vector<Index> global_;
   std::vector<Index> bounds_;
   Index local_owned_begin_ = 0, owned_count_ = 0;
-  PetscSF sf_ = nullptr;
+  // One star forest per field width 1, 2, 3 with a leaf per value, so that each broadcast is
+  // of plain MPI_DOUBLE (a derived unit makes PETSc allocate on every call); other widths
+  // use a contiguous unit over sf_[0].
+  PetscSF sf_[3] = {nullptr, nullptr, nullptr};
   mutable std::map<int, MPI_Datatype> units_;
   mutable double bytes_received_ = 0.0;
   mutable long exchanges_ = 0;

@@ -176,8 +176,9 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     grp.bc = g;
     for (Index p : body_.lattice().set(vbcs[g].set))
       if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
-    // A part keeps the groups it has no dofs of, so every process runs the same phases.
-    if (grp.dofs.empty() && !halo_) continue;
+    // Dropped when no dof is left in the whole body (a part keeps one it has no dofs of,
+    // so every process runs the same phases as the serial run).
+    if ((halo_ ? halo_->sum(static_cast<double>(grp.dofs.size())) : static_cast<double>(grp.dofs.size())) == 0) continue;
     grp.does_work = !grp.value.is_zero();
     grp.u_before.resize(grp.dofs.size());
     grp.v_free.resize(grp.dofs.size());
@@ -189,8 +190,9 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     DofGroup grp;
     grp.value = t.traction;
     for (Index p : body_.lattice().set(t.set)) grp.dofs.push_back(p * dim + t.axis);
-    // A part keeps the groups it has no dofs of, so every process runs the same phases.
-    if (grp.dofs.empty() && !halo_) continue;
+    // Dropped when no dof is left in the whole body (a part keeps one it has no dofs of,
+    // so every process runs the same phases as the serial run).
+    if ((halo_ ? halo_->sum(static_cast<double>(grp.dofs.size())) : static_cast<double>(grp.dofs.size())) == 0) continue;
     grp.does_work = !grp.value.is_zero();
     grp.u_before.resize(grp.dofs.size());
     boundary_functions_ |= !grp.value.is_constant();
@@ -387,8 +389,16 @@ void Simulation::damage_from_f0() {
     for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
   }
   if (halo_) count = exchange_damage(count);  // collective: every process, every step
-  if (count == 0) return;
-  force_.update_damage(D_, changed_.data(), count);
+  if (count > 0) force_.update_damage(D_, changed_.data(), count);
+  agree_on_damaged();
+}
+
+void Simulation::agree_on_damaged() {
+  if (!halo_ || !options_.tension_only_damage || damaged_everywhere_) return;
+  if (halo_->max(force_.damaged() ? 1.0 : 0.0) > 0.0) {  // until the first damage, each step
+    force_.mark_damaged();
+    damaged_everywhere_ = true;
+  }
 }
 
 void Simulation::update_ghost_displacement() {
@@ -531,6 +541,8 @@ void Simulation::set_damage(const Arr& D) {
     for (Index i = 0; i < D_.size(); ++i)
       sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
   force_.set_damage(D_);
+  damaged_everywhere_ = false;
+  agree_on_damaged();
   mark_stale();
 }
 
@@ -711,6 +723,8 @@ void Simulation::restore_local(const SimulationState& s) {
   // The damaged stiffness from D: the same sums, in the same order, as the step's
   // incremental update (InternalForce::update_damage), so the next force is the same.
   force_.set_damage(D_);
+  damaged_everywhere_ = false;
+  agree_on_damaged();
   mark_stale();
 }
 
@@ -776,7 +790,7 @@ std::vector<FingerprintPart> Simulation::local_fingerprint(double time) const {
     h.value(body_.spacing());
     h.value(body_.thickness());
     h.add(X.data(), static_cast<std::size_t>(X.size()));
-    parts.push_back({"lattice", h.get(), detail::concat(ops_.particles, " particles, Dp = ",
+    parts.push_back({"lattice", h.get(), detail::concat(halo_ ? halo_->global_count() : ops_.particles, " particles, Dp = ",
                                                         body_.spacing(), " m")});
   }
   {
@@ -866,9 +880,10 @@ std::string Simulation::profile_report(const std::string& label) const {
   double total = 0.0;
   for (const auto& p : phases_) total += p.seconds;
   char line[160];
-  std::snprintf(line, sizeof line, "profile of %s (at step %lld, %lld particles, %.3f s timed):\n",
+  // (A part of a distributed run reports rank 0's own particles and phase times.)
+  std::snprintf(line, sizeof line, "profile of %s (at step %lld, %lld particles%s, %.3f s timed):\n",
                 label.c_str(), static_cast<long long>(step_count_),
-                static_cast<long long>(ops_.particles), total);
+                static_cast<long long>(ops_.particles), halo_ ? " in this process's part" : "", total);
   std::string text = line;
   for (const auto& p : phases_) {
     std::snprintf(line, sizeof line, "  %-16s %10.3f s  %5.1f%%\n", p.name, p.seconds,

@@ -248,6 +248,9 @@ class Simulation {
   // ghosts' damage after the owners updated it, appended to changed_ from `count` on.
   void update_ghost_displacement();
   Index exchange_damage(Index count);
+  // Tension-only damage in a distributed run: once any part is damaged, every part's force
+  // takes the damaged kernel, as the serial run does (InternalForce::mark_damaged).
+  void agree_on_damaged();
   Index owned_begin() const { return halo_ ? halo_->owned_begin() : 0; }
   Index owned_end() const { return halo_ ? halo_->owned_end() : ops_.particles; }
 
@@ -290,6 +293,7 @@ class Simulation {
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
+  bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
 

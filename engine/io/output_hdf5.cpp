@@ -18,6 +18,10 @@
 #include "engine/io/hdf5.hpp"
 #include "engine/io/xdmf.hpp"
 
+#ifdef LPM_HDF5_PARALLEL
+#include <mpi.h>
+#endif
+
 namespace lpm {
 
 namespace {
@@ -91,10 +95,56 @@ struct OutputFile::Impl {
   Index resumed_rows = -1;  // >= 0: a resumed file; add_series opens series of this length
   int next_frame = 0;  // advances even when a frame fails half-written, so k never repeats
   std::vector<XdmfFrame> frames;
-  bool discard = false;  // OutputFile::discard: counts only
+  // Written collectively (OutputRows): this process's rows of the particle fields.
+  bool parallel = false, root = true;
+  Index first = 0, count = 0;
+  Handle dxpl;  // collective transfers
 
   void flush() { check(H5Fflush(file.get(), H5F_SCOPE_LOCAL), where, "cannot flush"); }
 };
+
+namespace {
+// OutputRows: MPI-IO file access and collective transfers (a parallel HDF5 build only).
+void set_distributed(OutputFile::Impl& d, hid_t fapl, const OutputRows* rows) {
+  if (!rows) return;
+#ifdef LPM_HDF5_PARALLEL
+  const MPI_Comm comm = *static_cast<const MPI_Comm*>(rows->comm);
+  check(H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL), d.where, "cannot open the file for MPI-IO");
+  d.dxpl = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, d.where, "cannot set up collective writes");
+  check(H5Pset_dxpl_mpio(d.dxpl.get(), H5FD_MPIO_COLLECTIVE), d.where, "cannot set up collective writes");
+  d.parallel = true;
+  d.root = rows->root;
+  d.first = rows->first;
+  d.count = rows->count;
+#else
+  (void)fapl;
+  throw Error(detail::concat(d.where, ": a distributed run's file needs an HDF5 built for MPI "
+                                      "(build with -DLPM_WITH_MPI=ON)"));
+#endif
+}
+
+// A particle field of the whole body (particles x cols, rank 1 when cols = 1, as
+// write_dataset), of which this process writes its rows [first, first + count).
+void write_rows(OutputFile::Impl& d, hid_t parent, const std::string& name, hid_t file_type,
+                hid_t mem_type, const void* data, int cols) {
+  const std::string what = "cannot write dataset '" + name + "'";
+  const int rank = cols == 1 ? 1 : 2;
+  const hsize_t dims[2] = {static_cast<hsize_t>(d.particles), static_cast<hsize_t>(cols)};
+  Handle space = checked(H5Screate_simple(rank, dims, nullptr), H5Sclose, d.where, what);
+  Handle dataset = checked(H5Dcreate2(parent, name.c_str(), file_type, space.get(), H5P_DEFAULT,
+                                      H5P_DEFAULT, H5P_DEFAULT),
+                           H5Dclose, d.where, what);
+  const hsize_t start[2] = {static_cast<hsize_t>(d.first), 0};
+  const hsize_t count[2] = {static_cast<hsize_t>(d.count), static_cast<hsize_t>(cols)};
+  if (d.count > 0)
+    check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), d.where, what);
+  else
+    check(H5Sselect_none(space.get()), d.where, what);
+  Handle mem = checked(H5Screate_simple(rank, count, nullptr), H5Sclose, d.where, what);
+  if (d.count == 0) check(H5Sselect_none(mem.get()), d.where, what);
+  check(H5Dwrite(dataset.get(), mem_type, mem.get(), space.get(), d.dxpl.get(), data), d.where, what);
+}
+}  // namespace
 
 OutputMeta output_meta(const Simulation& sim, std::string script, std::string parameters) {
   const Body& body = sim.body();
@@ -125,28 +175,45 @@ OutputMeta output_meta(const Simulation& sim, std::string script, std::string pa
 OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
                        const Vec& reference_position)
     : impl_(std::make_unique<Impl>()) {
+  create(path, meta, reference_position, nullptr);
+}
+
+OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
+                       const Vec& reference_position, const OutputRows& rows)
+    : impl_(std::make_unique<Impl>()) {
+  create(path, meta, reference_position, &rows);
+}
+
+void OutputFile::create(const std::string& path, const OutputMeta& meta,
+                        const Vec& reference_position, const OutputRows* rows) {
   LPM_REQUIRE(meta.dim == 2 || meta.dim == 3, "output file '", path, "': dim must be 2 or 3, got ",
               meta.dim);
   LPM_REQUIRE(reference_position.size() % meta.dim == 0, "output file '", path,
               "': reference positions hold ", reference_position.size(),
               " values, not a multiple of dim = ", meta.dim);
+  const Index particles = rows ? rows->total : reference_position.size() / meta.dim;
+  LPM_REQUIRE(!rows || reference_position.size() == rows->count * meta.dim, "output file '", path,
+              "': this process's reference positions hold ", reference_position.size(),
+              " values for ", rows ? rows->count : 0, " rows");
   // Particle indices are int elsewhere in the engine (Bond) and int32 in /particles/index.
-  LPM_REQUIRE(reference_position.size() / meta.dim <= std::numeric_limits<std::int32_t>::max(),
+  LPM_REQUIRE(particles <= std::numeric_limits<std::int32_t>::max(),
               "output file '", path, "': too many particles");
-  check_writable(path);
+  const bool writer = !rows || rows->root;
+  if (writer) check_writable(path);
 
   ErrorSilencer silencer;
   Impl& d = *impl_;
   // Before the file is truncated: a second run on this path stops here (file_lock.hpp).
-  d.lock = FileLock(path);
+  if (writer) d.lock = FileLock(path);
   d.path = path;
   d.where = where_of(path);
   const std::string& where = d.where;
   d.xmf_path = xdmf_path_for(path);
   d.dim = meta.dim;
-  d.particles = reference_position.size() / meta.dim;
+  d.particles = particles;
 
   Handle fapl = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "cannot create the file");
+  set_distributed(d, fapl.get(), rows);
 #if H5_VERSION_GE(1, 10, 7)
   // No lock held for the run's lifetime, so tools/plot_series.py can read the file while a
   // run still writes it (it is flushed after every sample).
@@ -184,9 +251,17 @@ OutputFile::OutputFile(const std::string& path, const OutputMeta& meta,
                    std::string("cannot create group ") + name);
   };
   Handle particles_group = make_group("particles");
-  write_matrix(particles_group.get(), "reference_position", reference_position.data(), d.particles,
-               meta.dim, where);
-  write_index(particles_group.get(), "index", d.particles, where);
+  if (d.parallel) {
+    write_rows(d, particles_group.get(), "reference_position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+               reference_position.data(), meta.dim);
+    std::vector<std::int32_t> index(d.count);
+    for (Index i = 0; i < d.count; ++i) index[i] = static_cast<std::int32_t>(d.first + i);
+    write_rows(d, particles_group.get(), "index", H5T_STD_I32LE, H5T_NATIVE_INT32, index.data(), 1);
+  } else {
+    write_matrix(particles_group.get(), "reference_position", reference_position.data(), d.particles,
+                 meta.dim, where);
+    write_index(particles_group.get(), "index", d.particles, where);
+  }
   d.series_group = make_group("series");
   d.fields_group = make_group("fields");
   d.summary_group = make_group("summary");
@@ -208,7 +283,8 @@ std::vector<std::string> link_names(hid_t group, const std::string& where) {
 }  // namespace
 
 OutputFile OutputFile::resume(const std::string& path, Index particles, int dim, Index rows,
-                              int frames, const std::vector<std::string>& field_order) {
+                              int frames, const std::vector<std::string>& field_order,
+                              const OutputRows* distributed) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
@@ -218,7 +294,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   out.impl_ = std::make_unique<Impl>();
   Impl& d = *out.impl_;
   ErrorSilencer silencer;
-  d.lock = FileLock(path);
+  if (!distributed || distributed->root) d.lock = FileLock(path);
   d.path = path;
   d.where = where_of(path);
   const std::string& where = d.where;
@@ -226,6 +302,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   d.dim = dim;
   d.particles = particles;
   Handle fapl = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "cannot open the file");
+  set_distributed(d, fapl.get(), distributed);
 #if H5_VERSION_GE(1, 10, 7)
   check(H5Pset_file_locking(fapl.get(), false, true), where, "cannot open the file");
 #endif
@@ -282,7 +359,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   d.resumed_rows = rows;
   d.length = rows;
   d.flush();
-  write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
+  if (d.root) write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
   return out;
 }
 
@@ -301,24 +378,6 @@ OutputFile::~OutputFile() {
 OutputFile::OutputFile(OutputFile&&) noexcept = default;
 OutputFile& OutputFile::operator=(OutputFile&&) noexcept = default;
 
-OutputFile OutputFile::discard(const std::string& path, Index particles, int dim, Index rows,
-                               int frames) {
-  OutputFile out;
-  out.impl_ = std::make_unique<Impl>();
-  out.impl_->discard = true;
-  out.impl_->length = rows;
-  out.impl_->resumed_rows = rows > 0 ? rows : -1;
-  for (int k = 0; k < frames; ++k) out.impl_->frames.push_back(XdmfFrame{k, 0.0, 0, {}});
-  out.impl_->next_frame = frames;
-  out.impl_->path = path;
-  out.impl_->where = "output file '" + path + "'";
-  out.impl_->particles = particles;
-  out.impl_->dim = dim;
-  return out;
-}
-
-bool OutputFile::discarding() const { return impl_->discard; }
-
 void OutputFile::check_writable(const std::string& path) {
   LPM_REQUIRE(!path.empty(), "output file path is empty");
   probe_writable(path, "output file");
@@ -336,11 +395,6 @@ void OutputFile::add_series(const std::string& name, int width, const std::strin
     const bool clash =
         s.name == name || s.name.starts_with(name + "/") || name.starts_with(s.name + "/");
     LPM_REQUIRE(!clash, "series '", name, "' clashes with series '", s.name, "'");
-  }
-  if (d.discard) {
-    d.series.push_back({name, width, Handle{}});
-    d.total_width += width;
-    return;
   }
 
   ErrorSilencer silencer;
@@ -388,10 +442,6 @@ void OutputFile::append_series(const double* row) {
   Impl& d = *impl_;
   LPM_REQUIRE(!d.series.empty() && row, "output file '", d.path,
               "': append_series with no series or no row");
-  if (d.discard) {
-    ++d.length;
-    return;
-  }
   ErrorSilencer silencer;
   const hsize_t n = static_cast<hsize_t>(d.length);
   const double* column = row;
@@ -406,8 +456,12 @@ void OutputFile::append_series(const double* row) {
     check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
           d.where, what);
     Handle mem_space = checked(H5Screate_simple(rank, count, nullptr), H5Sclose, d.where, what);
+    if (d.parallel && !d.root) {  // the same row on every process: rank 0 writes it
+      check(H5Sselect_none(file_space.get()), d.where, what);
+      check(H5Sselect_none(mem_space.get()), d.where, what);
+    }
     check(H5Dwrite(s.dataset.get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(),
-                   H5P_DEFAULT, column),
+                   d.parallel ? d.dxpl.get() : H5P_DEFAULT, column),
           d.where, what);
     column += s.width;
   }
@@ -431,10 +485,6 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
     }
   }
 
-  if (d.discard) {
-    d.frames.push_back(XdmfFrame{d.next_frame++, time, step, {}});
-    return;
-  }
   ErrorSilencer silencer;
   XdmfFrame frame{d.next_frame++, time, step, {}};
   const std::string name = std::to_string(frame.index);
@@ -442,8 +492,14 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
       checked(H5Gcreate2(d.fields_group.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
               H5Gclose, d.where, "cannot create group /fields/" + name);
   for (const FieldData& f : fields) {
-    write_matrix(group.get(), f.name, f.data, f.rows, f.cols, d.where);
-    frame.fields.push_back({f.name, f.rows, f.cols});
+    if (d.parallel) {  // f holds this process's rows
+      LPM_REQUIRE(f.rows == d.count, "field '", f.name, "': ", f.rows, " rows, this process writes ", d.count);
+      write_rows(d, group.get(), f.name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.data, f.cols);
+      frame.fields.push_back({f.name, d.particles, f.cols});
+    } else {
+      write_matrix(group.get(), f.name, f.data, f.rows, f.cols, d.where);
+      frame.fields.push_back({f.name, f.rows, f.cols});
+    }
   }
   // Written last: a frame without them was cut short (docs/output.md).
   write_attribute(group.get(), "time", time, d.where);
@@ -451,11 +507,10 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
   d.flush();
 
   d.frames.push_back(std::move(frame));
-  write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
+  if (d.root) write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
 }
 
 void OutputFile::note_restart(const std::string& line) {
-  if (impl_->discard) return;
   ErrorSilencer silencer;
   const hid_t root = impl_->file.get();
   std::string text = h5::has_attribute(root, "restarts", impl_->where)
@@ -469,7 +524,6 @@ int OutputFile::frame_count() const { return static_cast<int>(impl_->frames.size
 
 void OutputFile::write_summary(const std::string& key, double value) {
   check_name(key, "summary", false);
-  if (impl_->discard) return;
   ErrorSilencer silencer;
   write_attribute(impl_->summary_group.get(), key, value, impl_->where);
   impl_->flush();
@@ -477,7 +531,6 @@ void OutputFile::write_summary(const std::string& key, double value) {
 
 void OutputFile::write_summary(const std::string& key, const std::string& value) {
   check_name(key, "summary", false);
-  if (impl_->discard) return;
   ErrorSilencer silencer;
   write_attribute(impl_->summary_group.get(), key, value, impl_->where);
   impl_->flush();

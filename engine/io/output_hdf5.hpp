@@ -51,11 +51,24 @@ struct FieldData {
   int cols = 1;
 };
 
+// A distributed run writes one file collectively (parallel HDF5: a build with
+// LPM_HDF5_PARALLEL): every process constructs it and calls every member in the same order
+// with the same arguments, except that particle fields (the reference positions, FieldData)
+// are its own rows [first, first + count) of `total`. The file is the serial one.
+struct OutputRows {
+  const void* comm = nullptr;  // points at the MPI_Comm of the processes
+  Index first = 0, count = 0, total = 0;
+  bool root = true;  // the process that holds the file's lock and writes the sidecar
+};
+
 class OutputFile {
  public:
   // Creates or truncates path. Throws lpm::Error naming the path and the reason when it
   // cannot be written, or when the metadata or positions are inconsistent.
   OutputFile(const std::string& path, const OutputMeta& meta, const Vec& reference_position);
+  // Collectively (see OutputRows): reference_position holds this process's rows.
+  OutputFile(const std::string& path, const OutputMeta& meta, const Vec& reference_position,
+             const OutputRows& rows);
   ~OutputFile();  // closes everything; never throws
   OutputFile(OutputFile&&) noexcept;
   OutputFile& operator=(OutputFile&&) noexcept;
@@ -70,15 +83,9 @@ class OutputFile {
   // fields in the sidecar as they were written. Throws lpm::Error naming the path when the
   // file is missing, is not an lpm output file, or holds less than the checkpoint recorded.
   static OutputFile resume(const std::string& path, Index particles, int dim, Index rows,
-                           int frames, const std::vector<std::string>& field_order);
+                           int frames, const std::vector<std::string>& field_order,
+                           const OutputRows* distributed = nullptr);
 
-  // An output file that writes nothing but keeps the counts (series, rows, frames): what
-  // the processes other than rank 0 of a distributed run hold, so that every process runs
-  // the same output schedule while one writes (scripting/distributed.hpp).
-  // (rows and frames: a resumed run's counts so far.)
-  static OutputFile discard(const std::string& path, Index particles, int dim, Index rows = 0,
-                            int frames = 0);
-  bool discarding() const;
   // Appends a line to the root attribute "restarts" (created empty with the file's first
   // resume): the provenance of a continued run.
   void note_restart(const std::string& line);
@@ -108,9 +115,12 @@ class OutputFile {
   const std::string& path() const;
   const std::string& xdmf_path() const;
 
+  struct Impl;  // opaque (output_hdf5.cpp)
+
  private:
-  struct Impl;
   OutputFile() = default;
+  void create(const std::string& path, const OutputMeta& meta, const Vec& reference_position,
+              const OutputRows* rows);
   std::unique_ptr<Impl> impl_;
 };
 

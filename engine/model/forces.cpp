@@ -59,6 +59,13 @@ void InternalForce::set_damage(const Eigen::Ref<const Arr>& D) {
   kd_ = ops_.k.array() * (1.0 - 0.5 * kd_.array());
 }
 
+void InternalForce::mark_damaged() {
+  if (damaged_) return;
+  kd_ = ops_.k;  // stale while undamaged (update_damage): D = 0 here
+  intact_.setOnes();
+  damaged_ = true;
+}
+
 void InternalForce::update_damage(const Eigen::Ref<const Arr>& D, const Index* changed, Index count) {
   LPM_ASSERT(D.size() == ops_.particles);
   if (count == 0) return;
@@ -169,22 +176,44 @@ void InternalForce::force_from_elongations(Vec& F) {
 // Eq. 3 with the damage applied to elongated bonds (dl > 0) and expanded particles (S > 0)
 // only: the gradient of the tension-only energy of strain_energy().
 void InternalForce::force_tension_only(Vec& F) {
+  // Plain loops, element by element: the same bits for a bond wherever it sits in the vector
+  // (a part of a distributed run numbers it differently), where Eigen's packets and scalar
+  // tails may contract a*b - c*d differently.
   const double T = ops_.T;
+  const double* dl = dl_.data();
+  const double* kd = kd_.data();
+  const double* k = ops_.k.data();
+  double* f = f_.data();
   if (T != 0.0) {
+    const double* S = S_.data();
+    const double* intact = intact_.data();
+    double* w = w_.data();
     for_chunks(ops_.particles, [&](Index i, Index n) {
-      const auto S = S_.segment(i, n).array();
-      w_.segment(i, n) = (S > 0.0).select(intact_.segment(i, n) * S, S);
+      for (Index p = i; p < i + n; ++p) w[p] = S[p] > 0.0 ? intact[p] * S[p] : S[p];
     });
-    multiply_Ct(w_, f_);
+    if (ct_pairs_) {
+      const int* ends = ops_.Ct.innerIndexPtr();
+      for_chunks(ops_.bonds, [&](Index i, Index n) {
+        for (Index b = i; b < i + n; ++b) {
+          const double ct = 0.0 + w[ends[2 * b]] + w[ends[2 * b + 1]];
+          const double kb = dl[b] > 0.0 ? kd[b] : k[b];
+          f[b] = -2.0 * kb * dl[b] - T * ct;
+        }
+      });
+    } else {
+      multiply_Ct(w_, f_);
+      for_chunks(ops_.bonds, [&](Index i, Index n) {
+        for (Index b = i; b < i + n; ++b) {
+          const double kb = dl[b] > 0.0 ? kd[b] : k[b];
+          f[b] = -2.0 * kb * dl[b] - T * f[b];
+        }
+      });
+    }
+  } else {
+    for_chunks(ops_.bonds, [&](Index i, Index n) {
+      for (Index b = i; b < i + n; ++b) f[b] = -2.0 * (dl[b] > 0.0 ? kd[b] : k[b]) * dl[b];
+    });
   }
-  for_chunks(ops_.bonds, [&](Index i, Index n) {
-    const auto dl = dl_.segment(i, n).array();
-    const auto k = (dl > 0.0).select(kd_.segment(i, n).array(), ops_.k.segment(i, n).array());
-    if (T != 0.0)
-      f_.segment(i, n) = (-2.0 * k * dl - T * f_.segment(i, n).array()).matrix();
-    else
-      f_.segment(i, n) = (-2.0 * k * dl).matrix();
-  });
   multiply_Bt(f_, F);
 }
 

@@ -16,6 +16,10 @@ class InternalForce {
   // equal to set_damage(D) bit for bit.
   void update_damage(const Eigen::Ref<const Arr>& D, const Index* changed, Index count);
   bool damaged() const { return damaged_; }
+  // Takes the damaged path although this part's D may be all zero: a distributed run whose
+  // body is damaged elsewhere (the tension-only kernel rounds differently from the
+  // undamaged one, so every part must take the path the whole body takes).
+  void mark_damaged();
   // Damage acts on elongated bonds only (docs/theory.md §1, "tension-only damage"): a bond
   // with dl <= 0 keeps k, and a particle whose non-local sum S <= 0 keeps its volumetric
   // term, so compressed damaged material still carries load. The energy stays

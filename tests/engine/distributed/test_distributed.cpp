@@ -2,11 +2,12 @@
 // 2 and 4 processes by ctest (label mpi). Every process also runs the serial simulation of
 // the whole body and compares its fields with the gathered distributed ones.
 //
-// Why 1e-12 (relative to the field's largest value): the parts keep each row's serial order
-// of entries, so the step's products are the serial ones bit for bit; what differs is only
-// the order of the sums over processes (energies, the Lanczos products of the stable step,
-// which the default dt of these scenes does not reach). A wrong ghost, a missed exchange or
-// a bond counted twice shows at 1e-3 or more within a few steps.
+// The fields must be equal bit for bit: the parts keep each row's serial order of entries,
+// so the step's products are the serial ones, and the default dt of these scenes is Eq. 15's
+// (the Lanczos limit, summed in another order, is not reached). What differs is only the
+// order of the sums over processes (energies, momentum, reactions): those are compared to
+// 1e-12 of their scale. A wrong ghost, a missed exchange or a bond counted twice shows at
+// 1e-3 or more within a few steps.
 #define DOCTEST_CONFIG_IMPLEMENT
 #include <doctest/doctest.h>
 #include <petscsys.h>
@@ -82,10 +83,18 @@ Trackers add_trackers(Simulation& sim, std::array<double, 3> up, std::array<doub
   return {sim.add_crack_tracker("upper", up, ru), sim.add_crack_tracker("lower", low, rl)};
 }
 
+// The largest |a - b| over the whole body's field: the step's products are the serial ones
+// bit for bit, so the fields must be equal, not close.
+double max_difference(const std::vector<double>& a, const Eigen::Ref<const lpm::Vec>& b) {
+  REQUIRE(static_cast<Index>(a.size()) == b.size());
+  double diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) diff = std::max(diff, std::abs(a[i] - b[i]));
+  return diff;
+}
+
 // Runs `steps` of the whole body here and of this process's part, and compares.
 void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> up, std::array<double, 3> low,
-                         double above, double below) {
-  SimulationOptions options;
+                         double above, double below, SimulationOptions options = {}) {
   options.damage = true;
   const double dp = whole.spacing();
   Simulation serial(Body(whole), options);
@@ -105,13 +114,13 @@ void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> u
   const Arr Dd = dist.damage();
   INFO("rank ", halo.rank(), " of ", halo.size());
   CHECK(serial.damage().maxCoeff() > 0.9);  // the comparison covers fracture
-  CHECK(relative_difference(gather(dist.displacement().data(), dim), serial.displacement()) <= 1e-12);
-  CHECK(relative_difference(gather(dist.velocity().data(), dim), serial.velocity()) <= 1e-12);
-  CHECK(relative_difference(gather(Dd.data(), 1), serial.damage().matrix()) <= 1e-12);
-  CHECK(relative_difference(gather(dist.stress_history().data(), 1), serial.stress_history().matrix()) <= 1e-12);
+  CHECK(max_difference(gather(dist.displacement().data(), dim), serial.displacement()) == 0.0);
+  CHECK(max_difference(gather(dist.velocity().data(), dim), serial.velocity()) == 0.0);
+  CHECK(max_difference(gather(Dd.data(), 1), serial.damage().matrix()) == 0.0);
+  CHECK(max_difference(gather(dist.stress_history().data(), 1), serial.stress_history().matrix()) == 0.0);
   const lpm::Vec sd = dist.stress(), ss = serial.stress();  // Voigt rows, particle-major
   const int nv = dim == 2 ? 3 : 6;
-  CHECK(relative_difference(gather(sd.data(), nv), ss) <= 1e-12);
+  CHECK(max_difference(gather(sd.data(), nv), ss) == 0.0);
   (void)n;
 
   const Energies es = serial.energy(), ed = dist.energy();
@@ -200,14 +209,31 @@ TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 
   CHECK(key == 5.0);
 }
 
-TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fields to 1e-12") {
+TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
   // Slabs along y: the impacted edge (75 < y < 125 mm) straddles y = 100 mm, the boundary of
   // 2 processes, and the cracks cross y = 150 mm, a boundary of 4; 1000 steps are 157 µs.
   compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
                       0.075 + 2e-3);
 }
 
-TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial fields to 1e-12") {
+TEST_CASE("Kalthoff-Winkler at 1 mm, tension-only damage: the serial fields bit for bit") {
+  // Tension-only damage takes another kernel once the body is damaged anywhere: every part
+  // must switch with it (Simulation::agree_on_damaged). (Midpoint damage, below, updates D
+  // inside the force phase, between the two uses of S.)
+  SimulationOptions tension;
+  tension.tension_only_damage = true;
+  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
+                      0.075 + 2e-3, tension);
+}
+
+TEST_CASE("Kalthoff-Winkler at 1 mm, damage at the midpoint: the serial fields bit for bit") {
+  SimulationOptions midpoint;
+  midpoint.damage_at = SimulationOptions::DamageAt::Midpoint;
+  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
+                      0.075 + 2e-3, midpoint);
+}
+
+TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
   // The precrack lies on y = 20 mm, the boundary of 2 processes: its cut bonds and the
   // crack's damaged bonds straddle it; the tractions act on the first and last process.
   compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,

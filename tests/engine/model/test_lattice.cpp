@@ -399,9 +399,25 @@ TEST_CASE("part: the owned range and given ghosts, renumbered in order, with the
   // Without the row above (particles 18..23), the owned row y = 2 lacks its neighbours.
   std::vector<Index> short_of(particles.begin(), particles.begin() + 18);
   CHECK_THROWS_WITH_AS(whole.part(short_of, 6, 18), doctest::Contains("lacks a neighbour"), Error);
-  // A subset renumbers in order: owned row 1 (6..11) with its ghost rows 0 and 2.
-  std::vector<Index> rows(particles.begin(), particles.begin() + 18);
-  const Lattice middle = whole.part(rows, 6, 12);
+  // A subset with a gap renumbers in order: owned row 2 (12..17) with its ghost rows 1 and 3
+  // (row 0 is left out), so local q is global q + 6.
+  std::vector<Index> rows(particles.begin() + 6, particles.end());
+  const Lattice middle = whole.part(rows, 12, 18);
   CHECK(middle.count() == 18);
-  CHECK(middle.reference_position()[2 * 13 + 1] == whole.reference_position()[2 * 13 + 1]);
+  CHECK(middle.owned_begin() == 6);
+  CHECK(middle.owned_end() == 12);
+  for (Index q = 0; q < 18; ++q)
+    for (int a = 0; a < 2; ++a)
+      CHECK(middle.reference_position()[2 * q + a] == whole.reference_position()[2 * (q + 6) + a]);
+  std::size_t owned_bonds = 0;
+  for (const auto& b : whole.bonds()) owned_bonds += (b.i >= 12 && b.i < 18) || (b.j >= 12 && b.j < 18);
+  REQUIRE(middle.bonds().size() == owned_bonds);
+  std::size_t k = 0;
+  for (const auto& b : whole.bonds()) {
+    if (!((b.i >= 12 && b.i < 18) || (b.j >= 12 && b.j < 18))) continue;
+    CHECK(middle.bonds()[k].i == b.i - 6);
+    CHECK(middle.bonds()[k].j == b.j - 6);
+    ++k;
+  }
+  CHECK(middle.set(left) == std::vector<Index>{6});  // particle 12, the owned one of x < 1
 }

@@ -64,6 +64,7 @@ struct Contents {
   std::map<std::string, std::vector<double>> numbers;  // datasets and numeric attributes
   std::map<std::string, std::vector<hsize_t>> shapes;
   std::map<std::string, std::string> text;             // string attributes
+  int unread = 0;                                      // attributes that failed to read
 };
 
 void read_attributes(hid_t obj, const std::string& path, Contents& c) {
@@ -79,27 +80,30 @@ void read_attributes(hid_t obj, const std::string& path, Contents& c) {
                 const hid_t type = H5Aget_type(a);
                 const hid_t space = H5Aget_space(a);
                 const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+                herr_t read = -1;
                 if (H5Tget_class(type) == H5T_STRING) {
                   const hid_t mem = H5Tcopy(H5T_C_S1);
+                  H5Tset_cset(mem, H5Tget_cset(type));  // lpm writes UTF-8 (engine/io/hdf5.cpp)
                   if (H5Tis_variable_str(type) > 0) {
                     H5Tset_size(mem, H5T_VARIABLE);
                     char* s = nullptr;
-                    H5Aread(a, mem, &s);
+                    read = H5Aread(a, mem, &s);
                     x->c->text[key] = s ? s : "";
                     H5free_memory(s);
                   } else {
                     const std::size_t size = H5Tget_size(type);
                     H5Tset_size(mem, size);
                     std::string s(size, '\0');
-                    H5Aread(a, mem, s.data());
+                    read = H5Aread(a, mem, s.data());
                     x->c->text[key] = s.c_str();
                   }
                   H5Tclose(mem);
                 } else {
                   std::vector<double> v(n);
-                  H5Aread(a, H5T_NATIVE_DOUBLE, v.data());
+                  read = H5Aread(a, H5T_NATIVE_DOUBLE, v.data());
                   x->c->numbers[key] = v;
                 }
+                x->c->unread += read < 0 ? 1 : 0;
                 H5Sclose(space);
                 H5Tclose(type);
                 H5Aclose(a);
@@ -144,6 +148,10 @@ Contents read_file(const fs::path& file) {
 void check_same_file(const fs::path& a, const fs::path& b) {
   INFO(a.string(), " against ", b.string());
   const Contents x = read_file(a), y = read_file(b);
+  REQUIRE(x.unread == 0);
+  REQUIRE(y.unread == 0);
+  REQUIRE(x.text.count("/@format") == 1);
+  CHECK(x.text.at("/@format") == "lpm-output");  // the strings are read, not empty
   std::vector<std::string> kx, ky;
   for (const auto& [k, v] : x.shapes) kx.push_back(k);
   for (const auto& [k, v] : y.shapes) ky.push_back(k);
@@ -174,6 +182,26 @@ void check_same_file(const fs::path& a, const fs::path& b) {
   }
   INFO("largest relative difference ", worst, " in ", where);
   CHECK(worst <= 1e-12);
+}
+
+// The concrete strip of the solve tests (40 x 20 mm, Dp = 1 mm) and its edge sets.
+const char* const kStrip =
+    "local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}\n"
+    "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.040, 0.020}, thickness = 1e-3,\n"
+    "                      model = 'plane_stress', material = concrete}\n"
+    "local function edges()\n"
+    "  return body:point_set(function(x, y) return x < 1e-3 end),\n"
+    "         body:point_set(function(x, y) return x < 1e-3 and y < 1e-3 end),\n"
+    "         body:point_set(function(x, y) return x > 0.039 end)\n"
+    "end\n";
+
+// The numbers a script printed, in order.
+std::vector<double> numbers(const std::string& out) {
+  std::vector<double> v;
+  std::istringstream in(out);
+  double x;
+  while (in >> x) v.push_back(x);
+  return v;
 }
 
 std::string summary_lines(const std::string& out) {  // what lpm printed after "summary:"
@@ -227,10 +255,12 @@ TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninter
   REQUIRE(std::system((env + mpirun(2) + " -q run " + script + " restart=kw.checkpoint.h5 > out.txt 2> err.txt").c_str()) == 0);
   // The restarted file carries its provenance ("restarts"); everything else is the run's.
   Contents a = read_file(kWork / "c1" / "kw.h5"), b = read_file(dir / "kw.h5");
-  CHECK(b.text.count("/@restarts") == 1);
+  REQUIRE(b.text.count("/@restarts") == 1);
+  CHECK(b.text.at("/@restarts").find("from kw.checkpoint.h5") != std::string::npos);
   CHECK(a.numbers.at("/fields/8/damage") .size() == b.numbers.at("/fields/8/damage").size());
-  double diff = 0, scale = 0;
   for (const char* k : {"/fields/8/damage", "/fields/8/displacement", "/series/crack/upper/path_length"}) {
+    INFO(k);
+    double diff = 0, scale = 0;
     const auto& x = a.numbers.at(k);
     const auto& y = b.numbers.at(k);
     REQUIRE(x.size() == y.size());
@@ -257,12 +287,7 @@ TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CH
   fs::create_directories(dir);
   {
     std::ofstream f(dir / "static.lua");
-    f << "local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}\n"
-         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.040, 0.020}, thickness = 1e-3,\n"
-         "                      model = 'plane_stress', material = concrete}\n"
-         "local left = body:point_set(function(x, y) return x < 1e-3 end)\n"
-         "local corner = body:point_set(function(x, y) return x < 1e-3 and y < 1e-3 end)\n"
-         "local right = body:point_set(function(x, y) return x > 0.039 end)\n"
+    f << kStrip << "local left, corner, right = edges()\n"
          "local sim = lpm.simulation{body = body}\n"
          "sim:set('damage', function(x, y) return math.abs(x - 0.020) < 1.5e-3 and 0.6 or 0 end)\n"
          "local r = sim:solve_static{displacements = {{set = left, axis = 'x', name = 'left'},\n"
@@ -275,13 +300,6 @@ TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CH
          "print(string.format('%.17g %.17g %.17g %.3g %d %.17g %.17g %.17g', r.reactions.left,\n"
          "  r.reactions.corner, r.reactions.shear, r.residual, r.constrained, r.applied[1], umax, u[#u - 1]))\n";
   }
-  const auto numbers = [](const std::string& out) {
-    std::vector<double> v;
-    std::istringstream in(out);
-    double x;
-    while (in >> x) v.push_back(x);
-    return v;
-  };
   const Result serial = run_in(kWork / "static1", kLpm + " -q run " + (dir / "static.lua").string());
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
   const std::vector<double> a = numbers(serial.out);
@@ -309,13 +327,8 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
   fs::create_directories(dir);
   {
     std::ofstream f(dir / "qs.lua");
-    f << "local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}\n"
-         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.040, 0.020}, thickness = 1e-3,\n"
-         "                      model = 'plane_stress', material = concrete}\n"
-         "body:precrack{from = {0.020, 0}, to = {0.020, 0.006}}\n"
-         "local left = body:point_set(function(x, y) return x < 1e-3 end)\n"
-         "local corner = body:point_set(function(x, y) return x < 1e-3 and y < 1e-3 end)\n"
-         "local right = body:point_set(function(x, y) return x > 0.039 end)\n"
+    f << kStrip << "body:precrack{from = {0.020, 0}, to = {0.020, 0.006}}\n"
+         "local left, corner, right = edges()\n"
          "local sim = lpm.simulation{body = body}\n"
          "local curve = sim:solve_quasi_static{displacements = {{set = left, axis = 'x'}, {set = corner, axis = 'y'},\n"
          "  {set = right, axis = 'x', value = 8e-6, name = 'pull'}}, steps = 6, max_iterations = 30}\n"
@@ -326,13 +339,6 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
          "for i = 1, #D do s = s + D[i] end\n"
          "print(string.format('%.17g', s))\n";
   }
-  const auto numbers = [](const std::string& out) {
-    std::vector<double> v;
-    std::istringstream in(out);
-    double x;
-    while (in >> x) v.push_back(x);
-    return v;
-  };
   const Result serial = run_in(kWork / "quasi1", kLpm + " -q run " + (dir / "qs.lua").string());
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
   const Result two = run_in(kWork / "quasi2", mpirun(2) + " -q run " + (dir / "qs.lua").string());
