@@ -156,7 +156,10 @@ def main():
       "(PETSc's partitioner, or slabs along the longest axis by renumbering the particles) is the next "
       "step for such plates. For a cube of 10⁸ particles slabs stay thin enough to 64 nodes; the limit "
       "there is memory per node at 1–2 nodes and the five exchanges' latency, which the step does not "
-      "yet overlap with interior work (PetscSFBcastBegin/End are called back to back).")
+      "yet overlap with interior work (PetscSFBcastBegin/End are called back to back). Outside the model, "
+      "and before any of that: every process still builds the whole body (lattice, bonds, sets: a few hundred "
+      "bytes per particle) before it keeps its part, and gathers whole fields for `sim:get` and checkpoints, so "
+      "10⁸ particles need the body built in parts first.")
     w("")
     out = os.path.join(a.docs, "scaling.md")
     with open(out, "w") as f:
