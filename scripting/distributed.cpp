@@ -17,6 +17,7 @@ namespace lpm::scripting {
 namespace {
 bool started = false;
 MPI_Comm error_comm = MPI_COMM_NULL;  // only for fail_processes' agreement
+MPI_Comm petsc_inner = MPI_COMM_NULL;
 }
 
 int init_processes(int* argc, char*** argv) {
@@ -31,12 +32,17 @@ int init_processes(int* argc, char*** argv) {
   if (PetscInitializeNoArguments() != 0) throw Error("PETSc could not be initialised");
   started = true;
   MPI_Comm_dup(MPI_COMM_WORLD, &error_comm);
+  // PETSc's own duplicate of the world, held until the end: otherwise destroying the last
+  // PETSc object on one process (Lua collecting a simulation there first) frees it there,
+  // and the next object created duplicates it again, collectively, on that process alone.
+  PetscCommDuplicate(PETSC_COMM_WORLD, &petsc_inner, nullptr);
   return process_count();
 }
 
 void finalize_processes() {
   if (!started) return;
   if (error_comm != MPI_COMM_NULL) MPI_Comm_free(&error_comm);
+  if (petsc_inner != MPI_COMM_NULL) PetscCommDestroy(&petsc_inner);
   PetscFinalize();
   started = false;
 }
@@ -77,6 +83,15 @@ void fail_processes(const std::string& message, std::FILE* stream) {
       MPI_Abort(MPI_COMM_WORLD, 1);
     }
   }
+}
+
+std::string root_text(const std::string& text) {
+  if (process_count() == 1) return text;
+  int length = static_cast<int>(text.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, PETSC_COMM_WORLD);
+  std::string out = process_rank() == 0 ? text : std::string(static_cast<std::size_t>(length), '\0');
+  if (length > 0) MPI_Bcast(out.data(), length, MPI_CHAR, 0, PETSC_COMM_WORLD);
+  return out;
 }
 
 void on_root(const std::function<void()>& fn) {
@@ -201,6 +216,7 @@ void fail_processes(const std::string& message, std::FILE* stream) {
   std::fprintf(stream, "%s\n", message.c_str());
 }
 void on_root(const std::function<void()>& fn) { fn(); }
+std::string root_text(const std::string& text) { return text; }
 std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {
   return std::make_unique<Simulation>(Body(whole), options);
 }

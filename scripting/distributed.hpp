@@ -41,6 +41,9 @@ std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationO
 // Serially fn just runs. Collective.
 void on_root(const std::function<void()>& fn);
 
+// Rank 0's text on every process (the text itself serially). Collective.
+std::string root_text(const std::string& text);
+
 // A whole-body field (width values per particle) from the simulation's own: the same vector
 // serially; gathered from every owner in a distributed run (collective: every process).
 Vec whole_field(const Simulation& sim, const Vec& local, int width);

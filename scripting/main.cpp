@@ -12,6 +12,7 @@
 #include "scripting/console.hpp"
 #include "scripting/distributed.hpp"
 #include "scripting/interpreter.hpp"
+#include "scripting/run_output.hpp"
 
 namespace {
 
@@ -309,6 +310,10 @@ int main(int argc, char** argv) {
   }
   quiet_other_processes();
   if (!lpm::scripting::is_root()) options.progress = false;
+  // Run files of distributed simulations close together after the script (run_output.hpp).
+  struct CloseOutputs {
+    ~CloseOutputs() { lpm::scripting::close_retired_outputs(); }
+  } close_outputs;
   try {
     if (c.threads > 0) {
       lpm::set_threads(c.threads);

@@ -2,6 +2,7 @@
 // series_every of simulated time, the field frames every `every`, both counted in steps
 // (time = step * dt exactly), so the run loop can step straight to the next sample.
 #pragma once
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -99,5 +100,12 @@ enum class TrackerLength { Eq12, Path };
 // Gf x the sum of the trackers' lengths (Eq. 12 by default, per unit depth) [J/m]; 0 for an
 // elastic material.
 double dissipated_energy(Simulation& sim, TrackerLength which = TrackerLength::Eq12);
+
+// Under mpirun a run file closes collectively (parallel HDF5), so it must not close when Lua
+// happens to collect its simulation (the processes' collectors need not agree): the
+// simulation hands its output here, and close_retired_outputs() closes them all, in the order
+// of the simulations' ids, where every process is (the end of the script, scripting/main.cpp).
+void retire_output(int simulation_id, std::unique_ptr<RunOutput> output);
+void close_retired_outputs();
 
 }  // namespace lpm::scripting

@@ -43,6 +43,8 @@ struct SimHandle {
   Index checkpoint_every = 0;  // steps between checkpoints of sim:output{checkpoint_every}
   std::string checkpoint_path;
   ~SimHandle() {
+    // Under mpirun the run file closes collectively: later, where every process is.
+    if (output && sim && sim->halo()) retire_output(id, std::move(output));
     if (!print_profile || !sim) return;
     try {  // a destructor: nothing may escape
       std::fputs(sim->profile_report("simulation " + std::to_string(id)).c_str(), stderr);

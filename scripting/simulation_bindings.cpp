@@ -3,6 +3,8 @@
 // and reactions have files of their own (tracker_bindings.cpp, reaction_bindings.cpp).
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <map>
 
@@ -506,6 +508,32 @@ int sim_summary(lua_State* L) {
       throw ArgError(2, message);
     }
     lua_pop(L, 1);
+  }
+  if (h.sim->halo()) {
+    // Under mpirun the file's attributes are written collectively and must be the same on
+    // every process, and rank 0 prints: rank 0's keys and values for all (a script may
+    // compute a value per process, e.g. from os.clock or lpm.rank).
+    std::string packed;
+    char number[40];
+    for (const auto& [key, value] : text) {
+      const auto n = numbers.find(key);
+      if (n != numbers.end()) std::snprintf(number, sizeof number, "%a", n->second);
+      packed += key + '\x1f' + (n != numbers.end() ? std::string("n") + number : "s" + value) + '\x1e';
+    }
+    packed = root_text(packed);
+    text.clear();
+    numbers.clear();
+    for (std::size_t at = 0; at < packed.size();) {
+      const std::size_t sep = packed.find('\x1f', at), end = packed.find('\x1e', sep);
+      const std::string key = packed.substr(at, sep - at), value = packed.substr(sep + 2, end - sep - 2);
+      if (packed[sep + 1] == 'n') {
+        numbers[key] = std::strtod(value.c_str(), nullptr);
+        text[key] = format_number(numbers[key]);
+      } else {
+        text[key] = value;
+      }
+      at = end + 1;
+    }
   }
   if (h.output) {  // collective under mpirun: every process writes the same attributes
     for (const auto& [key, value] : text) {

@@ -62,6 +62,7 @@ MPI_Datatype PetscHalo::unit(int width) const {
 }
 
 void PetscHalo::update_ghosts(double* field, int width) const {
+  LPM_REQUIRE(width >= 1, "update_ghosts of a field of ", width, " values per particle");
   // Roots are the owned block of the same array; the leaves (ghosts) lie outside it.
   const double* roots = field + owned_begin() * width;
   PetscSF sf = width <= 3 ? sf_[width - 1] : sf_[0];

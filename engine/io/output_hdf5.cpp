@@ -411,6 +411,9 @@ void OutputFile::add_series(const std::string& name, int width, const std::strin
                                  d.resumed_rows, " x ", width));
     const hsize_t extent[2] = {static_cast<hsize_t>(d.resumed_rows), static_cast<hsize_t>(width)};
     check(H5Dset_extent(dataset.get(), extent), d.where, what);
+    // Collectively, the cut leaves fill values cached on every process that a later flush
+    // would write over the next row: flush them now (collective).
+    if (d.parallel) d.flush();
     d.series.push_back({name, width, std::move(dataset)});
     d.total_width += width;
     return;

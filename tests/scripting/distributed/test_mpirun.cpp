@@ -258,9 +258,18 @@ TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninter
   REQUIRE(b.text.count("/@restarts") == 1);
   CHECK(b.text.at("/@restarts").find("from kw.checkpoint.h5") != std::string::npos);
   CHECK(a.numbers.at("/fields/8/damage") .size() == b.numbers.at("/fields/8/damage").size());
-  for (const char* k : {"/fields/8/damage", "/fields/8/displacement", "/series/crack/upper/path_length"}) {
+  // Every series of the restarted file, row by row (a row cut at the checkpoint must not be
+  // lost to the collective file's cache), and the last frame.
+  std::vector<std::string> keys;
+  for (const auto& [key, values] : a.numbers)
+    if (key.rfind("/series/", 0) == 0 && key.find('@') == std::string::npos) keys.push_back(key);
+  REQUIRE(keys.size() > 5);
+  keys.push_back("/fields/8/damage");
+  keys.push_back("/fields/8/displacement");
+  for (const std::string& k : keys) {
     INFO(k);
     double diff = 0, scale = 0;
+    REQUIRE(b.numbers.count(k) == 1);
     const auto& x = a.numbers.at(k);
     const auto& y = b.numbers.at(k);
     REQUIRE(x.size() == y.size());
@@ -269,6 +278,7 @@ TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninter
       scale = std::max(scale, std::abs(x[i]));
     }
     CHECK(diff <= 1e-12 * scale);
+    for (double v : y) CHECK_FALSE(std::isnan(v));
   }
   // A checkpoint of 2 processes does not restart on 4: its fingerprint names the count.
   const Result four = run_in(kWork / "c4", "cp '" + (dir / "kw.checkpoint.h5").string() + "' . && " + mpirun(4) +
@@ -358,6 +368,34 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
   }
   CHECK(a[5 * 4 + 3] > 0.99);  // the crack went through
   CHECK(std::abs(a[24] - b[24]) <= 1e-10 * a[24]);
+}
+
+TEST_CASE("under mpirun: rank 0's summary values in the file, and a collected simulation's file closes cleanly") {
+  const fs::path dir = kWork / "collect";
+  fs::create_directories(dir);
+  {
+    std::ofstream f(dir / "collect.lua");
+    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+         "                      model = 'plane_stress', material = steel}\n"
+         "do  -- unreferenced after this block: Lua may collect it at any moment, on any process\n"
+         "  local first = lpm.simulation{body = body}\n"
+         "  first:output{file = 'first.h5', every = 1e-6}\n"
+         "  first:run{t_end = 2e-6}\n"
+         "  first:summary{who = string.rep('x', 1 + 40 * lpm.rank), n = lpm.rank}\n"
+         "end\n"
+         "if lpm.rank == 0 then collectgarbage() end  -- rank 0 alone collects it\n"
+         "local second = lpm.simulation{body = body}\n"
+         "second:output{file = 'second.h5', every = 1e-6}\n"
+         "second:run{t_end = 4e-6}\n";
+  }
+  const Result r = run_in(kWork / "collect2", "timeout 120 " + mpirun(2) + " -q run " + (dir / "collect.lua").string());
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const Contents first = read_file(kWork / "collect2" / "first.h5");
+  CHECK(first.text.at("/summary@who") == "x");       // rank 0's, as printed
+  CHECK(first.numbers.at("/summary@n")[0] == 0.0);
+  const Contents second = read_file(kWork / "collect2" / "second.h5");
+  CHECK(second.shapes.count("/fields/4") == 1);
 }
 
 TEST_CASE("a Lua error ends the run on every process with its message") {
