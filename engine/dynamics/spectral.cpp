@@ -12,7 +12,7 @@
 
 namespace lpm {
 
-double damage_proof_dt(const Operators& ops, int iterations, const Halo* halo) {
+double damage_proof_dt(const Operators& ops, int iterations, const Halo* halo, bool extrapolate) {
   Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
   const double m_inv = 1.0 / ops.mass;
   const bool nonlocal = ops.T > 0.0;
@@ -22,8 +22,7 @@ double damage_proof_dt(const Operators& ops, int iterations, const Halo* halo) {
   const bool factored = has_directions(ops);
   const bool unit = unit_values(ops.C) && unit_values(ops.Ct);
   const bool pairs = unit && two_per_row(ops.Ct);
-  const double lambda = largest_eigenvalue(
-      [&](const Vec& x, Vec& y) {
+  const auto apply = [&](const Vec& x, Vec& y) {
         if (factored) multiply_B(ops, x, dl); else multiply(ops.B, x, dl);
         if (nonlocal) {
           if (unit) multiply_pattern(ops.C, dl, S); else multiply(ops.C, dl, S);
@@ -43,8 +42,9 @@ double damage_proof_dt(const Operators& ops, int iterations, const Halo* halo) {
         }
         if (factored) multiply_Bt(ops, f, y); else multiply(ops.Bt, f, y);
         for_chunks(ops.dofs, [&](Index i, Index n) { y.segment(i, n) *= m_inv; });
-      },
-      ops.dofs, iterations, 12345, halo);
+      };
+  const double lambda = extrapolate ? largest_eigenvalue_extrapolated(apply, ops.dofs, iterations, 12345, halo)
+                                    : largest_eigenvalue(apply, ops.dofs, iterations, 12345, halo);
   return 2.0 / std::sqrt(lambda);
 }
 
@@ -65,8 +65,12 @@ struct Owned {
 };
 }  // namespace
 
-double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
-                          int iterations, std::uint64_t seed, const Halo* halo) {
+namespace {
+// The Lanczos tridiagonal of apply from a seeded start (alpha diagonal, beta off-diagonal).
+// Returns false when the iteration stopped early on an invariant subspace (its Ritz values
+// are then eigenvalues).
+bool lanczos(const std::function<void(const Vec&, Vec&)>& apply, Index n, int iterations,
+             std::uint64_t seed, const Halo* halo, std::vector<double>& alpha, std::vector<double>& beta) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   Vec q(n), q_prev = Vec::Zero(n), w(n);
@@ -91,7 +95,8 @@ double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, In
   if (halo) q /= owned.norm(q); else q.normalize();
   // Plain Lanczos (three vectors): loss of orthogonality only adds ghost copies of converged
   // Ritz values; it does not spoil the largest one, and memory stays O(n) for 10^6 particles.
-  std::vector<double> alpha, beta;
+  alpha.clear();
+  beta.clear();
   double b = 0.0;
   for (int k = 0; k < iterations; ++k) {
     owned.update(q);
@@ -100,12 +105,16 @@ double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, In
     w -= a * q + b * q_prev;
     alpha.push_back(a);
     b = owned.norm(w);
-    if (b <= 1e-14 * std::abs(a)) break;  // invariant subspace found
+    if (b <= 1e-14 * std::abs(a)) return false;  // invariant subspace found
     beta.push_back(b);
     q_prev.swap(q);
     q = w / b;
   }
-  const Index m = static_cast<Index>(alpha.size());
+  return true;
+}
+
+// The largest Ritz value of the leading m x m block of the tridiagonal.
+double ritz_max(const std::vector<double>& alpha, const std::vector<double>& beta, Index m) {
   Eigen::MatrixXd Tm = Eigen::MatrixXd::Zero(m, m);
   for (Index i = 0; i < m; ++i) {
     Tm(i, i) = alpha[i];
@@ -113,6 +122,33 @@ double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, In
   }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Tm, Eigen::EigenvaluesOnly);
   return es.eigenvalues().maxCoeff();
+}
+}  // namespace
+
+double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
+                          int iterations, std::uint64_t seed, const Halo* halo) {
+  std::vector<double> alpha, beta;
+  lanczos(apply, n, iterations, seed, halo, alpha, beta);
+  return ritz_max(alpha, beta, static_cast<Index>(alpha.size()));
+}
+
+double largest_eigenvalue_extrapolated(const std::function<void(const Vec&, Vec&)>& apply, Index n,
+                                       int iterations, std::uint64_t seed, const Halo* halo) {
+  LPM_REQUIRE(iterations >= 8 && iterations % 4 == 0, "largest_eigenvalue_extrapolated: ",
+              iterations, " iterations (a multiple of 4, at least 8, expected)");
+  std::vector<double> alpha, beta;
+  if (!lanczos(apply, n, iterations, seed, halo, alpha, beta))
+    return ritz_max(alpha, beta, static_cast<Index>(alpha.size()));  // exact: nothing to extrapolate
+  const Index k = iterations;
+  const double t1 = ritz_max(alpha, beta, k / 4), t2 = ritz_max(alpha, beta, k / 2),
+               t3 = ritz_max(alpha, beta, k);
+  const double d1 = t2 - t1, d2 = t3 - t2;  // Ritz values rise with k
+  if (!(d2 > 0.0)) return t3;
+  // On a continuous top of the spectrum the error falls as 1/k^2, so each doubling of k
+  // divides the increment by 4 and the remaining error is d2 / 3; faster convergence (a
+  // discrete top, ratio r > 4) leaves d2 / (r - 1). Never more than the 1/k^2 correction.
+  const double r = std::max(d1 / d2, 4.0);
+  return t3 + d2 / (r - 1.0);
 }
 
 }  // namespace lpm

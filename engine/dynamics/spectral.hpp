@@ -17,13 +17,17 @@ struct Operators;
 // term is positive semidefinite for T >= 0, so K(D) <= K(0) (Loewner order); for T < 0 the
 // non-local terms are negative semidefinite and K(D) <= 2 B^T diag(k) B, the undamaged local
 // part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator, and
-// 2 / sqrt of its Lanczos estimate is returned: 40 steps leave ~1e-3 in lambda, 5e-4 in dt,
-// far inside the default's 0.95 fraction, for 40 x 4 sparse products at set-up.
+// 2 / sqrt of its Lanczos estimate is returned: by default 24 steps extrapolated in k
+// (largest_eigenvalue_extrapolated), whose error in lambda is at most that of 40 plain steps
+// on the bodies of test_spectral.cpp (<= 3e-3, ~1e-4 on large lattices), far inside the
+// default's 0.95 fraction, for 24 x 4 sparse products at set-up.
 // Tension-only damage is covered too (its secant stiffness has the same form).
 // With a halo (a part of a distributed body, halo.hpp) the iteration runs on the whole body:
 // the same start vector, ghosts updated before each product, dot products summed over
 // processes; the limit then differs from the serial one at round-off.
-double damage_proof_dt(const Operators& ops, int iterations = 40, const Halo* halo = nullptr);
+inline constexpr int kDamageProofSteps = 24;
+double damage_proof_dt(const Operators& ops, int iterations = kDamageProofSteps, const Halo* halo = nullptr,
+                       bool extrapolate = true);
 // Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
 // (three vectors, no reorthogonalisation) from a seeded random start. With a halo, n is the
 // part's local unknowns (width per particle), x's ghosts are current when apply is called,
@@ -31,5 +35,16 @@ double damage_proof_dt(const Operators& ops, int iterations = 40, const Halo* ha
 double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                           int iterations = 80, std::uint64_t seed = 12345,
                           const Halo* halo = nullptr);
+// The same iteration (iterations a multiple of 4, >= 8), its largest Ritz values t1, t2, t3
+// after iterations/4, /2 and all steps extrapolated in k. On the dense top of a lattice's
+// spectrum the Ritz value's error falls as 1/k^2 (test_spectral.cpp), so it is t3 + d2/3,
+// d2 = t3 - t2; where it converges faster (a small body's discrete spectrum, increments
+// shrinking by r = (t2 - t1)/d2 > 4 per doubling) it is t3 + d2/(r - 1). Ritz values rise
+// towards lambda_max, so the correction is >= 0 and lands on the conservative side when it
+// overshoots. An iteration that ends early on an invariant subspace is exact and returned
+// as it is.
+double largest_eigenvalue_extrapolated(const std::function<void(const Vec&, Vec&)>& apply, Index n,
+                                       int iterations = 24, std::uint64_t seed = 12345,
+                                       const Halo* halo = nullptr);
 
 }  // namespace lpm

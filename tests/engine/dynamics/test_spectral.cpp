@@ -153,6 +153,45 @@ TEST_CASE("plain Lanczos on a large lattice: error in lambda_max at least 1/k^2,
   CHECK(sim.stable_dt() == doctest::Approx(2.0 / std::sqrt(ref)).epsilon(1e-3));
 }
 
+TEST_CASE("damage_proof_dt's extrapolated Lanczos: 24 steps as accurate as 40 plain ones") {
+  // largest_eigenvalue_extrapolated (spectral.hpp): the 1/k^2 law of the previous test lets
+  // the Ritz values after 6, 12 and 24 steps be extrapolated. Measured on these bodies
+  // (reference: 400 plain steps, converged far below the differences): on the large lattice
+  // the extrapolated error is ~2e-4 where 40 plain steps leave ~1e-3; on the small ones, whose
+  // discrete spectra converge faster than 1/k^2, it overshoots by <= 1e-3 (lambda too large:
+  // a step shorter by half that, the safe side) where 40 plain steps would be converged. The bound 3e-3 on an underestimate is the
+  // worst seen over nine bodies of 70 to 10^6 dofs (+2.7e-3, a 40 x 30 plate; 40 plain steps
+  // +2.5e-3 there): 1.5e-3 in dt, inside the default's 0.95 fraction (docs/theory.md §6).
+  struct Case { std::string name; Body body; };
+  std::vector<Case> cases;
+  cases.push_back({"plane stress 120 x 120", block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 120, 120)});
+  cases.push_back({"plane stress 40 x 30", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 40, 30)});
+  cases.push_back({"plane stress 9 x 7", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
+  cases.push_back({"3D 24^3", block_body(Model::ThreeD, lpm::test::steel(), 1e-3, 24, 24, 24)});
+  cases.push_back({"3D nu=0.05 12^3", block_body(Model::ThreeD, lpm::test::with_nu(lpm::test::steel(), 0.05), 1e-3, 12, 12, 12)});
+  for (auto& c : cases) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    const auto lambda = [&](int k, bool extrapolate) {
+      return 4.0 / std::pow(damage_proof_dt(ops, k, nullptr, extrapolate), 2);
+    };
+    const double ref = lambda(400, false);
+    const double plain40 = 1.0 - lambda(40, false) / ref, ex24 = 1.0 - lambda(24, true) / ref;
+    const double plain24 = 1.0 - lambda(24, false) / ref;
+    MESSAGE(c.name << ": relative error of lambda_max, 40 plain steps " << plain40 << ", 24 plain "
+                   << plain24 << ", 24 extrapolated " << ex24);
+    CHECK(ex24 < 3e-3);   // an underestimate (the unsafe side) no larger than 40 plain steps'
+    CHECK(ex24 > -1e-3);  // an overshoot costs at most 5e-4 of the step
+    // Where 40 plain steps are in the 1/k^2 regime of the previous test (the 120 x 120 plate:
+    // ~1e-3), the extrapolation gains over them. (The 40 x 30 concrete plate, T < 0, converges
+    // slower than 1/k^2 at first: both leave ~2.5e-3 there.)
+    if (c.name == "plane stress 120 x 120") CHECK(std::abs(ex24) < 0.5 * plain40);
+  }
+  // The default is that extrapolation.
+  const Operators ops = assemble_operators(cases[1].body);
+  CHECK(damage_proof_dt(ops) == damage_proof_dt(ops, 24, nullptr, true));
+}
+
 TEST_CASE("a free body has 3 (2D) or 6 (3D) zero modes; CHOLMOD shift-invert agrees with dense") {
   for (FreeBody& fb : free_bodies()) {
     CAPTURE(fb.name);
