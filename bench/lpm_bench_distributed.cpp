@@ -1,9 +1,11 @@
 // Strong scaling of a distributed run (docs/scaling.md, tools/scaling_report.py): one scene
 // on however many processes mpirun starts, each with the threads OMP_NUM_THREADS gives.
-//   mpirun -n N lpm_bench_distributed SCENE DP STEPS REPS
+//   mpirun -n N lpm_bench_distributed SCENE DP STEPS REPS [no-overlap]
 // SCENE: kw (Kalthoff-Winkler plate, 2D, damage on) or block3d (a 3D concrete block
 // stretched along z, damage on). Prints one JSON line on rank 0: the median over REPS of the
-// slowest process's wall time per step, and the measured halo bytes per step.
+// slowest process's wall time per step, the measured halo bytes per step and the time the
+// slowest process waited in the exchanges' ends. no-overlap: the exchanges back to back
+// (SimulationOptions::overlap_exchanges = false), the same bits.
 #include <mpi.h>
 #include <sys/resource.h>
 #include <petscsys.h>
@@ -53,7 +55,8 @@ int main(int argc, char** argv) {
   MPI_Comm_size(PETSC_COMM_WORLD, &size);
   int code = 0;
   try {
-    LPM_REQUIRE(argc == 5, "usage: lpm_bench_distributed SCENE DP STEPS REPS");
+    LPM_REQUIRE(argc == 5 || (argc == 6 && std::string(argv[5]) == "no-overlap"),
+                "usage: lpm_bench_distributed SCENE DP STEPS REPS [no-overlap]");
     const std::string name = argv[1];
     const double dp = std::atof(argv[2]);
     const long steps = std::atol(argv[3]), reps = std::atol(argv[4]);
@@ -62,11 +65,13 @@ int main(int argc, char** argv) {
     const std::shared_ptr<PetscHalo> halo = part.halo;
     SimulationOptions options;
     options.damage = true;
+    options.overlap_exchanges = argc == 5;
     Simulation sim(std::move(part.body), options, halo);
     sim.step(5);  // warm-up: first touch, caches
     std::vector<double> per_step;
     const double bytes0 = halo->bytes_received();
     const long ex0 = halo->exchanges();
+    const double wait0 = halo->seconds_waiting();
     for (long r = 0; r < reps; ++r) {
       MPI_Barrier(PETSC_COMM_WORLD);
       const auto t0 = std::chrono::steady_clock::now();
@@ -83,16 +88,19 @@ int main(int argc, char** argv) {
     getrusage(RUSAGE_SELF, &usage);
     double rss = static_cast<double>(usage.ru_maxrss) * 1024.0;  // peak resident bytes, largest process
     MPI_Allreduce(MPI_IN_PLACE, &rss, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
+    double wait = (halo->seconds_waiting() - wait0) / static_cast<double>(steps * reps);
+    MPI_Allreduce(MPI_IN_PLACE, &wait, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
     const double per_exchange_step = static_cast<double>(halo->exchanges() - ex0) / static_cast<double>(steps * reps);
     if (rank == 0)
       std::printf(
           "{\"scene\": \"%s\", \"dp\": %g, \"particles\": %lld, \"ranks\": %d, \"threads\": %d, "
           "\"steps\": %ld, \"reps\": %ld, \"seconds_per_step\": %.6e, \"min_seconds_per_step\": %.6e, "
           "\"halo_bytes_per_step\": %.6e, \"ghosts\": %.0f, \"exchanges_per_step\": %.3f, \"dim\": %d, "
-          "\"peak_rss_bytes\": %.0f, \"nonlocal\": %d}\n",
+          "\"peak_rss_bytes\": %.0f, \"nonlocal\": %d, \"overlap\": %d, \"wait_seconds_per_step\": %.6e}\n",
           name.c_str(), dp, static_cast<long long>(whole.lattice().count()), size, threads(), steps, reps,
           per_step[per_step.size() / 2], per_step.front(), traffic[0], traffic[1], per_exchange_step,
-          whole.dim(), rss, sim.bonds() > 0 && bond_stiffness(whole.material(), whole.model(), dp, whole.thickness()).T != 0.0 ? 1 : 0);
+          whole.dim(), rss, sim.bonds() > 0 && bond_stiffness(whole.material(), whole.model(), dp, whole.thickness()).T != 0.0 ? 1 : 0,
+          options.overlap_exchanges ? 1 : 0, wait);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rank %d: %s\n", rank, e.what());
     code = 1;

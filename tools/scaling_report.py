@@ -23,14 +23,15 @@ SCENES = [
     ("block3d", 1e-3, 50, 3, 50 * 50),      # 50 x 50 mm across x, y
 ]
 CONFIGS = [(1, 1), (1, 2), (2, 1)]  # (processes, threads each)
+NO_OVERLAP = (2, 1, "no-overlap")    # 2 processes with the exchanges back to back
 
 
-def run(binary, mpirun, scene, ranks, threads):
+def run(binary, mpirun, scene, ranks, threads, *flags):
     name, dp, steps, reps, _ = scene
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_WAIT_POLICY="passive",
                OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     cmd = [mpirun, "-n", str(ranks), "--oversubscribe", "--bind-to", "none", binary, name,
-           repr(dp), str(steps), str(reps)]
+           repr(dp), str(steps), str(reps)] + list(flags)
     out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
     line = [l for l in out.splitlines() if l.startswith("{")][-1]
     return json.loads(line), " ".join(cmd)
@@ -54,12 +55,12 @@ def main():
     commands = {}
     for turn in range(a.turns):
         for scene in SCENES:
-            for ranks, threads in CONFIGS:
-                r, cmd = run(a.bin, a.mpirun, scene, ranks, threads)
-                results.setdefault((scene[0], ranks, threads), []).append(r)
-                commands[(scene[0], ranks, threads)] = cmd
-                print(f"turn {turn}: {scene[0]} {ranks}x{threads}: {r['seconds_per_step']*1e3:.3f} ms/step",
-                      file=sys.stderr)
+            for config in CONFIGS + [NO_OVERLAP]:
+                r, cmd = run(a.bin, a.mpirun, scene, *config)
+                results.setdefault((scene[0],) + config, []).append(r)
+                commands[(scene[0],) + config] = cmd
+                print(f"turn {turn}: {scene[0]} {config}: {r['seconds_per_step']*1e3:.3f} ms/step, "
+                      f"waited {r['wait_seconds_per_step']*1e3:.3f} ms/step", file=sys.stderr)
 
     lines = []
     w = lines.append
@@ -70,7 +71,8 @@ def main():
       "Do not edit by hand.")
     w("")
     w("How a run is distributed is in docs/ARCHITECTURE.md, \"Distributed runs\": slabs of contiguous "
-      "particle indices, one layer of ghosts, five PetscSF broadcasts per step with damage.")
+      "particle indices, one layer of ghosts, five PetscSF broadcasts per step with damage, four of them "
+      "(u½, u, and S twice) overlapped with the work on the bonds between owned particles.")
     w("")
     w("## Strong scaling on this machine (2 cores)")
     w("")
@@ -95,9 +97,38 @@ def main():
             vals = ", ".join(f"{r['seconds_per_step']*1e3:.3f}" for r in results[(scene[0],) + c])
             w(f"- {scene[0]}, {c[0]} × {c[1]}: {vals} (`{commands[(scene[0],) + c]}`)")
     w("")
+    w("## Overlap of the exchanges with interior work")
+    w("")
+    w("2 processes × 1 thread, with the exchanges overlapped (the default: `PetscSFBcastBegin`, the bonds "
+      "between owned particles, `PetscSFBcastEnd`, the bonds that reach a ghost; "
+      "`InternalForce::compute_overlapped`) and back to back (`no-overlap`, "
+      "`SimulationOptions::overlap_exchanges = false`). Both give the same bits. *Waited* is the time the "
+      "slowest process spent inside `PetscSFBcastEnd` per step (all five exchanges): the part of the "
+      "exchange, and of the other process's lateness, that the overlapped work did not hide. Medians over "
+      "the turns; the configurations took turns.")
+    w("")
+    w("| scene | overlapped [ms/step] | waited [ms/step] | back to back [ms/step] | waited [ms/step] | back to back / overlapped |")
+    w("|---|---|---|---|---|---|")
+    for scene in SCENES:
+        on = results[(scene[0], 2, 1)]
+        off = results[(scene[0],) + NO_OVERLAP]
+        t_on = statistics.median(r["seconds_per_step"] for r in on)
+        t_off = statistics.median(r["seconds_per_step"] for r in off)
+        w_on = statistics.median(r["wait_seconds_per_step"] for r in on)
+        w_off = statistics.median(r["wait_seconds_per_step"] for r in off)
+        w(f"| {scene[0]} | {t_on*1e3:.3f} | {w_on*1e3:.3f} | {t_off*1e3:.3f} | {w_off*1e3:.3f} | {t_off/t_on:.2f}× |")
+    w("")
+    w("Every turn's figures (ms/step, waited in brackets):")
+    w("")
+    for scene in SCENES:
+        for c in [(2, 1), NO_OVERLAP]:
+            vals = ", ".join(f"{r['seconds_per_step']*1e3:.3f} ({r['wait_seconds_per_step']*1e3:.3f})"
+                             for r in results[(scene[0],) + c])
+            w(f"- {scene[0]}, {'overlapped' if len(c) == 2 else 'back to back'}: {vals} (`{commands[(scene[0],) + c]}`)")
+    w("")
     w("## Halo traffic: measured against the surface model")
     w("")
-    w("Measured: the bytes of ghost values each process received in `update_ghosts`, summed over "
+    w("Measured: the bytes of ghost values each process received in its exchanges (`update_ghosts`, `end_update`), summed over "
       "processes, per step. Model: a slab boundary has one layer of the cross-section on each side "
       "(first and second neighbours reach one layer), so 2 × (processes − 1) × cross-section ghosts, "
       "each receiving 2·dim + 1 values per step (u½, u, D), plus 2 (S for the force and for f⁰) where "
@@ -155,8 +186,9 @@ def main():
       "so its halo is as large as a part's own particles long before 36 processes; a block partition "
       "(PETSc's partitioner, or slabs along the longest axis by renumbering the particles) is the next "
       "step for such plates. For a cube of 10⁸ particles slabs stay thin enough to 64 nodes; the limit "
-      "there is memory per node at 1–2 nodes and the five exchanges' latency, which the step does not "
-      "yet overlap with interior work (PetscSFBcastBegin/End are called back to back). Outside the model, "
+      "there is memory per node at 1–2 nodes and the exchanges' latency, of which the step hides four "
+      "of five behind the bonds between owned particles (the D exchange is not overlapped; the model above "
+      "charges every exchange in full). Outside the model, "
       "and before any of that: every process still builds the whole body (lattice, bonds, sets: a few hundred "
       "bytes per particle) before it keeps its part, and gathers whole fields for `sim:get` and checkpoints, so "
       "10⁸ particles need the body built in parts first.")

@@ -22,6 +22,12 @@ class Halo {
   // Overwrites the ghost entries of a per-particle field, `width` values per particle
   // (1 for D, S; dim for u), with the values their owners hold.
   virtual void update_ghosts(double* field, int width) const = 0;
+  // update_ghosts in two halves, so that work on owned values can run while the ghosts'
+  // values travel (the step's products on interior bonds, InternalForce). Between begin and
+  // end the owned entries of field must not change and its ghost entries must not be read;
+  // one update is in flight at a time per width. The default moves everything at end.
+  virtual void begin_update(double* field, int width) const { (void)field, (void)width; }
+  virtual void end_update(double* field, int width) const { update_ghosts(field, width); }
   // Sums over processes, in place, of n values.
   virtual void sum(double* values, int n) const = 0;
   double sum(double x) const {

@@ -1,5 +1,6 @@
 #include "engine/distributed/petsc_halo.hpp"
 
+#include <chrono>
 #include <limits>
 
 namespace lpm {
@@ -62,13 +63,27 @@ MPI_Datatype PetscHalo::unit(int width) const {
 }
 
 void PetscHalo::update_ghosts(double* field, int width) const {
+  begin_update(field, width);
+  end_update(field, width);
+}
+
+// Roots are the owned block of the same array; the leaves (ghosts) lie outside it.
+void PetscHalo::begin_update(double* field, int width) const {
   LPM_REQUIRE(width >= 1, "update_ghosts of a field of ", width, " values per particle");
-  // Roots are the owned block of the same array; the leaves (ghosts) lie outside it.
   const double* roots = field + owned_begin() * width;
   PetscSF sf = width <= 3 ? sf_[width - 1] : sf_[0];
   const MPI_Datatype u = width <= 3 ? MPI_DOUBLE : unit(width);
   check(PetscSFBcastBegin(sf, u, roots, field, MPI_REPLACE), "PetscSFBcastBegin");
+}
+
+void PetscHalo::end_update(double* field, int width) const {
+  LPM_REQUIRE(width >= 1, "update_ghosts of a field of ", width, " values per particle");
+  const double* roots = field + owned_begin() * width;
+  PetscSF sf = width <= 3 ? sf_[width - 1] : sf_[0];
+  const MPI_Datatype u = width <= 3 ? MPI_DOUBLE : unit(width);
+  const auto t0 = std::chrono::steady_clock::now();
   check(PetscSFBcastEnd(sf, u, roots, field, MPI_REPLACE), "PetscSFBcastEnd");
+  seconds_waiting_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bytes_received_ += static_cast<double>(ghost_count() * width) * sizeof(double);
   ++exchanges_;
 }

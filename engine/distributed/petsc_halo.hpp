@@ -27,6 +27,9 @@ class PetscHalo final : public Halo {
   Index local_count() const override { return static_cast<Index>(global_.size()); }
   Index global_index(Index local) const override { return global_[local]; }
   void update_ghosts(double* field, int width) const override;
+  // PetscSFBcastBegin / PetscSFBcastEnd of the same forest (widths 1 to 3).
+  void begin_update(double* field, int width) const override;
+  void end_update(double* field, int width) const override;
   void sum(double* values, int n) const override;
   using Halo::sum;
   double max(double x) const override;
@@ -40,6 +43,9 @@ class PetscHalo final : public Halo {
   // Bytes of ghost values this process has received by update_ghosts so far (the halo
   // traffic: each ghost's values once per call), and the number of calls.
   double bytes_received() const { return bytes_received_; }
+  // Seconds spent inside PetscSFBcastEnd so far: the wait for ghost values that the work
+  // between begin_update and end_update did not hide.
+  double seconds_waiting() const { return seconds_waiting_; }
   long exchanges() const { return exchanges_; }
   Index ghost_count() const { return local_count() - owned_count_; }
   MPI_Comm comm() const { return comm_; }
@@ -57,6 +63,7 @@ class PetscHalo final : public Halo {
   PetscSF sf_[3] = {nullptr, nullptr, nullptr};
   mutable std::map<int, MPI_Datatype> units_;
   mutable double bytes_received_ = 0.0;
+  mutable double seconds_waiting_ = 0.0;
   mutable long exchanges_ = 0;
 };
 

@@ -136,7 +136,8 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
       force_(ops_) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   if (halo_) force_.set_halo(halo_.get());
-  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, 40, halo_.get()); });
+  overlap_ = halo_ && force_.overlaps() && options_.overlap_exchanges;
+  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, kDamageProofSteps, halo_.get()); });
   {
     const auto t_wait = std::chrono::steady_clock::now();
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error
@@ -291,10 +292,19 @@ void Simulation::predict() {  // Eq. 14
   for_chunks(ops_.dofs, [&](Index i, Index n) {
     u_half_.segment(i, n) = u_.segment(i, n) + h * v_.segment(i, n);
   });
-  if (halo_) halo_->update_ghosts(u_half_.data(), ops_.dim);
+  if (halo_ && !overlap_) halo_->update_ghosts(u_half_.data(), ops_.dim);
 }
 
-void Simulation::forces() { force_.compute(u_half_, F_); }  // Eqs. 2-3
+// Eqs. 2-3. Distributed, u's ghosts travel while the bonds between owned particles are done
+// (InternalForce::compute_overlapped).
+void Simulation::forces() {
+  if (overlap_) {
+    halo_->begin_update(u_half_.data(), ops_.dim);
+    force_.compute_overlapped(u_half_, F_);
+  } else {
+    force_.compute(u_half_, F_);
+  }
+}
 
 void Simulation::tractions() {
   for (const auto& g : traction_groups_) {
@@ -353,8 +363,13 @@ void Simulation::boundary_work() {
 // Step 3 of Fig. 4: undamaged stress at u_{m+1} (Eq. 18), Rankine equivalent stress, its
 // history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
 void Simulation::update_damage() {
-  update_ghost_displacement();
-  force_.undamaged_bond_forces(u_, f0_);
+  if (overlap_) {
+    halo_->begin_update(u_.data(), ops_.dim);
+    force_.undamaged_bond_forces_overlapped(u_, f0_);
+  } else {
+    update_ghost_displacement();
+    force_.undamaged_bond_forces(u_, f0_);
+  }
   damage_from_f0();
   stress_fresh_ = true;  // sigma0_ is the stress at u_{m+1}
 }
@@ -363,7 +378,12 @@ void Simulation::update_damage() {
 // displacement of this step's force, which then uses the new damage. sigma0_ is that of
 // u_{m+1/2}, so the stress stays stale for output at u_{m+1}.
 void Simulation::forces_and_damage() {
-  force_.elongations(u_half_);
+  if (overlap_) {
+    halo_->begin_update(u_half_.data(), ops_.dim);
+    force_.elongations_overlapped(u_half_);
+  } else {
+    force_.elongations(u_half_);
+  }
   force_.undamaged_from_elongations(f0_);
   damage_from_f0();
   force_.force_from_elongations(F_);

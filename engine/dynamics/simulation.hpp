@@ -60,6 +60,10 @@ struct SimulationOptions {
   // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
   // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
   bool tension_only_damage = false;
+  // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
+  // are done (InternalForce::compute_overlapped). The same bits either way; off only to
+  // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).
+  bool overlap_exchanges = true;
 };
 
 // The whole evolving state of a simulation (engine/io/checkpoint.hpp, docs/output.md):
@@ -293,7 +297,8 @@ class Simulation {
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
-  bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
+  bool damaged_everywhere_ = false;
+  bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges  // agree_on_damaged has seen damage on some process
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
 

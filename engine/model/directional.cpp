@@ -32,14 +32,15 @@ struct Coefficients {
 };
 
 template <int Dim>
-void elongations(const Operators& ops, const Vec& u, Vec& dl) {
+void elongations(const Operators& ops, const Vec& u, Vec& dl, Index first, Index last) {
   const Coefficients table(ops);
   const int* ends = ops.Ct.innerIndexPtr();
   const std::uint8_t* code = ops.bond_code.data();
   const double* x = u.data();
   double* out = dl.data();
   // The CSR row's order: +w_a u_(i,a) for a = 0.., then -w_a u_(j,a).
-  rows(static_cast<long>(ops.bonds), [&, ends, code, x, out](long b) {
+  rows(static_cast<long>(last - first), [&, ends, code, x, out, first](long r) {
+    const long b = first + r;
     const double* w = table.w[code[b]];
     const double* ui = x + static_cast<Index>(ends[2 * b]) * Dim;
     const double* uj = x + static_cast<Index>(ends[2 * b + 1]) * Dim;
@@ -101,12 +102,15 @@ bool has_directions(const Operators& ops) {
          two_per_row(ops.Ct) && !ops.half_normal.empty();
 }
 
-void multiply_B(const Operators& ops, const Vec& u, Vec& dl) {
+void multiply_B(const Operators& ops, const Vec& u, Vec& dl) { multiply_B(ops, u, dl, 0, ops.bonds); }
+
+void multiply_B(const Operators& ops, const Vec& u, Vec& dl, Index first, Index last) {
   LPM_ASSERT(u.size() == ops.dofs && dl.size() == ops.bonds && u.data() != dl.data());
+  LPM_ASSERT(0 <= first && first <= last && last <= ops.bonds);
   if (ops.dim == 2)
-    elongations<2>(ops, u, dl);
+    elongations<2>(ops, u, dl, first, last);
   else
-    elongations<3>(ops, u, dl);
+    elongations<3>(ops, u, dl, first, last);
 }
 
 void multiply_Bt(const Operators& ops, const Vec& f, Vec& F) {

@@ -16,6 +16,9 @@ bool has_directions(const Operators& ops);
 
 // dl = B u (Eq. 3): dl_b = 1/2 n_b . (u_i - u_j).
 void multiply_B(const Operators& ops, const Vec& u, Vec& dl);
+// The rows [first, last) of dl = B u alone (the others untouched): the bonds whose ends are
+// all owned, while a distributed run's ghost displacements travel (InternalForce).
+void multiply_B(const Operators& ops, const Vec& u, Vec& dl, Index first, Index last);
 // F = B^T f: F_I = sum over I's bonds of +-1/2 n_b f_b, in the order of C's row I.
 void multiply_Bt(const Operators& ops, const Vec& f, Vec& F);
 

@@ -104,6 +104,7 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 }
 
 void InternalForce::elongations(const Vec& u) {
+  LPM_ASSERT(!s_in_flight_);
   multiply_B(u, dl_);
   if (ops_.T != 0.0) {
     multiply_C(dl_, S_);
@@ -127,6 +128,94 @@ void InternalForce::set_halo(const Halo* halo) {
     for (SpMat::InnerIterator it(ops_.Ct, b); it; ++it) first = std::min<Index>(first, it.col());
     owned_bond_[b] = first >= halo->owned_begin() && first < halo->owned_end() ? 1.0 : 0.0;
   }
+  // The longest run of bonds between owned particles. A part lists its bonds as the lattice
+  // does, by the particle that generated them (Lattice::build_bonds), so with slabs
+  // (partition.hpp) the run spans from the second owned row to the last: the bonds of the
+  // lower ghosts and of the first and last owned rows wait for the exchange.
+  interior_first_ = interior_last_ = 0;
+  if (!factored_) return;
+  const int* ends = ops_.Ct.innerIndexPtr();
+  const Index ob = halo->owned_begin(), oe = halo->owned_end();
+  const auto inside = [&](Index b) {
+    return ends[2 * b] >= ob && ends[2 * b] < oe && ends[2 * b + 1] >= ob && ends[2 * b + 1] < oe;
+  };
+  Index lo = 0, hi = 0;
+  for (Index b = 0; b < ops_.bonds;) {
+    if (!inside(b)) {
+      ++b;
+      continue;
+    }
+    Index e = b;
+    while (e < ops_.bonds && inside(e)) ++e;
+    if (e - b > hi - lo) {
+      lo = b;
+      hi = e;
+    }
+    b = e;
+  }
+  lo = (lo + 63) / 64 * 64;
+  hi = hi / 64 * 64;
+  if (hi > lo) {
+    interior_first_ = lo;
+    interior_last_ = hi;
+  }
+}
+
+void InternalForce::compute_overlapped(Vec& u, Vec& F) {
+  elongations_overlapped(u);
+  force_from_elongations(F);
+}
+
+void InternalForce::undamaged_bond_forces_overlapped(Vec& u, Vec& f0) {
+  elongations_overlapped(u);
+  undamaged_from_elongations(f0);
+}
+
+void InternalForce::elongations_overlapped(Vec& u) {
+  LPM_REQUIRE(overlaps(), "elongations_overlapped needs a halo and the factored operators");
+  LPM_ASSERT(!s_in_flight_);
+  lpm::multiply_B(ops_, u, dl_, interior_first_, interior_last_);
+  halo_->end_update(u.data(), ops_.dim);
+  lpm::multiply_B(ops_, u, dl_, 0, interior_first_);
+  lpm::multiply_B(ops_, u, dl_, interior_last_, ops_.bonds);
+  if (ops_.T != 0.0) {
+    multiply_C(dl_, S_);
+    halo_->begin_update(S_.data(), 1);
+    s_in_flight_ = true;
+  }
+}
+
+void InternalForce::finish_nonlocal_sum() {
+  if (!s_in_flight_) return;
+  halo_->end_update(S_.data(), 1);
+  s_in_flight_ = false;
+}
+
+void InternalForce::intact_sum(Index first, Index last) {
+  for_chunks(last - first, [&](Index i, Index n) {
+    w_.segment(first + i, n) = intact_.segment(first + i, n) * S_.segment(first + i, n).array();
+  });
+}
+
+// bond_forces with S's exchange in flight: the bonds between owned particles read owned
+// S (or w) only, so they go first; the exchange ends; then the bonds that reach a ghost.
+void InternalForce::bond_forces_overlapping(const Vec& k, double a, const Vec& s, double t, Vec& out) {
+  if (!s_in_flight_ || !ct_pairs_) {
+    finish_nonlocal_sum();
+    if (&s == &w_) intact_sum(0, ops_.particles);
+    bond_forces(k, a, s, t, out);
+    return;
+  }
+  const Index ob = halo_->owned_begin(), oe = halo_->owned_end();
+  if (&s == &w_) intact_sum(ob, oe);
+  pair_forces(k, a, s, t, out, interior_first_, interior_last_);
+  finish_nonlocal_sum();
+  if (&s == &w_) {
+    intact_sum(0, ob);
+    intact_sum(oe, ops_.particles);
+  }
+  pair_forces(k, a, s, t, out, 0, interior_first_);
+  pair_forces(k, a, s, t, out, interior_last_, ops_.bonds);
 }
 
 // out = -a k o dl - t C^T s. With C^T as pairs (assemble_operators), C^T s is gathered at each
@@ -134,14 +223,7 @@ void InternalForce::set_halo(const Halo* halo) {
 // so no bond-length vector is written and read back.
 void InternalForce::bond_forces(const Vec& k, double a, const Vec& s, double t, Vec& out) const {
   if (ct_pairs_) {
-    const int* ends = ops_.Ct.innerIndexPtr();
-    const double* sp = s.data();
-    for_chunks(ops_.bonds, [&](Index i, Index n) {
-      for (Index b = i; b < i + n; ++b) {
-        const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
-        out[b] = -a * k[b] * dl_[b] - t * ct;
-      }
-    });
+    pair_forces(k, a, s, t, out, 0, ops_.bonds);
     return;
   }
   multiply_Ct(s, out);
@@ -150,8 +232,22 @@ void InternalForce::bond_forces(const Vec& k, double a, const Vec& s, double t, 
   });
 }
 
+// Bonds [first, last) of bond_forces' pairs path.
+void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, Vec& out, Index first,
+                                Index last) const {
+  const int* ends = ops_.Ct.innerIndexPtr();
+  const double* sp = s.data();
+  for_chunks(last - first, [&](Index i, Index n) {
+    for (Index b = first + i; b < first + i + n; ++b) {
+      const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
+      out[b] = -a * k[b] * dl_[b] - t * ct;
+    }
+  });
+}
+
 void InternalForce::force_from_elongations(Vec& F) {
   if (damaged_ && tension_only_) {
+    finish_nonlocal_sum();
     force_tension_only(F);
     return;
   }
@@ -159,12 +255,7 @@ void InternalForce::force_from_elongations(Vec& F) {
   const double T = ops_.T;
   // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
   if (T != 0.0) {
-    if (damaged_) {
-      for_chunks(ops_.particles, [&](Index i, Index n) {
-        w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
-      });
-    }
-    bond_forces(k, 2.0, damaged_ ? w_ : S_, T, f_);
+    bond_forces_overlapping(k, 2.0, damaged_ ? w_ : S_, T, f_);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
@@ -220,7 +311,7 @@ void InternalForce::force_tension_only(Vec& F) {
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
   if (T != 0.0) {
-    bond_forces(ops_.k, 1.0, S_, 0.5 * T, f0);
+    bond_forces_overlapping(ops_.k, 1.0, S_, 0.5 * T, f0);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));

@@ -47,6 +47,18 @@ class InternalForce {
   // A distributed run (halo.hpp): after S = C dl the ghosts' S come from their owners, since
   // a ghost's row of C lacks the bonds it has on other processes. Null: a whole body.
   void set_halo(const Halo* halo);
+  // The step's variants for a distributed run, with the exchange of u's ghosts in flight
+  // (the caller has called halo->begin_update(u, dim)): dl = B u on a run of bonds between
+  // owned particles, then the exchange's end, then the bonds that reach a ghost; S = C dl
+  // follows, and the exchange of S's ghosts begins, to end inside the bond-force pass once
+  // its bonds between owned particles are done. Each bond's value is computed as in the
+  // plain functions, so the results are theirs bit for bit. Needs overlaps().
+  bool overlaps() const { return halo_ && factored_; }
+  // How many bonds the overlapped passes do while the ghosts travel.
+  Index interior_bonds() const { return interior_last_ - interior_first_; }
+  void compute_overlapped(Vec& u, Vec& F);
+  void undamaged_bond_forces_overlapped(Vec& u, Vec& f0);
+  void elongations_overlapped(Vec& u);
 
   const Vec& elongation() const { return dl_; }       // valid after compute()
   const Vec& nonlocal_sum() const { return S_; }      // valid after compute() when T != 0
@@ -58,6 +70,16 @@ class InternalForce {
   Arr owned_bond_, owned_particle_;  // 1 where this process counts it (strain_energy)
   bool damaged_ = false;
   bool tension_only_ = false;
+  // Bonds [interior_first_, interior_last_) have both ends owned (64-aligned, so that the
+  // element-wise passes keep their SIMD/scalar split); S's ghosts in flight between
+  // elongations_overlapped and the bond-force pass.
+  Index interior_first_ = 0, interior_last_ = 0;
+  bool s_in_flight_ = false;
+  void finish_nonlocal_sum();
+  // w_ = (1 - D) S on particles [first, last).
+  void intact_sum(Index first, Index last);
+  // The bond forces of bond_forces, S's exchange ended after the interior bonds.
+  void bond_forces_overlapping(const Vec& k, double a, const Vec& s, double t, Vec& out);
   Vec kd_;       // k (1 - D_b)
   Arr intact_;   // 1 - D per particle
   Vec dl_, S_, f_, w_;
@@ -75,6 +97,7 @@ class InternalForce {
   void force_tension_only(Vec& F);
   // out = -a k o dl - t C^T s, the bond forces of Eq. 3 (f_, a = 2) and of f0 (a = 1).
   void bond_forces(const Vec& k, double a, const Vec& s, double t, Vec& out) const;
+  void pair_forces(const Vec& k, double a, const Vec& s, double t, Vec& out, Index first, Index last) const;
 };
 
 }  // namespace lpm

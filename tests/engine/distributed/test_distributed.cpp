@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "engine/distributed/ksp_static.hpp"
@@ -88,7 +89,11 @@ Trackers add_trackers(Simulation& sim, std::array<double, 3> up, std::array<doub
 double max_difference(const std::vector<double>& a, const Eigen::Ref<const lpm::Vec>& b) {
   REQUIRE(static_cast<Index>(a.size()) == b.size());
   double diff = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) diff = std::max(diff, std::abs(a[i] - b[i]));
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = std::abs(a[i] - b[i]);
+    if (std::isnan(d)) return std::numeric_limits<double>::infinity();  // max() would drop it
+    diff = std::max(diff, d);
+  }
   return diff;
 }
 
@@ -207,6 +212,58 @@ TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 
   halo.max_location(key, global, payload, 1);
   CHECK(global == -1);
   CHECK(key == 5.0);
+}
+
+TEST_CASE("overlapped exchanges: the bonds between owned particles go first, with the plain bits") {
+  // InternalForce::compute_overlapped runs B u and the bond forces on the bonds between owned
+  // particles while u's and S's ghosts travel (Halo::begin_update / end_update). Ghost
+  // entries start as NaN: a ghost read before its exchange ends would spread NaN. A slab of
+  // KW at 1 mm is >= 50 particle rows deep on 4 processes, and only the bonds of the lower
+  // ghosts and of the last owned row wait for the exchange: >= 90% of the part's bonds.
+  const Body whole = kalthoff_winkler(1e-3);
+  auto part = distribute(whole, PETSC_COMM_WORLD);
+  const PetscHalo& halo = *part.halo;
+  const Operators ops = assemble_operators(part.body, /*with_B_csr=*/false);
+  InternalForce plain(ops), over(ops);
+  plain.set_halo(&halo);
+  over.set_halo(&halo);
+  REQUIRE(over.overlaps());
+  MESSAGE("rank ", halo.rank(), ": ", over.interior_bonds(), " of ", ops.bonds, " bonds overlap the exchanges");
+  CHECK(over.interior_bonds() >= 0.9 * ops.bonds);
+  // Whole-body fields by global index: u random-looking, D > 0 on a band across the slabs.
+  const Index N = halo.local_count(), b = halo.owned_begin(), e = halo.owned_end();
+  lpm::Vec u(2 * N), u_over(2 * N);
+  Arr D = Arr::Zero(N);
+  const lpm::Vec& X = part.body.lattice().reference_position();
+  for (Index q = 0; q < N; ++q) {
+    const double g = static_cast<double>(halo.global_index(q));
+    u[2 * q] = 1e-6 * std::sin(0.37 * g);
+    u[2 * q + 1] = 1e-6 * std::cos(0.91 * g);
+    if (X[2 * q] > 0.040 && X[2 * q] < 0.060) D[q] = 0.5 + 0.4 * std::sin(g);
+  }
+  u_over = u;
+  for (Index q = 0; q < N; ++q)
+    if (q < b || q >= e) u_over[2 * q] = u_over[2 * q + 1] = std::nan("");
+  for (bool damaged : {false, true}) {
+    CAPTURE(damaged);
+    if (damaged) {
+      plain.set_damage(D);
+      over.set_damage(D);
+    }
+    lpm::Vec F(2 * N), F_over(2 * N), f0(ops.bonds), f0_over(ops.bonds);
+    lpm::Vec v = u, v_over = u_over;
+    halo.update_ghosts(v.data(), 2);
+    plain.compute(v, F);
+    halo.begin_update(v_over.data(), 2);
+    over.compute_overlapped(v_over, F_over);
+    CHECK(max_difference(std::vector<double>(F_over.data() + 2 * b, F_over.data() + 2 * e), F.segment(2 * b, 2 * (e - b))) == 0.0);
+    CHECK(F_over.segment(2 * b, 2 * (e - b)).allFinite());
+    plain.undamaged_bond_forces(v, f0);
+    v_over = u_over;
+    halo.begin_update(v_over.data(), 2);
+    over.undamaged_bond_forces_overlapped(v_over, f0_over);
+    CHECK(max_difference(std::vector<double>(f0_over.data(), f0_over.data() + ops.bonds), f0) == 0.0);
+  }
 }
 
 TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
