@@ -4,7 +4,8 @@
 // SCENE: kw (Kalthoff-Winkler plate, 2D, damage on) or block3d (a 3D concrete block
 // stretched along z, damage on). Prints one JSON line on rank 0: the median over REPS of the
 // slowest process's wall time per step, the measured halo bytes per step and the time the
-// slowest process waited in the exchanges' ends. no-overlap: the exchanges back to back
+// slowest process waited in the exchanges' ends, and the median time of one exchange of u
+// alone (after a barrier). no-overlap: the exchanges back to back
 // (SimulationOptions::overlap_exchanges = false), the same bits.
 #include <mpi.h>
 #include <sys/resource.h>
@@ -90,17 +91,29 @@ int main(int argc, char** argv) {
     MPI_Allreduce(MPI_IN_PLACE, &rss, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
     double wait = (halo->seconds_waiting() - wait0) / static_cast<double>(steps * reps);
     MPI_Allreduce(MPI_IN_PLACE, &wait, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
-    const double per_exchange_step = static_cast<double>(halo->exchanges() - ex0) / static_cast<double>(steps * reps);
+    const long ex1 = halo->exchanges();
+    // One exchange alone: u's ghosts after a barrier, so that no process's lateness counts.
+    std::vector<double> field(static_cast<std::size_t>(halo->local_count()) * whole.dim(), 1.0), single;
+    for (int k = 0; k < 101; ++k) {
+      MPI_Barrier(PETSC_COMM_WORLD);
+      const auto t0 = std::chrono::steady_clock::now();
+      halo->update_ghosts(field.data(), whole.dim());
+      double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      MPI_Allreduce(MPI_IN_PLACE, &t, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
+      single.push_back(t);
+    }
+    std::sort(single.begin(), single.end());
+    const double per_exchange_step = static_cast<double>(ex1 - ex0) / static_cast<double>(steps * reps);
     if (rank == 0)
       std::printf(
           "{\"scene\": \"%s\", \"dp\": %g, \"particles\": %lld, \"ranks\": %d, \"threads\": %d, "
           "\"steps\": %ld, \"reps\": %ld, \"seconds_per_step\": %.6e, \"min_seconds_per_step\": %.6e, "
           "\"halo_bytes_per_step\": %.6e, \"ghosts\": %.0f, \"exchanges_per_step\": %.3f, \"dim\": %d, "
-          "\"peak_rss_bytes\": %.0f, \"nonlocal\": %d, \"overlap\": %d, \"wait_seconds_per_step\": %.6e}\n",
+          "\"peak_rss_bytes\": %.0f, \"nonlocal\": %d, \"overlap\": %d, \"wait_seconds_per_step\": %.6e, \"exchange_seconds\": %.6e}\n",
           name.c_str(), dp, static_cast<long long>(whole.lattice().count()), size, threads(), steps, reps,
           per_step[per_step.size() / 2], per_step.front(), traffic[0], traffic[1], per_exchange_step,
           whole.dim(), rss, sim.bonds() > 0 && bond_stiffness(whole.material(), whole.model(), dp, whole.thickness()).T != 0.0 ? 1 : 0,
-          options.overlap_exchanges ? 1 : 0, wait);
+          options.overlap_exchanges ? 1 : 0, wait, single[single.size() / 2]);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rank %d: %s\n", rank, e.what());
     code = 1;

@@ -107,8 +107,8 @@ def main():
       "exchange, and of the other process's lateness, that the overlapped work did not hide. Medians over "
       "the turns; the configurations took turns.")
     w("")
-    w("| scene | overlapped [ms/step] | waited [ms/step] | back to back [ms/step] | waited [ms/step] | back to back / overlapped |")
-    w("|---|---|---|---|---|---|")
+    w("| scene | overlapped [ms/step] | waited [ms/step] | back to back [ms/step] | waited [ms/step] | back to back / overlapped | one exchange of u alone [ms] |")
+    w("|---|---|---|---|---|---|---|")
     for scene in SCENES:
         on = results[(scene[0], 2, 1)]
         off = results[(scene[0],) + NO_OVERLAP]
@@ -116,7 +116,14 @@ def main():
         t_off = statistics.median(r["seconds_per_step"] for r in off)
         w_on = statistics.median(r["wait_seconds_per_step"] for r in on)
         w_off = statistics.median(r["wait_seconds_per_step"] for r in off)
-        w(f"| {scene[0]} | {t_on*1e3:.3f} | {w_on*1e3:.3f} | {t_off*1e3:.3f} | {w_off*1e3:.3f} | {t_off/t_on:.2f}× |")
+        x = statistics.median(r["exchange_seconds"] for r in on + off)
+        w(f"| {scene[0]} | {t_on*1e3:.3f} | {w_on*1e3:.3f} | {t_off*1e3:.3f} | {w_off*1e3:.3f} | {t_off/t_on:.2f}× | {x*1e3:.3f} |")
+    w("")
+    w("*One exchange of u alone* is the median of 101 broadcasts of u's ghosts, each after a barrier, "
+      "slowest process: what a transfer costs here (shared memory between the 2 processes). It is far below "
+      "*waited*, so on this machine the time waited is one process's lateness behind the other (the slabs' "
+      "unequal work, and the 2 cores' other work), which no overlap can hide; the overlap pays where a "
+      "transfer is slow, across a network, which this machine cannot measure.")
     w("")
     w("Every turn's figures (ms/step, waited in brackets):")
     w("")
