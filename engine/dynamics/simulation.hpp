@@ -297,8 +297,8 @@ class Simulation {
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
-  bool damaged_everywhere_ = false;
-  bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges  // agree_on_damaged has seen damage on some process
+  bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
+  bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
 

@@ -18,9 +18,10 @@ struct Operators;
 // non-local terms are negative semidefinite and K(D) <= 2 B^T diag(k) B, the undamaged local
 // part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator, and
 // 2 / sqrt of its Lanczos estimate is returned: by default 24 steps extrapolated in k
-// (largest_eigenvalue_extrapolated), whose error in lambda is at most that of 40 plain steps
-// on the bodies of test_spectral.cpp (<= 3e-3, ~1e-4 on large lattices), far inside the
-// default's 0.95 fraction, for 24 x 4 sparse products at set-up.
+// (largest_eigenvalue_extrapolated), for 24 x 4 sparse products at set-up. On the bodies of
+// test_spectral.cpp it is at most 2.7e-3 below lambda (40 plain steps: 2.5e-3 on the same
+// body), ~2e-4 on a large plate where 40 plain steps leave 1e-3, and up to 1e-3 above it on
+// small bodies: 1.4e-3 in dt at worst, inside the default's 0.95 fraction.
 // Tension-only damage is covered too (its secant stiffness has the same form).
 // With a halo (a part of a distributed body, halo.hpp) the iteration runs on the whole body:
 // the same start vector, ghosts updated before each product, dot products summed over
@@ -41,8 +42,9 @@ double largest_eigenvalue(const std::function<void(const Vec&, Vec&)>& apply, In
 // d2 = t3 - t2; where it converges faster (a small body's discrete spectrum, increments
 // shrinking by r = (t2 - t1)/d2 > 4 per doubling) it is t3 + d2/(r - 1). Ritz values rise
 // towards lambda_max, so the correction is >= 0 and lands on the conservative side when it
-// overshoots. An iteration that ends early on an invariant subspace is exact and returned
-// as it is.
+// overshoots. Where the Ritz values converge slower than 1/k^2 (r < 4) the 1/k^2 correction
+// is kept, which leaves part of the error (the unsafe side, as plain steps do). An iteration
+// that ends early on an invariant subspace is exact and returned as it is.
 double largest_eigenvalue_extrapolated(const std::function<void(const Vec&, Vec&)>& apply, Index n,
                                        int iterations = 24, std::uint64_t seed = 12345,
                                        const Halo* halo = nullptr);

@@ -104,7 +104,7 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 }
 
 void InternalForce::elongations(const Vec& u) {
-  LPM_ASSERT(!s_in_flight_);
+  finish_nonlocal_sum();  // never two exchanges of S at once (none is in flight here)
   multiply_B(u, dl_);
   if (ops_.T != 0.0) {
     multiply_C(dl_, S_);
@@ -173,7 +173,7 @@ void InternalForce::undamaged_bond_forces_overlapped(Vec& u, Vec& f0) {
 
 void InternalForce::elongations_overlapped(Vec& u) {
   LPM_REQUIRE(overlaps(), "elongations_overlapped needs a halo and the factored operators");
-  LPM_ASSERT(!s_in_flight_);
+  finish_nonlocal_sum();
   lpm::multiply_B(ops_, u, dl_, interior_first_, interior_last_);
   halo_->end_update(u.data(), ops_.dim);
   lpm::multiply_B(ops_, u, dl_, 0, interior_first_);
@@ -187,8 +187,8 @@ void InternalForce::elongations_overlapped(Vec& u) {
 
 void InternalForce::finish_nonlocal_sum() {
   if (!s_in_flight_) return;
+  s_in_flight_ = false;  // first: an end that throws must not be ended twice
   halo_->end_update(S_.data(), 1);
-  s_in_flight_ = false;
 }
 
 void InternalForce::intact_sum(Index first, Index last) {

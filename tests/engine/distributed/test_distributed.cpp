@@ -217,7 +217,10 @@ TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 
 TEST_CASE("overlapped exchanges: the bonds between owned particles go first, with the plain bits") {
   // InternalForce::compute_overlapped runs B u and the bond forces on the bonds between owned
   // particles while u's and S's ghosts travel (Halo::begin_update / end_update). Ghost
-  // entries start as NaN: a ghost read before its exchange ends would spread NaN. A slab of
+  // displacements start as NaN: read before their exchange ends they spread NaN (on the
+  // process that begins first at least: MPI may fill a later one's ghosts already inside
+  // begin); S's ghosts hold partial sums of C dl until their exchange ends, which change the
+  // forces of the bonds that reach them. A slab of
   // KW at 1 mm is >= 50 particle rows deep on 4 processes, and only the bonds of the lower
   // ghosts and of the last owned row wait for the exchange: >= 90% of the part's bonds.
   const Body whole = kalthoff_winkler(1e-3);

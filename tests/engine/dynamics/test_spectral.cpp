@@ -180,7 +180,7 @@ TEST_CASE("damage_proof_dt's extrapolated Lanczos: 24 steps as accurate as 40 pl
     const double plain24 = 1.0 - lambda(24, false) / ref;
     MESSAGE(c.name << ": relative error of lambda_max, 40 plain steps " << plain40 << ", 24 plain "
                    << plain24 << ", 24 extrapolated " << ex24);
-    CHECK(ex24 < 3e-3);   // an underestimate (the unsafe side) no larger than 40 plain steps'
+    CHECK(ex24 < 3e-3);   // an underestimate (the unsafe side): the worst seen, +2.7e-3, and 10%
     CHECK(ex24 > -1e-3);  // an overshoot costs at most 5e-4 of the step
     // Where 40 plain steps are in the 1/k^2 regime of the previous test (the 120 x 120 plate:
     // ~1e-3), the extrapolation gains over them. (The 40 x 30 concrete plate, T < 0, converges
