@@ -197,20 +197,22 @@ void InternalForce::intact_sum(Index first, Index last) {
   });
 }
 
-// bond_forces with S's exchange in flight: the bonds between owned particles read owned
-// S (or w) only, so they go first; the exchange ends; then the bonds that reach a ghost.
-void InternalForce::bond_forces_overlapping(const Vec& k, double a, const Vec& s, double t, Vec& out) {
+// bond_forces of S, or of w = (1 - D) S (intact), with S's exchange possibly in flight: the
+// bonds between owned particles read owned values only, so they go first; the exchange
+// ends; then the bonds that reach a ghost.
+void InternalForce::bond_forces_overlapping(const Vec& k, double a, bool intact, double t, Vec& out) {
+  const Vec& s = intact ? w_ : S_;
   if (!s_in_flight_ || !ct_pairs_) {
     finish_nonlocal_sum();
-    if (&s == &w_) intact_sum(0, ops_.particles);
+    if (intact) intact_sum(0, ops_.particles);
     bond_forces(k, a, s, t, out);
     return;
   }
   const Index ob = halo_->owned_begin(), oe = halo_->owned_end();
-  if (&s == &w_) intact_sum(ob, oe);
+  if (intact) intact_sum(ob, oe);
   pair_forces(k, a, s, t, out, interior_first_, interior_last_);
   finish_nonlocal_sum();
-  if (&s == &w_) {
+  if (intact) {
     intact_sum(0, ob);
     intact_sum(oe, ops_.particles);
   }
@@ -255,7 +257,7 @@ void InternalForce::force_from_elongations(Vec& F) {
   const double T = ops_.T;
   // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
   if (T != 0.0) {
-    bond_forces_overlapping(k, 2.0, damaged_ ? w_ : S_, T, f_);
+    bond_forces_overlapping(k, 2.0, /*intact=*/damaged_, T, f_);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
@@ -311,7 +313,7 @@ void InternalForce::force_tension_only(Vec& F) {
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
   if (T != 0.0) {
-    bond_forces_overlapping(ops_.k, 1.0, S_, 0.5 * T, f0);
+    bond_forces_overlapping(ops_.k, 1.0, /*intact=*/false, 0.5 * T, f0);
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
       f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));

@@ -78,8 +78,9 @@ class InternalForce {
   void finish_nonlocal_sum();
   // w_ = (1 - D) S on particles [first, last).
   void intact_sum(Index first, Index last);
-  // The bond forces of bond_forces, S's exchange ended after the interior bonds.
-  void bond_forces_overlapping(const Vec& k, double a, const Vec& s, double t, Vec& out);
+  // bond_forces of S (intact = false) or of w_ = (1 - D) S, formed here; S's exchange, if in
+  // flight, ended after the interior bonds.
+  void bond_forces_overlapping(const Vec& k, double a, bool intact, double t, Vec& out);
   Vec kd_;       // k (1 - D_b)
   Arr intact_;   // 1 - D per particle
   Vec dl_, S_, f_, w_;
