@@ -106,6 +106,8 @@ void on_root(const std::function<void()>& fn) {
     } catch (const std::exception& e) {
       error = e.what();
       if (error.empty()) error = "rank 0 failed";
+    } catch (...) {
+      error = "rank 0 failed";
     }
   }
   int length = static_cast<int>(error.size());

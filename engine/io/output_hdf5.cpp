@@ -97,6 +97,7 @@ struct OutputFile::Impl {
   std::vector<XdmfFrame> frames;
   // Written collectively (OutputRows): this process's rows of the particle fields.
   bool parallel = false, root = true;
+  const void* comm = nullptr;  // OutputRows::comm
   Index first = 0, count = 0;
   Handle dxpl;  // collective transfers
 
@@ -113,6 +114,7 @@ void set_distributed(OutputFile::Impl& d, hid_t fapl, const OutputRows* rows) {
   d.dxpl = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, d.where, "cannot set up collective writes");
   check(H5Pset_dxpl_mpio(d.dxpl.get(), H5FD_MPIO_COLLECTIVE), d.where, "cannot set up collective writes");
   d.parallel = true;
+  d.comm = rows->comm;
   d.root = rows->root;
   d.first = rows->first;
   d.count = rows->count;
@@ -120,6 +122,44 @@ void set_distributed(OutputFile::Impl& d, hid_t fapl, const OutputRows* rows) {
   (void)fapl;
   throw Error(detail::concat(d.where, ": a distributed run's file needs an HDF5 built for MPI "
                                       "(build with -DLPM_WITH_MPI=ON)"));
+#endif
+}
+
+// What only the writing process (rank 0) does in a collectively written file: the writable
+// check and the lock before the collective create or open, the XDMF sidecar after a frame.
+// Every process learns whether it failed and throws the same Error, so that none waits in
+// the next collective for one that has failed (and no MPI_Abort is needed to end the run).
+// Without a communicator (a serial file) fn just runs on the writer.
+template <class Fn>
+void on_writer(const void* comm, bool writer, Fn&& fn) {
+  if (!comm) {
+    if (writer) fn();
+    return;
+  }
+#ifdef LPM_HDF5_PARALLEL
+  const MPI_Comm c = *static_cast<const MPI_Comm*>(comm);
+  int rank = 0;
+  MPI_Comm_rank(c, &rank);
+  LPM_REQUIRE(writer == (rank == 0), "the process writing a distributed run file must be rank 0 of its communicator");
+  std::string error;
+  if (writer) {
+    try {
+      fn();
+    } catch (const std::exception& e) {
+      error = e.what();
+      if (error.empty()) error = "the process writing the file failed";
+    } catch (...) {
+      error = "the process writing the file failed";
+    }
+  }
+  int length = static_cast<int>(error.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, c);
+  if (length == 0) return;
+  error.resize(static_cast<std::size_t>(length));
+  MPI_Bcast(error.data(), length, MPI_CHAR, 0, c);
+  throw Error(error);
+#else
+  if (writer) fn();
 #endif
 }
 
@@ -199,12 +239,14 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
   LPM_REQUIRE(particles <= std::numeric_limits<std::int32_t>::max(),
               "output file '", path, "': too many particles");
   const bool writer = !rows || rows->root;
-  if (writer) check_writable(path);
-
-  ErrorSilencer silencer;
   Impl& d = *impl_;
   // Before the file is truncated: a second run on this path stops here (file_lock.hpp).
-  if (writer) d.lock = FileLock(path);
+  on_writer(rows ? rows->comm : nullptr, writer, [&] {
+    check_writable(path);
+    d.lock = FileLock(path);
+  });
+
+  ErrorSilencer silencer;
   d.path = path;
   d.where = where_of(path);
   const std::string& where = d.where;
@@ -293,8 +335,9 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   OutputFile out;
   out.impl_ = std::make_unique<Impl>();
   Impl& d = *out.impl_;
+  on_writer(distributed ? distributed->comm : nullptr, !distributed || distributed->root,
+            [&] { d.lock = FileLock(path); });
   ErrorSilencer silencer;
-  if (!distributed || distributed->root) d.lock = FileLock(path);
   d.path = path;
   d.where = where_of(path);
   const std::string& where = d.where;
@@ -359,7 +402,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   d.resumed_rows = rows;
   d.length = rows;
   d.flush();
-  if (d.root) write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
+  on_writer(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
   return out;
 }
 
@@ -510,7 +553,7 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
   d.flush();
 
   d.frames.push_back(std::move(frame));
-  if (d.root) write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames);
+  on_writer(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
 }
 
 void OutputFile::note_restart(const std::string& line) {

@@ -9,7 +9,10 @@
 // field gathered in the wrong order or a row written twice shows at 1e-3 or more.
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
+#include <fcntl.h>
 #include <hdf5.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -430,4 +433,72 @@ TEST_CASE("a Lua error ends the run on every process with its message") {
   CHECK(first != std::string::npos);
   CHECK(all.err.find(message, first + 1) == std::string::npos);
   CHECK(all.err.find("MPI_ABORT") == std::string::npos);
+}
+
+TEST_CASE("a failure of rank 0's own part of the run file ends every process with its message") {
+  // Rank 0 alone takes the file's lock and writes the XDMF sidecar (engine/io/output_hdf5.cpp),
+  // while the others go on to the collective create or the next frame. If they only learnt of
+  // its failure by waiting, the run would end in MPI_Abort; every process throws its message
+  // instead, so the run ends as for any error on every process: printed once, status 1.
+  const fs::path dir = kWork / "writer";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto script = [&](const std::string& name, const fs::path& file, const std::string& after_output) {
+    std::ofstream f(dir / name);
+    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+         "                      model = 'plane_stress', material = steel}\n"
+         "local sim = lpm.simulation{body = body}\n"
+         "local ok, err = pcall(function()\n"
+         "  sim:output{file = '" << file.string() << "', every = 1e-6}\n"
+      << after_output << "  sim:run{t_end = 3e-6}\n"
+         "end)\n"
+         "if not ok then local f = assert(io.open('caught_' .. lpm.rank, 'w')); f:write(err); f:close() end\n"
+         "error(err, 0)\n";
+  };
+  // Each process leaves the error that reached it in a file (only rank 0 prints): one left
+  // waiting in a collective would not, and would be ended by MPI_Abort, whose banner Open MPI
+  // does not always print.
+  const auto every_process_caught = [](const fs::path& run_dir, const std::string& what) {
+    return slurp(run_dir / "caught_0").find(what) != std::string::npos &&
+           slurp(run_dir / "caught_1").find(what) != std::string::npos;
+  };
+  // Another run holds the file: this test process keeps its lock (file_lock.hpp).
+  const fs::path held = dir / "held.h5";
+  script("held.lua", held, "");
+  const int fd = ::open((held.string() + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  REQUIRE(fd >= 0);
+  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  const Result locked = run_in(kWork / "writer_lock", "timeout 120 " + mpirun(2) + " -q run " + (dir / "held.lua").string());
+  ::close(fd);
+  CHECK(locked.status == 1);
+  const std::string message = "held.lua:6: output file '" + held.string() + "' is being written by another run";
+  CHECK_MESSAGE(every_process_caught(kWork / "writer_lock", message), locked.err);
+  const auto first = locked.err.find(message);
+  CHECK_MESSAGE(first != std::string::npos, locked.err);
+  CHECK(locked.err.find(message, first + 1) == std::string::npos);
+  CHECK(locked.err.find("MPI_ABORT") == std::string::npos);
+  // The sidecar cannot be written (its temporary name is a directory): rank 0 finds out before
+  // the collective create (sim:output's check, scripting/run_output.cpp), or, when the
+  // directory appears after it, at the next frame (on_writer: without it, process 1 is left
+  // waiting, and this case and the lock's fail while the first passes).
+  const fs::path blocked = dir / "blocked.h5";
+  fs::create_directories(dir / "blocked.xmf.tmp");
+  script("blocked.lua", blocked, "");
+  const fs::path late = dir / "late.h5";
+  script("late.lua", late, "  if lpm.rank == 0 then assert(os.execute(\"mkdir '" + (dir / "late.xmf.tmp").string() +
+                               "'\")) end\n");
+  for (const auto& run : {std::pair<std::string, std::string>{"blocked", "6"}, {"late", "8"}}) {
+    const std::string& name = run.first;
+    const std::string& line = run.second;
+    CAPTURE(name);
+    const Result r = run_in(kWork / ("writer_" + name), "timeout 120 " + mpirun(2) + " -q run " + (dir / (name + ".lua")).string());
+    CHECK(r.status == 1);
+    const std::string what = name + ".lua:" + line + ": cannot write XDMF sidecar";
+    CHECK_MESSAGE(every_process_caught(kWork / ("writer_" + name), what), r.err);
+    const auto at = r.err.find(what);
+    CHECK_MESSAGE(at != std::string::npos, r.err);
+    CHECK(r.err.find("cannot write XDMF sidecar", at + what.size()) == std::string::npos);  // once
+    CHECK(r.err.find("MPI_ABORT") == std::string::npos);
+  }
 }
