@@ -372,6 +372,7 @@ void Simulation::update_damage() {
   }
   damage_from_f0();
   stress_fresh_ = true;  // sigma0_ is the stress at u_{m+1}
+  elongations_fresh_ = true;  // and dl, S are B u_{m+1}, C B u_{m+1}
 }
 
 // damage_at = Midpoint: the same damage update from the undamaged stress at u_{m+1/2}, the
@@ -509,6 +510,7 @@ const Vec& Simulation::internal_force() {
     update_ghost_displacement();
     force_.compute(u_, F_current_);
     force_fresh_ = true;
+    elongations_fresh_ = false;  // compute leaves them u_'s too, but kept simple
   }
   return F_current_;
 }
@@ -517,7 +519,7 @@ void Simulation::internal_force(const Vec& u, Vec& F) {
   LPM_REQUIRE(u.size() == ops_.dofs, "displacement has ", u.size(), " entries, expected ", ops_.dofs);
   F.resize(ops_.dofs);
   force_.compute(u, F);
-  force_fresh_ = false;
+  force_fresh_ = elongations_fresh_ = false;
 }
 
 const Vec& Simulation::undamaged_stress() {
@@ -525,7 +527,7 @@ const Vec& Simulation::undamaged_stress() {
     update_ghost_displacement();
     force_.undamaged_bond_forces(u_, f0_);
     particle_stress(ops_, f0_, sigma0_);
-    stress_fresh_ = true;
+    stress_fresh_ = elongations_fresh_ = true;
   }
   return sigma0_;
 }
@@ -574,7 +576,7 @@ Energies Simulation::energy() {
     double part[3] = {
         0.5 * ops_.mass *
             v_.segment(halo_->owned_begin() * dim, (halo_->owned_end() - halo_->owned_begin()) * dim).squaredNorm(),
-        force_.strain_energy(u_), external_work_};
+        strain_energy(), external_work_};
     halo_->sum(part, 3);
     e.kinetic = part[0];
     e.strain = part[1];
@@ -582,9 +584,16 @@ Energies Simulation::energy() {
     return e;
   }
   e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
-  e.strain = force_.strain_energy(u_);
+  e.strain = strain_energy();
   e.external_work = external_work_;
   return e;
+}
+
+double Simulation::strain_energy() {
+  if (elongations_fresh_) return force_.strain_energy();
+  const double W = force_.strain_energy(u_);
+  elongations_fresh_ = true;
+  return W;
 }
 
 std::array<double, 3> Simulation::momentum() const {
@@ -644,7 +653,7 @@ double Simulation::stable_dt(int iterations) {
         y = -m_inv * F;  // M^-1 K x
       },
       ops_.dofs, iterations, 12345, halo_.get());
-  force_fresh_ = false;
+  force_fresh_ = elongations_fresh_ = false;
   return 2.0 / std::sqrt(lambda);
 }
 

@@ -247,7 +247,8 @@ class Simulation {
   void sample_boundary_values();
   void boundary_work();
   void apply_velocity_values();
-  void mark_stale() { force_fresh_ = stress_fresh_ = false; }
+  double strain_energy();  // this process's share; elongations_fresh_ saves a B u
+  void mark_stale() { force_fresh_ = stress_fresh_ = elongations_fresh_ = false; }
   // Distributed runs: u's ghosts from their owners (before a product at u_); the changed
   // ghosts' damage after the owners updated it, appended to changed_ from `count` on.
   void update_ghost_displacement();
@@ -301,6 +302,11 @@ class Simulation {
   bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
+  // force_'s dl and S are B u_ and C B u_: the damage phase at u_{m+1} (the paper's order)
+  // leaves them so, and energy() then sums them instead of doing B u again (an output row
+  // every 10 steps would otherwise cost a third of a step each). Anything else that runs a
+  // pass of force_ or writes u_ clears it.
+  bool elongations_fresh_ = false;
 
   // Boundary dofs, flattened from the body's conditions once at construction.
   struct DofGroup {

@@ -323,6 +323,11 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
 
 double InternalForce::strain_energy(const Vec& u) {
   elongations(u);
+  return strain_energy();
+}
+
+double InternalForce::strain_energy() {
+  finish_nonlocal_sum();  // an overlapped pass may leave S's exchange to the next reader
   if (halo_) {  // this process's share (on demand, so the temporaries are allowed)
     const auto dl = dl_.array();
     const Arr kb = damaged_ && tension_only_ ? Arr((dl > 0.0).select(kd_.array(), ops_.k.array()))

@@ -44,6 +44,9 @@ class InternalForce {
   // halo, this process's share: its owned particles and the bonds whose first end it owns
   // (the caller sums over processes; u's ghosts must be current).
   double strain_energy(const Vec& u);
+  // The same of the elongations the last pass left (dl and S of elongations(u), the damage
+  // phase's undamaged_bond_forces(u) or compute(u)): the caller vouches that they are u's.
+  double strain_energy();
   // A distributed run (halo.hpp): after S = C dl the ghosts' S come from their owners, since
   // a ghost's row of C lacks the bonds it has on other processes. Null: a whole body.
   void set_halo(const Halo* halo);

@@ -790,6 +790,47 @@ TEST_CASE("damage_at = Midpoint: one fused phase, the elastic path unchanged, da
   CHECK(std::abs(mid1) < 0.5 * std::abs(end1));
 }
 
+TEST_CASE("energy() after a step sums the damage phase's elongations: a fresh computation's bits") {
+  // In the paper's order the damage phase leaves dl = B u_{m+1} and S = C dl, and energy()
+  // sums those instead of doing B u again (Simulation::elongations_fresh_). Its strain energy
+  // must be that of a fresh InternalForce at the same u and damage, to the last bit: after
+  // steps of a fracture run, after set_displacement (which must not leave the old dl), and in
+  // the midpoint order (whose last dl is u_{m+1/2}'s, so energy() recomputes).
+  using At = SimulationOptions::DamageAt;
+  for (At at : {At::StepEnd, At::Midpoint}) {
+    for (bool tension_only : {false, true}) {
+      CAPTURE(static_cast<int>(at));
+      CAPTURE(tension_only);
+      auto sim = stretched_notched_plate(1.0, at);
+      if (tension_only) {  // the option is the simulation's: rebuild with it
+        SimulationOptions opt = sim->options();
+        opt.tension_only_damage = true;
+        const Vec v = sim->velocity();
+        const Arr D = sim->damage();
+        sim = std::make_unique<Simulation>(Body(sim->body()), opt);
+        sim->set_velocity(v);
+        sim->set_damage(D);
+      }
+      InternalForce fresh(sim->operators());
+      fresh.set_tension_only(tension_only);
+      const auto check_against_fresh = [&] {
+        fresh.set_damage(sim->damage());
+        const double W = sim->energy().strain;
+        CHECK(W > 0.0);
+        CHECK(W == fresh.strain_energy(sim->displacement()));
+        CHECK(sim->energy().strain == W);  // asked twice: the same
+      };
+      sim->run_until(6e-6);
+      CHECK(sim->damage().maxCoeff() > 0.0);
+      check_against_fresh();
+      sim->set_displacement(1.01 * sim->displacement());
+      check_against_fresh();
+      sim->step(3);
+      check_against_fresh();
+    }
+  }
+}
+
 TEST_CASE("the step's incremental damage: D is Eq. 5 of the history everywhere, and the force is set_damage's") {
   // The damage phase updates D and k (1 - D_b) only where sigma_t passed the strength in the
   // step. After a fracture run, the whole field must still be Eq. 5 of the history (bit for
