@@ -14,23 +14,46 @@ end
 function M.mirror_mismatch(sim, axis, centre, dp)
   local X = sim:get("reference_position")
   local D = sim:get("damage")
-  local dim = #X // #D
-  local function key(p, mirror)
-    local parts = {}
+  local n = #D
+  local dim = #X // n
+  local floor = math.floor
+  -- Cells (centres sit at (i + 1/2) dp) numbered densely over the body's bounding box, so
+  -- that the lookup table is a Lua array: no string per particle, and no hash of packed
+  -- integers (whose collisions made this quadratic on a large body).
+  local lo, hi = {}, {}
+  for a = 1, dim do lo[a], hi[a] = math.huge, -math.huge end
+  for p = 1, n do
+    local b = (p - 1) * dim
     for a = 1, dim do
-      local x = X[(p - 1) * dim + a]
-      if mirror and a == axis then x = 2 * centre - x end
-      parts[a] = math.floor(x / dp)  -- cell index: centres sit at (i + 1/2) dp
+      local c = floor(X[b + a] / dp)
+      if c < lo[a] then lo[a] = c end
+      if c > hi[a] then hi[a] = c end
     end
-    return table.concat(parts, ",")
+  end
+  local stride, cells = {}, 1
+  for a = 1, dim do stride[a], cells = cells, cells * (hi[a] - lo[a] + 1) end
+  local function cell(b, mirror)  -- the cell's number, or nil outside the box
+    local k = 1
+    for a = 1, dim do
+      local x = X[b + a]
+      if mirror and a == axis then x = 2 * centre - x end
+      local c = floor(x / dp)
+      if c < lo[a] or c > hi[a] then return nil end
+      k = k + (c - lo[a]) * stride[a]
+    end
+    return k
   end
   local at = {}
-  for p = 1, #D do at[key(p, false)] = D[p] end
+  for k = 1, cells do at[k] = -1.0 end  -- -1: no particle in the cell
+  for p = 1, n do at[cell((p - 1) * dim, false)] = D[p] end
   local diff, total = 0.0, 0.0
-  for p = 1, #D do
-    local m = at[key(p, true)] or 0.0
-    diff = diff + math.abs(D[p] - m)
-    total = total + D[p] + m
+  for p = 1, n do
+    local d = D[p]
+    local k = cell((p - 1) * dim, true)
+    local m = k and at[k] or -1.0
+    if m < 0.0 then m = 0.0 end
+    diff = diff + (d > m and d - m or m - d)
+    total = total + d + m
   end
   if total == 0 then return 0.0 end
   return diff / total
