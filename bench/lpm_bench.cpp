@@ -177,11 +177,15 @@ void run_throughput(const Args& a) {
           t.push_back((now() - t0) / steps);
         }
         const double sec = median(t);
+        // STREAM beside the scene, on the same threads, right after its repetitions: this
+        // machine's bandwidth drifts by 2x between runs, so a percentage of a STREAM taken
+        // minutes apart would say more about the host than about the engine.
+        const StreamResult beside = stream_triad(th, std::size_t(1) << 25, 5);
         Json()("kind", "throughput")("scene", name)("dim", spec.dim)("particles", static_cast<long long>(sim.particles()))(
             "bonds", static_cast<long long>(sim.operators().bonds))("threads", th)("steps_per_rep", static_cast<long long>(steps))(
             "reps", a.reps)("sec_per_step", sec)("sec_per_step_reps", t)(
             "particle_steps_per_s", sim.particles() / sec)("bytes_per_step", pb.total)(
-            "GBs", pb.total / sec / 1e9)("build_seconds", build_seconds)
+            "GBs", pb.total / sec / 1e9)("stream_beside_GBs", beside.best_gbs)("build_seconds", build_seconds)
             .raw("bytes_by_phase", bytes_json(pb))
             .raw("profile_share", profile_json(sim))
             .print();

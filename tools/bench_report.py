@@ -456,19 +456,40 @@ def performance_md(rows, docs_dir, command):
               "its values, Cᵀ without values or row pointers; B, Bᵀ and P factored by bond direction: Cᵀ's ends "
               "or C's pattern and one code byte per bond or entry), each vector read or written by a phase "
               "once; no write-allocate, as STREAM); *GB/s* is that divided by the time, and *% STREAM* compares "
-              "it with the triad at the same thread count. At 10⁴ particles the working set fits in the caches, "
+              "it with a triad on the same threads taken right after the scene (*STREAM beside*, below the "
+              "table). At 10⁴ particles the working set fits in the caches, "
               "so that figure can exceed 100%.\n")
     def pct_stream(gbs, threads):
         st = stream.get(threads, {}).get("best_GBs")
         return f"{100 * gbs / st:.0f}%" if st else "–"
 
+    def stream_of(r):
+        # The triad taken beside the scene (lpm_bench throughput), else the one at the start.
+        return r.get("stream_beside_GBs") or stream.get(r["threads"], {}).get("best_GBs")
+
+    def pct_beside(r):
+        st = stream_of(r)
+        return f"{100 * r['GBs'] / st:.0f}%" if st else "–"
+
     trows = []
     for r in sorted(thr, key=lambda r: (r["scene"], r["particles"], r["threads"])):
         trows.append([r["scene"], f"{r['particles']:,}", r["threads"], mps(r["particle_steps_per_s"]),
                       fmt(r["sec_per_step"] * 1e3), fmt(r["bytes_per_step"] / r["particles"]),
-                      fmt(r["GBs"]), pct_stream(r["GBs"], r["threads"])])
+                      fmt(r["GBs"]), fmt(r.get("stream_beside_GBs")), pct_beside(r)])
     md.append(table(["scene", "particles", "threads", "M particle-steps/s", "ms/step", "bytes/step/particle",
-                     "GB/s", "% STREAM"], trows))
+                     "GB/s", "STREAM beside [GB/s]", "% STREAM"], trows))
+    beside = {}
+    for r in thr:
+        if r.get("stream_beside_GBs"):
+            beside.setdefault(r["threads"], []).append(r["stream_beside_GBs"])
+    if beside:
+        md.append("*STREAM beside* is a triad (best of 5, 3 × 2²⁵ doubles, the same threads) run right after "
+                  "the scene's repetitions, and *% STREAM* compares the scene with it, since this machine's "
+                  "bandwidth drifts between the minutes of one bench run: " + "; ".join(
+                      f"{t} thread(s) {min(v):.1f}–{max(v):.1f} GB/s over the scenes"
+                      + (f" (the triad at the start: {stream[t]['best_GBs']:.1f})" if t in stream else "")
+                      for t, v in sorted(beside.items())) + ". A row without a triad beside it (a "
+                  "results file from an older bench) is compared with the start's.\n")
     md.append("")
     # thread scaling
     md.append("### 1 → 2 threads\n")
@@ -513,7 +534,7 @@ def performance_md(rows, docs_dir, command):
     # Targets
     md.append("### Targets\n")
     big = [r for r in thr if r["particles"] >= 5e5]
-    hot = [(r, 100 * r["GBs"] / stream[r["threads"]]["best_GBs"]) for r in big if r["threads"] in stream]
+    hot = [(r, 100 * r["GBs"] / stream_of(r)) for r in big if stream_of(r)]
     d2 = [r for r in thr if r["scene"] == "2d_damage" and r["threads"] == 2]
     lines = []
     if hot:
@@ -534,7 +555,7 @@ def performance_md(rows, docs_dir, command):
             tw = [100 * r["local_GBs"] / stream[th]["best_GBs"] for r in prod if r["threads"] == th]
             en = [100 * r["local_sec"] / r["sec"] for r in prod if r["threads"] == th]
             lines.append(f"- Ceiling, {th} thread(s): the local twins of the step's products reach "
-                         f"{min(tw):.0f}–{max(tw):.0f}% of STREAM, and the engine's products run at "
+                         f"{min(tw):.0f}–{max(tw):.0f}% of the STREAM taken at the start of the run, and the engine's products run at "
                          f"{min(en):.0f}–{max(en):.0f}% of their twins' speed (table above). A target of 70% of "
                          "STREAM is " + ("above" if max(tw) < 70 else "within reach of" if min(tw) >= 70 else
                                           "above some of") + " what a CSR product reaches here with no gather at all.")
@@ -552,7 +573,7 @@ def performance_md(rows, docs_dir, command):
         return r[0] if r else None
     d3, d2m = at_million("3d_damage"), at_million("2d_damage")
     if d3:
-        pct = 100 * d3["GBs"] / stream[2]["best_GBs"] if 2 in stream else float("nan")
+        pct = 100 * d3["GBs"] / stream_of(d3) if stream_of(d3) else float("nan")
         lines.append(f"- 3D with damage ≥ 10 M particle-steps/s at 10⁶ particles, 2 threads: "
                      f"{mps(d3['particle_steps_per_s'])} M: **{'met' if d3['particle_steps_per_s'] >= 1e7 else 'not met'}**; "
                      f"≥ 60% of STREAM: {pct:.0f}% of the bytes the factored chain must move: "
@@ -570,6 +591,8 @@ def performance_md(rows, docs_dir, command):
         t = statistics.median(r["before_first_step"] for r in su)
         lines.append(f"- Set-up of the 3D compact tension at Dp = 1 mm (850,300 particles) ≤ 3 s: {fmt(t)} s "
                      f"(median of {len(su)}, section below): **{'met' if t <= 3 else 'not met'}**.")
+    lines.append("- Whole runs end to end (Kalthoff–Winkler at 0.25 and 0.125 mm, the 3D compact tension at 1 mm to "
+                 "1000 µs) and the share of output outside the steps: docs/full_runs.md (`tools/full_runs.py`).")
     md.append("\n".join(lines) + "\n")
     if su:
         md.append("### Set-up\n")
@@ -709,13 +732,20 @@ def performance_md(rows, docs_dir, command):
                 same = [t for t in thr if t["scene"] == scene and abs(t["particles"] - r["particles"]) / r["particles"] < 0.05
                         and t["threads"] == r["ranks"]]
                 return same[0]["particle_steps_per_s"] if same else None
-            el, dm = lpm_ps("3d_elastic"), lpm_ps("3d_damage")
-            rows_p.append([f"{r['particles']:,}", f"{r['mode']} ({r['ranks']})", mps(r["particle_steps_per_s"]),
-                           mps(el) if el else "–", mps(dm) if dm else "–",
-                           f"{el / r['particle_steps_per_s']:.1f}× / {dm / r['particle_steps_per_s']:.1f}×" if el and dm else "–"])
+            el, dm, mid = lpm_ps("3d_elastic"), lpm_ps("3d_damage"), lpm_ps("3d_damage_midpoint")
+            lam = r["particle_steps_per_s"]
+            rows_p.append([f"{r['particles']:,}", f"{r['mode']} ({r['ranks']})", mps(lam),
+                           mps(el) if el else "–", mps(dm) if dm else "–", mps(mid) if mid else "–",
+                           f"{el / lam:.1f}× / {dm / lam:.1f}×" if el and dm else "–",
+                           f"{mid / lam:.1f}×" if mid else "–"])
         md.append(table(["particles", "LAMMPS ranks", "LAMMPS M particle-steps/s", "LPM 3D elastic, same threads",
-                         "LPM 3D damage, same threads", "LPM / LAMMPS (elastic / damage)"], rows_p))
+                         "LPM 3D damage, same threads", "LPM 3D damage at the midpoint", "LPM / LAMMPS (elastic / damage)",
+                         "LPM at the midpoint / LAMMPS"], rows_p))
         md.append("")
+        md.append("*At the midpoint*: `damage_at = \"midpoint\"`, which evaluates the damage at u_{m+1/2} inside the "
+                  "force phase and so does one B u and one C δl per step instead of two; it is an option, not the "
+                  "paper's order (Fig. 4), and its crack results differ (the Kalthoff–Winkler study below). The "
+                  "3× target is judged on the default order.\n")
 
     # Convergence
     conv = by("convergence")
