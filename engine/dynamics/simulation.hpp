@@ -303,9 +303,9 @@ class Simulation {
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
   // force_'s dl and S are B u_ and C B u_: the damage phase at u_{m+1} (the paper's order)
-  // leaves them so, and energy() then sums them instead of doing B u again (an output row
-  // every 10 steps would otherwise cost a third of a step each). Anything else that runs a
-  // pass of force_ or writes u_ clears it.
+  // leaves them so, and energy() then sums them instead of doing B u and C dl again (as
+  // every series row of a run file did). Anything else that runs a pass of force_ or writes
+  // u_ clears it.
   bool elongations_fresh_ = false;
 
   // Boundary dofs, flattened from the body's conditions once at construction.
