@@ -9,6 +9,7 @@
 
 #include "engine/distributed/ksp_static.hpp"
 #include "engine/distributed/petsc_halo.hpp"
+#include "engine/io/root_work.hpp"
 #endif
 
 namespace lpm::scripting {
@@ -99,23 +100,7 @@ void on_root(const std::function<void()>& fn) {
     fn();
     return;
   }
-  std::string error;
-  if (process_rank() == 0) {
-    try {
-      fn();
-    } catch (const std::exception& e) {
-      error = e.what();
-      if (error.empty()) error = "rank 0 failed";
-    } catch (...) {
-      error = "rank 0 failed";
-    }
-  }
-  int length = static_cast<int>(error.size());
-  MPI_Bcast(&length, 1, MPI_INT, 0, PETSC_COMM_WORLD);
-  if (length == 0) return;
-  error.resize(static_cast<std::size_t>(length));
-  MPI_Bcast(error.data(), length, MPI_CHAR, 0, PETSC_COMM_WORLD);
-  throw Error(error);
+  on_root_of(&PETSC_COMM_WORLD, process_rank() == 0, fn);
 }
 
 std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {

@@ -16,6 +16,7 @@
 #include "engine/dynamics/simulation.hpp"
 #include "engine/io/file_lock.hpp"
 #include "engine/io/hdf5.hpp"
+#include "engine/io/root_work.hpp"
 #include "engine/io/xdmf.hpp"
 
 #ifdef LPM_HDF5_PARALLEL
@@ -125,44 +126,6 @@ void set_distributed(OutputFile::Impl& d, hid_t fapl, const OutputRows* rows) {
 #endif
 }
 
-// What only the writing process (rank 0) does in a collectively written file: the writable
-// check and the lock before the collective create or open, the XDMF sidecar after a frame.
-// Every process learns whether it failed and throws the same Error, so that none waits in
-// the next collective for one that has failed (and no MPI_Abort is needed to end the run).
-// Without a communicator (a serial file) fn just runs on the writer.
-template <class Fn>
-void on_writer(const void* comm, bool writer, Fn&& fn) {
-  if (!comm) {
-    if (writer) fn();
-    return;
-  }
-#ifdef LPM_HDF5_PARALLEL
-  const MPI_Comm c = *static_cast<const MPI_Comm*>(comm);
-  int rank = 0;
-  MPI_Comm_rank(c, &rank);
-  LPM_REQUIRE(writer == (rank == 0), "the process writing a distributed run file must be rank 0 of its communicator");
-  std::string error;
-  if (writer) {
-    try {
-      fn();
-    } catch (const std::exception& e) {
-      error = e.what();
-      if (error.empty()) error = "the process writing the file failed";
-    } catch (...) {
-      error = "the process writing the file failed";
-    }
-  }
-  int length = static_cast<int>(error.size());
-  MPI_Bcast(&length, 1, MPI_INT, 0, c);
-  if (length == 0) return;
-  error.resize(static_cast<std::size_t>(length));
-  MPI_Bcast(error.data(), length, MPI_CHAR, 0, c);
-  throw Error(error);
-#else
-  if (writer) fn();
-#endif
-}
-
 // A particle field of the whole body (particles x cols, rank 1 when cols = 1, as
 // write_dataset), of which this process writes its rows [first, first + count).
 void write_rows(OutputFile::Impl& d, hid_t parent, const std::string& name, hid_t file_type,
@@ -241,7 +204,7 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
   const bool writer = !rows || rows->root;
   Impl& d = *impl_;
   // Before the file is truncated: a second run on this path stops here (file_lock.hpp).
-  on_writer(rows ? rows->comm : nullptr, writer, [&] {
+  on_root_of(rows ? rows->comm : nullptr, writer, [&] {
     check_writable(path);
     d.lock = FileLock(path);
   });
@@ -335,7 +298,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   OutputFile out;
   out.impl_ = std::make_unique<Impl>();
   Impl& d = *out.impl_;
-  on_writer(distributed ? distributed->comm : nullptr, !distributed || distributed->root,
+  on_root_of(distributed ? distributed->comm : nullptr, !distributed || distributed->root,
             [&] { d.lock = FileLock(path); });
   ErrorSilencer silencer;
   d.path = path;
@@ -402,7 +365,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   d.resumed_rows = rows;
   d.length = rows;
   d.flush();
-  on_writer(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
+  on_root_of(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
   return out;
 }
 
@@ -553,7 +516,7 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
   d.flush();
 
   d.frames.push_back(std::move(frame));
-  on_writer(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
+  on_root_of(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
 }
 
 void OutputFile::note_restart(const std::string& line) {
