@@ -73,9 +73,11 @@ target_compile_definitions(lpm_core PUBLIC LPM_VERSION="${PROJECT_VERSION}"
                            # lets tests assert that a time step allocates nothing
                            EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(lpm_model PUBLIC lpm_core)
-# The factored B and B^T products (directional.cpp) sum exactly as the CSR kernel (spmv.cpp)
-# does, bit for bit: neither may be contracted into fused multiply-adds.
-set_source_files_properties(engine/core/spmv.cpp engine/model/directional.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The factored B and B^T products (directional.cpp) and the bond-order passes
+# (bond_scatter.cpp) sum exactly as the CSR kernel (spmv.cpp) does, bit for bit: none may be
+# contracted into fused multiply-adds.
+set_source_files_properties(engine/core/spmv.cpp engine/model/directional.cpp engine/model/bond_scatter.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_link_libraries(lpm_dynamics PUBLIC lpm_model)
 target_link_libraries(lpm_matrix PUBLIC lpm_dynamics ${CHOLMOD_LIBRARIES})
 target_include_directories(lpm_matrix SYSTEM PUBLIC ${CHOLMOD_INCLUDE_DIRS})

@@ -229,19 +229,22 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   PhaseBytes pb;
   auto add = [&](const std::string& phase, double b) { pb.by_phase[phase] += b; };
   add("predict", 3 * nd * w);  // read u, v; write u_half
+  // With the fused bond passes (bond_scatter.hpp, what assemble_operators' operators get):
+  // dl = B u and S = C dl in one bond pass (C^T's ends, a code byte, u, dl and S written, a
+  // seam flag per particle); f and F = B^T f in another (ends, code, k, dl, S gathered, F
+  // written, the flags). The row products otherwise.
+  const bool fused = BondScatter(o, 1).usable();
   // dl = B u; S = C dl
-  const double elongations = factored_B_bytes(o) + nd * w + nb * w + (T ? sp_pattern_bytes(o.C) + nb * w + N * w : 0.0);
+  const double elongations = factored_B_bytes(o) + nd * w + nb * w +
+                             (T ? (fused ? N * w + N : sp_pattern_bytes(o.C) + nb * w + N * w) : 0.0);
   // f0 = -k dl - T/2 Ct S, one pass (forces.cpp): C^T's ends, S gathered, k and dl read, f0 written
   const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w : 3 * nb * w;
-  // forces: [w = (1-D) S]; f = -2k dl - T Ct w in one pass; F = Bt f
-  double f = 0.0;
-  if (T) {
-    if (damaged) f += 3 * N * w;
-    f += sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w;
-  } else {
-    f += 3 * nb * w;
-  }
-  f += factored_Bt_bytes(o) + nb * w + nd * w;
+  // forces: [w = (1-D) S]; f = -2k dl - T Ct w and F = Bt f, fused or in two passes
+  double f = T && damaged ? 3 * N * w : 0.0;
+  if (fused)
+    f += factored_B_bytes(o) + 2 * nb * w + (T ? N * w : 0.0) + nd * w + N;
+  else
+    f += (T ? sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w : 3 * nb * w) + factored_Bt_bytes(o) + nb * w + nd * w;
   // Eq. 18 sigma0 = P f0 (factored), then the history pass: read sigma0 and sigma_t, write the flags
   // (1 byte) and sigma_t where it rises (counted in full). Eq. 5 and the damaged stiffness
   // touch only the particles whose history passed the strength (none in these scenes).

@@ -218,6 +218,28 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
       {"Bt", nd, 2 * nb, factored_Bt_bytes(o) + w * (nb + nd), [&](const Operators& x) { multiply_Bt(x, f, F); }},
       {"P", static_cast<double>(sigma.size()), 2 * nb, stress_factor_bytes(o) + w * (nb + static_cast<double>(sigma.size())),
        [&](const Operators& x) { particle_stress(x, f, sigma); }}};
+  // The fused passes of the step (bond_scatter.hpp), with no twin: sweeping C's or C^T's indices would break the incidence they rely on.
+  const double N = static_cast<double>(o.particles);
+  Vec S = Vec::Random(o.particles);
+  for (int th : a.threads) {
+    set_threads(th);
+    const BondScatter pass(o, th);
+    struct Fused {
+      const char* name;
+      double rows, bytes;
+      std::function<void()> run;
+    };
+    const Fused fused[] = {
+        {"B+C", nb, factored_B_bytes(o) + w * (nd + nb + N) + N, [&] { pass.elongations_and_sums(u, dl, S); }},
+        {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N, [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }}};
+    for (const Fused& it : fused) {
+      const double t = median(time_reps(reps, it.run));
+      Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))("operator", it.name)(
+          "kernel", "fused")("threads", th)("rows", static_cast<long long>(it.rows))("nnz", static_cast<long long>(2 * nb))(
+          "bytes", it.bytes)("sec", t)("GBs", it.bytes / t / 1e9)
+          .print();
+    }
+  }
   for (const Item& it : items) {
     for (int th : a.threads) {
       set_threads(th);

@@ -517,16 +517,24 @@ def performance_md(rows, docs_dir, command):
                   "multiplied by its pattern (`multiply_pattern`, 4 B per entry instead of 12) and Cᵀ, two "
                   "entries per row, as pairs (`multiply_pairs`, no row pointers). *values* rows of B, Bᵀ and P "
                   "are the CSR matrices (what the step multiplied by before; P is the matrix form's "
-                  "`stress_matrix`); *factored* rows are what the step uses now (engine/model/directional.hpp, "
+                  "`stress_matrix`); *factored* rows are the step's products where the fused passes below do not apply "
+                  "(engine/model/directional.hpp, "
                   "`particle_stress`): the lattice's 4 (2D) or 9 (3D) bond directions make a bond's row of B "
                   "its two ends (Cᵀ) and a code byte, Bᵀ and P a pass over C's pattern with a code byte per "
-                  "entry; B and Bᵀ give the CSR product's bits. Their twins sweep those index arrays.\n")
+                  "entry; B and Bᵀ give the CSR product's bits. Their twins sweep those index arrays. *fused* rows "
+                  "are the passes the step runs now where the operators allow (engine/model/bond_scatter.hpp): "
+                  "*B+C* forms δl = B u and adds it into S = C δl at both ends in one pass over the bonds, "
+                  "and *f+Bt* forms the bond force and adds it into F = Bᵀ f; each gives the bits of the products "
+                  "it replaces. "
+                  "They have no twin (sweeping C's or Cᵀ's indices would break the incidence they rely on); "
+                  "their bytes count what they read and write once.\n")
         prow = []
         for r in sorted(prod, key=lambda r: (r["dim"], r["threads"], r["operator"])):
             prow.append([f"{r['dim']}D", r["operator"], r.get("kernel", ""), f"{r['particles']:,}", f"{r['nnz'] / r['rows']:.1f}",
                          r["threads"], fmt(r["sec"] * 1e3), fmt(r["GBs"]), pct_stream(r["GBs"], r["threads"]),
-                         fmt(r["local_GBs"]), pct_stream(r["local_GBs"], r["threads"]),
-                         f"{100 * r['local_sec'] / r['sec']:.0f}%"])
+                         fmt(r.get("local_GBs")),
+                         pct_stream(r["local_GBs"], r["threads"]) if "local_GBs" in r else "–",
+                         f"{100 * r['local_sec'] / r['sec']:.0f}%" if "local_sec" in r else "–"])
         md.append(table(["lattice", "product", "kernel", "particles", "entries/row", "threads", "ms", "GB/s", "% STREAM",
                          "twin GB/s", "twin % STREAM", "engine / twin"], prow))
         md.append("")
@@ -552,8 +560,10 @@ def performance_md(rows, docs_dir, command):
         for th in sorted({r["threads"] for r in prod}):
             if th not in stream:
                 continue
-            tw = [100 * r["local_GBs"] / stream[th]["best_GBs"] for r in prod if r["threads"] == th]
-            en = [100 * r["local_sec"] / r["sec"] for r in prod if r["threads"] == th]
+            tw = [100 * r["local_GBs"] / stream[th]["best_GBs"] for r in prod if r["threads"] == th and "local_GBs" in r]
+            en = [100 * r["local_sec"] / r["sec"] for r in prod if r["threads"] == th and "local_sec" in r]
+            if not tw:
+                continue
             lines.append(f"- Ceiling, {th} thread(s): the local twins of the step's products reach "
                          f"{min(tw):.0f}–{max(tw):.0f}% of the STREAM taken at the start of the run, and the engine's products run at "
                          f"{min(en):.0f}–{max(en):.0f}% of their twins' speed (table above). A target of 70% of "

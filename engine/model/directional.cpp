@@ -19,41 +19,23 @@ void rows(long n, Row&& row) {
   for (long r = 0; r < n; ++r) row(r);
 }
 
-// The signed coefficients of every code: table[code] = +-1/2 n_d, padded to 4 lanes.
-struct Coefficients {
-  alignas(32) double w[256][4] = {};
-  explicit Coefficients(const Operators& ops) {
-    for (std::size_t d = 0; d < ops.half_normal.size(); ++d)
-      for (int a = 0; a < 3; ++a) {
-        w[d][a] = ops.half_normal[d][a];
-        w[d | Operators::kNegative][a] = -ops.half_normal[d][a];
-      }
-  }
-};
-
 template <int Dim>
 void elongations(const Operators& ops, const Vec& u, Vec& dl, Index first, Index last) {
-  const Coefficients table(ops);
+  const DirectionTable table(ops);
   const int* ends = ops.Ct.innerIndexPtr();
   const std::uint8_t* code = ops.bond_code.data();
   const double* x = u.data();
   double* out = dl.data();
-  // The CSR row's order: +w_a u_(i,a) for a = 0.., then -w_a u_(j,a).
   rows(static_cast<long>(last - first), [&, ends, code, x, out, first](long r) {
     const long b = first + r;
-    const double* w = table.w[code[b]];
-    const double* ui = x + static_cast<Index>(ends[2 * b]) * Dim;
-    const double* uj = x + static_cast<Index>(ends[2 * b + 1]) * Dim;
-    double s = 0.0;
-    for (int a = 0; a < Dim; ++a) s += w[a] * ui[a];
-    for (int a = 0; a < Dim; ++a) s += -w[a] * uj[a];
-    out[b] = s;
+    out[b] = bond_elongation<Dim>(table.w[code[b]], x + static_cast<Index>(ends[2 * b]) * Dim,
+                                  x + static_cast<Index>(ends[2 * b + 1]) * Dim);
   });
 }
 
 template <int Dim>
 void forces(const Operators& ops, const Vec& f, Vec& F) {
-  const Coefficients table(ops);
+  const DirectionTable table(ops);
   const int* outer = ops.C.outerIndexPtr();
   const int* bond = ops.C.innerIndexPtr();
   const std::uint8_t* code = ops.entry_code.data();

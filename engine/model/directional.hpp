@@ -10,6 +10,29 @@
 
 namespace lpm {
 
+// The signed coefficients of every code: w[code] = +-1/2 n_d, padded to 4 lanes.
+struct DirectionTable {
+  alignas(32) double w[256][4] = {};
+  explicit DirectionTable(const Operators& ops) {
+    for (std::size_t d = 0; d < ops.half_normal.size(); ++d)
+      for (int a = 0; a < 3; ++a) {
+        w[d][a] = ops.half_normal[d][a];
+        w[d | Operators::kNegative][a] = -ops.half_normal[d][a];
+      }
+  }
+};
+
+// dl_b = w . u_i - w . u_j in the CSR row's order (+w_a u_(i,a) for a = 0.., then
+// -w_a u_(j,a)). Every caller compiles with -ffp-contract=off (CMakeLists.txt), so that
+// the sum is the CSR product's bit for bit.
+template <int Dim>
+inline double bond_elongation(const double* w, const double* ui, const double* uj) {
+  double s = 0.0;
+  for (int a = 0; a < Dim; ++a) s += w[a] * ui[a];
+  for (int a = 0; a < Dim; ++a) s += -w[a] * uj[a];
+  return s;
+}
+
 // True when ops carries the direction codes for its bonds and C's entries, with C^T's rows
 // the bonds' two ends (what assemble_operators builds; operators made otherwise use the CSR).
 bool has_directions(const Operators& ops);

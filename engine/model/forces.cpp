@@ -18,7 +18,22 @@ InternalForce::InternalForce(const Operators& ops)
       w_(Vec::Zero(ops.particles)),
       unit_incidence_(unit_values(ops.C) && unit_values(ops.Ct)),
       ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)),
-      factored_(has_directions(ops)) {}
+      factored_(has_directions(ops)) {
+  scatter();
+}
+
+// The passes' chunks follow the threads, and a body too small for a parallel pass (the
+// products' threshold, spmv.cpp) gets one chunk: no seams. Planning again allocates, so a
+// step allocates only after the thread count changed.
+const BondScatter* InternalForce::scatter() {
+  if (!factored_ || !ct_pairs_ || !unit_incidence_) return nullptr;
+  const int chunks = ops_.bonds >= 4096 ? std::max(1, threads()) : 1;
+  if (planned_chunks_ != chunks) {  // an unusable plan is not tried again
+    scatter_ = BondScatter(ops_, chunks);
+    planned_chunks_ = chunks;
+  }
+  return scatter_.usable() ? &scatter_ : nullptr;
+}
 
 void InternalForce::multiply_B(const Vec& u, Vec& dl) const {
   if (factored_)
@@ -105,11 +120,17 @@ void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
 
 void InternalForce::elongations(const Vec& u) {
   finish_nonlocal_sum();  // never two exchanges of S at once (none is in flight here)
-  multiply_B(u, dl_);
-  if (ops_.T != 0.0) {
-    multiply_C(dl_, S_);
-    if (halo_) halo_->update_ghosts(S_.data(), 1);
+  if (ops_.T == 0.0) {
+    multiply_B(u, dl_);
+    return;
   }
+  if (const BondScatter* pass = scatter())
+    pass->elongations_and_sums(u, dl_, S_);
+  else {
+    multiply_B(u, dl_);
+    multiply_C(dl_, S_);
+  }
+  if (halo_) halo_->update_ghosts(S_.data(), 1);
 }
 
 void InternalForce::set_halo(const Halo* halo) {
@@ -241,8 +262,7 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
   const double* sp = s.data();
   for_chunks(last - first, [&](Index i, Index n) {
     for (Index b = first + i; b < first + i + n; ++b) {
-      const double ct = 0.0 + sp[ends[2 * b]] + sp[ends[2 * b + 1]];
-      out[b] = -a * k[b] * dl_[b] - t * ct;
+      out[b] = bond_force(a, k[b], dl_[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
     }
   });
 }
@@ -255,6 +275,19 @@ void InternalForce::force_from_elongations(Vec& F) {
   }
   const Vec& k = damaged_ ? kd_ : ops_.k;
   const double T = ops_.T;
+  // One bond pass forms 2 f of Eq. 3 and adds it to F, when S is here (its exchange, if
+  // any, is not left in flight for the pass to overlap).
+  if (!s_in_flight_) {
+    if (const BondScatter* pass = scatter()) {
+      if (T == 0.0) {
+        pass->forces(k, 2.0, dl_, nullptr, 0.0, F);
+      } else {
+        if (damaged_) intact_sum(0, ops_.particles);
+        pass->forces(k, 2.0, dl_, damaged_ ? &w_ : &S_, T, F);
+      }
+      return;
+    }
+  }
   // f_ holds 2 f of Eq. 3, so that F = 2 B^T f is one product.
   if (T != 0.0) {
     bond_forces_overlapping(k, 2.0, /*intact=*/damaged_, T, f_);

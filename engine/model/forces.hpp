@@ -2,6 +2,7 @@
 // element-wise expressions over preallocated vectors (no allocation after construction).
 #pragma once
 #include "engine/core/halo.hpp"
+#include "engine/model/bond_scatter.hpp"
 #include "engine/model/operators.hpp"
 
 namespace lpm {
@@ -94,6 +95,11 @@ class InternalForce {
   // B and B^T by bond direction (directional.hpp; the same bits as the CSR product) when the
   // operators carry the direction codes, as assemble_operators makes them.
   bool factored_;
+  // The fused bond-order passes (bond_scatter.hpp), planned for the current thread count
+  // (scatter() plans again when it changed); not usable without the above.
+  BondScatter scatter_;
+  int planned_chunks_ = 0;
+  const BondScatter* scatter();
   void multiply_B(const Vec& u, Vec& dl) const;   // dl = B u
   void multiply_Bt(const Vec& f, Vec& F) const;   // F = B^T f
   void multiply_C(const Vec& x, Vec& y) const;   // y = C x
