@@ -9,9 +9,9 @@ namespace lpm {
 
 namespace {
 // Zero out[0, n), then every chunk's bonds through bonds(first, last), then every seam
-// through seam(I), each phase after the previous one has ended on every thread. A bond of chunk c
-// adds to its ends that are not seams: their bonds all lie in c, so no other thread
-// touches their sums, and the seams' sums, which two chunks share, are left to seam().
+// through seam(I), each phase after the previous one has ended on every thread. A bond of
+// chunk c adds only to its ends that are not seams: all their bonds lie in c, so no other
+// thread touches their sums; the seams' sums, which two chunks share, are left to seam().
 template <class Bonds, class Seam>
 void run(int chunks, const Index* first, double* out, Index n, const std::vector<Index>& seams, Bonds&& bonds,
          Seam&& seam) {
