@@ -45,6 +45,23 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
   const std::size_t n = window_capacity(options.speed_window, options.dt);
   sample_t_.assign(n, 0.0);
   sample_l_.assign(n, 0.0);
+  if (std::is_sorted(region_.begin(), region_.end()) &&
+      std::adjacent_find(region_.begin(), region_.end()) == region_.end() && !region_.empty() && region_.front() >= 0) {
+    in_region_.assign(static_cast<std::size_t>(region_.back()) + 1, 0);
+    for (Index p : region_) in_region_[p] = 1;
+  }
+}
+
+void CrackTracker::consider(const Vec& X, int dim, Index p, double& best, Index& best_p) const {
+  double d2 = 0;
+  for (int a = 0; a < dim; ++a) {
+    const double d = X[p * dim + a] - origin_[a];
+    d2 += d * d;
+  }
+  if (d2 > best) {
+    best = d2;
+    best_p = p;
+  }
 }
 
 void CrackTracker::update(const Vec& X, int dim, const Arr& D, const Halo* halo) {
@@ -52,18 +69,31 @@ void CrackTracker::update(const Vec& X, int dim, const Arr& D, const Halo* halo)
   // so this distance never decreases either and the tip only moves when it grows.
   double best = distance_ * distance_;
   Index best_p = -1;
-  for (Index p : region_) {
-    if (D[p] < options_.threshold) continue;
-    double d2 = 0;
-    for (int a = 0; a < dim; ++a) {
-      const double d = X[p * dim + a] - origin_[a];
-      d2 += d * d;
-    }
-    if (d2 > best) {
-      best = d2;
-      best_p = p;
-    }
+  for (Index p : region_)
+    if (D[p] >= options_.threshold) consider(X, dim, p, best, best_p);
+  rescan_ = false;
+  move_tip(X, dim, best, best_p, halo);
+}
+
+void CrackTracker::update(const Vec& X, int dim, const Arr& D, const Index* changed, Index count,
+                          const Halo* halo) {
+  if (rescan_ || in_region_.empty()) {
+    update(X, dim, D, halo);
+    return;
   }
+  // changed lists a process's owned particles in increasing order (then its ghosts, never
+  // in a region): the region's order, so the first of equally far particles wins, as there.
+  double best = distance_ * distance_;
+  Index best_p = -1;
+  const Index n = static_cast<Index>(in_region_.size());
+  for (Index c = 0; c < count; ++c) {
+    const Index p = changed[c];
+    if (p < n && in_region_[p] && D[p] >= options_.threshold) consider(X, dim, p, best, best_p);
+  }
+  move_tip(X, dim, best, best_p, halo);
+}
+
+void CrackTracker::move_tip(const Vec& X, int dim, double best, Index best_p, const Halo* halo) {
   double at[3] = {0, 0, 0};  // the new tip
   if (best_p >= 0)
     for (int a = 0; a < dim; ++a) at[a] = X[best_p * dim + a];
@@ -185,6 +215,7 @@ std::vector<double> CrackTracker::save() const {
 }
 
 void CrackTracker::load(const std::vector<double>& s) {
+  rescan_ = true;
   const std::size_t n = sample_t_.size(), scalars = 16 + 6 + 3;
   LPM_REQUIRE(s.size() == scalars + 2 * n && s[scalars - 1] == double(n), "crack tracker '", name_,
               "': the saved state holds ", s.size(), " values, this tracker needs ",

@@ -84,6 +84,14 @@ class CrackTracker {
   // farthest particle is the farthest over processes, the lowest global index among ties,
   // which is the serial choice; every process then holds the same tracker.
   void update(const Vec& X, int dim, const Arr& D, const Halo* halo = nullptr);
+  // The same when only the particles in changed[0, count) can have reached the threshold
+  // since the last update (the damage phase's list of particles whose D changed): damage
+  // never decreases, so every other particle was looked at when it reached it, and the tip
+  // is the one update() would find, ties included, while the region is in increasing index
+  // order (as point sets are). A tracker looks at its whole region on its first update and
+  // after rescan() (damage set or restored by other means); so does a region out of order.
+  void update(const Vec& X, int dim, const Arr& D, const Index* changed, Index count, const Halo* halo);
+  void rescan() { rescan_ = true; }
   // Speed over the window since the previous sample (Eq. 11), then starts a new window.
   double sample_speed(double time);
 
@@ -114,10 +122,15 @@ class CrackTracker {
  private:
   void add_sample();
   double fitted_slope() const;
+  // The farthest particle beyond distance_ among candidates (p is one), then the tip's move.
+  void consider(const Vec& X, int dim, Index p, double& best, Index& best_p) const;
+  void move_tip(const Vec& X, int dim, double best, Index best_p, const Halo* halo);
 
   std::string name_;
   std::array<double, 3> origin_, tip_, vertex_;
   std::vector<Index> region_;
+  std::vector<unsigned char> in_region_;  // by particle index, when the region is ordered
+  bool rescan_ = true;
   CrackTrackerOptions options_;
   double distance_ = 0.0, length_ = 0.0;
   double vertex_distance_ = 0.0, polyline_ = 0.0, path_length_ = 0.0;

@@ -411,6 +411,7 @@ void Simulation::damage_from_f0() {
   }
   if (halo_) count = exchange_damage(count);  // collective: every process, every step
   if (count > 0) force_.update_damage(D_, changed_.data(), count);
+  changed_count_ = count;  // what the crack trackers look at (CrackTracker::update)
   agree_on_damaged();
 }
 
@@ -444,7 +445,7 @@ void Simulation::track_cracks() {
   const Vec& X = body_.lattice().reference_position();
   for (auto& t : trackers_) {
     t.set_time(time_ + dt_);
-    t.update(X, ops_.dim, D_, halo_.get());
+    t.update(X, ops_.dim, D_, changed_.data(), changed_count_, halo_.get());
   }
 }
 
@@ -565,6 +566,7 @@ void Simulation::set_damage(const Arr& D) {
   force_.set_damage(D_);
   damaged_everywhere_ = false;
   agree_on_damaged();
+  for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
   mark_stale();
 }
 
@@ -740,7 +742,7 @@ void Simulation::restore_local(const SimulationState& s) {
   time_ = static_cast<double>(step_count_) * dt_;  // as step() sets it
   u_ = s.u;
   v_ = s.v;
-  D_ = s.D;
+  D_ = s.D;  // the trackers rescan (CrackTracker::load)
   sigma_t_ = s.sigma_t;
   external_work_ = s.external_work;
   std::size_t i = 0;
@@ -754,6 +756,7 @@ void Simulation::restore_local(const SimulationState& s) {
   force_.set_damage(D_);
   damaged_everywhere_ = false;
   agree_on_damaged();
+  for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
   mark_stale();
 }
 

@@ -297,6 +297,7 @@ class Simulation {
   Arr D_, sigma_t_;
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
+  Index changed_count_ = 0;          // how many the last damage update listed
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
   bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
   bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges

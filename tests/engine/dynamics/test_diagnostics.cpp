@@ -2,7 +2,9 @@
 // constraint forces, and the crack tracker of Fig. 3 with Eqs. 11-12.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "engine/dynamics/diagnostics.hpp"
@@ -440,6 +442,68 @@ TEST_CASE("fitted speed of a band 2-3 particles wide at 30 degrees") {
   CHECK(tracker.max_speed() > 0.0);
   CHECK(worst <= bound);
   CHECK(bound < 0.35 * v);  // a bound that means something: Eq. 11 over a step reads 4 v
+}
+
+TEST_CASE("crack tracker fed the changed particles alone follows the whole-region scan exactly") {
+  // CrackTracker::update(..., changed, count, ...) looks only at the particles whose damage
+  // changed: since damage never decreases, the others were seen when they crossed the
+  // threshold. A lattice symmetric about the origin's row, so that equally far particles
+  // (ties) keep appearing together; damage grows at random particles, some crossing 0.95.
+  const int dim = 2, nx = 40, ny = 21;
+  const Index N = nx * ny;
+  Vec X(dim * N);
+  for (Index p = 0; p < N; ++p) {
+    X[dim * p] = static_cast<double>(p % nx);
+    X[dim * p + 1] = static_cast<double>(p / nx) - 10.0;
+  }
+  std::vector<Index> region;
+  for (Index p = 0; p < N; ++p)
+    if (p % 7 != 3) region.push_back(p);  // ordered, with holes
+  CrackTrackerOptions options;
+  options.dt = 1.0;
+  options.speed_window = 5.0;
+  options.path_spacing = 1.5;
+  options.max_speed = 4.0;  // some moves count as jumps
+  CrackTracker whole("a", {0.0, 0.0, 0.0}, region, options), fed("a", {0.0, 0.0, 0.0}, region, options);
+  auto rng = lpm::test::seeded_rng(7);
+  std::uniform_int_distribution<Index> row(0, ny - 1);
+  std::uniform_real_distribution<double> grow(0.0, 0.6);
+  Arr D = Arr::Zero(N);
+  std::vector<Index> changed;
+  int moves = 0;
+  for (int step = 1; step <= 300; ++step) {
+    changed.clear();
+    for (int k = 0; k < 6; ++k) {
+      // The damaged zone widens with time, so that the tip keeps moving outwards.
+      const Index reach = std::min<Index>(nx - 1, step / 6);
+      const Index p = row(rng) * nx + std::uniform_int_distribution<Index>(0, reach)(rng);
+      const Index mirror = (ny - 1 - p / nx) * nx + p % nx;  // its tie across y = 0
+      for (Index q : {p, mirror}) {
+        D[q] = std::min(1.0, D[q] + grow(rng));
+        changed.push_back(q);
+      }
+    }
+    std::sort(changed.begin(), changed.end());  // as the damage phase lists them
+    changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+    const auto before = whole.tip();
+    whole.set_time(step);
+    fed.set_time(step);
+    whole.update(X, dim, D);
+    fed.update(X, dim, D, changed.data(), static_cast<Index>(changed.size()), nullptr);
+    moves += whole.tip() != before;
+    CAPTURE(step);
+    REQUIRE(fed.tip() == whole.tip());
+    REQUIRE(fed.length() == whole.length());
+    REQUIRE(fed.path_length() == whole.path_length());
+    REQUIRE(fed.jumps() == whole.jumps());
+    REQUIRE(fed.speed() == whole.speed());
+    if (step == 150) {  // damage set by other means: the fed tracker must look at everything
+      for (Index p = 0; p < nx; ++p) D[(ny - 1) * nx + p] = 1.0;  // a far row, in no list
+      fed.rescan();
+    }
+  }
+  CHECK(moves > 10);  // the tip moved, so the comparison means something
+  CHECK(whole.jumps() > 0);
 }
 
 TEST_CASE("crack tracker options are checked") {
