@@ -218,7 +218,8 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
       {"Bt", nd, 2 * nb, factored_Bt_bytes(o) + w * (nb + nd), [&](const Operators& x) { multiply_Bt(x, f, F); }},
       {"P", static_cast<double>(sigma.size()), 2 * nb, stress_factor_bytes(o) + w * (nb + static_cast<double>(sigma.size())),
        [&](const Operators& x) { particle_stress(x, f, sigma); }}};
-  // The fused passes of the step (bond_scatter.hpp), with no twin: sweeping C's or C^T's indices would break the incidence they rely on.
+  // The fused passes of the step (bond_scatter.hpp), with no twin: sweeping C's or C^T's
+  // indices would break the incidence they rely on.
   const double N = static_cast<double>(o.particles);
   Vec S = Vec::Random(o.particles);
   for (int th : a.threads) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "engine/core/types.hpp"
 
@@ -45,8 +46,9 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
   const std::size_t n = window_capacity(options.speed_window, options.dt);
   sample_t_.assign(n, 0.0);
   sample_l_.assign(n, 0.0);
-  if (std::is_sorted(region_.begin(), region_.end()) &&
-      std::adjacent_find(region_.begin(), region_.end()) == region_.end() && !region_.empty() && region_.front() >= 0) {
+  // Strictly increasing (no neighbours a >= b): the changed lists meet it in its order.
+  if (!region_.empty() && region_.front() >= 0 &&
+      std::adjacent_find(region_.begin(), region_.end(), std::greater_equal<>()) == region_.end()) {
     in_region_.assign(static_cast<std::size_t>(region_.back()) + 1, 0);
     for (Index p : region_) in_region_[p] = 1;
   }

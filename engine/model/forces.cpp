@@ -26,7 +26,7 @@ InternalForce::InternalForce(const Operators& ops)
 // products' threshold, spmv.cpp) gets one chunk: no seams. Planning again allocates, so a
 // step allocates only after the thread count changed.
 const BondScatter* InternalForce::scatter() {
-  if (!factored_ || !ct_pairs_ || !unit_incidence_) return nullptr;
+  if (!factored_ || !ct_pairs_) return nullptr;  // ct_pairs_ implies unit_incidence_
   const int chunks = ops_.bonds >= 4096 ? std::max(1, threads()) : 1;
   if (planned_chunks_ != chunks) {  // an unusable plan is not tried again
     scatter_ = BondScatter(ops_, chunks);

@@ -74,7 +74,7 @@ TEST_CASE("the bond-order passes equal B u, C B u and B^T f bit for bit, for eve
   }
 }
 
-TEST_CASE("operators the passes cannot rely on leave them unusable, and InternalForce on the row products") {
+TEST_CASE("operators the passes cannot rely on leave them unusable") {
   Body body = lpm::test::block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 70, 70, 1);
   const Operators ops = assemble_operators(body);
   REQUIRE(BondScatter(ops, 2).usable());
