@@ -28,8 +28,12 @@ inline constexpr const char* kOperator = "lpm.Operator";
 struct BodyHandle {
   int id = 0;
   std::string lattice;  // "square" or "cubic"
-  Body body;
+  Body body;  // under mpirun this process's band (scripting/distributed.hpp)
   int simulations = 0;  // simulations made from it: the body is frozen once this is > 0
+  // The whole body's counts, summed over the processes when they change (every process
+  // makes the same edits), so that reading them needs no process but this one.
+  Index particles = 0, bonds = 0;
+  std::vector<Index> set_sizes;  // per set id
 };
 
 // body:point_set(pred). User value 1 holds the body's userdata (keeps it alive).
@@ -71,7 +75,8 @@ struct SimulationRef {
   Simulation& sim;
   int body_id;
   int body_sets;
-  const Body& body;  // the whole body (sim's own, except under mpirun)
+  const Body& body;  // sim's own: under mpirun this process's part (sets of owned particles)
+  const std::vector<Index>& set_sizes;  // the whole body's, per set id
 };
 // The matrix form's simulation argument. It refuses a distributed simulation unless
 // `distributed` (the solves that have a distributed version).

@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "scripting/bindings.hpp"
+#include "scripting/distributed.hpp"
 
 namespace lpm::scripting {
 
@@ -29,6 +30,11 @@ int check_axis(lua_State* L, int arg, int dim) {
   } catch (const lpm::Error& e) {
     throw ArgError(arg, e.what());
   }
+}
+
+// The whole body's particles: a band's owned ones summed over the processes. Collective.
+Index owned_particles(const Lattice& lattice) {
+  return process_sum(lattice.owned_end() - lattice.owned_begin());
 }
 
 void push_set(lua_State* L, int body_index, int body_id, SetId id) {
@@ -85,10 +91,12 @@ int lpm_body(lua_State* L) {
   lua_pop(L, 1);
 
   auto& holder = new_handle<BodyHandle>(L, kBody);
-  Lattice lattice(dim, spacing, box);
+  Lattice lattice = make_lattice(dim, spacing, box);  // under mpirun: this process's band
   holder = std::make_unique<BodyHandle>(
       BodyHandle{context(L)->next_id++, *lattice_name,
-                 Body(std::move(lattice), material, model, thickness), 0});
+                 Body(std::move(lattice), material, model, thickness), 0, 0, 0, {}});
+  holder->particles = owned_particles(holder->body.lattice());
+  holder->bonds = process_sum(holder->body.lattice().owned_bond_count());
   return 1;
 }
 
@@ -97,12 +105,12 @@ namespace {
 // ---- particles and notches ---------------------------------------------------------------
 
 int body_count(lua_State* L) {
-  lua_pushinteger(L, check_body(L).body.lattice().count());
+  lua_pushinteger(L, check_body(L).particles);
   return 1;
 }
 
 int body_bond_count(lua_State* L) {
-  lua_pushinteger(L, static_cast<lua_Integer>(check_body(L).body.lattice().bonds().size()));
+  lua_pushinteger(L, static_cast<lua_Integer>(check_body(L).bonds));
   return 1;
 }
 
@@ -110,7 +118,11 @@ int body_remove_particles(lua_State* L) {
   BodyHandle& b = check_mutable_body(L, "remove particles");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
-  const Index removed = lattice.remove_particles(stack_predicate(L, 2, lattice.dim()));
+  const Index removed = process_sum(lattice.remove_particles(stack_predicate(L, 2, lattice.dim())));
+  b.particles = owned_particles(lattice);
+  b.bonds = process_sum(lattice.owned_bond_count());
+  for (SetId id = 0; id < lattice.set_count(); ++id)
+    b.set_sizes[id] = process_sum(static_cast<Index>(lattice.set(id).size()));
   lua_pushinteger(L, removed);
   return 1;
 }
@@ -163,6 +175,8 @@ int body_precrack(lua_State* L) {
     where = "with corner (" + format_number(p0[0]) + ", " + format_number(p0[1]) + ", " +
             format_number(p0[2]) + ")";
   }
+  cut = process_sum(cut);
+  b.bonds -= cut;
   if (cut == 0) throw lpm::Error("precrack " + where + " cuts no bond: it misses the body");
   lua_pushinteger(L, cut);
   return 1;
@@ -173,6 +187,7 @@ int body_point_set(lua_State* L) {
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
   const SetId id = lattice.add_set(stack_predicate(L, 2, lattice.dim()));
+  b.set_sizes.push_back(process_sum(static_cast<Index>(lattice.set(id).size())));
   push_set(L, 1, b.id, id);
   return 1;
 }
@@ -181,7 +196,7 @@ int body_point_set(lua_State* L) {
 
 SetId check_bc_set(lua_State* L, const BodyHandle& b) {
   const SetId id = check_set(L, 2, b.id);
-  if (b.body.lattice().set(id).empty())
+  if (b.set_sizes[id] == 0)
     throw ArgError(2, "the set is empty (does its predicate return true anywhere?)");
   return id;
 }
@@ -189,8 +204,7 @@ SetId check_bc_set(lua_State* L, const BodyHandle& b) {
 // The handle of the body's last velocity condition.
 void push_velocity_bc(lua_State* L, const BodyHandle& b, SetId set, int axis) {
   auto* h = static_cast<VelocityBCHandle*>(lua_newuserdatauv(L, sizeof(VelocityBCHandle), 0));
-  *h = VelocityBCHandle{b.id, static_cast<int>(b.body.velocity_bcs().size()) - 1, axis,
-                        static_cast<Index>(b.body.lattice().set(set).size())};
+  *h = VelocityBCHandle{b.id, static_cast<int>(b.body.velocity_bcs().size()) - 1, axis, b.set_sizes[set]};
   luaL_setmetatable(L, kVelocityBC);
 }
 
@@ -280,7 +294,7 @@ int body_tostring(lua_State* L) {
   const Body& body = b.body;
   const std::string s = std::string(kBody) + ": " + b.lattice + " lattice, " +
                         to_string(body.model()) + ", spacing " + format_short(body.spacing()) +
-                        " m, " + std::to_string(body.lattice().count()) + " particles" +
+                        " m, " + std::to_string(b.particles) + " particles" +
                         (b.simulations > 0 ? " (used by a simulation)" : "");
   lua_pushstring(L, s.c_str());
   return 1;
@@ -288,21 +302,30 @@ int body_tostring(lua_State* L) {
 
 // ---- sets --------------------------------------------------------------------------------
 
-const std::vector<Index>& set_members(lua_State* L, int arg) {
+const BodyHandle& set_body(lua_State* L, int arg, SetId& id) {
   const auto* s = static_cast<SetHandle*>(check_userdata(L, arg, kSet));
   lua_getiuservalue(L, arg, 1);
   const BodyHandle& b = check_handle<BodyHandle>(L, -1, kBody);
   lua_pop(L, 1);  // the set's user value keeps the body alive
-  return b.body.lattice().set(s->id);
+  id = s->id;
+  return b;
+}
+
+Index set_size(lua_State* L, int arg) {
+  SetId id = 0;
+  return set_body(L, arg, id).set_sizes[id];
 }
 
 int set_count(lua_State* L) {
-  lua_pushinteger(L, static_cast<lua_Integer>(set_members(L, 1).size()));
+  lua_pushinteger(L, static_cast<lua_Integer>(set_size(L, 1)));
   return 1;
 }
 
+// Under mpirun the members are gathered from every process (collective).
 int set_indices(lua_State* L) {
-  const auto& members = set_members(L, 1);
+  SetId id = 0;
+  const BodyHandle& b = set_body(L, 1, id);
+  const std::vector<Index> members = whole_set(b.body.lattice(), b.body.lattice().set(id));
   ensure_stack(L, 2);
   lua_createtable(L, static_cast<int>(members.size()), 0);
   for (std::size_t i = 0; i < members.size(); ++i) {
@@ -314,7 +337,7 @@ int set_indices(lua_State* L) {
 
 int set_tostring(lua_State* L) {
   const std::string s =
-      std::string(kSet) + ": " + std::to_string(set_members(L, 1).size()) + " particles";
+      std::string(kSet) + ": " + std::to_string(set_size(L, 1)) + " particles";
   lua_pushstring(L, s.c_str());
   return 1;
 }

@@ -8,6 +8,7 @@
 #include <petscsys.h>
 
 #include "engine/distributed/ksp_static.hpp"
+#include "engine/distributed/partition.hpp"
 #include "engine/distributed/petsc_halo.hpp"
 #include "engine/io/root_work.hpp"
 #endif
@@ -103,9 +104,40 @@ void on_root(const std::function<void()>& fn) {
   on_root_of(&PETSC_COMM_WORLD, process_rank() == 0, fn);
 }
 
-std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {
-  if (process_count() == 1) return std::make_unique<Simulation>(Body(whole), options);
-  auto part = distribute(whole, PETSC_COMM_WORLD);
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
+  if (process_count() == 1) return Lattice(dim, spacing, box);
+  const auto [first, last] = band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
+  return Lattice::band(dim, spacing, box, first, last);
+}
+
+Index process_sum(Index n) {
+  if (process_count() == 1) return n;
+  long long x = n;
+  MPI_Allreduce(MPI_IN_PLACE, &x, 1, MPI_LONG_LONG, MPI_SUM, PETSC_COMM_WORLD);
+  return static_cast<Index>(x);
+}
+
+std::vector<Index> whole_set(const Lattice& lattice, const std::vector<Index>& members) {
+  if (process_count() == 1) return members;
+  const int size = process_count();
+  long long owned = lattice.owned_end() - lattice.owned_begin(), offset = 0;
+  MPI_Exscan(&owned, &offset, 1, MPI_LONG_LONG, MPI_SUM, PETSC_COMM_WORLD);
+  if (process_rank() == 0) offset = 0;  // MPI_Exscan leaves rank 0's undefined
+  std::vector<long long> mine(members.size());
+  for (std::size_t k = 0; k < members.size(); ++k) mine[k] = offset + (members[k] - lattice.owned_begin());
+  int n = static_cast<int>(mine.size());
+  std::vector<int> counts(size), displs(size, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
+  for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
+  std::vector<long long> all(static_cast<std::size_t>(displs.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), n, MPI_LONG_LONG, all.data(), counts.data(), displs.data(), MPI_LONG_LONG,
+                 PETSC_COMM_WORLD);
+  return std::vector<Index>(all.begin(), all.end());
+}
+
+std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOptions& options) {
+  if (process_count() == 1) return std::make_unique<Simulation>(Body(body), options);
+  auto part = distribute(body, PETSC_COMM_WORLD);
   return std::make_unique<Simulation>(std::move(part.body), options, part.halo);
 }
 
@@ -116,39 +148,18 @@ const PetscHalo& petsc_halo(const Simulation& sim) {
   return *halo;
 }
 
-// The whole body's problem restricted to the part's owned particles, in its local indices
-// (the owned particles are the whole body's [g0, g0 + n) in order).
-StaticProblem part_problem(const Simulation& sim, const StaticProblem& whole_problem) {
-  const PetscHalo& halo = petsc_halo(sim);
-  const Index b = halo.owned_begin(), n = halo.owned_end() - b, g0 = halo.global_index(b);
-  const auto keep = [&](const std::vector<Index>& whole, const std::vector<double>* values,
-                        std::vector<Index>& part, std::vector<double>* part_values) {
-    for (std::size_t i = 0; i < whole.size(); ++i) {
-      const Index g = whole[i];
-      if (g < g0 || g >= g0 + n) continue;
-      part.push_back(b + (g - g0));
-      if (values && !values->empty()) part_values->push_back((*values)[i]);
-    }
-  };
-  StaticProblem p;
-  for (const auto& d : whole_problem.displacements) {
-    DirichletDofs e{{}, d.axis, d.value, {}};
-    keep(d.particles, &d.values, e.particles, &e.values);
-    p.displacements.push_back(std::move(e));
-  }
-  for (const auto& t : whole_problem.tractions) {
-    Traction e{{}, t.axis, t.value};
-    keep(t.particles, nullptr, e.particles, nullptr);
-    p.tractions.push_back(std::move(e));
-  }
-  if (whole_problem.forces.size()) p.forces = part_field(sim, whole_problem.forces, sim.dim());
+// The problem read on the part (its sets' owned members, in local indices), with the whole
+// body's forces replaced by the part's.
+StaticProblem part_problem(const Simulation& sim, const StaticProblem& problem) {
+  StaticProblem p = problem;
+  if (problem.forces.size()) p.forces = part_field(sim, problem.forces, sim.dim());
   return p;
 }
 }  // namespace
 
-PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& whole_problem) {
+PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& problem) {
   const PartStaticSolution s =
-      solve_static_part(sim.body(), sim.operators(), petsc_halo(sim), part_problem(sim, whole_problem), sim.damage());
+      solve_static_part(sim.body(), sim.operators(), petsc_halo(sim), part_problem(sim, problem), sim.damage());
   return {s.displacement, s.reaction_totals, s.residual, s.constrained};
 }
 
@@ -158,10 +169,10 @@ struct PartsQuasiStatic::Impl {
   Index constrained = 0;
 };
 
-PartsQuasiStatic::PartsQuasiStatic(Simulation& sim, const StaticProblem& whole_problem,
+PartsQuasiStatic::PartsQuasiStatic(Simulation& sim, const StaticProblem& problem,
                                    const QuasiStaticOptions& options)
     : impl_(new Impl{sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim), *sim.damage_law(),
-                                                part_problem(sim, whole_problem), options)}) {
+                                                part_problem(sim, problem), options)}) {
   impl_->solver.set_damage(sim.damage());
 }
 
@@ -204,8 +215,11 @@ void fail_processes(const std::string& message, std::FILE* stream) {
 }
 void on_root(const std::function<void()>& fn) { fn(); }
 std::string root_text(const std::string& text) { return text; }
-std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options) {
-  return std::make_unique<Simulation>(Body(whole), options);
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) { return Lattice(dim, spacing, box); }
+Index process_sum(Index n) { return n; }
+std::vector<Index> whole_set(const Lattice&, const std::vector<Index>& members) { return members; }
+std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOptions& options) {
+  return std::make_unique<Simulation>(Body(body), options);
 }
 #endif
 

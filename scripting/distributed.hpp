@@ -1,13 +1,15 @@
 // The processes of a run under mpirun (a -DLPM_WITH_MPI=ON build; docs/ARCHITECTURE.md,
-// "Distributed runs"). Every process runs the same script: bodies and sets are built whole
-// everywhere; a simulation holds this process's part (engine/distributed/), and the Lua API
-// shows whole-body fields, gathered from their owners. Rank 0 prints and writes files. In a
-// serial build, or with one process, all of this is the plain serial run.
+// "Distributed runs"). Every process runs the same script: each builds its band of the body's
+// layers (Lattice::band) and sets of its own particles; a simulation holds this process's
+// part (engine/distributed/), and the Lua API shows whole-body counts and fields, summed or
+// gathered from their owners. Rank 0 prints and writes files. In a serial build, or with
+// one process, all of this is the plain serial run.
 #pragma once
 #include <cstdio>
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <optional>
 
@@ -32,8 +34,20 @@ inline bool is_root() { return process_rank() == 0; }
 // process.
 void fail_processes(const std::string& message, std::FILE* stream);
 
-// The simulation of a body: the whole body with one process, else this process's part.
-std::unique_ptr<Simulation> make_simulation(const Body& whole, const SimulationOptions& options);
+// The lattice lpm.body builds: the whole one with one process, else this process's band of
+// layers (band_layers), so that no process holds the whole body. Collective.
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box);
+
+// The sum of `n` over the processes (n itself serially). Collective.
+Index process_sum(Index n);
+// Global indices of a set's members on a band or part (its owned particles, in increasing
+// order), gathered from every process in rank order: the whole set in increasing order.
+// The set itself serially. Collective.
+std::vector<Index> whole_set(const Lattice& lattice, const std::vector<Index>& members);
+
+// The simulation of a body: the whole body with one process, else this process's part of
+// its band (make_lattice). Collective.
+std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOptions& options);
 
 // Work that rank 0 alone does (a checkpoint file, a picture): fn runs there, and every
 // process then learns whether it failed and throws the same lpm::Error, so no process waits
@@ -56,22 +70,23 @@ Index whole_particles(const Simulation& sim);
 // or nothing serially.
 std::optional<OutputRows> output_rows(const Simulation& sim);
 
-// sim:solve_static of a distributed simulation: the problem in the whole body's particle
-// indices, solved on the parts by PETSc KSP (engine/distributed/ksp_static.hpp).
+// sim:solve_static of a distributed simulation: the problem on the part's own particles
+// (its sets' members; `forces` the whole body's), solved on the parts by PETSc KSP
+// (engine/distributed/ksp_static.hpp).
 struct PartsSolution {
   Vec displacement;  // the part's dofs
   std::vector<double> reaction_totals;
   double residual = 0.0;
   Index constrained = 0;
 };
-PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& whole_problem);
+PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& problem);
 
 // sim:solve_quasi_static of a distributed simulation: the load steps on the parts (KSP
 // solves, engine/distributed/ksp_static.hpp). Each step leaves its displacement and damage
 // in the simulation; the report's solution holds the reaction totals and the residual.
 class PartsQuasiStatic {
  public:
-  PartsQuasiStatic(Simulation& sim, const StaticProblem& whole_problem, const QuasiStaticOptions& options);
+  PartsQuasiStatic(Simulation& sim, const StaticProblem& problem, const QuasiStaticOptions& options);
   ~PartsQuasiStatic();
   LoadStepReport step(double load_factor);
   Index constrained() const;  // prescribed dofs over every process

@@ -310,7 +310,8 @@ int sim_stiffness_check(lua_State* L) {
 // One {set=, axis=, value=, name=} entry of displacements or tractions.
 struct Entry {
   std::string name;
-  std::vector<Index> particles;
+  std::vector<Index> particles;  // the simulation's own (under mpirun the part's owned members)
+  Index total = 0;                // the whole set's size
   int axis = 0;
   double value = 0.0;
   std::vector<double> values;  // per particle (a function value)
@@ -336,8 +337,9 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
   lua_pop(L, 1);
   if (set->body_id != s.body_id) e.fail("set", "the set belongs to another body");
   if (set->id >= s.body_sets) e.fail("set", "the set was made after the simulation");
-  entry.particles = s.body.lattice().set(set->id);  // the whole body's, also under mpirun
-  if (entry.particles.empty()) e.fail("set", "the set is empty");
+  entry.particles = s.body.lattice().set(set->id);
+  entry.total = s.set_sizes[set->id];
+  if (entry.total == 0) e.fail("set", "the set is empty");
   entry.axis = parse_axis(e, dim);
   const int t = e.push("value");
   if (t == LUA_TNUMBER) {
@@ -361,7 +363,8 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
             lua_type(L, -1) == LUA_TNUMBER ? "a non-finite number" : type_name(L, -1);
         lua_pop(L, 2);
         throw LuaCallbackError(where.where() + ": the value function returned " + got +
-                               " for particle " + std::to_string(p + 1) + " (a number expected)");
+                               " for particle " + std::to_string((sim.halo() ? sim.halo()->global_index(p) : p) + 1) +
+                               " (a number expected)");
       }
       entry.values.push_back(lua_tonumber(L, -1));
       lua_pop(L, 1);
@@ -427,7 +430,7 @@ Problem read_problem(lua_State* L, const Options& o, const SimulationRef& s) {
   for (const Entry& e : p.tractions)
     p.problem.tractions.push_back(Traction{e.particles, e.axis, e.value});
   if (o.has("forces")) {
-    const auto f = o.numbers("forces", {static_cast<std::size_t>(s.body.lattice().count() * s.body.dim())});
+    const auto f = o.numbers("forces", {static_cast<std::size_t>(whole_particles(s.sim) * s.body.dim())});
     p.problem.forces = Eigen::Map<const Vec>(f.data(), static_cast<Index>(f.size()));
   }
   return p;
@@ -457,7 +460,7 @@ void push_solution(lua_State* L, const std::vector<double>& reaction_totals, dou
   set_entry_values(L, "reactions", p.displacements, reaction_totals);
   std::vector<double> applied;
   for (const Entry& e : p.tractions)
-    applied.push_back(factor * e.value * area * static_cast<double>(e.particles.size()));
+    applied.push_back(factor * e.value * area * static_cast<double>(e.total));
   set_entry_values(L, "applied", p.tractions, applied);
   set_number(L, "residual", residual);
   set_integer(L, "constrained", static_cast<lua_Integer>(constrained));
@@ -475,7 +478,7 @@ int sim_solve_static(lua_State* L) {
   const Problem p = read_problem(L, o, s);
   const bool update = o.opt_boolean("update").value_or(true);
   Simulation& sim = s.sim;
-  if (sim.halo()) {  // under mpirun: PETSc KSP on the parts (the same problem, whole-body sets)
+  if (sim.halo()) {  // under mpirun: PETSc KSP on the parts (each with its sets' owned members)
     const PartsSolution sol = solve_static_parts(sim, p.problem);
     if (update) sim.set_displacement(sol.displacement);
     push_solution(L, sol.reaction_totals, sol.residual, sol.constrained, p, 1.0, s.body.particle_area());

@@ -23,10 +23,11 @@ struct SimHandle {
   int body_id = 0;
   int body_sets = 0;  // sets of the body when the simulation was made: the valid ones
   std::unique_ptr<Simulation> sim;
-  // Under mpirun (scripting/distributed.hpp) sim holds this process's part; the whole body
-  // stays here for what the API shows of it (positions, sets, counts). Null serially.
-  std::unique_ptr<Body> whole;
-  const Body& body() const { return whole ? *whole : sim->body(); }
+  // Under mpirun (scripting/distributed.hpp) sim holds this process's part, and no process
+  // the whole body: its counts are kept here, from the body handle.
+  Index bonds = 0;                // the whole body's
+  std::vector<Index> set_sizes;   // the whole body's, per set id
+  const Body& body() const { return sim->body(); }
   std::vector<StepHook> hooks;
   std::vector<ReactionProbe> reactions;
   std::unique_ptr<RunOutput> output;

@@ -233,7 +233,7 @@ int sim_get(lua_State* L) {
     return 1;
   }
   const SetId set = check_set(L, 3, h.body_id, h.body_sets);
-  const auto& members = h.body().lattice().set(set);
+  const std::vector<Index> members = whole_set(sim.body().lattice(), sim.body().lattice().set(set));
   Vec picked(static_cast<Index>(members.size()) * w);
   for (std::size_t i = 0; i < members.size(); ++i)
     picked.segment(static_cast<Index>(i) * w, w) = values.segment(members[i] * w, w);
@@ -250,14 +250,19 @@ int sim_set(lua_State* L) {
     throw ArgError(2, unknown_name("field to set", name, settable));
   const int dim = sim.dim();
   const int w = name == "damage" ? 1 : dim;
-  const Index n = whole_particles(sim);  // the whole body's, also under mpirun
-  Vec values(n * w);
+  Vec values;
   if (lua_type(L, 3) == LUA_TTABLE) {
+    const Index n = whole_particles(sim);  // the whole body's, also under mpirun
     const auto v = read_numbers(L, 3, 3, name, static_cast<std::size_t>(n * w));
-    values = Eigen::Map<const Vec>(v.data(), n * w);
+    values = part_field(sim, Eigen::Map<const Vec>(v.data(), n * w), w);  // this process's particles
   } else if (lua_type(L, 3) == LUA_TFUNCTION) {
+    // At this process's particles (under mpirun its part's, ghosts included: the function
+    // of the position gives their owners' values).
     const LuaRef fn(L, 3);
-    const Vec& X = h.body().lattice().reference_position();
+    const Vec& X = sim.body().lattice().reference_position();
+    const Index n = sim.particles();
+    const Halo* halo = sim.halo();
+    values.resize(n * w);
     ensure_stack(L, dim + w + 3);
     for (Index p = 0; p < n; ++p) {
       lua_pushvalue(L, 3);
@@ -270,8 +275,8 @@ int sim_set(lua_State* L) {
           lua_pop(L, w);
           throw LuaCallbackError(fn.where() + ": the function given to sim:set('" + name +
                                  "') returned " + got + " as value " + std::to_string(c + 1) +
-                                 " for particle " + std::to_string(p + 1) + " (" +
-                                 std::to_string(w) + " number" + (w > 1 ? "s" : "") + " expected)");
+                                 " for particle " + std::to_string((halo ? halo->global_index(p) : p) + 1) +
+                                 " (" + std::to_string(w) + " number" + (w > 1 ? "s" : "") + " expected)");
         }
         values[p * w + c] = lua_tonumber(L, idx);
       }
@@ -280,7 +285,6 @@ int sim_set(lua_State* L) {
   } else {
     throw ArgError(3, expected(L, 3, "table or function"));
   }
-  values = part_field(sim, values, w);  // this process's particles (all of them serially)
   if (name == "displacement")
     sim.set_displacement(values);
   else if (name == "velocity")
@@ -607,12 +611,14 @@ int sim_snapshot(lua_State* L) {
   if (slice_z && dim == 2) o.fail("slice_z", "a 2D body has no slices");
 
   const Vec values = scalar_field(sim, name, component);  // the whole body's
+  const Lattice& lattice = sim.body().lattice();
+  Vec X = whole_field(sim, lattice.reference_position(), dim);  // gathered under mpirun
   Slice slice;
   if (dim == 2) {
-    slice.x = h.body().lattice().reference_position();
+    slice.x = std::move(X);
     slice.value = values;
   } else {
-    slice = slice_nearest(h.body().lattice(), values, slice_z);
+    slice = slice_nearest(X, lattice.spacing(), lattice.box(), values, slice_z);
   }
   const Vec& xs = slice.x;
   const Vec& vs = slice.value;
@@ -665,7 +671,7 @@ int sim_index(lua_State* L) {
   else if (key == "particles")  // the whole body's, also under mpirun
     lua_pushinteger(L, whole_particles(sim));
   else if (key == "bonds")
-    lua_pushinteger(L, static_cast<lua_Integer>(h.body().lattice().bonds().size()));
+    lua_pushinteger(L, static_cast<lua_Integer>(h.bonds));  // the whole body's
   else if (key == "dim")
     lua_pushinteger(L, sim.dim());
   else if (key == "model")
@@ -724,7 +730,7 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
     throw lpm::Error("the matrix form's operators and modes (sim:operator, sim:modes, sim:stiffness_check, "
                      "sim:export_operators) are not available under mpirun: run them on one process "
                      "(sim:solve_static and sim:solve_quasi_static are)");
-  return SimulationRef{*h.sim, h.body_id, h.body_sets, h.body()};
+  return SimulationRef{*h.sim, h.body_id, h.body_sets, h.body(), h.set_sizes};
 }
 
 int lpm_simulation(lua_State* L) {
@@ -779,7 +785,8 @@ int lpm_simulation(lua_State* L) {
   h->body_id = body.id;
   h->body_sets = body.body.lattice().set_count();
   h->sim = make_simulation(body.body, options);
-  if (h->sim->halo()) h->whole = std::make_unique<Body>(body.body);
+  h->bonds = body.bonds;
+  h->set_sizes = body.set_sizes;
   h->id = ++context(L)->simulations;
   if (context(L)->profile) {
     h->print_profile = true;

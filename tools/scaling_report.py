@@ -196,9 +196,10 @@ def main():
       "there is memory per node at 1–2 nodes and the exchanges' latency, of which the step hides four "
       "of five behind the bonds between owned particles (the D exchange is not overlapped; the model above "
       "charges every exchange in full). Outside the model, "
-      "and before any of that: every process still builds the whole body (lattice, bonds, sets: a few hundred "
-      "bytes per particle) before it keeps its part, and gathers whole fields for `sim:get` and checkpoints, so "
-      "10⁸ particles need the body built in parts first.")
+      "and before any of that: each process builds only its band of the body's layers (`Lattice::band`), so "
+      "set-up memory scales with the part, but `sim:get` and checkpoints still gather whole fields on every "
+      "process (a checkpoint of 10⁸ particles holds 6.4 GB of u, v, D and σ_t on each), so 10⁸ particles need "
+      "checkpoints written collectively, as the run file is, first.")
     w("")
     out = os.path.join(a.docs, "scaling.md")
     with open(out, "w") as f:

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <limits>
+#include <string>
 
 namespace lpm {
 
@@ -144,12 +145,47 @@ std::vector<double> PetscHalo::gather_per_process(const double* values, int n) c
   return all;
 }
 
-DistributedPart distribute(const Body& whole, MPI_Comm comm) {
+DistributedPart distribute(const Body& whole, MPI_Comm comm) {  // the whole body or this process's band
   int rank = 0, size = 1;
   check_mpi(MPI_Comm_rank(comm, &rank), "MPI_Comm_rank");
   check_mpi(MPI_Comm_size(comm, &size), "MPI_Comm_size");
-  const PartPlan plan = plan_part(whole.lattice(), rank, size);
-  return {part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
+  if (!whole.lattice().is_band()) {
+    const PartPlan plan = plan_part(whole.lattice(), rank, size);
+    return {part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
+  }
+  // A band: the owned ranges follow from every band's count, and each ghost's reference
+  // position must be its owner's. They differ only when the bands removed different
+  // particles from the layers they share (a predicate that is no function of the position
+  // alone, such as one of math.random), and then no process may go on.
+  const Lattice& band = whole.lattice();
+  const long long mine = band.owned_end() - band.owned_begin();
+  std::vector<long long> counts(size);
+  check_mpi(MPI_Allgather(&mine, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, comm), "MPI_Allgather");
+  // A plan that fails on one process (a ghost outside the body) fails on all, before the
+  // collective construction of the halo.
+  PartPlan plan;
+  std::string failure;
+  try {
+    plan = plan_band(band, rank, std::vector<Index>(counts.begin(), counts.end()));
+  } catch (const Error& e) {
+    failure = e.what();
+  }
+  int failed = !failure.empty();
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
+  if (failed)
+    throw Error(failure.empty() ? "the processes built different bodies: a predicate given to remove_particles "
+                                  "must be a function of the position alone, the same on every process"
+                                : failure);
+  DistributedPart out{part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
+  const int dim = band.dim();
+  Vec X = out.body.lattice().reference_position();
+  out.halo->update_ghosts(X.data(), dim);
+  int bad = 0;
+  for (Index q = 0; q < X.size(); ++q) bad |= X[q] != out.body.lattice().reference_position()[q];
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
+  LPM_REQUIRE(!bad, "the processes built different bodies: a predicate given to remove_particles must be a ",
+              "function of the position alone, the same on every process");
+  return out;
 }
 
 }  // namespace lpm

@@ -67,8 +67,9 @@ class PetscHalo final : public Halo {
   mutable long exchanges_ = 0;
 };
 
-// Builds this process's part of `whole` and its halo over PETSC_COMM_WORLD (PETSc must be
-// initialised), for Simulation(part.body, options, part.halo).
+// Builds this process's part of `whole` and its halo over comm (PETSc must be initialised),
+// for Simulation(part.body, options, part.halo). `whole` is the whole body, or this
+// process's band of it (Lattice::band, every process calling with its own band).
 struct DistributedPart {
   Body body;
   std::shared_ptr<PetscHalo> halo;

@@ -108,8 +108,10 @@ Simulation::Simulation(Body body, SimulationOptions options)
 
 namespace {
 Body&& checked_part(Body& body, const Halo* halo) {
-  if (!halo) return std::move(body);
   const Lattice& lat = body.lattice();
+  LPM_REQUIRE(!lat.is_band(), "a band of a lattice (Lattice::band) holds ghost layers: simulate its part ",
+              "(distribute), not the band");
+  if (!halo) return std::move(body);
   LPM_REQUIRE(lat.is_part(), "a distributed simulation needs a part of a lattice (Lattice::part)");
   LPM_REQUIRE(halo->local_count() == lat.count() && halo->owned_begin() == lat.owned_begin() &&
                   halo->owned_end() == lat.owned_end(),

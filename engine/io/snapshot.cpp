@@ -679,11 +679,15 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
 
 Slice slice_nearest(const Lattice& lattice, const Vec& values, std::optional<double> z) {
   LPM_REQUIRE(lattice.dim() == 3, "slices are of 3D lattices; this one is ", lattice.dim(), "D");
-  const Vec& X = lattice.reference_position();
-  const Index n = lattice.count();
+  return slice_nearest(lattice.reference_position(), lattice.spacing(), lattice.box(), values, z);
+}
+
+Slice slice_nearest(const Vec& X, double spacing, const std::vector<double>& box, const Vec& values,
+                    std::optional<double> z) {
+  LPM_REQUIRE(box.size() == 6, "slices are of 3D lattices; this box has ", box.size(), " numbers");
+  const Index n = X.size() / 3;
   LPM_REQUIRE(values.size() == n, "slice: ", values.size(), " values for ", n, " particles");
-  const auto& box = lattice.box();
-  const double a = lattice.spacing();
+  const double a = spacing;
   const double target = z.value_or(0.5 * (box[2] + box[5]));
   const Index layers = std::max<Index>(1, std::llround((box[5] - box[2]) / a));
   const Index k = std::clamp<Index>(std::llround((target - box[2]) / a - 0.5), 0, layers - 1);

@@ -76,6 +76,9 @@ struct Slice {
   double z = 0.0;  // the layer's height [m]
 };
 Slice slice_nearest(const Lattice& lattice, const Vec& values, std::optional<double> z);
+// The same from the lattice's positions, spacing and box (a distributed run's gathered ones).
+Slice slice_nearest(const Vec& X, double spacing, const std::vector<double>& box, const Vec& values,
+                    std::optional<double> z);
 
 // The colour of t in [0, 1] (clamped) in a map (Automatic counts as Sequential).
 std::array<std::uint8_t, 3> colormap_rgb(ColorMap map, double t);

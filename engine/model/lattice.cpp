@@ -25,44 +25,82 @@ const std::vector<LatticeDirection>& lattice_directions(int dim) {
   return dim == 2 ? two : three;
 }
 
-Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
-    : dim_(dim), spacing_(spacing), box_(box) {
+std::array<Index, 3> Lattice::cells(int dim, double spacing, const std::vector<double>& box) {
   LPM_REQUIRE(dim == 2 || dim == 3, "lattice dimension ", dim, " must be 2 or 3");
   LPM_REQUIRE(std::isfinite(spacing) && spacing > 0, "spacing Dp = ", spacing, " must be > 0");
   LPM_REQUIRE(static_cast<int>(box.size()) == 2 * dim, "box needs ", 2 * dim, " numbers (",
               dim == 2 ? "xmin, ymin, xmax, ymax" : "xmin, ymin, zmin, xmax, ymax, zmax",
               "), got ", box.size());
-  Index total = 1;
+  std::array<Index, 3> n{1, 1, 1};
   for (int a = 0; a < dim; ++a) {
     const double lo = box[a], hi = box[a + dim];
     LPM_REQUIRE(std::isfinite(lo) && std::isfinite(hi) && hi > lo, "box ", "xyz"[a],
                 " range [", lo, ", ", hi, "] is empty");
-    cells_[a] = static_cast<Index>(std::llround((hi - lo) / spacing));
-    LPM_REQUIRE(cells_[a] >= 1, "box ", "xyz"[a], " length ", hi - lo,
+    n[a] = static_cast<Index>(std::llround((hi - lo) / spacing));
+    LPM_REQUIRE(n[a] >= 1, "box ", "xyz"[a], " length ", hi - lo,
                 " is shorter than one spacing ", spacing);
-    total *= cells_[a];
   }
+  return n;
+}
+
+Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
+    : Lattice(dim, spacing, box, 0, cells(dim, spacing, box)[dim - 1]) {
+  kind_ = Kind::Whole;
+}
+
+Lattice Lattice::band(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
+                      Index layer_end) {
+  const Index layers = cells(dim, spacing, box)[dim - 1];
+  LPM_REQUIRE(layer_begin >= 0 && layer_begin < layer_end && layer_end <= layers, "layers [", layer_begin,
+              ", ", layer_end, ") are not a band of the lattice's ", layers, " layers along ", "xyz"[dim - 1]);
+  return Lattice(dim, spacing, box, layer_begin, layer_end);
+}
+
+// Layers [layer_begin, layer_end) owned, with one more on each side where the grid has it:
+// the whole lattice is the band of all its layers, without ghosts.
+Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin, Index layer_end)
+    : dim_(dim), spacing_(spacing), box_(box), kind_(Kind::Band) {
+  cells_ = cells(dim, spacing, box);
+  const Index layers = cells_[dim - 1], layer = cells_[0] * cells_[1] * cells_[2] / layers;
+  const Index lo = std::max<Index>(layer_begin - 1, 0), hi = std::min(layer_end + 1, layers);
+  const Index total = (hi - lo) * layer;
   LPM_REQUIRE(total < (Index(1) << 31) / 4, "lattice of ", total, " particles is too large");
+  LPM_REQUIRE(layers * layer * dim < (Index(1) << 31), "lattice of ", layers * layer,
+              " particles is too large for the gathered fields of a distributed run");
+  const Index first = lo * layer;
   grid_index_.resize(total);
   X_.resize(total * dim);
-  // Particle index = grid index, x fastest: cells at min + (i + 1/2) Dp.
-  for (Index g = 0; g < total; ++g) {
-    grid_index_[g] = g;
+  // Particle index = grid index - first, x fastest: cells at min + (i + 1/2) Dp.
+  for (Index q = 0; q < total; ++q) {
+    const Index g = first + q;
+    grid_index_[q] = g;
     Index rest = g;
     for (int a = 0; a < dim; ++a) {
       const Index i = rest % cells_[a];
       rest /= cells_[a];
-      X_[g * dim + a] = box[a] + (static_cast<double>(i) + 0.5) * spacing;
+      X_[q * dim + a] = box[a] + (static_cast<double>(i) + 0.5) * spacing;
     }
   }
-  build_bonds();
+  owned_begin_ = (layer_begin - lo) * layer;
+  owned_end_ = (layer_end - lo) * layer;
+  build_bonds(first, lo, hi);
 }
 
-void Lattice::build_bonds() {
+Index Lattice::owned_bond_count() const {
+  if (kind_ == Kind::Whole) return static_cast<Index>(bonds_.size());
+  Index n = 0;
+  for (const auto& b : bonds_) n += owned_bond(b);
+  return n;
+}
+
+// Built on the full grid of layers [layer_begin, layer_end) only (particle index = grid
+// index - first_cell); removals filter later.
+void Lattice::build_bonds(Index first_cell, Index layer_begin, Index layer_end) {
   bonds_.clear();
   const Index n = count();
   bonds_.reserve(n * (dim_ == 2 ? 4 : 9));
   const auto& offs = lattice_directions(dim_);
+  const int slow = dim_ - 1;
   for (Index p = 0; p < n; ++p) {
     Index g = grid_index_[p];
     Index c[3] = {0, 0, 0};
@@ -77,11 +115,12 @@ void Lattice::build_bonds() {
       for (int a = 0; a < dim_; ++a) {
         const Index ca = c[a] + o.d[a];
         if (ca < 0 || ca >= cells_[a]) inside = false;
+        if (a == slow && (ca < layer_begin || ca >= layer_end)) inside = false;
         q += ca * stride;
         stride *= cells_[a];
       }
       if (!inside) continue;
-      // Built on the full grid only (particle index = grid index); removals filter later.
+      q -= first_cell;
       bonds_.push_back({static_cast<int>(std::min(p, q)), static_cast<int>(std::max(p, q)), o.kind,
                         static_cast<std::uint8_t>(d)});
     }
@@ -101,11 +140,19 @@ Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred
   LPM_REQUIRE(!is_part(), "particles cannot be removed from a part of a distributed lattice");
   const Index n = count();
   std::vector<Index> new_index(n, -1);
-  Index kept = 0;
+  Index kept = 0, owned_kept = 0, kept_below = 0;
   for (Index p = 0; p < n; ++p) {
-    if (!pred(&X_[p * dim_])) new_index[p] = kept++;
+    if (pred(&X_[p * dim_])) continue;
+    if (p < owned_begin_) ++kept_below;
+    if (p >= owned_begin() && p < owned_end()) ++owned_kept;
+    new_index[p] = kept++;
   }
   if (kept == n) return 0;
+  const Index owned_removed = owned_end() - owned_begin() - owned_kept;
+  if (kind_ == Kind::Band) {
+    owned_begin_ = kept_below;
+    owned_end_ = kept_below + owned_kept;
+  }
   Vec X(kept * dim_);
   std::vector<Index> grid(kept);
   for (Index p = 0; p < n; ++p) {
@@ -129,19 +176,24 @@ Index Lattice::remove_particles(const std::function<bool(const double* x)>& pred
       if (new_index[p] >= 0) kept_members.push_back(new_index[p]);
     s = std::move(kept_members);
   }
-  return n - kept;
+  return owned_removed;
 }
 
-void Lattice::remove_bonds_where(const std::function<bool(const Bond&)>& cut) {
+Index Lattice::remove_bonds_where(const std::function<bool(const Bond&)>& cut) {
   LPM_REQUIRE(!is_part(), "bonds cannot be cut in a part of a distributed lattice");
-  std::erase_if(bonds_, cut);
+  Index owned_cut = 0;
+  std::erase_if(bonds_, [&](const Bond& b) {
+    const bool c = cut(b);
+    owned_cut += c && owned_bond(b);
+    return c;
+  });
+  return owned_cut;
 }
 
 Index Lattice::cut_bonds(const std::array<double, 2>& a, const std::array<double, 2>& b) {
   LPM_REQUIRE(dim_ == 2, "a segment precrack needs a 2D lattice (use a rectangle in 3D)");
   LPM_REQUIRE(a != b, "precrack segment has zero length");
-  const std::size_t before = bonds_.size();
-  remove_bonds_where([&](const Bond& bond) {
+  return remove_bonds_where([&](const Bond& bond) {
     const double* p = &X_[bond.i * 2];
     const double* q = &X_[bond.j * 2];
     // The bond's ends strictly on opposite sides of the notch line, and the notch's ends
@@ -150,7 +202,6 @@ Index Lattice::cut_bonds(const std::array<double, 2>& a, const std::array<double
     const double d3 = orient(p, q, a.data()), d4 = orient(p, q, b.data());
     return d1 * d2 < 0 && d3 * d4 <= 0;
   });
-  return static_cast<Index>(before - bonds_.size());
 }
 
 Index Lattice::cut_bonds(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
@@ -164,8 +215,7 @@ Index Lattice::cut_bonds(const std::array<double, 3>& p0, const std::array<doubl
   Eigen::Matrix2d G;
   G << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
   const Eigen::Matrix2d Ginv = G.inverse();
-  const std::size_t before = bonds_.size();
-  remove_bonds_where([&](const Bond& bond) {
+  return remove_bonds_where([&](const Bond& bond) {
     Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(&X_[bond.i * 3]);
     Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(&X_[bond.j * 3]);
     const double sp = (p - o).dot(nrm), sq = (q - o).dot(nrm);
@@ -174,7 +224,6 @@ Index Lattice::cut_bonds(const std::array<double, 3>& p0, const std::array<doubl
     const Eigen::Vector2d ab = Ginv * Eigen::Vector2d(x.dot(e1), x.dot(e2));
     return ab[0] >= 0 && ab[0] <= 1 && ab[1] >= 0 && ab[1] <= 1;
   });
-  return static_cast<Index>(before - bonds_.size());
 }
 
 SetId Lattice::add_set(std::vector<Index> particles) {
@@ -202,6 +251,8 @@ namespace lpm {
 
 Lattice Lattice::part(const std::vector<Index>& particles, Index owned_begin, Index owned_end) const {
   LPM_REQUIRE(!is_part(), "a part of a lattice cannot be split again");
+  LPM_REQUIRE(!is_band() || (owned_begin == owned_begin_ && owned_end == owned_end_), "a band's part owns the band's ",
+              "particles [", owned_begin_, ", ", owned_end_, "), not [", owned_begin, ", ", owned_end, ")");
   LPM_REQUIRE(owned_begin <= owned_end, "owned range [", owned_begin, ", ", owned_end, ") is empty");
   const Index n = count();
   std::vector<Index> local(n, -1);
@@ -239,6 +290,7 @@ Lattice Lattice::part(const std::vector<Index>& particles, Index owned_begin, In
       if (owned(p)) members.push_back(local[p]);
     out.sets_.push_back(std::move(members));
   }
+  out.kind_ = Kind::Part;
   out.owned_begin_ = owned_begin == owned_end ? 0 : first_owned;
   out.owned_end_ = out.owned_begin_ + (owned_end - owned_begin);
   return out;

@@ -36,6 +36,17 @@ class Lattice {
   // box = {xmin, ymin, xmax, ymax} (dim 2) or {xmin, ymin, zmin, xmax, ymax, zmax} (dim 3).
   // Particles sit at cell centres: n = round((max - min)/Dp) cells along each axis.
   Lattice(int dim, double spacing, const std::vector<double>& box);
+  // Cells along each axis of that lattice: n = round((max - min)/Dp) (checked as above).
+  static std::array<Index, 3> cells(int dim, double spacing, const std::vector<double>& box);
+  // A band of that lattice for one process of a distributed run, built without the rest
+  // (docs/ARCHITECTURE.md, "Distributed runs"): the grid layers [layer_begin, layer_end)
+  // along the slowest axis (y in 2D, z in 3D) owned, and one layer on each side as ghosts,
+  // with the bonds among them. Particles are numbered as in the whole lattice, in the same
+  // order, so a band-local index q is the whole body's offset + (q - owned_begin()), where
+  // offset counts the particles the lower bands own. Particles can be removed and bonds cut
+  // as in the whole lattice (predicates see the band only); sets hold owned particles only.
+  static Lattice band(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
+                      Index layer_end);
 
   int dim() const { return dim_; }
   double spacing() const { return spacing_; }
@@ -44,15 +55,21 @@ class Lattice {
   // Particle-major reference positions: x1, y1[, z1], x2, ...
   const Vec& reference_position() const { return X_; }
   const std::vector<Bond>& bonds() const { return bonds_; }
+  // A band's or part's bond belongs to the process owning its first end, so that every bond
+  // of the body is counted once over the processes; a whole lattice owns all of them.
+  bool owned_bond(const Bond& b) const { return b.i >= owned_begin() && b.i < owned_end(); }
+  Index owned_bond_count() const;
   // Number of neighbours of a particle with a full bond set: 8 in 2D, 18 in 3D.
   int full_bond_count() const { return dim_ == 2 ? 8 : 18; }
   // Bonds per particle as built (after removals and cuts): the boundary correction of Eq. 18.
   std::vector<int> bond_counts() const;
 
   // Removes every particle for which pred(x) is true, with its bonds; sets are remapped.
-  // Returns the number removed.
+  // Returns the number removed among the owned particles (all of a whole lattice; a band's
+  // owned ones, so that the sum over the bands is the body's).
   Index remove_particles(const std::function<bool(const double* x)>& pred);
   // Remove-bond notch: cuts every bond whose segment crosses the segment a-b (2D) ...
+  // Both return the number of owned bonds cut (owned_bond: all of a whole lattice).
   Index cut_bonds(const std::array<double, 2>& a, const std::array<double, 2>& b);
   // ... or the planar rectangle with corner p0 and edges p1 - p0, p2 - p0 (3D).
   Index cut_bonds(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
@@ -71,15 +88,20 @@ class Lattice {
   // so every row of an operator keeps the serial order of its entries. It has the bonds
   // with at least one owned end, in their order here, and every set restricted to its owned
   // members. A part cannot have particles removed or bonds cut: edit the whole lattice.
+  // From a band, `particles` and the owned range are the band's local indices.
   Lattice part(const std::vector<Index>& particles, Index owned_begin, Index owned_end) const;
-  bool is_part() const { return owned_end_ >= 0; }
-  // Local indices [owned_begin, owned_end) of a part's owned particles (all for a whole).
-  Index owned_begin() const { return is_part() ? owned_begin_ : 0; }
-  Index owned_end() const { return is_part() ? owned_end_ : count(); }
+  bool is_part() const { return kind_ == Kind::Part; }
+  bool is_band() const { return kind_ == Kind::Band; }
+  // Local indices [owned_begin, owned_end) of a band's or part's owned particles (all for a
+  // whole lattice).
+  Index owned_begin() const { return kind_ == Kind::Whole ? 0 : owned_begin_; }
+  Index owned_end() const { return kind_ == Kind::Whole ? count() : owned_end_; }
 
  private:
-  void build_bonds();
-  void remove_bonds_where(const std::function<bool(const Bond&)>& cut);
+  enum class Kind { Whole, Band, Part };
+  Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin, Index layer_end);
+  void build_bonds(Index first_cell, Index layer_begin, Index layer_end);
+  Index remove_bonds_where(const std::function<bool(const Bond&)>& cut);
 
   int dim_;
   double spacing_;
@@ -89,7 +111,8 @@ class Lattice {
   Vec X_;
   std::vector<Bond> bonds_;
   std::vector<std::vector<Index>> sets_;
-  Index owned_begin_ = 0, owned_end_ = -1;  // a part's owned local range; -1: a whole lattice
+  Kind kind_ = Kind::Whole;
+  Index owned_begin_ = 0, owned_end_ = 0;  // a band's or part's owned local range
 };
 
 }  // namespace lpm

@@ -48,11 +48,19 @@ double relative_difference(const std::vector<double>& a, const Eigen::Ref<const 
   return scale > 0 ? diff / scale : diff;
 }
 
+// The whole lattice, or this process's band of its layers (Lattice::band), as lpm run
+// builds it under mpirun (scripting/distributed.cpp, make_lattice).
+Lattice lattice(int dim, double dp, const std::vector<double>& box, bool band) {
+  if (!band) return Lattice(dim, dp, box);
+  const auto [first, last] = band_layers(Lattice::cells(dim, dp, box)[dim - 1], world_rank(), world_size());
+  return Lattice::band(dim, dp, box, first, last);
+}
+
 // Kalthoff-Winkler as cases/kalthoff_winkler.lua builds it (docs/benchmarks.md §1): a steel
 // plate with two remove-particle notches, a velocity ramp on the impacted edge between them.
-Body kalthoff_winkler(double dp) {
+Body kalthoff_winkler(double dp, bool band = false) {
   Material steel{190e9, 0.3, 8000, 1.9e9, 22130};
-  Body body(Lattice(2, dp, {0, 0, 0.100, 0.200}), steel, Model::PlaneStress, 0.009);
+  Body body(lattice(2, dp, {0, 0, 0.100, 0.200}, band), steel, Model::PlaneStress, 0.009);
   body.lattice().remove_particles([&](const double* x) {
     return x[0] < 0.050 && ((x[1] < 0.075 && x[1] > 0.075 - dp) || (x[1] > 0.125 && x[1] < 0.125 + dp));
   });
@@ -63,9 +71,9 @@ Body kalthoff_winkler(double dp) {
 
 // Dynamic crack branching as cases/crack_branching.lua builds it (docs/benchmarks.md §2): a
 // remove-bond precrack along y = 20 mm, tractions of 1 MPa on the top and bottom rows.
-Body crack_branching(double dp) {
+Body crack_branching(double dp, bool band = false) {
   Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
-  Body body(Lattice(2, dp, {0, 0, 0.100, 0.040}), concrete, Model::PlaneStress, 1e-3);
+  Body body(lattice(2, dp, {0, 0, 0.100, 0.040}, band), concrete, Model::PlaneStress, 1e-3);
   body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
   const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
   const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
@@ -97,14 +105,16 @@ double max_difference(const std::vector<double>& a, const Eigen::Ref<const lpm::
   return diff;
 }
 
-// Runs `steps` of the whole body here and of this process's part, and compares.
+// Runs `steps` of the whole body here and of this process's part (of the whole body, or of
+// `band`, this process's band of it), and compares.
 void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> up, std::array<double, 3> low,
-                         double above, double below, SimulationOptions options = {}) {
+                         double above, double below, SimulationOptions options = {},
+                         const Body* band = nullptr) {
   options.damage = true;
   const double dp = whole.spacing();
   Simulation serial(Body(whole), options);
   const Trackers ts = add_trackers(serial, up, low, above, below, dp);
-  auto part = distribute(whole, PETSC_COMM_WORLD);
+  auto part = distribute(band ? *band : whole, PETSC_COMM_WORLD);
   const PetscHalo& halo = *part.halo;
   Simulation dist(std::move(part.body), options, part.halo);
   const Trackers td = add_trackers(dist, up, low, above, below, dp);
@@ -178,6 +188,54 @@ TEST_CASE("slabs: contiguous, balanced ranges; every bond of an owned particle i
       for (Index q : part.set(s)) CHECK((q >= part.owned_begin() && q < part.owned_end()));
   }
   CHECK(bonds == static_cast<Index>(whole.lattice().bonds().size()));
+}
+
+TEST_CASE("bands: each process's band alone gives the part of the whole body with the same slabs") {
+  // lpm run under mpirun builds no whole body (scripting/distributed.cpp): each process
+  // builds its band of layers (Lattice::band) with the script's edits, and distribute()
+  // plans its part from the bands' counts. That part must be the whole body's part for the
+  // same slab boundaries: the same particles in the same order, bonds and sets.
+  for (bool branching : {false, true}) {
+    CAPTURE(branching);
+    const Body whole = branching ? crack_branching(1e-3) : kalthoff_winkler(1e-3);
+    const Body band = branching ? crack_branching(1e-3, true) : kalthoff_winkler(1e-3, true);
+    auto part = distribute(band, PETSC_COMM_WORLD);
+    const PetscHalo& halo = *part.halo;
+    std::vector<Index> bounds(world_size() + 1, 0);
+    const std::vector<double> counts = [&] {
+      const double n = static_cast<double>(halo.owned_end() - halo.owned_begin());
+      return halo.gather_per_process(&n, 1);
+    }();
+    for (int r = 0; r < world_size(); ++r) bounds[r + 1] = bounds[r] + static_cast<Index>(counts[r]);
+    REQUIRE(bounds.back() == whole.lattice().count());
+    const PartPlan plan = plan_part(whole.lattice(), world_rank(), bounds);
+    const Body expected = part_of(whole, plan);
+    const Lattice& a = part.body.lattice();
+    const Lattice& b = expected.lattice();
+    REQUIRE(a.count() == b.count());
+    CHECK(a.owned_begin() == b.owned_begin());
+    CHECK(a.owned_end() == b.owned_end());
+    CHECK(a.reference_position() == b.reference_position());
+    for (Index q = 0; q < a.count(); ++q) CHECK(halo.global_index(q) == plan.particles[q]);
+    REQUIRE(a.bonds().size() == b.bonds().size());
+    for (std::size_t k = 0; k < a.bonds().size(); ++k) {
+      CHECK(a.bonds()[k].i == b.bonds()[k].i);
+      CHECK(a.bonds()[k].j == b.bonds()[k].j);
+      CHECK(a.bonds()[k].direction == b.bonds()[k].direction);
+    }
+    REQUIRE(a.set_count() == b.set_count());
+    for (SetId s = 0; s < a.set_count(); ++s) CHECK(a.set(s) == b.set(s));
+    CHECK(part.body.velocity_bcs().size() == expected.velocity_bcs().size());
+    CHECK(part.body.traction_bcs().size() == expected.traction_bcs().size());
+  }
+  // Bands that removed different particles from the layers they share: every process stops.
+  if (world_size() > 1) {
+    Body odd = kalthoff_winkler(1e-3, true);
+    const double edge = 0.040 + 0.010 * world_rank();  // a "random" predicate
+    odd.lattice().remove_particles([&](const double* x) { return x[0] > edge; });
+    CHECK_THROWS_WITH_AS(distribute(odd, PETSC_COMM_WORLD), doctest::Contains("processes built different bodies"),
+                         Error);
+  }
 }
 
 TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 values per particle") {
@@ -272,8 +330,11 @@ TEST_CASE("overlapped exchanges: the bonds between owned particles go first, wit
 TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
   // Slabs along y: the impacted edge (75 < y < 125 mm) straddles y = 100 mm, the boundary of
   // 2 processes, and the cracks cross y = 150 mm, a boundary of 4; 1000 steps are 157 µs.
+  // Each process builds its band alone, as lpm run does (the tension-only and midpoint
+  // cases below split the whole body).
+  const Body band = kalthoff_winkler(1e-3, true);
   compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
-                      0.075 + 2e-3);
+                      0.075 + 2e-3, {}, &band);
 }
 
 TEST_CASE("Kalthoff-Winkler at 1 mm, tension-only damage: the serial fields bit for bit") {
@@ -296,8 +357,10 @@ TEST_CASE("Kalthoff-Winkler at 1 mm, damage at the midpoint: the serial fields b
 TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
   // The precrack lies on y = 20 mm, the boundary of 2 processes: its cut bonds and the
   // crack's damaged bonds straddle it; the tractions act on the first and last process.
+  // Each process cuts the precrack in its own band.
+  const Body band = crack_branching(1e-3, true);
   compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,
-                      0.020 + 2e-3);
+                      0.020 + 2e-3, {}, &band);
 }
 
 TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole body") {

@@ -862,3 +862,11 @@ TEST_CASE("the step's incremental damage: D is Eq. 5 of the history everywhere, 
     CHECK((F - sim->internal_force()).cwiseAbs().maxCoeff() == 0.0);
   }
 }
+
+TEST_CASE("a band of a lattice is no body to simulate: its ghost layers are not its own") {
+  // Lattice::band holds one layer of the neighbouring processes' particles on each side
+  // (docs/ARCHITECTURE.md, "Distributed runs"); simulated as it stands they would be free
+  // edges of extra particles. Only its part (distribute) is simulated.
+  Body band(Lattice::band(2, 1e-3, {0, 0, 4e-3, 4e-3}, 1, 3), lpm::test::steel(), Model::PlaneStress);
+  CHECK_THROWS_WITH_AS(Simulation(std::move(band)), doctest::Contains("simulate its part"), lpm::Error);
+}

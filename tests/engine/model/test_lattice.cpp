@@ -421,3 +421,105 @@ TEST_CASE("part: the owned range and given ghosts, renumbered in order, with the
   }
   CHECK(middle.set(left) == std::vector<Index>{6});  // particle 12, the owned one of x < 1
 }
+
+namespace {
+
+// The same edits on a whole lattice or a band of it: a hole removed, a precrack across a
+// band boundary, a set. Returns {owned removed, owned bonds cut, the set}.
+struct Edits {
+  Index removed, cut;
+  SetId set;
+};
+Edits edit(Lattice& l) {
+  const int dim = l.dim();
+  Edits e{};
+  e.removed = l.remove_particles([](const double* x) {
+    return std::hypot(x[0] - 3.2e-3, x[1] - 4.1e-3) < 1.6e-3;  // a hole across layers 2..5
+  });
+  if (dim == 2)  // y = 6 mm: between layers 5 and 6, the boundary of bands 1 and 2 of 3
+    e.cut = l.cut_bonds(std::array<double, 2>{0.0, 6e-3}, std::array<double, 2>{7e-3, 6e-3});
+  else  // z = 4 mm: between layers 3 and 4, the boundary of bands 1 and 2 of 3
+    e.cut = l.cut_bonds(std::array<double, 3>{0, 0, 4e-3}, std::array<double, 3>{4e-3, 0, 4e-3},
+                        std::array<double, 3>{0, 9e-3, 4e-3});
+  e.set = l.add_set([](const double* x) { return x[0] < 2e-3; });
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("band: a process's layers built alone are the whole lattice's, numbered in order, and sum to it") {
+  // Lattice::band (docs/ARCHITECTURE.md, "Distributed runs"): band-local q is the whole
+  // body's offset + (q - owned_begin), offset the particles of the lower bands. Checked
+  // against the whole lattice with the same edits, particle by particle and bond by bond.
+  for (int dim : {2, 3}) {
+    CAPTURE(dim);
+    const std::vector<double> box = dim == 2 ? std::vector<double>{0, 0, 12e-3, 10e-3}
+                                             : std::vector<double>{0, 0, 0, 7e-3, 9e-3, 7e-3};
+    const double dp = 1e-3;
+    Lattice whole(dim, dp, box);
+    const Edits we = edit(whole);
+    REQUIRE(we.removed > 0);
+    REQUIRE(we.cut > 0);
+    std::set<std::array<Index, 3>> whole_bonds;
+    for (const auto& b : whole.bonds()) whole_bonds.insert({b.i, b.j, b.direction});
+    const Index layers = Lattice::cells(dim, dp, box)[dim - 1];
+    const int ranks = 3;
+    Index offset = 0, removed = 0, cut = 0, owned_bonds = 0;
+    std::vector<Index> set_members;
+    for (int r = 0; r < ranks; ++r) {
+      CAPTURE(r);
+      Lattice band = Lattice::band(dim, dp, box, layers * r / ranks, layers * (r + 1) / ranks);
+      CHECK(band.is_band());
+      const Edits be = edit(band);
+      removed += be.removed;
+      cut += be.cut;
+      owned_bonds += band.owned_bond_count();
+      const Index ob = band.owned_begin(), n = band.owned_end() - ob;
+      const auto global = [&](Index q) { return offset + (q - ob); };
+      // Its particles are the whole's, in order, and its ghosts one layer on each side.
+      for (Index q = 0; q < band.count(); ++q) {
+        const Index g = global(q);
+        REQUIRE((g >= 0 && g < whole.count()));
+        for (int a = 0; a < dim; ++a) CHECK(band.reference_position()[q * dim + a] == whole.reference_position()[g * dim + a]);
+      }
+      const double layer_lo = box[dim - 1] + dp * static_cast<double>(layers * r / ranks - (r > 0));
+      CHECK(band.reference_position()[dim - 1] == doctest::Approx(layer_lo + 0.5 * dp));
+      // Its bonds are the whole's; its owned ones exactly the whole's of its owned range.
+      Index mine = 0;
+      for (const auto& b : band.bonds()) {
+        CHECK(whole_bonds.count({global(b.i), global(b.j), b.direction}) == 1);
+        mine += band.owned_bond(b);
+      }
+      Index expected = 0;
+      for (const auto& b : whole.bonds()) expected += b.i >= offset && b.i < offset + n;
+      CHECK(mine == expected);
+      // A set of owned particles only.
+      for (Index q : band.set(be.set)) {
+        CHECK((q >= ob && q < ob + n));
+        set_members.push_back(global(q));
+      }
+      offset += n;
+    }
+    CHECK(offset == whole.count());
+    CHECK(removed == we.removed);
+    CHECK(cut == we.cut);
+    CHECK(owned_bonds == static_cast<Index>(whole.bonds().size()));
+    CHECK(set_members == whole.set(we.set));
+  }
+  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 2, 4), doctest::Contains("not a band"), Error);
+  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 1, 1), doctest::Contains("not a band"), Error);
+}
+
+TEST_CASE("band: its part owns the band's owned particles") {
+  const Lattice band = Lattice::band(2, 1e-3, {0, 0, 4e-3, 4e-3}, 1, 3);  // ghosts: layers 0 and 3
+  CHECK(band.count() == 16);
+  CHECK(band.owned_begin() == 4);
+  CHECK(band.owned_end() == 12);
+  std::vector<Index> all(16);
+  for (Index q = 0; q < 16; ++q) all[q] = q;
+  const Lattice part = band.part(all, 4, 12);
+  CHECK(part.is_part());
+  // The band's bonds within a ghost layer are no owned particle's: 3 along x in each.
+  CHECK(band.bonds().size() - part.bonds().size() == 2 * 3);
+  CHECK_THROWS_WITH_AS(band.part(all, 4, 8), doctest::Contains("a band's part owns"), Error);
+}

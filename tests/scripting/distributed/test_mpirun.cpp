@@ -401,6 +401,75 @@ TEST_CASE("under mpirun: rank 0's summary values in the file, and a collected si
   CHECK(second.shapes.count("/fields/4") == 1);
 }
 
+TEST_CASE("under mpirun no process builds the whole body: its counts, sets and set fields are the serial ones") {
+  // Each process builds its band of the body's layers (scripting/distributed.cpp,
+  // make_lattice) and edits it; what the API shows is the whole body's. A hole and a
+  // precrack cross the boundaries of 2 and 3 processes (y = 10 mm; y = 6.67 and 13.3 mm
+  // fall inside the hole), in 2D and, with a rectangle, in 3D.
+  const fs::path dir = kWork / "bands";
+  fs::create_directories(dir);
+  {
+    std::ofstream f(dir / "bands.lua");
+    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+         "local function report(dim)\n"
+         "  local box = dim == 2 and {0, 0, 0.012, 0.020} or {0, 0, 0, 0.006, 0.005, 0.020}\n"
+         "  local body = lpm.body{spacing = 1e-3, box = box, model = dim == 2 and 'plane_stress' or '3d',\n"
+         "                        material = steel}\n"
+         "  -- s: the slowest axis, along which the processes' bands lie (y in 2D, z in 3D)\n"
+         "  local removed = body:remove_particles(function(x, y, z) return (x - 0.003)^2 + ((z or y) - 0.010)^2 < 0.0025^2 end)\n"
+         "  local cut = dim == 2 and body:precrack{from = {0.006, 0.010}, to = {0.012, 0.010}}\n"
+         "                       or body:precrack{from = {0.003, 0, 0.010}, to = {0.006, 0, 0.010}, through = 'y'}\n"
+         "  local left = body:point_set(function(x) return x < 0.002 end)\n"
+         "  local top = body:point_set(function(x, y, z) return (z or y) > 0.019 end)\n"
+         "  local sum = 0\n"
+         "  for _, i in ipairs(left:indices()) do sum = sum + i end\n"
+         "  body:fix(top)\n"
+         "  local sim = lpm.simulation{body = body, damage = false}\n"
+         "  sim:set('velocity', function(x, y) return y, -x, dim == 3 and 0 or nil end)\n"
+         "  local v = sim:get('velocity', left)\n"
+         "  local vs = 0\n"
+         "  for _, a in ipairs(v) do vs = vs + a end\n"
+         "  local X = sim:get('reference_position', top)\n"
+         "  local xs = 0\n"
+         "  for _, a in ipairs(X) do xs = xs + a end\n"
+         "  io.write(string.format('%dD %d particles %d bonds %d removed %d cut %d %d set %d left %d top '\n"
+         "                         .. 'index sum %d sim %d %d v %.17g x %.17g %s\\n', dim, body:count(),\n"
+         "                         body:bond_count(), removed, cut, #left:indices(), left:count(), #top:indices(),\n"
+         "                         top:count(), sum, sim.particles, sim.bonds, vs, xs, tostring(body)))\n"
+         "end\n"
+         "report(2)\n"
+         "report(3)\n";
+    std::ofstream few(dir / "few.lua");
+    few << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+           "lpm.body{spacing = 1e-3, box = {0, 0, 0.02, 0.002}, material = steel}\n";
+    std::ofstream odd(dir / "odd.lua");
+    odd << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+           "local body = lpm.body{spacing = 1e-3, box = {0, 0, 0.02, 0.02}, material = steel}\n"
+           "body:remove_particles(function(x) return x > 0.015 - 0.001 * lpm.rank end)\n"
+           "local sim = lpm.simulation{body = body}\n";
+  }
+  const Result serial = run_in(kWork / "bands1", kLpm + " -q run " + (dir / "bands.lua").string());
+  REQUIRE_MESSAGE(serial.status == 0, serial.err);
+  REQUIRE(serial.out.find("2D ") != std::string::npos);
+  REQUIRE(serial.out.find("3D ") != std::string::npos);
+  for (int n : {2, 3}) {
+    CAPTURE(n);
+    const Result r = run_in(kWork / ("bands" + std::to_string(n)), "timeout 120 " + mpirun(n) + " -q run " +
+                                                                       (dir / "bands.lua").string());
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out == serial.out);
+  }
+  // Fewer layers than processes, and bands that removed different particles: every process
+  // stops with the message, and the run exits normally with status 1.
+  const Result few = run_in(kWork / "few", "timeout 60 " + mpirun(3) + " -q run " + (dir / "few.lua").string());
+  CHECK(few.status == 1);
+  CHECK(few.err.find("2 layers of particles along its slowest axis, fewer than the 3 processes") != std::string::npos);
+  const Result odd = run_in(kWork / "odd", "timeout 60 " + mpirun(2) + " -q run " + (dir / "odd.lua").string());
+  CHECK(odd.status == 1);
+  CHECK(odd.err.find("odd.lua:4: the processes built different bodies") != std::string::npos);
+  CHECK(odd.err.find("MPI_ABORT") == std::string::npos);
+}
+
 TEST_CASE("a Lua error ends the run on every process with its message") {
   const fs::path dir = kWork / "errors";
   fs::create_directories(dir);
