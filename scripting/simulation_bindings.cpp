@@ -75,10 +75,21 @@ void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::st
   h.restored_from = path;
 }
 
-// Under mpirun the state is the whole body's on every process (Simulation::state); rank 0
+// Under mpirun the state's fields are whole on rank 0 only (Simulation::state), which
 // writes the file, in the serial layout.
 void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
   on_root([&] { write_checkpoint(path, c); });  // complete before any process reads it
+}
+
+// What a process reads of a checkpoint's fields: all of them serially; under mpirun the rows
+// its part covers (its ghosts and owned particles, contiguous in the body's order), so that
+// no process holds the whole state.
+Checkpoint read_checkpoint_for(const Simulation& sim, const std::string& path) {
+  const Halo* halo = sim.halo();
+  if (!halo) return read_checkpoint(path);
+  const Index first = halo->global_index(0), last = halo->global_index(halo->local_count() - 1);
+  const CheckpointRows rows{first, last + 1 - first};
+  return read_checkpoint(path, &rows);
 }
 
 int sim_checkpoint(lua_State* L) {
@@ -96,7 +107,7 @@ int sim_restore(lua_State* L) {
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
   if (h.busy) throw lpm::Error("sim:restore cannot be called from a step callback");
-  restore_into(L, h, read_checkpoint(path), path);
+  restore_into(L, h, read_checkpoint_for(*h.sim, path), path);
   return 0;
 }
 
@@ -445,13 +456,16 @@ void read_checkpoint_options(const Options& o, SimHandle& h, const OutputSpec& s
 void restore_from_restart(lua_State* L, SimHandle& h, const OutputSpec& spec) {
   ScriptContext& ctx = *context(L);
   if (ctx.restart_path.empty() || ctx.restart_used) return;
-  if (!ctx.restart) ctx.restart = std::make_shared<Checkpoint>(read_checkpoint(ctx.restart_path));
+  // Kept for the next simulation's sim:output when it is not this one's; under mpirun each
+  // simulation reads the rows of its own part.
+  if (!ctx.restart || h.sim->halo())
+    ctx.restart = std::make_shared<Checkpoint>(read_checkpoint_for(*h.sim, ctx.restart_path));
   const auto it = ctx.restart->text.find("output.path");
   if (it != ctx.restart->text.end() && it->second == spec.path) {
     restore_into(L, h, *ctx.restart, ctx.restart_path);
     ctx.restart_used = true;
-    ctx.restart.reset();
   }
+  if (h.sim->halo() || ctx.restart_used) ctx.restart.reset();
 }
 
 int sim_output(lua_State* L) {

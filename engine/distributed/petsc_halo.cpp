@@ -139,6 +139,19 @@ std::vector<double> PetscHalo::all_gather(const double* owned, int width) const 
   return whole;
 }
 
+std::vector<double> PetscHalo::gather_on_root(const double* owned, int width) const {
+  std::vector<int> counts(size_), displs(size_);
+  for (int r = 0; r < size_; ++r) {
+    counts[r] = static_cast<int>((bounds_[r + 1] - bounds_[r]) * width);
+    displs[r] = static_cast<int>(bounds_[r] * width);
+  }
+  std::vector<double> whole(rank_ == 0 ? bounds_.back() * width : 0);
+  check_mpi(MPI_Gatherv(owned, counts[rank_], MPI_DOUBLE, whole.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
+                        comm_),
+            "MPI_Gatherv");
+  return whole;
+}
+
 std::vector<double> PetscHalo::gather_per_process(const double* values, int n) const {
   std::vector<double> all(static_cast<std::size_t>(n) * size_);
   check_mpi(MPI_Allgather(values, n, MPI_DOUBLE, all.data(), n, MPI_DOUBLE, comm_), "MPI_Allgather");

@@ -38,6 +38,7 @@ class PetscHalo final : public Halo {
   int size() const override { return size_; }
 
   std::vector<double> all_gather(const double* owned, int width) const override;
+  std::vector<double> gather_on_root(const double* owned, int width) const override;
   Index global_count() const override { return bounds_.back(); }
   std::vector<double> gather_per_process(const double* values, int n) const override;
   // Bytes of ghost values this process has received by update_ghosts so far (the halo

@@ -666,13 +666,14 @@ double Simulation::stable_dt(int iterations) {
 SimulationState Simulation::state() const {
   SimulationState s;
   s.step = step_count_;
-  if (halo_) {  // the whole body's state, the same on every process (collective)
+  if (halo_) {  // the whole body's fields on rank 0 only, the scalars everywhere (collective)
     const Index b = halo_->owned_begin();
     const int dim = ops_.dim;
     const auto whole = [&](const double* local, int width) {
-      const std::vector<double> all = halo_->all_gather(local + b * width, width);
+      const std::vector<double> all = halo_->gather_on_root(local + b * width, width);
       return Vec(Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size())));
     };
+    s.particles = halo_->global_count();
     s.u = whole(u_.data(), dim);
     s.v = whole(v_.data(), dim);
     s.D = whole(D_.data(), 1).array();
@@ -701,18 +702,28 @@ SimulationState Simulation::state() const {
 }
 
 void Simulation::restore(const SimulationState& s) {
-  if (halo_) {  // a whole body's state (state()): this part's entries, the sums on rank 0
+  if (halo_) {  // rows of a whole body's state covering this part: its entries, the sums on rank 0
     const Index N = halo_->global_count(), local = ops_.particles;
     const int dim = ops_.dim;
-    LPM_REQUIRE(s.u.size() == N * dim && s.v.size() == N * dim && s.D.size() == N && s.sigma_t.size() == N,
-                "the saved state is for ", s.D.size(), " particles, this body has ", N);
-    SimulationState mine = s;
+    const Index rows = s.D.size(), r0 = s.rows_begin;
+    const Index saved = s.particles >= 0 ? s.particles : rows;
+    LPM_REQUIRE(saved == N, "the saved state is for ", saved, " particles, this body has ", N);
+    LPM_REQUIRE(s.u.size() == rows * dim && s.v.size() == rows * dim && s.sigma_t.size() == rows,
+                "the saved state's fields have different lengths");
+    LPM_REQUIRE(r0 >= 0 && r0 <= halo_->global_index(0) && r0 + rows >= halo_->global_index(local - 1) + 1,
+                "the saved rows [", r0, ", ", r0 + rows, ") do not cover this process's particles [",
+                halo_->global_index(0), ", ", halo_->global_index(local - 1) + 1, ")");
+    SimulationState mine;
+    mine.step = s.step;
+    mine.external_work = s.external_work;
+    mine.boundary = s.boundary;
+    mine.trackers = s.trackers;
     mine.u.resize(local * dim);
     mine.v.resize(local * dim);
     mine.D.resize(local);
     mine.sigma_t.resize(local);
     for (Index q = 0; q < local; ++q) {
-      const Index g = halo_->global_index(q);
+      const Index g = halo_->global_index(q) - r0;
       mine.u.segment(q * dim, dim) = s.u.segment(g * dim, dim);
       mine.v.segment(q * dim, dim) = s.v.segment(g * dim, dim);
       mine.D[q] = s.D[g];
@@ -730,6 +741,9 @@ void Simulation::restore(const SimulationState& s) {
 
 void Simulation::restore_local(const SimulationState& s) {
   const auto n = ops_.dofs, N = ops_.particles;
+  LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()),
+              "the saved state holds rows [", s.rows_begin, ", ", s.rows_begin + s.D.size(), ") of ", s.particles,
+              " particles, not the whole body");
   LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
               "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
   const std::size_t nb = 2 * velocity_groups_.size() + traction_groups_.size();

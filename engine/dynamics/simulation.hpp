@@ -71,8 +71,12 @@ struct SimulationOptions {
 // run bit for bit. Scratch of the step (u_{m+1/2}, forces, the stress) is recomputed from it.
 struct SimulationState {
   Index step = 0;  // time = step * dt
+  // u, v (particle-major), D and sigma_t: rows [rows_begin, rows_begin + D.size()) of a body
+  // of `particles` (-1: the rows are all of them). Under mpirun state() has them whole on
+  // rank 0 only, and a restoring process reads the rows its part covers.
   Vec u, v;
   Arr D, sigma_t;  // damage and the Rankine history of Eq. 5
+  Index rows_begin = 0, particles = -1;
   double external_work = 0.0;
   // Per velocity group the sampled value and the constraint force of the last step, then
   // per traction group its sampled value (the flattened conditions, in order).
@@ -200,8 +204,9 @@ class Simulation {
 
   // Checkpoint and restart (engine/io/checkpoint.hpp). restore() checks sizes only; the
   // fingerprint check is the caller's (restore_checkpoint does it).
-  // Distributed (a halo): state() is the whole body's, the same on every process, and
-  // restore() takes such a state and keeps this part's entries; the fingerprint combines
+  // Distributed (a halo): state() is the whole body's, its fields on rank 0 only (the
+  // scalars on every process), and restore() takes the rows of such a state that cover this
+  // part (SimulationState::rows_begin) and keeps its entries; the fingerprint combines
   // every process's, after a "processes" part, so a checkpoint restarts on the same count.
   SimulationState state() const;
   void restore(const SimulationState& state);

@@ -36,6 +36,8 @@ void sync_file(const std::string& path, const std::string& where) {
 void write_file(const std::string& tmp, const Checkpoint& c, const std::string& where) {
   using namespace h5;
   const SimulationState& s = c.state;
+  LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()), where,
+              ": a checkpoint is written from the whole body's state (rank 0's under mpirun)");
   Handle file = checked(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
                         where, "cannot create the file");
   const hid_t root = file.get();
@@ -123,7 +125,7 @@ void write_checkpoint(const std::string& path, const Checkpoint& c) {
   }
 }
 
-Checkpoint read_checkpoint(const std::string& path) {
+Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) {
   const std::string where = where_of(path);
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -147,10 +149,20 @@ Checkpoint read_checkpoint(const std::string& path) {
   s.step = read_int(root, "step", where);
   {
     Handle g = open_group(root, "state", where);
-    s.u = to_vec(read_doubles(g.get(), "u", where));
-    s.v = to_vec(read_doubles(g.get(), "v", where));
-    s.D = to_vec(read_doubles(g.get(), "damage", where)).array();
-    s.sigma_t = to_vec(read_doubles(g.get(), "stress_history", where)).array();
+    if (rows) {
+      Index n = 0;
+      s.u = to_vec(read_rows(g.get(), "u", rows->first, rows->count, n, where));
+      s.v = to_vec(read_rows(g.get(), "v", rows->first, rows->count, n, where));
+      s.D = to_vec(read_rows(g.get(), "damage", rows->first, rows->count, n, where)).array();
+      s.sigma_t = to_vec(read_rows(g.get(), "stress_history", rows->first, rows->count, n, where)).array();
+      s.rows_begin = rows->first;
+      s.particles = n;
+    } else {
+      s.u = to_vec(read_doubles(g.get(), "u", where));
+      s.v = to_vec(read_doubles(g.get(), "v", where));
+      s.D = to_vec(read_doubles(g.get(), "damage", where)).array();
+      s.sigma_t = to_vec(read_doubles(g.get(), "stress_history", where)).array();
+    }
     s.boundary = read_doubles(g.get(), "boundary", where);
     s.external_work = read_double(g.get(), "external_work", where);
     Handle t = open_group(g.get(), "trackers", where);

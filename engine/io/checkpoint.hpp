@@ -31,8 +31,13 @@ Checkpoint make_checkpoint(const Simulation& sim);
 // Throws lpm::Error naming the path and the reason (one line) when it cannot be written;
 // the file at path is then untouched.
 void write_checkpoint(const std::string& path, const Checkpoint& checkpoint);
-// Throws lpm::Error when the file is missing or is not an lpm checkpoint.
-Checkpoint read_checkpoint(const std::string& path);
+// Throws lpm::Error when the file is missing or is not an lpm checkpoint. With `rows`
+// ({first, count}), only those particles' rows of the fields are read (a process of a
+// distributed run reads the rows its part covers; SimulationState::rows_begin).
+struct CheckpointRows {
+  Index first = 0, count = 0;
+};
+Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows = nullptr);
 // Checks the checkpoint's fingerprint against the simulation's, then restores the state.
 // A mismatch throws lpm::Error naming the first part that differs, with both descriptions;
 // the simulation is then unchanged.

@@ -249,6 +249,13 @@ TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 
     halo.update_ghosts(f.data(), width);
     for (Index q = 0; q < halo.local_count(); ++q)
       for (int a = 0; a < width; ++a) CHECK(f[q * width + a] == 10.0 * halo.global_index(q) + a);
+    // Gathered in the body's order: on every process, or on rank 0 alone (a checkpoint).
+    const std::vector<double> all = halo.all_gather(f.data() + halo.owned_begin() * width, width);
+    const std::vector<double> root = halo.gather_on_root(f.data() + halo.owned_begin() * width, width);
+    REQUIRE(static_cast<Index>(all.size()) == whole.lattice().count() * width);
+    for (Index g = 0; g < whole.lattice().count(); ++g)
+      for (int a = 0; a < width; ++a) CHECK(all[g * width + a] == 10.0 * g + a);
+    CHECK(root == (world_rank() == 0 ? all : std::vector<double>{}));
   }
   CHECK(halo.sum(1.0) == world_size());
   CHECK(halo.max(static_cast<double>(world_rank())) == world_size() - 1);

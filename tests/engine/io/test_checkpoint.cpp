@@ -146,6 +146,37 @@ TEST_CASE("checkpoint files: atomic replacement, clear errors") {
                        Error);
 }
 
+TEST_CASE("a checkpoint's rows: what a process of a distributed run reads of it") {
+  // read_checkpoint with rows reads particles [first, first + count) of the fields alone
+  // (a process's part, so that none holds the whole state); they must be the whole read's
+  // rows, and a serial simulation refuses them.
+  TempDir dir("ckpt_rows");
+  auto sim = plate_simulation();
+  sim->step(30);
+  const std::string path = dir.file("c.h5");
+  write_checkpoint(path, make_checkpoint(*sim));
+  const Checkpoint whole = read_checkpoint(path);
+  const CheckpointRows rows{613, 240};
+  const Checkpoint part = read_checkpoint(path, &rows);
+  const SimulationState& w = whole.state;
+  const SimulationState& p = part.state;
+  CHECK(p.rows_begin == 613);
+  CHECK(p.particles == 1600);
+  CHECK(p.u == w.u.segment(2 * 613, 2 * 240));
+  CHECK(p.v == w.v.segment(2 * 613, 2 * 240));
+  CHECK((p.D == w.D.segment(613, 240)).all());
+  CHECK((p.sigma_t == w.sigma_t.segment(613, 240)).all());
+  CHECK(w.D.segment(613, 240).maxCoeff() > 0);  // the rows hold damage: the test sees the fields
+  CHECK(p.step == w.step);
+  CHECK(p.boundary == w.boundary);
+  CHECK(p.trackers == w.trackers);
+  const CheckpointRows beyond{1500, 101};
+  CHECK_THROWS_WITH_AS(read_checkpoint(path, &beyond), doctest::Contains("has 1600 rows, not [1500, 1601)"), Error);
+  auto other = plate_simulation();
+  CHECK_THROWS_WITH_AS(restore_checkpoint(*other, part, path), doctest::Contains("not the whole body"), Error);
+  CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("d.h5"), part), doctest::Contains("whole body's state"), Error);
+}
+
 TEST_CASE("a resumed output file keeps the checkpoint's rows and frames and drops the rest") {
   TempDir dir("ckpt_resume");
   const std::string path = dir.file("run.h5");
