@@ -28,7 +28,7 @@ inline constexpr const char* kOperator = "lpm.Operator";
 struct BodyHandle {
   int id = 0;
   std::string lattice;  // "square" or "cubic"
-  Body body;  // under mpirun this process's band (scripting/distributed.hpp)
+  Body body;            // under mpirun this process's band (scripting/distributed.hpp)
   int simulations = 0;  // simulations made from it: the body is frozen once this is > 0
   // The whole body's counts, summed over the processes when they change (every process
   // makes the same edits), so that reading them needs no process but this one.

@@ -92,9 +92,14 @@ int lpm_body(lua_State* L) {
 
   auto& holder = new_handle<BodyHandle>(L, kBody);
   Lattice lattice = make_lattice(dim, spacing, box);  // under mpirun: this process's band
-  holder = std::make_unique<BodyHandle>(
-      BodyHandle{context(L)->next_id++, *lattice_name,
-                 Body(std::move(lattice), material, model, thickness), 0, 0, 0, {}});
+  holder =
+      std::make_unique<BodyHandle>(BodyHandle{context(L)->next_id++,
+                                              *lattice_name,
+                                              Body(std::move(lattice), material, model, thickness),
+                                              0,
+                                              0,
+                                              0,
+                                              {}});
   holder->particles = owned_particles(holder->body.lattice());
   holder->bonds = process_sum(holder->body.lattice().owned_bond_count());
   return 1;
@@ -118,7 +123,11 @@ int body_remove_particles(lua_State* L) {
   BodyHandle& b = check_mutable_body(L, "remove particles");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
-  const Index removed = process_sum(lattice.remove_particles(stack_predicate(L, 2, lattice.dim())));
+  Index removed =
+      0;  // under mpirun the predicate sees this process's band: it may fail on one only
+  on_every_process(
+      [&] { removed = lattice.remove_particles(stack_predicate(L, 2, lattice.dim())); });
+  removed = process_sum(removed);
   b.particles = owned_particles(lattice);
   b.bonds = process_sum(lattice.owned_bond_count());
   for (SetId id = 0; id < lattice.set_count(); ++id)
@@ -186,7 +195,8 @@ int body_point_set(lua_State* L) {
   BodyHandle& b = check_mutable_body(L, "add a point set");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
-  const SetId id = lattice.add_set(stack_predicate(L, 2, lattice.dim()));
+  SetId id = 0;
+  on_every_process([&] { id = lattice.add_set(stack_predicate(L, 2, lattice.dim())); });
   b.set_sizes.push_back(process_sum(static_cast<Index>(lattice.set(id).size())));
   push_set(L, 1, b.id, id);
   return 1;
@@ -204,7 +214,8 @@ SetId check_bc_set(lua_State* L, const BodyHandle& b) {
 // The handle of the body's last velocity condition.
 void push_velocity_bc(lua_State* L, const BodyHandle& b, SetId set, int axis) {
   auto* h = static_cast<VelocityBCHandle*>(lua_newuserdatauv(L, sizeof(VelocityBCHandle), 0));
-  *h = VelocityBCHandle{b.id, static_cast<int>(b.body.velocity_bcs().size()) - 1, axis, b.set_sizes[set]};
+  *h = VelocityBCHandle{b.id, static_cast<int>(b.body.velocity_bcs().size()) - 1, axis,
+                        b.set_sizes[set]};
   luaL_setmetatable(L, kVelocityBC);
 }
 
@@ -336,8 +347,7 @@ int set_indices(lua_State* L) {
 }
 
 int set_tostring(lua_State* L) {
-  const std::string s =
-      std::string(kSet) + ": " + std::to_string(set_size(L, 1)) + " particles";
+  const std::string s = std::string(kSet) + ": " + std::to_string(set_size(L, 1)) + " particles";
   lua_pushstring(L, s.c_str());
   return 1;
 }

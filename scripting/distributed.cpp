@@ -1,8 +1,9 @@
 #include "scripting/distributed.hpp"
 
-#include <cstdlib>
-
 #include <unistd.h>
+
+#include <cstdlib>
+#include <exception>
 
 #ifdef LPM_WITH_MPI
 #include <petscsys.h>
@@ -11,6 +12,7 @@
 #include "engine/distributed/partition.hpp"
 #include "engine/distributed/petsc_halo.hpp"
 #include "engine/io/root_work.hpp"
+#include "scripting/lua_support.hpp"
 #endif
 
 namespace lpm::scripting {
@@ -87,6 +89,38 @@ void fail_processes(const std::string& message, std::FILE* stream) {
   }
 }
 
+void on_every_process(const std::function<void()>& fn) {
+  if (process_count() == 1) {
+    fn();
+    return;
+  }
+  enum Kind : int { kNone = 0, kCallback, kArgument, kError };
+  int kind = kNone, arg = 0;
+  std::string message;
+  std::exception_ptr mine;
+  try {
+    fn();
+  } catch (const LuaCallbackError& e) {
+    kind = kCallback, message = e.what(), mine = std::current_exception();
+  } catch (const ArgError& e) {
+    kind = kArgument, arg = e.arg(), message = e.what(), mine = std::current_exception();
+  } catch (const std::exception& e) {
+    kind = kError, message = e.what(), mine = std::current_exception();
+  }
+  const int rank = process_rank(), size = process_count();
+  int first = kind == kNone ? size : rank;
+  MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, PETSC_COMM_WORLD);
+  if (first == size) return;
+  int head[3] = {kind, arg, static_cast<int>(message.size())};  // the first failing rank's
+  MPI_Bcast(head, 3, MPI_INT, first, PETSC_COMM_WORLD);
+  message.resize(static_cast<std::size_t>(head[2]));
+  MPI_Bcast(message.data(), head[2], MPI_CHAR, first, PETSC_COMM_WORLD);
+  if (rank == first) std::rethrow_exception(mine);
+  if (head[0] == kCallback) throw LuaCallbackError(message);
+  if (head[0] == kArgument) throw ArgError(head[1], message);
+  throw Error(message);
+}
+
 std::string root_text(const std::string& text) {
   if (process_count() == 1) return text;
   int length = static_cast<int>(text.size());
@@ -106,7 +140,8 @@ void on_root(const std::function<void()>& fn) {
 
 Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
   if (process_count() == 1) return Lattice(dim, spacing, box);
-  const auto [first, last] = band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
+  const auto [first, last] =
+      band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
   return Lattice::band(dim, spacing, box, first, last);
 }
 
@@ -124,14 +159,15 @@ std::vector<Index> whole_set(const Lattice& lattice, const std::vector<Index>& m
   MPI_Exscan(&owned, &offset, 1, MPI_LONG_LONG, MPI_SUM, PETSC_COMM_WORLD);
   if (process_rank() == 0) offset = 0;  // MPI_Exscan leaves rank 0's undefined
   std::vector<long long> mine(members.size());
-  for (std::size_t k = 0; k < members.size(); ++k) mine[k] = offset + (members[k] - lattice.owned_begin());
+  for (std::size_t k = 0; k < members.size(); ++k)
+    mine[k] = offset + (members[k] - lattice.owned_begin());
   int n = static_cast<int>(mine.size());
   std::vector<int> counts(size), displs(size, 0);
   MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
   for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
   std::vector<long long> all(static_cast<std::size_t>(displs.back() + counts.back()));
-  MPI_Allgatherv(mine.data(), n, MPI_LONG_LONG, all.data(), counts.data(), displs.data(), MPI_LONG_LONG,
-                 PETSC_COMM_WORLD);
+  MPI_Allgatherv(mine.data(), n, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
+                 MPI_LONG_LONG, PETSC_COMM_WORLD);
   return std::vector<Index>(all.begin(), all.end());
 }
 
@@ -158,8 +194,8 @@ StaticProblem part_problem(const Simulation& sim, const StaticProblem& problem) 
 }  // namespace
 
 PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& problem) {
-  const PartStaticSolution s =
-      solve_static_part(sim.body(), sim.operators(), petsc_halo(sim), part_problem(sim, problem), sim.damage());
+  const PartStaticSolution s = solve_static_part(sim.body(), sim.operators(), petsc_halo(sim),
+                                                 part_problem(sim, problem), sim.damage());
   return {s.displacement, s.reaction_totals, s.residual, s.constrained};
 }
 
@@ -171,8 +207,9 @@ struct PartsQuasiStatic::Impl {
 
 PartsQuasiStatic::PartsQuasiStatic(Simulation& sim, const StaticProblem& problem,
                                    const QuasiStaticOptions& options)
-    : impl_(new Impl{sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim), *sim.damage_law(),
-                                                part_problem(sim, problem), options)}) {
+    : impl_(new Impl{
+          sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim),
+                                     *sim.damage_law(), part_problem(sim, problem), options)}) {
   impl_->solver.set_damage(sim.damage());
 }
 
@@ -214,8 +251,11 @@ void fail_processes(const std::string& message, std::FILE* stream) {
   std::fprintf(stream, "%s\n", message.c_str());
 }
 void on_root(const std::function<void()>& fn) { fn(); }
+void on_every_process(const std::function<void()>& fn) { fn(); }
 std::string root_text(const std::string& text) { return text; }
-Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) { return Lattice(dim, spacing, box); }
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
+  return Lattice(dim, spacing, box);
+}
 Index process_sum(Index n) { return n; }
 std::vector<Index> whole_set(const Lattice&, const std::vector<Index>& members) { return members; }
 std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOptions& options) {

@@ -8,10 +8,9 @@
 #include <cstdio>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
-
-#include <optional>
 
 #include "engine/dynamics/simulation.hpp"
 #include "engine/io/output_hdf5.hpp"
@@ -55,6 +54,13 @@ std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOp
 // Serially fn just runs. Collective.
 void on_root(const std::function<void()>& fn);
 
+// Work every process does on its own particles (a predicate or value function of the
+// script called per particle): when it throws on any process, every process throws the
+// same error (that of the lowest failing rank, of the same kind: a Lua callback's error, a
+// bad argument or an lpm::Error), so the run ends normally on all with that message rather
+// than by MPI_Abort. Serially fn just runs. Collective.
+void on_every_process(const std::function<void()>& fn);
+
 // Rank 0's text on every process (the text itself serially). Collective.
 std::string root_text(const std::string& text);
 
@@ -86,7 +92,8 @@ PartsSolution solve_static_parts(Simulation& sim, const StaticProblem& problem);
 // in the simulation; the report's solution holds the reaction totals and the residual.
 class PartsQuasiStatic {
  public:
-  PartsQuasiStatic(Simulation& sim, const StaticProblem& problem, const QuasiStaticOptions& options);
+  PartsQuasiStatic(Simulation& sim, const StaticProblem& problem,
+                   const QuasiStaticOptions& options);
   ~PartsQuasiStatic();
   LoadStepReport step(double load_factor);
   Index constrained() const;  // prescribed dofs over every process

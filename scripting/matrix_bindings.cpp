@@ -311,7 +311,7 @@ int sim_stiffness_check(lua_State* L) {
 struct Entry {
   std::string name;
   std::vector<Index> particles;  // the simulation's own (under mpirun the part's owned members)
-  Index total = 0;                // the whole set's size
+  Index total = 0;               // the whole set's size
   int axis = 0;
   double value = 0.0;
   std::vector<double> values;  // per particle (a function value)
@@ -354,21 +354,25 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
     const Vec& X = s.body.lattice().reference_position();
     ensure_stack(L, dim + 3);
     entry.values.reserve(entry.particles.size());
-    for (Index p : entry.particles) {
-      lua_pushvalue(L, fn);
-      for (int a = 0; a < dim; ++a) lua_pushnumber(L, X[p * dim + a]);
-      protected_call(L, dim, 1);
-      if (lua_type(L, -1) != LUA_TNUMBER || !std::isfinite(lua_tonumber(L, -1))) {
-        const std::string got =
-            lua_type(L, -1) == LUA_TNUMBER ? "a non-finite number" : type_name(L, -1);
-        lua_pop(L, 2);
-        throw LuaCallbackError(where.where() + ": the value function returned " + got +
-                               " for particle " + std::to_string((sim.halo() ? sim.halo()->global_index(p) : p) + 1) +
-                               " (a number expected)");
-      }
-      entry.values.push_back(lua_tonumber(L, -1));
-      lua_pop(L, 1);
-    }
+    on_every_process(
+        [&] {  // under mpirun at this process's particles: a failure is every process's
+          for (Index p : entry.particles) {
+            lua_pushvalue(L, fn);
+            for (int a = 0; a < dim; ++a) lua_pushnumber(L, X[p * dim + a]);
+            protected_call(L, dim, 1);
+            if (lua_type(L, -1) != LUA_TNUMBER || !std::isfinite(lua_tonumber(L, -1))) {
+              const std::string got =
+                  lua_type(L, -1) == LUA_TNUMBER ? "a non-finite number" : type_name(L, -1);
+              lua_pop(L, 2);
+              throw LuaCallbackError(
+                  where.where() + ": the value function returned " + got + " for particle " +
+                  std::to_string((sim.halo() ? sim.halo()->global_index(p) : p) + 1) +
+                  " (a number expected)");
+            }
+            entry.values.push_back(lua_tonumber(L, -1));
+            lua_pop(L, 1);
+          }
+        });
     lua_pop(L, 1);
   } else {
     const std::string message =
@@ -430,7 +434,8 @@ Problem read_problem(lua_State* L, const Options& o, const SimulationRef& s) {
   for (const Entry& e : p.tractions)
     p.problem.tractions.push_back(Traction{e.particles, e.axis, e.value});
   if (o.has("forces")) {
-    const auto f = o.numbers("forces", {static_cast<std::size_t>(whole_particles(s.sim) * s.body.dim())});
+    const auto f =
+        o.numbers("forces", {static_cast<std::size_t>(whole_particles(s.sim) * s.body.dim())});
     p.problem.forces = Eigen::Map<const Vec>(f.data(), static_cast<Index>(f.size()));
   }
   return p;

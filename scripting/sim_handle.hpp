@@ -25,8 +25,8 @@ struct SimHandle {
   std::unique_ptr<Simulation> sim;
   // Under mpirun (scripting/distributed.hpp) sim holds this process's part, and no process
   // the whole body: its counts are kept here, from the body handle.
-  Index bonds = 0;                // the whole body's
-  std::vector<Index> set_sizes;   // the whole body's, per set id
+  Index bonds = 0;               // the whole body's
+  std::vector<Index> set_sizes;  // the whole body's, per set id
   const Body& body() const { return sim->body(); }
   std::vector<StepHook> hooks;
   std::vector<ReactionProbe> reactions;

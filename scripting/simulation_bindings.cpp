@@ -265,7 +265,8 @@ int sim_set(lua_State* L) {
   if (lua_type(L, 3) == LUA_TTABLE) {
     const Index n = whole_particles(sim);  // the whole body's, also under mpirun
     const auto v = read_numbers(L, 3, 3, name, static_cast<std::size_t>(n * w));
-    values = part_field(sim, Eigen::Map<const Vec>(v.data(), n * w), w);  // this process's particles
+    values =
+        part_field(sim, Eigen::Map<const Vec>(v.data(), n * w), w);  // this process's particles
   } else if (lua_type(L, 3) == LUA_TFUNCTION) {
     // At this process's particles (under mpirun its part's, ghosts included: the function
     // of the position gives their owners' values).
@@ -275,24 +276,27 @@ int sim_set(lua_State* L) {
     const Halo* halo = sim.halo();
     values.resize(n * w);
     ensure_stack(L, dim + w + 3);
-    for (Index p = 0; p < n; ++p) {
-      lua_pushvalue(L, 3);
-      for (int a = 0; a < dim; ++a) lua_pushnumber(L, X[p * dim + a]);
-      protected_call(L, dim, w);
-      for (int c = 0; c < w; ++c) {
-        const int idx = -w + c;
-        if (lua_type(L, idx) != LUA_TNUMBER) {
-          const std::string got = type_name(L, idx);
-          lua_pop(L, w);
-          throw LuaCallbackError(fn.where() + ": the function given to sim:set('" + name +
-                                 "') returned " + got + " as value " + std::to_string(c + 1) +
-                                 " for particle " + std::to_string((halo ? halo->global_index(p) : p) + 1) +
-                                 " (" + std::to_string(w) + " number" + (w > 1 ? "s" : "") + " expected)");
+    on_every_process([&] {  // a failure on one process's particles is every process's
+      for (Index p = 0; p < n; ++p) {
+        lua_pushvalue(L, 3);
+        for (int a = 0; a < dim; ++a) lua_pushnumber(L, X[p * dim + a]);
+        protected_call(L, dim, w);
+        for (int c = 0; c < w; ++c) {
+          const int idx = -w + c;
+          if (lua_type(L, idx) != LUA_TNUMBER) {
+            const std::string got = type_name(L, idx);
+            lua_pop(L, w);
+            throw LuaCallbackError(
+                fn.where() + ": the function given to sim:set('" + name + "') returned " + got +
+                " as value " + std::to_string(c + 1) + " for particle " +
+                std::to_string((halo ? halo->global_index(p) : p) + 1) + " (" + std::to_string(w) +
+                " number" + (w > 1 ? "s" : "") + " expected)");
+          }
+          values[p * w + c] = lua_tonumber(L, idx);
         }
-        values[p * w + c] = lua_tonumber(L, idx);
+        lua_pop(L, w);
       }
-      lua_pop(L, w);
-    }
+    });
   } else {
     throw ArgError(3, expected(L, 3, "table or function"));
   }

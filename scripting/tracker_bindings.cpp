@@ -1,6 +1,7 @@
 // sim:crack_tracker{...} and the crack-tracker handle (lpm.CrackTracker): tip, lengths, speeds.
 #include <cmath>
 
+#include "scripting/distributed.hpp"
 #include "scripting/sim_handle.hpp"
 
 namespace lpm::scripting {
@@ -121,7 +122,7 @@ int sim_crack_tracker(lua_State* L) {
   const int type = o.push("region");
   if (type == LUA_TFUNCTION) {
     try {
-      region = sim.add_set(stack_predicate(L, -1, dim));
+      on_every_process([&] { region = sim.add_set(stack_predicate(L, -1, dim)); });  // on the part
     } catch (...) {
       lua_pop(L, 1);
       throw;

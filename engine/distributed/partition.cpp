@@ -51,9 +51,11 @@ PartPlan plan_part(const Lattice& whole, int rank, std::vector<Index> bounds) {
 }
 
 std::pair<Index, Index> band_layers(Index layers, int rank, int ranks) {
-  LPM_REQUIRE(ranks >= 1 && rank >= 0 && rank < ranks, "rank ", rank, " out of range [0, ", ranks, ")");
-  LPM_REQUIRE(layers >= ranks, "the body has ", layers, " layers of particles along its slowest axis, fewer than the ",
-              ranks, " processes: each process needs at least one (use fewer processes)");
+  LPM_REQUIRE(ranks >= 1 && rank >= 0 && rank < ranks, "rank ", rank, " out of range [0, ", ranks,
+              ")");
+  LPM_REQUIRE(layers >= ranks, "the body has ", layers,
+              " layers of particles along its slowest axis, fewer than the ", ranks,
+              " processes: each process needs at least one (use fewer processes)");
   return {layers * rank / ranks, layers * (rank + 1) / ranks};
 }
 
@@ -61,13 +63,15 @@ PartPlan plan_band(const Lattice& band, int rank, const std::vector<Index>& owne
   LPM_REQUIRE(band.is_band(), "plan_band needs a band of a lattice (Lattice::band)");
   const int ranks = static_cast<int>(owned_counts.size());
   LPM_REQUIRE(rank >= 0 && rank < ranks, "rank ", rank, " out of range [0, ", ranks, ")");
-  LPM_REQUIRE(owned_counts[rank] == band.owned_end() - band.owned_begin(), "process ", rank, " owns ",
-              band.owned_end() - band.owned_begin(), " particles, not ", owned_counts[rank]);
+  LPM_REQUIRE(owned_counts[rank] == band.owned_end() - band.owned_begin(), "process ", rank,
+              " owns ", band.owned_end() - band.owned_begin(), " particles, not ",
+              owned_counts[rank]);
   PartPlan plan;
   plan.rank = rank;
   plan.bounds.assign(ranks + 1, 0);
   for (int r = 0; r < ranks; ++r) {
-    LPM_REQUIRE(owned_counts[r] >= 1, "process ", r, " of ", ranks, " owns no particle: every particle of its ",
+    LPM_REQUIRE(owned_counts[r] >= 1, "process ", r, " of ", ranks,
+                " owns no particle: every particle of its ",
                 "layers was removed (use fewer processes)");
     plan.bounds[r + 1] = plan.bounds[r] + owned_counts[r];
   }
@@ -87,11 +91,14 @@ PartPlan plan_band(const Lattice& band, int rank, const std::vector<Index>& owne
   plan.ghost_owner.resize(plan.particles.size());
   for (std::size_t k = 0; k < plan.particles.size(); ++k) {
     const Index p = plan.particles[k];
-    LPM_REQUIRE(p >= 0 && p < plan.bounds.back(), "the processes built different bodies: particle ", p,
-                " of this band lies outside the body's ", plan.bounds.back(), " (a predicate given to ",
+    LPM_REQUIRE(p >= 0 && p < plan.bounds.back(), "the processes built different bodies: particle ",
+                p, " of this band lies outside the body's ", plan.bounds.back(),
+                " (a predicate given to ",
                 "remove_particles must be a function of the position alone)");
     plan.ghost_owner[k] =
-        static_cast<int>(std::upper_bound(plan.bounds.begin(), plan.bounds.end(), p) - plan.bounds.begin()) - 1;
+        static_cast<int>(std::upper_bound(plan.bounds.begin(), plan.bounds.end(), p) -
+                         plan.bounds.begin()) -
+        1;
   }
   return plan;
 }

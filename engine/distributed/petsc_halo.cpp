@@ -146,8 +146,8 @@ std::vector<double> PetscHalo::gather_on_root(const double* owned, int width) co
     displs[r] = static_cast<int>(bounds_[r] * width);
   }
   std::vector<double> whole(rank_ == 0 ? bounds_.back() * width : 0);
-  check_mpi(MPI_Gatherv(owned, counts[rank_], MPI_DOUBLE, whole.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
-                        comm_),
+  check_mpi(MPI_Gatherv(owned, counts[rank_], MPI_DOUBLE, whole.data(), counts.data(),
+                        displs.data(), MPI_DOUBLE, 0, comm_),
             "MPI_Gatherv");
   return whole;
 }
@@ -158,7 +158,8 @@ std::vector<double> PetscHalo::gather_per_process(const double* values, int n) c
   return all;
 }
 
-DistributedPart distribute(const Body& whole, MPI_Comm comm) {  // the whole body or this process's band
+// `whole`: the whole body, or this process's band of it.
+DistributedPart distribute(const Body& whole, MPI_Comm comm) {
   int rank = 0, size = 1;
   check_mpi(MPI_Comm_rank(comm, &rank), "MPI_Comm_rank");
   check_mpi(MPI_Comm_size(comm, &size), "MPI_Comm_size");
@@ -173,7 +174,8 @@ DistributedPart distribute(const Body& whole, MPI_Comm comm) {  // the whole bod
   const Lattice& band = whole.lattice();
   const long long mine = band.owned_end() - band.owned_begin();
   std::vector<long long> counts(size);
-  check_mpi(MPI_Allgather(&mine, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, comm), "MPI_Allgather");
+  check_mpi(MPI_Allgather(&mine, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, comm),
+            "MPI_Allgather");
   // A plan that fails on one process (a ghost outside the body) fails on all, before the
   // collective construction of the halo.
   PartPlan plan;
@@ -186,9 +188,10 @@ DistributedPart distribute(const Body& whole, MPI_Comm comm) {  // the whole bod
   int failed = !failure.empty();
   check_mpi(MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
   if (failed)
-    throw Error(failure.empty() ? "the processes built different bodies: a predicate given to remove_particles "
-                                  "must be a function of the position alone, the same on every process"
-                                : failure);
+    throw Error(failure.empty()
+                    ? "the processes built different bodies: a predicate given to remove_particles "
+                      "must be a function of the position alone, the same on every process"
+                    : failure);
   DistributedPart out{part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
   const int dim = band.dim();
   Vec X = out.body.lattice().reference_position();
@@ -196,8 +199,10 @@ DistributedPart distribute(const Body& whole, MPI_Comm comm) {  // the whole bod
   int bad = 0;
   for (Index q = 0; q < X.size(); ++q) bad |= X[q] != out.body.lattice().reference_position()[q];
   check_mpi(MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
-  LPM_REQUIRE(!bad, "the processes built different bodies: a predicate given to remove_particles must be a ",
-              "function of the position alone, the same on every process");
+  LPM_REQUIRE(
+      !bad,
+      "the processes built different bodies: a predicate given to remove_particles must be a ",
+      "function of the position alone, the same on every process");
   return out;
 }
 

@@ -109,7 +109,8 @@ Simulation::Simulation(Body body, SimulationOptions options)
 namespace {
 Body&& checked_part(Body& body, const Halo* halo) {
   const Lattice& lat = body.lattice();
-  LPM_REQUIRE(!lat.is_band(), "a band of a lattice (Lattice::band) holds ghost layers: simulate its part ",
+  LPM_REQUIRE(!lat.is_band(),
+              "a band of a lattice (Lattice::band) holds ghost layers: simulate its part ",
               "(distribute), not the band");
   if (!halo) return std::move(body);
   LPM_REQUIRE(lat.is_part(), "a distributed simulation needs a part of a lattice (Lattice::part)");
@@ -710,9 +711,10 @@ void Simulation::restore(const SimulationState& s) {
     LPM_REQUIRE(saved == N, "the saved state is for ", saved, " particles, this body has ", N);
     LPM_REQUIRE(s.u.size() == rows * dim && s.v.size() == rows * dim && s.sigma_t.size() == rows,
                 "the saved state's fields have different lengths");
-    LPM_REQUIRE(r0 >= 0 && r0 <= halo_->global_index(0) && r0 + rows >= halo_->global_index(local - 1) + 1,
-                "the saved rows [", r0, ", ", r0 + rows, ") do not cover this process's particles [",
-                halo_->global_index(0), ", ", halo_->global_index(local - 1) + 1, ")");
+    LPM_REQUIRE(
+        r0 >= 0 && r0 <= halo_->global_index(0) && r0 + rows >= halo_->global_index(local - 1) + 1,
+        "the saved rows [", r0, ", ", r0 + rows, ") do not cover this process's particles [",
+        halo_->global_index(0), ", ", halo_->global_index(local - 1) + 1, ")");
     SimulationState mine;
     mine.step = s.step;
     mine.external_work = s.external_work;
@@ -742,8 +744,8 @@ void Simulation::restore(const SimulationState& s) {
 void Simulation::restore_local(const SimulationState& s) {
   const auto n = ops_.dofs, N = ops_.particles;
   LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()),
-              "the saved state holds rows [", s.rows_begin, ", ", s.rows_begin + s.D.size(), ") of ", s.particles,
-              " particles, not the whole body");
+              "the saved state holds rows [", s.rows_begin, ", ", s.rows_begin + s.D.size(),
+              ") of ", s.particles, " particles, not the whole body");
   LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
               "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
   const std::size_t nb = 2 * velocity_groups_.size() + traction_groups_.size();

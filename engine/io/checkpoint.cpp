@@ -154,7 +154,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
       s.u = to_vec(read_rows(g.get(), "u", rows->first, rows->count, n, where));
       s.v = to_vec(read_rows(g.get(), "v", rows->first, rows->count, n, where));
       s.D = to_vec(read_rows(g.get(), "damage", rows->first, rows->count, n, where)).array();
-      s.sigma_t = to_vec(read_rows(g.get(), "stress_history", rows->first, rows->count, n, where)).array();
+      s.sigma_t =
+          to_vec(read_rows(g.get(), "stress_history", rows->first, rows->count, n, where)).array();
       s.rows_begin = rows->first;
       s.particles = n;
     } else {

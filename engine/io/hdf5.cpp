@@ -168,25 +168,30 @@ std::vector<double> read_doubles(hid_t parent, const std::string& name, const st
   return data;
 }
 
-std::vector<double> read_rows(hid_t parent, const std::string& name, Index first, Index count, Index& rows,
-                              const std::string& where) {
+std::vector<double> read_rows(hid_t parent, const std::string& name, Index first, Index count,
+                              Index& rows, const std::string& where) {
   const std::string what = "cannot read dataset '" + name + "'";
   Handle set = checked(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose, where, what);
   const std::vector<hsize_t> dims = dataset_dims(set.get(), where);
-  if (dims.empty() || dims.size() > 2) throw Error(where + ": dataset '" + name + "' is not a list of rows");
+  if (dims.empty() || dims.size() > 2)
+    throw Error(where + ": dataset '" + name + "' is not a list of rows");
   rows = static_cast<Index>(dims[0]);
   const hsize_t cols = dims.size() == 2 ? dims[1] : 1;
   if (first < 0 || count < 0 || first + count > rows)
-    throw Error(detail::concat(where, ": dataset '", name, "' has ", rows, " rows, not [", first, ", ",
-                               first + count, ")"));
+    throw Error(detail::concat(where, ": dataset '", name, "' has ", rows, " rows, not [", first,
+                               ", ", first + count, ")"));
   std::vector<double> data(static_cast<std::size_t>(count) * cols);
   if (count == 0) return data;
   Handle file_space = checked(H5Dget_space(set.get()), H5Sclose, where, what);
-  const hsize_t start[2] = {static_cast<hsize_t>(first), 0}, size[2] = {static_cast<hsize_t>(count), cols};
-  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), where, what);
-  Handle mem_space = checked(H5Screate_simple(static_cast<int>(dims.size()), size, nullptr), H5Sclose, where, what);
-  check(H5Dread(set.get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT, data.data()), where,
+  const hsize_t start[2] = {static_cast<hsize_t>(first), 0},
+                size[2] = {static_cast<hsize_t>(count), cols};
+  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), where,
         what);
+  Handle mem_space = checked(H5Screate_simple(static_cast<int>(dims.size()), size, nullptr),
+                             H5Sclose, where, what);
+  check(H5Dread(set.get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT,
+                data.data()),
+        where, what);
   return data;
 }
 

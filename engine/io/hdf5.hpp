@@ -93,8 +93,8 @@ void write_index(hid_t parent, const std::string& name, Index n, const std::stri
 std::vector<double> read_doubles(hid_t parent, const std::string& name, const std::string& where);
 // Rows [first, first + count) of an f64 dataset of rows x cols (1D: cols 1), flattened
 // row-major; `rows` receives the dataset's row count. Throws when they lie outside it.
-std::vector<double> read_rows(hid_t parent, const std::string& name, Index first, Index count, Index& rows,
-                              const std::string& where);
+std::vector<double> read_rows(hid_t parent, const std::string& name, Index first, Index count,
+                              Index& rows, const std::string& where);
 // The dimensions of a dataset.
 std::vector<hsize_t> dataset_dims(hid_t dataset, const std::string& where);
 bool has_link(hid_t parent, const std::string& name, const std::string& where);

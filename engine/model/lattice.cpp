@@ -37,8 +37,8 @@ std::array<Index, 3> Lattice::cells(int dim, double spacing, const std::vector<d
     LPM_REQUIRE(std::isfinite(lo) && std::isfinite(hi) && hi > lo, "box ", "xyz"[a],
                 " range [", lo, ", ", hi, "] is empty");
     n[a] = static_cast<Index>(std::llround((hi - lo) / spacing));
-    LPM_REQUIRE(n[a] >= 1, "box ", "xyz"[a], " length ", hi - lo,
-                " is shorter than one spacing ", spacing);
+    LPM_REQUIRE(n[a] >= 1, "box ", "xyz"[a], " length ", hi - lo, " is shorter than one spacing ",
+                spacing);
   }
   return n;
 }
@@ -51,14 +51,16 @@ Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
 Lattice Lattice::band(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
                       Index layer_end) {
   const Index layers = cells(dim, spacing, box)[dim - 1];
-  LPM_REQUIRE(layer_begin >= 0 && layer_begin < layer_end && layer_end <= layers, "layers [", layer_begin,
-              ", ", layer_end, ") are not a band of the lattice's ", layers, " layers along ", "xyz"[dim - 1]);
+  LPM_REQUIRE(layer_begin >= 0 && layer_begin < layer_end && layer_end <= layers, "layers [",
+              layer_begin, ", ", layer_end, ") are not a band of the lattice's ", layers,
+              " layers along ", "xyz"[dim - 1]);
   return Lattice(dim, spacing, box, layer_begin, layer_end);
 }
 
 // Layers [layer_begin, layer_end) owned, with one more on each side where the grid has it:
 // the whole lattice is the band of all its layers, without ghosts.
-Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin, Index layer_end)
+Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
+                 Index layer_end)
     : dim_(dim), spacing_(spacing), box_(box), kind_(Kind::Band) {
   cells_ = cells(dim, spacing, box);
   const Index layers = cells_[dim - 1], layer = cells_[0] * cells_[1] * cells_[2] / layers;
@@ -251,8 +253,9 @@ namespace lpm {
 
 Lattice Lattice::part(const std::vector<Index>& particles, Index owned_begin, Index owned_end) const {
   LPM_REQUIRE(!is_part(), "a part of a lattice cannot be split again");
-  LPM_REQUIRE(!is_band() || (owned_begin == owned_begin_ && owned_end == owned_end_), "a band's part owns the band's ",
-              "particles [", owned_begin_, ", ", owned_end_, "), not [", owned_begin, ", ", owned_end, ")");
+  LPM_REQUIRE(!is_band() || (owned_begin == owned_begin_ && owned_end == owned_end_),
+              "a band's part owns the band's ", "particles [", owned_begin_, ", ", owned_end_,
+              "), not [", owned_begin, ", ", owned_end, ")");
   LPM_REQUIRE(owned_begin <= owned_end, "owned range [", owned_begin, ", ", owned_end, ") is empty");
   const Index n = count();
   std::vector<Index> local(n, -1);

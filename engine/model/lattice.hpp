@@ -99,7 +99,8 @@ class Lattice {
 
  private:
   enum class Kind { Whole, Band, Part };
-  Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin, Index layer_end);
+  Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
+          Index layer_end);
   void build_bonds(Index first_cell, Index layer_begin, Index layer_end);
   Index remove_bonds_where(const std::function<bool(const Bond&)>& cut);
 

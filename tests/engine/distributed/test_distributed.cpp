@@ -52,7 +52,8 @@ double relative_difference(const std::vector<double>& a, const Eigen::Ref<const 
 // builds it under mpirun (scripting/distributed.cpp, make_lattice).
 Lattice lattice(int dim, double dp, const std::vector<double>& box, bool band) {
   if (!band) return Lattice(dim, dp, box);
-  const auto [first, last] = band_layers(Lattice::cells(dim, dp, box)[dim - 1], world_rank(), world_size());
+  const auto [first, last] =
+      band_layers(Lattice::cells(dim, dp, box)[dim - 1], world_rank(), world_size());
   return Lattice::band(dim, dp, box, first, last);
 }
 
@@ -107,9 +108,9 @@ double max_difference(const std::vector<double>& a, const Eigen::Ref<const lpm::
 
 // Runs `steps` of the whole body here and of this process's part (of the whole body, or of
 // `band`, this process's band of it), and compares.
-void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> up, std::array<double, 3> low,
-                         double above, double below, SimulationOptions options = {},
-                         const Body* band = nullptr) {
+void compare_with_serial(const Body& whole, Index steps, std::array<double, 3> up,
+                         std::array<double, 3> low, double above, double below,
+                         SimulationOptions options = {}, const Body* band = nullptr) {
   options.damage = true;
   const double dp = whole.spacing();
   Simulation serial(Body(whole), options);
@@ -206,7 +207,8 @@ TEST_CASE("bands: each process's band alone gives the part of the whole body wit
       const double n = static_cast<double>(halo.owned_end() - halo.owned_begin());
       return halo.gather_per_process(&n, 1);
     }();
-    for (int r = 0; r < world_size(); ++r) bounds[r + 1] = bounds[r] + static_cast<Index>(counts[r]);
+    for (int r = 0; r < world_size(); ++r)
+      bounds[r + 1] = bounds[r] + static_cast<Index>(counts[r]);
     REQUIRE(bounds.back() == whole.lattice().count());
     const PartPlan plan = plan_part(whole.lattice(), world_rank(), bounds);
     const Body expected = part_of(whole, plan);
@@ -233,8 +235,8 @@ TEST_CASE("bands: each process's band alone gives the part of the whole body wit
     Body odd = kalthoff_winkler(1e-3, true);
     const double edge = 0.040 + 0.010 * world_rank();  // a "random" predicate
     odd.lattice().remove_particles([&](const double* x) { return x[0] > edge; });
-    CHECK_THROWS_WITH_AS(distribute(odd, PETSC_COMM_WORLD), doctest::Contains("processes built different bodies"),
-                         Error);
+    CHECK_THROWS_WITH_AS(distribute(odd, PETSC_COMM_WORLD),
+                         doctest::Contains("processes built different bodies"), Error);
   }
 }
 
@@ -251,7 +253,8 @@ TEST_CASE("halo: the ghosts receive their owners' values, for fields of 1 and 2 
       for (int a = 0; a < width; ++a) CHECK(f[q * width + a] == 10.0 * halo.global_index(q) + a);
     // Gathered in the body's order: on every process, or on rank 0 alone (a checkpoint).
     const std::vector<double> all = halo.all_gather(f.data() + halo.owned_begin() * width, width);
-    const std::vector<double> root = halo.gather_on_root(f.data() + halo.owned_begin() * width, width);
+    const std::vector<double> root =
+        halo.gather_on_root(f.data() + halo.owned_begin() * width, width);
     REQUIRE(static_cast<Index>(all.size()) == whole.lattice().count() * width);
     for (Index g = 0; g < whole.lattice().count(); ++g)
       for (int a = 0; a < width; ++a) CHECK(all[g * width + a] == 10.0 * g + a);
@@ -340,8 +343,8 @@ TEST_CASE("Kalthoff-Winkler at 1 mm: 1000 steps distributed give the serial fiel
   // Each process builds its band alone, as lpm run does (the tension-only and midpoint
   // cases below split the whole body).
   const Body band = kalthoff_winkler(1e-3, true);
-  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0}, 0.125 - 2e-3,
-                      0.075 + 2e-3, {}, &band);
+  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0},
+                      0.125 - 2e-3, 0.075 + 2e-3, {}, &band);
 }
 
 TEST_CASE("Kalthoff-Winkler at 1 mm, tension-only damage: the serial fields bit for bit") {
@@ -366,8 +369,8 @@ TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial field
   // crack's damaged bonds straddle it; the tractions act on the first and last process.
   // Each process cuts the precrack in its own band.
   const Body band = crack_branching(1e-3, true);
-  compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,
-                      0.020 + 2e-3, {}, &band);
+  compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0},
+                      0.020 - 2e-3, 0.020 + 2e-3, {}, &band);
 }
 
 TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole body") {

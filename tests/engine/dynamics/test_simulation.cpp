@@ -867,6 +867,8 @@ TEST_CASE("a band of a lattice is no body to simulate: its ghost layers are not 
   // Lattice::band holds one layer of the neighbouring processes' particles on each side
   // (docs/ARCHITECTURE.md, "Distributed runs"); simulated as it stands they would be free
   // edges of extra particles. Only its part (distribute) is simulated.
-  Body band(Lattice::band(2, 1e-3, {0, 0, 4e-3, 4e-3}, 1, 3), lpm::test::steel(), Model::PlaneStress);
-  CHECK_THROWS_WITH_AS(Simulation(std::move(band)), doctest::Contains("simulate its part"), lpm::Error);
+  Body band(Lattice::band(2, 1e-3, {0, 0, 4e-3, 4e-3}, 1, 3), lpm::test::steel(),
+            Model::PlaneStress);
+  CHECK_THROWS_WITH_AS(Simulation(std::move(band)), doctest::Contains("simulate its part"),
+                       lpm::Error);
 }

@@ -171,10 +171,13 @@ TEST_CASE("a checkpoint's rows: what a process of a distributed run reads of it"
   CHECK(p.boundary == w.boundary);
   CHECK(p.trackers == w.trackers);
   const CheckpointRows beyond{1500, 101};
-  CHECK_THROWS_WITH_AS(read_checkpoint(path, &beyond), doctest::Contains("has 1600 rows, not [1500, 1601)"), Error);
+  CHECK_THROWS_WITH_AS(read_checkpoint(path, &beyond),
+                       doctest::Contains("has 1600 rows, not [1500, 1601)"), Error);
   auto other = plate_simulation();
-  CHECK_THROWS_WITH_AS(restore_checkpoint(*other, part, path), doctest::Contains("not the whole body"), Error);
-  CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("d.h5"), part), doctest::Contains("whole body's state"), Error);
+  CHECK_THROWS_WITH_AS(restore_checkpoint(*other, part, path),
+                       doctest::Contains("not the whole body"), Error);
+  CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("d.h5"), part),
+                       doctest::Contains("whole body's state"), Error);
 }
 
 TEST_CASE("a resumed output file keeps the checkpoint's rows and frames and drops the rest") {

@@ -447,7 +447,9 @@ Edits edit(Lattice& l) {
 
 }  // namespace
 
-TEST_CASE("band: a process's layers built alone are the whole lattice's, numbered in order, and sum to it") {
+TEST_CASE(
+    "band: a process's layers built alone are the whole lattice's, numbered in order, and sum to "
+    "it") {
   // Lattice::band (docs/ARCHITECTURE.md, "Distributed runs"): band-local q is the whole
   // body's offset + (q - owned_begin), offset the particles of the lower bands. Checked
   // against the whole lattice with the same edits, particle by particle and bond by bond.
@@ -480,7 +482,8 @@ TEST_CASE("band: a process's layers built alone are the whole lattice's, numbere
       for (Index q = 0; q < band.count(); ++q) {
         const Index g = global(q);
         REQUIRE((g >= 0 && g < whole.count()));
-        for (int a = 0; a < dim; ++a) CHECK(band.reference_position()[q * dim + a] == whole.reference_position()[g * dim + a]);
+        for (int a = 0; a < dim; ++a)
+          CHECK(band.reference_position()[q * dim + a] == whole.reference_position()[g * dim + a]);
       }
       const double layer_lo = box[dim - 1] + dp * static_cast<double>(layers * r / ranks - (r > 0));
       CHECK(band.reference_position()[dim - 1] == doctest::Approx(layer_lo + 0.5 * dp));
@@ -506,8 +509,10 @@ TEST_CASE("band: a process's layers built alone are the whole lattice's, numbere
     CHECK(owned_bonds == static_cast<Index>(whole.bonds().size()));
     CHECK(set_members == whole.set(we.set));
   }
-  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 2, 4), doctest::Contains("not a band"), Error);
-  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 1, 1), doctest::Contains("not a band"), Error);
+  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 2, 4),
+                       doctest::Contains("not a band"), Error);
+  CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 1, 1),
+                       doctest::Contains("not a band"), Error);
 }
 
 TEST_CASE("band: its part owns the band's owned particles") {

@@ -401,7 +401,9 @@ TEST_CASE("under mpirun: rank 0's summary values in the file, and a collected si
   CHECK(second.shapes.count("/fields/4") == 1);
 }
 
-TEST_CASE("under mpirun no process builds the whole body: its counts, sets and set fields are the serial ones") {
+TEST_CASE(
+    "under mpirun no process builds the whole body: its counts, sets and set fields are the serial "
+    "ones") {
   // Each process builds its band of the body's layers (scripting/distributed.cpp,
   // make_lattice) and edits it; what the API shows is the whole body's. A hole and a
   // precrack cross the boundaries of 2 and 3 processes (y = 10 mm; y = 6.67 and 13.3 mm
@@ -413,12 +415,15 @@ TEST_CASE("under mpirun no process builds the whole body: its counts, sets and s
     f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
          "local function report(dim)\n"
          "  local box = dim == 2 and {0, 0, 0.012, 0.020} or {0, 0, 0, 0.006, 0.005, 0.020}\n"
-         "  local body = lpm.body{spacing = 1e-3, box = box, model = dim == 2 and 'plane_stress' or '3d',\n"
+         "  local body = lpm.body{spacing = 1e-3, box = box, model = dim == 2 and 'plane_stress' "
+         "or '3d',\n"
          "                        material = steel}\n"
          "  -- s: the slowest axis, along which the processes' bands lie (y in 2D, z in 3D)\n"
-         "  local removed = body:remove_particles(function(x, y, z) return (x - 0.003)^2 + ((z or y) - 0.010)^2 < 0.0025^2 end)\n"
+         "  local removed = body:remove_particles(function(x, y, z) return (x - 0.003)^2 + ((z or "
+         "y) - 0.010)^2 < 0.0025^2 end)\n"
          "  local cut = dim == 2 and body:precrack{from = {0.006, 0.010}, to = {0.012, 0.010}}\n"
-         "                       or body:precrack{from = {0.003, 0, 0.010}, to = {0.006, 0, 0.010}, through = 'y'}\n"
+         "                       or body:precrack{from = {0.003, 0, 0.010}, to = {0.006, 0, "
+         "0.010}, through = 'y'}\n"
          "  local left = body:point_set(function(x) return x < 0.002 end)\n"
          "  local top = body:point_set(function(x, y, z) return (z or y) > 0.019 end)\n"
          "  local sum = 0\n"
@@ -432,10 +437,14 @@ TEST_CASE("under mpirun no process builds the whole body: its counts, sets and s
          "  local X = sim:get('reference_position', top)\n"
          "  local xs = 0\n"
          "  for _, a in ipairs(X) do xs = xs + a end\n"
-         "  io.write(string.format('%dD %d particles %d bonds %d removed %d cut %d %d set %d left %d top '\n"
-         "                         .. 'index sum %d sim %d %d v %.17g x %.17g %s\\n', dim, body:count(),\n"
-         "                         body:bond_count(), removed, cut, #left:indices(), left:count(), #top:indices(),\n"
-         "                         top:count(), sum, sim.particles, sim.bonds, vs, xs, tostring(body)))\n"
+         "  io.write(string.format('%dD %d particles %d bonds %d removed %d cut %d %d set %d left "
+         "%d top '\n"
+         "                         .. 'index sum %d sim %d %d v %.17g x %.17g %s\\n', dim, "
+         "body:count(),\n"
+         "                         body:bond_count(), removed, cut, #left:indices(), left:count(), "
+         "#top:indices(),\n"
+         "                         top:count(), sum, sim.particles, sim.bonds, vs, xs, "
+         "tostring(body)))\n"
          "end\n"
          "report(2)\n"
          "report(3)\n";
@@ -447,6 +456,34 @@ TEST_CASE("under mpirun no process builds the whole body: its counts, sets and s
            "local body = lpm.body{spacing = 1e-3, box = {0, 0, 0.02, 0.02}, material = steel}\n"
            "body:remove_particles(function(x) return x > 0.015 - 0.001 * lpm.rank end)\n"
            "local sim = lpm.simulation{body = body}\n";
+    // Errors raised at some particles only, so on the processes that hold them only.
+    std::ofstream local(dir / "local.lua");
+    local << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+             "local body = lpm.body{spacing = 1e-3, box = {0, 0, 0.02, 0.02}, material = steel}\n"
+             "local what = lpm.param('what', 'set')\n"
+             "local function check(x, y) if y > 0.015 then error('nothing above 15 mm') end return "
+             "x < 0.001 end\n"
+             "if what == 'set' then body:point_set(check) end\n"
+             "if what == 'remove' then body:remove_particles(check) end\n"
+             "local sim = lpm.simulation{body = body}\n"
+             "if what == 'velocity' then sim:set('velocity', function(x, y) check(x, y) return 0, "
+             "0 end) end\n"
+             "if what == 'tracker' then sim:crack_tracker{name = 't', origin = {0, 0}, region = "
+             "check} end\n";
+  }
+  // Every process ends with the failing process's message, once, and a normal exit.
+  for (const char* what : {"set", "remove", "velocity", "tracker"}) {
+    CAPTURE(what);
+    const Result r = run_in(
+        kWork / (std::string("local_") + what),
+        "timeout 60 " + mpirun(2) + " -q run " + (dir / "local.lua").string() + " what=" + what);
+    CHECK(r.status == 1);
+    const std::string message = "local.lua:4: nothing above 15 mm";
+    const auto first = r.err.find(message);
+    CHECK_MESSAGE(first != std::string::npos, r.err);
+    CHECK(r.err.find(message, first + 1) == std::string::npos);
+    CHECK(r.err.find("MPI_ABORT") == std::string::npos);
+    CHECK(r.err.find("process 1 of 2") == std::string::npos);
   }
   const Result serial = run_in(kWork / "bands1", kLpm + " -q run " + (dir / "bands.lua").string());
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
@@ -454,17 +491,20 @@ TEST_CASE("under mpirun no process builds the whole body: its counts, sets and s
   REQUIRE(serial.out.find("3D ") != std::string::npos);
   for (int n : {2, 3}) {
     CAPTURE(n);
-    const Result r = run_in(kWork / ("bands" + std::to_string(n)), "timeout 120 " + mpirun(n) + " -q run " +
-                                                                       (dir / "bands.lua").string());
+    const Result r = run_in(kWork / ("bands" + std::to_string(n)),
+                            "timeout 120 " + mpirun(n) + " -q run " + (dir / "bands.lua").string());
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out == serial.out);
   }
   // Fewer layers than processes, and bands that removed different particles: every process
   // stops with the message, and the run exits normally with status 1.
-  const Result few = run_in(kWork / "few", "timeout 60 " + mpirun(3) + " -q run " + (dir / "few.lua").string());
+  const Result few =
+      run_in(kWork / "few", "timeout 60 " + mpirun(3) + " -q run " + (dir / "few.lua").string());
   CHECK(few.status == 1);
-  CHECK(few.err.find("2 layers of particles along its slowest axis, fewer than the 3 processes") != std::string::npos);
-  const Result odd = run_in(kWork / "odd", "timeout 60 " + mpirun(2) + " -q run " + (dir / "odd.lua").string());
+  CHECK(few.err.find("2 layers of particles along its slowest axis, fewer than the 3 processes") !=
+        std::string::npos);
+  const Result odd =
+      run_in(kWork / "odd", "timeout 60 " + mpirun(2) + " -q run " + (dir / "odd.lua").string());
   CHECK(odd.status == 1);
   CHECK(odd.err.find("odd.lua:4: the processes built different bodies") != std::string::npos);
   CHECK(odd.err.find("MPI_ABORT") == std::string::npos);
