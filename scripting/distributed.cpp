@@ -270,6 +270,14 @@ Vec whole_field(const Simulation& sim, const Vec& local, int width) {
   return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
 }
 
+Vec root_field(const Simulation& sim, const Vec& local, int width) {
+  const Halo* halo = sim.halo();
+  if (!halo) return local;
+  const std::vector<double> all =
+      halo->gather_on_root(local.data() + halo->owned_begin() * width, width);
+  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
+}
+
 Vec part_field(const Simulation& sim, const Vec& whole, int width) {
   const Halo* halo = sim.halo();
   if (!halo) return whole;

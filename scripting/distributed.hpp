@@ -67,6 +67,8 @@ std::string root_text(const std::string& text);
 // A whole-body field (width values per particle) from the simulation's own: the same vector
 // serially; gathered from every owner in a distributed run (collective: every process).
 Vec whole_field(const Simulation& sim, const Vec& local, int width);
+// The same on rank 0 alone, empty elsewhere (what rank 0 alone uses: a picture).
+Vec root_field(const Simulation& sim, const Vec& local, int width);
 // This process's entries of a whole-body field (no communication).
 Vec part_field(const Simulation& sim, const Vec& whole, int width);
 // Particles of the whole body (the part's owned and ghost count are not it).

@@ -78,15 +78,15 @@ std::string default_component(const std::string& name) {
   return "magnitude";
 }
 
-Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component) {
+Vec part_scalar_field(Simulation& sim, const std::string& name, const std::string& component) {
   const int dim = sim.dim();
-  const Index n = whole_particles(sim);  // every result is the whole body's
+  const Index n = sim.particles();  // this process's (all of them serially)
   if (field_width(name, dim) == 0)
     throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
   const auto components = component_names(name, dim);
   if (name == "damage") {
     if (!component.empty()) throw Error("damage has no components (got '" + component + "')");
-    return whole_field(sim, sim.damage().matrix(), 1);
+    return sim.damage().matrix();
   }
   if (std::find(components.begin(), components.end(), component) == components.end())
     throw Error("unknown component '" + component + "' of " + name + " (expected " +
@@ -94,12 +94,11 @@ Vec scalar_field(Simulation& sim, const std::string& name, const std::string& co
   Vec out(n);
   if (name == "stress" && component == "max_principal") {
     // (1 - D) sigma_1(sigma0) = sigma_1((1 - D) sigma0), since 1 - D >= 0 (Eq. 4).
-    const Index own = sim.particles();
-    Arr s1(own);
-    max_principal(sim.undamaged_stress(), dim, own, s1);
-    return whole_field(sim, ((1.0 - sim.damage()) * s1).matrix(), 1);
+    Arr s1(n);
+    max_principal(sim.undamaged_stress(), dim, n, s1);
+    return ((1.0 - sim.damage()) * s1).matrix();
   }
-  const Vec values = field_values(sim, name);
+  const Vec values = own_field(sim, name);
   const int w = field_width(name, dim);
   if (name == "stress" && component == "mises") {
     for (Index p = 0; p < n; ++p) {
@@ -122,6 +121,10 @@ Vec scalar_field(Simulation& sim, const std::string& name, const std::string& co
                                  components.begin());
   for (Index p = 0; p < n; ++p) out[p] = values[p * w + c];
   return out;
+}
+
+Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component) {
+  return whole_field(sim, part_scalar_field(sim, name, component), 1);
 }
 
 }  // namespace lpm::scripting

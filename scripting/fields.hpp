@@ -24,5 +24,7 @@ std::string default_component(const std::string& name);
 // One scalar per particle: the component of the field. Throws lpm::Error naming the valid
 // components when the component is unknown.
 Vec scalar_field(Simulation& sim, const std::string& name, const std::string& component);
+// The same on this process's particles only (owned and ghosts), without gathering.
+Vec part_scalar_field(Simulation& sim, const std::string& name, const std::string& component);
 
 }  // namespace lpm::scripting

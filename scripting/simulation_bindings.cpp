@@ -628,28 +628,25 @@ int sim_snapshot(lua_State* L) {
   const auto slice_z = o.opt_number("slice_z");
   if (slice_z && dim == 2) o.fail("slice_z", "a 2D body has no slices");
 
-  const Vec values = scalar_field(sim, name, component);  // the whole body's
+  // The whole body's values and positions, gathered on rank 0 alone, which draws the
+  // picture; every process returns its figures.
   const Lattice& lattice = sim.body().lattice();
-  Vec X = whole_field(sim, lattice.reference_position(), dim);  // gathered under mpirun
-  Slice slice;
-  if (dim == 2) {
-    slice.x = std::move(X);
-    slice.value = values;
-  } else {
-    slice = slice_nearest(X, lattice.spacing(), lattice.box(), values, slice_z);
-  }
-  const Vec& xs = slice.x;
-  const Vec& vs = slice.value;
-  data.x = xs.data();
-  data.n = vs.size();
+  const Vec values = root_field(sim, part_scalar_field(sim, name, component), 1);
+  const Vec X = root_field(sim, lattice.reference_position(), dim);
   data.dim = dim;
-  data.value = vs.data();
   data.spacing = sim.body().spacing();
   data.title = o.opt_string("title").value_or(component.empty() ? name : name + " " + component);
   data.time = sim.time();
-  // Under mpirun rank 0 draws the picture; every process returns its figures.
   SnapshotInfo info{};
-  on_root([&] { info = write_png_snapshot(file, data); });
+  on_root([&] {
+    const Slice slice = dim == 2
+                            ? Slice{X, values, 0.0}
+                            : slice_nearest(X, lattice.spacing(), lattice.box(), values, slice_z);
+    data.x = slice.x.data();
+    data.n = slice.value.size();
+    data.value = slice.value.data();
+    info = write_png_snapshot(file, data);
+  });
   if (const Halo* halo = sim.halo()) {
     double figures[4] = {double(info.width), double(info.height), info.vmin, info.vmax};
     if (!is_root()) figures[0] = figures[1] = figures[2] = figures[3] = 0.0;

@@ -445,6 +445,9 @@ TEST_CASE(
          "#top:indices(),\n"
          "                         top:count(), sum, sim.particles, sim.bonds, vs, xs, "
          "tostring(body)))\n"
+         "  local shot = sim:snapshot{field = 'velocity', file = 'v' .. dim .. '.png'}\n"
+         "  io.write(string.format('picture %d x %d, %.17g to %.17g\\n', shot.width, shot.height,\n"
+         "                         shot.vmin, shot.vmax))\n"
          "end\n"
          "report(2)\n"
          "report(3)\n";
@@ -495,6 +498,9 @@ TEST_CASE(
                             "timeout 120 " + mpirun(n) + " -q run " + (dir / "bands.lua").string());
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out == serial.out);
+    // Rank 0 draws the pictures from the values gathered on it alone: the serial bytes.
+    for (const char* png : {"v2.png", "v3.png"})
+      CHECK(slurp(kWork / ("bands" + std::to_string(n)) / png) == slurp(kWork / "bands1" / png));
   }
   // Fewer layers than processes, and bands that removed different particles: every process
   // stops with the message, and the run exits normally with status 1.
