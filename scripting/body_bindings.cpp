@@ -123,10 +123,19 @@ int body_remove_particles(lua_State* L) {
   BodyHandle& b = check_mutable_body(L, "remove particles");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
+  // Under mpirun the predicate sees this process's band, so it may fail on one process
+  // only: it is evaluated first, everywhere, and the body changes only when it succeeded
+  // on all (as serially, a failed call leaves the body as it was).
+  const int dim = lattice.dim();
+  const double* X = lattice.reference_position().data();
+  std::vector<unsigned char> gone(static_cast<std::size_t>(lattice.count()));
+  on_every_process([&] {
+    const auto pred = stack_predicate(L, 2, dim);
+    for (Index p = 0; p < lattice.count(); ++p) gone[p] = pred(X + p * dim);
+  });
+  // remove_particles calls its predicate at each particle's position, in order.
   Index removed =
-      0;  // under mpirun the predicate sees this process's band: it may fail on one only
-  on_every_process(
-      [&] { removed = lattice.remove_particles(stack_predicate(L, 2, lattice.dim())); });
+      lattice.remove_particles([&](const double* x) { return gone[(x - X) / dim] != 0; });
   removed = process_sum(removed);
   b.particles = owned_particles(lattice);
   b.bonds = process_sum(lattice.owned_bond_count());
@@ -195,8 +204,17 @@ int body_point_set(lua_State* L) {
   BodyHandle& b = check_mutable_body(L, "add a point set");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
-  SetId id = 0;
-  on_every_process([&] { id = lattice.add_set(stack_predicate(L, 2, lattice.dim())); });
+  // The owned particles (a band's, under mpirun) for which the predicate holds, found on
+  // every process before any adds the set (see remove_particles).
+  const int dim = lattice.dim();
+  const double* X = lattice.reference_position().data();
+  std::vector<Index> members;
+  on_every_process([&] {
+    const auto pred = stack_predicate(L, 2, dim);
+    for (Index p = lattice.owned_begin(); p < lattice.owned_end(); ++p)
+      if (pred(X + p * dim)) members.push_back(p);
+  });
+  const SetId id = lattice.add_set(std::move(members));
   b.set_sizes.push_back(process_sum(static_cast<Index>(lattice.set(id).size())));
   push_set(L, 1, b.id, id);
   return 1;

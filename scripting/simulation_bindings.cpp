@@ -83,13 +83,22 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
 
 // What a process reads of a checkpoint's fields: all of them serially; under mpirun the rows
 // its part covers (its ghosts and owned particles, contiguous in the body's order), so that
-// no process holds the whole state.
+// no process holds the whole state. Everything else is read first: a checkpoint of a body of
+// another size is then read without rows, and restore_checkpoint's fingerprint refuses it on
+// every process alike. Collective under mpirun (a failure is every process's).
 Checkpoint read_checkpoint_for(const Simulation& sim, const std::string& path) {
   const Halo* halo = sim.halo();
   if (!halo) return read_checkpoint(path);
-  const Index first = halo->global_index(0), last = halo->global_index(halo->local_count() - 1);
-  const CheckpointRows rows{first, last + 1 - first};
-  return read_checkpoint(path, &rows);
+  Checkpoint c;
+  on_every_process([&] {
+    const CheckpointRows none{0, 0};
+    c = read_checkpoint(path, &none);
+    if (c.state.particles != halo->global_count()) return;
+    const Index first = halo->global_index(0), last = halo->global_index(halo->local_count() - 1);
+    const CheckpointRows rows{first, last + 1 - first};
+    c = read_checkpoint(path, &rows);
+  });
+  return c;
 }
 
 int sim_checkpoint(lua_State* L) {
@@ -460,16 +469,25 @@ void read_checkpoint_options(const Options& o, SimHandle& h, const OutputSpec& s
 void restore_from_restart(lua_State* L, SimHandle& h, const OutputSpec& spec) {
   ScriptContext& ctx = *context(L);
   if (ctx.restart_path.empty() || ctx.restart_used) return;
-  // Kept for the next simulation's sim:output when it is not this one's; under mpirun each
-  // simulation reads the rows of its own part.
-  if (!ctx.restart || h.sim->halo())
-    ctx.restart = std::make_shared<Checkpoint>(read_checkpoint_for(*h.sim, ctx.restart_path));
+  if (h.sim->halo()) {  // under mpirun: the checkpoint's fields only for its own simulation
+    Checkpoint meta;
+    on_every_process([&] {
+      const CheckpointRows none{0, 0};
+      meta = read_checkpoint(ctx.restart_path, &none);
+    });
+    const auto it = meta.text.find("output.path");
+    if (it == meta.text.end() || it->second != spec.path) return;
+    restore_into(L, h, read_checkpoint_for(*h.sim, ctx.restart_path), ctx.restart_path);
+    ctx.restart_used = true;
+    return;
+  }
+  if (!ctx.restart) ctx.restart = std::make_shared<Checkpoint>(read_checkpoint(ctx.restart_path));
   const auto it = ctx.restart->text.find("output.path");
   if (it != ctx.restart->text.end() && it->second == spec.path) {
     restore_into(L, h, *ctx.restart, ctx.restart_path);
     ctx.restart_used = true;
+    ctx.restart.reset();
   }
-  if (h.sim->halo() || ctx.restart_used) ctx.restart.reset();
 }
 
 int sim_output(lua_State* L) {

@@ -473,6 +473,48 @@ TEST_CASE(
              "0 end) end\n"
              "if what == 'tracker' then sim:crack_tracker{name = 't', origin = {0, 0}, region = "
              "check} end\n";
+    // Caught, those errors leave the body as it was on every process.
+    std::ofstream caught(dir / "caught.lua");
+    caught << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+              "local body = lpm.body{spacing = 1e-3, box = {0, 0, 0.02, 0.02}, material = steel}\n"
+              "local function check(x, y) if y > 0.015 then error('nothing above 15 mm') end "
+              "return x < 0.001 end\n"
+              "assert(not pcall(body.point_set, body, check))\n"
+              "assert(not pcall(body.remove_particles, body, check))\n"
+              "local left = body:point_set(function(x) return x < 0.001 end)\n"
+              "body:remove_particles(function(x, y) return y > 0.019 end)\n"
+              "io.write(left:count(), ' ', #left:indices(), ' ', body:count(), ' ', "
+              "body:bond_count(), '\\n')\n";
+    // A checkpoint of a smaller body: refused on every process alike.
+    std::ofstream ck(dir / "ck.lua");
+    ck << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+          "local body = lpm.body{spacing = 1e-3, box = {0, 0, 0.02, lpm.param('h', 0.02)}, "
+          "material = steel}\n"
+          "local sim = lpm.simulation{body = body}\n"
+          "if lpm.param('from', '') == '' then sim:checkpoint('c.h5') else "
+          "sim:restore(lpm.param('from', '')) end\n";
+  }
+  {
+    const Result one = run_in(kWork / "caught1", kLpm + " -q run " + (dir / "caught.lua").string());
+    REQUIRE_MESSAGE(one.status == 0, one.err);
+    // 20 x 19 particles after the top row's removal; bonds (nx - 1) ny + nx (ny - 1) + 2 (nx -
+    // 1)(ny - 1)
+    CHECK(one.out == "19 19 380 1405\n");
+    const Result two = run_in(
+        kWork / "caught2", "timeout 60 " + mpirun(2) + " -q run " + (dir / "caught.lua").string());
+    REQUIRE_MESSAGE(two.status == 0, two.err);
+    CHECK(two.out == one.out);
+    const Result save = run_in(kWork / "ck_small",
+                               "timeout 60 " + mpirun(2) + " -q run " + (dir / "ck.lua").string());
+    REQUIRE_MESSAGE(save.status == 0, save.err);
+    const Result bigger = run_in(
+        kWork / "ck_big", "timeout 60 " + mpirun(2) + " -q run " + (dir / "ck.lua").string() +
+                              " h=0.03 from=" + (kWork / "ck_small" / "c.h5").string());
+    CHECK(bigger.status == 1);
+    const auto first = bigger.err.find("does not belong to this simulation");
+    CHECK_MESSAGE(first != std::string::npos, bigger.err);
+    CHECK(bigger.err.find("does not belong to this simulation", first + 1) == std::string::npos);
+    CHECK(bigger.err.find("MPI_ABORT") == std::string::npos);
   }
   // Every process ends with the failing process's message, once, and a normal exit.
   for (const char* what : {"set", "remove", "velocity", "tracker"}) {
