@@ -74,9 +74,9 @@ void register_matrix(lua_State* L);
 struct SimulationRef {
   Simulation& sim;
   int body_id;
-  int body_sets;
   const Body& body;  // sim's own: under mpirun this process's part (sets of owned particles)
-  const std::vector<Index>& set_sizes;  // the whole body's, per set id
+  // The whole body's set sizes, per set id: the sets made before the simulation (the valid ones).
+  const std::vector<Index>& set_sizes;
 };
 // The matrix form's simulation argument. It refuses a distributed simulation unless
 // `distributed` (the solves that have a distributed version).

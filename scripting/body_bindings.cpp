@@ -32,9 +32,15 @@ int check_axis(lua_State* L, int arg, int dim) {
   }
 }
 
-// The whole body's particles: a band's owned ones summed over the processes. Collective.
-Index owned_particles(const Lattice& lattice) {
-  return process_sum(lattice.owned_end() - lattice.owned_begin());
+// The whole body's counts after an edit: a band's owned particles, bonds and set members
+// summed over the processes (every process makes the same edits). Collective.
+void recount(BodyHandle& b) {
+  const Lattice& lattice = b.body.lattice();
+  b.particles = process_sum(lattice.owned_end() - lattice.owned_begin());
+  b.bonds = process_sum(lattice.owned_bond_count());
+  b.set_sizes.resize(static_cast<std::size_t>(lattice.set_count()));
+  for (SetId id = 0; id < lattice.set_count(); ++id)
+    b.set_sizes[id] = process_sum(static_cast<Index>(lattice.set(id).size()));
 }
 
 void push_set(lua_State* L, int body_index, int body_id, SetId id) {
@@ -100,8 +106,7 @@ int lpm_body(lua_State* L) {
                                               0,
                                               0,
                                               {}});
-  holder->particles = owned_particles(holder->body.lattice());
-  holder->bonds = process_sum(holder->body.lattice().owned_bond_count());
+  recount(*holder);
   return 1;
 }
 
@@ -137,10 +142,7 @@ int body_remove_particles(lua_State* L) {
   Index removed =
       lattice.remove_particles([&](const double* x) { return gone[(x - X) / dim] != 0; });
   removed = process_sum(removed);
-  b.particles = owned_particles(lattice);
-  b.bonds = process_sum(lattice.owned_bond_count());
-  for (SetId id = 0; id < lattice.set_count(); ++id)
-    b.set_sizes[id] = process_sum(static_cast<Index>(lattice.set(id).size()));
+  recount(b);
   lua_pushinteger(L, removed);
   return 1;
 }

@@ -71,6 +71,10 @@ Vec whole_field(const Simulation& sim, const Vec& local, int width);
 Vec root_field(const Simulation& sim, const Vec& local, int width);
 // This process's entries of a whole-body field (no communication).
 Vec part_field(const Simulation& sim, const Vec& whole, int width);
+// The whole body's index of this process's particle `local` (itself serially), for messages.
+inline Index whole_index(const Simulation& sim, Index local) {
+  return sim.halo() ? sim.halo()->global_index(local) : local;
+}
 // Particles of the whole body (the part's owned and ghost count are not it).
 Index whole_particles(const Simulation& sim);
 

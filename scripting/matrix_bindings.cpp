@@ -336,7 +336,8 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
   const auto* set = static_cast<const SetHandle*>(lua_touserdata(L, -1));
   lua_pop(L, 1);
   if (set->body_id != s.body_id) e.fail("set", "the set belongs to another body");
-  if (set->id >= s.body_sets) e.fail("set", "the set was made after the simulation");
+  if (set->id >= static_cast<SetId>(s.set_sizes.size()))
+    e.fail("set", "the set was made after the simulation");
   entry.particles = s.body.lattice().set(set->id);
   entry.total = s.set_sizes[set->id];
   if (entry.total == 0) e.fail("set", "the set is empty");
@@ -364,10 +365,9 @@ Entry read_entry(lua_State* L, int index, bool displacement, const SimulationRef
               const std::string got =
                   lua_type(L, -1) == LUA_TNUMBER ? "a non-finite number" : type_name(L, -1);
               lua_pop(L, 2);
-              throw LuaCallbackError(
-                  where.where() + ": the value function returned " + got + " for particle " +
-                  std::to_string((sim.halo() ? sim.halo()->global_index(p) : p) + 1) +
-                  " (a number expected)");
+              throw LuaCallbackError(where.where() + ": the value function returned " + got +
+                                     " for particle " + std::to_string(whole_index(sim, p) + 1) +
+                                     " (a number expected)");
             }
             entry.values.push_back(lua_tonumber(L, -1));
             lua_pop(L, 1);

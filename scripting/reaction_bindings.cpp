@@ -77,7 +77,7 @@ int sim_reaction(lua_State* L) {
     }
     const auto* s = static_cast<SetHandle*>(lua_touserdata(L, -1));
     lua_pop(L, 1);
-    if (s->body_id != h.body_id || s->id >= h.body_sets)
+    if (s->body_id != h.body_id || s->id >= h.body_sets())
       o.fail("set", "the set belongs to another body");
     probe.set = s->id;
     probe.axis = o.axis("axis", h.sim->dim());

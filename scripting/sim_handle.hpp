@@ -21,12 +21,13 @@ struct StepHook {
 
 struct SimHandle {
   int body_id = 0;
-  int body_sets = 0;  // sets of the body when the simulation was made: the valid ones
   std::unique_ptr<Simulation> sim;
   // Under mpirun (scripting/distributed.hpp) sim holds this process's part, and no process
   // the whole body: its counts are kept here, from the body handle.
   Index bonds = 0;               // the whole body's
   std::vector<Index> set_sizes;  // the whole body's, per set id
+  // Sets of the body when the simulation was made: the valid ones.
+  int body_sets() const { return static_cast<int>(set_sizes.size()); }
   const Body& body() const { return sim->body(); }
   std::vector<StepHook> hooks;
   std::vector<ReactionProbe> reactions;

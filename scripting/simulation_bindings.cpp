@@ -252,7 +252,7 @@ int sim_get(lua_State* L) {
     push_array(L, values.data(), values.size());
     return 1;
   }
-  const SetId set = check_set(L, 3, h.body_id, h.body_sets);
+  const SetId set = check_set(L, 3, h.body_id, h.body_sets());
   const std::vector<Index> members = whole_set(sim.body().lattice(), sim.body().lattice().set(set));
   Vec picked(static_cast<Index>(members.size()) * w);
   for (std::size_t i = 0; i < members.size(); ++i)
@@ -282,7 +282,6 @@ int sim_set(lua_State* L) {
     const LuaRef fn(L, 3);
     const Vec& X = sim.body().lattice().reference_position();
     const Index n = sim.particles();
-    const Halo* halo = sim.halo();
     values.resize(n * w);
     ensure_stack(L, dim + w + 3);
     on_every_process([&] {  // a failure on one process's particles is every process's
@@ -295,11 +294,11 @@ int sim_set(lua_State* L) {
           if (lua_type(L, idx) != LUA_TNUMBER) {
             const std::string got = type_name(L, idx);
             lua_pop(L, w);
-            throw LuaCallbackError(
-                fn.where() + ": the function given to sim:set('" + name + "') returned " + got +
-                " as value " + std::to_string(c + 1) + " for particle " +
-                std::to_string((halo ? halo->global_index(p) : p) + 1) + " (" + std::to_string(w) +
-                " number" + (w > 1 ? "s" : "") + " expected)");
+            throw LuaCallbackError(fn.where() + ": the function given to sim:set('" + name +
+                                   "') returned " + got + " as value " + std::to_string(c + 1) +
+                                   " for particle " + std::to_string(whole_index(sim, p) + 1) +
+                                   " (" + std::to_string(w) + " number" + (w > 1 ? "s" : "") +
+                                   " expected)");
           }
           values[p * w + c] = lua_tonumber(L, idx);
         }
@@ -763,7 +762,7 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
     throw lpm::Error("the matrix form's operators and modes (sim:operator, sim:modes, sim:stiffness_check, "
                      "sim:export_operators) are not available under mpirun: run them on one process "
                      "(sim:solve_static and sim:solve_quasi_static are)");
-  return SimulationRef{*h.sim, h.body_id, h.body_sets, h.body(), h.set_sizes};
+  return SimulationRef{*h.sim, h.body_id, h.body(), h.set_sizes};
 }
 
 int lpm_simulation(lua_State* L) {
@@ -816,7 +815,6 @@ int lpm_simulation(lua_State* L) {
   auto& holder = new_handle<SimHandle>(L, kSimulation);
   auto h = std::make_unique<SimHandle>();
   h->body_id = body.id;
-  h->body_sets = body.body.lattice().set_count();
   h->sim = make_simulation(body.body, options);
   h->bonds = body.bonds;
   h->set_sizes = body.set_sizes;

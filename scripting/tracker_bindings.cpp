@@ -129,7 +129,7 @@ int sim_crack_tracker(lua_State* L) {
     }
   } else if (type == LUA_TUSERDATA && luaL_testudata(L, -1, kSet)) {
     const auto* s = static_cast<SetHandle*>(lua_touserdata(L, -1));
-    if (s->body_id != h.body_id || s->id >= h.body_sets) {
+    if (s->body_id != h.body_id || s->id >= h.body_sets()) {
       lua_pop(L, 1);
       o.fail("region", "the set belongs to another body");
     }

@@ -10,6 +10,10 @@ namespace {
 void check(PetscErrorCode code, const char* what) {
   if (code) throw Error(detail::concat("PETSc error ", static_cast<int>(code), " in ", what));
 }
+constexpr const char* kDifferentBodies =
+    "the processes built different bodies: a predicate given to remove_particles must be a "
+    "function of the position alone, the same on every process";
+
 void check_mpi(int code, const char* what) {
   if (code != MPI_SUCCESS) throw Error(detail::concat("MPI error ", code, " in ", what));
 }
@@ -187,11 +191,7 @@ DistributedPart distribute(const Body& whole, MPI_Comm comm) {
   }
   int failed = !failure.empty();
   check_mpi(MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
-  if (failed)
-    throw Error(failure.empty()
-                    ? "the processes built different bodies: a predicate given to remove_particles "
-                      "must be a function of the position alone, the same on every process"
-                    : failure);
+  if (failed) throw Error(failure.empty() ? kDifferentBodies : failure);
   DistributedPart out{part_of(whole, plan), std::make_shared<PetscHalo>(comm, plan)};
   const int dim = band.dim();
   Vec X = out.body.lattice().reference_position();
@@ -199,10 +199,7 @@ DistributedPart distribute(const Body& whole, MPI_Comm comm) {
   int bad = 0;
   for (Index q = 0; q < X.size(); ++q) bad |= X[q] != out.body.lattice().reference_position()[q];
   check_mpi(MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce");
-  LPM_REQUIRE(
-      !bad,
-      "the processes built different bodies: a predicate given to remove_particles must be a ",
-      "function of the position alone, the same on every process");
+  LPM_REQUIRE(!bad, kDifferentBodies);
   return out;
 }
 
