@@ -140,9 +140,15 @@ void on_root(const std::function<void()>& fn) {
 
 Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
   if (process_count() == 1) return Lattice(dim, spacing, box);
-  const auto [first, last] =
-      band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
-  return Lattice::band(dim, spacing, box, first, last);
+  // A band can fail on some processes only (a middle band has two ghost layers, an end band
+  // one, against the size limit): then every process has the error.
+  std::optional<Lattice> band;
+  on_every_process([&] {
+    const auto [first, last] =
+        band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
+    band.emplace(Lattice::band(dim, spacing, box, first, last));
+  });
+  return std::move(*band);
 }
 
 Index process_sum(Index n) {

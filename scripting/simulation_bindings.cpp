@@ -75,10 +75,13 @@ void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::st
   h.restored_from = path;
 }
 
-// Under mpirun the state's fields are whole on rank 0 only (Simulation::state), which
-// writes the file, in the serial layout.
-void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
-  on_root([&] { write_checkpoint(path, c); });  // complete before any process reads it
+// Under mpirun every process holds its own rows of the state (Simulation::state): they
+// write the file together, in the serial layout. It is complete, or every process has the
+// error, before any returns (collective).
+void write_checkpoint_file(const Simulation& sim, const std::string& path, const Checkpoint& c) {
+  CheckpointWriters writers;
+  if (const auto rows = output_rows(sim)) writers = {rows->comm, rows->root};
+  write_checkpoint(path, c, writers);
 }
 
 // What a process reads of a checkpoint's fields: all of them serially; under mpirun the rows
@@ -108,7 +111,7 @@ int sim_checkpoint(lua_State* L) {
   if (h.busy)
     throw lpm::Error("sim:checkpoint cannot be called from a step callback: the step is not "
                      "complete there (use sim:output{checkpoint_every = ...})");
-  write_checkpoint_file(path, capture(L, h));
+  write_checkpoint_file(*h.sim, path, capture(L, h));
   return 0;
 }
 
@@ -194,7 +197,7 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     // After the row, frame and callbacks of this step: a run resumed here continues with
     // the next step, as the uninterrupted one does.
     if (h.checkpoint_every > 0 && now % h.checkpoint_every == 0)
-      write_checkpoint_file(h.checkpoint_path, capture(L, h));
+      write_checkpoint_file(*h.sim, h.checkpoint_path, capture(L, h));
     progress.update(now, sim.time());
   }
   progress.finish();

@@ -67,7 +67,7 @@ set_tests_properties(downstream PROPERTIES LABELS "unit")
 if(LPM_WITH_MPI)
   file(GLOB LPM_DISTRIBUTED_TESTS CONFIGURE_DEPENDS engine/distributed/*.cpp)
   add_executable(test_distributed ${LPM_DISTRIBUTED_TESTS})
-  target_link_libraries(test_distributed PRIVATE doctest::doctest lpm_distributed)
+  target_link_libraries(test_distributed PRIVATE doctest::doctest lpm_distributed lpm_io)
   foreach(n 1 2 4)
     add_test(NAME mpi_${n} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n}
              --oversubscribe ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_distributed> ${MPIEXEC_POSTFLAGS})

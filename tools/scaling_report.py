@@ -197,10 +197,10 @@ def main():
       "of five behind the bonds between owned particles (the D exchange is not overlapped; the model above "
       "charges every exchange in full). Outside the model, "
       "and before any of that: each process builds only its band of the body's layers (`Lattice::band`), so "
-      "set-up memory scales with the part, and a restart reads each part's rows of the checkpoint alone; but "
-      "a checkpoint is gathered on rank 0, which writes it (6.4 GB of u, v, D and σ_t at 10⁸ particles, "
-      "beside its part), and `sim:get` gathers whole fields on every process, so 10⁸ particles need "
-      "checkpoints written collectively, as the run file is, first.")
+      "set-up memory scales with the part, the processes write a checkpoint together (each its own rows, "
+      "as the run file) and a restart reads each part's rows of it alone; but `sim:get` gathers whole "
+      "fields on every process (6.4 GB of u, v, D and σ_t at 10⁸ particles), so a script that reads "
+      "fields of 10⁸ particles needs them read per set or per process first.")
     w("")
     out = os.path.join(a.docs, "scaling.md")
     with open(out, "w") as f:

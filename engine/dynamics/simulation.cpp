@@ -667,18 +667,15 @@ double Simulation::stable_dt(int iterations) {
 SimulationState Simulation::state() const {
   SimulationState s;
   s.step = step_count_;
-  if (halo_) {  // the whole body's fields on rank 0 only, the scalars everywhere (collective)
-    const Index b = halo_->owned_begin();
+  if (halo_) {  // this process's owned rows of the fields, the scalars summed (collective)
+    const Index b = halo_->owned_begin(), n = halo_->owned_end() - b;
     const int dim = ops_.dim;
-    const auto whole = [&](const double* local, int width) {
-      const std::vector<double> all = halo_->gather_on_root(local + b * width, width);
-      return Vec(Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size())));
-    };
+    s.rows_begin = halo_->global_index(b);
     s.particles = halo_->global_count();
-    s.u = whole(u_.data(), dim);
-    s.v = whole(v_.data(), dim);
-    s.D = whole(D_.data(), 1).array();
-    s.sigma_t = whole(sigma_t_.data(), 1).array();
+    s.u = u_.segment(b * dim, n * dim);
+    s.v = v_.segment(b * dim, n * dim);
+    s.D = D_.segment(b, n);
+    s.sigma_t = sigma_t_.segment(b, n);
     s.external_work = halo_->sum(external_work_);
     for (const auto& g : velocity_groups_) {
       s.boundary.push_back(g.current);

@@ -72,8 +72,9 @@ struct SimulationOptions {
 struct SimulationState {
   Index step = 0;  // time = step * dt
   // u, v (particle-major), D and sigma_t: rows [rows_begin, rows_begin + D.size()) of a body
-  // of `particles` (-1: the rows are all of them). Under mpirun state() has them whole on
-  // rank 0 only, and a restoring process reads the rows its part covers.
+  // of `particles` (-1: the rows are all of them). Under mpirun state() has each process's
+  // owned rows (which write the checkpoint together), and a restoring process reads the rows
+  // its part covers.
   Vec u, v;
   Arr D, sigma_t;  // damage and the Rankine history of Eq. 5
   Index rows_begin = 0, particles = -1;
@@ -204,10 +205,11 @@ class Simulation {
 
   // Checkpoint and restart (engine/io/checkpoint.hpp). restore() checks sizes only; the
   // fingerprint check is the caller's (restore_checkpoint does it).
-  // Distributed (a halo): state() is the whole body's, its fields on rank 0 only (the
-  // scalars on every process), and restore() takes the rows of such a state that cover this
-  // part (SimulationState::rows_begin) and keeps its entries; the fingerprint combines
-  // every process's, after a "processes" part, so a checkpoint restarts on the same count.
+  // Distributed (a halo): state()'s fields are this process's owned rows of the whole body's
+  // (its scalars the whole body's, on every process; collective), and restore() takes rows
+  // of a whole state that cover this part (SimulationState::rows_begin) and keeps its entries; the
+  // fingerprint combines every process's, after a "processes" part, so a checkpoint restarts on the
+  // same count.
   SimulationState state() const;
   void restore(const SimulationState& state);
   // Boundary functions are evaluated at 0 and at `time` (a checkpoint's), so a changed

@@ -9,6 +9,11 @@
 #include <filesystem>
 
 #include "engine/io/hdf5.hpp"
+#include "engine/io/root_work.hpp"
+
+#ifdef LPM_HDF5_PARALLEL
+#include <mpi.h>
+#endif
 
 namespace lpm {
 
@@ -33,11 +38,32 @@ void sync_file(const std::string& path, const std::string& where) {
   ::close(fd);
 }
 
-void write_file(const std::string& tmp, const Checkpoint& c, const std::string& where) {
+// The particle fields of /state, each N x cols (1D when cols = 1): written whole here, or,
+// for a collective write, created with their space allocated at once and nothing filled, so
+// that every process's rows are raw data written later without touching the file's metadata.
+void field(hid_t group, const char* name, const double* data, Index rows, int cols, bool later,
+           const std::string& where) {
+  if (!later) return h5::write_matrix(group, name, data, rows, cols, where);
+  using namespace h5;
+  const std::string what = std::string("cannot create dataset '") + name + "'";
+  const hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
+  Handle space = checked(H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr), H5Sclose, where, what);
+  Handle dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, where, what);
+  check(H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY), where, what);
+  check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), where, what);
+  checked(
+      H5Dcreate2(group, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+      H5Dclose, where, what);
+}
+
+// Everything of the file; with fields_later, the particle fields' datasets are left for
+// write_rows (the state then holds one process's rows of state.particles).
+void write_file(const std::string& tmp, const Checkpoint& c, const std::string& where,
+                bool fields_later) {
   using namespace h5;
   const SimulationState& s = c.state;
-  LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()), where,
-              ": a checkpoint is written from the whole body's state (rank 0's under mpirun)");
+  LPM_REQUIRE(fields_later || (s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size())),
+              where, ": a checkpoint of part of a body is written by all its processes together");
   Handle file = checked(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
                         where, "cannot create the file");
   const hid_t root = file.get();
@@ -50,11 +76,11 @@ void write_file(const std::string& tmp, const Checkpoint& c, const std::string& 
   write_attribute(root, "dim", std::int64_t{c.dim}, where);
   {
     Handle g = create_group(root, "state", where);
-    const Index N = s.D.size();
-    write_vector(g.get(), "u", s.u.data(), N, c.dim, where);
-    write_vector(g.get(), "v", s.v.data(), N, c.dim, where);
-    write_vector(g.get(), "damage", s.D.data(), N, 1, where);
-    write_vector(g.get(), "stress_history", s.sigma_t.data(), N, 1, where);
+    const Index N = fields_later ? s.particles : s.D.size();
+    field(g.get(), "u", s.u.data(), N, c.dim, fields_later, where);
+    field(g.get(), "v", s.v.data(), N, c.dim, fields_later, where);
+    field(g.get(), "damage", s.D.data(), N, 1, fields_later, where);
+    field(g.get(), "stress_history", s.sigma_t.data(), N, 1, fields_later, where);
     write_vector(g.get(), "boundary", s.boundary.data(), Index(s.boundary.size()), 1, where);
     write_attribute(g.get(), "external_work", s.external_work, where);
     Handle t = create_group(g.get(), "trackers", where);
@@ -83,6 +109,84 @@ void write_file(const std::string& tmp, const Checkpoint& c, const std::string& 
   check(H5Fflush(root, H5F_SCOPE_GLOBAL), where, "cannot flush");
 }
 
+#ifdef LPM_HDF5_PARALLEL
+// Before anything collective touches the file: every process's rows are rows of the body,
+// and together they are as many as its particles (they are disjoint: each process's owned).
+void check_rows(const Checkpoint& c, const void* comm, const std::string& where) {
+  const SimulationState& s = c.state;
+  const Index first = s.rows_begin, count = s.D.size();
+  on_every_process_of(comm, [&] {
+    LPM_REQUIRE(s.particles >= 0 && first >= 0 && first + count <= s.particles &&
+                    s.u.size() == count * c.dim && s.v.size() == count * c.dim &&
+                    s.sigma_t.size() == count,
+                where, ": this process's rows [", first, ", ", first + count, ") are not rows of ",
+                s.particles, " particles");
+  });
+  long long total = count;
+  MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_LONG_LONG, MPI_SUM,
+                *static_cast<const MPI_Comm*>(comm));
+  LPM_REQUIRE(total == s.particles, where, ": the processes hold ", total, " rows of ", s.particles,
+              " particles");
+}
+
+// Every process's rows of the fields write_file left, through MPI-IO, collectively.
+void write_rows(const std::string& tmp, const Checkpoint& c, MPI_Comm comm,
+                const std::string& where) {
+  using namespace h5;
+  const SimulationState& s = c.state;
+  const Index first = s.rows_begin, count = s.D.size();
+  Handle fapl =
+      checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "cannot open the file for MPI-IO");
+  check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), where,
+        "cannot open the file for MPI-IO");
+  Handle file = checked(H5Fopen(tmp.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose, where,
+                        "cannot open the file for MPI-IO");
+  Handle dxpl =
+      checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, where, "cannot set up collective writes");
+  check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), where,
+        "cannot set up collective writes");
+  Handle g = open_group(file.get(), "state", where);
+  const auto rows = [&](const char* name, const double* data, int cols) {
+    const std::string what = std::string("cannot write dataset '") + name + "'";
+    Handle set = checked(H5Dopen2(g.get(), name, H5P_DEFAULT), H5Dclose, where, what);
+    Handle space = checked(H5Dget_space(set.get()), H5Sclose, where, what);
+    const hsize_t start[2] = {static_cast<hsize_t>(first), 0},
+                  size[2] = {static_cast<hsize_t>(count), static_cast<hsize_t>(cols)};
+    Handle mem = checked(H5Screate_simple(cols == 1 ? 1 : 2, size, nullptr), H5Sclose, where, what);
+    if (count > 0) {
+      check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), where,
+            what);
+    } else {
+      check(H5Sselect_none(space.get()), where, what);
+      check(H5Sselect_none(mem.get()), where, what);
+    }
+    check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, mem.get(), space.get(), dxpl.get(), data), where,
+          what);
+  };
+  rows("u", s.u.data(), c.dim);
+  rows("v", s.v.data(), c.dim);
+  rows("damage", s.D.data(), 1);
+  rows("stress_history", s.sigma_t.data(), 1);
+  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where, "cannot flush");  // collective
+}
+#endif
+
+// Publishes tmp as path: synced, then renamed over it; tmp is gone either way.
+void publish(const std::string& tmp, const std::string& path, const std::string& where) {
+  try {
+    sync_file(tmp, where);
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int reason = errno;
+    ::unlink(tmp.c_str());
+    throw Error(detail::concat(
+        where, ": cannot rename the new checkpoint over it: ", std::strerror(reason)));
+  }
+}
+
 herr_t collect_attribute(hid_t, const char* name, const H5A_info_t*, void* out) {
   static_cast<std::vector<std::string>*>(out)->emplace_back(name);
   return 0;
@@ -101,28 +205,50 @@ Checkpoint make_checkpoint(const Simulation& sim) {
   return c;
 }
 
-void write_checkpoint(const std::string& path, const Checkpoint& c) {
+void write_checkpoint(const std::string& path, const Checkpoint& c,
+                      const CheckpointWriters& writers) {
   LPM_REQUIRE(!path.empty(), "checkpoint path is empty");
   const std::string where = where_of(path);
   namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw Error(where + ": it is a directory");
-  // Beside the target (a rename within one file system is atomic), unique to the process.
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
   h5::ErrorSilencer silencer;
+  const bool together = writers.comm != nullptr;
+#ifndef LPM_HDF5_PARALLEL
+  if (together)
+    throw Error(where +
+                ": a distributed run's checkpoint needs an HDF5 built for MPI "
+                "(build with -DLPM_WITH_MPI=ON)");
+#endif
+#ifdef LPM_HDF5_PARALLEL
+  if (together) check_rows(c, writers.comm, where);
+#endif
+  // Beside the target (a rename within one file system is atomic), unique to rank 0's process.
+  std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  on_root_of(writers.comm, writers.root, [&] {
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) throw Error(where + ": it is a directory");
+    try {
+      write_file(tmp, c, where, together);
+      if (!together) publish(tmp, path, where);
+    } catch (...) {
+      ::unlink(tmp.c_str());
+      throw;
+    }
+  });
+  if (!together) return;
+#ifdef LPM_HDF5_PARALLEL
+  const MPI_Comm comm = *static_cast<const MPI_Comm*>(writers.comm);
+  int length = static_cast<int>(tmp.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, comm);
+  tmp.resize(static_cast<std::size_t>(length));
+  MPI_Bcast(tmp.data(), length, MPI_CHAR, 0, comm);
   try {
-    write_file(tmp, c, where);
-    sync_file(tmp, where);
+    on_every_process_of(writers.comm, [&] { write_rows(tmp, c, comm, where); });
   } catch (...) {
-    ::unlink(tmp.c_str());
+    if (writers.root) ::unlink(tmp.c_str());
     throw;
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int reason = errno;
-    ::unlink(tmp.c_str());
-    throw Error(detail::concat(where, ": cannot rename the new checkpoint over it: ",
-                               std::strerror(reason)));
-  }
+  on_root_of(writers.comm, writers.root, [&] { publish(tmp, path, where); });
+#endif
 }
 
 Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) {

@@ -9,6 +9,9 @@
 //   /extra       the front end's number and string attributes
 // A checkpoint is written to a temporary file beside the target, synced and renamed over
 // it, so a run killed at any moment leaves the previous checkpoint or the new one, whole.
+// Under mpirun the processes write it together (CheckpointWriters): rank 0 everything but
+// the particle fields, then every process its own rows of them, collectively; no process
+// holds the whole state. The file is the serial one.
 #pragma once
 #include <map>
 #include <string>
@@ -27,10 +30,24 @@ struct Checkpoint {
   std::map<std::string, std::string> text;   // /extra
 };
 
+// Under mpirun (Simulation::state) the fields are this process's owned rows.
 Checkpoint make_checkpoint(const Simulation& sim);
+
+// The processes that write one checkpoint (a distributed run; a parallel HDF5 build,
+// LPM_HDF5_PARALLEL): comm points at their MPI_Comm, root is true on its rank 0 alone. Each
+// passes the same checkpoint but for the fields, which are its rows [rows_begin, rows_begin
+// + D.size()) of state.particles; the rows of all processes cover the body once, in order.
+// Null comm: one process, whose fields are the whole body's.
+struct CheckpointWriters {
+  const void* comm = nullptr;
+  bool root = true;
+};
+
 // Throws lpm::Error naming the path and the reason (one line) when it cannot be written;
-// the file at path is then untouched.
-void write_checkpoint(const std::string& path, const Checkpoint& checkpoint);
+// the file at path is then untouched. With writers, collective: every process throws the
+// same error.
+void write_checkpoint(const std::string& path, const Checkpoint& checkpoint,
+                      const CheckpointWriters& writers = {});
 // Throws lpm::Error when the file is missing or is not an lpm checkpoint. With `rows`
 // ({first, count}), only those particles' rows of the fields are read (a process of a
 // distributed run reads the rows its part covers; SimulationState::rows_begin).

@@ -43,4 +43,38 @@ void on_root_of(const void* comm, bool root, const std::function<void()>& fn) {
 #endif
 }
 
+void on_every_process_of(const void* comm, const std::function<void()>& fn) {
+  if (!comm) {
+    fn();
+    return;
+  }
+#ifdef LPM_HDF5_PARALLEL
+  const MPI_Comm c = *static_cast<const MPI_Comm*>(comm);
+  int rank = 0, size = 1;
+  MPI_Comm_rank(c, &rank);
+  MPI_Comm_size(c, &size);
+  std::string error;
+  bool failed = false;
+  try {
+    fn();
+  } catch (const std::exception& e) {
+    failed = true;
+    error = e.what();
+  } catch (...) {
+    failed = true;
+  }
+  if (failed && error.empty()) error = "process " + std::to_string(rank) + " failed";
+  int first = failed ? rank : size;
+  MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, c);
+  if (first == size) return;
+  int length = static_cast<int>(error.size());
+  MPI_Bcast(&length, 1, MPI_INT, first, c);
+  error.resize(static_cast<std::size_t>(length));
+  MPI_Bcast(error.data(), length, MPI_CHAR, first, c);
+  throw Error(error);
+#else
+  fn();
+#endif
+}
+
 }  // namespace lpm

@@ -67,7 +67,7 @@ Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index 
   const Index lo = std::max<Index>(layer_begin - 1, 0), hi = std::min(layer_end + 1, layers);
   const Index total = (hi - lo) * layer;
   LPM_REQUIRE(total < (Index(1) << 31) / 4, "lattice of ", total, " particles is too large");
-  LPM_REQUIRE(layers * layer * dim < (Index(1) << 31), "lattice of ", layers * layer,
+  LPM_REQUIRE(layers * layer < (Index(1) << 31), "lattice of ", layers * layer,
               " particles is too large for the gathered fields of a distributed run");
   const Index first = lo * layer;
   grid_index_.resize(total);

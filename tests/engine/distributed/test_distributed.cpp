@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 
@@ -21,6 +22,7 @@
 #include "engine/distributed/partition.hpp"
 #include "engine/distributed/petsc_halo.hpp"
 #include "engine/dynamics/simulation.hpp"
+#include "engine/io/checkpoint.hpp"
 
 using namespace lpm;
 
@@ -371,6 +373,89 @@ TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial field
   const Body band = crack_branching(1e-3, true);
   compare_with_serial(crack_branching(1e-3), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0},
                       0.020 - 2e-3, 0.020 + 2e-3, {}, &band);
+}
+
+TEST_CASE("a checkpoint the processes write together is the serial one, and restores bit for bit") {
+  // Every process writes its own rows of the fields (CheckpointWriters), rank 0 the rest: the
+  // file must hold the serial run's fields exactly (the runs are equal bit for bit, above),
+  // in the serial layout, and the run restored from it must go on as the uninterrupted one.
+  // Branching at 1 mm: damage and both trackers are in the state after 400 steps.
+  const int rank = world_rank(), size = world_size();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("lpm_test_ckpt_" + std::to_string(size));
+  if (rank == 0) std::filesystem::create_directories(dir);
+  MPI_Barrier(PETSC_COMM_WORLD);
+  const std::string serial_path = (dir / "serial.h5").string(), path = (dir / "dist.h5").string();
+  SimulationOptions options;
+  options.damage = true;
+  const Body whole = crack_branching(1e-3), band = crack_branching(1e-3, true);
+  const double dp = 1e-3;
+  const auto trackers = [&](Simulation& sim) {
+    add_trackers(sim, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3, 0.020 + 2e-3, dp);
+  };
+  Simulation serial(Body(whole), options);
+  trackers(serial);
+  auto part = distribute(band, PETSC_COMM_WORLD);
+  const PetscHalo& halo = *part.halo;
+  Simulation dist(Body(part.body), options, part.halo);
+  trackers(dist);
+  serial.step(400);
+  dist.step(400);
+  REQUIRE(serial.damage().maxCoeff() > 0.5);  // the state holds damage
+  if (rank == 0) write_checkpoint(serial_path, make_checkpoint(serial));
+  const MPI_Comm comm = PETSC_COMM_WORLD;
+  write_checkpoint(path, make_checkpoint(dist), CheckpointWriters{&comm, rank == 0});
+  MPI_Barrier(PETSC_COMM_WORLD);  // the serial file is complete
+  const Checkpoint a = read_checkpoint(serial_path), b = read_checkpoint(path);
+  CHECK(b.state.D.size() == whole.lattice().count());  // the whole body, read whole
+  CHECK(b.state.u == a.state.u);
+  CHECK(b.state.v == a.state.v);
+  CHECK((b.state.D == a.state.D).all());
+  CHECK((b.state.sigma_t == a.state.sigma_t).all());
+  CHECK(b.state.step == a.state.step);
+  // Sums over processes (constraint forces, external work) in another order: 1e-12.
+  CHECK(b.state.external_work == doctest::Approx(a.state.external_work).epsilon(1e-12));
+  REQUIRE(b.state.boundary.size() == a.state.boundary.size());
+  for (std::size_t i = 0; i < a.state.boundary.size(); ++i)
+    CHECK(b.state.boundary[i] == doctest::Approx(a.state.boundary[i]).epsilon(1e-12));
+  REQUIRE(b.state.trackers.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    REQUIRE(b.state.trackers[k].size() == a.state.trackers[k].size());
+    for (std::size_t i = 0; i < a.state.trackers[k].size(); ++i)
+      CHECK(b.state.trackers[k][i] == doctest::Approx(a.state.trackers[k][i]).epsilon(1e-12));
+  }
+  // Restored on the parts from the rows each covers, 300 more steps: the uninterrupted run.
+  auto again = distribute(band, PETSC_COMM_WORLD);
+  Simulation restored(Body(again.body), options, again.halo);
+  trackers(restored);
+  const Index first = halo.global_index(0), last = halo.global_index(halo.local_count() - 1);
+  const CheckpointRows rows{first, last + 1 - first};
+  restore_checkpoint(restored, read_checkpoint(path, &rows), path);
+  serial.step(300);
+  restored.step(300);
+  const Index o = halo.owned_begin();
+  const auto gather = [&](const double* local, int width) {
+    return halo.all_gather(local + o * width, width);
+  };
+  const Arr Dr = restored.damage();
+  CHECK(max_difference(gather(restored.displacement().data(), 2), serial.displacement()) == 0.0);
+  CHECK(max_difference(gather(Dr.data(), 1), serial.damage().matrix()) == 0.0);
+  // A process whose rows do not fit the body: every process has the error, no file is left.
+  Checkpoint bad = make_checkpoint(dist);
+  if (rank == size - 1) bad.state.rows_begin += 1;
+  const std::string bad_path = (dir / "bad.h5").string();
+  if (size > 1) {
+    CHECK_THROWS_WITH_AS(write_checkpoint(bad_path, bad, CheckpointWriters{&comm, rank == 0}),
+                         doctest::Contains("are not rows of"), Error);
+    MPI_Barrier(PETSC_COMM_WORLD);
+    CHECK_FALSE(std::filesystem::exists(bad_path));
+    int leftovers = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      leftovers += e.path().filename().string().find(".tmp") != std::string::npos;
+    CHECK(leftovers == 0);
+  }
+  MPI_Barrier(PETSC_COMM_WORLD);
+  if (rank == 0) std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole body") {

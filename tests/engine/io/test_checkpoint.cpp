@@ -177,7 +177,7 @@ TEST_CASE("a checkpoint's rows: what a process of a distributed run reads of it"
   CHECK_THROWS_WITH_AS(restore_checkpoint(*other, part, path),
                        doctest::Contains("not the whole body"), Error);
   CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("d.h5"), part),
-                       doctest::Contains("whole body's state"), Error);
+                       doctest::Contains("written by all its processes together"), Error);
 }
 
 TEST_CASE("a resumed output file keeps the checkpoint's rows and frames and drops the rest") {

@@ -528,3 +528,18 @@ TEST_CASE("band: its part owns the band's owned particles") {
   CHECK(band.bonds().size() - part.bonds().size() == 2 * 3);
   CHECK_THROWS_WITH_AS(band.part(all, 4, 8), doctest::Contains("a band's part owns"), Error);
 }
+
+TEST_CASE("band: a body is limited by its particle count, not its values, and a band by its own") {
+  // A distributed run gathers whole fields by rows of particles (PetscHalo::all_gather), so
+  // the whole body may hold up to 2^31 - 1 particles, whatever the values per particle: a
+  // 3D column of 10 x 10 x 2e7 = 2e9 particles (6e9 displacement values) has bands, one
+  // of 10 x 10 x 2.2e7 has none. A band's own indices are int32 with room for 4 bond ends.
+  const double n = 2e7;
+  const Lattice band = Lattice::band(3, 1.0, {0, 0, 0, 10, 10, n}, 5, 7);
+  CHECK(band.count() == 4 * 100);  // layers 4 .. 7
+  CHECK(band.owned_end() - band.owned_begin() == 200);
+  CHECK_THROWS_WITH_AS(Lattice::band(3, 1.0, {0, 0, 0, 10, 10, 1.1 * n}, 5, 7),
+                       doctest::Contains("too large for the gathered fields"), Error);
+  CHECK_THROWS_WITH_AS(Lattice::band(3, 1.0, {0, 0, 0, 1000, 1000, 1000}, 0, 600),
+                       doctest::Contains("particles is too large"), Error);
+}
