@@ -801,112 +801,151 @@ class Fnv {
 };
 }  // namespace
 
-std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
-  std::vector<FingerprintPart> parts = local_fingerprint(time);
-  if (!halo_) return parts;
-  // Distributed: each part's hash over every process's, in rank order (the same on every
-  // process), after the process count, so a checkpoint restarts on the same count only.
-  std::vector<double> halves;
-  for (const auto& p : parts) {
-    halves.push_back(static_cast<double>(p.hash >> 32));
-    halves.push_back(static_cast<double>(p.hash & 0xffffffffu));
-  }
-  const std::vector<double> all = halo_->gather_per_process(halves.data(), static_cast<int>(halves.size()));
-  const int procs = halo_->size();
-  for (std::size_t k = 0; k < parts.size(); ++k) {
+// Each part hashes what every process has alike (FNV over the values) and, for what is per
+// particle, bond or dof, the sum mod 2^64 of one FNV hash per item of the whole body's, keyed
+// by its global index and summed over the items this process owns: the same for every split
+// of the body into parts, so a checkpoint restarts on any number of processes, or serially.
+namespace {
+struct PartHash {
+  Fnv whole;                // values every process has
+  std::uint64_t items = 0;  // the sum of the items' hashes
+  std::uint64_t count = 0;  // and their number
+  template <class... T>
+  void item(const T&... values) {
     Fnv h;
-    for (int r = 0; r < procs; ++r) {
-      h.value(all[r * halves.size() + 2 * k]);
-      h.value(all[r * halves.size() + 2 * k + 1]);
-    }
-    parts[k].hash = h.get();
+    (h.value(values), ...);
+    items += h.get();
+    ++count;
   }
-  Fnv h;
-  h.value(procs);
-  parts.insert(parts.begin(), {"processes", h.get(), detail::concat(procs, " processes")});
-  return parts;
-}
+};
+}  // namespace
 
-std::vector<FingerprintPart> Simulation::local_fingerprint(double time) const {
-  std::vector<FingerprintPart> parts;
+std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
+  const int dim = ops_.dim;
+  const Index begin = owned_begin(), end = owned_end();
+  const auto global = [&](Index q) -> std::int64_t { return halo_ ? halo_->global_index(q) : q; };
+  const auto owned = [&](Index q) { return q >= begin && q < end; };
+  enum { kLattice, kOperators, kMaterial, kParameters, kBoundary, kTrackers, kParts };
+  PartHash h[kParts];
+  std::vector<std::string> about(kParts);
   const Vec& X = body_.lattice().reference_position();
   {
-    Fnv h;
-    h.value(ops_.dim);
-    h.value(static_cast<int>(body_.model()));
-    h.value(body_.spacing());
-    h.value(body_.thickness());
-    h.add(X.data(), static_cast<std::size_t>(X.size()));
-    parts.push_back({"lattice", h.get(), detail::concat(halo_ ? halo_->global_count() : ops_.particles, " particles, Dp = ",
-                                                        body_.spacing(), " m")});
+    PartHash& p = h[kLattice];
+    p.whole.value(dim);
+    p.whole.value(static_cast<int>(body_.model()));
+    p.whole.value(body_.spacing());
+    p.whole.value(body_.thickness());
+    for (Index q = begin; q < end; ++q)
+      p.item(global(q), X[dim * q], X[dim * q + 1], dim == 3 ? X[dim * q + 2] : 0.0);
+    about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
+                                     " particles, Dp = ", body_.spacing(), " m");
   }
+  Index bonds = 0;
   {
-    Fnv h;
-    h.matrix(ops_.C);
-    h.matrix(ops_.Ct);
-    h.add(ops_.stress_weight.data()->data(), 6 * ops_.stress_weight.size());
-    h.add(ops_.entry_code.data(), ops_.entry_code.size());
-    h.add(ops_.bond_code.data(), ops_.bond_code.size());
-    h.add(ops_.stress_scale.data(), static_cast<std::size_t>(ops_.stress_scale.size()));
-    h.add(ops_.k.data(), static_cast<std::size_t>(ops_.k.size()));
-    h.value(ops_.T);
-    h.value(ops_.mass);
-    parts.push_back({"operators", h.get(), detail::concat(ops_.bonds, " bonds")});
+    PartHash& p = h[kOperators];
+    for (const auto& w : ops_.stress_weight) p.whole.add(w.data(), w.size());
+    for (const auto& n : ops_.half_normal) p.whole.add(n.data(), n.size());
+    p.whole.value(ops_.T);
+    p.whole.value(ops_.mass);
+    // The bonds (each the owner of its end i's) with their direction code and stiffness, and
+    // each particle's volume (stress_scale) and bond count: C, C^T and the entry codes follow.
+    const auto& list = body_.lattice().bonds();
+    for (std::size_t b = 0; b < list.size(); ++b) {
+      if (!owned(list[b].i)) continue;
+      p.item(global(list[b].i), global(list[b].j), ops_.bond_code[b],
+             ops_.k[static_cast<Index>(b)]);
+      ++bonds;
+    }
+    for (Index q = begin; q < end; ++q)
+      p.item(global(q), ops_.stress_scale[q], ops_.bond_counts[q]);
   }
   {
     const Material& m = body_.material();
-    Fnv h;
-    h.value(m.E);
-    h.value(m.nu);
-    h.value(m.rho);
-    h.value(m.strength.value_or(-1.0));
-    h.value(m.fracture_energy.value_or(-1.0));
-    parts.push_back({"material", h.get(), detail::concat("E = ", m.E, " Pa, nu = ", m.nu)});
+    PartHash& p = h[kMaterial];
+    p.whole.value(m.E);
+    p.whole.value(m.nu);
+    p.whole.value(m.rho);
+    p.whole.value(m.strength.value_or(-1.0));
+    p.whole.value(m.fracture_energy.value_or(-1.0));
+    about[kMaterial] = detail::concat("E = ", m.E, " Pa, nu = ", m.nu);
   }
   {
-    Fnv h;
-    h.value(dt_);
-    h.value(H_S());
-    h.text(regularization_);
-    h.value(static_cast<int>(options_.damage_at));
-    h.value(options_.tension_only_damage);
-    h.value(options_.stability_check_every);
-    h.add(elastic_.data(), elastic_.size());
-    parts.push_back({"parameters", h.get(), detail::concat("dt = ", dt_, " s, H_S = ", H_S())});
+    PartHash& p = h[kParameters];
+    p.whole.value(dt_);
+    p.whole.value(H_S());
+    p.whole.text(regularization_);
+    p.whole.value(static_cast<int>(options_.damage_at));
+    p.whole.value(options_.tension_only_damage);
+    p.whole.value(options_.stability_check_every);
+    if (!elastic_.empty())
+      for (Index q = begin; q < end; ++q)
+        if (elastic_[q]) p.item(global(q));  // the no-damage zones
+    about[kParameters] = detail::concat("dt = ", dt_, " s, H_S = ", H_S());
   }
   {
-    Fnv h;
+    PartHash& p = h[kBoundary];
+    std::string values;
+    std::int64_t group = 0;
     for (const auto* groups : {&velocity_groups_, &traction_groups_}) {
-      h.value(groups->size());
+      p.whole.value(groups->size());
       for (const auto& g : *groups) {
-        h.add(g.dofs.data(), g.dofs.size());
-        h.value(g.value(0.0));
-        h.value(g.value(time));
+        p.whole.value(g.value(0.0));
+        p.whole.value(g.value(time));
+        for (Index d : g.dofs)
+          if (owned(d / dim)) p.item(group, global(d / dim) * dim + d % dim);
+        ++group;
+        values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
       }
     }
-    std::string values;
-    for (const auto* groups : {&velocity_groups_, &traction_groups_})
-      for (const auto& g : *groups)
-        values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
-    parts.push_back({"boundary", h.get(),
-                     detail::concat(velocity_groups_.size(), " velocity and ",
-                                    traction_groups_.size(), " traction conditions, values at t = 0 -> ",
-                                    time, " s: ", values)});
+    about[kBoundary] =
+        detail::concat(velocity_groups_.size(), " velocity and ", traction_groups_.size(),
+                       " traction conditions, values at t = 0 -> ", time, " s: ", values);
   }
   {
-    Fnv h;
-    h.value(trackers_.size());
+    PartHash& p = h[kTrackers];
+    p.whole.value(trackers_.size());
+    std::int64_t k = 0;
     for (const auto& t : trackers_) {
-      h.text(t.name());
-      h.add(t.origin().data(), 3);
-      h.add(t.region().data(), t.region().size());
+      p.whole.text(t.name());
+      p.whole.add(t.origin().data(), 3);
       const CrackTrackerOptions& o = t.options();
-      h.value(o.threshold);
-      h.value(o.path_spacing);
-      h.value(o.speed_window);
-      h.value(o.max_speed);
+      p.whole.value(o.threshold);
+      p.whole.value(o.path_spacing);
+      p.whole.value(o.speed_window);
+      p.whole.value(o.max_speed);
+      for (Index q : t.region())
+        if (owned(q)) p.item(k, global(q));
+      ++k;
     }
-    parts.push_back({"trackers", h.get(), detail::concat(trackers_.size(), " crack trackers")});
+    about[kTrackers] = detail::concat(trackers_.size(), " crack trackers");
+  }
+  // The items' sums and counts over the processes: 32-bit halves, exact in a double.
+  std::vector<double> halves;
+  for (const PartHash& p : h)
+    for (std::uint64_t x : {p.items, p.count}) {
+      halves.push_back(static_cast<double>(x >> 32));
+      halves.push_back(static_cast<double>(x & 0xffffffffu));
+    }
+  const int n = static_cast<int>(halves.size());
+  const std::vector<double> all = halo_ ? halo_->gather_per_process(halves.data(), n) : halves;
+  const int procs = halo_ ? halo_->size() : 1;
+  bonds = halo_ ? static_cast<Index>(std::llround(halo_->sum(static_cast<double>(bonds)))) : bonds;
+  about[kOperators] = detail::concat(bonds, " bonds");
+  static const char* const names[kParts] = {"lattice",    "operators", "material",
+                                            "parameters", "boundary",  "trackers"};
+  std::vector<FingerprintPart> parts;
+  for (int k = 0; k < kParts; ++k) {
+    std::uint64_t items = 0, count = 0;
+    for (int r = 0; r < procs; ++r) {
+      const double* x = &all[static_cast<std::size_t>(r) * n + 4 * k];
+      items += (static_cast<std::uint64_t>(x[0]) << 32) | static_cast<std::uint64_t>(x[1]);
+      count += (static_cast<std::uint64_t>(x[2]) << 32) | static_cast<std::uint64_t>(x[3]);
+    }
+    Fnv f;
+    f.value(h[k].whole.get());
+    f.value(items);
+    f.value(count);
+    parts.push_back({names[k], f.get(), about[k]});
   }
   return parts;
 }

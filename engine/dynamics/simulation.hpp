@@ -207,9 +207,9 @@ class Simulation {
   // fingerprint check is the caller's (restore_checkpoint does it).
   // Distributed (a halo): state()'s fields are this process's owned rows of the whole body's
   // (its scalars the whole body's, on every process; collective), and restore() takes rows
-  // of a whole state that cover this part (SimulationState::rows_begin) and keeps its entries; the
-  // fingerprint combines every process's, after a "processes" part, so a checkpoint restarts on the
-  // same count.
+  // of a whole state that cover this part (SimulationState::rows_begin) and keeps its entries. The
+  // fingerprint is the whole body's, whatever its split into parts (collective), so a
+  // checkpoint restarts on any number of processes, or serially.
   SimulationState state() const;
   void restore(const SimulationState& state);
   // Boundary functions are evaluated at 0 and at `time` (a checkpoint's), so a changed
@@ -240,7 +240,6 @@ class Simulation {
   };
   void assemble_phases();
   void restore_local(const SimulationState& state);
-  std::vector<FingerprintPart> local_fingerprint(double time) const;
   void predict();
   void forces();
   void tractions();

@@ -18,7 +18,8 @@
 namespace lpm {
 
 namespace {
-constexpr std::int64_t kFormatVersion = 1;
+constexpr std::int64_t kFormatVersion =
+    2;  // 2: the fingerprint is the whole body's, whatever its parts
 
 std::string where_of(const std::string& path) { return "checkpoint '" + path + "'"; }
 

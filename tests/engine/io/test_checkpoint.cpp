@@ -112,6 +112,37 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   const SetId region = other_law.add_set([](const double* x) { return x[0] > 40e-3 / 3.0 - 2e-3; });
   other_law.add_crack_tracker("notch", {40e-3 / 3.0, 20e-3, 0.0}, region);
   CHECK(message(other_law).find("its parameters differs") != std::string::npos);
+  // What is per particle, bond or dof is hashed item by item (Simulation::fingerprint), so
+  // that the fingerprint is the same for every split into processes: a difference in the
+  // items alone, with every count and value the same, must still show.
+  const double a = 1e-3, n = 40;
+  const auto variant = [&](int which) {
+    Body body = test::block_body(Model::PlaneStress, test::concrete(true), a, 40, 40);
+    Lattice& l = body.lattice();
+    // 1: the precrack two spacings longer (the same particles, fewer bonds).
+    l.cut_bonds({-a, n * a / 2.0}, {n * a / 3.0 + (which == 1 ? 2 * a : 0.0), n * a / 2.0});
+    const SetId top = l.add_set([&](const double* x) { return x[1] > (n - 1) * a; });
+    const SetId bottom = l.add_set([&](const double* x) { return x[1] < a; });
+    const SetId right = l.add_set([&](const double* x) { return x[0] > (n - 1) * a; });
+    // 2: the top pulled along x (other dofs, the same values).
+    body.velocity_bc(top, which == 2 ? 0 : 1, ramp(2.0, 5e-6));
+    body.velocity_bc(bottom, 1, ramp(-2.0, 5e-6));
+    body.traction_bc(right, 0,
+                     TimeFunction([](double t) { return 1e6 * std::min(t / 5e-6, 1.0); }));
+    // 3: a no-damage zone at the right edge.
+    if (which == 3) body.no_damage(right);
+    auto sim = std::make_unique<Simulation>(std::move(body));
+    // 4: the tracker's region one spacing wider.
+    const double from = n * a / 3.0 - (which == 4 ? 3 : 2) * a;
+    const SetId region = sim->add_set([&](const double* x) { return x[0] > from; });
+    sim->add_crack_tracker("notch", {n * a / 3.0, n * a / 2.0, 0.0}, region);
+    return sim;
+  };
+  CHECK(message(*variant(0)) == "no error");  // the variants are the plate but for one thing
+  CHECK(message(*variant(1)).find("its operators differs") != std::string::npos);
+  CHECK(message(*variant(2)).find("its boundary differs") != std::string::npos);
+  CHECK(message(*variant(3)).find("its parameters differs") != std::string::npos);
+  CHECK(message(*variant(4)).find("its trackers differs") != std::string::npos);
 }
 
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {

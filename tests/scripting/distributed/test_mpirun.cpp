@@ -245,50 +245,64 @@ TEST_CASE("crack branching at 1 mm on 2 processes: the precrack on the process b
   check_same_file(kWork / "b1" / "b.h5", kWork / "b2" / "b.h5");
 }
 
-TEST_CASE("checkpoint and restart on 2 processes continue the run as the uninterrupted serial one") {
+TEST_CASE("a checkpoint of 2 processes restarts on 2, 4 and 1 as the uninterrupted serial run") {
+  // The fields of a distributed run are the serial run's bit for bit and its checkpoint is
+  // the serial file, with a fingerprint of the whole body whatever its parts: so the run
+  // continues from it on any number of processes. Why 1e-12 of each series' scale: the
+  // energies and reactions are sums over processes, grouped differently (the fields and
+  // tips are equal bit for bit).
   const std::string script = kSource + "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5 checkpoint_every=20e-6";
   const Result whole = run_in(kWork / "c1", kLpm + " -q run " + script);
   REQUIRE_MESSAGE(whole.status == 0, whole.err);
-  const fs::path dir = kWork / "c2";
-  Result r = run_in(dir, mpirun(2) + " -q run " + script + " t_end=50e-6");
+  const Result r = run_in(kWork / "c2", mpirun(2) + " -q run " + script + " t_end=50e-6");
   REQUIRE_MESSAGE(r.status == 0, r.err);
-  REQUIRE(fs::exists(dir / "kw.checkpoint.h5"));
-  // Continue in the same directory (run_in would empty it).
-  const std::string env = "cd '" + dir.string() + "' && OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
-  REQUIRE(std::system((env + mpirun(2) + " -q run " + script + " restart=kw.checkpoint.h5 > out.txt 2> err.txt").c_str()) == 0);
-  // The restarted file carries its provenance ("restarts"); everything else is the run's.
-  Contents a = read_file(kWork / "c1" / "kw.h5"), b = read_file(dir / "kw.h5");
-  REQUIRE(b.text.count("/@restarts") == 1);
-  CHECK(b.text.at("/@restarts").find("from kw.checkpoint.h5") != std::string::npos);
-  CHECK(a.numbers.at("/fields/8/damage") .size() == b.numbers.at("/fields/8/damage").size());
-  // Every series of the restarted file, row by row (a row cut at the checkpoint must not be
-  // lost to the collective file's cache), and the last frame.
-  std::vector<std::string> keys;
-  for (const auto& [key, values] : a.numbers)
-    if (key.rfind("/series/", 0) == 0 && key.find('@') == std::string::npos) keys.push_back(key);
-  REQUIRE(keys.size() > 5);
-  keys.push_back("/fields/8/damage");
-  keys.push_back("/fields/8/displacement");
-  for (const std::string& k : keys) {
-    INFO(k);
-    double diff = 0, scale = 0;
-    REQUIRE(b.numbers.count(k) == 1);
-    const auto& x = a.numbers.at(k);
-    const auto& y = b.numbers.at(k);
-    REQUIRE(x.size() == y.size());
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      diff = std::max(diff, std::abs(x[i] - y[i]));
-      scale = std::max(scale, std::abs(x[i]));
+  REQUIRE(fs::exists(kWork / "c2" / "kw.checkpoint.h5"));
+  const Contents a = read_file(kWork / "c1" / "kw.h5");
+  // Every series of a restarted file, row by row (a row cut at the checkpoint must not be
+  // lost to the collective file's cache), and the last two frames (80 and 90 µs), against
+  // the uninterrupted serial run's; the file carries its provenance ("restarts").
+  const auto check_continued = [&](const fs::path& file) {
+    const Contents b = read_file(file);
+    REQUIRE(b.text.count("/@restarts") == 1);
+    CHECK(b.text.at("/@restarts").find("from kw.checkpoint.h5") != std::string::npos);
+    std::vector<std::string> keys;
+    for (const auto& [key, values] : a.numbers)
+      if (key.rfind("/series/", 0) == 0 && key.find('@') == std::string::npos) keys.push_back(key);
+    REQUIRE(keys.size() > 5);
+    for (const char* k : {"/fields/8/damage", "/fields/8/displacement", "/fields/9/damage",
+                          "/fields/9/displacement"})
+      keys.push_back(k);
+    for (const std::string& k : keys) {
+      INFO(k);
+      double diff = 0, scale = 0;
+      REQUIRE(b.numbers.count(k) == 1);
+      const auto& x = a.numbers.at(k);
+      const auto& y = b.numbers.at(k);
+      REQUIRE(x.size() == y.size());
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        diff = std::max(diff, std::abs(x[i] - y[i]));
+        scale = std::max(scale, std::abs(x[i]));
+      }
+      CHECK(diff <= 1e-12 * scale);
+      for (double v : y) CHECK_FALSE(std::isnan(v));
     }
-    CHECK(diff <= 1e-12 * scale);
-    for (double v : y) CHECK_FALSE(std::isnan(v));
+  };
+  const auto restart = [&](const fs::path& from, const fs::path& dir, const std::string& run) {
+    // The interrupted run's file and checkpoint, copied (a restart writes over both).
+    const Result again = run_in(dir, "cp '" + (from / "kw.h5").string() + "' '" +
+                                         (from / "kw.checkpoint.h5").string() + "' . && " + run +
+                                         " -q run " + script + " restart=kw.checkpoint.h5");
+    REQUIRE_MESSAGE(again.status == 0, again.err);
+  };
+  for (int n : {2, 4, 1}) {  // from 40 µs
+    CAPTURE(n);
+    const fs::path dir = kWork / ("c2_on_" + std::to_string(n));
+    restart(kWork / "c2", dir, n == 1 ? kLpm : mpirun(n));
+    check_continued(dir / "kw.h5");
   }
-  // A checkpoint of 2 processes does not restart on 4: its fingerprint names the count.
-  const Result four = run_in(kWork / "c4", "cp '" + (dir / "kw.checkpoint.h5").string() + "' . && " + mpirun(4) +
-                                               " -q run " + script + " restart=kw.checkpoint.h5");
-  CHECK(four.status != 0);
-  CHECK(four.err.find("its processes differs (checkpoint: 2 processes; this simulation: 4 processes)") !=
-        std::string::npos);
+  // The serial run's last checkpoint (80 µs) restarts on 2 processes the same way.
+  restart(kWork / "c1", kWork / "c1_on_2", mpirun(2));
+  check_continued(kWork / "c1_on_2" / "kw.h5");
 }
 
 TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CHOLMOD solve") {
