@@ -43,8 +43,8 @@ class Halo {
   // points at the part's first owned particle), on every process: for the front end's
   // whole-body fields and gathered output, not for the step.
   virtual std::vector<double> all_gather(const double* owned, int width) const = 0;
-  // The same on rank 0 only (empty elsewhere): what rank 0 alone writes (a checkpoint), so
-  // that no other process holds the whole field.
+  // The same on rank 0 only (empty elsewhere): what rank 0 alone uses (a picture), so that
+  // no other process holds the whole field.
   virtual std::vector<double> gather_on_root(const double* owned, int width) const = 0;
   virtual Index global_count() const = 0;
   // n values from every process, in rank order, on every process.

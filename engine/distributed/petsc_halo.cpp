@@ -131,13 +131,12 @@ void PetscHalo::max_location(double& key, Index& global, double* payload, int n)
 }
 
 namespace {
-// Counts and displacements of every process's rows in particles, with a datatype of `width`
-// doubles: MPI's int counts then hold up to 2^31 - 1 particles, not values (a 3D stress of
-// 6 values per particle would pass 2^31 doubles at 3.6e8 particles).
+// Counts and displacements of every process's rows in particles, with a unit of `width`
+// doubles (PetscHalo::unit): MPI's int counts then hold up to 2^31 - 1 particles, not values
+// (a 3D stress of 6 values per particle would pass 2^31 doubles at 3.6e8 particles).
 struct RowLayout {
   std::vector<int> counts, displs;
-  MPI_Datatype row = MPI_DATATYPE_NULL;
-  RowLayout(const std::vector<Index>& bounds, int width) {
+  explicit RowLayout(const std::vector<Index>& bounds) {
     LPM_REQUIRE(bounds.back() <= std::numeric_limits<int>::max(), "a gather of ", bounds.back(),
                 " particles: more than MPI's int counts hold");
     const std::size_t n = bounds.size() - 1;
@@ -147,29 +146,26 @@ struct RowLayout {
       counts[r] = static_cast<int>(bounds[r + 1] - bounds[r]);
       displs[r] = static_cast<int>(bounds[r]);
     }
-    check_mpi(MPI_Type_contiguous(width, MPI_DOUBLE, &row), "MPI_Type_contiguous");
-    check_mpi(MPI_Type_commit(&row), "MPI_Type_commit");
   }
-  ~RowLayout() { MPI_Type_free(&row); }
-  RowLayout(const RowLayout&) = delete;
-  RowLayout& operator=(const RowLayout&) = delete;
 };
 }  // namespace
 
 std::vector<double> PetscHalo::all_gather(const double* owned, int width) const {
-  const RowLayout rows(bounds_, width);
+  const RowLayout rows(bounds_);
+  const MPI_Datatype row = unit(width);
   std::vector<double> whole(bounds_.back() * width);
-  check_mpi(MPI_Allgatherv(owned, rows.counts[rank_], rows.row, whole.data(), rows.counts.data(),
-                           rows.displs.data(), rows.row, comm_),
+  check_mpi(MPI_Allgatherv(owned, rows.counts[rank_], row, whole.data(), rows.counts.data(),
+                           rows.displs.data(), row, comm_),
             "MPI_Allgatherv");
   return whole;
 }
 
 std::vector<double> PetscHalo::gather_on_root(const double* owned, int width) const {
-  const RowLayout rows(bounds_, width);
+  const RowLayout rows(bounds_);
+  const MPI_Datatype row = unit(width);
   std::vector<double> whole(rank_ == 0 ? bounds_.back() * width : 0);
-  check_mpi(MPI_Gatherv(owned, rows.counts[rank_], rows.row, whole.data(), rows.counts.data(),
-                        rows.displs.data(), rows.row, 0, comm_),
+  check_mpi(MPI_Gatherv(owned, rows.counts[rank_], row, whole.data(), rows.counts.data(),
+                        rows.displs.data(), row, 0, comm_),
             "MPI_Gatherv");
   return whole;
 }

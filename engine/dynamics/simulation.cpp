@@ -871,7 +871,12 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
   }
   {
     PartHash& p = h[kParameters];
-    p.whole.value(dt_);
+    // The time step as asked for, not dt_: a default dt at the spectral limit (Eq. 15 capped
+    // by dt_limit) comes from a Lanczos iteration whose sums over processes round with the
+    // split, so dt_ can differ in its last bits between process counts (restore_checkpoint
+    // compares it to 1e-12).
+    p.whole.value(options_.dt.value_or(-1.0));
+    p.whole.value(options_.dt_safety.value_or(-1.0));
     p.whole.value(H_S());
     p.whole.text(regularization_);
     p.whole.value(static_cast<int>(options_.damage_at));

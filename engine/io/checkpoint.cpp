@@ -1,9 +1,11 @@
 #include "engine/io/checkpoint.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -40,8 +42,9 @@ void sync_file(const std::string& path, const std::string& where) {
 }
 
 // The particle fields of /state, each N x cols (1D when cols = 1): written whole here, or,
-// for a collective write, created with their space allocated at once and nothing filled, so
-// that every process's rows are raw data written later without touching the file's metadata.
+// for a collective write, created with their place in the file fixed at once and nothing
+// filled, so that every process's rows are raw data written later without touching the
+// file's metadata (reserve() then gives the place disk blocks).
 void field(hid_t group, const char* name, const double* data, Index rows, int cols, bool later,
            const std::string& where) {
   if (!later) return h5::write_matrix(group, name, data, rows, cols, where);
@@ -55,6 +58,25 @@ void field(hid_t group, const char* name, const double* data, Index rows, int co
   checked(
       H5Dcreate2(group, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
       H5Dclose, where, what);
+}
+
+// A file whose datasets were allocated without a fill is sparse: its blocks are given now, on
+// rank 0, so that a full disk fails here, on rank 0, before any process writes its rows,
+// and not in the collective writes on some processes only.
+void reserve(const std::string& path, const std::string& where) {
+  const int fd = ::open(path.c_str(), O_RDWR);
+  struct stat st {};
+  int reason = fd < 0 ? errno : 0;
+  if (fd >= 0) {
+    if (::fstat(fd, &st) != 0)
+      reason = errno;
+    else
+      reason = ::posix_fallocate(fd, 0, st.st_size);  // returns the error number
+    ::close(fd);
+  }
+  if (reason != 0)
+    throw Error(
+        detail::concat(where, ": cannot reserve the file's space: ", std::strerror(reason)));
 }
 
 // Everything of the file; with fields_later, the particle fields' datasets are left for
@@ -108,6 +130,8 @@ void write_file(const std::string& tmp, const Checkpoint& c, const std::string& 
     for (const auto& [k, v] : c.text) write_attribute(g.get(), k, v, where);
   }
   check(H5Fflush(root, H5F_SCOPE_GLOBAL), where, "cannot flush");
+  check(file.close(), where, "cannot close the file");
+  if (fields_later) reserve(tmp, where);
 }
 
 #ifdef LPM_HDF5_PARALLEL
@@ -130,45 +154,58 @@ void check_rows(const Checkpoint& c, const void* comm, const std::string& where)
               " particles");
 }
 
-// Every process's rows of the fields write_file left, through MPI-IO, collectively.
+// Every process's rows of the fields write_file left, through MPI-IO, collectively. No
+// process leaves between the collective calls (opening, each dataset's write, closing):
+// one that fails goes on with the others and reports its first error at the end, so that
+// on_every_process_of can make it every process's. (A failure inside HDF5's own collective
+// steps on some processes only would still hang; the rows were checked, the file's space
+// reserved and its presence agreed before, so what is left is an I/O error of the system.)
 void write_rows(const std::string& tmp, const Checkpoint& c, MPI_Comm comm,
                 const std::string& where) {
   using namespace h5;
   const SimulationState& s = c.state;
   const Index first = s.rows_begin, count = s.D.size();
-  Handle fapl =
-      checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "cannot open the file for MPI-IO");
-  check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), where,
-        "cannot open the file for MPI-IO");
-  Handle file = checked(H5Fopen(tmp.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose, where,
-                        "cannot open the file for MPI-IO");
-  Handle dxpl =
-      checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, where, "cannot set up collective writes");
-  check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), where,
-        "cannot set up collective writes");
-  Handle g = open_group(file.get(), "state", where);
-  const auto rows = [&](const char* name, const double* data, int cols) {
-    const std::string what = std::string("cannot write dataset '") + name + "'";
-    Handle set = checked(H5Dopen2(g.get(), name, H5P_DEFAULT), H5Dclose, where, what);
-    Handle space = checked(H5Dget_space(set.get()), H5Sclose, where, what);
-    const hsize_t start[2] = {static_cast<hsize_t>(first), 0},
-                  size[2] = {static_cast<hsize_t>(count), static_cast<hsize_t>(cols)};
-    Handle mem = checked(H5Screate_simple(cols == 1 ? 1 : 2, size, nullptr), H5Sclose, where, what);
-    if (count > 0) {
-      check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), where,
-            what);
-    } else {
-      check(H5Sselect_none(space.get()), where, what);
-      check(H5Sselect_none(mem.get()), where, what);
-    }
-    check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, mem.get(), space.get(), dxpl.get(), data), where,
-          what);
+  std::string error;
+  const auto note = [&](herr_t status, const std::string& what) {
+    if (status >= 0) return true;
+    if (error.empty()) error = detail::concat(where, ": ", what, ": ", reason());
+    return false;
   };
-  rows("u", s.u.data(), c.dim);
-  rows("v", s.v.data(), c.dim);
-  rows("damage", s.D.data(), 1);
-  rows("stress_history", s.sigma_t.data(), 1);
-  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where, "cannot flush");  // collective
+  const auto id = [&](hid_t h, const std::string& what) {
+    note(h >= 0 ? 0 : -1, what);
+    return h;
+  };
+  Handle fapl(id(H5Pcreate(H5P_FILE_ACCESS), "cannot open the file for MPI-IO"), H5Pclose);
+  note(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), "cannot open the file for MPI-IO");
+  Handle dxpl(id(H5Pcreate(H5P_DATASET_XFER), "cannot set up collective writes"), H5Pclose);
+  note(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), "cannot set up collective writes");
+  Handle file(id(H5Fopen(tmp.c_str(), H5F_ACC_RDWR, fapl.get()), "cannot open the file for MPI-IO"),
+              H5Fclose);
+  if (file.get() < 0) throw Error(error);  // (collective: it failed everywhere, or HDF5 hangs)
+  {
+    Handle g(id(H5Gopen2(file.get(), "state", H5P_DEFAULT), "no group state"), H5Gclose);
+    const auto rows = [&](const char* name, const double* data, int cols) {
+      const std::string what = std::string("cannot write dataset '") + name + "'";
+      Handle set(id(H5Dopen2(g.get(), name, H5P_DEFAULT), what), H5Dclose);
+      Handle space(id(H5Dget_space(set.get()), what), H5Sclose);
+      const hsize_t start[2] = {static_cast<hsize_t>(first), 0},
+                    size[2] = {static_cast<hsize_t>(count), static_cast<hsize_t>(cols)};
+      Handle mem(id(H5Screate_simple(cols == 1 ? 1 : 2, size, nullptr), what), H5Sclose);
+      if (count > 0) {
+        note(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), what);
+      } else {
+        note(H5Sselect_none(space.get()), what);
+        note(H5Sselect_none(mem.get()), what);
+      }
+      note(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, mem.get(), space.get(), dxpl.get(), data), what);
+    };
+    rows("u", s.u.data(), c.dim);
+    rows("v", s.v.data(), c.dim);
+    rows("damage", s.D.data(), 1);
+    rows("stress_history", s.sigma_t.data(), 1);
+  }
+  note(file.close(), "cannot close the file");  // collective; it writes what is cached
+  if (!error.empty()) throw Error(error);
 }
 #endif
 
@@ -243,6 +280,17 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
   tmp.resize(static_cast<std::size_t>(length));
   MPI_Bcast(tmp.data(), length, MPI_CHAR, 0, comm);
   try {
+    // A directory that some processes do not see (not shared between the machines) fails
+    // here on all, before the collective open.
+    on_every_process_of(writers.comm, [&] {
+      if (::access(tmp.c_str(), W_OK) == 0) return;
+      const int reason = errno;
+      int rank = 0;
+      MPI_Comm_rank(comm, &rank);
+      throw Error(detail::concat(where, ": process ", rank, " cannot write '", tmp,
+                                 "' that rank 0 made: ", std::strerror(reason),
+                                 " (every process must see the checkpoint's directory)"));
+    });
     on_every_process_of(writers.comm, [&] { write_rows(tmp, c, comm, where); });
   } catch (...) {
     if (writers.root) ::unlink(tmp.c_str());
@@ -344,9 +392,15 @@ void restore_checkpoint(Simulation& sim, const Checkpoint& c, const std::string&
   if (c.fingerprint.size() != mine.size())
     throw Error(detail::concat(where, ": the fingerprint has ", c.fingerprint.size(),
                                " parts, this lpm makes ", mine.size()));
-  if (c.dt != sim.dt())
-    throw Error(detail::concat(where, " was written with dt = ", c.dt, " s, this simulation has dt = ",
-                               sim.dt(), " s: it was built differently (same script and parameters?)"));
+  // To 1e-12: a dt at the spectral limit rounds with the split into processes (its Lanczos
+  // sums), 1e-15 or so; a simulation built otherwise differs by far more.
+  if (!(std::abs(c.dt - sim.dt()) <= 1e-12 * sim.dt())) {
+    char line[120];
+    std::snprintf(line, sizeof line,
+                  " was written with dt = %.17g s, this simulation has dt = %.17g s", c.dt,
+                  sim.dt());
+    throw Error(where + line + ": it was built differently (same script and parameters?)");
+  }
   sim.restore(c.state);
 }
 

@@ -453,6 +453,19 @@ TEST_CASE("a checkpoint the processes write together is the serial one, and rest
     for (const auto& e : std::filesystem::directory_iterator(dir))
       leftovers += e.path().filename().string().find(".tmp") != std::string::npos;
     CHECK(leftovers == 0);
+    // A directory that rank 0 sees and the others do not (here: each process in a working
+    // directory of its own, and a relative path): every process has the error before the
+    // collective open, and rank 0 leaves no file.
+    const std::filesystem::path mine = dir / ("cwd" + std::to_string(rank));
+    std::filesystem::create_directories(mine);
+    const std::filesystem::path back = std::filesystem::current_path();
+    std::filesystem::current_path(mine);
+    const Checkpoint here = make_checkpoint(dist);
+    CHECK_THROWS_WITH_AS(write_checkpoint("c.h5", here, CheckpointWriters{&comm, rank == 0}),
+                         doctest::Contains("every process must see the checkpoint's directory"),
+                         Error);
+    std::filesystem::current_path(back);
+    CHECK(std::filesystem::is_empty(mine));
   }
   MPI_Barrier(PETSC_COMM_WORLD);
   if (rank == 0) std::filesystem::remove_all(dir);

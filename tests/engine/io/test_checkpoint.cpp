@@ -4,15 +4,16 @@
 #include <doctest/doctest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "../../h5_reader.hpp"
+#include "../support.hpp"
+#include "engine/dynamics/simulation.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/output_hdf5.hpp"
-#include "engine/dynamics/simulation.hpp"
-#include "../support.hpp"
 
 namespace fs = std::filesystem;
 using namespace lpm;
@@ -143,6 +144,22 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   CHECK(message(*variant(2)).find("its boundary differs") != std::string::npos);
   CHECK(message(*variant(3)).find("its parameters differs") != std::string::npos);
   CHECK(message(*variant(4)).find("its trackers differs") != std::string::npos);
+  // dt to 1e-12: the last bits of a dt at the spectral limit round with the split into
+  // processes (its Lanczos sums); a dt 1e-9 away was built otherwise.
+  Checkpoint near = c, far = c;
+  near.dt = std::nextafter(c.dt, 1.0);
+  far.dt = c.dt * (1 + 1e-9);
+  const auto restored = [&](const Checkpoint& k) {
+    auto other = plate_simulation();
+    try {
+      restore_checkpoint(*other, k, path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  CHECK(restored(near) == "no error");
+  CHECK(restored(far).find("was written with dt = ") != std::string::npos);
 }
 
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {
