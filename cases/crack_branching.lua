@@ -69,13 +69,16 @@ local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (Simulati
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
 local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 local branch_offset = lpm.param("branch_offset", math.max(2 * dp, 1e-3))
+-- slowest_axis=x numbers the particles with x slowest, so that under mpirun the processes'
+-- slabs cut the 100 mm length instead of the 40 mm height (the same body; lpm.body).
+local slowest_axis = lpm.param("slowest_axis", "y")
 
 local W, H, yc, notch = 0.100, 0.040, 0.020, 0.050
 local traction = 1e6
 
 local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}
 local body = lpm.body{lattice = "square", spacing = dp, box = {0, 0, W, H}, thickness = 1e-3,
-                      model = "plane_stress", material = concrete}
+                      model = "plane_stress", material = concrete, slowest_axis = slowest_axis}
 body:precrack{from = {0, yc}, to = {notch, yc}}
 
 local top = body:point_set(function(x, y) return y > H - dp end)

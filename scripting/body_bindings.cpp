@@ -57,7 +57,8 @@ void push_set(lua_State* L, int body_index, int body_id, SetId id) {
 }  // namespace
 
 int lpm_body(lua_State* L) {
-  const Options o(L, 1, {"lattice", "spacing", "box", "thickness", "model", "material"});
+  const Options o(L, 1,
+                  {"lattice", "spacing", "box", "thickness", "model", "material", "slowest_axis"});
   auto lattice_name = o.opt_string("lattice");
   auto model_name = o.opt_string("model");
   if (lattice_name && *lattice_name != "square" && *lattice_name != "cubic")
@@ -89,6 +90,15 @@ int lpm_body(lua_State* L) {
       o.fail("thickness", "must be > 0, got " + format_number(*t));
     thickness = *t;
   }
+  // The axis numbered slowest: under mpirun the processes' slabs are cut along it.
+  int slowest = dim - 1;
+  if (auto a = o.opt_string("slowest_axis")) {
+    const std::string axes = dim == 2 ? "xy" : "xyz";
+    if (a->size() != 1 || axes.find((*a)[0]) == std::string::npos)
+      o.fail("slowest_axis", "one of " + std::string(dim == 2 ? "'x', 'y'" : "'x', 'y', 'z'") +
+                                 " expected, got '" + *a + "'");
+    slowest = static_cast<int>(axes.find((*a)[0]));
+  }
   if (o.push("material") == LUA_TNIL) {
     lua_pop(L, 1);
     o.fail("material", "lpm.material expected, got nil");
@@ -97,7 +107,7 @@ int lpm_body(lua_State* L) {
   lua_pop(L, 1);
 
   auto& holder = new_handle<BodyHandle>(L, kBody);
-  Lattice lattice = make_lattice(dim, spacing, box);  // under mpirun: this process's band
+  Lattice lattice = make_lattice(dim, spacing, box, slowest);  // mpirun: this process's band
   holder =
       std::make_unique<BodyHandle>(BodyHandle{context(L)->next_id++,
                                               *lattice_name,
@@ -308,6 +318,8 @@ int body_index(lua_State* L) {
       lua_pushstring(L, b.lattice.c_str());
     else if (key == "box")
       push_array(L, body.lattice().box().data(), 2 * body.dim());
+    else if (key == "slowest_axis")
+      lua_pushstring(L, std::string(1, "xyz"[body.lattice().slowest_axis()]).c_str());
     else if (key == "material") {
       auto* m = static_cast<Material*>(lua_newuserdatauv(L, sizeof(Material), 0));
       new (m) Material(body.material());

@@ -138,15 +138,15 @@ void on_root(const std::function<void()>& fn) {
   on_root_of(&PETSC_COMM_WORLD, process_rank() == 0, fn);
 }
 
-Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
-  if (process_count() == 1) return Lattice(dim, spacing, box);
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box, int slowest) {
+  if (process_count() == 1) return Lattice(dim, spacing, box, slowest);
   // A band can fail on some processes only (a middle band has two ghost layers, an end band
   // one, against the size limit): then every process has the error.
   std::optional<Lattice> band;
   on_every_process([&] {
     const auto [first, last] =
-        band_layers(Lattice::cells(dim, spacing, box)[dim - 1], process_rank(), process_count());
-    band.emplace(Lattice::band(dim, spacing, box, first, last));
+        band_layers(Lattice::layers(dim, spacing, box, slowest), process_rank(), process_count());
+    band.emplace(Lattice::band(dim, spacing, box, first, last, slowest));
   });
   return std::move(*band);
 }
@@ -259,8 +259,8 @@ void fail_processes(const std::string& message, std::FILE* stream) {
 void on_root(const std::function<void()>& fn) { fn(); }
 void on_every_process(const std::function<void()>& fn) { fn(); }
 std::string root_text(const std::string& text) { return text; }
-Lattice make_lattice(int dim, double spacing, const std::vector<double>& box) {
-  return Lattice(dim, spacing, box);
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box, int slowest) {
+  return Lattice(dim, spacing, box, slowest);
 }
 Index process_sum(Index n) { return n; }
 std::vector<Index> whole_set(const Lattice&, const std::vector<Index>& members) { return members; }

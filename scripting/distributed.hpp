@@ -34,8 +34,9 @@ inline bool is_root() { return process_rank() == 0; }
 void fail_processes(const std::string& message, std::FILE* stream);
 
 // The lattice lpm.body builds: the whole one with one process, else this process's band of
-// layers (band_layers), so that no process holds the whole body. Collective.
-Lattice make_lattice(int dim, double spacing, const std::vector<double>& box);
+// layers along the slowest axis (band_layers), so that no process holds the whole body.
+// Collective.
+Lattice make_lattice(int dim, double spacing, const std::vector<double>& box, int slowest);
 
 // The sum of `n` over the processes (n itself serially). Collective.
 Index process_sum(Index n);

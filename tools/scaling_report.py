@@ -165,19 +165,22 @@ def main():
     w("")
     w("| run | particles | nodes | processes | particles per process | memory per process | halo bytes per process and step | compute per step | halo per step | expected efficiency |")
     w("|---|---|---|---|---|---|---|---|---|---|")
+    # (label, cells along x, y, z, the axis numbered slowest: the slabs are cut across it)
     runs = [
-        ("3D Kalthoff–Winkler, Dp = 0.25 mm (400 × 800 × 36, slabs along z)", (400, 800, 36)),
-        ("10⁸ particles (464³, slabs along z)", (464, 464, 464)),
+        ("3D Kalthoff–Winkler, Dp = 0.25 mm (400 × 800 × 36, slabs along z: the default numbering)", (400, 800, 36), 2),
+        ("the same plate, slabs along y (`lpm.body{slowest_axis = 'y'}`)", (400, 800, 36), 1),
+        ("10⁸ particles (464³, slabs along z)", (464, 464, 464), 2),
     ]
-    for label, (nx, ny, nz) in runs:
-        n = nx * ny * nz
+    for label, cells, axis in runs:
+        n = cells[0] * cells[1] * cells[2]
+        layers = cells[axis]
         for nodes in (1, 16, 64):
             procs = 2 * nodes
-            if procs > nz:
-                w(f"| {label} | {n:,} | {nodes} | {procs} | – | – | – | – | – | not possible: {nz} layers along z, fewer than {procs} slabs |")
+            if procs > layers:
+                w(f"| {label} | {n:,} | {nodes} | {procs} | – | – | – | – | – | not possible: {layers} layers along {'xyz'[axis]}, fewer than {procs} slabs |")
                 continue
             per = n / procs
-            ghosts = 2 * nx * ny if procs > 1 else 0
+            ghosts = 2 * (n // layers) if procs > 1 else 0
             mem = per_particle_bytes * (per + ghosts)
             halo = ghosts * vpg3 * 8
             compute = per / rate_per_core
@@ -188,11 +191,13 @@ def main():
               f"{compute*1e3:.1f} ms | {comm*1e3:.2f} ms | {eff*100:.0f}%"
               + ("" if fits else f" (but {2*mem/2**30:.0f} GiB per node: more than this machine's 24 GiB)") + " |")
     w("")
-    w("What limits it, in this model: slabs along the slowest axis cut the 3D Kalthoff–Winkler plate "
-      "(36 layers through its 9 mm thickness) into at most 36 parts, each with a 400 × 800 face of ghosts, "
-      "so its halo is as large as a part's own particles long before 36 processes; a block partition "
-      "(PETSc's partitioner, or slabs along the longest axis by renumbering the particles) is the next "
-      "step for such plates. For a cube of 10⁸ particles slabs stay thin enough to 64 nodes; the limit "
+    w("What limits it, in this model: slabs are cut across the axis numbered slowest, by default the last, "
+      "which cuts the 3D Kalthoff–Winkler plate (36 layers through its 9 mm thickness) into at most 36 parts, "
+      "each with a 400 × 800 face of ghosts, so its halo is as large as a part's own particles long before "
+      "36 processes. Numbered with y slowest (`lpm.body{slowest_axis = 'y'}`, the same body), its 800 "
+      "layers take 128 processes with faces of 400 × 36, as the rows above show; a block partition "
+      "(PETSc's partitioner) would go further, with parts no longer contiguous in the body's numbering. "
+      "For a cube of 10⁸ particles slabs stay thin enough to 64 nodes; the limit "
       "there is memory per node at 1–2 nodes and the exchanges' latency, of which the step hides four "
       "of five behind the bonds between owned particles (the D exchange is not overlapped; the model above "
       "charges every exchange in full). Outside the model, "

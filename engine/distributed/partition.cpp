@@ -53,9 +53,11 @@ PartPlan plan_part(const Lattice& whole, int rank, std::vector<Index> bounds) {
 std::pair<Index, Index> band_layers(Index layers, int rank, int ranks) {
   LPM_REQUIRE(ranks >= 1 && rank >= 0 && rank < ranks, "rank ", rank, " out of range [0, ", ranks,
               ")");
-  LPM_REQUIRE(layers >= ranks, "the body has ", layers,
-              " layers of particles along its slowest axis, fewer than the ", ranks,
-              " processes: each process needs at least one (use fewer processes)");
+  LPM_REQUIRE(
+      layers >= ranks, "the body has ", layers,
+      " layers of particles along its slowest axis, fewer than the ", ranks,
+      " processes: each process needs at least one (use fewer processes, or number a longer axis "
+      "slowest: lpm.body{slowest_axis = ...})");
   return {layers * rank / ranks, layers * (rank + 1) / ranks};
 }
 

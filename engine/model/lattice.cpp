@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <cmath>
+#include <utility>
 
 namespace lpm {
 
@@ -10,6 +11,15 @@ namespace {
 
 double orient(const double* a, const double* b, const double* p) {
   return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+}
+
+// A bond's ends in one order whatever the numbering (the lower by z, then y, then x: that of
+// the default numbering), so that a precrack through a lattice point cuts the same bonds
+// with any axis slowest (the crossing tests round differently with the ends swapped).
+std::pair<const double*, const double*> ends(const double* p, const double* q, int dim) {
+  for (int a = dim - 1; a >= 0; --a)
+    if (p[a] != q[a]) return p[a] < q[a] ? std::pair{p, q} : std::pair{q, p};
+  return {p, q};
 }
 
 }  // namespace
@@ -43,27 +53,44 @@ std::array<Index, 3> Lattice::cells(int dim, double spacing, const std::vector<d
   return n;
 }
 
-Lattice::Lattice(int dim, double spacing, const std::vector<double>& box)
-    : Lattice(dim, spacing, box, 0, cells(dim, spacing, box)[dim - 1]) {
+namespace {
+int slowest_of(int dim, int slowest) {
+  LPM_REQUIRE(slowest >= -1 && slowest < dim, "the slowest axis ", slowest, " is not an axis of ",
+              dim, "D (0 .. ", dim - 1, ")");
+  return slowest < 0 ? dim - 1 : slowest;
+}
+}  // namespace
+
+Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, int slowest)
+    : Lattice(dim, spacing, box, 0, layers(dim, spacing, box, slowest), slowest) {
   kind_ = Kind::Whole;
 }
 
+Index Lattice::layers(int dim, double spacing, const std::vector<double>& box, int slowest) {
+  const std::array<Index, 3> n = cells(dim, spacing, box);
+  return n[slowest_of(dim, slowest)];
+}
+
 Lattice Lattice::band(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
-                      Index layer_end) {
-  const Index layers = cells(dim, spacing, box)[dim - 1];
+                      Index layer_end, int slowest) {
+  const Index layers = Lattice::layers(dim, spacing, box, slowest);
   LPM_REQUIRE(layer_begin >= 0 && layer_begin < layer_end && layer_end <= layers, "layers [",
               layer_begin, ", ", layer_end, ") are not a band of the lattice's ", layers,
-              " layers along ", "xyz"[dim - 1]);
-  return Lattice(dim, spacing, box, layer_begin, layer_end);
+              " layers along ", "xyz"[slowest_of(dim, slowest)]);
+  return Lattice(dim, spacing, box, layer_begin, layer_end, slowest);
 }
 
 // Layers [layer_begin, layer_end) owned, with one more on each side where the grid has it:
 // the whole lattice is the band of all its layers, without ghosts.
 Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
-                 Index layer_end)
+                 Index layer_end, int slowest)
     : dim_(dim), spacing_(spacing), box_(box), kind_(Kind::Band) {
   cells_ = cells(dim, spacing, box);
-  const Index layers = cells_[dim - 1], layer = cells_[0] * cells_[1] * cells_[2] / layers;
+  const int s = slowest_of(dim, slowest);
+  for (int a = 0, k = 0; a < dim; ++a)
+    if (a != s) order_[k++] = a;
+  order_[dim - 1] = s;
+  const Index layers = cells_[s], layer = cells_[0] * cells_[1] * cells_[2] / layers;
   const Index lo = std::max<Index>(layer_begin - 1, 0), hi = std::min(layer_end + 1, layers);
   const Index total = (hi - lo) * layer;
   LPM_REQUIRE(total < (Index(1) << 31) / 4, "lattice of ", total, " particles is too large");
@@ -77,7 +104,8 @@ Lattice::Lattice(int dim, double spacing, const std::vector<double>& box, Index 
     const Index g = first + q;
     grid_index_[q] = g;
     Index rest = g;
-    for (int a = 0; a < dim; ++a) {
+    for (int k = 0; k < dim; ++k) {
+      const int a = order_[k];
       const Index i = rest % cells_[a];
       rest /= cells_[a];
       X_[q * dim + a] = box[a] + (static_cast<double>(i) + 0.5) * spacing;
@@ -102,11 +130,12 @@ void Lattice::build_bonds(Index first_cell, Index layer_begin, Index layer_end) 
   const Index n = count();
   bonds_.reserve(n * (dim_ == 2 ? 4 : 9));
   const auto& offs = lattice_directions(dim_);
-  const int slow = dim_ - 1;
+  const int slow = order_[dim_ - 1];
   for (Index p = 0; p < n; ++p) {
     Index g = grid_index_[p];
     Index c[3] = {0, 0, 0};
-    for (int a = 0; a < dim_; ++a) {
+    for (int k = 0; k < dim_; ++k) {
+      const int a = order_[k];
       c[a] = g % cells_[a];
       g /= cells_[a];
     }
@@ -114,7 +143,8 @@ void Lattice::build_bonds(Index first_cell, Index layer_begin, Index layer_end) 
       const LatticeDirection& o = offs[d];
       Index q = 0, stride = 1;
       bool inside = true;
-      for (int a = 0; a < dim_; ++a) {
+      for (int k = 0; k < dim_; ++k) {
+        const int a = order_[k];
         const Index ca = c[a] + o.d[a];
         if (ca < 0 || ca >= cells_[a]) inside = false;
         if (a == slow && (ca < layer_begin || ca >= layer_end)) inside = false;
@@ -196,8 +226,7 @@ Index Lattice::cut_bonds(const std::array<double, 2>& a, const std::array<double
   LPM_REQUIRE(dim_ == 2, "a segment precrack needs a 2D lattice (use a rectangle in 3D)");
   LPM_REQUIRE(a != b, "precrack segment has zero length");
   return remove_bonds_where([&](const Bond& bond) {
-    const double* p = &X_[bond.i * 2];
-    const double* q = &X_[bond.j * 2];
+    const auto [p, q] = ends(&X_[bond.i * 2], &X_[bond.j * 2], 2);
     // The bond's ends strictly on opposite sides of the notch line, and the notch's ends
     // on opposite sides of (or on) the bond's line.
     const double d1 = orient(a.data(), b.data(), p), d2 = orient(a.data(), b.data(), q);
@@ -218,8 +247,9 @@ Index Lattice::cut_bonds(const std::array<double, 3>& p0, const std::array<doubl
   G << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
   const Eigen::Matrix2d Ginv = G.inverse();
   return remove_bonds_where([&](const Bond& bond) {
-    Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(&X_[bond.i * 3]);
-    Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(&X_[bond.j * 3]);
+    const auto [pi, qi] = ends(&X_[bond.i * 3], &X_[bond.j * 3], 3);
+    Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(pi);
+    Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(qi);
     const double sp = (p - o).dot(nrm), sq = (q - o).dot(nrm);
     if (!(sp * sq < 0)) return false;
     const Eigen::Vector3d x = p + (q - p) * (sp / (sp - sq)) - o;

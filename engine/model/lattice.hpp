@@ -35,18 +35,24 @@ class Lattice {
  public:
   // box = {xmin, ymin, xmax, ymax} (dim 2) or {xmin, ymin, zmin, xmax, ymax, zmax} (dim 3).
   // Particles sit at cell centres: n = round((max - min)/Dp) cells along each axis.
-  Lattice(int dim, double spacing, const std::vector<double>& box);
+  // Particles are numbered along the axes in order, the last (y in 2D, z in 3D) slowest;
+  // slowest = 0, 1 or 2 numbers that axis slowest instead, the others in order (a
+  // distributed run cuts its slabs along the slowest axis: the longest one of a plate).
+  Lattice(int dim, double spacing, const std::vector<double>& box, int slowest = -1);
   // Cells along each axis of that lattice: n = round((max - min)/Dp) (checked as above).
   static std::array<Index, 3> cells(int dim, double spacing, const std::vector<double>& box);
+  // Layers along the slowest axis (-1: the last).
+  static Index layers(int dim, double spacing, const std::vector<double>& box, int slowest = -1);
   // A band of that lattice for one process of a distributed run, built without the rest
   // (docs/ARCHITECTURE.md, "Distributed runs"): the grid layers [layer_begin, layer_end)
-  // along the slowest axis (y in 2D, z in 3D) owned, and one layer on each side as ghosts,
+  // along the slowest axis owned, and one layer on each side as ghosts,
   // with the bonds among them. Particles are numbered as in the whole lattice, in the same
   // order, so a band-local index q is the whole body's offset + (q - owned_begin()), where
   // offset counts the particles the lower bands own. Particles can be removed and bonds cut
   // as in the whole lattice (predicates see the band only); sets hold owned particles only.
   static Lattice band(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
-                      Index layer_end);
+                      Index layer_end, int slowest = -1);
+  int slowest_axis() const { return order_[dim_ - 1]; }
 
   int dim() const { return dim_; }
   double spacing() const { return spacing_; }
@@ -100,7 +106,7 @@ class Lattice {
  private:
   enum class Kind { Whole, Band, Part };
   Lattice(int dim, double spacing, const std::vector<double>& box, Index layer_begin,
-          Index layer_end);
+          Index layer_end, int slowest);
   void build_bonds(Index first_cell, Index layer_begin, Index layer_end);
   Index remove_bonds_where(const std::function<bool(const Bond&)>& cut);
 
@@ -108,6 +114,7 @@ class Lattice {
   double spacing_;
   std::vector<double> box_;
   std::array<Index, 3> cells_{1, 1, 1};
+  std::array<int, 3> order_{0, 1, 2};  // the axes from the fastest to the slowest
   std::vector<Index> grid_index_;  // grid cell of each particle
   Vec X_;
   std::vector<Bond> bonds_;

@@ -104,6 +104,16 @@ TEST_CASE("lpm.body builds square and cubic lattices") {
          " box = {0, 0, 0.002, 0.002}, material = mat}");
   CHECK(eval_string(lua, "strain.model") == "plane_strain");
   CHECK(eval(lua, "strain.thickness") == 1.0);  // per unit depth by default
+  // slowest_axis numbers another axis slowest (under mpirun the slabs are cut along it): the
+  // same body.
+  CHECK(eval_string(lua, "body.slowest_axis") == "y");
+  run_ok(lua,
+         "across = lpm.body{spacing = 1e-3, box = {0, 0, 0.010, 0.005}, thickness = 0.01, "
+         "material = mat, slowest_axis = 'x'}");
+  CHECK(eval_string(lua, "across.slowest_axis") == "x");
+  CHECK(eval(lua, "across:count()") == 50);
+  CHECK(eval(lua, "across:bond_count()") == 45 + 40 + 72);
+  CHECK(eval(lua, "cube.slowest_axis == 'z' and 1 or 0") == 1);
 }
 
 TEST_CASE("body:remove_particles, body:point_set and sets") {

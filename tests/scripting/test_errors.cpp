@@ -131,6 +131,8 @@ TEST_CASE("each bad argument gives an error that names it") {
        "(field 'box': entry 3: number expected, got string)"},
       {"lpm.body{lattice = 'hex', spacing = 1e-3, box = {0, 0, 1, 1}, material = mat}",
        "(field 'lattice': 'square' (2D) or 'cubic' (3D) expected, got 'hex')"},
+      {"lpm.body{spacing = 1e-3, box = {0, 0, 1, 1}, material = mat, slowest_axis = 'z'}",
+       "(field 'slowest_axis': one of 'x', 'y' expected, got 'z')"},
       {"lpm.body{lattice = 'square', model = '3d', spacing = 1, box = {0, 0, 1, 1}, material = "
        "mat}",
        "(field 'model': a square lattice takes 'plane_stress' or 'plane_strain', got '3d')"},

@@ -52,11 +52,11 @@ double relative_difference(const std::vector<double>& a, const Eigen::Ref<const 
 
 // The whole lattice, or this process's band of its layers (Lattice::band), as lpm run
 // builds it under mpirun (scripting/distributed.cpp, make_lattice).
-Lattice lattice(int dim, double dp, const std::vector<double>& box, bool band) {
-  if (!band) return Lattice(dim, dp, box);
+Lattice lattice(int dim, double dp, const std::vector<double>& box, bool band, int slowest = -1) {
+  if (!band) return Lattice(dim, dp, box, slowest);
   const auto [first, last] =
-      band_layers(Lattice::cells(dim, dp, box)[dim - 1], world_rank(), world_size());
-  return Lattice::band(dim, dp, box, first, last);
+      band_layers(Lattice::layers(dim, dp, box, slowest), world_rank(), world_size());
+  return Lattice::band(dim, dp, box, first, last, slowest);
 }
 
 // Kalthoff-Winkler as cases/kalthoff_winkler.lua builds it (docs/benchmarks.md §1): a steel
@@ -74,9 +74,10 @@ Body kalthoff_winkler(double dp, bool band = false) {
 
 // Dynamic crack branching as cases/crack_branching.lua builds it (docs/benchmarks.md §2): a
 // remove-bond precrack along y = 20 mm, tractions of 1 MPa on the top and bottom rows.
-Body crack_branching(double dp, bool band = false) {
+Body crack_branching(double dp, bool band = false, int slowest = -1) {
   Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
-  Body body(lattice(2, dp, {0, 0, 0.100, 0.040}, band), concrete, Model::PlaneStress, 1e-3);
+  Body body(lattice(2, dp, {0, 0, 0.100, 0.040}, band, slowest), concrete, Model::PlaneStress,
+            1e-3);
   body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
   const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
   const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
@@ -469,6 +470,17 @@ TEST_CASE("a checkpoint the processes write together is the serial one, and rest
   }
   MPI_Barrier(PETSC_COMM_WORLD);
   if (rank == 0) std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("crack branching at 1 mm, slabs across x (slowest_axis): the serial fields bit for bit") {
+  // Numbered with x slowest, the 100 mm length is cut into slabs instead of the 40 mm
+  // height: the precrack (x < 50 mm) and the crack cross the boundary of 2 processes at
+  // x = 50 mm and those of 4; the tractions act on every process. The serial run has the
+  // same numbering.
+  const Body band = crack_branching(1e-3, true, 0);
+  REQUIRE(band.lattice().slowest_axis() == 0);
+  compare_with_serial(crack_branching(1e-3, false, 0), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0},
+                      0.020 - 2e-3, 0.020 + 2e-3, {}, &band);
 }
 
 TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole body") {

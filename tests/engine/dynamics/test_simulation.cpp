@@ -8,14 +8,15 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "../support.hpp"
 #include "engine/core/parallel.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/matrix/stiffness.hpp"
-#include "../support.hpp"
 
 // ---- allocation counting -----------------------------------------------------------------
 // EIGEN_RUNTIME_NO_MALLOC only asserts, and asserts are off in Release. Instead every heap
@@ -871,4 +872,52 @@ TEST_CASE("a band of a lattice is no body to simulate: its ghost layers are not 
             Model::PlaneStress);
   CHECK_THROWS_WITH_AS(Simulation(std::move(band)), doctest::Contains("simulate its part"),
                        lpm::Error);
+}
+
+TEST_CASE("a body numbered with another axis slowest runs the same fracture, to round-off") {
+  // Lattice's slowest axis changes only the numbering (tests/engine/model/test_lattice.cpp),
+  // so the run is the same physics with its sums in another order: dynamic branching's
+  // plate (docs/benchmarks.md §2) at 2 mm, 300 steps (60 µs: the crack has started), fields
+  // matched by position. Why 1e-9 of the scale (1e-8 for D): round-off of ~1e-16 per step
+  // grows through the explicit steps and the damage law, far below it; a wrongly numbered
+  // bond or set moves the fields by 1e-3 or more (a precrack cut by the bonds' numbering
+  // through its end point, one bond more, gave 0.8 of the scale).
+  const double dp = 2e-3;
+  const auto run = [&](int slowest) {
+    Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
+    Body body(Lattice(2, dp, {0, 0, 0.100, 0.040}, slowest), concrete, Model::PlaneStress, 1e-3);
+    body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
+    const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
+    const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
+    body.traction_bc(top, 1, 2e6);
+    body.traction_bc(bottom, 1, -2e6);
+    SimulationOptions o;
+    o.damage = true;
+    auto sim = std::make_unique<Simulation>(std::move(body), o);
+    sim->step(300);
+    return sim;
+  };
+  const auto a = run(-1), b = run(0);
+  REQUIRE(a->dt() == b->dt());
+  REQUIRE(a->damage().maxCoeff() > 0.5);  // past initiation
+  const Vec& Xa = a->body().lattice().reference_position();
+  const Vec& Xb = b->body().lattice().reference_position();
+  const auto key = [](const Vec& X, Index q) {
+    return std::pair<long, long>{std::lround(X[2 * q] * 1e5), std::lround(X[2 * q + 1] * 1e5)};
+  };
+  std::map<std::pair<long, long>, Index> where;
+  for (Index q = 0; q < b->particles(); ++q) where[key(Xb, q)] = q;
+  REQUIRE(static_cast<Index>(where.size()) == a->particles());
+  double du = 0, dD = 0;
+  const double scale = a->displacement().cwiseAbs().maxCoeff();
+  for (Index q = 0; q < a->particles(); ++q) {
+    const Index p = where.at(key(Xa, q));
+    for (int c = 0; c < 2; ++c)
+      du = std::max(du, std::abs(a->displacement()[2 * q + c] - b->displacement()[2 * p + c]));
+    dD = std::max(dD, std::abs(a->damage()[q] - b->damage()[p]));
+  }
+  CHECK(a->operators().bonds == b->operators().bonds);
+  CHECK(du <= 1e-9 * scale);  // 3e-13 measured
+  CHECK(dD <= 1e-8);          // 2e-10 measured: Eq. 5 is steep in the history near the strength
+  CHECK(a->energy().strain == doctest::Approx(b->energy().strain).epsilon(1e-9));
 }

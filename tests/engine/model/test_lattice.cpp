@@ -8,12 +8,13 @@
 #include <map>
 #include <random>
 #include <set>
+#include <tuple>
 #include <utility>
 #include <vector>
 
+#include "../support.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/lattice.hpp"
-#include "../support.hpp"
 
 using namespace lpm;
 using lpm::test::block_lattice;
@@ -453,66 +454,127 @@ TEST_CASE(
   // Lattice::band (docs/ARCHITECTURE.md, "Distributed runs"): band-local q is the whole
   // body's offset + (q - owned_begin), offset the particles of the lower bands. Checked
   // against the whole lattice with the same edits, particle by particle and bond by bond.
-  for (int dim : {2, 3}) {
-    CAPTURE(dim);
-    const std::vector<double> box = dim == 2 ? std::vector<double>{0, 0, 12e-3, 10e-3}
-                                             : std::vector<double>{0, 0, 0, 7e-3, 9e-3, 7e-3};
-    const double dp = 1e-3;
-    Lattice whole(dim, dp, box);
-    const Edits we = edit(whole);
-    REQUIRE(we.removed > 0);
-    REQUIRE(we.cut > 0);
-    std::set<std::array<Index, 3>> whole_bonds;
-    for (const auto& b : whole.bonds()) whole_bonds.insert({b.i, b.j, b.direction});
-    const Index layers = Lattice::cells(dim, dp, box)[dim - 1];
-    const int ranks = 3;
-    Index offset = 0, removed = 0, cut = 0, owned_bonds = 0;
-    std::vector<Index> set_members;
-    for (int r = 0; r < ranks; ++r) {
-      CAPTURE(r);
-      Lattice band = Lattice::band(dim, dp, box, layers * r / ranks, layers * (r + 1) / ranks);
-      CHECK(band.is_band());
-      const Edits be = edit(band);
-      removed += be.removed;
-      cut += be.cut;
-      owned_bonds += band.owned_bond_count();
-      const Index ob = band.owned_begin(), n = band.owned_end() - ob;
-      const auto global = [&](Index q) { return offset + (q - ob); };
-      // Its particles are the whole's, in order, and its ghosts one layer on each side.
-      for (Index q = 0; q < band.count(); ++q) {
-        const Index g = global(q);
-        REQUIRE((g >= 0 && g < whole.count()));
-        for (int a = 0; a < dim; ++a)
-          CHECK(band.reference_position()[q * dim + a] == whole.reference_position()[g * dim + a]);
+  // Along every axis numbered slowest (Lattice's slowest argument).
+  for (int dim : {2, 3})
+    for (int s = 0; s < dim; ++s) {
+      CAPTURE(dim);
+      CAPTURE(s);
+      const std::vector<double> box = dim == 2 ? std::vector<double>{0, 0, 12e-3, 10e-3}
+                                               : std::vector<double>{0, 0, 0, 7e-3, 9e-3, 7e-3};
+      const double dp = 1e-3;
+      Lattice whole(dim, dp, box, s);
+      REQUIRE(whole.slowest_axis() == s);
+      const Edits we = edit(whole);
+      REQUIRE(we.removed > 0);
+      REQUIRE(we.cut > 0);
+      std::set<std::array<Index, 3>> whole_bonds;
+      for (const auto& b : whole.bonds()) whole_bonds.insert({b.i, b.j, b.direction});
+      const Index layers = Lattice::layers(dim, dp, box, s);
+      const int ranks = 3;
+      Index offset = 0, removed = 0, cut = 0, owned_bonds = 0;
+      std::vector<Index> set_members;
+      for (int r = 0; r < ranks; ++r) {
+        CAPTURE(r);
+        Lattice band = Lattice::band(dim, dp, box, layers * r / ranks, layers * (r + 1) / ranks, s);
+        CHECK(band.is_band());
+        const Edits be = edit(band);
+        removed += be.removed;
+        cut += be.cut;
+        owned_bonds += band.owned_bond_count();
+        const Index ob = band.owned_begin(), n = band.owned_end() - ob;
+        const auto global = [&](Index q) { return offset + (q - ob); };
+        // Its particles are the whole's, in order, and its ghosts one layer on each side.
+        for (Index q = 0; q < band.count(); ++q) {
+          const Index g = global(q);
+          REQUIRE((g >= 0 && g < whole.count()));
+          for (int a = 0; a < dim; ++a)
+            CHECK(band.reference_position()[q * dim + a] ==
+                  whole.reference_position()[g * dim + a]);
+        }
+        const double layer_lo = box[s] + dp * static_cast<double>(layers * r / ranks - (r > 0));
+        CHECK(band.reference_position()[s] == doctest::Approx(layer_lo + 0.5 * dp));
+        // Its bonds are the whole's; its owned ones exactly the whole's of its owned range.
+        Index mine = 0;
+        for (const auto& b : band.bonds()) {
+          CHECK(whole_bonds.count({global(b.i), global(b.j), b.direction}) == 1);
+          mine += band.owned_bond(b);
+        }
+        Index expected = 0;
+        for (const auto& b : whole.bonds()) expected += b.i >= offset && b.i < offset + n;
+        CHECK(mine == expected);
+        // A set of owned particles only.
+        for (Index q : band.set(be.set)) {
+          CHECK((q >= ob && q < ob + n));
+          set_members.push_back(global(q));
+        }
+        offset += n;
       }
-      const double layer_lo = box[dim - 1] + dp * static_cast<double>(layers * r / ranks - (r > 0));
-      CHECK(band.reference_position()[dim - 1] == doctest::Approx(layer_lo + 0.5 * dp));
-      // Its bonds are the whole's; its owned ones exactly the whole's of its owned range.
-      Index mine = 0;
-      for (const auto& b : band.bonds()) {
-        CHECK(whole_bonds.count({global(b.i), global(b.j), b.direction}) == 1);
-        mine += band.owned_bond(b);
-      }
-      Index expected = 0;
-      for (const auto& b : whole.bonds()) expected += b.i >= offset && b.i < offset + n;
-      CHECK(mine == expected);
-      // A set of owned particles only.
-      for (Index q : band.set(be.set)) {
-        CHECK((q >= ob && q < ob + n));
-        set_members.push_back(global(q));
-      }
-      offset += n;
+      CHECK(offset == whole.count());
+      CHECK(removed == we.removed);
+      CHECK(cut == we.cut);
+      CHECK(owned_bonds == static_cast<Index>(whole.bonds().size()));
+      CHECK(set_members == whole.set(we.set));
     }
-    CHECK(offset == whole.count());
-    CHECK(removed == we.removed);
-    CHECK(cut == we.cut);
-    CHECK(owned_bonds == static_cast<Index>(whole.bonds().size()));
-    CHECK(set_members == whole.set(we.set));
-  }
   CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 2, 4),
                        doctest::Contains("not a band"), Error);
   CHECK_THROWS_WITH_AS(Lattice::band(2, 1e-3, {0, 0, 4e-3, 3e-3}, 1, 1),
                        doctest::Contains("not a band"), Error);
+}
+
+TEST_CASE("slowest axis: the same particles and bonds, numbered with that axis slowest") {
+  // A lattice numbered with another axis slowest (so that a distributed run cuts its slabs
+  // across the longest one) is the same body: the same positions and the same bonds between
+  // them, with their kinds and directions; only the numbering differs, and along it the
+  // slowest axis's coordinate never decreases.
+  // With a precrack whose end lies on the crossing of diagonal bonds (the cut of those is
+  // decided by round-off, the same whatever the numbering): cases/crack_branching.lua's is.
+  const auto precrack = [](Lattice& l) {
+    if (l.dim() == 2)
+      return l.cut_bonds(std::array<double, 2>{0, 2e-3}, std::array<double, 2>{2e-3, 2e-3});
+    return l.cut_bonds(std::array<double, 3>{0, 2e-3, 0}, std::array<double, 3>{2e-3, 2e-3, 0},
+                       std::array<double, 3>{0, 2e-3, 2e-3});
+  };
+  for (int dim : {2, 3}) {
+    const std::vector<double> box = dim == 2 ? std::vector<double>{0, 0, 5e-3, 4e-3}
+                                             : std::vector<double>{0, 0, 0, 4e-3, 5e-3, 3e-3};
+    Lattice plain(dim, 1e-3, box);
+    const Index cut = precrack(plain);
+    REQUIRE(cut > 0);
+    CHECK(plain.slowest_axis() == dim - 1);
+    const auto key = [&](const Lattice& l, Index q) {
+      std::array<long, 3> k{0, 0, 0};
+      for (int a = 0; a < dim; ++a) k[a] = std::lround(l.reference_position()[q * dim + a] * 1e4);
+      return k;
+    };
+    const auto bonds = [&](const Lattice& l) {
+      std::set<std::tuple<std::array<long, 3>, std::array<long, 3>, int, int>> out;
+      for (const auto& b : l.bonds()) {  // its ends by position (the lower index may change)
+        const auto p = key(l, b.i), q = key(l, b.j);
+        out.insert({std::min(p, q), std::max(p, q), b.kind, b.direction});
+      }
+      return out;
+    };
+    for (int s = 0; s < dim; ++s) {
+      CAPTURE(dim);
+      CAPTURE(s);
+      Lattice l(dim, 1e-3, box, s);
+      CHECK(precrack(l) == cut);
+      REQUIRE(l.count() == plain.count());
+      std::set<std::array<long, 3>> a, b;
+      for (Index q = 0; q < l.count(); ++q) {
+        a.insert(key(plain, q));
+        b.insert(key(l, q));
+      }
+      CHECK(a == b);
+      CHECK(bonds(l) == bonds(plain));
+      CHECK(Lattice::layers(dim, 1e-3, box, s) == Lattice::cells(dim, 1e-3, box)[s]);
+      for (Index q = 1; q < l.count(); ++q)
+        CHECK(l.reference_position()[q * dim + s] >= l.reference_position()[(q - 1) * dim + s]);
+      if (s != dim - 1) CHECK(l.reference_position()[dim + s] == plain.reference_position()[s]);
+    }
+  }
+  CHECK_THROWS_WITH_AS(Lattice(2, 1e-3, {0, 0, 4e-3, 3e-3}, 2), doctest::Contains("not an axis"),
+                       Error);
 }
 
 TEST_CASE("band: its part owns the band's owned particles") {
