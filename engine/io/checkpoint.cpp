@@ -250,14 +250,13 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
   namespace fs = std::filesystem;
   h5::ErrorSilencer silencer;
   const bool together = writers.comm != nullptr;
-#ifndef LPM_HDF5_PARALLEL
+#ifdef LPM_HDF5_PARALLEL
+  if (together) check_rows(c, writers.comm, where);
+#else
   if (together)
     throw Error(where +
                 ": a distributed run's checkpoint needs an HDF5 built for MPI "
                 "(build with -DLPM_WITH_MPI=ON)");
-#endif
-#ifdef LPM_HDF5_PARALLEL
-  if (together) check_rows(c, writers.comm, where);
 #endif
   // Beside the target (a rename within one file system is atomic), unique to rank 0's process.
   std::string tmp = path + ".tmp" + std::to_string(::getpid());

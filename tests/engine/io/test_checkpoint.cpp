@@ -92,9 +92,9 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   const std::string path = dir.file("c.h5");
   write_checkpoint(path, make_checkpoint(*sim));
   const Checkpoint c = read_checkpoint(path);
-  const auto message = [&](Simulation& other) {
+  const auto message = [&](Simulation& other, const Checkpoint* k = nullptr) {
     try {
-      restore_checkpoint(other, c, path);
+      restore_checkpoint(other, k ? *k : c, path);
     } catch (const Error& e) {
       return std::string(e.what());
     }
@@ -149,17 +149,8 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   Checkpoint near = c, far = c;
   near.dt = std::nextafter(c.dt, 1.0);
   far.dt = c.dt * (1 + 1e-9);
-  const auto restored = [&](const Checkpoint& k) {
-    auto other = plate_simulation();
-    try {
-      restore_checkpoint(*other, k, path);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  CHECK(restored(near) == "no error");
-  CHECK(restored(far).find("was written with dt = ") != std::string::npos);
+  CHECK(message(*plate_simulation(), &near) == "no error");
+  CHECK(message(*plate_simulation(), &far).find("was written with dt = ") != std::string::npos);
 }
 
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {
