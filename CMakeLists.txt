@@ -21,15 +21,26 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CHOLMOD REQUIRED)          # SuiteSparse; cmake/FindCHOLMOD.cmake
 find_package(Lua54 REQUIRED)            # cmake/FindLua54.cmake
+find_package(PkgConfig REQUIRED)
 if(LPM_WITH_MPI)
   # The distributed build writes its run files collectively: parallel HDF5 (Debian's
-  # libhdf5-openmpi-dev, the one PETSc links too).
+  # libhdf5-openmpi-dev, the one PETSc links too), found by its pkg-config file first:
+  # FindHDF5 test-compiles with the h5pcc wrapper, whose script fails in a build directory
+  # whose path has a space, and its fallback search does not look for the parallel library.
   find_package(MPI REQUIRED COMPONENTS C CXX)
-  set(HDF5_PREFER_PARALLEL TRUE)
+  pkg_check_modules(HDF5_OPENMPI QUIET hdf5-openmpi)
+  if(HDF5_OPENMPI_FOUND)
+    set(HDF5_C_LIBRARIES ${HDF5_OPENMPI_LINK_LIBRARIES})
+    set(HDF5_C_INCLUDE_DIRS ${HDF5_OPENMPI_INCLUDE_DIRS})
+    set(HDF5_IS_PARALLEL TRUE)
+  else()
+    set(HDF5_PREFER_PARALLEL TRUE)
+    find_package(HDF5 REQUIRED COMPONENTS C)
+  endif()
+else()
+  find_package(HDF5 REQUIRED COMPONENTS C)
 endif()
-find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PNG REQUIRED)               # the tests decode the snapshots
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # PNG snapshots (engine/io/snapshot.cpp)
 find_package(doctest REQUIRED)
 find_path(READLINE_INCLUDE_DIR readline/readline.h REQUIRED)

@@ -2,11 +2,11 @@
 // "Distributed runs"). Under lpm run each process builds its band of grid layers alone
 // (Lattice::band; band_layers); a whole body can also be split (plan_part). Either way each
 // process owns a contiguous range of the body's particle indices:
-// the lattice numbers particles x fastest, so a range is a slab across the slowest axis (y in
-// 2D, z in 3D). Contiguous ranges keep each process's rows of B, C and P in the serial order
-// of their entries (so the products are the serial ones, bit for bit) and make the owned
-// particles one contiguous block of every field in the run file. Its ghosts are the
-// particles its bonds reach on other processes: one layer, since S = C dl and D are
+// a range is a slab across the lattice's slowest axis (y in 2D, z in 3D by default; any axis
+// with Lattice's `slowest`, lpm.body{slowest_axis = ...}). Contiguous ranges keep each process's
+// rows of B, C and P in the serial order of their entries (so the products are the serial ones, bit
+// for bit) and make the owned particles one contiguous block of every field in the run file. Its
+// ghosts are the particles its bonds reach on other processes: one layer, since S = C dl and D are
 // exchanged rather than recomputed (halo.hpp).
 #pragma once
 #include <utility>

@@ -559,9 +559,6 @@ std::vector<double> draw_frames(cairo_t* cr, const Layout& L) {
   const auto& tick_len = L.tick_len;
   const auto& lw = L.lw;
   const auto& bar_w = L.bar_w;
-  const auto& px_per_mm = L.px_per_mm;
-  const auto& x_lo = L.x_lo;
-  const auto& y_lo = L.y_lo;
   const auto& xt = L.xt;
   const auto& yt = L.yt;
   const auto& unit = L.unit;

@@ -29,9 +29,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kLpm = LPM_BINARY;
-const std::string kSource = LPM_SOURCE_DIR;
-const std::string kMpirun = LPM_MPIRUN;
+// A word of a shell command: the checkout, the build and the runs may lie in a directory
+// whose path has spaces or quotes.
+std::string q(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+const std::string kLpm = q(LPM_BINARY);
+const std::string kSource = q(LPM_SOURCE_DIR);  // kSource + "/cases/x.lua" is one shell word
+const std::string kMpirun = q(LPM_MPIRUN);
 
 struct Result {
   int status = -1;
@@ -49,8 +57,10 @@ std::string slurp(const fs::path& p) {
 Result run_in(const fs::path& dir, const std::string& command) {
   fs::remove_all(dir);
   fs::create_directories(dir);
-  const std::string line = "cd '" + dir.string() + "' && export OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 "
-                           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 && (" + command + ") > out.txt 2> err.txt";
+  const std::string line = "cd " + q(dir.string()) +
+                           " && export OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 "
+                           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 && (" +
+                           command + ") > out.txt 2> err.txt";
   Result r;
   const int s = std::system(line.c_str());
   r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
@@ -298,8 +308,8 @@ TEST_CASE("a checkpoint of 2 processes restarts on 2, 4 and 1 as the uninterrupt
   };
   const auto restart = [&](const fs::path& from, const fs::path& dir, const std::string& run) {
     // The interrupted run's file and checkpoint, copied (a restart writes over both).
-    const Result again = run_in(dir, "cp '" + (from / "kw.h5").string() + "' '" +
-                                         (from / "kw.checkpoint.h5").string() + "' . && " + run +
+    const Result again = run_in(dir, "cp " + q((from / "kw.h5").string()) + " " +
+                                         q((from / "kw.checkpoint.h5").string()) + " . && " + run +
                                          " -q run " + script + " restart=kw.checkpoint.h5");
     REQUIRE_MESSAGE(again.status == 0, again.err);
   };
@@ -336,12 +346,14 @@ TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CH
          "print(string.format('%.17g %.17g %.17g %.3g %d %.17g %.17g %.17g', r.reactions.left,\n"
          "  r.reactions.corner, r.reactions.shear, r.residual, r.constrained, r.applied[1], umax, u[#u - 1]))\n";
   }
-  const Result serial = run_in(kWork / "static1", kLpm + " -q run " + (dir / "static.lua").string());
+  const Result serial =
+      run_in(kWork / "static1", kLpm + " -q run " + q((dir / "static.lua").string()));
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
   const std::vector<double> a = numbers(serial.out);
   REQUIRE(a.size() == 8);
   for (int n : {2, 3}) {
-    const Result r = run_in(kWork / ("static" + std::to_string(n)), mpirun(n) + " -q run " + (dir / "static.lua").string());
+    const Result r = run_in(kWork / ("static" + std::to_string(n)),
+                            mpirun(n) + " -q run " + q((dir / "static.lua").string()));
     INFO(n, " processes: ", r.out, r.err);
     REQUIRE(r.status == 0);
     const std::vector<double> b = numbers(r.out);  // printed once, by rank 0
@@ -375,9 +387,10 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
          "for i = 1, #D do s = s + D[i] end\n"
          "print(string.format('%.17g', s))\n";
   }
-  const Result serial = run_in(kWork / "quasi1", kLpm + " -q run " + (dir / "qs.lua").string());
+  const Result serial = run_in(kWork / "quasi1", kLpm + " -q run " + q((dir / "qs.lua").string()));
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
-  const Result two = run_in(kWork / "quasi2", mpirun(2) + " -q run " + (dir / "qs.lua").string());
+  const Result two =
+      run_in(kWork / "quasi2", mpirun(2) + " -q run " + q((dir / "qs.lua").string()));
   REQUIRE_MESSAGE(two.status == 0, two.err);
   const std::vector<double> a = numbers(serial.out), b = numbers(two.out);
   REQUIRE(a.size() == 6 * 4 + 1);
@@ -415,7 +428,8 @@ TEST_CASE("under mpirun: rank 0's summary values in the file, and a collected si
          "second:output{file = 'second.h5', every = 1e-6}\n"
          "second:run{t_end = 4e-6}\n";
   }
-  const Result r = run_in(kWork / "collect2", "timeout 120 " + mpirun(2) + " -q run " + (dir / "collect.lua").string());
+  const Result r = run_in(kWork / "collect2", "timeout 120 " + mpirun(2) + " -q run " +
+                                                  q((dir / "collect.lua").string()));
   REQUIRE_MESSAGE(r.status == 0, r.err);
   const Contents first = read_file(kWork / "collect2" / "first.h5");
   CHECK(first.text.at("/summary@who") == "x");       // rank 0's, as printed
@@ -518,21 +532,22 @@ TEST_CASE(
           "sim:restore(lpm.param('from', '')) end\n";
   }
   {
-    const Result one = run_in(kWork / "caught1", kLpm + " -q run " + (dir / "caught.lua").string());
+    const Result one =
+        run_in(kWork / "caught1", kLpm + " -q run " + q((dir / "caught.lua").string()));
     REQUIRE_MESSAGE(one.status == 0, one.err);
     // 20 x 19 particles after the top row's removal; bonds (nx - 1) ny + nx (ny - 1) + 2 (nx -
     // 1)(ny - 1)
     CHECK(one.out == "19 19 380 1405\n");
-    const Result two = run_in(
-        kWork / "caught2", "timeout 60 " + mpirun(2) + " -q run " + (dir / "caught.lua").string());
+    const Result two = run_in(kWork / "caught2", "timeout 60 " + mpirun(2) + " -q run " +
+                                                     q((dir / "caught.lua").string()));
     REQUIRE_MESSAGE(two.status == 0, two.err);
     CHECK(two.out == one.out);
-    const Result save = run_in(kWork / "ck_small",
-                               "timeout 60 " + mpirun(2) + " -q run " + (dir / "ck.lua").string());
+    const Result save = run_in(
+        kWork / "ck_small", "timeout 60 " + mpirun(2) + " -q run " + q((dir / "ck.lua").string()));
     REQUIRE_MESSAGE(save.status == 0, save.err);
     const Result bigger = run_in(
-        kWork / "ck_big", "timeout 60 " + mpirun(2) + " -q run " + (dir / "ck.lua").string() +
-                              " h=0.03 from=" + (kWork / "ck_small" / "c.h5").string());
+        kWork / "ck_big", "timeout 60 " + mpirun(2) + " -q run " + q((dir / "ck.lua").string()) +
+                              " h=0.03 from=" + q((kWork / "ck_small" / "c.h5").string()));
     CHECK(bigger.status == 1);
     const auto first = bigger.err.find("does not belong to this simulation");
     CHECK_MESSAGE(first != std::string::npos, bigger.err);
@@ -544,7 +559,7 @@ TEST_CASE(
     CAPTURE(what);
     const Result r = run_in(
         kWork / (std::string("local_") + what),
-        "timeout 60 " + mpirun(2) + " -q run " + (dir / "local.lua").string() + " what=" + what);
+        "timeout 60 " + mpirun(2) + " -q run " + q((dir / "local.lua").string()) + " what=" + what);
     CHECK(r.status == 1);
     const std::string message = "local.lua:4: nothing above 15 mm";
     const auto first = r.err.find(message);
@@ -553,14 +568,16 @@ TEST_CASE(
     CHECK(r.err.find("MPI_ABORT") == std::string::npos);
     CHECK(r.err.find("process 1 of 2") == std::string::npos);
   }
-  const Result serial = run_in(kWork / "bands1", kLpm + " -q run " + (dir / "bands.lua").string());
+  const Result serial =
+      run_in(kWork / "bands1", kLpm + " -q run " + q((dir / "bands.lua").string()));
   REQUIRE_MESSAGE(serial.status == 0, serial.err);
   REQUIRE(serial.out.find("2D ") != std::string::npos);
   REQUIRE(serial.out.find("3D ") != std::string::npos);
   for (int n : {2, 3}) {
     CAPTURE(n);
-    const Result r = run_in(kWork / ("bands" + std::to_string(n)),
-                            "timeout 120 " + mpirun(n) + " -q run " + (dir / "bands.lua").string());
+    const Result r =
+        run_in(kWork / ("bands" + std::to_string(n)),
+               "timeout 120 " + mpirun(n) + " -q run " + q((dir / "bands.lua").string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out == serial.out);
     // Rank 0 draws the pictures from the values gathered on it alone: the serial bytes.
@@ -570,12 +587,12 @@ TEST_CASE(
   // Fewer layers than processes, and bands that removed different particles: every process
   // stops with the message, and the run exits normally with status 1.
   const Result few =
-      run_in(kWork / "few", "timeout 60 " + mpirun(3) + " -q run " + (dir / "few.lua").string());
+      run_in(kWork / "few", "timeout 60 " + mpirun(3) + " -q run " + q((dir / "few.lua").string()));
   CHECK(few.status == 1);
   CHECK(few.err.find("2 layers of particles along its slowest axis, fewer than the 3 processes") !=
         std::string::npos);
   const Result odd =
-      run_in(kWork / "odd", "timeout 60 " + mpirun(2) + " -q run " + (dir / "odd.lua").string());
+      run_in(kWork / "odd", "timeout 60 " + mpirun(2) + " -q run " + q((dir / "odd.lua").string()));
   CHECK(odd.status == 1);
   CHECK(odd.err.find("odd.lua:4: the processes built different bodies") != std::string::npos);
   CHECK(odd.err.find("MPI_ABORT") == std::string::npos);
@@ -601,12 +618,12 @@ TEST_CASE("a Lua error ends the run on every process with its message") {
            "error('every process fails here')\n";
   }
   // One process of two: it prints its message with its rank; MPI_Abort ends the other.
-  const Result one = run_in(kWork / "err1", mpirun(2) + " -q run " + (dir / "one.lua").string());
+  const Result one = run_in(kWork / "err1", mpirun(2) + " -q run " + q((dir / "one.lua").string()));
   CHECK(one.status != 0);
   CHECK(one.err.find("lpm (process 1 of 2): ") != std::string::npos);
   CHECK(one.err.find("one.lua:4: only the last process fails") != std::string::npos);
   // Every process of three: rank 0's message, once, and a normal exit with status 1.
-  const Result all = run_in(kWork / "err3", mpirun(3) + " -q run " + (dir / "all.lua").string());
+  const Result all = run_in(kWork / "err3", mpirun(3) + " -q run " + q((dir / "all.lua").string()));
   CHECK(all.status == 1);
   const std::string message = "all.lua:6: every process fails here";
   const auto first = all.err.find(message);
@@ -649,7 +666,8 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
   const int fd = ::open((held.string() + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   REQUIRE(fd >= 0);
   REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
-  const Result locked = run_in(kWork / "writer_lock", "timeout 120 " + mpirun(2) + " -q run " + (dir / "held.lua").string());
+  const Result locked = run_in(kWork / "writer_lock", "timeout 120 " + mpirun(2) + " -q run " +
+                                                          q((dir / "held.lua").string()));
   ::close(fd);
   CHECK(locked.status == 1);
   const std::string message = "held.lua:6: output file '" + held.string() + "' is being written by another run";
@@ -672,7 +690,8 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
     const std::string& name = run.first;
     const std::string& line = run.second;
     CAPTURE(name);
-    const Result r = run_in(kWork / ("writer_" + name), "timeout 120 " + mpirun(2) + " -q run " + (dir / (name + ".lua")).string());
+    const Result r = run_in(kWork / ("writer_" + name), "timeout 120 " + mpirun(2) + " -q run " +
+                                                            q((dir / (name + ".lua")).string()));
     CHECK(r.status == 1);
     const std::string what = name + ".lua:" + line + ": cannot write XDMF sidecar";
     CHECK_MESSAGE(every_process_caught(kWork / ("writer_" + name), what), r.err);
