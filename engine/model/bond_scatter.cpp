@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "engine/core/parallel.hpp"
+#include "engine/core/prefetch.hpp"
 #include "engine/model/directional.hpp"
 
 namespace lpm {
@@ -107,6 +108,12 @@ void BondScatter::elongations_and_sums_(const Vec& u, Vec& dl, Vec& S) const {
       chunks_, first_.data(), sum, ops_->particles, seam_,
       [&, ends, code, seam, x, out, sum](Index first, Index last) {
         for (Index b = first; b < last; ++b) {
+          if (prefetch_point(b, last)) {
+            const Index ahead = b + kPrefetchBonds;
+            prefetch_read(ends + 2 * ahead);
+            prefetch_read(ends + 2 * ahead + 8);
+            prefetch_write(out + ahead);
+          }
           const Index i = ends[2 * b], j = ends[2 * b + 1];
           const double d = bond_elongation<Dim>(table.w[code[b]], x + i * Dim, x + j * Dim);
           out[b] = d;

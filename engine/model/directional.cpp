@@ -1,6 +1,7 @@
 #include "engine/model/directional.hpp"
 
 #include "engine/core/parallel.hpp"
+#include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
 
 namespace lpm {
@@ -26,8 +27,14 @@ void elongations(const Operators& ops, const Vec& u, Vec& dl, Index first, Index
   const std::uint8_t* code = ops.bond_code.data();
   const double* x = u.data();
   double* out = dl.data();
-  rows(static_cast<long>(last - first), [&, ends, code, x, out, first](long r) {
+  rows(static_cast<long>(last - first), [&, ends, code, x, out, first, last](long r) {
     const long b = first + r;
+    if (prefetch_point(b, last)) {  // the bond streams ahead (prefetch.hpp)
+      const Index ahead = b + kPrefetchBonds;
+      prefetch_read(ends + 2 * ahead);
+      prefetch_read(ends + 2 * ahead + 8);
+      prefetch_write(out + ahead);
+    }
     out[b] = bond_elongation<Dim>(table.w[code[b]], x + static_cast<Index>(ends[2 * b]) * Dim,
                                   x + static_cast<Index>(ends[2 * b + 1]) * Dim);
   });

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "engine/core/parallel.hpp"
+#include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
 #include "engine/model/directional.hpp"
 
@@ -260,9 +261,21 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
                                 Index last) const {
   const int* ends = ops_.Ct.innerIndexPtr();
   const double* sp = s.data();
-  for_chunks(last - first, [&](Index i, Index n) {
-    for (Index b = first + i; b < first + i + n; ++b) {
-      out[b] = bond_force(a, k[b], dl_[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
+  const double* kb = k.data();
+  const double* dl = dl_.data();
+  double* f = out.data();
+  for_chunks(last - first, [&, ends, sp, kb, dl, f](Index i, Index n) {
+    const Index end = first + i + n;
+    for (Index b = first + i; b < end; ++b) {
+      if (prefetch_point(b, end)) {
+        const Index ahead = b + kPrefetchBonds;
+        prefetch_read(ends + 2 * ahead);
+        prefetch_read(ends + 2 * ahead + 8);
+        prefetch_read(kb + ahead);
+        prefetch_read(dl + ahead);
+        prefetch_write(f + ahead);
+      }
+      f[b] = bond_force(a, kb[b], dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
     }
   });
 }

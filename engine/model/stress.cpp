@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "engine/core/parallel.hpp"
+#include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
 
 namespace lpm {
@@ -39,7 +40,16 @@ void stress_rows(const Operators& ops, const double* f0, double* sigma, Index i,
   // sum keeps its own order (even entries, odd entries, the odd tail into the even ones,
   // then even + odd), so the result is the same bit for bit as one particle at a time.
   Index I = i;
+  const int last_entry = outer[i + n];
   for (; I + 1 < i + n; I += 2) {
+    {  // C's entries (and their codes) kPrefetchBonds entries ahead (prefetch.hpp)
+      const int ahead = outer[I] + static_cast<int>(kPrefetchBonds);
+      if (ahead + 32 < last_entry) {
+        prefetch_read(inner + ahead);
+        prefetch_read(inner + ahead + 16);
+        if ((I & 15) == 0) prefetch_read(code + ahead);
+      }
+    }
     Lanes even_a = Lanes::Zero(), odd_a = Lanes::Zero(), even_b = Lanes::Zero(), odd_b = Lanes::Zero();
     int a = outer[I], b = outer[I + 1];
     const int end_a = outer[I + 1], end_b = outer[I + 2];

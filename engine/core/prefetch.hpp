@@ -1,0 +1,32 @@
+// Software prefetch for the passes over the bonds and over C's rows. Such a pass streams
+// several arrays at once (a bond's two ends, its k and dl, the values it writes; C's entries
+// and their codes) while its gathers of u, S or f0 keep the core's load ports busy, and the
+// hardware prefetchers alone leave those streams' misses on the pass's critical path.
+// Asking for each stream's line kPrefetchBonds entries ahead lets the memory traffic
+// overlap the arithmetic. It changes no value: the results are the same bits. Measured
+// beside the engine without it (10^6 particles, lpm_bench products, 1 thread): B + C 2D
+// 13.3-14.0 -> 10.3-10.7 ms, 3D 30.0-30.8 -> 26.1-26.8 ms; P 3D 25-29 -> 22.6-23.7 ms.
+// It did not help the force pass F = B^T f (BondScatter::forces), which has none.
+#pragma once
+#include "engine/core/types.hpp"
+
+namespace lpm {
+
+constexpr Index kPrefetchBonds = 256;
+
+// For the bonds of a pass over [b, last): true once per 8 bonds, while b + kPrefetchBonds
+// still lies inside the pass (no address outside the arrays is formed).
+inline bool prefetch_point(Index b, Index last) {
+  return (b & 7) == 0 && b + kPrefetchBonds < last;
+}
+
+template <class T>
+inline void prefetch_read(const T* p) {
+  __builtin_prefetch(p, 0, 3);
+}
+template <class T>
+inline void prefetch_write(T* p) {
+  __builtin_prefetch(p, 1, 3);
+}
+
+}  // namespace lpm
