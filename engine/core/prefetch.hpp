@@ -29,4 +29,11 @@ inline void prefetch_write(T* p) {
   __builtin_prefetch(p, 1, 3);
 }
 
+// The two ends (C^T's pairs) of the 8 bonds from bond b on: 64 bytes, which may straddle
+// two lines.
+inline void prefetch_ends(const int* ends, Index b) {
+  prefetch_read(ends + 2 * b);
+  prefetch_read(ends + 2 * b + 8);
+}
+
 }  // namespace lpm

@@ -110,8 +110,7 @@ void BondScatter::elongations_and_sums_(const Vec& u, Vec& dl, Vec& S) const {
         for (Index b = first; b < last; ++b) {
           if (prefetch_point(b, last)) {
             const Index ahead = b + kPrefetchBonds;
-            prefetch_read(ends + 2 * ahead);
-            prefetch_read(ends + 2 * ahead + 8);
+            prefetch_ends(ends, ahead);
             prefetch_write(out + ahead);
           }
           const Index i = ends[2 * b], j = ends[2 * b + 1];

@@ -31,8 +31,7 @@ void elongations(const Operators& ops, const Vec& u, Vec& dl, Index first, Index
     const long b = first + r;
     if (prefetch_point(b, last)) {  // the bond streams ahead (prefetch.hpp)
       const Index ahead = b + kPrefetchBonds;
-      prefetch_read(ends + 2 * ahead);
-      prefetch_read(ends + 2 * ahead + 8);
+      prefetch_ends(ends, ahead);
       prefetch_write(out + ahead);
     }
     out[b] = bond_elongation<Dim>(table.w[code[b]], x + static_cast<Index>(ends[2 * b]) * Dim,

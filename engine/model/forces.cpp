@@ -269,8 +269,7 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
     for (Index b = first + i; b < end; ++b) {
       if (prefetch_point(b, end)) {
         const Index ahead = b + kPrefetchBonds;
-        prefetch_read(ends + 2 * ahead);
-        prefetch_read(ends + 2 * ahead + 8);
+        prefetch_ends(ends, ahead);
         prefetch_read(kb + ahead);
         prefetch_read(dl + ahead);
         prefetch_write(f + ahead);

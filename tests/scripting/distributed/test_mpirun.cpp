@@ -248,20 +248,19 @@ TEST_CASE("Kalthoff-Winkler at 1 mm on 2 and 4 processes: the serial run file, s
 
 TEST_CASE("crack branching at 1 mm on 2 processes: the precrack on the process boundary") {
   const std::string script = kSource + "/cases/crack_branching.lua dp=1e-3 out=b.h5";
-  const Result serial = run_in(kWork / "b1", kLpm + " -q run " + script);
-  REQUIRE_MESSAGE(serial.status == 0, serial.err);
-  const Result r = run_in(kWork / "b2", mpirun(2) + " -q run " + script);
-  REQUIRE_MESSAGE(r.status == 0, r.err);
-  check_same_file(kWork / "b1" / "b.h5", kWork / "b2" / "b.h5");
+  // lpm run on n processes writes the file of the serial run (in <name>1, <name><n>).
+  const auto same_as_serial = [](const std::string& args, const std::string& name, int n) {
+    const Result serial = run_in(kWork / (name + "1"), kLpm + " -q run " + args);
+    REQUIRE_MESSAGE(serial.status == 0, serial.err);
+    const Result r = run_in(kWork / (name + std::to_string(n)), mpirun(n) + " -q run " + args);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    check_same_file(kWork / (name + "1") / "b.h5", kWork / (name + std::to_string(n)) / "b.h5");
+  };
+  same_as_serial(script, "b", 2);
   // Numbered with x slowest (lpm.body's slowest_axis), 3 processes cut the length into
   // slabs: the precrack's end (x = 50 mm) lies on a boundary of 2; the serial run numbered
   // the same way.
-  const std::string across = script + " slowest_axis=x";
-  const Result sx = run_in(kWork / "bx1", kLpm + " -q run " + across);
-  REQUIRE_MESSAGE(sx.status == 0, sx.err);
-  const Result rx = run_in(kWork / "bx3", mpirun(3) + " -q run " + across);
-  REQUIRE_MESSAGE(rx.status == 0, rx.err);
-  check_same_file(kWork / "bx1" / "b.h5", kWork / "bx3" / "b.h5");
+  same_as_serial(script + " slowest_axis=x", "bx", 3);
 }
 
 TEST_CASE("a checkpoint of 2 processes restarts on 2, 4 and 1 as the uninterrupted serial run") {
