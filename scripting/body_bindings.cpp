@@ -3,6 +3,7 @@
 
 #include "scripting/bindings.hpp"
 #include "scripting/distributed.hpp"
+#include "scripting/heap.hpp"
 
 namespace lpm::scripting {
 
@@ -107,6 +108,11 @@ int lpm_body(lua_State* L) {
   lua_pop(L, 1);
 
   auto& holder = new_handle<BodyHandle>(L, kBody);
+  {  // the set-up's first touches on every thread (heap.hpp)
+    const auto cells = Lattice::cells(dim, spacing, box);
+    const double count = static_cast<double>(cells[0]) * cells[1] * (dim == 3 ? cells[2] : 1);
+    warm_heap(set_up_bytes(count / process_count(), dim == 2 ? 4 : 9));
+  }
   Lattice lattice = make_lattice(dim, spacing, box, slowest);  // mpirun: this process's band
   holder =
       std::make_unique<BodyHandle>(BodyHandle{context(L)->next_id++,

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Huge pages and a heap that keeps freed blocks (scripting/main.cpp, docs/memory.md): whole
-# runs of the 3D compact tension at Dp = 1 mm (850,300 particles), with lpm's malloc tunables
-# and with glibc's defaults (GLIBC_TUNABLES=glibc.malloc.hugetlb=0, which lpm leaves alone),
-# taking turns within each round. Set-up: t_end = 0 (everything before the first step, and
+# Huge pages, a heap that keeps freed blocks (scripting/main.cpp) and the heap warmed on
+# every thread (scripting/heap.hpp), docs/memory.md: whole runs of the 3D compact tension at
+# Dp = 1 mm (850,300 particles), with lpm's defaults, without the warming, and with glibc's
+# defaults (GLIBC_TUNABLES=glibc.malloc.hugetlb=0, which lpm leaves alone), taking turns
+# within each round. Set-up: t_end = 0 (everything before the first step, and
 # the output of step 0); steps: the --profile time of the first 21 steps (t_end = 4 µs).
 # Prints docs/memory.md: tools/bench_memory.sh build/lpm 3 > docs/memory.md (about 5 min).
 # Usage: tools/bench_memory.sh [build/lpm] [RUNS]
@@ -13,14 +14,24 @@ case_file=$(dirname "$0")/../cases/compact_tension.lua
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-labels=("lpm's default: hugetlb=1, mmap_max=0, trim_threshold=1 TiB" "glibc's defaults (GLIBC_TUNABLES=glibc.malloc.hugetlb=0)")
-envs=("" "GLIBC_TUNABLES=glibc.malloc.hugetlb=0")
+labels=("lpm's default: hugetlb=1, mmap_max=0, trim_threshold=1 TiB, heap warmed" "the same tunables, heap not warmed (LPM_WARM_HEAP=0)" "glibc's defaults (GLIBC_TUNABLES=glibc.malloc.hugetlb=0)")
+envs=("" "LPM_WARM_HEAP=0" "GLIBC_TUNABLES=glibc.malloc.hugetlb=0")
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
+setup() {  # setup ENV FILE: one set-up run, its figures appended to FILE (or dropped: /dev/null)
+  # shellcheck disable=SC2086
+  env $1 /usr/bin/time -f "%e %S %R %M" -a -o "$2" "$lpm" -q run "$case_file" \
+    model=3d dp=1e-3 t_end=0 out="$work/ct.h5" >/dev/null 2>&1
+}
+# What ran before matters: the kernel's free memory after a process with huge pages is in
+# 2 MiB blocks, after one with small pages it is not, and the next process's huge pages then
+# wait for the kernel to compact it. So each setting is timed after a run of itself and after
+# a run with glibc's defaults (small pages).
 for _ in $(seq "$runs"); do
   for i in "${!envs[@]}"; do
-    # shellcheck disable=SC2086
-    env ${envs[$i]} /usr/bin/time -f "%e %S %R %M" -a -o "$work/setup.$i" "$lpm" -q run "$case_file" \
-      model=3d dp=1e-3 t_end=0 out="$work/ct.h5" >/dev/null 2>&1
+    setup "${envs[$i]}" /dev/null
+    setup "${envs[$i]}" "$work/same.$i"
+    setup "${envs[2]}" /dev/null
+    setup "${envs[$i]}" "$work/after.$i"
     # shellcheck disable=SC2086
     env ${envs[$i]} "$lpm" --profile -q run "$case_file" model=3d dp=1e-3 t_end=4e-6 out="$work/ct.h5" 2>&1 >/dev/null |
       sed -n 's/^profile of simulation 1 (at step \([0-9]*\), [0-9]* particles, \([0-9.]*\) s timed.*/\2 \1/p' >> "$work/steps.$i"
@@ -47,21 +58,36 @@ misses less (a few percent here, *s per step* below; the operators were larger, 
 difference 1.3x, before B, Bᵀ and P were factored). The cost is memory that stays with the
 process once freed.
 
+Most of that memory is first touched by one thread: the bond list as it grows, the counting
+sort that fills C, Eigen's zeroed vectors, copies. One thread faulting alone gets 0.4-4 GB/s
+on this machine (the low end when the host has to supply the memory, after a pause), two
+threads together 2-13 GB/s. So before \`lpm.body{}\` builds a lattice large enough for it
+to matter (64 MiB or more), \`lpm\` faults the heap the whole set-up will need in on every
+thread and frees it again, and the set-up's allocations then find it
+(\`scripting/heap.hpp\`). The size is an estimate from the lattice's cells: 390 bytes per
+particle and 106 per bond, the peak resident memory of the 3D compact tension and the
+Kalthoff-Winkler plate at 0.125 mm. It is skipped on one thread, when the heap would not keep
+the memory (the user's own \`glibc.malloc\` tunables), beyond half the memory available,
+and with \`LPM_WARM_HEAP=0\`. It pays where faults are dear (after a small-page process,
+after a pause); where the kernel has huge pages ready it costs about what it saves (the
+rows below, and paired runs: 2.0-2.3 s against 2.0 s after itself, 3.7-3.9 s against 4.8 s
+after small pages, when this text was written).
+
 Median of $runs whole runs of \`lpm -q run cases/compact_tension.lua model=3d dp=1e-3\`
-(850,300 particles), the two settings taking turns. *Set-up*: \`t_end=0\`, wall and system
-time, minor page faults and peak resident memory of the whole process. *Steps*: the
+(850,300 particles), the settings taking turns. *Set-up*: \`t_end=0\`, wall and system
+time, minor page faults and peak resident memory of the whole process, each timed right
+after a run of the same setting (*after itself*) and right after a run with glibc's
+defaults (*after small pages*): what ran before decides how fast the kernel finds huge
+pages (it compacts the free memory a small-page process left behind). *Steps*: the
 \`--profile\` time of the first steps (\`t_end=4e-6\`).
 
-| setting | set-up wall s | system s | minor faults | peak RSS GiB | steps timed | s per step |
-|---|---|---|---|---|---|---|
+| setting | set-up wall s, after itself | after small pages | system s, after itself | after small pages | minor faults | peak RSS GiB | steps timed | s per step |
+|---|---|---|---|---|---|---|---|---|
 TEXT
 for i in "${!envs[@]}"; do
-  wall=$(cut -d' ' -f1 "$work/setup.$i" | median)
-  sys=$(cut -d' ' -f2 "$work/setup.$i" | median)
-  faults=$(cut -d' ' -f3 "$work/setup.$i" | median)
-  rss=$(cut -d' ' -f4 "$work/setup.$i" | median)
+  col() { cut -d' ' -f"$2" "$work/$1.$i" | median; }
   steps=$(cut -d' ' -f2 "$work/steps.$i" | head -1)
   per=$(awk '{print $1 / $2}' "$work/steps.$i" | median)
-  printf "| %s | %.1f | %.1f | %.0f | %.2f | %s | %.3f |\n" "${labels[$i]}" "$wall" "$sys" "$faults" \
-    "$(awk -v k="$rss" 'BEGIN {print k / 1048576}')" "$steps" "$per"
+  printf "| %s | %.1f | %.1f | %.1f | %.1f | %.0f | %.2f | %s | %.3f |\n" "${labels[$i]}" "$(col same 1)" "$(col after 1)" \
+    "$(col same 2)" "$(col after 2)" "$(col same 3)" "$(awk -v k="$(col same 4)" 'BEGIN {print k / 1048576}')" "$steps" "$per"
 done

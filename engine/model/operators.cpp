@@ -11,11 +11,13 @@ namespace {
 constexpr int kVoigt2[3][2] = {{0, 0}, {1, 1}, {0, 1}};
 constexpr int kVoigt3[6][2] = {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
 
-// A compressed row-major matrix with room for nnz entries, its arrays to be filled in place.
-SpMat csr(Index rows, Index cols, Index nnz) {
-  SpMat m(rows, cols);
+// Makes m a compressed row-major matrix with room for nnz entries, its arrays to be filled in
+// place. In place because Eigen 3.4's SparseMatrix has no move assignment: `m = SpMat(...)`
+// copies every array of the new matrix into fresh memory, seconds of page faults at 10^6
+// particles.
+void make_csr(SpMat& m, Index rows, Index cols, Index nnz) {
+  m.resize(rows, cols);
   m.resizeNonZeros(nnz);
-  return m;
 }
 
 // The exact unit vectors of the lattice's directions and their bond lengths over Dp.
@@ -57,7 +59,7 @@ void bond_codes(Operators& ops, const Lattice& lat) {
 // as Eigen stores them.
 void incidence(Operators& ops, const std::vector<Bond>& bonds) {
   const Index N = ops.particles, nb = ops.bonds;
-  ops.C = csr(N, nb, 2 * nb);
+  make_csr(ops.C, N, nb, 2 * nb);
   ops.entry_code.resize(2 * nb);
   int* outer = ops.C.outerIndexPtr();
   for (Index I = 0; I <= N; ++I) outer[I] = 0;
@@ -76,7 +78,7 @@ void incidence(Operators& ops, const std::vector<Bond>& bonds) {
     ops.entry_code[at_i] = code;
     ops.entry_code[at_j] = code ^ Operators::kNegative;
   }
-  ops.Ct = csr(nb, N, 2 * nb);
+  make_csr(ops.Ct, nb, N, 2 * nb);
   int* ct_outer = ops.Ct.outerIndexPtr();
   int* ct_inner = ops.Ct.innerIndexPtr();
   double* c_value = ops.C.valuePtr();
@@ -111,7 +113,7 @@ void elongation(Operators& ops) {
   row_start[0] = 0;
   for (Index b = 0; b < nb; ++b)
     row_start[b + 1] = row_start[b] + 2 * nonzero[ops.bond_code[b] & Operators::kDirection];
-  ops.B = csr(nb, ops.dofs, row_start[nb]);
+  make_csr(ops.B, nb, ops.dofs, row_start[nb]);
   std::copy(row_start.begin(), row_start.end(), ops.B.outerIndexPtr());
   int* inner = ops.B.innerIndexPtr();
   double* value = ops.B.valuePtr();
@@ -135,7 +137,7 @@ void elongation(Operators& ops) {
   for (Index b = 0; b < nb; ++b)
     for (int e = row_start[b]; e < row_start[b + 1]; ++e) ++bt_start[inner[e] + 1];
   for (Index d = 0; d < ops.dofs; ++d) bt_start[d + 1] += bt_start[d];
-  ops.Bt = csr(ops.dofs, nb, row_start[nb]);
+  make_csr(ops.Bt, ops.dofs, nb, row_start[nb]);
   std::copy(bt_start.begin(), bt_start.end(), ops.Bt.outerIndexPtr());
   int* bt_inner = ops.Bt.innerIndexPtr();
   double* bt_value = ops.Bt.valuePtr();
