@@ -140,7 +140,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   if (halo_) force_.set_halo(halo_.get());
   overlap_ = halo_ && force_.overlaps() && options_.overlap_exchanges;
-  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, kDamageProofSteps, halo_.get()); });
+  dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, halo_.get()); });
   {
     const auto t_wait = std::chrono::steady_clock::now();
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error

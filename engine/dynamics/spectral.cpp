@@ -1,18 +1,67 @@
 #include "engine/dynamics/spectral.hpp"
 
-#include "engine/model/operators.hpp"
-#include "engine/core/parallel.hpp"
-#include "engine/core/spmv.hpp"
-#include "engine/model/directional.hpp"
-
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
+#include "engine/core/parallel.hpp"
+#include "engine/core/spmv.hpp"
+#include "engine/model/directional.hpp"
+#include "engine/model/operators.hpp"
+
 namespace lpm {
 
-double damage_proof_dt(const Operators& ops, int iterations, const Halo* halo, bool extrapolate) {
+double damage_proof_dt(const Operators& ops, const Halo* halo) {
+  if (ops.T <= 0.0 && has_directions(ops)) return damage_proof_dt_bound(ops, halo);
+  return damage_proof_dt_lanczos(ops, kDamageProofSteps, halo);
+}
+
+double local_stiffness_bound(const Operators& ops, const Halo* halo) {
+  LPM_REQUIRE(has_directions(ops), "local_stiffness_bound needs the operators' direction codes");
+  // A_I = sum over I's bonds of k_b n_b n_b^T (the sign of n drops out), its largest
+  // eigenvalue bounded by its largest Gershgorin row sum (docs/theory.md §6).
+  const int dim = ops.dim;
+  const int* outer = ops.C.outerIndexPtr();
+  const int* bond = ops.C.innerIndexPtr();
+  const std::uint8_t* code = ops.entry_code.data();
+  const double* k = ops.k.data();
+  std::vector<std::array<double, 3>> n(ops.half_normal.size());
+  for (std::size_t d = 0; d < n.size(); ++d)
+    for (int a = 0; a < 3; ++a) n[d][a] = 2.0 * ops.half_normal[d][a];  // exact
+  double best = 0.0;
+  const Index N = ops.particles;
+#pragma omp parallel for schedule(static) reduction(max : best) if (N >= 4096 && threads() > 1)
+  for (Index I = 0; I < N; ++I) {
+    double A[3][3] = {};
+    for (int e = outer[I]; e < outer[I + 1]; ++e) {
+      const auto& nb = n[code[e] & Operators::kDirection];
+      const double kb = k[bond[e]];
+      for (int a = 0; a < dim; ++a)
+        for (int c = a; c < dim; ++c) A[a][c] += kb * nb[a] * nb[c];
+    }
+    for (int a = 0; a < dim; ++a) {
+      double row = A[a][a];
+      for (int c = 0; c < dim; ++c)
+        if (c != a) row += std::abs(c > a ? A[a][c] : A[c][a]);
+      best = std::max(best, row);
+    }
+  }
+  if (halo) best = halo->max(best);
+  // The sums round (at most 18 terms, relative error < 1e-14): kept on the safe side.
+  return best * (1.0 + 1e-12) / ops.mass;
+}
+
+double damage_proof_dt_bound(const Operators& ops, const Halo* halo) {
+  const double lambda = local_stiffness_bound(ops, halo);
+  return lambda > 0.0 ? 2.0 / std::sqrt(lambda) : std::numeric_limits<double>::infinity();
+}
+
+double damage_proof_dt_lanczos(const Operators& ops, int iterations, const Halo* halo,
+                               bool extrapolate) {
   Vec dl(ops.bonds), S(ops.particles), f(ops.bonds), g(ops.bonds);
   const double m_inv = 1.0 / ops.mass;
   const bool nonlocal = ops.T > 0.0;

@@ -16,19 +16,33 @@ struct Operators;
 // K(D) = 2 B^T diag(k (1 - D_b)) B + T (C B)^T diag(1 - D) (C B) and 0 <= 1 - D <= 1, every
 // term is positive semidefinite for T >= 0, so K(D) <= K(0) (Loewner order); for T < 0 the
 // non-local terms are negative semidefinite and K(D) <= 2 B^T diag(k) B, the undamaged local
-// part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator, and
-// 2 / sqrt of its Lanczos estimate is returned: by default 24 steps extrapolated in k
-// (largest_eigenvalue_extrapolated), for 24 x 4 sparse products at set-up. On the bodies of
+// part. Either way lambda_max(M^-1 K(D)) <= lambda_max of that undamaged operator.
+//  - T <= 0 (plane stress nu <= 1/3, plane strain and 3D nu <= 1/4: the materials of all
+//    four benchmarks): 2 / sqrt(local_stiffness_bound), a bound proved in §6, the infinite
+//    lattice's lambda_max and above that of every finite body; one pass over C's rows.
+//  - T > 0: the Lanczos estimate damage_proof_dt_lanczos.
+// Tension-only damage is covered too (its secant stiffness has the same form).
+// With a halo (a part of a distributed body, halo.hpp) the bound is the maximum over the
+// processes (the same number as the serial one) and the Lanczos iteration runs on the whole
+// body: the same start vector, ghosts updated before each product, dot products summed over
+// processes; its limit then differs from the serial one at round-off.
+double damage_proof_dt(const Operators& ops, const Halo* halo = nullptr);
+// lambda_max(M^-1 2 B^T diag(k) B) <= max over particles I of the largest Gershgorin row sum
+// of A_I / m, A_I = sum over I's bonds of k_b n_b n_b^T (docs/theory.md §6: from
+// (n.(x_i - x_j))^2 <= 2 (n.x_i)^2 + 2 (n.x_j)^2; on this lattice the row sums are largest at
+// a particle with all its bonds, where A_I is diagonal and the bound is the infinite
+// lattice's lambda_max). Needs the direction codes (has_directions).
+double local_stiffness_bound(const Operators& ops, const Halo* halo = nullptr);
+double damage_proof_dt_bound(const Operators& ops, const Halo* halo = nullptr);
+// 2 / sqrt of the Lanczos estimate of lambda_max of the undamaged operator above (K(0) for
+// T > 0, its local part for T < 0): by default 24 steps extrapolated in k
+// (largest_eigenvalue_extrapolated), for 24 x 4 sparse products. On the bodies of
 // test_spectral.cpp it is at most 2.7e-3 below lambda (40 plain steps: 2.5e-3 on the same
 // body), ~2e-4 on a large plate where 40 plain steps leave 1e-3, and up to 1e-3 above it on
 // small bodies: 1.4e-3 in dt at worst, inside the default's 0.95 fraction.
-// Tension-only damage is covered too (its secant stiffness has the same form).
-// With a halo (a part of a distributed body, halo.hpp) the iteration runs on the whole body:
-// the same start vector, ghosts updated before each product, dot products summed over
-// processes; the limit then differs from the serial one at round-off.
 inline constexpr int kDamageProofSteps = 24;
-double damage_proof_dt(const Operators& ops, int iterations = kDamageProofSteps, const Halo* halo = nullptr,
-                       bool extrapolate = true);
+double damage_proof_dt_lanczos(const Operators& ops, int iterations = kDamageProofSteps,
+                               const Halo* halo = nullptr, bool extrapolate = true);
 // Largest eigenvalue of the symmetric operator apply (y = A x), n unknowns, by plain Lanczos
 // (three vectors, no reorthogonalisation) from a seeded random start. With a halo, n is the
 // part's local unknowns (width per particle), x's ghosts are current when apply is called,

@@ -216,11 +216,13 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(stable > 0.85 * a_over_c0);
   CHECK(stable < 1.05 * a_over_c0);
   CHECK(dt < stable);
-  // sim.dt_limit: stable for every damage field, a little below the undamaged limit for this
-  // nu = 0.2 (T < 0; docs/theory.md §6); a user step above it needs allow_unstable_dt.
+  // sim.dt_limit: stable for every damage field, below the undamaged limit for this nu = 0.2
+  // (T < 0; docs/theory.md §6): the bound, the infinite lattice's limit, which the top modes
+  // of a 10 x 5 plate fall short of (2% here; measured); a user step above it needs
+  // allow_unstable_dt.
   const double limit = eval(lua, "sim.dt_limit");
   CHECK(limit <= stable * (1 + 1e-3));
-  CHECK(limit > 0.99 * stable);
+  CHECK(limit > 0.97 * stable);
   CHECK(contains(run_error(lua, "lpm.simulation{body = body, dt = 1.1 * sim.dt_limit}"),
                  "exceeds the stable limit"));
   run_ok(lua, "s6 = lpm.simulation{body = body, dt = 1.1 * sim.dt_limit, allow_unstable_dt = true}");

@@ -6,16 +6,17 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include "engine/matrix/modal.hpp"
+#include "../support.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/dynamics/spectral.hpp"
+#include "engine/matrix/modal.hpp"
 #include "engine/matrix/stiffness.hpp"
-#include "../support.hpp"
 
 using namespace lpm;
 using lpm::test::block_body;
@@ -91,10 +92,12 @@ TEST_CASE("stable_dt is within 1% of 2 / omega_max from a dense eigensolver, not
 TEST_CASE("damage_proof_dt: no damage field has a smaller stable limit (dense eigensolver)") {
   // docs/theory.md §6: K(D) <= K(0) for T >= 0 and K(D) <= 2 B^T diag(k) B for T < 0
   // (Loewner order), so 2 / omega_max(D) >= damage_proof_dt for every D. Checked on random
-  // and block damage fields with the dense eigensolver; the tolerance 1e-3 is the Lanczos
-  // error of damage_proof_dt (80 steps; see the next test). For T < 0 the bound sits a
-  // little below the undamaged limit (the local part alone is stiffer): 0.2% here, so the
-  // default step loses almost nothing to it.
+  // and block damage fields with the dense eigensolver. For T > 0 the tolerance 1e-3 is the
+  // Lanczos error of damage_proof_dt (see the tests below); for T <= 0 it is the bound of
+  // local_stiffness_bound (next test), which holds to its round-off margin. On these small
+  // bodies that bound sits 2.5-10% below the undamaged limit (the message): their top modes
+  // are short of the infinite lattice's, to which the bound is exact; on bodies of a
+  // simulation's size the difference is 1e-4-2e-3 (the test after next).
   auto rng = lpm::test::seeded_rng(5151);
   struct Case { std::string name; Body body; };
   std::vector<Case> cases;
@@ -119,12 +122,119 @@ TEST_CASE("damage_proof_dt: no damage field has a smaller stable limit (dense ei
     for (const Arr& D : fields) {
       const double dt = exact(D);
       lowest = std::min(lowest, dt);
-      CHECK(dt >= proof * (1 - 1e-3));
+      CHECK(dt >= proof * (1 - (ops.T > 0 ? 1e-3 : 1e-12)));
     }
     MESSAGE(c.name << ": undamaged " << undamaged << " s, lowest over the fields " << lowest
                    << " s, damage_proof_dt " << proof << " s");
     CHECK(proof <= undamaged * (1 + 1e-3));
-    if (ops.T >= 0) CHECK(proof == doctest::Approx(undamaged).epsilon(1e-3));
+    if (ops.T > 0) CHECK(proof == doctest::Approx(undamaged).epsilon(1e-3));
+  }
+}
+
+TEST_CASE(
+    "local_stiffness_bound: above lambda_max of 2 B^T diag(k) B on every body, the infinite "
+    "lattice's lambda_max") {
+  // docs/theory.md §6: u^T 2 B^T diag(k) B u = sum_b k_b/2 (n_b.(u_i - u_j))^2 <= sum_I u_I^T A_I
+  // u_I, A_I = sum over I's bonds of k_b n_b n_b^T, so lambda_max <= max_I (largest Gershgorin row
+  // of A_I) / m: a bound, checked against the dense eigensolver on bodies with free edges, a
+  // cut and removed particles (1e-12: the bound's own round-off margin). It is also the
+  // infinite lattice's lambda_max, max over q of the largest eigenvalue of the Bloch matrix
+  // D(q) = sum over the lattice directions d of k_d (1 - cos q.d) n_d n_d^T / m (plane waves
+  // u_I = e exp(i q.X_I)), taken here on a grid of q that holds the maximiser (pi, 0[, 0]):
+  // the two agree to the bound's margin (1e-12, above) and round-off, so no bound that holds
+  // for every body can be lower. The dense lambda_max of these small bodies lies 6-21% below
+  // (the message): their top modes are short of the infinite lattice's.
+  struct Case {
+    std::string name;
+    Body body;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"plane stress nu=0.2, cut",
+                   block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
+  cases.back().body.lattice().cut_bonds({4.5e-3, -1e-3}, {4.5e-3, 3.2e-3});
+  cases.push_back({"plane stress nu=-0.5, hole",
+                   block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::concrete(), -0.5),
+                              1e-3, 8, 8)});
+  cases.back().body.lattice().remove_particles(
+      [](const double* x) { return std::hypot(x[0] - 4e-3, x[1] - 4e-3) < 1.6e-3; });
+  cases.push_back(
+      {"plane strain nu=0.2", block_body(Model::PlaneStrain, lpm::test::concrete(), 1e-3, 7, 6)});
+  cases.push_back({"3D nu=0.2, corner removed",
+                   block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 5, 4, 4)});
+  cases.back().body.lattice().remove_particles(
+      [](const double* x) { return x[0] < 2e-3 && x[1] < 2e-3; });
+  cases.push_back(
+      {"3D nu=0.1",
+       block_body(Model::ThreeD, lpm::test::with_nu(lpm::test::steel(), 0.1), 1e-3, 4, 4, 4)});
+  for (auto& c : cases) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    Operators local = ops;
+    local.T = 0.0;  // the local part alone
+    const double bound = local_stiffness_bound(ops);
+    const double exact = dense_largest(stiffness_matrix(local), ops.mass);
+    // The Bloch matrix's largest eigenvalue over a q grid (step pi/20 in [0, pi]^dim, by
+    // symmetry; the maximiser sits on it).
+    const BondStiffness st =
+        bond_stiffness(c.body.material(), c.body.model(), c.body.spacing(), c.body.thickness());
+    const int dim = ops.dim;
+    double bloch = 0.0;
+    const int steps = 20, cells = dim == 2 ? (steps + 1) * (steps + 1)
+                                           : (steps + 1) * (steps + 1) * (steps + 1);
+    for (int g = 0; g < cells; ++g) {
+      const double q[3] = {M_PI * (g % (steps + 1)) / steps,
+                           M_PI * ((g / (steps + 1)) % (steps + 1)) / steps,
+                           dim == 3 ? M_PI * (g / ((steps + 1) * (steps + 1))) / steps : 0.0};
+      Eigen::Matrix3d Dq = Eigen::Matrix3d::Zero();
+      for (const LatticeDirection& d : lattice_directions(dim)) {
+        Eigen::Vector3d n(d.d[0], d.d[1], d.d[2]);
+        const double qd = q[0] * d.d[0] + q[1] * d.d[1] + q[2] * d.d[2];
+        Dq += (d.kind == 0 ? st.k1 : st.k2) * (1.0 - std::cos(qd)) * (n / n.norm()) *
+              (n / n.norm()).transpose();
+      }
+      bloch = std::max(
+          bloch,
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Dq).eigenvalues().maxCoeff() / ops.mass);
+    }
+    MESSAGE(c.name << ": bound " << bound << ", dense lambda_max " << exact << " ("
+                   << 1 - exact / bound << " below), Bloch " << bloch);
+    CHECK(exact <= bound * (1 + 1e-12));
+    CHECK(bloch <= bound);
+    CHECK(bloch >= bound * (1 - 2e-12));
+    CHECK(damage_proof_dt_bound(ops) == doctest::Approx(2.0 / std::sqrt(bound)).epsilon(1e-15));
+  }
+}
+
+TEST_CASE(
+    "damage_proof_dt for T <= 0 is the bound; on large bodies it is the Lanczos limit to 1e-3") {
+  // The bound is the infinite lattice's lambda_max (previous test); a free body's top modes
+  // lie below it by a finite-size gap that closes as the body grows (lambda ~ lambda_inf -
+  // O(1/n^2)). Measured (the message): the bound's dt is 1.1e-4 (steel plate 120 x 120),
+  // 7e-5 (concrete 200 x 100) and 2.3e-3 (concrete cube 30^3) under the 400-step Lanczos
+  // limit, shorter: the safe side; the check allows 3e-3. The 1e-5 on the other side is that
+  // Lanczos's own error (400 steps on these sizes: < 1e-5 in lambda, the tests below).
+  struct Case {
+    std::string name;
+    Body body;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"plane stress steel 120 x 120",
+                   block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 120, 120)});
+  cases.push_back({"plane stress concrete 200 x 100",
+                   block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 200, 100)});
+  cases.push_back(
+      {"3D concrete 30^3", block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 30, 30, 30)});
+  for (auto& c : cases) {
+    CAPTURE(c.name);
+    const Operators ops = assemble_operators(c.body);
+    REQUIRE(ops.T <= 0);
+    const double bound = damage_proof_dt(ops),
+                 lanczos = damage_proof_dt_lanczos(ops, 400, nullptr, false);
+    MESSAGE(c.name << ": bound's dt " << bound << " s, 400 Lanczos steps " << lanczos << " s, "
+                   << 1 - bound / lanczos << " below");
+    CHECK(bound == damage_proof_dt_bound(ops));
+    CHECK(bound <= lanczos * (1 + 1e-5));
+    CHECK(bound >= lanczos * (1 - 3e-3));
   }
 }
 
@@ -173,7 +283,7 @@ TEST_CASE("damage_proof_dt's extrapolated Lanczos: 24 steps as accurate as 40 pl
     CAPTURE(c.name);
     const Operators ops = assemble_operators(c.body);
     const auto lambda = [&](int k, bool extrapolate) {
-      return 4.0 / std::pow(damage_proof_dt(ops, k, nullptr, extrapolate), 2);
+      return 4.0 / std::pow(damage_proof_dt_lanczos(ops, k, nullptr, extrapolate), 2);
     };
     const double ref = lambda(400, false);
     const double plain40 = 1.0 - lambda(40, false) / ref, ex24 = 1.0 - lambda(24, true) / ref;
@@ -187,9 +297,10 @@ TEST_CASE("damage_proof_dt's extrapolated Lanczos: 24 steps as accurate as 40 pl
     // slower than 1/k^2 at first: both leave ~2.5e-3 there.)
     if (c.name == "plane stress 120 x 120") CHECK(std::abs(ex24) < 0.5 * plain40);
   }
-  // The default is that extrapolation.
-  const Operators ops = assemble_operators(cases[1].body);
-  CHECK(damage_proof_dt(ops) == damage_proof_dt(ops, 24, nullptr, true));
+  // The default for T > 0 is that extrapolation (the 3D steel cube; T <= 0 takes the bound).
+  const Operators ops = assemble_operators(cases[3].body);
+  REQUIRE(ops.T > 0);
+  CHECK(damage_proof_dt(ops) == damage_proof_dt_lanczos(ops, 24, nullptr, true));
 }
 
 TEST_CASE("a free body has 3 (2D) or 6 (3D) zero modes; CHOLMOD shift-invert agrees with dense") {
