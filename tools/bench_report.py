@@ -613,7 +613,8 @@ def performance_md(rows, docs_dir, command):
                   "`--profile` (docs/lua-api.md): the energy calibration of the damage law (`damage_law`) runs on a "
                   "second thread beside the operators and the damage-proof time step (`dt_limit`). Medians; "
                   "min–max in brackets. The first touch of fresh memory is slow on this virtual machine, so "
-                  "a process started after a pause can read higher (mostly in `operators`).\n")
+                  "a process started after a pause can read higher (mostly in `body`, where lpm faults the "
+                  "memory of the whole set-up in on both threads before it builds the lattice: docs/memory.md).\n")
         def med(vals):
             vals = [v for v in vals if v is not None]
             return f"{fmt(statistics.median(vals))} ({fmt(min(vals))}–{fmt(max(vals))})" if vals else "–"
