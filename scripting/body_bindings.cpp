@@ -111,7 +111,9 @@ int lpm_body(lua_State* L) {
   {  // the set-up's first touches on every thread (heap.hpp)
     const auto cells = Lattice::cells(dim, spacing, box);
     const double count = static_cast<double>(cells[0]) * cells[1] * (dim == 3 ? cells[2] : 1);
-    warm_heap(set_up_bytes(count / process_count(), dim == 2 ? 4 : 9));
+    // Not for a lattice beyond the size the Lattice accepts (lattice.cpp): it is refused next.
+    if (count < static_cast<double>(Index(1) << 29))
+      warm_heap(set_up_bytes(count / process_count(), dim == 2 ? 4 : 9));
   }
   Lattice lattice = make_lattice(dim, spacing, box, slowest);  // mpirun: this process's band
   holder =

@@ -135,11 +135,21 @@ void process_defaults(char** argv) {
     unsetenv("LPM_RESTARTED");
     return;
   }
+  const char* given = std::getenv("GLIBC_TUNABLES");
+  const std::string users = given ? given : "";
   const bool wait = default_wait_policy();
   const bool malloc = default_malloc_tunables();
   if (!(wait || malloc) || setenv("LPM_RESTARTED", "1", 1) != 0) return;
   execv("/proc/self/exe", argv);  // returns only on failure: run as is
   unsetenv("LPM_RESTARTED");
+  // Not in effect in this process: the user's value again, so that nothing (the heap
+  // warming, heap.hpp; child processes) takes them for lpm's.
+  if (malloc) {
+    if (given)
+      setenv("GLIBC_TUNABLES", users.c_str(), 1);
+    else
+      unsetenv("GLIBC_TUNABLES");
+  }
 }
 
 // The command line, parsed: options, the command and its script, the name=value parameters.

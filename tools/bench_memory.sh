@@ -68,10 +68,8 @@ thread and frees it again, and the set-up's allocations then find it
 particle and 106 per bond, the peak resident memory of the 3D compact tension and the
 Kalthoff-Winkler plate at 0.125 mm. It is skipped on one thread, when the heap would not keep
 the memory (the user's own \`glibc.malloc\` tunables), beyond half the memory available,
-and with \`LPM_WARM_HEAP=0\`. It pays where faults are dear (after a small-page process,
-after a pause); where the kernel has huge pages ready it costs about what it saves (the
-rows below, and paired runs: 2.0-2.3 s against 2.0 s after itself, 3.7-3.9 s against 4.8 s
-after small pages, when this text was written).
+and with \`LPM_WARM_HEAP=0\`. The estimate counts the box's cells before any particles are
+removed, so a body that removes most of its box keeps the difference resident.
 
 Median of $runs whole runs of \`lpm -q run cases/compact_tension.lua model=3d dp=1e-3\`
 (850,300 particles), the settings taking turns. *Set-up*: \`t_end=0\`, wall and system
@@ -91,3 +89,13 @@ for i in "${!envs[@]}"; do
   printf "| %s | %.1f | %.1f | %.1f | %.1f | %.0f | %.2f | %s | %.3f |\n" "${labels[$i]}" "$(col same 1)" "$(col after 1)" \
     "$(col same 2)" "$(col after 2)" "$(col same 3)" "$(awk -v k="$(col same 4)" 'BEGIN {print k / 1048576}')" "$steps" "$per"
 done
+med() { cut -d' ' -f1 "$work/$1.$2" | median; }
+cat <<TEXT
+
+In this generation the warming changed the set-up from $(med same 1) s to $(med same 0) s after a run of
+itself and from $(med after 1) s to $(med after 0) s after a small-page run; lpm's tunables against
+glibc's defaults (both warmed or not as listed): $(med same 0) s against $(med same 2) s after itself,
+$(med after 0) s against $(med after 2) s after a small-page run. Runs of one setting differ by tens of
+percent on this machine from one minute to the next, so a difference of that size in one generation is
+no measured change.
+TEXT

@@ -216,13 +216,14 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(stable > 0.85 * a_over_c0);
   CHECK(stable < 1.05 * a_over_c0);
   CHECK(dt < stable);
-  // sim.dt_limit: stable for every damage field, below the undamaged limit for this nu = 0.2
-  // (T < 0; docs/theory.md §6): the bound, the infinite lattice's limit, which the top modes
-  // of a 10 x 5 plate fall short of (2% here; measured); a user step above it needs
-  // allow_unstable_dt.
+  // sim.dt_limit: stable for every damage field; for this nu = 0.2 (T < 0) the closed form of
+  // docs/theory.md §6, 2 / sqrt((2 k1 + 2 k2) / m) with Table 1's plane-stress k1 = 2 E t /
+  // (1 + nu), k2 = E t / (1 + nu). It lies below the undamaged limit of this 10 x 5 plate
+  // (2.9% measured), whose top modes fall short of the infinite lattice's. A user step above
+  // it needs allow_unstable_dt.
   const double limit = eval(lua, "sim.dt_limit");
+  CHECK(limit == Approx(2.0 / std::sqrt(6.0 * 32e9 * 0.01 / (1.2 * kMass))).epsilon(1e-12));
   CHECK(limit <= stable * (1 + 1e-3));
-  CHECK(limit > 0.97 * stable);
   CHECK(contains(run_error(lua, "lpm.simulation{body = body, dt = 1.1 * sim.dt_limit}"),
                  "exceeds the stable limit"));
   run_ok(lua, "s6 = lpm.simulation{body = body, dt = 1.1 * sim.dt_limit, allow_unstable_dt = true}");

@@ -2,6 +2,7 @@
 // when it leaves the heap alone. Whether it speeds the set-up is measured, not tested
 // (tools/bench_memory.sh).
 #include <doctest/doctest.h>
+#include <malloc.h>
 
 #include <cstdlib>
 #include <optional>
@@ -42,8 +43,14 @@ TEST_CASE(
   lpm::set_threads(2);
   {
     ScopedEnv tunables("GLIBC_TUNABLES", kOurs), off("LPM_WARM_HEAP", nullptr);
-    // Enough to warm on this process, unless its heap already holds that much free.
-    CHECK(warm_heap(256 * kMiB) <= 256 * kMiB);
+    // This test process's heap holds far less than 256 MiB free, so the warming runs: it
+    // touches what the free blocks lack. (Its own glibc was not started with those tunables,
+    // so the block goes back to the kernel when freed; lpm's is kept.)
+    const std::size_t free_now = mallinfo2().fordblks;
+    REQUIRE(free_now < 128 * kMiB);
+    const std::size_t warmed = warm_heap(256 * kMiB);
+    CHECK(warmed > 128 * kMiB);
+    CHECK(warmed <= 256 * kMiB);
     CHECK(warm_heap(32 * kMiB) == 0);  // not worth it
     {
       ScopedEnv no("LPM_WARM_HEAP", "0");

@@ -166,13 +166,36 @@ TEST_CASE(
   cases.push_back(
       {"3D nu=0.1",
        block_body(Model::ThreeD, lpm::test::with_nu(lpm::test::steel(), 0.1), 1e-3, 4, 4, 4)});
-  for (auto& c : cases) {
+  // Chains along a face diagonal (every other particle removed): no particle is complete, and
+  // A_I = 2 k2 n n^T, whose diagonal alone (k2) would bound nothing: lambda_max of the chain
+  // is close to 2 k2 / m, which only the off-diagonal part of the row sum reaches.
+  const std::size_t chains = cases.size();
+  cases.push_back({"plane stress chain along (1, 1)",
+                   block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 12, 12)});
+  cases.back().body.lattice().remove_particles(
+      [](const double* x) { return std::abs(x[0] - x[1]) > 0.5e-3; });
+  cases.push_back({"3D chain along (0, 1, 1)",
+                   block_body(Model::ThreeD, lpm::test::concrete(), 1e-3, 2, 12, 12)});
+  cases.back().body.lattice().remove_particles(
+      [](const double* x) { return x[0] > 1e-3 || std::abs(x[1] - x[2]) > 0.5e-3; });
+  for (std::size_t ci = 0; ci < cases.size(); ++ci) {
+    auto& c = cases[ci];
     CAPTURE(c.name);
     const Operators ops = assemble_operators(c.body);
     Operators local = ops;
     local.T = 0.0;  // the local part alone
     const double bound = local_stiffness_bound(ops);
     const double exact = dense_largest(stiffness_matrix(local), ops.mass);
+    CHECK(exact <= bound * (1 + 1e-12));
+    if (ci >= chains) {
+      const BondStiffness st =
+          bond_stiffness(c.body.material(), c.body.model(), c.body.spacing(), c.body.thickness());
+      MESSAGE(c.name << ": bound " << bound << " = 2 k2 / m " << 2 * st.k2 / ops.mass
+                     << ", dense lambda_max " << exact);
+      CHECK(bound == doctest::Approx(2 * st.k2 / ops.mass).epsilon(1e-11));
+      CHECK(exact > 0.9 * bound);  // so the diagonal alone, k2 / m, would lie below it
+      continue;
+    }
     // The Bloch matrix's largest eigenvalue over a q grid (step pi/20 in [0, pi]^dim, by
     // symmetry; the maximiser sits on it).
     const BondStiffness st =
@@ -198,7 +221,6 @@ TEST_CASE(
     }
     MESSAGE(c.name << ": bound " << bound << ", dense lambda_max " << exact << " ("
                    << 1 - exact / bound << " below), Bloch " << bloch);
-    CHECK(exact <= bound * (1 + 1e-12));
     CHECK(bloch <= bound);
     CHECK(bloch >= bound * (1 - 2e-12));
     CHECK(damage_proof_dt_bound(ops) == doctest::Approx(2.0 / std::sqrt(bound)).epsilon(1e-15));
@@ -206,13 +228,14 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "damage_proof_dt for T <= 0 is the bound; on large bodies it is the Lanczos limit to 1e-3") {
+    "damage_proof_dt for T <= 0 is the bound; on large bodies within 3e-3 of the Lanczos limit") {
   // The bound is the infinite lattice's lambda_max (previous test); a free body's top modes
   // lie below it by a finite-size gap that closes as the body grows (lambda ~ lambda_inf -
   // O(1/n^2)). Measured (the message): the bound's dt is 1.1e-4 (steel plate 120 x 120),
   // 7e-5 (concrete 200 x 100) and 2.3e-3 (concrete cube 30^3) under the 400-step Lanczos
-  // limit, shorter: the safe side; the check allows 3e-3. The 1e-5 on the other side is that
-  // Lanczos's own error (400 steps on these sizes: < 1e-5 in lambda, the tests below).
+  // limit, shorter: the safe side; the check allows 3e-3. It cannot lie above: Ritz values
+  // lie below lambda_max, so the Lanczos dt is at or above the true limit, and the bound's at or
+  // below it (1e-12: the bound's round-off margin).
   struct Case {
     std::string name;
     Body body;
@@ -233,7 +256,7 @@ TEST_CASE(
     MESSAGE(c.name << ": bound's dt " << bound << " s, 400 Lanczos steps " << lanczos << " s, "
                    << 1 - bound / lanczos << " below");
     CHECK(bound == damage_proof_dt_bound(ops));
-    CHECK(bound <= lanczos * (1 + 1e-5));
+    CHECK(bound <= lanczos * (1 + 1e-12));
     CHECK(bound >= lanczos * (1 - 3e-3));
   }
 }
