@@ -103,7 +103,10 @@ if(LPM_WITH_MPI)
   if(NOT HDF5_IS_PARALLEL)
     message(FATAL_ERROR "LPM_WITH_MPI needs parallel HDF5 (libhdf5-openmpi-dev; tools/install-deps.sh --mpi)")
   endif()
-  target_compile_definitions(lpm_io PUBLIC LPM_HDF5_PARALLEL=1)
+  # lpm uses MPI's C API only. Without these, every C++ file that includes mpi.h (parallel
+  # HDF5's headers do) pulls in Open MPI's C++ bindings, which need libmpi_cxx at link time:
+  # a target that links lpm_io but not MPI::MPI_CXX (test_engine) failed to link.
+  target_compile_definitions(lpm_io PUBLIC LPM_HDF5_PARALLEL=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
   target_link_libraries(lpm_io PUBLIC MPI::MPI_C)
 endif()
 add_library(lpm_engine INTERFACE)
