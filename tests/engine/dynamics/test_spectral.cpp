@@ -99,8 +99,7 @@ TEST_CASE("damage_proof_dt: no damage field has a smaller stable limit (dense ei
   // are short of the infinite lattice's, to which the bound is exact; on bodies of a
   // simulation's size the difference is 1e-4-2e-3 (the test after next).
   auto rng = lpm::test::seeded_rng(5151);
-  struct Case { std::string name; Body body; };
-  std::vector<Case> cases;
+  std::vector<FreeBody> cases;
   cases.push_back({"plane stress nu=0.2 (T<0)", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
   cases.push_back({"plane stress nu=-0.5 (T<0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::concrete(), -0.5), 1e-3, 8, 8)});
   cases.push_back({"plane stress nu=1/3 (T=0)", block_body(Model::PlaneStress, lpm::test::with_nu(lpm::test::steel(), 1.0 / 3.0), 1e-3, 8, 7)});
@@ -144,11 +143,7 @@ TEST_CASE(
   // the two agree to the bound's margin (1e-12, above) and round-off, so no bound that holds
   // for every body can be lower. The dense lambda_max of these small bodies lies 6-21% below
   // (the message): their top modes are short of the infinite lattice's.
-  struct Case {
-    std::string name;
-    Body body;
-  };
-  std::vector<Case> cases;
+  std::vector<FreeBody> cases;
   cases.push_back({"plane stress nu=0.2, cut",
                    block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
   cases.back().body.lattice().cut_bonds({4.5e-3, -1e-3}, {4.5e-3, 3.2e-3});
@@ -236,11 +231,7 @@ TEST_CASE(
   // limit, shorter: the safe side; the check allows 3e-3. It cannot lie above: Ritz values
   // lie below lambda_max, so the Lanczos dt is at or above the true limit, and the bound's at or
   // below it (1e-12: the bound's round-off margin).
-  struct Case {
-    std::string name;
-    Body body;
-  };
-  std::vector<Case> cases;
+  std::vector<FreeBody> cases;
   cases.push_back({"plane stress steel 120 x 120",
                    block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 120, 120)});
   cases.push_back({"plane stress concrete 200 x 100",
@@ -295,8 +286,7 @@ TEST_CASE("damage_proof_dt's extrapolated Lanczos: 24 steps as accurate as 40 pl
   // a step shorter by half that, the safe side) where 40 plain steps would be converged. The bound 3e-3 on an underestimate is the
   // worst seen over nine bodies of 70 to 10^6 dofs (+2.7e-3, a 40 x 30 plate; 40 plain steps
   // +2.5e-3 there): 1.5e-3 in dt, inside the default's 0.95 fraction (docs/theory.md §6).
-  struct Case { std::string name; Body body; };
-  std::vector<Case> cases;
+  std::vector<FreeBody> cases;
   cases.push_back({"plane stress 120 x 120", block_body(Model::PlaneStress, lpm::test::steel(), 1e-3, 120, 120)});
   cases.push_back({"plane stress 40 x 30", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 40, 30)});
   cases.push_back({"plane stress 9 x 7", block_body(Model::PlaneStress, lpm::test::concrete(), 1e-3, 9, 7)});
