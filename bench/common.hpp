@@ -223,7 +223,7 @@ struct PhaseBytes {
 inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   const Operators& o = sim.operators();
   const double N = static_cast<double>(o.particles), nb = static_cast<double>(o.bonds),
-               nd = static_cast<double>(o.dofs), nv = o.voigt, w = 8.0;
+               nd = static_cast<double>(o.dofs), w = 8.0;
   const bool T = o.T != 0.0;
   const bool midpoint = sim.options().damage_at == SimulationOptions::DamageAt::Midpoint;
   PhaseBytes pb;
@@ -245,10 +245,12 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
     f += factored_B_bytes(o) + 2 * nb * w + (T ? N * w : 0.0) + nd * w + N;
   else
     f += (T ? sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w : 3 * nb * w) + factored_Bt_bytes(o) + nb * w + nd * w;
-  // Eq. 18 sigma0 = P f0 (factored), then the history pass: read sigma0 and sigma_t, write the flags
-  // (1 byte) and sigma_t where it rises (counted in full). Eq. 5 and the damaged stiffness
-  // touch only the particles whose history passed the strength (none in these scenes).
-  const double stress = stress_factor_bytes(o) + nb * w + nv * N * w + nv * N * w + 2 * N * w + N;
+  // Eq. 18 sigma0 = P f0 (factored) and the history in the same pass (raise_history_from_f0:
+  // the stress stays in the kernel's registers and an L1 buffer): f0 and sigma_t read, the
+  // flags (1 byte) and sigma_t where it rises (counted in full) written. Eq. 5 and the
+  // damaged stiffness touch only the particles whose history passed the strength (none in
+  // these scenes).
+  const double stress = stress_factor_bytes(o) + nb * w + 2 * N * w + N;
   add("correct", 5 * nd * w);  // read u, v, F; write u, v
   add("stability_check", 2 * nd * w / 10.0);  // two passes over v every 10 steps
   if (!sim.damage_enabled()) {

@@ -222,6 +222,10 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
   // indices would break the incidence they rely on.
   const double N = static_cast<double>(o.particles);
   Vec S = Vec::Random(o.particles);
+  // A history above every stress: no 3D eigenvalue is computed (their cost depends on the
+  // loading history), so the row times the pass's memory traffic, which its bytes count.
+  Arr history = Arr::Constant(o.particles, 1e300);
+  std::vector<unsigned char> grew(o.particles);
   for (int th : a.threads) {
     set_threads(th);
     const BondScatter pass(o, th);
@@ -230,9 +234,14 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
       double rows, bytes;
       std::function<void()> run;
     };
-    const Fused fused[] = {
-        {"B+C", nb, factored_B_bytes(o) + w * (nd + nb + N) + N, [&] { pass.elongations_and_sums(u, dl, S); }},
-        {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N, [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }}};
+    const Fused fused[] = {{"B+C", nb, factored_B_bytes(o) + w * (nd + nb + N) + N,
+                            [&] { pass.elongations_and_sums(u, dl, S); }},
+                           {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N,
+                            [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }},
+                           // the damage phase's P f0 and Rankine history in one pass (stress.hpp):
+                           // f0 and sigma_t read, sigma_t and the flags written
+                           {"P+hist", N, stress_factor_bytes(o) + w * (nb + 2 * N) + N,
+                            [&] { raise_history_from_f0(o, f, 1e300, history, grew); }}};
     for (const Fused& it : fused) {
       const double t = median(time_reps(reps, it.run));
       Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))("operator", it.name)(

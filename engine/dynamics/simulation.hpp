@@ -247,14 +247,15 @@ class Simulation {
   void velocity_bcs();
   void update_damage();
   void forces_and_damage();        // damage_at = Midpoint: one phase for both
-  void damage_from_f0();           // Eqs. 18, 5 from f0_; sets the damaged stiffness
+  bool undamaged_history();        // Eqs. 18, 5 from dl, S; true when it wrote f0_
+  void damage_from_history(Index grew);  // Eq. 5 where sigma_t passed the strength; k(1 - D)
   void track_cracks();
   void check_stability();
   void sample_boundary_values();
   void boundary_work();
   void apply_velocity_values();
   double strain_energy();  // this process's share; elongations_fresh_ saves a B u
-  void mark_stale() { force_fresh_ = stress_fresh_ = elongations_fresh_ = false; }
+  void mark_stale() { force_fresh_ = stress_fresh_ = elongations_fresh_ = f0_fresh_ = false; }
   // Distributed runs: u's ghosts from their owners (before a product at u_); the changed
   // ghosts' damage after the owners updated it, appended to changed_ from `count` on.
   void update_ghost_displacement();
@@ -307,8 +308,11 @@ class Simulation {
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
   bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
   bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges
+  bool history_from_elongations_ =
+      false;  // 2D: f0 formed inside the stress pass (undamaged_history)
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
+  bool f0_fresh_ = false;  // f0_ = the undamaged bond forces at u_ (the damage phase's)
   // force_'s dl and S are B u_ and C B u_: the damage phase at u_{m+1} (the paper's order)
   // leaves them so, and energy() then sums them instead of doing B u and C dl again (as
   // every series row of a run file did). Anything else that runs a pass of force_ or writes

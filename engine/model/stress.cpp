@@ -7,6 +7,7 @@
 #include "engine/core/parallel.hpp"
 #include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
+#include "engine/model/bond_scatter.hpp"
 
 namespace lpm {
 
@@ -17,24 +18,21 @@ namespace {
 // accumulators so that consecutive bonds do not wait on each other.
 using Lanes = Eigen::Matrix<double, 8, 1>;
 
-template <int Voigt>
-void stress_rows(const Operators& ops, const double* f0, double* sigma, Index i, Index n) {
+// f0(b) gives bond b's undamaged force; sink(I, sum) receives particle I's unscaled sum
+// (Lanes 0..Voigt-1), whose stress is stress_scale[I] * sum.
+template <int Voigt, class BondForce, class Sink>
+void stress_rows(const Operators& ops, BondForce&& f0, Index i, Index n, Sink&& store) {
   const int* outer = ops.C.outerIndexPtr();
   const int* inner = ops.C.innerIndexPtr();
   const std::uint8_t* code = ops.entry_code.data();
-  const double* scale = ops.stress_scale.data();
   const int dirs = static_cast<int>(ops.stress_weight.size());
   Lanes G[9];
   for (int d = 0; d < dirs; ++d) {
     G[d].setZero();
     for (int c = 0; c < Voigt; ++c) G[d][c] = ops.stress_weight[d][c];
   }
-  const Index N = ops.particles;
   constexpr int kDir = Operators::kDirection;
-  auto term = [&](int e) { return G[code[e] & kDir] * f0[inner[e]]; };
-  auto store = [&](Index I, const Lanes& sum) {
-    for (int c = 0; c < Voigt; ++c) sigma[c * N + I] = scale[I] * sum[c];
-  };
+  auto term = [&](int e) { return G[code[e] & kDir] * f0(inner[e]); };
   // Two particles at a time, so that four independent multiply-add chains are in flight
   // instead of two (the kernel is bound by their latency, not by memory). Each particle's
   // sum keeps its own order (even entries, odd entries, the odd tail into the even ones,
@@ -87,23 +85,39 @@ void stress_rows(const Operators& ops, const double* f0, double* sigma, Index i,
     store(I, even);
   }
 }
+// f0 read from a bond vector.
+inline auto stored(const Vec& f0) {
+  return [p = f0.data()](int b) { return p[b]; };
+}
+
 }  // namespace
 
 void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma) {
   LPM_ASSERT(f0.size() == ops.bonds && sigma.size() == ops.voigt * ops.particles);
-  for_chunks(ops.particles, [&](Index i, Index n) {
+  const Index N = ops.particles;
+  const double* scale = ops.stress_scale.data();
+  double* out = sigma.data();
+  for_chunks(N, [&](Index i, Index n) {
+    auto rows = [&](auto voigt) {
+      constexpr int V = decltype(voigt)::value;
+      stress_rows<V>(ops, stored(f0), i, n, [&](Index I, const Lanes& sum) {
+        for (int c = 0; c < V; ++c) out[c * N + I] = scale[I] * sum[c];
+      });
+    };
     if (ops.voigt == 3)
-      stress_rows<3>(ops, f0.data(), sigma.data(), i, n);
+      rows(std::integral_constant<int, 3>{});
     else
-      stress_rows<6>(ops, f0.data(), sigma.data(), i, n);
+      rows(std::integral_constant<int, 6>{});
   });
 }
 
 namespace {
 // Largest principal value of particle k's plane stress, closed form.
-inline double principal_2d(const Vec& sigma, Index N, Index k) {
-  const double xx = sigma[k], yy = sigma[N + k], xy = sigma[2 * N + k];
+inline double principal_2d(double xx, double yy, double xy) {
   return 0.5 * (xx + yy) + std::sqrt(0.25 * (xx - yy) * (xx - yy) + xy * xy);
+}
+inline double principal_2d(const Vec& sigma, Index N, Index k) {
+  return principal_2d(sigma[k], sigma[N + k], sigma[2 * N + k]);
 }
 
 // Largest eigenvalue of a symmetric 3x3 matrix, trigonometric form: with q = tr/3,
@@ -111,11 +125,12 @@ inline double principal_2d(const Vec& sigma, Index N, Index k) {
 struct Deviator {
   double q, p, a, b, c, yz, xz, xy;  // q, p; the diagonal of A - qI; the shear components
 };
-inline Deviator deviator_3d(const Vec& sigma, Index N, Index k) {
+// s: xx, yy, zz, yz, xz, xy (Voigt order)
+inline Deviator deviator_3d(const double* s) {
   Deviator d;
-  d.q = (sigma[k] + sigma[N + k] + sigma[2 * N + k]) / 3.0;
-  d.a = sigma[k] - d.q, d.b = sigma[N + k] - d.q, d.c = sigma[2 * N + k] - d.q;
-  d.yz = sigma[3 * N + k], d.xz = sigma[4 * N + k], d.xy = sigma[5 * N + k];
+  d.q = (s[0] + s[1] + s[2]) / 3.0;
+  d.a = s[0] - d.q, d.b = s[1] - d.q, d.c = s[2] - d.q;
+  d.yz = s[3], d.xz = s[4], d.xy = s[5];
   const double off = d.xy * d.xy + d.xz * d.xz + d.yz * d.yz;
   d.p = std::sqrt((d.a * d.a + d.b * d.b + d.c * d.c + 2.0 * off) / 6.0);
   return d;
@@ -126,6 +141,33 @@ inline double largest_3d(const Deviator& d) {
                      d.xz * (d.xy * d.yz - d.b * d.xz);
   const double r = std::clamp(det / (2.0 * d.p * d.p * d.p), -1.0, 1.0);
   return d.q + 2.0 * d.p * std::cos(std::acos(r) / 3.0);
+}
+inline Deviator deviator_3d(const Vec& sigma, Index N, Index k) {
+  const double s[6] = {sigma[k],         sigma[N + k],     sigma[2 * N + k],
+                       sigma[3 * N + k], sigma[4 * N + k], sigma[5 * N + k]};
+  return deviator_3d(s);
+}
+
+// One particle's step of Eq. 5's history from its stress s (Voigt order): sigma_t =
+// max(sigma_t, sigma_1); returns 1 (and sets grew) where it rose above the strength.
+template <int Dim>
+inline int raise_one(const double* s, double strength, double& sigma_t, unsigned char& grew) {
+  grew = 0;
+  double s1;
+  if constexpr (Dim == 2) {
+    s1 = principal_2d(s[0], s[1], s[2]);
+  } else {
+    const Deviator d = deviator_3d(s);
+    // lambda_1 = q + 2 p cos(acos(r)/3) <= q + 2 p, and rounding keeps that order, so
+    // when the bound cannot raise the history the eigenvalue is not needed (exact skip).
+    if (!(d.q + 2.0 * d.p > sigma_t)) return 0;
+    s1 = largest_3d(d);
+  }
+  if (!(s1 > sigma_t)) return 0;
+  sigma_t = s1;
+  if (!(s1 > strength)) return 0;
+  grew = 1;
+  return 1;
 }
 }  // namespace
 
@@ -142,28 +184,94 @@ Index raise_history(const Vec& sigma, int dim, Index N, double strength, Eigen::
   std::atomic<Index> count{0};
   for_chunks(N, [&](Index i, Index n) {
     Index c = 0;
-    for (Index k = i; k < i + n; ++k) {
-      grew[k] = 0;
-      double s1;
-      if (dim == 2) {
-        s1 = principal_2d(sigma, N, k);
-      } else {
-        const Deviator d = deviator_3d(sigma, N, k);
-        // lambda_1 = q + 2 p cos(acos(r)/3) <= q + 2 p, and rounding keeps that order, so
-        // when the bound cannot raise the history the eigenvalue is not needed (exact skip).
-        if (!(d.q + 2.0 * d.p > sigma_t[k])) continue;
-        s1 = largest_3d(d);
+    if (dim == 2) {
+      for (Index k = i; k < i + n; ++k) {
+        const double s[3] = {sigma[k], sigma[N + k], sigma[2 * N + k]};
+        c += raise_one<2>(s, strength, sigma_t[k], grew[k]);
       }
-      if (!(s1 > sigma_t[k])) continue;
-      sigma_t[k] = s1;
-      if (s1 > strength) {
-        grew[k] = 1;
-        ++c;
+    } else {
+      for (Index k = i; k < i + n; ++k) {
+        const double s[6] = {sigma[k],         sigma[N + k],     sigma[2 * N + k],
+                             sigma[3 * N + k], sigma[4 * N + k], sigma[5 * N + k]};
+        c += raise_one<3>(s, strength, sigma_t[k], grew[k]);
       }
     }
     count.fetch_add(c, std::memory_order_relaxed);
   });
   return count;
+}
+
+namespace {
+// particle_stress and raise_history in one pass: each particle's stress goes through a small
+// buffer of kBlock particles (in L1) to its history, without the component-major field in
+// between (24 or 48 bytes per particle written, with the write's allocate, and read back).
+// The Rankine loop runs per block, apart from the stress kernel's latency-bound sums.
+template <class BondForce>
+Index history_pass(const Operators& ops, BondForce&& f0, double strength, Eigen::Ref<Arr> sigma_t,
+                   std::vector<unsigned char>& grew) {
+  LPM_ASSERT(sigma_t.size() == ops.particles);
+  constexpr Index kBlock = 64;
+  const double* scale = ops.stress_scale.data();
+  std::atomic<Index> count{0};
+  for_chunks(ops.particles, [&](Index i, Index n) {
+    Index c = 0;
+    auto rows = [&](auto voigt) {
+      constexpr int V = decltype(voigt)::value;
+      double buf[kBlock * V];
+      Index base = i;
+      auto flush = [&](Index end) {
+        // Through memory, as particle_stress's field is: no product is contracted into the
+        // Rankine arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
+        asm volatile("" : : "r"(buf) : "memory");
+        for (Index I = base; I < end; ++I)
+          c += raise_one < V == 3 ? 2 : 3 > (buf + (I - base) * V, strength, sigma_t[I], grew[I]);
+        base = end;
+      };
+      stress_rows<V>(ops, f0, i, n, [&](Index I, const Lanes& sum) {
+        double* s = buf + (I - base) * V;
+        for (int k = 0; k < V; ++k) s[k] = scale[I] * sum[k];
+        if (I + 1 - base == kBlock) flush(I + 1);
+      });
+      flush(i + n);
+    };
+    if (ops.voigt == 3)
+      rows(std::integral_constant<int, 3>{});
+    else
+      rows(std::integral_constant<int, 6>{});
+    count.fetch_add(c, std::memory_order_relaxed);
+  });
+  return count;
+}
+}  // namespace
+
+Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
+                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
+  LPM_ASSERT(f0.size() == ops.bonds);
+  return history_pass(ops, stored(f0), strength, sigma_t, grew);
+}
+
+// f0 formed where P reads it, as InternalForce::undamaged_from_elongations forms it (the same
+// bond_force, an explicit fma, so the same bits), twice per bond, one per end: no f0 vector
+// is written and read back, and k, dl and the ends are read once per bond from memory.
+Index raise_history_from_elongations(const Operators& ops, const Vec& dl, const Vec* S,
+                                     double strength, Eigen::Ref<Arr> sigma_t,
+                                     std::vector<unsigned char>& grew) {
+  LPM_ASSERT(dl.size() == ops.bonds);
+  const double* k = ops.k.data();
+  const double* d = dl.data();
+  if (ops.T == 0.0)
+    return history_pass(
+        ops, [k, d](int b) { return -(k[b] * d[b]); }, strength, sigma_t, grew);
+  LPM_ASSERT(S && S->size() == ops.particles && ops.Ct.nonZeros() == 2 * ops.bonds);
+  const int* ends = ops.Ct.innerIndexPtr();
+  const double* s = S->data();
+  const double t = 0.5 * ops.T;
+  return history_pass(
+      ops,
+      [k, d, s, ends, t](int b) {
+        return bond_force(1.0, k[b], d[b], t, s[ends[2 * b]], s[ends[2 * b + 1]]);
+      },
+      strength, sigma_t, grew);
 }
 
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index N, const Arr* D) {

@@ -17,6 +17,7 @@
 #include "engine/core/parallel.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/matrix/stiffness.hpp"
+#include "engine/model/stress.hpp"
 
 // ---- allocation counting -----------------------------------------------------------------
 // EIGEN_RUNTIME_NO_MALLOC only asserts, and asserts are off in Release. Instead every heap
@@ -829,6 +830,47 @@ TEST_CASE("energy() after a step sums the damage phase's elongations: a fresh co
       sim->step(3);
       check_against_fresh();
     }
+  }
+}
+
+TEST_CASE("stress() after a step is P f0 at u: a fresh computation's bits") {
+  // The damage phase keeps the stress in registers (raise_history_from_f0 /
+  // _from_elongations) and, in 2D, does not write f0 either, so stress() forms it from the
+  // phase's dl and S (3D: from the f0 the phase wrote). Each must be the stress of a fresh
+  // InternalForce and particle_stress at the same u, to the last bit: after steps of a
+  // fracture run in both orders, after set_displacement, and for a 3D block.
+  using At = SimulationOptions::DamageAt;
+  const auto fresh_stress = [](Simulation& sim) {
+    InternalForce fresh(sim.operators());
+    Vec f0(sim.operators().bonds), sigma(sim.operators().voigt * sim.particles());
+    fresh.undamaged_bond_forces(sim.displacement(), f0);
+    particle_stress(sim.operators(), f0, sigma);
+    return to_voigt_rows(sigma, sim.operators().voigt, sim.particles(), &sim.damage());
+  };
+  for (At at : {At::StepEnd, At::Midpoint}) {
+    CAPTURE(static_cast<int>(at));
+    auto sim = stretched_notched_plate(1.0, at);
+    sim->run_until(6e-6);
+    CHECK(sim->damage().maxCoeff() > 0.0);
+    const Vec s = sim->stress();
+    CHECK(s.cwiseAbs().maxCoeff() > 0.0);
+    CHECK(s == fresh_stress(*sim));
+    CHECK(sim->stress() == s);  // asked twice: the same
+    sim->set_displacement(1.01 * sim->displacement());
+    CHECK(sim->stress() == fresh_stress(*sim));
+    sim->step(2);
+    CHECK(sim->stress() == fresh_stress(*sim));
+  }
+  {
+    SimulationOptions opt;
+    opt.damage = true;
+    Simulation sim(lpm::test::block_body(Model::ThreeD, lpm::test::steel(true), 0.5e-3, 12, 11, 10),
+                   opt);
+    auto rng = lpm::test::seeded_rng(5);
+    sim.set_velocity(lpm::test::random_vec(sim.dofs(), rng, -5.0, 5.0));
+    sim.step(5);
+    CHECK(sim.stress().cwiseAbs().maxCoeff() > 0.0);
+    CHECK(sim.stress() == fresh_stress(sim));
   }
 }
 

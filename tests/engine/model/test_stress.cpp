@@ -3,16 +3,17 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
 
+#include "../support.hpp"
 #include "engine/core/parallel.hpp"
+#include "engine/dynamics/simulation.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/material.hpp"
-#include "engine/dynamics/simulation.hpp"
 #include "engine/model/stress.hpp"
-#include "../support.hpp"
 
 using namespace lpm;
 using lpm::test::block_body;
@@ -315,6 +316,115 @@ TEST_CASE("raise_history: sigma_t = max(sigma_t, <sigma_1>) and the particles th
     CHECK(computed < N - 1000);      // and many histories stay where they were
     CHECK(st[1] == before[1]);       // compressive: <sigma_1> = 0
     CHECK(st[2] == doctest::Approx(std::max(before[2], 1.5e6)));
+  }
+}
+
+TEST_CASE("raise_history_from_f0 is raise_history(P f0) bit for bit, on 1 and 2 threads") {
+  // The damage phase's one pass (the stress kept in registers) must leave the history, the
+  // grew flags and their count exactly as the two passes do: the same sums in the same order
+  // and the same scalar Rankine arithmetic, so equality, not a tolerance. Histories are
+  // spread below, at and above sigma_1 so that every branch is taken, on a notched body of
+  // more than one chunk.
+  const double a = 1e-3;
+  std::mt19937_64 rng(29);
+  for (Model model : {Model::PlaneStrain, Model::ThreeD}) {
+    CAPTURE(to_string(model));
+    Body body = dimension(model) == 2 ? block_body(model, lpm::test::steel(), a, 90, 60)
+                                      : block_body(model, lpm::test::concrete(), a, 18, 17, 16);
+    body.lattice().remove_particles(
+        [&](const double* x) { return x[0] < 3.2 * a && x[1] < 5.3 * a; });
+    const Operators ops = assemble_operators(body);
+    const Index N = ops.particles;
+    REQUIRE(N > 4096);
+    const int dim = ops.dim;
+    const Vec f0 = lpm::test::random_vec(ops.bonds, rng, -1e3, 1e3);
+    Vec sigma(ops.voigt * N);
+    particle_stress(ops, f0, sigma);
+    Arr s1(N);
+    max_principal(sigma, dim, N, s1);
+    Arr start(N);
+    const double factor[] = {0.0, 0.5, 0.999, 1.0, 1.001, 1.5, 3.0};
+    for (Index i = 0; i < N; ++i) start[i] = std::max(0.0, factor[i % 7] * std::abs(s1[i]));
+    Arr s1_sorted = s1;
+    std::sort(s1_sorted.data(), s1_sorted.data() + N);
+    const double strength = s1_sorted[N / 2];  // half the particles pass it
+    Arr want = start;
+    std::vector<unsigned char> want_grew(N, 7);
+    const Index want_count = raise_history(sigma, dim, N, strength, want, want_grew);
+    REQUIRE(want_count > 100);
+    REQUIRE(want_count < N - 1000);
+    for (int threads : {1, 2}) {
+      CAPTURE(threads);
+      Arr st = start;
+      std::vector<unsigned char> grew(N, 7);
+      Index count = -1;
+      lpm::test::on_threads(threads,
+                            [&] { count = raise_history_from_f0(ops, f0, strength, st, grew); });
+      CHECK(count == want_count);
+      CHECK((st == want).all());
+      CHECK(grew == want_grew);
+    }
+  }
+}
+
+TEST_CASE("raise_history_from_elongations forms f0 inside the pass with the force kernel's bits") {
+  // The 2D damage phase forms f0 = -k dl - T/2 C^T S where P reads it, instead of
+  // InternalForce::undamaged_from_elongations writing it: the history, flags and count must
+  // be exactly those of raise_history_from_f0 on that f0 (the same explicit-fma bond force,
+  // the same sums), for T != 0 (nu = 0.3) and T = 0 (plane stress nu = 1/3, 3D nu = 1/4,
+  // where S is not formed), on 1 and 2 threads.
+  const double a = 1e-3;
+  auto rng = lpm::test::seeded_rng(31);
+  struct Case {
+    Model model;
+    double nu;
+  };
+  for (const Case c :
+       {Case{Model::PlaneStress, 0.3}, Case{Model::PlaneStress, 1.0 / 3.0},
+        Case{Model::PlaneStrain, 0.2}, Case{Model::ThreeD, 0.3}, Case{Model::ThreeD, 0.25}}) {
+    CAPTURE(to_string(c.model));
+    CAPTURE(c.nu);
+    Material m = with_nu(lpm::test::steel(), c.nu);
+    Body body = dimension(c.model) == 2 ? block_body(c.model, m, a, 90, 60)
+                                        : block_body(c.model, m, a, 18, 17, 16);
+    body.lattice().remove_particles(
+        [&](const double* x) { return x[0] < 3.2 * a && x[1] < 5.3 * a; });
+    const Operators ops = assemble_operators(body);
+    REQUIRE(ops.particles > 4096);
+    REQUIRE((ops.T == 0.0) == (c.nu == 1.0 / 3.0 || c.nu == 0.25));
+    InternalForce force(ops);
+    REQUIRE((ops.T == 0.0 || force.ct_as_pairs()));
+    const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-5, 1e-5);
+    force.elongations(u);
+    Vec f0(ops.bonds);
+    force.undamaged_from_elongations(f0);
+    Vec sigma(ops.voigt * ops.particles);
+    particle_stress(ops, f0, sigma);
+    const Index N = ops.particles;
+    Arr s1(N);
+    max_principal(sigma, ops.dim, N, s1);
+    Arr start(N);
+    for (Index i = 0; i < N; ++i) start[i] = std::max(0.0, (i % 3) * 0.6 * std::abs(s1[i]));
+    Arr s1_sorted = s1;
+    std::sort(s1_sorted.data(), s1_sorted.data() + N);
+    const double strength = s1_sorted[N / 2];
+    Arr want = start;
+    std::vector<unsigned char> want_grew(N, 7);
+    const Index want_count = raise_history_from_f0(ops, f0, strength, want, want_grew);
+    REQUIRE(want_count > 100);
+    const Vec* S = ops.T != 0.0 ? &force.nonlocal_sum() : nullptr;
+    for (int threads : {1, 2}) {
+      CAPTURE(threads);
+      Arr st = start;
+      std::vector<unsigned char> grew(N, 7);
+      Index count = -1;
+      lpm::test::on_threads(threads, [&] {
+        count = raise_history_from_elongations(ops, force.elongation(), S, strength, st, grew);
+      });
+      CHECK(count == want_count);
+      CHECK((st == want).all());
+      CHECK(grew == want_grew);
+    }
   }
 }
 
