@@ -252,7 +252,7 @@ void Simulation::assemble_phases() {
 void Simulation::step(Index n) {
   LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
   for (Index s = 0; s < n; ++s) {
-    mark_stale();  // before the phases: the damage phase leaves f0 fresh for u_{m+1}
+    mark_stale();  // before the phases: the damage phase leaves dl, S (3D: f0) fresh for u_{m+1}
     if (profiling_) {
       for (auto& p : phases_) {
         const auto t0 = std::chrono::steady_clock::now();
