@@ -21,6 +21,8 @@
 #include "bench/stream.hpp"
 #include "engine/core/spmv.hpp"
 #include "engine/model/directional.hpp"
+#include "engine/model/forces.hpp"
+#include "engine/model/stress.hpp"
 
 using namespace lpm;
 using namespace lpm::bench;
@@ -225,6 +227,9 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
   // A history above every stress: no 3D eigenvalue is computed (their cost depends on the
   // loading history), so the row times the pass's memory traffic, which its bytes count.
   Arr history = Arr::Constant(o.particles, 1e300);
+  InternalForce undamaged(o);  // the f0 pass reads its own dl and S
+  undamaged.elongations(u);
+  Vec f0(o.bonds);
   std::vector<unsigned char> grew(o.particles);
   for (int th : a.threads) {
     set_threads(th);
@@ -234,14 +239,20 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
       double rows, bytes;
       std::function<void()> run;
     };
-    const Fused fused[] = {{"B+C", nb, factored_B_bytes(o) + w * (nd + nb + N) + N,
-                            [&] { pass.elongations_and_sums(u, dl, S); }},
-                           {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N,
-                            [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }},
-                           // the damage phase's P f0 and Rankine history in one pass (stress.hpp):
-                           // f0 and sigma_t read, sigma_t and the flags written
-                           {"P+hist", N, stress_factor_bytes(o) + w * (nb + 2 * N) + N,
-                            [&] { raise_history_from_f0(o, f, 1e300, history, grew); }}};
+    const Fused fused[] = {
+        {"B+C", nb, factored_B_bytes(o) + w * (nd + nb + N) + N,
+         [&] { pass.elongations_and_sums(u, dl, S); }},
+        {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N,
+         [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }},
+        // f0 = -k dl - T/2 C^T S, one pass over the bonds (InternalForce::
+        // undamaged_from_elongations): C^T's ends, k and dl read, S
+        // gathered, f0 written
+        {"f0", nb, w * (3 * nb) + (o.T != 0.0 ? sp_pairs_bytes(o.Ct) + w * N : 0.0),
+         [&] { undamaged.undamaged_from_elongations(f0); }},
+        // P f0 and the Rankine history in one pass (stress.hpp): f0 and
+        // sigma_t read, sigma_t and the flags written (the damage phase)
+        {"P+hist", N, stress_factor_bytes(o) + w * (nb + 2 * N) + N,
+         [&] { raise_history_from_f0(o, f, 1e300, history, grew); }}};
     for (const Fused& it : fused) {
       const double t = median(time_reps(reps, it.run));
       Json()("kind", "product")("dim", dim)("particles", static_cast<long long>(o.particles))("operator", it.name)(

@@ -525,11 +525,12 @@ def performance_md(rows, docs_dir, command):
                   "are the passes the step runs now where the operators allow (engine/model/bond_scatter.hpp): "
                   "*B+C* forms δl = B u and adds it into S = C δl at both ends in one pass over the bonds, "
                   "and *f+Bt* forms the bond force and adds it into F = Bᵀ f; each gives the bits of the products "
-                  "it replaces. *P+hist* (engine/model/stress.hpp, `raise_history_from_f0`) is the damage phase's "
-                  "σ⁰ = P f⁰ with the Rankine history in the same pass, the stress kept in registers and a small "
-                  "buffer instead of written out and read back; it gives `raise_history`'s bits. It runs with a "
-                  "history above every stress, so no 3D eigenvalue is computed and the row times its memory "
-                  "traffic. "
+                  "it replaces. *f0* is the undamaged bond force f⁰ = −k δl − (T/2) Cᵀ S of a pass over the bonds "
+                  "(`InternalForce::undamaged_from_elongations`). *P+hist* (engine/model/stress.hpp, "
+                  "`raise_history_from_f0`) is σ⁰ = P f⁰ with the Rankine history in the same pass, as the damage "
+                  "phase runs them: the stress kept in registers and a small buffer instead of written out and "
+                  "read back; it gives `raise_history`'s bits. It runs with a history above every stress, so no "
+                  "3D eigenvalue is computed and the row times its memory traffic. "
                   "They have no twin (sweeping C's or Cᵀ's indices would break the incidence they rely on); "
                   "their bytes count what they read and write once.\n")
         prow = []

@@ -140,7 +140,6 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
   if (halo_) force_.set_halo(halo_.get());
   overlap_ = halo_ && force_.overlaps() && options_.overlap_exchanges;
-  history_from_elongations_ = ops_.dim == 2 && (ops_.T == 0.0 || force_.ct_as_pairs());
   dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, halo_.get()); });
   {
     const auto t_wait = std::chrono::steady_clock::now();
@@ -252,7 +251,7 @@ void Simulation::assemble_phases() {
 void Simulation::step(Index n) {
   LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
   for (Index s = 0; s < n; ++s) {
-    mark_stale();  // before the phases: the damage phase leaves dl, S (3D: f0) fresh for u_{m+1}
+    mark_stale();  // before the phases: the damage phase leaves dl, S and f0 fresh for u_{m+1}
     if (profiling_) {
       for (auto& p : phases_) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -370,19 +369,18 @@ void Simulation::update_damage() {
   if (overlap_) {
     halo_->begin_update(u_.data(), ops_.dim);
     force_.undamaged_bond_forces_overlapped(u_, f0_);
-    damage_from_history(raise_history_from_f0(ops_, f0_, damage_law_->strength(), sigma_t_, grew_));
-    f0_fresh_ = true;  // f0_ is that of u_{m+1}: output's stress needs only P f0
   } else {
     update_ghost_displacement();
-    force_.elongations(u_);
-    f0_fresh_ = undamaged_history();
+    force_.undamaged_bond_forces(u_, f0_);
   }
-  elongations_fresh_ = true;  // dl, S are B u_{m+1}, C B u_{m+1}
+  damage_from_f0();
+  f0_fresh_ = true;           // f0_ is that of u_{m+1}: output's stress needs only P f0
+  elongations_fresh_ = true;  // and dl, S are B u_{m+1}, C B u_{m+1}
 }
 
 // damage_at = Midpoint: the same damage update from the undamaged stress at u_{m+1/2}, the
-// displacement of this step's force, which then uses the new damage. sigma0_ is that of
-// u_{m+1/2}, so the stress stays stale for output at u_{m+1}.
+// displacement of this step's force, which then uses the new damage. Its dl, S and f0 are
+// those of u_{m+1/2}, so output at u_{m+1} forms them again.
 void Simulation::forces_and_damage() {
   if (overlap_) {
     halo_->begin_update(u_half_.data(), ops_.dim);
@@ -390,39 +388,22 @@ void Simulation::forces_and_damage() {
   } else {
     force_.elongations(u_half_);
   }
-  if (overlap_) {  // S's exchange is in flight: the bond-force pass ends it
-    force_.undamaged_from_elongations(f0_);
-    damage_from_history(raise_history_from_f0(ops_, f0_, damage_law_->strength(), sigma_t_, grew_));
-  } else {
-    undamaged_history();
-  }
+  force_.undamaged_from_elongations(f0_);
+  damage_from_f0();
   force_.force_from_elongations(F_);
 }
 
-// Eq. 18's undamaged stress of the elongations just formed and the history of Eq. 5, in one
-// pass over C's rows that keeps the stress in registers (sigma0_ stays stale). In 2D f0 is
-// formed inside that pass where P reads it, at each of a bond's two ends; in 3D it is
-// written once and read back, since there a bond's second end comes a lattice plane later
-// and forming f0 twice reads more than f0 itself (docs/performance.md, the P+hist rows).
-// The same bits either way. Returns whether f0_ now holds f0.
-bool Simulation::undamaged_history() {
-  const double strength = damage_law_->strength();
-  if (history_from_elongations_) {
-    const Vec* S = ops_.T != 0.0 ? &force_.nonlocal_sum() : nullptr;
-    damage_from_history(
-        raise_history_from_elongations(ops_, force_.elongation(), S, strength, sigma_t_, grew_));
-    return false;
-  }
-  force_.undamaged_from_elongations(f0_);
-  damage_from_history(raise_history_from_f0(ops_, f0_, strength, sigma_t_, grew_));
-  return true;
-}
-
-// Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
-// sigma_t rose above the strength (grew of them, flagged in grew_): a handful of particles
-// per step near crack tips. (A part's ghosts get a history from their partial stress too;
-// only owners set D.)
-void Simulation::damage_from_history(Index grew) {
+// Eq. 18's undamaged stress of f0_ and the history of Eq. 5 in one pass over C's rows that
+// keeps the stress in registers (raise_history_from_f0; sigma0_ stays stale). Forming f0
+// inside that pass too, from dl and S at each of a bond's two ends, was measured and not
+// kept: from 15% slower to 13% faster than writing f0 once, by size and run (2D), and 10-15%
+// slower in 3D, where a bond's second end comes a lattice plane later.
+void Simulation::damage_from_f0() {
+  const Index grew = raise_history_from_f0(ops_, f0_, damage_law_->strength(), sigma_t_, grew_);
+  // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
+  // sigma_t rose above the strength (grew of them, flagged in grew_): a handful of particles
+  // per step near crack tips. (A part's ghosts get a history from their partial stress too;
+  // only owners set D.)
   Index count = 0;
   if (grew > 0) {
     const Index begin = owned_begin(), end = owned_end();

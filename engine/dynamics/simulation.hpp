@@ -247,8 +247,7 @@ class Simulation {
   void velocity_bcs();
   void update_damage();
   void forces_and_damage();        // damage_at = Midpoint: one phase for both
-  bool undamaged_history();        // Eqs. 18, 5 from dl, S; true when it wrote f0_
-  void damage_from_history(Index grew);  // Eq. 5 where sigma_t passed the strength; k(1 - D)
+  void damage_from_f0();           // Eqs. 18, 5 from f0_; sets the damaged stiffness
   void track_cracks();
   void check_stability();
   void sample_boundary_values();
@@ -308,8 +307,6 @@ class Simulation {
   std::vector<double> ghost_D_;      // the ghosts' damage before an exchange
   bool damaged_everywhere_ = false;  // agree_on_damaged has seen damage on some process
   bool overlap_ = false;  // a halo, the factored operators and options_.overlap_exchanges
-  bool history_from_elongations_ =
-      false;  // 2D: f0 formed inside the stress pass (undamaged_history)
   Vec f0_, sigma0_, F_current_;
   bool force_fresh_ = false, stress_fresh_ = false;
   bool f0_fresh_ = false;  // f0_ = the undamaged bond forces at u_ (the damage phase's)

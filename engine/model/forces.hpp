@@ -66,8 +66,6 @@ class InternalForce {
 
   const Vec& elongation() const { return dl_; }       // valid after compute()
   const Vec& nonlocal_sum() const { return S_; }      // valid after compute() when T != 0
-  // C^T is held as each bond's two ends (assemble_operators' form; raise_history_from_elongations).
-  bool ct_as_pairs() const { return ct_pairs_; }
   const Operators& operators() const { return ops_; }
 
  private:

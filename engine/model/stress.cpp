@@ -7,7 +7,6 @@
 #include "engine/core/parallel.hpp"
 #include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
-#include "engine/model/bond_scatter.hpp"
 
 namespace lpm {
 
@@ -248,30 +247,6 @@ Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength
                             Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
   LPM_ASSERT(f0.size() == ops.bonds);
   return history_pass(ops, stored(f0), strength, sigma_t, grew);
-}
-
-// f0 formed where P reads it, as InternalForce::undamaged_from_elongations forms it (the same
-// bond_force, an explicit fma, so the same bits), twice per bond, one per end: no f0 vector
-// is written and read back, and k, dl and the ends are read once per bond from memory.
-Index raise_history_from_elongations(const Operators& ops, const Vec& dl, const Vec* S,
-                                     double strength, Eigen::Ref<Arr> sigma_t,
-                                     std::vector<unsigned char>& grew) {
-  LPM_ASSERT(dl.size() == ops.bonds);
-  const double* k = ops.k.data();
-  const double* d = dl.data();
-  if (ops.T == 0.0)
-    return history_pass(
-        ops, [k, d](int b) { return -(k[b] * d[b]); }, strength, sigma_t, grew);
-  LPM_ASSERT(S && S->size() == ops.particles && ops.Ct.nonZeros() == 2 * ops.bonds);
-  const int* ends = ops.Ct.innerIndexPtr();
-  const double* s = S->data();
-  const double t = 0.5 * ops.T;
-  return history_pass(
-      ops,
-      [k, d, s, ends, t](int b) {
-        return bond_force(1.0, k[b], d[b], t, s[ends[2 * b]], s[ends[2 * b + 1]]);
-      },
-      strength, sigma_t, grew);
 }
 
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index N, const Arr* D) {

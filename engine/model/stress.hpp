@@ -21,12 +21,6 @@ Index raise_history(const Vec& sigma, int dim, Index particles, double strength,
 // the same count, in one pass (the damage phase, which needs the history alone).
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
                             Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew);
-// The same from the elongations dl = B u and, when T != 0, S = C dl (C^T as its bonds' two
-// ends, assemble_operators' form): f0 = -k dl - T/2 C^T S formed bond by bond inside the
-// pass, as InternalForce::undamaged_from_elongations forms it, so the same bits.
-Index raise_history_from_elongations(const Operators& ops, const Vec& dl, const Vec* S,
-                                     double strength, Eigen::Ref<Arr> sigma_t,
-                                     std::vector<unsigned char>& grew);
 // Component-major -> particle-major Voigt, multiplied by (1 - D) (Eq. 4) when D is given.
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index particles, const Arr* D = nullptr);
 

@@ -367,6 +367,15 @@ TEST_CASE("Kalthoff-Winkler at 1 mm, damage at the midpoint: the serial fields b
                       0.075 + 2e-3, midpoint);
 }
 
+TEST_CASE("Kalthoff-Winkler at 1 mm, exchanges not overlapped: the serial fields bit for bit") {
+  // Without the overlap every phase reads S's ghosts after a plain exchange (the damage
+  // phase's f0 and its one-pass stress and history, raise_history_from_f0, included).
+  SimulationOptions plain;
+  plain.overlap_exchanges = false;
+  compare_with_serial(kalthoff_winkler(1e-3), 1000, {0.050, 0.125, 0}, {0.050, 0.075, 0},
+                      0.125 - 2e-3, 0.075 + 2e-3, plain);
+}
+
 TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial fields bit for bit") {
   // The precrack lies on y = 20 mm, the boundary of 2 processes: its cut bonds and the
   // crack's damaged bonds straddle it; the tractions act on the first and last process.

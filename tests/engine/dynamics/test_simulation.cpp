@@ -834,11 +834,13 @@ TEST_CASE("energy() after a step sums the damage phase's elongations: a fresh co
 }
 
 TEST_CASE("stress() after a step is P f0 at u: a fresh computation's bits") {
-  // The damage phase keeps the stress in registers (raise_history_from_f0 /
-  // _from_elongations) and, in 2D, does not write f0 either, so stress() forms it from the
-  // phase's dl and S (3D: from the f0 the phase wrote). Each must be the stress of a fresh
+  // The damage phase keeps the stress in registers (raise_history_from_f0), so stress()
+  // forms P f0 from the f0 the phase wrote, or, after energy() in the midpoint order, f0 from
+  // the dl and S that energy() left. Each must be the stress of a fresh
   // InternalForce and particle_stress at the same u, to the last bit: after steps of a
-  // fracture run in both orders, after set_displacement, and for a 3D block.
+  // fracture run in both orders (damage growing beyond the preset notch, so D differs from
+  // step to step), after energy() (which leaves dl, S of u behind in the midpoint order, where
+  // the step's are u_{m+1/2}'s), after set_displacement, and for a 3D block.
   using At = SimulationOptions::DamageAt;
   const auto fresh_stress = [](Simulation& sim) {
     InternalForce fresh(sim.operators());
@@ -850,12 +852,15 @@ TEST_CASE("stress() after a step is P f0 at u: a fresh computation's bits") {
   for (At at : {At::StepEnd, At::Midpoint}) {
     CAPTURE(static_cast<int>(at));
     auto sim = stretched_notched_plate(1.0, at);
+    const Arr notch = sim->damage();
     sim->run_until(6e-6);
-    CHECK(sim->damage().maxCoeff() > 0.0);
+    CHECK((sim->damage() > notch).count() > 10);  // the crack grew from the notch
     const Vec s = sim->stress();
     CHECK(s.cwiseAbs().maxCoeff() > 0.0);
     CHECK(s == fresh_stress(*sim));
-    CHECK(sim->stress() == s);  // asked twice: the same
+    sim->step(1);
+    CHECK(sim->energy().strain > 0.0);  // energy() first, then the stress of the same u
+    CHECK(sim->stress() == fresh_stress(*sim));
     sim->set_displacement(1.01 * sim->displacement());
     CHECK(sim->stress() == fresh_stress(*sim));
     sim->step(2);
