@@ -195,7 +195,7 @@ class ChainStepper {
       });
     }
   }
-  // sigma_t = max(sigma_t, <sigma_1>) from f0, as engine/dynamics/simulation.cpp undamaged_history;
+  // sigma_t = max(sigma_t, <sigma_1>) from f0, as engine/dynamics/simulation.cpp damage_from_f0;
   // collects the particles whose history grew past the strength.
   void history_from_f0() {
     mulP(f0_, sigma0_);

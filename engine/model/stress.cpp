@@ -17,10 +17,10 @@ namespace {
 // accumulators so that consecutive bonds do not wait on each other.
 using Lanes = Eigen::Matrix<double, 8, 1>;
 
-// f0(b) gives bond b's undamaged force; sink(I, sum) receives particle I's unscaled sum
-// (Lanes 0..Voigt-1), whose stress is stress_scale[I] * sum.
-template <int Voigt, class BondForce, class Sink>
-void stress_rows(const Operators& ops, BondForce&& f0, Index i, Index n, Sink&& store) {
+// store(I, sum) receives particle I's unscaled sum (Lanes 0..Voigt-1), whose stress is
+// stress_scale[I] * sum.
+template <int Voigt, class Sink>
+void stress_rows(const Operators& ops, const double* f0, Index i, Index n, Sink&& store) {
   const int* outer = ops.C.outerIndexPtr();
   const int* inner = ops.C.innerIndexPtr();
   const std::uint8_t* code = ops.entry_code.data();
@@ -31,7 +31,7 @@ void stress_rows(const Operators& ops, BondForce&& f0, Index i, Index n, Sink&& 
     for (int c = 0; c < Voigt; ++c) G[d][c] = ops.stress_weight[d][c];
   }
   constexpr int kDir = Operators::kDirection;
-  auto term = [&](int e) { return G[code[e] & kDir] * f0(inner[e]); };
+  auto term = [&](int e) { return G[code[e] & kDir] * f0[inner[e]]; };
   // Two particles at a time, so that four independent multiply-add chains are in flight
   // instead of two (the kernel is bound by their latency, not by memory). Each particle's
   // sum keeps its own order (even entries, odd entries, the odd tail into the even ones,
@@ -84,11 +84,6 @@ void stress_rows(const Operators& ops, BondForce&& f0, Index i, Index n, Sink&& 
     store(I, even);
   }
 }
-// f0 read from a bond vector.
-inline auto stored(const Vec& f0) {
-  return [p = f0.data()](int b) { return p[b]; };
-}
-
 }  // namespace
 
 void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma) {
@@ -99,7 +94,7 @@ void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma) {
   for_chunks(N, [&](Index i, Index n) {
     auto rows = [&](auto voigt) {
       constexpr int V = decltype(voigt)::value;
-      stress_rows<V>(ops, stored(f0), i, n, [&](Index I, const Lanes& sum) {
+      stress_rows<V>(ops, f0.data(), i, n, [&](Index I, const Lanes& sum) {
         for (int c = 0; c < V; ++c) out[c * N + I] = scale[I] * sum[c];
       });
     };
@@ -117,6 +112,12 @@ inline double principal_2d(double xx, double yy, double xy) {
 }
 inline double principal_2d(const Vec& sigma, Index N, Index k) {
   return principal_2d(sigma[k], sigma[N + k], sigma[2 * N + k]);
+}
+
+// Particle k's V components of a component-major field, in Voigt order.
+template <int V>
+inline void components(const Vec& sigma, Index N, Index k, double* s) {
+  for (int c = 0; c < V; ++c) s[c] = sigma[c * N + k];
 }
 
 // Largest eigenvalue of a symmetric 3x3 matrix, trigonometric form: with q = tr/3,
@@ -142,8 +143,8 @@ inline double largest_3d(const Deviator& d) {
   return d.q + 2.0 * d.p * std::cos(std::acos(r) / 3.0);
 }
 inline Deviator deviator_3d(const Vec& sigma, Index N, Index k) {
-  const double s[6] = {sigma[k],         sigma[N + k],     sigma[2 * N + k],
-                       sigma[3 * N + k], sigma[4 * N + k], sigma[5 * N + k]};
+  double s[6];
+  components<6>(sigma, N, k, s);
   return deviator_3d(s);
 }
 
@@ -183,15 +184,13 @@ Index raise_history(const Vec& sigma, int dim, Index N, double strength, Eigen::
   std::atomic<Index> count{0};
   for_chunks(N, [&](Index i, Index n) {
     Index c = 0;
-    if (dim == 2) {
-      for (Index k = i; k < i + n; ++k) {
-        const double s[3] = {sigma[k], sigma[N + k], sigma[2 * N + k]};
+    double s[6];
+    for (Index k = i; k < i + n; ++k) {
+      if (dim == 2) {
+        components<3>(sigma, N, k, s);
         c += raise_one<2>(s, strength, sigma_t[k], grew[k]);
-      }
-    } else {
-      for (Index k = i; k < i + n; ++k) {
-        const double s[6] = {sigma[k],         sigma[N + k],     sigma[2 * N + k],
-                             sigma[3 * N + k], sigma[4 * N + k], sigma[5 * N + k]};
+      } else {
+        components<6>(sigma, N, k, s);
         c += raise_one<3>(s, strength, sigma_t[k], grew[k]);
       }
     }
@@ -200,22 +199,20 @@ Index raise_history(const Vec& sigma, int dim, Index N, double strength, Eigen::
   return count;
 }
 
-namespace {
 // particle_stress and raise_history in one pass: each particle's stress goes through a small
 // buffer of kBlock particles (in L1) to its history, without the component-major field in
 // between (24 or 48 bytes per particle written, with the write's allocate, and read back).
 // The Rankine loop runs per block, apart from the stress kernel's latency-bound sums.
-template <class BondForce>
-Index history_pass(const Operators& ops, BondForce&& f0, double strength, Eigen::Ref<Arr> sigma_t,
-                   std::vector<unsigned char>& grew) {
-  LPM_ASSERT(sigma_t.size() == ops.particles);
+Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
+                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
+  LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
   constexpr Index kBlock = 64;
   const double* scale = ops.stress_scale.data();
   std::atomic<Index> count{0};
   for_chunks(ops.particles, [&](Index i, Index n) {
     Index c = 0;
     auto rows = [&](auto voigt) {
-      constexpr int V = decltype(voigt)::value;
+      constexpr int V = decltype(voigt)::value, Dim = V == 3 ? 2 : 3;
       double buf[kBlock * V];
       Index base = i;
       auto flush = [&](Index end) {
@@ -223,10 +220,10 @@ Index history_pass(const Operators& ops, BondForce&& f0, double strength, Eigen:
         // Rankine arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
         asm volatile("" : : "r"(buf) : "memory");
         for (Index I = base; I < end; ++I)
-          c += raise_one < V == 3 ? 2 : 3 > (buf + (I - base) * V, strength, sigma_t[I], grew[I]);
+          c += raise_one<Dim>(buf + (I - base) * V, strength, sigma_t[I], grew[I]);
         base = end;
       };
-      stress_rows<V>(ops, f0, i, n, [&](Index I, const Lanes& sum) {
+      stress_rows<V>(ops, f0.data(), i, n, [&](Index I, const Lanes& sum) {
         double* s = buf + (I - base) * V;
         for (int k = 0; k < V; ++k) s[k] = scale[I] * sum[k];
         if (I + 1 - base == kBlock) flush(I + 1);
@@ -240,13 +237,6 @@ Index history_pass(const Operators& ops, BondForce&& f0, double strength, Eigen:
     count.fetch_add(c, std::memory_order_relaxed);
   });
   return count;
-}
-}  // namespace
-
-Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
-                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
-  LPM_ASSERT(f0.size() == ops.bonds);
-  return history_pass(ops, stored(f0), strength, sigma_t, grew);
 }
 
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index N, const Arr* D) {
