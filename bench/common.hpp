@@ -237,8 +237,9 @@ inline PhaseBytes bytes_per_step(const Simulation& sim, bool damaged) {
   // dl = B u; S = C dl
   const double elongations = factored_B_bytes(o) + nd * w + nb * w +
                              (T ? (fused ? N * w + N : sp_pattern_bytes(o.C) + nb * w + N * w) : 0.0);
-  // f0 = -k dl - T/2 Ct S, one pass (forces.cpp): C^T's ends, S gathered, k and dl read, f0 written
-  const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + 3 * nb * w : 3 * nb * w;
+  // f0 = -k dl - T/2 Ct S, one pass (forces.cpp): C^T's ends, S gathered, dl read, f0 written,
+  // and k_b by the bond's code byte (the scenes' k is their directions', Table 1)
+  const double undamaged = T ? sp_pairs_bytes(o.Ct) + N * w + 2 * nb * w + nb : 3 * nb * w;
   // forces: [w = (1-D) S]; f = -2k dl - T Ct w and F = Bt f, fused or in two passes
   double f = T && damaged ? 3 * N * w : 0.0;
   if (fused)

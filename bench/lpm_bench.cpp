@@ -245,9 +245,9 @@ void run_factored(const Args& a, const Operators& o, int dim, int reps) {
         {"f+Bt", nd, factored_B_bytes(o) + w * (2 * nb + N + nd) + N,
          [&] { pass.forces(o.k, 2.0, f, &S, o.T, F); }},
         // f0 = -k dl - T/2 C^T S, one pass over the bonds (InternalForce::
-        // undamaged_from_elongations): C^T's ends, k and dl read, S
-        // gathered, f0 written
-        {"f0", nb, w * (3 * nb) + (o.T != 0.0 ? sp_pairs_bytes(o.Ct) + w * N : 0.0),
+        // undamaged_from_elongations): C^T's ends, dl read, k by the bond's
+        // code byte, S gathered, f0 written
+        {"f0", nb, o.T != 0.0 ? w * (2 * nb + N) + nb + sp_pairs_bytes(o.Ct) : w * (3 * nb),
          [&] { undamaged.undamaged_from_elongations(f0); }},
         // P f0 and the Rankine history in one pass (stress.hpp): f0 and
         // sigma_t read, sigma_t and the flags written (the damage phase)

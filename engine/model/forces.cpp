@@ -21,6 +21,14 @@ InternalForce::InternalForce(const Operators& ops)
       ct_pairs_(unit_incidence_ && two_per_row(ops.Ct)),
       factored_(has_directions(ops)) {
   scatter();
+  if (!factored_) return;
+  std::vector<double> by_code(256, -1.0);
+  for (Index b = 0; b < ops.bonds; ++b) {
+    double& k = by_code[ops.bond_code[b]];
+    if (k < 0.0) k = ops.k[b];
+    if (!(k == ops.k[b])) return;  // a stiffness not of its direction (or NaN): k itself
+  }
+  k_of_code_ = std::move(by_code);
 }
 
 // The passes' chunks follow the threads, and a body too small for a parallel pass (the
@@ -114,6 +122,11 @@ void InternalForce::compute(const Vec& u, Vec& F) {
   force_from_elongations(F);
 }
 
+// dl is written by the first pass and read back by the second, although only S and f0 are
+// wanted here. Forming S without storing dl and the elongation again from u in the f0 pass
+// (the same bits) was measured and not kept: at 10^6 particles on 2 threads the pair took
+// 46.5 against 33.9 ms (3D) and 23.8 against 18.8 ms (2D), since the first pass is bound by
+// its scatter, not by the store, and the u gathers slow the second.
 void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
   elongations(u);
   undamaged_from_elongations(f0);
@@ -264,6 +277,27 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
   const double* kb = k.data();
   const double* dl = dl_.data();
   double* f = out.data();
+  // The undamaged stiffness (f0, or the force before any damage) from the bond's code: the
+  // same k_b, 1 byte per bond read instead of 8. The f0 pass is bound by memory (about 90-110%
+  // of STREAM, docs/performance.md), and this way measured 0.84-0.91x its time at 10^6
+  // particles (2D and 3D, 1 and 2 threads, 31 interleaved pairs in one process).
+  if (&k == &ops_.k && !k_of_code_.empty()) {
+    const std::uint8_t* code = ops_.bond_code.data();
+    const double* kc = k_of_code_.data();
+    for_chunks(last - first, [&, ends, sp, code, kc, dl, f](Index i, Index n) {
+      const Index end = first + i + n;
+      for (Index b = first + i; b < end; ++b) {
+        if (prefetch_point(b, end)) {
+          const Index ahead = b + kPrefetchBonds;
+          prefetch_ends(ends, ahead);
+          prefetch_read(dl + ahead);
+          prefetch_write(f + ahead);
+        }
+        f[b] = bond_force(a, kc[code[b]], dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
+      }
+    });
+    return;
+  }
   for_chunks(last - first, [&, ends, sp, kb, dl, f](Index i, Index n) {
     const Index end = first + i + n;
     for (Index b = first + i; b < end; ++b) {

@@ -95,6 +95,10 @@ class InternalForce {
   // B and B^T by bond direction (directional.hpp; the same bits as the CSR product) when the
   // operators carry the direction codes, as assemble_operators makes them.
   bool factored_;
+  // ops.k by direction code, when every bond's stiffness is its direction's (as Table 1
+  // gives it: k1 or k2 by neighbour kind): the undamaged passes then read a code byte per
+  // bond instead of k's 8 bytes. Empty otherwise.
+  std::vector<double> k_of_code_;
   // The fused bond-order passes (bond_scatter.hpp), planned for the current thread count
   // (scatter() plans again when it changed); not usable without the above.
   BondScatter scatter_;

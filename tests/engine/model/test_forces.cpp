@@ -392,4 +392,33 @@ TEST_CASE("undamaged bond forces ignore the damage field") {
   }
 }
 
+TEST_CASE("f0 takes k by bond direction only where every bond's k is its direction's") {
+  // Table 1 gives k by neighbour kind, so InternalForce reads it by the bond's code in the
+  // undamaged passes; f0 must be -k_b dl_b - T/2 (S_i + S_j) of each bond's own k_b (Eq. 3
+  // at D = 0), bit for bit, and a body whose k is edited bond by bond keeps k itself.
+  auto rng = lpm::test::seeded_rng(919);
+  for (auto& c : cases()) {
+    CAPTURE(c.name);
+    Operators ops = assemble_operators(c.body);
+    const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
+    for (bool edited : {false, true}) {
+      CAPTURE(edited);
+      if (edited) ops.k[ops.bonds / 2] *= 1.5;  // no longer its direction's
+      InternalForce force(ops);
+      Vec f0(ops.bonds);
+      force.undamaged_bond_forces(u, f0);
+      const Vec& dl = force.elongation();
+      const Vec& S = force.nonlocal_sum();
+      const int* ends = ops.Ct.innerIndexPtr();
+      Index differ = 0;
+      for (Index b = 0; b < ops.bonds; ++b) {
+        const double t =
+            ops.T == 0.0 ? 0.0 : 0.5 * ops.T * (0.0 + S[ends[2 * b]] + S[ends[2 * b + 1]]);
+        differ += f0[b] != (ops.T == 0.0 ? -ops.k[b] * dl[b] : std::fma(-ops.k[b], dl[b], -t));
+      }
+      CHECK(differ == 0);
+    }
+  }
+}
+
 }  // TEST_SUITE
