@@ -22,11 +22,15 @@ InternalForce::InternalForce(const Operators& ops)
       factored_(has_directions(ops)) {
   scatter();
   if (!factored_) return;
-  std::vector<double> by_code(256, -1.0);
+  std::vector<double> by_code(256, 0.0);
+  std::vector<unsigned char> seen(256, 0);
   for (Index b = 0; b < ops.bonds; ++b) {
-    double& k = by_code[ops.bond_code[b]];
-    if (k < 0.0) k = ops.k[b];
-    if (!(k == ops.k[b])) return;  // a stiffness not of its direction (or NaN): k itself
+    const std::uint8_t c = ops.bond_code[b];
+    if (!seen[c]) {
+      seen[c] = 1;
+      by_code[c] = ops.k[b];
+    }
+    if (!(by_code[c] == ops.k[b])) return;  // a stiffness not of its direction (or NaN): k itself
   }
   k_of_code_ = std::move(by_code);
 }

@@ -401,9 +401,10 @@ TEST_CASE("f0 takes k by bond direction only where every bond's k is its directi
     CAPTURE(c.name);
     Operators ops = assemble_operators(c.body);
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
-    for (bool edited : {false, true}) {
+    for (int edited : {0, 1, 2}) {
       CAPTURE(edited);
-      if (edited) ops.k[ops.bonds / 2] *= 1.5;  // no longer its direction's
+      if (edited == 1) ops.k[ops.bonds / 2] *= 1.5;  // no longer its direction's
+      if (edited == 2) ops.k = -ops.k;               // negative and still not by direction
       InternalForce force(ops);
       Vec f0(ops.bonds);
       force.undamaged_bond_forces(u, f0);
