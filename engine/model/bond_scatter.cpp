@@ -147,9 +147,9 @@ void BondScatter::forces_(const Vec& k, double a, const Vec& dl, const Vec* s, d
       chunks_, first_.data(), out, ops_->dofs, seam_,
       [&, ends, code, seam, out](Index first, Index last) {
         // Carrying the first end's sum in registers through its run of bonds (the same
-        // bits) was measured slower at 10^6 particles: 1.07-1.09x here and 1.03-1.07x in
-        // elongations_and_sums_ in 3D, 0.94-0.95x here in 2D. Successive particles'
-        // store-and-reload chains overlap; the gathers of the other ends bound the pass.
+        // bits) was measured at 10^6 particles and not kept: 1.07-1.09x this pass's time
+        // in 3D (1.03-1.07x in elongations_and_sums_), 0.94-0.95x in 2D. Successive
+        // particles' store-and-reload chains overlap; the other ends' gathers bound it.
         for (Index b = first; b < last; ++b) {
           const Index i = ends[2 * b], j = ends[2 * b + 1];
           const double f = force(b);
