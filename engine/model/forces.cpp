@@ -278,9 +278,23 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
                                 Index last) const {
   const int* ends = ops_.Ct.innerIndexPtr();
   const double* sp = s.data();
-  const double* kb = k.data();
   const double* dl = dl_.data();
   double* f = out.data();
+  const auto bonds = [&, ends, sp, dl, f](auto stiffness, const double* k_stream) {
+    for_chunks(last - first, [&](Index i, Index n) {
+      const Index end = first + i + n;
+      for (Index b = first + i; b < end; ++b) {
+        if (prefetch_point(b, end)) {
+          const Index ahead = b + kPrefetchBonds;
+          prefetch_ends(ends, ahead);
+          if (k_stream) prefetch_read(k_stream + ahead);
+          prefetch_read(dl + ahead);
+          prefetch_write(f + ahead);
+        }
+        f[b] = bond_force(a, stiffness(b), dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
+      }
+    });
+  };
   // The undamaged stiffness (f0, or the force before any damage) from the bond's code: the
   // same k_b, 1 byte per bond read instead of 8. The f0 pass is bound by memory (about 90-110%
   // of STREAM, docs/performance.md), and this way measured 0.84-0.91x its time at 10^6
@@ -288,33 +302,11 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
   if (&k == &ops_.k && !k_of_code_.empty()) {
     const std::uint8_t* code = ops_.bond_code.data();
     const double* kc = k_of_code_.data();
-    for_chunks(last - first, [&, ends, sp, code, kc, dl, f](Index i, Index n) {
-      const Index end = first + i + n;
-      for (Index b = first + i; b < end; ++b) {
-        if (prefetch_point(b, end)) {
-          const Index ahead = b + kPrefetchBonds;
-          prefetch_ends(ends, ahead);
-          prefetch_read(dl + ahead);
-          prefetch_write(f + ahead);
-        }
-        f[b] = bond_force(a, kc[code[b]], dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
-      }
-    });
-    return;
+    bonds([code, kc](Index b) { return kc[code[b]]; }, nullptr);
+  } else {
+    const double* kb = k.data();
+    bonds([kb](Index b) { return kb[b]; }, kb);
   }
-  for_chunks(last - first, [&, ends, sp, kb, dl, f](Index i, Index n) {
-    const Index end = first + i + n;
-    for (Index b = first + i; b < end; ++b) {
-      if (prefetch_point(b, end)) {
-        const Index ahead = b + kPrefetchBonds;
-        prefetch_ends(ends, ahead);
-        prefetch_read(kb + ahead);
-        prefetch_read(dl + ahead);
-        prefetch_write(f + ahead);
-      }
-      f[b] = bond_force(a, kb[b], dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
-    }
-  });
 }
 
 void InternalForce::force_from_elongations(Vec& F) {
