@@ -159,6 +159,7 @@ const std::vector<std::string>& Interpreter::exported_locals() const { return ex
 
 bool Interpreter::run_file(const std::string& path, std::string* error, bool export_locals) {
   ctx_.script_path = path;
+  script_ = protect_input_path(path, "the case script being run");
   // Modules beside the case first: require "mylib" finds mylib.lua in the case's folder.
   const std::string dir = std::filesystem::path(path).parent_path().string();
   lua_getglobal(L_, "package");

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "engine/io/output_paths.hpp"
 #include "scripting/lua_support.hpp"
 
 namespace lpm::scripting {
@@ -53,6 +54,8 @@ class Interpreter {
  private:
   ScriptContext ctx_;
   lua_State* L_ = nullptr;
+  // The script run_file runs: no output of the run may write it (output_paths.hpp).
+  PathClaim script_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/io/checkpoint.hpp"
+#include "engine/io/output_paths.hpp"
 #include "scripting/bindings.hpp"
 #include "scripting/run_output.hpp"
 
@@ -44,6 +45,7 @@ struct SimHandle {
   std::string restored_from;
   Index checkpoint_every = 0;  // steps between checkpoints of sim:output{checkpoint_every}
   std::string checkpoint_path;
+  PathClaim checkpoint_claim;  // checkpoint_path, this run's from sim:output on (rank 0's)
   ~SimHandle() {
     // Under mpirun the run file closes collectively: later, where every process is.
     if (output && sim && sim->halo()) retire_output(id, std::move(output));

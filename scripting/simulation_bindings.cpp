@@ -77,11 +77,12 @@ void restore_into(lua_State* L, SimHandle& h, const Checkpoint& c, const std::st
 
 // Under mpirun every process holds its own rows of the state (Simulation::state): they
 // write the file together, in the serial layout. It is complete, or every process has the
-// error, before any returns (collective).
-void write_checkpoint_file(const Simulation& sim, const std::string& path, const Checkpoint& c) {
+// error, before any returns (collective). A path that is sim:output's checkpoint goes under
+// its claim; any other is checked against the run's files.
+void write_checkpoint_file(const SimHandle& h, const std::string& path, const Checkpoint& c) {
   CheckpointWriters writers;
-  if (const auto rows = output_rows(sim)) writers = {rows->comm, rows->root};
-  write_checkpoint(path, c, writers);
+  if (const auto rows = output_rows(*h.sim)) writers = {rows->comm, rows->root};
+  write_checkpoint(path, c, writers, &h.checkpoint_claim);
 }
 
 // What a process reads of a checkpoint's fields: all of them serially; under mpirun the rows
@@ -111,7 +112,7 @@ int sim_checkpoint(lua_State* L) {
   if (h.busy)
     throw lpm::Error("sim:checkpoint cannot be called from a step callback: the step is not "
                      "complete there (use sim:output{checkpoint_every = ...})");
-  write_checkpoint_file(*h.sim, path, capture(L, h));
+  write_checkpoint_file(h, path, capture(L, h));
   return 0;
 }
 
@@ -197,7 +198,7 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     // After the row, frame and callbacks of this step: a run resumed here continues with
     // the next step, as the uninterrupted one does.
     if (h.checkpoint_every > 0 && now % h.checkpoint_every == 0)
-      write_checkpoint_file(*h.sim, h.checkpoint_path, capture(L, h));
+      write_checkpoint_file(h, h.checkpoint_path, capture(L, h));
     progress.update(now, sim.time());
   }
   progress.finish();
@@ -505,6 +506,12 @@ int sim_output(lua_State* L) {
   // A simulation the script no longer references may still hold its output file (and its
   // lock) until Lua collects it: collect first, so that re-running into a file works.
   lua_gc(L, LUA_GCCOLLECT);
+  // The checkpoint is this run's file from here on, claimed before the output file is
+  // opened (output_paths.hpp), and kept only when the output opens too.
+  h.checkpoint_claim = PathClaim();
+  PathClaim checkpoint;
+  if (h.checkpoint_every > 0)
+    on_root([&] { checkpoint = claim_output_path(h.checkpoint_path, "checkpoint"); });
   if (h.resume) {  // a restored run: continue the checkpoint's file
     const std::string& saved = h.resume->text.at("output.path");
     if (saved != spec.path)
@@ -516,11 +523,13 @@ int sim_output(lua_State* L) {
                        RunOutput::spec_text(spec) + "): the series could not continue");
     h.output = std::make_unique<RunOutput>(std::move(spec), sim, *h.resume, h.restored_from);
     h.resume.reset();
+    h.checkpoint_claim = std::move(checkpoint);
     return 0;
   }
   const ScriptContext& ctx = *context(L);
   h.output = std::make_unique<RunOutput>(std::move(spec), sim,
                                          output_meta(sim, ctx.script_path, parameters_text(ctx)));
+  h.checkpoint_claim = std::move(checkpoint);
   return 0;
 }
 

@@ -11,6 +11,7 @@
 #include <filesystem>
 
 #include "engine/io/hdf5.hpp"
+#include "engine/io/output_paths.hpp"
 #include "engine/io/root_work.hpp"
 
 #ifdef LPM_HDF5_PARALLEL
@@ -209,10 +210,13 @@ void write_rows(const std::string& tmp, const Checkpoint& c, MPI_Comm comm,
 }
 #endif
 
-// Publishes tmp as path: synced, then renamed over it; tmp is gone either way.
+// Publishes tmp as path: synced, then renamed over it; tmp is gone either way. The rename
+// never replaces what is not a regular file (output_paths.hpp), even one put there while the
+// checkpoint was written.
 void publish(const std::string& tmp, const std::string& path, const std::string& where) {
   try {
     sync_file(tmp, where);
+    check_regular_or_absent(path, "checkpoint");
   } catch (...) {
     ::unlink(tmp.c_str());
     throw;
@@ -244,10 +248,9 @@ Checkpoint make_checkpoint(const Simulation& sim) {
 }
 
 void write_checkpoint(const std::string& path, const Checkpoint& c,
-                      const CheckpointWriters& writers) {
+                      const CheckpointWriters& writers, const PathClaim* held) {
   LPM_REQUIRE(!path.empty(), "checkpoint path is empty");
   const std::string where = where_of(path);
-  namespace fs = std::filesystem;
   h5::ErrorSilencer silencer;
   const bool together = writers.comm != nullptr;
 #ifdef LPM_HDF5_PARALLEL
@@ -260,9 +263,10 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
 #endif
   // Beside the target (a rename within one file system is atomic), unique to rank 0's process.
   std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  FileLock lock;  // until the rename: another run's files, or this run's, are refused first
   on_root_of(writers.comm, writers.root, [&] {
-    std::error_code ec;
-    if (fs::is_directory(path, ec)) throw Error(where + ": it is a directory");
+    lock = lock_for_write(path, "checkpoint", held);
+    check_output_path(tmp, "checkpoint", "(its temporary file)");
     try {
       write_file(tmp, c, where, together);
       if (!together) publish(tmp, path, where);

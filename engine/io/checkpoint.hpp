@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "engine/dynamics/simulation.hpp"
+#include "engine/io/output_paths.hpp"
 
 namespace lpm {
 
@@ -45,9 +46,11 @@ struct CheckpointWriters {
 
 // Throws lpm::Error naming the path and the reason (one line) when it cannot be written;
 // the file at path is then untouched. With writers, collective: every process throws the
-// same error.
+// same error. The path is checked first (output_paths.hpp): refused when it is another file
+// of this run, another run's, or not a regular file; `held` is the claim of a checkpoint the
+// run writes again and again (sim:output's checkpoint_every), under which it then goes.
 void write_checkpoint(const std::string& path, const Checkpoint& checkpoint,
-                      const CheckpointWriters& writers = {});
+                      const CheckpointWriters& writers = {}, const PathClaim* held = nullptr);
 // Throws lpm::Error when the file is missing or is not an lpm checkpoint. With `rows`
 // ({first, count}), only those particles' rows of the fields are read (a process of a
 // distributed run reads the rows its part covers; SimulationState::rows_begin).

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/io/hdf5.hpp"
+#include "engine/io/output_paths.hpp"
 #include "engine/matrix/stiffness.hpp"
 
 namespace lpm {
@@ -18,7 +19,11 @@ namespace {
 
 class TextFile {
  public:
-  explicit TextFile(const std::string& path) : path_(path), f_(std::fopen(path.c_str(), "w")) {
+  // The lock, taken first (output_paths.hpp), is held until the file is closed.
+  explicit TextFile(const std::string& path)
+      : path_(path),
+        lock_(lock_for_write(path, "operator export")),
+        f_(std::fopen(path.c_str(), "w")) {
     if (!f_) throw Error(detail::concat("cannot write '", path, "': ", std::strerror(errno)));
   }
   ~TextFile() {
@@ -41,6 +46,7 @@ class TextFile {
     throw Error(detail::concat("cannot write '", path_, "': ", std::strerror(errno)));
   }
   std::string path_;
+  FileLock lock_;
   std::FILE* f_;
 };
 
@@ -117,6 +123,7 @@ void write_operators_hdf5(const std::string& path, const Operators& ops, const A
   const Arr damage = D.size() ? D : Arr::Zero(ops.particles);
   const Vec mass = mass_vector(ops);
   const std::string where = "cannot write '" + path + "'";
+  const FileLock lock = lock_for_write(path, "operator export");
   h5::ErrorSilencer silencer;
   h5::Handle file = h5::checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
                                 H5Fclose, where,

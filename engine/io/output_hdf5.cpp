@@ -14,8 +14,8 @@
 #include <utility>
 
 #include "engine/dynamics/simulation.hpp"
-#include "engine/io/file_lock.hpp"
 #include "engine/io/hdf5.hpp"
+#include "engine/io/output_paths.hpp"
 #include "engine/io/root_work.hpp"
 #include "engine/io/xdmf.hpp"
 
@@ -72,6 +72,23 @@ void check_name(const std::string& name, const std::string& kind, bool allow_sla
               allow_slash ? " (no leading, trailing or doubled '/')" : " (no '/')");
 }
 
+// The sidecar and its temporary file are the run's as much as the file: two runs whose files
+// differ only in their extension ('run' and 'run.h5') would share 'run.xmf'.
+constexpr const char* kSidecar = "XDMF sidecar";
+std::string sidecar_of(const std::string& path) { return "of output file '" + path + "'"; }
+std::string sidecar_tmp(const std::string& path) { return xdmf_path_for(path) + ".tmp"; }
+std::string sidecar_tmp_of(const std::string& path) {
+  return sidecar_of(path) + " (its temporary file)";
+}
+
+std::vector<PathClaim> claim_run_files(const std::string& path) {
+  std::vector<PathClaim> claims;
+  claims.push_back(claim_output_path(path, "output file"));
+  claims.push_back(claim_output_path(xdmf_path_for(path), kSidecar, sidecar_of(path)));
+  claims.push_back(claim_output_path(sidecar_tmp(path), kSidecar, sidecar_tmp_of(path), false));
+  return claims;
+}
+
 }  // namespace
 
 struct OutputFile::Impl {
@@ -85,8 +102,10 @@ struct OutputFile::Impl {
   std::string where;  // "output file '<path>'" for messages
   int dim = 2;
   Index particles = 0;
-  // Held for the file's lifetime; declared before the file so that it is released last.
-  FileLock lock;
+  // The run file, its sidecar and the sidecar's temporary file (output_paths.hpp), the
+  // first two locked: held for the file's lifetime, declared before the file so that they
+  // are released last.
+  std::vector<PathClaim> claims;
   // Declared first so that it is closed last, after every object in it.
   Handle file;
   Handle series_group, fields_group, summary_group;
@@ -206,7 +225,7 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
   // Before the file is truncated: a second run on this path stops here (file_lock.hpp).
   on_root_of(rows ? rows->comm : nullptr, writer, [&] {
     check_writable(path);
-    d.lock = FileLock(path);
+    d.claims = claim_run_files(path);
   });
 
   ErrorSilencer silencer;
@@ -299,7 +318,7 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   out.impl_ = std::make_unique<Impl>();
   Impl& d = *out.impl_;
   on_root_of(distributed ? distributed->comm : nullptr, !distributed || distributed->root,
-            [&] { d.lock = FileLock(path); });
+             [&] { d.claims = claim_run_files(path); });
   ErrorSilencer silencer;
   d.path = path;
   d.where = where_of(path);
@@ -386,9 +405,13 @@ OutputFile& OutputFile::operator=(OutputFile&&) noexcept = default;
 
 void OutputFile::check_writable(const std::string& path) {
   LPM_REQUIRE(!path.empty(), "output file path is empty");
+  // Before the probes open anything (a FIFO would block them).
+  check_output_path(path, "output file");
+  check_output_path(xdmf_path_for(path), kSidecar, sidecar_of(path));
+  check_output_path(sidecar_tmp(path), kSidecar, sidecar_tmp_of(path));
   probe_writable(path, "output file");
   // The sidecar is written beside it through a temporary name.
-  probe_writable(xdmf_path_for(path) + ".tmp", "XDMF sidecar of output file");
+  probe_writable(sidecar_tmp(path), "XDMF sidecar of output file");
 }
 
 void OutputFile::add_series(const std::string& name, int width, const std::string& unit) {

@@ -12,6 +12,8 @@
 #include <numbers>
 #include <vector>
 
+#include "engine/io/output_paths.hpp"
+
 namespace lpm {
 
 namespace {
@@ -650,6 +652,8 @@ SnapshotInfo write_png_snapshot(const std::string& path, const SnapshotData& d) 
   LPM_REQUIRE(!(d.vmin && d.vmax) || *d.vmin < *d.vmax, "snapshot '", path, "': vmin (", *d.vmin,
               ") must be below vmax (", *d.vmax, ")");
 
+  // Before the picture is drawn: a name that collides is refused at once (output_paths.hpp).
+  const FileLock lock = lock_for_write(path, "snapshot");
   const Layout L = lay_out(path, d);
   const SnapshotInfo& info = L.info;
   Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, info.width, info.height));

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "engine/io/output_paths.hpp"
+
 namespace lpm {
 
 namespace {
@@ -128,6 +130,14 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
       std::remove(tmp_path.c_str());  // the previous sidecar stays as it was
       throw Error(detail::concat("cannot write XDMF sidecar '", tmp_path, "': ", reason));
     }
+  }
+  // The rename never replaces what is not a regular file (output_paths.hpp), even one that
+  // took the sidecar's place during the run.
+  try {
+    check_regular_or_absent(xmf_path, "XDMF sidecar");
+  } catch (...) {
+    std::remove(tmp_path.c_str());
+    throw;
   }
   if (std::rename(tmp_path.c_str(), xmf_path.c_str()) != 0) {
     const std::string reason = std::strerror(errno);

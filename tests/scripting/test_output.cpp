@@ -1,6 +1,8 @@
 // sim:output and sim:snapshot: the HDF5 file read back with the C API equals what the
 // simulation held when it was written, also for a run killed mid-way; snapshots decode.
 #include <png.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 
 #include <cmath>
 #include <cstdint>
@@ -8,6 +10,7 @@
 #include <set>
 
 #include "../h5_reader.hpp"
+#include "engine/io/output_hdf5.hpp"
 #include "support.hpp"
 
 using doctest::Approx;
@@ -207,16 +210,133 @@ TEST_CASE("one writer per output file: a second is refused, a dropped simulation
 }
 
 TEST_CASE("a full disk: one line with the system's reason, no HDF5 dump") {
-  // /dev/full fails every write with ENOSPC, as a full disk does.
+  // A file-size limit (ulimit -f, 64 blocks of 512 bytes in dash) fails the writes past it as
+  // a full disk does (EFBIG instead of ENOSPC); SIGXFSZ is ignored so the write returns it.
+  // (A device such as /dev/full is refused before anything is written: next test.)
   TempDir dir;
-  const std::string script = dir / "full.lua";
-  write_file(script, std::string(kSmallBody) + "sim = lpm.simulation{body = body}\n"
-                                               "sim:output{file = '/dev/full', fields = {}}\n");
-  const Child c = run_lpm({"run", script});
+  write_file(dir / "full.lua", std::string(kSmallBody) +
+                                   "sim = lpm.simulation{body = body}\n"
+                                   "sim:output{file = 'full.h5', every = sim.dt}\n"
+                                   "sim:step(400)\n");
+  const std::string command = "cd " + shell_quote(dir.path().string()) +
+                              " && trap '' XFSZ && ulimit -f 64 && exec " +
+                              shell_quote(LPM_BINARY) + " -q run full.lua 2> err";
+  const int raw = std::system(command.c_str());
+  CHECK((WIFEXITED(raw) && WEXITSTATUS(raw) == 1));
+  const std::string err = read_file(dir / "err");
+  CHECK_MESSAGE(contains(err, "full.lua:7: output file 'full.h5': cannot flush: File too large\n"),
+                err);
+  CHECK_FALSE(contains(err, "HDF5-DIAG"));
+  CHECK_FALSE(contains(err, "infinite loop"));
+}
+
+namespace {
+// A run of the small body that writes out.h5 (or `out`) and then `then` after 3 steps.
+std::string colliding_case(const std::string& then) {
+  return std::string(kSmallBody) + "sim = lpm.simulation{body = body}\n"
+                                   "sim:output{file = lpm.param('out', 'out.h5'), every = sim.dt}\n"
+                                   "sim:step(3)\n" + then + "\nsim:step(3)\n";
+}
+}  // namespace
+
+TEST_CASE("names that collide are refused before anything is written") {
+  TempDir dir;
+  const auto run = [&](const std::string& script, const std::vector<std::string>& params = {}) {
+    std::vector<std::string> args{"-q", "run", script};
+    args.insert(args.end(), params.begin(), params.end());
+    return run_lpm(args, "", dir.path().string());
+  };
+  // out= naming the case script itself.
+  const std::string script = colliding_case("");
+  write_file(dir / "case.lua", script);
+  Child c = run("case.lua", {"out=case.lua"});
   CHECK(c.status == 1);
-  CHECK(contains(c.err, script + ":6: output file '/dev/full': cannot create the file: No space left on device\n"));
-  CHECK_FALSE(contains(c.err, "HDF5-DIAG"));
-  CHECK_FALSE(contains(c.err, "infinite loop"));
+  CHECK_MESSAGE(contains(c.err, "case.lua:6: cannot write output file 'case.lua': it is the case "
+                                "script being run: give it another file name\n"), c.err);
+  CHECK(read_file(dir / "case.lua") == script);
+  // A snapshot or a checkpoint onto the live run file, also through a symlink.
+  write_file(dir / "snap.lua", colliding_case("sim:snapshot{field = 'damage', file = 'out.h5'}"));
+  c = run("snap.lua");
+  CHECK(c.status == 1);
+  CHECK_MESSAGE(
+      contains(c.err, "snap.lua:8: cannot write snapshot 'out.h5': it is this run's output file"),
+      c.err);
+  CHECK(read_file(dir / "out.h5").rfind("\x89HDF\r\n\x1a\n", 0) == 0);  // still the run file
+  fs::create_symlink("out.h5", dir.path() / "link.h5");
+  write_file(dir / "ckpt.lua", colliding_case("sim:checkpoint('link.h5')"));
+  c = run("ckpt.lua");
+  CHECK(c.status == 1);
+  CHECK_MESSAGE(contains(c.err, "ckpt.lua:8: cannot write checkpoint 'link.h5': it is the same "
+                                "file as this run's output file, 'out.h5'"),
+                c.err);
+  CHECK(fs::is_symlink(dir.path() / "link.h5"));
+  // The sidecar is a file of the run too, and so is checkpoint_every's checkpoint.
+  write_file(dir / "xmf.lua", colliding_case("sim:snapshot{field = 'damage', file = 'out.xmf'}"));
+  c = run("xmf.lua");
+  CHECK(c.status == 1);
+  CHECK(contains(c.err, "cannot write snapshot 'out.xmf': it is this run's XDMF sidecar of "
+                        "output file 'out.h5'"));
+  write_file(dir / "every.lua", std::string(kSmallBody) +
+                                    "sim = lpm.simulation{body = body}\n"
+                                    "sim:output{file = 'run.h5', fields = {},"
+                                    " checkpoint_every = sim.dt, checkpoint = 'run.xmf'}\n");
+  c = run("every.lua");
+  CHECK(c.status == 1);
+  CHECK_MESSAGE(contains(c.err, "every.lua:6: cannot write XDMF sidecar 'run.xmf' of output file "
+                                "'run.h5': it is this run's checkpoint"),
+                c.err);
+  CHECK_FALSE(fs::exists(dir / "run.h5"));  // refused before the run file was created
+}
+
+TEST_CASE("two runs whose files differ only in their extension do not share the sidecar") {
+  TempDir dir;
+  // Another run (this test process) writes a.h5, and with it a.xmf.
+  lpm::OutputMeta meta;
+  meta.model = "plane_stress";
+  const lpm::Vec x = lpm::Vec::Zero(4);
+  lpm::OutputFile other(dir / "a.h5", meta, x);
+  const double d[2] = {0.0, 1.0};
+  other.write_fields(0.0, 0, {{"damage", d, 2, 1}});
+  const std::string sidecar = read_file(dir / "a.xmf");
+  write_file(dir / "case.lua", colliding_case(""));
+  const Child c = run_lpm({"-q", "run", "case.lua", "out=a"}, "", dir.path().string());
+  CHECK(c.status == 1);
+  CHECK_MESSAGE(contains(c.err, "case.lua:6: XDMF sidecar 'a.xmf' is being written by another run "
+                                "(process " + std::to_string(::getpid()) +
+                                    "), as its XDMF sidecar '"),
+                c.err);
+  CHECK(read_file(dir / "a.xmf") == sidecar);
+  CHECK_FALSE(fs::exists(dir / "a"));
+}
+
+TEST_CASE("a device or a FIFO is no output: refused, and left as it was") {
+  TempDir dir;
+  // A device node made here, never in /dev: mknod needs root.
+  if (::geteuid() == 0 && ::mknod((dir / "full").c_str(), S_IFCHR | 0666, ::makedev(1, 7)) == 0) {
+    write_file(dir / "dev.lua", colliding_case("sim:checkpoint('full')"));
+    Child c = run_lpm({"-q", "run", "dev.lua"}, "", dir.path().string());
+    CHECK(c.status == 1);
+    CHECK_MESSAGE(contains(c.err, "dev.lua:8: cannot write checkpoint 'full': it is a character "
+                                  "device, not a regular file"),
+                  c.err);
+    c = run_lpm({"-q", "run", "dev.lua", "out=full"}, "", dir.path().string());
+    CHECK(c.status == 1);
+    CHECK(contains(c.err, "dev.lua:6: cannot write output file 'full': it is a character device"));
+    struct stat st {};
+    REQUIRE(::stat((dir / "full").c_str(), &st) == 0);
+    CHECK(S_ISCHR(st.st_mode));
+    CHECK_FALSE(fs::exists(dir / "full.xmf"));
+  } else {
+    MESSAGE("skipped the device node: mknod needs root (the FIFO runs)");
+  }
+  // A FIFO (opening it to write would wait for a reader for ever).
+  ::mkfifo((dir / "fifo").c_str(), 0644);
+  write_file(dir / "fifo.lua", colliding_case(""));
+  const Child c = run_lpm({"-q", "run", "fifo.lua", "out=fifo"}, "", dir.path().string());
+  CHECK(c.status == 1);
+  CHECK_MESSAGE(contains(c.err, "fifo.lua:6: cannot write output file 'fifo': it is a FIFO (named "
+                                "pipe), not a regular file"),
+                c.err);
 }
 
 TEST_CASE("a run killed mid-way leaves a readable file") {
