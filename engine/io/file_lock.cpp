@@ -41,6 +41,12 @@ bool same_file(int fd, const std::string& path) {
 
 }  // namespace
 
+std::string written_by_this_process(const std::string& use, const std::string& path) {
+  return detail::concat(use, " '", path,
+                        "' is already being written by this process (another output of this "
+                        "script, or a simulation still alive): give each output its own file");
+}
+
 FileLock::FileLock(const std::string& path, const std::string& use, const std::string& held_as,
                    bool optional)
     : lock_path_(resolve_output_path(path) + ".lock") {
@@ -60,10 +66,7 @@ FileLock::FileLock(const std::string& path, const std::string& use, const std::s
       const auto [owner, owner_use] = read_owner(fd);
       ::close(fd);
       if (e == EWOULDBLOCK && owner == std::to_string(::getpid()))
-        throw Error(detail::concat(use, " '", path,
-                                   "' is already being written by this process (another output "
-                                   "of this script, or a simulation still alive): give each "
-                                   "output its own file"));
+        throw Error(written_by_this_process(use, path));
       if (e == EWOULDBLOCK)
         throw Error(detail::concat(
             use, " '", path, "' is being written by another run",

@@ -36,4 +36,7 @@ class FileLock {
   std::string lock_path_;
 };
 
+// The refusal of a second writer of one use inside this process (FileLock, output_paths).
+std::string written_by_this_process(const std::string& use, const std::string& path);
+
 }  // namespace lpm

@@ -106,11 +106,8 @@ void check_output_path(const std::string& path, const std::string& use, const st
         std::find(except->entries_.begin(), except->entries_.end(), e.id) != except->entries_.end())
       continue;
     if (!same_file(resolved, exists ? &st : nullptr, e)) continue;
-    if (!e.use.empty() && e.use == use && of.empty())  // two of a kind: file_lock.hpp's words
-      throw Error(detail::concat(use, " '", path,
-                                 "' is already being written by this process (another output "
-                                 "of this script, or a simulation still alive): give each "
-                                 "output its own file"));
+    if (!e.use.empty() && e.use == use && of.empty())  // two of a kind: file_lock's words
+      throw Error(written_by_this_process(use, path));
     throw Error(
         detail::concat(subject(path, use, of), ": it is ",
                        e.path == path ? e.as : "the same file as " + e.as + ", '" + e.path + "'",

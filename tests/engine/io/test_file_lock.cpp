@@ -13,6 +13,7 @@
 
 #include "../support.hpp"
 #include "engine/io/file_lock.hpp"
+#include "lock_holder.hpp"
 #include "engine/core/types.hpp"
 
 namespace fs = std::filesystem;
@@ -22,31 +23,9 @@ using lpm::test::TempDir;
 
 namespace {
 
-// A child process that takes the lock, reports through a pipe, and holds it until killed.
+// A child process that takes the lock and holds it until killed.
 pid_t holder(const std::string& path) {
-  int ready[2];
-  REQUIRE(::pipe(ready) == 0);
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    ::close(ready[0]);
-    char ok = 'n';
-    try {
-      FileLock lock(path);
-      ok = 'y';
-      (void)!::write(ready[1], &ok, 1);
-      for (;;) ::pause();
-    } catch (...) {
-      (void)!::write(ready[1], &ok, 1);
-    }
-    ::_exit(1);
-  }
-  ::close(ready[1]);
-  char ok = 0;
-  REQUIRE(::read(ready[0], &ok, 1) == 1);
-  ::close(ready[0]);
-  REQUIRE(ok == 'y');
-  return pid;
+  return lpm::test::hold_in_child([&] { return FileLock(path); });
 }
 
 }  // namespace
@@ -71,9 +50,7 @@ TEST_CASE("another process's lock is refused, naming the path and the process") 
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   CHECK(text == "the first run's data");
   // kill -9 drops the lock with the process; the stale sidecar is taken over.
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  lpm::test::kill_child(pid);
   CHECK(fs::exists(path + ".lock"));
   FileLock after(path);
   CHECK(after.locked());

@@ -8,10 +8,8 @@
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <sys/un.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +22,7 @@
 #include "engine/io/output_hdf5.hpp"
 #include "engine/io/output_paths.hpp"
 #include "engine/io/snapshot.hpp"
+#include "lock_holder.hpp"
 
 namespace fs = std::filesystem;
 using namespace lpm;
@@ -67,41 +66,6 @@ Checkpoint small_checkpoint() {
 SnapshotData one_particle() {
   static const double x[2] = {0.0, 0.0}, value[1] = {1.0};
   return SnapshotData{.x = x, .n = 1, .dim = 2, .value = value, .spacing = 1e-3, .title = "damage"};
-}
-
-// A child process that runs `hold` (which takes its locks), reports through a pipe, and
-// keeps them until it is killed.
-template <class Hold>
-pid_t holder(Hold hold) {
-  int ready[2];
-  REQUIRE(::pipe(ready) == 0);
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    ::close(ready[0]);
-    char ok = 'n';
-    try {
-      auto held = hold();
-      ok = 'y';
-      (void)!::write(ready[1], &ok, 1);
-      for (;;) ::pause();
-    } catch (...) {
-      (void)!::write(ready[1], &ok, 1);
-    }
-    ::_exit(1);
-  }
-  ::close(ready[1]);
-  char ok = 0;
-  REQUIRE(::read(ready[0], &ok, 1) == 1);
-  ::close(ready[0]);
-  REQUIRE(ok == 'y');
-  return pid;
-}
-
-void end(pid_t pid) {
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
 }
 
 }  // namespace
@@ -176,7 +140,7 @@ TEST_CASE("another file of this run: run file, sidecar, checkpoint, snapshot") {
 TEST_CASE("a file another lpm run holds: its run file, sidecar and checkpoint are locked") {
   TempDir dir("paths_other");
   const std::string run = dir.file("a.h5"), ckpt = dir.file("a.checkpoint.h5");
-  const pid_t other = holder([&] {
+  const pid_t other = lpm::test::hold_in_child([&] {
     struct Held {
       OutputFile out;
       PathClaim checkpoint;
@@ -203,7 +167,7 @@ TEST_CASE("a file another lpm run holds: its run file, sidecar and checkpoint ar
                        has(by), Error);
   CHECK(contents(dir.file("a.xmf")) == sidecar);
   CHECK_FALSE(fs::exists(ckpt));
-  end(other);
+  lpm::test::kill_child(other);
 }
 
 TEST_CASE("anything but a regular file is refused, and no rename replaces it") {
