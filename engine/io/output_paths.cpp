@@ -125,7 +125,9 @@ PathClaim claim_output_path(const std::string& path, const std::string& use, con
   claim.entries_.push_back(
       add_entry({0, resolved, path, "this run's " + what, of.empty() ? use : ""}));
   if (lock) {
-    // Claimed too, so that no writer of this process takes the lock file for its own.
+    // Claimed too, so that no writer of this process takes the lock file for its own (nor
+    // the lock for one of this run's files).
+    check_output_path(resolved + ".lock", "lock file", "of this run's " + what + " '" + path + "'");
     claim.entries_.push_back(add_entry(
         {0, resolved + ".lock", path + ".lock", "the lock file of this run's " + what, ""}));
     claim.lock_ = FileLock(path, use, use + " '" + resolved + "'" + (of.empty() ? "" : " " + of));

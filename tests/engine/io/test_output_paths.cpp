@@ -130,6 +130,13 @@ TEST_CASE("another file of this run: run file, sidecar, checkpoint, snapshot") {
   CHECK_THROWS_WITH_AS(OutputFile(ckpt, small_meta(), positions()),
                        has("cannot write output file '" + ckpt + "': it is this run's checkpoint"),
                        Error);
+  // Nor may a run file's lock be another file of the run.
+  const PathClaim on_lock = claim_output_path(dir.file("d.h5.lock"), "checkpoint");
+  CHECK_THROWS_WITH_AS(OutputFile(dir.file("d.h5"), small_meta(), positions()),
+                       has("cannot write lock file '" + resolve_output_path(dir.file("d.h5")) +
+                           ".lock' of this run's output file '" + dir.file("d.h5") +
+                           "': it is this run's checkpoint"),
+                       Error);
   // The claim is this run's file and no other's: a path it does not cover is checked.
   CHECK_THROWS_WITH_AS(write_checkpoint(run, small_checkpoint(), {}, &checkpoint),
                        has("it is this run's output file"), Error);
