@@ -58,6 +58,7 @@ void push_set(lua_State* L, int body_index, int body_id, SetId id) {
 }  // namespace
 
 int lpm_body(lua_State* L) {
+  enter_collective(L, "lpm.body");
   const Options o(L, 1,
                   {"lattice", "spacing", "box", "thickness", "model", "material", "slowest_axis"});
   auto lattice_name = o.opt_string("lattice");
@@ -143,6 +144,7 @@ int body_bond_count(lua_State* L) {
 }
 
 int body_remove_particles(lua_State* L) {
+  enter_collective(L, "body:remove_particles");
   BodyHandle& b = check_mutable_body(L, "remove particles");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
@@ -166,6 +168,7 @@ int body_remove_particles(lua_State* L) {
 }
 
 int body_precrack(lua_State* L) {
+  enter_collective(L, "body:precrack");
   BodyHandle& b = check_mutable_body(L, "add a precrack");
   Lattice& lattice = b.body.lattice();
   const int dim = lattice.dim();
@@ -221,6 +224,7 @@ int body_precrack(lua_State* L) {
 }
 
 int body_point_set(lua_State* L) {
+  enter_collective(L, "body:point_set");
   BodyHandle& b = check_mutable_body(L, "add a point set");
   check_function(L, 2);
   Lattice& lattice = b.body.lattice();
@@ -374,6 +378,7 @@ int set_count(lua_State* L) {
 
 // Under mpirun the members are gathered from every process (collective).
 int set_indices(lua_State* L) {
+  enter_collective(L, "set:indices");
   SetId id = 0;
   const BodyHandle& b = set_body(L, 1, id);
   const std::vector<Index> members = whole_set(b.body.lattice(), b.body.lattice().set(id));

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <exception>
 
@@ -21,8 +23,25 @@ namespace lpm::scripting {
 namespace {
 bool started = false;
 MPI_Comm error_comm = MPI_COMM_NULL;  // only for fail_processes' agreement
+MPI_Comm call_comm = MPI_COMM_NULL;   // only for enter_collective's, with several processes
 MPI_Comm petsc_inner = MPI_COMM_NULL;
+long long collective_calls = 0;     // this process's so far (enter_collective)
+double call_timeout = 60.0;         // s, LPM_COLLECTIVE_TIMEOUT; 0: no limit
+std::string timeout_error;          // a bad LPM_COLLECTIVE_TIMEOUT, raised by the first call
+std::FILE* report_stream = stderr;  // the process's stderr, before rank > 0 silences it
+
+void read_call_timeout() {
+  const char* text = std::getenv("LPM_COLLECTIVE_TIMEOUT");
+  if (!text) return;
+  char* end = nullptr;
+  const double t = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(t) || t < 0)
+    timeout_error = std::string("the environment's LPM_COLLECTIVE_TIMEOUT='") + text +
+                    "': a number of seconds >= 0 expected (0 waits without limit)";
+  else
+    call_timeout = t;
 }
+}  // namespace
 
 int init_processes(int* argc, char*** argv) {
   (void)argc;
@@ -36,6 +55,12 @@ int init_processes(int* argc, char*** argv) {
   if (PetscInitializeNoArguments() != 0) throw Error("PETSc could not be initialised");
   started = true;
   MPI_Comm_dup(MPI_COMM_WORLD, &error_comm);
+  if (process_count() > 1) {
+    MPI_Comm_dup(MPI_COMM_WORLD, &call_comm);
+    read_call_timeout();
+    const int fd = dup(STDERR_FILENO);
+    if (std::FILE* f = fd >= 0 ? fdopen(fd, "w") : nullptr) report_stream = f;
+  }
   // PETSc's own duplicate of the world, held until the end: otherwise destroying the last
   // PETSc object on one process (Lua collecting a simulation there first) frees it there,
   // and the next object created duplicates it again, collectively, on that process alone.
@@ -46,6 +71,7 @@ int init_processes(int* argc, char*** argv) {
 void finalize_processes() {
   if (!started) return;
   if (error_comm != MPI_COMM_NULL) MPI_Comm_free(&error_comm);
+  if (call_comm != MPI_COMM_NULL) MPI_Comm_free(&call_comm);
   if (petsc_inner != MPI_COMM_NULL) PetscCommDestroy(&petsc_inner);
   PetscFinalize();
   started = false;
@@ -87,6 +113,106 @@ void fail_processes(const std::string& message, std::FILE* stream) {
       MPI_Abort(MPI_COMM_WORLD, 1);
     }
   }
+}
+
+namespace {
+// Where this process is, for the messages: "in sim:get (case.lua:12, collective call #5)".
+std::string call_place(lua_State* L, const char* name, long long number) {
+  if (!L)
+    return "at the end of the script (after " + std::to_string(number - 1) + " collective call" +
+           (number == 2 ? ")" : "s)");
+  luaL_where(L, 1);  // the script line that made the call: "case.lua:12: ", or ""
+  std::string where = lua_tostring(L, -1);
+  lua_pop(L, 1);
+  if (where.size() >= 2)
+    where = restore_chunk_path(where.substr(0, where.size() - 2), context(L)->script_path) + ", ";
+  return std::string("in ") + name + " (" + where + "collective call #" + std::to_string(number) +
+         ")";
+}
+
+// A name's code for the agreement (FNV-1a), kept below 2^62 so that it negates exactly.
+long long name_code(const char* name) {
+  unsigned long long h = 14695981039346656037ull;
+  for (const char* c = name; *c; ++c) h = (h ^ static_cast<unsigned char>(*c)) * 1099511628211ull;
+  return static_cast<long long>(h >> 2);
+}
+
+// Polls the agreement until every process has joined it: false after call_timeout. The
+// processes reach a call within moments of each other, so the first milliseconds spin (a
+// sleep would delay every call); a longer wait sleeps 1 ms between looks.
+bool joined_in_time(MPI_Request& request) {
+  const auto start = std::chrono::steady_clock::now();
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return true;
+    const double waited =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (call_timeout > 0 && waited > call_timeout) return false;
+    if (waited > 2e-3) usleep(1000);
+  }
+}
+
+// Every process's place (call_place), gathered on call_comm after the agreement found them
+// different; and the first process whose call is not process 0's.
+std::string mismatch_message(const std::string& mine, long long code) {
+  const int size = process_count();
+  std::vector<long long> codes(size);
+  MPI_Allgather(&code, 1, MPI_LONG_LONG, codes.data(), 1, MPI_LONG_LONG, call_comm);
+  int length = static_cast<int>(mine.size());
+  std::vector<int> lengths(size), offsets(size, 0);
+  MPI_Allgather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, call_comm);
+  for (int r = 1; r < size; ++r) offsets[r] = offsets[r - 1] + lengths[r - 1];
+  std::string all(static_cast<std::size_t>(offsets.back() + lengths.back()), '\0');
+  MPI_Allgatherv(mine.data(), length, MPI_CHAR, all.data(), lengths.data(), offsets.data(),
+                 MPI_CHAR, call_comm);
+  int other = 1;
+  while (other < size - 1 && codes[other] == codes[0]) ++other;
+  const auto place = [&](int r) { return all.substr(offsets[r], lengths[r]); };
+  return "collective call mismatch: process 0 is " + place(0) + " while process " +
+         std::to_string(other) + " is " + place(other) +
+         ": every process must make the same collective calls in the same order (is one made on "
+         "some processes only, e.g. under `if lpm.rank == 0`? docs/lua-api.md, lpm.rank)";
+}
+
+// enter_collective and end_collectives: "" when every process is in this call, else the
+// mismatch message (the same on all).
+std::string agree_on_call(lua_State* L, const char* name) {
+  const long long number = ++collective_calls, code = name_code(name);
+  long long v[4] = {number, -number, code, -code};  // minima and (negated) maxima
+  MPI_Request request;
+  MPI_Iallreduce(MPI_IN_PLACE, v, 4, MPI_LONG_LONG, MPI_MIN, call_comm, &request);
+  if (!joined_in_time(request)) {
+    const int rank = process_rank(), size = process_count();
+    std::fprintf(
+        report_stream,
+        "lpm (process %d of %d): the other processes did not reach this collective call "
+        "within %g s: this process is %s. Is a collective call made on some processes only "
+        "(e.g. under `if lpm.rank == 0`, or in a step callback)? Every process must make the same "
+        "collective calls "
+        "in the same order (docs/lua-api.md, lpm.rank); LPM_COLLECTIVE_TIMEOUT sets the "
+        "wait in seconds\n",
+        rank, size, call_timeout, call_place(L, name, number).c_str());
+    std::fflush(report_stream);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  if (v[0] == -v[1] && v[2] == -v[3]) return "";
+  return mismatch_message(call_place(L, name, number), code);
+}
+}  // namespace
+
+void enter_collective(lua_State* L, const char* name) {
+  if (call_comm == MPI_COMM_NULL) return;  // one process
+  if (!timeout_error.empty()) throw Error(timeout_error);
+  const std::string mismatch = agree_on_call(L, name);
+  if (!mismatch.empty()) throw Error(mismatch);
+}
+
+bool end_collectives(std::string* error) {
+  if (call_comm == MPI_COMM_NULL || !timeout_error.empty()) return true;
+  const std::string mismatch = agree_on_call(nullptr, "the end of the script");
+  if (mismatch.empty()) return true;
+  *error = "lpm: " + mismatch;
+  return false;
 }
 
 void on_every_process(const std::function<void()>& fn) {

@@ -16,6 +16,8 @@
 #include "engine/io/output_hdf5.hpp"
 #include "engine/matrix/static_solver.hpp"
 
+struct lua_State;
+
 namespace lpm::scripting {
 
 // Starts and stops MPI and PETSc around main (no-ops in a serial build). init returns the
@@ -32,6 +34,29 @@ inline bool is_root() { return process_rank() == 0; }
 // ever, so those that failed print their message (with their rank) and MPI_Abort ends every
 // process.
 void fail_processes(const std::string& message, std::FILE* stream);
+
+// The first line of every Lua call that communicates (the calls marked "Collective" here and
+// the bindings that use them, docs/lua-api.md "lpm.rank"): every process must make the same
+// such calls in the same order, and one made on some processes only (under
+// `if lpm.rank == 0`) would wait in MPI for ever. Here the processes first agree, on a
+// communicator of their own, on the call's name and number in the script's sequence of them:
+// - the same on all: the call goes on;
+// - different: every process throws the same lpm::Error naming both calls and script lines;
+// - some processes not here within LPM_COLLECTIVE_TIMEOUT seconds (default 60; 0: no
+//   limit): this process prints its call and that the others did not reach it, and
+//   MPI_Abort ends the run.
+// `name` is the call as the script writes it ("sim:get"). Nothing serially or with one
+// process; with several, one small non-blocking reduction per call (never per step).
+// end_collectives: the same agreement after the script's last line, so that a collective
+// call that the others skipped is reported by name (rather than missed by the run file's
+// collective close, which would wait). False, with `error` set, on a mismatch.
+#ifdef LPM_WITH_MPI
+void enter_collective(lua_State* L, const char* name);
+bool end_collectives(std::string* error);
+#else
+inline void enter_collective(lua_State*, const char*) {}
+inline bool end_collectives(std::string*) { return true; }
+#endif
 
 // The lattice lpm.body builds: the whole one with one process, else this process's band of
 // layers along the slowest axis (band_layers), so that no process holds the whole body.

@@ -260,7 +260,7 @@ void quiet_other_processes() {
 
 int run_case(Interpreter& interpreter, const CommandLine& c) {
   std::string error;
-  if (!interpreter.run_file(c.script, &error)) {
+  if (!interpreter.run_file(c.script, &error) || !lpm::scripting::end_collectives(&error)) {
     // The script stopped early: parameters it had not reached yet are not "unused".
     lpm::scripting::fail_processes(error, error_stream);
     return 1;

@@ -478,6 +478,7 @@ void push_solution(lua_State* L, const StaticSolution& sol, const Problem& p, do
 }
 
 int sim_solve_static(lua_State* L) {
+  enter_collective(L, "sim:solve_static");
   const SimulationRef s = check_simulation(L, 1, /*distributed=*/true);
   const Options o(L, 2, {"displacements", "tractions", "forces", "update"});
   const Problem p = read_problem(L, o, s);
@@ -552,6 +553,7 @@ void push_load_step(lua_State* L, const LoadStepReport& r, const Problem& p, dou
 }
 
 int sim_solve_quasi_static(lua_State* L) {
+  enter_collective(L, "sim:solve_quasi_static");
   const SimulationRef s = check_simulation(L, 1, /*distributed=*/true);
   const Options o(L, 2,
                   {"displacements", "tractions", "forces", "steps", "factors", "on_step",

@@ -1,6 +1,7 @@
 // sim:reaction{...}, sim:reaction_value, sim:constraint_force and the reaction handle.
 #include <cmath>
 
+#include "scripting/distributed.hpp"
 #include "scripting/sim_handle.hpp"
 
 namespace lpm::scripting {
@@ -18,6 +19,7 @@ int velocity_bc_at(lua_State* L, int index, const SimHandle& h) {
 
 
 int reaction_value(lua_State* L) {
+  enter_collective(L, "reaction:value");
   auto [h, id] = check_probe(L, kReaction);
   lua_pushnumber(L, h->reactions.at(id).value(*h->sim));
   return 1;
@@ -89,6 +91,7 @@ int sim_reaction(lua_State* L) {
 }
 
 int sim_reaction_value(lua_State* L) {
+  enter_collective(L, "sim:reaction_value");
   SimHandle& h = check_sim(L);
   const std::string name = check_string(L, 2);
   std::vector<std::string> names;
@@ -104,6 +107,7 @@ int sim_reaction_value(lua_State* L) {
 }
 
 int sim_constraint_force(lua_State* L) {
+  enter_collective(L, "sim:constraint_force");
   SimHandle& h = check_sim(L);
   const int index = velocity_bc_at(L, 2, h);
   if (index == -1) throw ArgError(2, expected(L, 2, kVelocityBC));

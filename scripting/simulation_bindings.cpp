@@ -106,6 +106,7 @@ Checkpoint read_checkpoint_for(const Simulation& sim, const std::string& path) {
 }
 
 int sim_checkpoint(lua_State* L) {
+  enter_collective(L, "sim:checkpoint");
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
   if (path.empty()) throw ArgError(2, "a file name expected, got ''");
@@ -117,6 +118,7 @@ int sim_checkpoint(lua_State* L) {
 }
 
 int sim_restore(lua_State* L) {
+  enter_collective(L, "sim:restore");
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
   if (h.busy) throw lpm::Error("sim:restore cannot be called from a step callback");
@@ -210,6 +212,7 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
 }
 
 int sim_step(lua_State* L) {
+  enter_collective(L, "sim:step");
   SimHandle& h = check_sim(L);
   lua_Integer n = 1;
   if (!lua_isnoneornil(L, 2)) {
@@ -221,6 +224,7 @@ int sim_step(lua_State* L) {
 }
 
 int sim_run(lua_State* L) {
+  enter_collective(L, "sim:run");
   SimHandle& h = check_sim(L);
   const Options o(L, 2, {"t_end"});
   const double t_end = o.number("t_end");
@@ -246,6 +250,7 @@ int sim_on_step(lua_State* L) {
 // ---- fields ------------------------------------------------------------------------------
 
 int sim_get(lua_State* L) {
+  enter_collective(L, "sim:get");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
   const std::string name = check_string(L, 2);
@@ -266,6 +271,7 @@ int sim_get(lua_State* L) {
 }
 
 int sim_set(lua_State* L) {
+  enter_collective(L, "sim:set");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
   const std::string name = check_string(L, 2);
@@ -326,6 +332,7 @@ int sim_set(lua_State* L) {
 // Energies of the whole body in J (2D: for the body's thickness) and, in 2D, the same per
 // unit depth in J/m; the tracker figures G_f x length are J/m (docs/lua-api.md lists them).
 int sim_energy(lua_State* L) {
+  enter_collective(L, "sim:energy");
   Simulation& sim = *check_sim(L).sim;
   const Energies e = sim.energy();
   const double balance = e.dissipated_balance();
@@ -354,6 +361,7 @@ int sim_energy(lua_State* L) {
 }
 
 int sim_momentum(lua_State* L) {
+  enter_collective(L, "sim:momentum");
   const Simulation& sim = *check_sim(L).sim;
   const auto p = sim.momentum();
   push_array(L, p.data(), sim.dim());
@@ -361,6 +369,7 @@ int sim_momentum(lua_State* L) {
 }
 
 int sim_stable_dt(lua_State* L) {
+  enter_collective(L, "sim:stable_dt");
   Simulation& sim = *check_sim(L).sim;
   lua_Integer iterations = 80;
   if (!lua_isnoneornil(L, 2)) {
@@ -494,6 +503,7 @@ void restore_from_restart(lua_State* L, SimHandle& h, const OutputSpec& spec) {
 }
 
 int sim_output(lua_State* L) {
+  enter_collective(L, "sim:output");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
   const Options o(L, 2, {"file", "every", "fields", "series_every", "checkpoint_every", "checkpoint"});
@@ -534,6 +544,7 @@ int sim_output(lua_State* L) {
 }
 
 int sim_summary(lua_State* L) {
+  enter_collective(L, "sim:summary");
   SimHandle& h = check_sim(L);
   check_table(L, 2);
   std::map<std::string, std::string> text;  // sorted, for a stable print-out
@@ -624,6 +635,7 @@ int sim_summary(lua_State* L) {
 // ---- snapshots ---------------------------------------------------------------------------
 
 int sim_snapshot(lua_State* L) {
+  enter_collective(L, "sim:snapshot");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
   const Options o(L, 2, {"field", "file", "component", "range", "colormap", "slice_z", "title"});
@@ -778,6 +790,7 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
 }
 
 int lpm_simulation(lua_State* L) {
+  enter_collective(L, "lpm.simulation");
   const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
                          "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
                          "allow_unstable_dt"});

@@ -98,6 +98,7 @@ int tracker_tostring(lua_State* L) {
 }  // namespace
 
 int sim_crack_tracker(lua_State* L) {
+  enter_collective(L, "sim:crack_tracker");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
   const Options o(L, 2, {"name", "origin", "region", "path_spacing", "speed_window"});

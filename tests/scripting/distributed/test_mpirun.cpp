@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -699,4 +700,91 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
     CHECK(r.err.find("cannot write XDMF sidecar", at + what.size()) == std::string::npos);  // once
     CHECK(r.err.find("MPI_ABORT") == std::string::npos);
   }
+}
+
+TEST_CASE("a collective call made on some processes only is reported by name, not waited for") {
+  // scripting/distributed.hpp, enter_collective: the processes agree on each collective call's
+  // name and number before it communicates. Without it every run below waits in MPI for ever
+  // and the shell's `timeout 60` ends it (status 124).
+  const fs::path dir = kWork / "collective";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto script = [&](const std::string& name, const std::string& body) {
+    std::ofstream f(dir / name);
+    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+         "                      model = 'plane_stress', material = steel}\n"
+         "local sim = lpm.simulation{body = body}\n"
+      << body;
+  };
+  const auto run = [&](const std::string& name, int n, const std::string& env = "") {
+    return run_in(kWork / ("collective_" + name), env + " timeout 60 " + mpirun(n) + " -q run " +
+                                                      q((dir / (name + ".lua")).string()));
+  };
+  const auto at = [&](const std::string& name, int line) {  // "/.../name:line", as Lua names it
+    return (dir / name).string() + ":" + std::to_string(line);
+  };
+  const auto once = [](const Result& r, const std::string& message) {
+    const auto at = r.err.find(message);
+    return at != std::string::npos && r.err.find(message, at + 1) == std::string::npos;
+  };
+  // Rank 0 alone gathers: the others reach the end of the script, where they agree too.
+  script("skipped.lua", "sim:run{t_end = 1e-6}\nif lpm.rank == 0 then sim:get('damage') end\n");
+  const Result skipped = run("skipped", 2);
+  CHECK(skipped.status == 1);
+  CHECK_MESSAGE(
+      once(skipped, at("skipped.lua", 6) + ": collective call mismatch: process 0 is in sim:get (" +
+                        at("skipped.lua", 6) +
+                        ", collective call #4) while process 1 is at the end of the "
+                        "script (after 3 collective calls)"),
+      skipped.err);
+  CHECK(skipped.err.find("MPI_ABORT") == std::string::npos);  // every process ended normally
+  // Two different collectives at the same point of the sequence, on 3 processes: the first
+  // process whose call is not process 0's is named.
+  script("mismatch.lua", "if lpm.rank == 2 then\n  sim:energy()\nelse\n  sim:get('damage')\nend\n");
+  const Result mismatch = run("mismatch", 3);
+  CHECK(mismatch.status == 1);
+  CHECK_MESSAGE(
+      once(mismatch,
+           at("mismatch.lua", 8) + ": collective call mismatch: process 0 is in sim:get (" +
+               at("mismatch.lua", 8) + ", collective call #3) while process 2 is in sim:energy (" +
+               at("mismatch.lua", 6) + ", collective call #3)"),
+      mismatch.err);
+  CHECK(mismatch.err.find("MPI_ABORT") == std::string::npos);
+  // A step callback's collective on process 1 alone: process 0 goes on stepping, in the step's
+  // own exchanges, so only the timeout can end the wait (3 s here).
+  script("timeout.lua",
+         "sim:on_step(5, function(s) if lpm.rank == 1 then s:energy() end end)\n"
+         "sim:run{t_end = 1e-5}\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result timeout = run("timeout", 2, "LPM_COLLECTIVE_TIMEOUT=3");
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CHECK(timeout.status != 0);
+  CHECK(timeout.status != 124);
+  CHECK(seconds < 30);
+  CHECK_MESSAGE(timeout.err.find("lpm (process 1 of 2): the other processes did not reach this "
+                                 "collective call within 3 s: this process is in sim:energy (" +
+                                 at("timeout.lua", 5) +
+                                 ", collective call #4). Is a collective call made on some "
+                                 "processes only") != std::string::npos,
+                timeout.err);
+  // What reads no other process's values stays free under `if lpm.rank == 0`: properties,
+  // tostring, a tracker's figures, print.
+  script("free.lua",
+         "local t = sim:crack_tracker{name = 'c', origin = {0.01, 0.01},\n"
+         "                            region = function(x, y) return true end}\n"
+         "sim:run{t_end = 1e-6}\n"
+         "if lpm.rank == 0 then\n"
+         "  print(sim.time, sim.step_count, sim.particles, tostring(sim), t:length())\n"
+         "end\n"
+         "if lpm.rank == 1 then sim:stop(); sim:phases(); body:count() end\n"
+         "print(#sim:get('damage'))\n");
+  const Result free = run("free", 2, "LPM_COLLECTIVE_TIMEOUT=3");
+  CHECK_MESSAGE(free.status == 0, free.err);
+  CHECK(free.out.find("400") != std::string::npos);
+  // A bad timeout is an error of every process, named.
+  const Result bad = run("free", 2, "LPM_COLLECTIVE_TIMEOUT=5s");
+  CHECK(bad.status == 1);
+  CHECK_MESSAGE(once(bad, "LPM_COLLECTIVE_TIMEOUT='5s'"), bad.err);
 }
