@@ -704,8 +704,8 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
 
 TEST_CASE("a collective call made on some processes only is reported by name, not waited for") {
   // scripting/distributed.hpp, enter_collective: the processes agree on each collective call's
-  // name and number before it communicates. Without it every run below waits in MPI for ever
-  // and the shell's `timeout 60` ends it (status 124).
+  // name and number before it communicates. Without it the first three runs below wait in MPI
+  // for ever and the shell's `timeout 60` ends each (status 124).
   const fs::path dir = kWork / "collective";
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -752,19 +752,19 @@ TEST_CASE("a collective call made on some processes only is reported by name, no
       mismatch.err);
   CHECK(mismatch.err.find("MPI_ABORT") == std::string::npos);
   // A step callback's collective on process 1 alone: process 0 goes on stepping, in the step's
-  // own exchanges, so only the timeout can end the wait (3 s here).
+  // own exchanges, so only the timeout can end the wait (5 s here).
   script("timeout.lua",
          "sim:on_step(5, function(s) if lpm.rank == 1 then s:energy() end end)\n"
          "sim:run{t_end = 1e-5}\n");
   const auto t0 = std::chrono::steady_clock::now();
-  const Result timeout = run("timeout", 2, "LPM_COLLECTIVE_TIMEOUT=3");
+  const Result timeout = run("timeout", 2, "LPM_COLLECTIVE_TIMEOUT=5");
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   CHECK(timeout.status != 0);
   CHECK(timeout.status != 124);
   CHECK(seconds < 30);
   CHECK_MESSAGE(timeout.err.find("lpm (process 1 of 2): the other processes did not reach this "
-                                 "collective call within 3 s: this process is in sim:energy (" +
+                                 "collective call within 5 s: this process is in sim:energy (" +
                                  at("timeout.lua", 5) +
                                  ", collective call #4). Is a collective call made on some "
                                  "processes only") != std::string::npos,
@@ -780,7 +780,7 @@ TEST_CASE("a collective call made on some processes only is reported by name, no
          "end\n"
          "if lpm.rank == 1 then sim:stop(); sim:phases(); body:count() end\n"
          "print(#sim:get('damage'))\n");
-  const Result free = run("free", 2, "LPM_COLLECTIVE_TIMEOUT=3");
+  const Result free = run("free", 2);
   CHECK_MESSAGE(free.status == 0, free.err);
   CHECK(free.out.find("400") != std::string::npos);
   // A bad timeout is an error of every process, named.
