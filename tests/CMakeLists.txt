@@ -32,8 +32,11 @@ if(LPM_SCRIPTING_TESTS AND TARGET lpm_scripting)
   target_link_libraries(test_scripting PRIVATE lpm_doctest_main lpm_scripting PNG::PNG)
   target_compile_definitions(test_scripting PRIVATE
     LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LPM_BINARY="$<TARGET_FILE:lpm>")
-  add_test(NAME scripting COMMAND test_scripting)
+  add_test(NAME scripting COMMAND test_scripting --test-suite-exclude=stress)
   set_tests_properties(scripting PROPERTIES LABELS "unit" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # The long property run (tests/scripting/test_property.cpp) in the stress set.
+  add_test(NAME scripting_stress COMMAND test_scripting --test-suite=stress)
+  set_tests_properties(scripting_stress PROPERTIES LABELS "stress" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
 
 # The benchmark cases run through the lpm executable (tests/cases mirrors cases/): reduced
