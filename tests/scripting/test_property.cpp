@@ -11,7 +11,7 @@
 //   - exit 0 only if the run reached its t_end and every number it wrote (the output file's
 //     datasets, the printed summary) is finite.
 // An error is fine; a hang, a crash, a destroyed file or a silent non-result is not.
-// The seed is printed; LPM_PROPERTY_SEED=<n> repeats a run of the suite.
+// The seed is printed; LPM_PROPERTY_SEED=<n> repeats a run of the suite (seed_of_run).
 #include <doctest/doctest.h>
 #include <hdf5.h>
 #include <sys/stat.h>
@@ -244,14 +244,19 @@ Verdict judge(const fs::path& dir, const std::string& script, int timeout_s) {
   return v;
 }
 
-std::uint64_t seed_of_run() {
-  if (const char* s = std::getenv("LPM_PROPERTY_SEED")) return std::strtoull(s, nullptr, 10);
-  return static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+// A fixed seed per test, so that CI sees the same scenes each run; LPM_PROPERTY_SEED=<n>
+// takes another, LPM_PROPERTY_SEED=random one from the clock (printed either way).
+std::uint64_t seed_of_run(std::uint64_t fixed) {
+  const char* s = std::getenv("LPM_PROPERTY_SEED");
+  if (!s) return fixed;
+  if (std::string(s) == "random")
+    return static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+  return std::strtoull(s, nullptr, 10);
 }
 
-void property_run(int scenes, int timeout_s) {
+void property_run(int scenes, int timeout_s, std::uint64_t fixed_seed) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // a file lpm left unreadable is a fault, not noise
-  const std::uint64_t seed = seed_of_run();
+  const std::uint64_t seed = seed_of_run(fixed_seed);
   MESSAGE("property suite: " << scenes << " scenes, seed " << seed << " (LPM_PROPERTY_SEED to repeat)");
   Rng r(seed);
   TempDir base;
@@ -277,9 +282,9 @@ void property_run(int scenes, int timeout_s) {
 // The timeout is far above a legal scene's run (well under a second for these bodies) and
 // its set-up (the regularisation's band cell: a few seconds at the most), on a loaded machine.
 TEST_CASE("property: random scenes end, leave other files alone and exit 0 only with results") {
-  property_run(30, 60);
+  property_run(30, 60, 1);
 }
 
 TEST_SUITE("stress") {
-  TEST_CASE("property: random scenes, the long run") { property_run(300, 60); }
+  TEST_CASE("property: random scenes, the long run") { property_run(300, 60, 2); }
 }
