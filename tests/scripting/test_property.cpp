@@ -11,7 +11,8 @@
 //   - exit 0 only if the run reached its t_end and every number it wrote (the output file's
 //     datasets, the printed summary) is finite.
 // An error is fine; a hang, a crash, a destroyed file or a silent non-result is not.
-// The seed is printed; LPM_PROPERTY_SEED=<n> repeats a run of the suite (seed_of_run).
+// The seed is printed; LPM_PROPERTY_SEED=<n> repeats a run of the suite (seed_of_run);
+// LPM_PROPERTY_TIMEOUT=<s> sets the per-scene timeout.
 #include <doctest/doctest.h>
 #include <hdf5.h>
 #include <sys/stat.h>
@@ -255,6 +256,7 @@ std::uint64_t seed_of_run(std::uint64_t fixed) {
 }
 
 void property_run(int scenes, int timeout_s, std::uint64_t fixed_seed) {
+  if (const char* t = std::getenv("LPM_PROPERTY_TIMEOUT")) timeout_s = std::atoi(t);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // a file lpm left unreadable is a fault, not noise
   const std::uint64_t seed = seed_of_run(fixed_seed);
   MESSAGE("property suite: " << scenes << " scenes, seed " << seed << " (LPM_PROPERTY_SEED to repeat)");
