@@ -132,7 +132,8 @@ std::string kind_of(const fs::path& path) {
   return S_ISREG(st.st_mode) ? "file" : "other";
 }
 
-// Every numeric dataset of an HDF5 file is finite; false with the first offender's name.
+// Every numeric dataset of an HDF5 file (a run file or a checkpoint) is finite; false with
+// the first offender's name.
 bool all_finite(const fs::path& file, std::string& offender) {
   const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (f < 0) {
@@ -147,6 +148,9 @@ bool all_finite(const fs::path& file, std::string& offender) {
       [](hid_t root, const char* name, const H5O_info_t* info, void* data) -> herr_t {
         auto* c = static_cast<Ctx*>(data);
         if (info->type != H5O_TYPE_DATASET) return 0;
+        // A checkpoint's tracker state is the tracker's own memory, not a result: it holds
+        // NaN for what is not defined yet (the initiation time before the crack starts).
+        if (std::string(name).rfind("state/trackers/", 0) == 0) return 0;
         const hid_t d = H5Dopen2(root, name, H5P_DEFAULT);
         const hid_t type = H5Dget_type(d);
         const H5T_class_t cls = H5Tget_class(type);
