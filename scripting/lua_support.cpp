@@ -1,5 +1,6 @@
 #include "scripting/lua_support.hpp"
 
+#include "engine/core/interrupt.hpp"
 #include "engine/model/boundary.hpp"
 
 #include <algorithm>
@@ -12,11 +13,9 @@
 
 namespace lpm::scripting {
 
-namespace {
-volatile std::sig_atomic_t interrupt_flag = 0;
-}
-bool interrupt_pending() { return interrupt_flag != 0; }
-void set_interrupt(bool on) { interrupt_flag = on ? 1 : 0; }
+// The engine's request (engine/core/interrupt.hpp), so that set-up's loops see it too.
+bool interrupt_pending() { return interrupt_requested(); }
+void set_interrupt(bool on) { set_interrupt_requested(on); }
 
 namespace detail {
 
@@ -48,6 +47,14 @@ int run_guarded(lua_State* L, lua_CFunction fn) {
   ++ctx->call_depth;
   try {
     results = fn(L);
+  } catch (const Interrupted& e) {
+    // Ctrl-C during an engine loop (set-up): acknowledged here as the run loop does, with the
+    // hook that would stop the next Lua instruction, so that this message is the one shown.
+    kind = kLocated;
+    pending_message = e.what();
+    set_interrupt(false);
+    lua_sethook(ctx->main, nullptr, 0, 0);
+    if (L != ctx->main) lua_sethook(L, nullptr, 0, 0);
   } catch (const ArgError& e) {
     kind = kArg;
     arg = e.arg();

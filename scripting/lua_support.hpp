@@ -207,7 +207,8 @@ int handle_gc(lua_State* L) {
 }
 
 // Ctrl-C while a script runs: the Interpreter's SIGINT handler sets it (and stops Lua code
-// with a hook, as lua.c does); the run loop polls it between chunks of steps.
+// with a hook, as lua.c does); the run loop polls it between chunks of steps, and the engine's
+// set-up loops through engine/core/interrupt.hpp, whose flag this is.
 bool interrupt_pending();
 void set_interrupt(bool on);
 

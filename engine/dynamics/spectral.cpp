@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "engine/core/interrupt.hpp"
 #include "engine/core/parallel.hpp"
 #include "engine/core/spmv.hpp"
 #include "engine/model/directional.hpp"
@@ -148,12 +149,18 @@ bool lanczos(const std::function<void(const Vec&, Vec&)>& apply, Index n, int it
   beta.clear();
   double b = 0.0;
   for (int k = 0; k < iterations; ++k) {
+    check_interrupt("the Lanczos estimate of the stable time step");
     owned.update(q);
     apply(q, w);
     const double a = owned.dot(q, w);
     w -= a * q + b * q_prev;
     alpha.push_back(a);
     b = owned.norm(w);
+    // Overflow (a stiffness or mass near the limits of double) would give Ritz values of
+    // NaN, and a stable step of NaN, without this.
+    LPM_REQUIRE(std::isfinite(a) && std::isfinite(b), "the Lanczos estimate of the stable time "
+                "step overflowed at step ", k + 1, " (Rayleigh quotient ", a, "): the stiffness "
+                "over the mass (E, rho, Dp) is beyond the range of double precision");
     if (b <= 1e-14 * std::abs(a)) return false;  // invariant subspace found
     beta.push_back(b);
     q_prev.swap(q);

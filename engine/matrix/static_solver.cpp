@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/core/interrupt.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/matrix/stiffness.hpp"
 #include "engine/model/stress.hpp"
@@ -328,6 +329,7 @@ LoadStepReport QuasiStaticSolver::step(double load_factor) {
   const Vec f = load_factor * f_ext_;
   Arr D = D_, trial(ops_.particles), D_new(ops_.particles), sigma_eq(ops_.particles);
   for (int it = 1; it <= options_.max_iterations; ++it) {
+    check_interrupt("a quasi-static load step");
     solver_.set_damage(D);  // refactorises only when D changed
     report.solution = solver_.solve(prescribed, f);
     report.iterations = it;

@@ -44,6 +44,37 @@ void validate(const Material& m, Model model) {
   }
 }
 
+BandCellRange band_cell_range(Model model) {
+  BandCellRange r;
+  switch (model) {
+    // Measured at the corners (docs/theory.md §5, "Supported inputs"); past them the band
+    // cell's histories stall, or its band stops localising in 128 rows.
+    case Model::PlaneStress: r = {-0.8, 0.5, 1000}; break;
+    case Model::PlaneStrain: r = {-0.8, 0.45, 1000}; break;
+    case Model::ThreeD: r = {-0.8, 0.4, 1000}; break;
+  }
+  return r;
+}
+
+std::string describe_band_cell_range(Model model) {
+  const BandCellRange r = band_cell_range(model);
+  return detail::concat("nu in [", r.nu_min, ", ", r.nu_max, "], l_ch / Dp <= ", r.max_slenderness);
+}
+
+void validate_band_cell(const Material& m, Model model, double spacing) {
+  const BandCellRange r = band_cell_range(model);
+  const double lch = 2 * *m.fracture_energy * m.E / (*m.strength * *m.strength);
+  const char* instead = " (docs/theory.md §5). Give H_S= or lstar= explicitly, or use "
+                        "regularization = 'paper'";
+  LPM_REQUIRE(m.nu >= r.nu_min && m.nu <= r.nu_max, "the energy-consistent regularisation "
+              "supports Poisson's ratio ", r.nu_min, " <= nu <= ", r.nu_max, " in ",
+              to_string(model), ", not nu = ", m.nu, instead);
+  LPM_REQUIRE(lch / spacing <= r.max_slenderness, "the energy-consistent regularisation "
+              "supports l_ch / Dp <= ", r.max_slenderness, ", not l_ch / Dp = ", lch / spacing,
+              " (l_ch = 2 Gf E / strength^2 = ", lch, " m, Dp = ", spacing, " m): coarsen Dp to at "
+              "least ", lch / r.max_slenderness, " m", instead);
+}
+
 BondStiffness bond_stiffness(const Material& m, Model model, double spacing, double thickness) {
   const double E = m.E, nu = m.nu;
   const double s2 = std::sqrt(2.0);

@@ -26,6 +26,22 @@ struct Material {
 // range (plane stress -1 < nu <= 1/2, plane strain and 3D -1 < nu < 1/2); strength, G_f > 0.
 void validate(const Material& material, Model model);
 
+// The inputs for which the band cell of the energy-consistent regularisation
+// (regularization.hpp, docs/theory.md §5) can be followed to separation: Poisson's ratio in
+// [nu_min, nu_max] for the model and l_ch / Dp = 2 G_f E / (strength^2 Dp) at most
+// max_slenderness. (Its lower end, where even a brittle drop dissipates more than G_f, is
+// found by the calibration itself and refused there.)
+struct BandCellRange {
+  double nu_min = 0.0, nu_max = 0.0;
+  double max_slenderness = 0.0;
+};
+BandCellRange band_cell_range(Model model);
+// "nu in [a, b], l_ch / Dp <= c" for messages.
+std::string describe_band_cell_range(Model model);
+// Throws lpm::Error unless the material (with strength and G_f) and the spacing lie in
+// band_cell_range(model), naming the input, the range and what to give instead.
+void validate_band_cell(const Material& material, Model model, double spacing);
+
 // Table 1. thickness is t_h in 2D and ignored in 3D (where Dp enters instead).
 struct BondStiffness {
   double k1 = 0.0;  // first neighbours (distance Dp)

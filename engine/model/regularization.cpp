@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "engine/core/interrupt.hpp"
 #include "engine/core/types.hpp"
 
 namespace lpm {
@@ -258,11 +259,16 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   auto symmetric = [R](Eigen::VectorXd& v) {
     for (int p = 0; p < R / 2; ++p) v[p] = v[R - 1 - p] = 0.5 * (v[p] + v[R - 1 - p]);
   };
-  // A step whose histories do not converge is halved (up to twice) and taken again.
+  // A step whose histories do not converge is halved (up to twice) and taken again. The
+  // halvings are counted over the whole path too: a step that fails at every size would
+  // otherwise be halved towards the last opening without end (each accepted quarter leaves
+  // the rest of the step to be halved again), so past kBandHalvings every step is taken as
+  // it converges, and worst_residual reports it.
   std::reverse(targets.begin(), targets.end());
   double D_done = 0.0;
   int halvings = 0;
   while (!targets.empty()) {
+    check_interrupt("the band cell's path (regularization = 'energy')");
     const double Dt = targets.back();
     const double w = w_peak * law.history_for(Dt);
     // Damage spreads from the band row by row: a row may start to damage only beside a row
@@ -344,7 +350,8 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
       }
     }
     out.max_newton = std::max(out.max_newton, it);
-    if (res > 1e-9 && halvings < 2) {
+    if (res > 1e-9 && halvings < 2 && out.halved < kBandHalvings) {
+      ++out.halved;
       h = h_step;
       targets.push_back(0.5 * (D_done + Dt));
       ++halvings;
@@ -376,8 +383,20 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   return out;
 }
 
+namespace {
+// What to do when the band cell cannot be followed (docs/theory.md §5, "Supported inputs").
+std::string band_cell_advice(const Material& m, Model model, double a) {
+  const double lch = DamageLaw::max_length(*m.strength, *m.fracture_energy, m.E);
+  return detail::concat(to_string(model), ", nu = ", m.nu, ", l_ch / Dp = ", lch / a,
+                        "; supported: ", describe_band_cell_range(model),
+                        ", docs/theory.md §5). Give H_S= or lstar= explicitly, or use "
+                        "regularization = 'paper'");
+}
+}  // namespace
+
 double energy_consistent_H_S(const Material& m, Model model, double a, const BandCell& cell) {
   LPM_REQUIRE(m.can_damage(), "the energy-consistent regularisation needs strength and Gf");
+  validate_band_cell(m, model, a);
   const double sU = *m.strength, Gf = *m.fracture_energy, E = m.E;
   const double lch = DamageLaw::max_length(sU, Gf, E);
   // A band wider than the cell is computed again in a cell twice as tall.
@@ -401,13 +420,23 @@ double energy_consistent_H_S(const Material& m, Model model, double a, const Ban
   double last_H = std::nan("");
   BandResult last;
   auto g = [&](double H) {
+    check_interrupt("the band cell's calibration of H_S (regularization = 'energy')");
     last = evaluate(H);
     last_H = H;
+    LPM_REQUIRE(std::isfinite(last.ratio), "the band cell's dissipation at H_S = ", H,
+                " is not finite (", band_cell_advice(m, model, a));
     return last.localised ? std::log(last.ratio) : std::log(2.0);
   };
   double lo = H_S_from_lstar(sU, Gf, E, std::min(2 * a, 0.5 * lch));
   double glo = g(lo);
-  while (glo < 0) glo = g(lo *= 0.25);
+  // Slower softening dissipates more; 4^20 times slower than the start and still below G_f
+  // is a cell that does not behave as a band.
+  for (int quarter = 0; glo < 0; ++quarter) {
+    LPM_REQUIRE(quarter < 20, "the energy-consistent regularisation found no H_S: even H_S = ",
+                lo, " dissipates only ", std::exp(glo), " Gf in the band cell (",
+                band_cell_advice(m, model, a));
+    glo = g(lo *= 0.25);
+  }
   // A nearly instantaneous drop (H_S = H_max) dissipates the least a band can; when even
   // that is more than G_f, nothing fits.
   const double H_max = 1e3;
@@ -446,8 +475,7 @@ double energy_consistent_H_S(const Material& m, Model model, double a, const Ban
               "the energy-consistent regularisation found no H_S for this material and spacing "
               "(Dp = ", a, " m, l_ch = ", lch, " m): at H_S = ", H_S, " the band cell dissipates ",
               r.ratio, " Gf (localised: ", r.localised ? "yes" : "no", "; worst history residual ",
-              r.worst_residual,
-              "). Give lstar= or H_S= explicitly, or regularization = 'paper'");
+              r.worst_residual, "; ", band_cell_advice(m, model, a));
   return H_S;
 }
 

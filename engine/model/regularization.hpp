@@ -44,7 +44,10 @@ struct BandResult {
   // Largest stress above the strength, over sigma_U, in a row held elastic because no row
   // beside it had damaged (0 when the band spread row by row without being held).
   double held = 0.0;
+  int halved = 0;  // steps halved on the path (at most kBandHalvings)
 };
+// Halvings of a step allowed over one path; the benchmarks' cells need none.
+inline constexpr int kBandHalvings = 100;
 
 // What the band cell dissipates with softening parameter H_S (> 0). material must have
 // strength and G_f; thickness is t_h in 2D, ignored in 3D.

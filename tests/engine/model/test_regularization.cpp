@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/model/regularization.hpp"
+#include "engine/core/interrupt.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "../support.hpp"
 
@@ -12,6 +13,15 @@ using namespace lpm;
 namespace {
 // Dynamic-branching concrete (paper Section 3.2): l_ch = 2 G_f E / sigma_U^2 = 9.48 mm.
 Material concrete() { return lpm::test::concrete(/*fracture=*/true); }
+
+// The branching concrete with Poisson's ratio nu and the strength that makes
+// l_ch / Dp = slender at Dp = 1 mm (l_ch = 2 G_f E / sigma_U^2).
+Material concrete_with(double nu, double slender) {
+  Material m = concrete();
+  m.nu = nu;
+  m.strength = std::sqrt(2 * *m.fracture_energy * m.E / (slender * 1e-3));
+  return m;
+}
 }  // namespace
 
 TEST_SUITE("regularization") {
@@ -96,6 +106,73 @@ TEST_CASE("energy-consistent H_S: an l_ch too small for the lattice is refused, 
                        doctest::Contains("l_ch = 2 Gf E / strength^2 = 9.48"), Error);
   CHECK_THROWS_WITH_AS(energy_consistent_H_S(m, Model::PlaneStress, 1e-3),
                        doctest::Contains("Dp = 0.001"), Error);
+}
+
+TEST_CASE("band cell: a step that converges at no size is taken, not halved without end") {
+  // Plane strain at nu = 0.4999: from the first damaged step on, the histories stall at a
+  // residual of about 1e-3, at every step size. Each halving then left the rest of the step
+  // to be halved again, towards the last opening: the path never ended (30000 steps and
+  // growing after 20 s). Now the halvings are counted over the path and, past the budget,
+  // a step is kept as it converged; the result then does not pass for a band's
+  // dissipation (here it is not even finite, which the calibration refuses).
+  const Material m = concrete_with(0.4999, 9.48);
+  const BandResult r = band_dissipation(m, Model::PlaneStrain, 1e-3, 0.27);
+  CHECK(r.halved == kBandHalvings);
+  CHECK(r.worst_residual > 1e-4);
+  CHECK_FALSE((r.converged && std::isfinite(r.ratio)));
+}
+
+TEST_CASE("energy-consistent H_S: the supported range of nu, both ends, in every model") {
+  // Just inside each end (at the benchmarks' l_ch / Dp ~ 10) the calibration ends with a
+  // band that dissipates G_f; just outside it is refused up front, naming nu and what to
+  // give instead. Past the ends the band cell's history iteration stalls or its band stops
+  // localising (docs/theory.md §5, "Supported inputs").
+  for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
+    const BandCellRange range = band_cell_range(model);
+    for (double nu : {range.nu_min, range.nu_max}) {
+      INFO(to_string(model) << " nu = " << nu);
+      const Material m = concrete_with(nu, 9.48);
+      const double H = energy_consistent_H_S(m, model, 1e-3);
+      CHECK(band_dissipation(m, model, 1e-3, H).ratio == doctest::Approx(1.0).epsilon(1e-4));
+    }
+    const double below = range.nu_min - 0.01;
+    CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete_with(below, 9.48), model, 1e-3),
+                         doctest::Contains("not nu = -0.81"), Error);
+    if (range.nu_max < 0.5) {
+      CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete_with(range.nu_max + 0.01, 9.48), model, 1e-3),
+                           doctest::Contains("regularization = 'paper'"), Error);
+    } else {  // plane stress: to the material's own limit, nu = 1/2
+      CHECK_THROWS_WITH_AS(validate(concrete_with(0.5000001, 9.48), model), doctest::Contains("nu = 0.5"),
+                           Error);
+    }
+  }
+}
+
+TEST_CASE("energy-consistent H_S: the supported range of l_ch / Dp, both ends") {
+  // The lower end is the lattice's, and depends on nu: where even a brittle drop dissipates
+  // more than G_f no H_S fits (at nu = -0.8: l_ch / Dp = 9.48 fits, in the test above, and
+  // 2.5 is refused). The upper end, 1000, ends in bounded time (0.4 s at nu = 0.2); past it
+  // the band outgrows the cell's rows and the tail of the path stalls (l_ch / Dp = 2000
+  // never finished before), and it is refused up front, naming l_ch / Dp.
+  CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete_with(-0.8, 2.5), Model::PlaneStress, 1e-3),
+                       doctest::Contains("too small for the lattice spacing"), Error);
+  const BandCellRange range = band_cell_range(Model::PlaneStress);
+  const Material m = concrete_with(0.2, range.max_slenderness);
+  // (It returns only an H_S whose band cell, of the rows it chose, dissipates G_f to 1e-4.)
+  CHECK(energy_consistent_H_S(m, Model::PlaneStress, 1e-3) > 0);
+  CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete_with(0.2, 1.01 * range.max_slenderness),
+                                             Model::PlaneStress, 1e-3),
+                       doctest::Contains("not l_ch / Dp = 1010"), Error);
+}
+
+TEST_CASE("energy-consistent H_S: an interrupt request stops the calibration") {
+  // The scripting layer's SIGINT handler sets the request; the calibration polls it at
+  // every evaluation and step of the band cell's path.
+  set_interrupt_requested(true);
+  CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete(), Model::PlaneStress, 1e-3),
+                       doctest::Contains("interrupted during the band cell"), Interrupted);
+  set_interrupt_requested(false);
+  CHECK(std::isfinite(energy_consistent_H_S(concrete(), Model::PlaneStress, 1e-3)));
 }
 
 TEST_CASE("simulation: regularization selects H_S; paper keeps l* = lstar_factor x Dp bit for bit") {
