@@ -158,9 +158,10 @@ bool lanczos(const std::function<void(const Vec&, Vec&)>& apply, Index n, int it
     b = owned.norm(w);
     // Overflow (a stiffness or mass near the limits of double) would give Ritz values of
     // NaN, and a stable step of NaN, without this.
-    LPM_REQUIRE(std::isfinite(a) && std::isfinite(b), "the Lanczos estimate of the stable time "
-                "step overflowed at step ", k + 1, " (Rayleigh quotient ", a, "): the stiffness "
-                "over the mass (E, rho, Dp) is beyond the range of double precision");
+    LPM_REQUIRE(std::isfinite(a) && std::isfinite(b),
+                "the Lanczos estimate of the stable time step overflowed at step ", k + 1,
+                " (Rayleigh quotient ", a,
+                "): the stiffness over the mass (E, rho, Dp) is beyond the range of double");
     if (b <= 1e-14 * std::abs(a)) return false;  // invariant subspace found
     beta.push_back(b);
     q_prev.swap(q);

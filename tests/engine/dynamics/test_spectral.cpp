@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "../support.hpp"
+#include "engine/core/interrupt.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/dynamics/spectral.hpp"
 #include "engine/matrix/modal.hpp"
@@ -250,6 +251,20 @@ TEST_CASE(
     CHECK(bound <= lanczos * (1 + 1e-12));
     CHECK(bound >= lanczos * (1 - 3e-3));
   }
+}
+
+TEST_CASE("Lanczos stops at an interrupt request, and refuses an overflowing operator") {
+  // Ctrl-C during set-up (the stable step of a body of 10^6 particles takes seconds): the
+  // iteration polls the request at every product. An operator whose Rayleigh quotient
+  // overflows gave a stable step of NaN; it is refused, naming the inputs.
+  const auto identity = [](const Vec& x, Vec& y) { y = x; };
+  set_interrupt_requested(true);
+  CHECK_THROWS_WITH_AS(largest_eigenvalue(identity, 10, 8),
+                       doctest::Contains("interrupted during the Lanczos estimate"), Interrupted);
+  set_interrupt_requested(false);
+  CHECK(largest_eigenvalue(identity, 10, 8) == doctest::Approx(1.0));
+  const auto huge = [](const Vec& x, Vec& y) { y = 1e308 * x; y *= 10.0; };
+  CHECK_THROWS_WITH_AS(largest_eigenvalue(huge, 10, 8), doctest::Contains("overflowed"), Error);
 }
 
 TEST_CASE("plain Lanczos on a large lattice: error in lambda_max at least 1/k^2, < 1e-3 at k = 80") {

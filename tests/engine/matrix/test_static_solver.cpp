@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/interrupt.hpp"
 #include "engine/model/damage_law.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/dynamics/simulation.hpp"
@@ -405,6 +406,12 @@ TEST_CASE("quasi-static damage, T = 0 patch: interior damage is Eq. 5 of Hooke's
   const StaticProblem problem =
       affine_problem(body, surface_layers(body.lattice(), 2), scale * H, Eigen::Vector2d::Zero());
   QuasiStaticSolver qs(body, ops, law, problem);
+  // An interrupt request (Ctrl-C) stops a load step before its first solve, leaving the
+  // solver's state as it was, so that the steps below are those of an uninterrupted run.
+  set_interrupt_requested(true);
+  CHECK_THROWS_WITH_AS(qs.step(0.5), doctest::Contains("interrupted during a quasi-static load step"),
+                       Interrupted);
+  set_interrupt_requested(false);
   const Vec& X = body.lattice().reference_position();
   auto check_state = [&](double factor, double sigma_t) {
     const double Dstar = law.damage(sigma_t);
