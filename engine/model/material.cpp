@@ -47,8 +47,9 @@ void validate(const Material& m, Model model) {
 BandCellRange band_cell_range(Model model) {
   BandCellRange r;
   switch (model) {
-    // Measured at the corners (docs/theory.md §5, "Supported inputs"); past them the band
-    // cell's histories stall, or its band stops localising in 128 rows.
+    // Measured at the corners (docs/theory.md §5, "Supported inputs"): past the nu ends the
+    // band cell's histories stall or its band stops localising in 128 rows; l_ch / Dp is
+    // capped where every nu end was measured.
     case Model::PlaneStress: r = {-0.8, 0.5, 1000}; break;
     case Model::PlaneStrain: r = {-0.8, 0.45, 1000}; break;
     case Model::ThreeD: r = {-0.8, 0.4, 1000}; break;

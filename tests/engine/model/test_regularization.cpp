@@ -151,9 +151,10 @@ TEST_CASE("energy-consistent H_S: the supported range of nu, both ends, in every
 TEST_CASE("energy-consistent H_S: the supported range of l_ch / Dp, both ends") {
   // The lower end is the lattice's, and depends on nu: where even a brittle drop dissipates
   // more than G_f no H_S fits (at nu = -0.8: l_ch / Dp = 9.48 fits, in the test above, and
-  // 2.5 is refused). The upper end, 1000, ends in bounded time (0.4 s at nu = 0.2); past it
-  // the band outgrows the cell's rows and the tail of the path stalls (l_ch / Dp = 2000
-  // never finished before), and it is refused up front, naming l_ch / Dp.
+  // 2.5 is refused). The upper end, 1000, ends in bounded time (0.4 s at nu = 0.2, 8-23 s at
+  // the ends of the nu ranges); past it those ends were not measured (l_ch / Dp = 2133 never
+  // finished set-up before the halvings were bounded), and it is refused up front, naming
+  // l_ch / Dp.
   CHECK_THROWS_WITH_AS(energy_consistent_H_S(concrete_with(-0.8, 2.5), Model::PlaneStress, 1e-3),
                        doctest::Contains("too small for the lattice spacing"), Error);
   const BandCellRange range = band_cell_range(Model::PlaneStress);
