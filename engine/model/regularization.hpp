@@ -57,7 +57,10 @@ BandResult band_dissipation(const Material& material, Model model, double spacin
 // The H_S for which the band cell dissipates G_f (ratio 1 to 1e-6). Throws lpm::Error when
 // no H_S can: even an instantaneous drop (H_S -> infinity) dissipates more than G_f, which
 // happens when l_ch = 2 G_f E / sigma_U^2 is too small for the lattice spacing; the message
-// names both lengths.
+// names both lengths. Refuses, before any evaluation, a material or spacing outside
+// band_cell_range (material.hpp: validate_band_cell), and polls check_interrupt
+// (engine/core/interrupt.hpp) at each evaluation and step of the path. Every loop is bounded
+// (docs/theory.md §5, "Bounded").
 double energy_consistent_H_S(const Material& material, Model model, double spacing,
                              const BandCell& cell = {});
 
