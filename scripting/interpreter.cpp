@@ -153,6 +153,22 @@ std::string pop_message(lua_State* L) {
   lua_pop(L, 1);
   return text;
 }
+// Why the file at path is binary data rather than Lua source ("" when it reads as text, or
+// cannot be read: the loader then says why). Lua text holds no NUL byte; the start of the
+// file tells an HDF5 file (a run file or checkpoint given as the case) and compiled Lua.
+std::string not_a_script(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return "";
+  char head[4096];
+  const std::size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  const std::string text(head, n);
+  if (text.rfind("\x89HDF\r\n\x1a\n", 0) == 0) return "it is an HDF5 file: give the case's .lua file";
+  if (text.rfind(LUA_SIGNATURE, 0) == 0) return "it is compiled Lua; lpm runs source only";
+  const std::size_t nul = text.find('\0');
+  if (nul != std::string::npos) return "it holds binary data: a NUL byte at offset " + std::to_string(nul);
+  return "";
+}
 }  // namespace
 
 const std::vector<std::string>& Interpreter::exported_locals() const { return exported; }
@@ -176,6 +192,10 @@ bool Interpreter::run_file(const std::string& path, std::string* error, bool exp
   lua_rawseti(L_, -2, 0);
   lua_setglobal(L_, "arg");
 
+  if (const std::string why = not_a_script(path); !why.empty()) {
+    if (error) *error = path + ": not a Lua script (" + why + ")";
+    return false;
+  }
   int status = luaL_loadfilex(L_, path.c_str(), "t");
   if (status == LUA_OK && export_locals) {
     export_source = "@" + path;

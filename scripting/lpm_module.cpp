@@ -68,6 +68,11 @@ Material material_from_options(const Options& o) {
            "elastic one)");
   if (strength) m.strength = positive("strength", *strength);
   if (gf) m.fracture_energy = positive("Gf", *gf);
+  try {
+    validate_wave_speed(m);
+  } catch (const lpm::Error& e) {
+    o.fail("rho", e.what());
+  }
   return m;
 }
 
@@ -214,7 +219,13 @@ int lpm_param(lua_State* L) {
     }
     default: {
       // Numbers are numbers; without a default, text that is not one stays a string.
-      if (lua_stringtonumber(L, text.c_str()) != 0) return 1;
+      if (lua_stringtonumber(L, text.c_str()) != 0) {
+        // 1e400 reads as inf (strtod's overflow), which "inf" itself does not: refused alike.
+        if (lua_isinteger(L, -1) || std::isfinite(lua_tonumber(L, -1))) return 1;
+        throw lpm::Error("parameter " + name + "=" + text + ": the number is too large for a " +
+                         "double (it reads as " + format_number(lua_tonumber(L, -1)) +
+                         "); a finite number expected");
+      }
       if (dtype == LUA_TNUMBER)
         throw lpm::Error("parameter " + name + "=" + text +
                          ": a number expected (the script's default is " +

@@ -229,19 +229,24 @@ void* check_userdata(lua_State* L, int arg, const char* name) {
 }
 
 namespace {
+// Optimal string alignment distance (Damerau-Levenshtein without repeated edits of a
+// substring): insertions, deletions, substitutions and transpositions of two adjacent
+// letters count 1 each, so "fiel" is one edit from "file" and "t_edn" from "t_end".
 std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  const std::size_t n = b.size();
+  std::vector<std::size_t> before(n + 1), prev(n + 1), row(n + 1);  // rows i - 2, i - 1, i
+  for (std::size_t j = 0; j <= n; ++j) prev[j] = j;
   for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
     row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
+    for (std::size_t j = 1; j <= n; ++j) {
+      row[j] = std::min({prev[j] + 1, row[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        row[j] = std::min(row[j], before[j - 2] + 1);
     }
+    std::swap(before, prev);
+    std::swap(prev, row);
   }
-  return row[b.size()];
+  return prev[n];
 }
 }  // namespace
 

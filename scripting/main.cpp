@@ -12,6 +12,7 @@
 #include "scripting/console.hpp"
 #include "scripting/distributed.hpp"
 #include "scripting/interpreter.hpp"
+#include "scripting/lua_support.hpp"
 #include "scripting/run_output.hpp"
 
 namespace {
@@ -170,6 +171,14 @@ int parse_threads(const std::string& value, int* threads) {
   return -1;
 }
 
+// " (did you mean '--threads'?)" for a mistyped option, by its name before any '='.
+std::string option_hint(const std::string& option) {
+  static const std::vector<std::string> options{"--threads", "--quiet", "--allow-unused", "--profile",
+                                                "--help", "--version"};
+  const std::string guess = lpm::scripting::closest_name(option.substr(0, option.find('=')), options);
+  return guess.empty() ? "" : " (did you mean '" + guess + "'?)";
+}
+
 // Options anywhere on the line (until "--"); the rest in order.
 CommandLine parse_command_line(int argc, char** argv) {
   CommandLine c;
@@ -199,7 +208,7 @@ CommandLine parse_command_line(int argc, char** argv) {
     } else if (a.rfind("--threads=", 0) == 0) {
       c.exit = parse_threads(a.substr(10), &c.threads);
     } else {
-      c.exit = usage_error("unknown option '" + a + "'");
+      c.exit = usage_error("unknown option '" + a + "'" + option_hint(a));
     }
   }
   if (c.exit >= 0) return c;

@@ -218,6 +218,10 @@ int sim_step(lua_State* L) {
   if (!lua_isnoneornil(L, 2)) {
     n = check_integer(L, 2);
     if (n < 0) throw ArgError(2, "step count must be >= 0, got " + std::to_string(n));
+    if (n > kMaxSteps - h.sim->step_count())
+      throw ArgError(2, "step count " + std::to_string(n) + " from step " +
+                            std::to_string(h.sim->step_count()) +
+                            " goes past the most steps a run takes, 2^53 (docs/lua-api.md)");
   }
   advance(L, h, static_cast<Index>(n), NAN);
   return 0;
@@ -229,7 +233,13 @@ int sim_run(lua_State* L) {
   const Options o(L, 2, {"t_end"});
   const double t_end = o.number("t_end");
   if (!std::isfinite(t_end)) o.fail("t_end", "must be finite");
-  advance(L, h, h.sim->steps_until(t_end), t_end);
+  Index steps = 0;
+  try {
+    steps = h.sim->steps_until(t_end);
+  } catch (const lpm::Error& e) {
+    o.fail("t_end", e.what());
+  }
+  advance(L, h, steps, t_end);
   return 0;
 }
 
@@ -430,6 +440,15 @@ std::string parameters_text(const ScriptContext& ctx) {
   return s;
 }
 
+// An interval of sim:output [s] no run reaches the end of (more than kMaxSteps steps) is
+// refused: its step count would not fit an Index.
+void check_interval(const Options& o, const char* name, double seconds, const Simulation& sim) {
+  if (seconds / sim.dt() > static_cast<double>(kMaxSteps))
+    o.fail(name, format_short(seconds) + " s is " + format_short(seconds / sim.dt()) +
+                     " steps of dt = " + format_short(sim.dt()) +
+                     " s, more than a run takes (2^53 steps, docs/lua-api.md)");
+}
+
 // The fields and sampling of sim:output{...}.
 OutputSpec read_output_spec(const Options& o, const Simulation& sim) {
   OutputSpec spec;
@@ -448,6 +467,7 @@ OutputSpec read_output_spec(const Options& o, const Simulation& sim) {
   spec.every = o.opt_number("every");
   if (spec.every && !(std::isfinite(*spec.every) && *spec.every > 0))
     o.fail("every", "must be > 0, got " + format_number(*spec.every));
+  if (spec.every) check_interval(o, "every", *spec.every, sim);
   if (!spec.every && !spec.fields.empty())
     o.fail("every",
            "the interval between field frames [s] expected, got nil (or give fields = {})");
@@ -455,6 +475,7 @@ OutputSpec read_output_spec(const Options& o, const Simulation& sim) {
   if (auto se = o.opt_number("series_every")) {
     if (!(std::isfinite(*se) && *se > 0))
       o.fail("series_every", "must be > 0, got " + format_number(*se));
+    check_interval(o, "series_every", *se, sim);
     spec.series_every = *se;
   }
 
@@ -467,6 +488,7 @@ void read_checkpoint_options(const Options& o, SimHandle& h, const OutputSpec& s
   if (auto every = o.opt_number("checkpoint_every")) {
     if (!(std::isfinite(*every) && *every > 0))
       o.fail("checkpoint_every", "must be > 0, got " + format_number(*every));
+    check_interval(o, "checkpoint_every", *every, sim);
     h.checkpoint_every = std::max<Index>(1, static_cast<Index>(std::ceil(*every / sim.dt() - 1e-9)));
     h.checkpoint_path = o.has("checkpoint") ? o.string("checkpoint") : checkpoint_path_for(spec.path);
     if (h.checkpoint_path.empty()) o.fail("checkpoint", "a file name expected, got ''");

@@ -116,7 +116,7 @@ int sim_crack_tracker(lua_State* L) {
   if (window && !(std::isfinite(*window) && *window >= sim.dt()))
     o.fail("speed_window", "must be at least one time step (" + format_number(sim.dt()) +
                                " s), got " + format_number(*window));
-  if (window && *window > 1e5 * sim.dt())
+  if (window && *window > kMaxWindowSteps * sim.dt())
     o.fail("speed_window", "spans more than 100000 time steps: " + format_number(*window) + " s");
   check_series_open(h, "a crack tracker");
   SetId region = 0;
@@ -147,7 +147,12 @@ int sim_crack_tracker(lua_State* L) {
   if (members == 0) o.fail("region", "the region holds no particle");
   std::array<double, 3> o3{0, 0, 0};
   for (int a = 0; a < dim; ++a) o3[a] = origin[a];
-  const int id = sim.add_crack_tracker(name, o3, region, spacing, window);
+  int id = 0;
+  try {
+    id = sim.add_crack_tracker(name, o3, region, spacing, window);
+  } catch (const OptionError& e) {
+    o.fail(e.option().c_str(), e.detail());
+  }
   push_probe(L, kCrackTracker, id);
   return 1;
 }

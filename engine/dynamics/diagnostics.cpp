@@ -16,10 +16,6 @@ std::size_t window_capacity(double window, double dt) {
   return static_cast<std::size_t>(std::floor(window / dt * (1.0 + 1e-9))) + 1;
 }
 
-// The window may hold at most this many steps: the buffer is allocated up front and the
-// fit runs over it every step.
-constexpr double kMaxWindowSteps = 1e5;
-
 }  // namespace
 
 CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
@@ -30,6 +26,9 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
       vertex_(origin),
       region_(std::move(region)),
       options_(options) {
+  LPM_REQUIRE(std::isfinite(origin[0]) && std::isfinite(origin[1]) && std::isfinite(origin[2]),
+              "crack tracker '", name_, "': origin (", origin[0], ", ", origin[1], ", ", origin[2],
+              ") must be finite");
   LPM_REQUIRE(options.threshold > 0.0 && options.threshold <= 1.0,
               "crack tracker threshold must lie in (0, 1], got ", options.threshold);
   LPM_REQUIRE(std::isfinite(options.path_spacing) && options.path_spacing >= 0.0,
@@ -42,7 +41,7 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
               " s), got ", options.speed_window);
   LPM_REQUIRE(options.speed_window / options.dt <= kMaxWindowSteps, "crack tracker speed_window ",
               options.speed_window, " s spans ", options.speed_window / options.dt,
-              " steps; at most ", kMaxWindowSteps);
+              " steps of dt = ", options.dt, " s; at most ", kMaxWindowSteps);
   const std::size_t n = window_capacity(options.speed_window, options.dt);
   sample_t_.assign(n, 0.0);
   sample_l_.assign(n, 0.0);

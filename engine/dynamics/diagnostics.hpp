@@ -27,6 +27,9 @@ struct Energies {
 constexpr double kDefaultPathSpacing = 5.0;   // in units of Dp
 constexpr double kDefaultSpeedWindow = 2e-6;  // [s]
 constexpr double kMinDefaultWindowSteps = 10;  // the default window spans at least 10 steps
+// The most steps a speed window spans: its samples are allocated up front and the fit runs
+// over them every step.
+constexpr double kMaxWindowSteps = 1e5;
 
 struct CrackTrackerOptions {
   double threshold = 0.95;  // "fully damaged" (Fig. 3)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -250,6 +251,8 @@ void Simulation::assemble_phases() {
 
 void Simulation::step(Index n) {
   LPM_REQUIRE(n >= 0, "step count ", n, " must be >= 0");
+  LPM_REQUIRE(n <= kMaxSteps - step_count_, "step count ", n, " from step ", step_count_,
+              " goes past the most steps a run takes, 2^53 = ", double(kMaxSteps));
   for (Index s = 0; s < n; ++s) {
     mark_stale();  // before the phases: the damage phase leaves dl, S and f0 fresh for u_{m+1}
     if (profiling_) {
@@ -272,7 +275,14 @@ Index Simulation::steps_until(double t_end) const {
   LPM_REQUIRE(std::isfinite(t_end), "t_end = ", t_end, " must be finite");
   const double remaining = t_end - time_;
   if (remaining <= 1e-9 * dt_) return 0;
-  return static_cast<Index>(std::ceil(remaining / dt_ - 1e-9));
+  // In doubles first: a cast of a count beyond Index's range is undefined (it gave a
+  // negative count, and a run of no steps).
+  const double steps = std::ceil(remaining / dt_ - 1e-9);
+  if (!(steps <= static_cast<double>(kMaxSteps - step_count_)))
+    throw Error(detail::concat("t_end = ", t_end, " s lies ", steps, " steps of dt = ", dt_,
+                               " s ahead of t = ", time_, " s: a run takes at most 2^53 = ",
+                               double(kMaxSteps), " steps (docs/lua-api.md, sim:run)"));
+  return static_cast<Index>(steps);
 }
 
 // Every boundary function is sampled here, before the state changes: velocities at t_{m+1}
@@ -647,11 +657,32 @@ double Simulation::constraint_force(int velocity_bc) const {
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
                                   SetId region, std::optional<double> path_spacing,
                                   std::optional<double> speed_window) {
+  // The origin is where the crack starts: outside the body's box, the first tip move would
+  // count the way there as crack length (Eq. 12).
+  const int dim = body_.dim();
+  const std::vector<double>& box = body_.lattice().box();
+  const double slack = 1e-6 * body_.spacing();  // round-off of an origin computed on the edge
+  for (int a = 0; a < dim; ++a) {
+    if (!std::isfinite(origin[a]))
+      throw OptionError("origin", detail::concat("xyz"[a], " = ", std::isnan(origin[a]) ? "nan" : "inf",
+                                                 ": a finite point of the body expected"));
+    if (!(origin[a] >= box[a] - slack && origin[a] <= box[dim + a] + slack))
+      throw OptionError("origin", detail::concat("xyz"[a], " = ", origin[a],
+                                                 " m lies outside the body's box, ", "xyz"[a], " in [",
+                                                 box[a], ", ", box[dim + a], "] m"));
+  }
   CrackTrackerOptions o;
   o.path_spacing = path_spacing.value_or(kDefaultPathSpacing * body_.spacing());
   // A coarse lattice can have dt > 2 µs: the default then spans kMinDefaultWindowSteps.
   o.speed_window =
       speed_window.value_or(std::max(kDefaultSpeedWindow, kMinDefaultWindowSteps * dt_));
+  if (!speed_window && o.speed_window / dt_ > kMaxWindowSteps)
+    throw OptionError("speed_window",
+                      detail::concat("the default speed_window, ", o.speed_window, " s, spans ",
+                                     o.speed_window / dt_, " steps of the time step dt = ", dt_,
+                                     " s; a window holds at most ", kMaxWindowSteps,
+                                     " steps: give speed_window <= ", kMaxWindowSteps * dt_,
+                                     " s, or a larger dt"));
   o.dt = dt_;
   o.max_speed = wave_speeds(body_.material(), body_.model()).longitudinal;  // causality
   trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
@@ -812,6 +843,15 @@ class Fnv {
 };
 }  // namespace
 
+namespace {
+// The shortest text that reads back as x (std::to_chars): 3.2e+10, 0.2.
+std::string exact(double x) {
+  char buf[32];
+  const auto end = std::to_chars(buf, buf + sizeof buf, x).ptr;
+  return std::string(buf, end);
+}
+}  // namespace
+
 // Each part hashes what every process has alike (FNV over the values) and, for what is per
 // particle, bond or dof, the sum mod 2^64 of one FNV hash per item of the whole body's, keyed
 // by its global index and summed over the items this process owns: the same for every split
@@ -878,7 +918,11 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     p.whole.value(m.rho);
     p.whole.value(m.strength.value_or(-1.0));
     p.whole.value(m.fracture_energy.value_or(-1.0));
-    about[kMaterial] = detail::concat("E = ", m.E, " Pa, nu = ", m.nu);
+    // Every value the hash covers, each as "name = value unit" in the shortest text that
+    // reads back exactly: restore_checkpoint names the values that differ.
+    about[kMaterial] = "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
+                       " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
+                       ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
   }
   {
     PartHash& p = h[kParameters];

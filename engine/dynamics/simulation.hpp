@@ -28,6 +28,11 @@ inline constexpr double kDefaultDtSafety = 0.8;  // the paper's Eq. 15 factor
 // The default step stays below this fraction of dt_limit(): the Lanczos estimate behind the
 // limit converges from below in omega_max, i.e. from above in dt (spectral.hpp).
 inline constexpr double kDtLimitFraction = 0.95;
+// The most steps a simulation takes: 2^53, up to which the step count is exact in a double
+// (time = step_count * dt, Lua numbers). More is no run anyone can wait for (at 10^8 steps
+// per second, far faster than any body steps, 2^53 take 3 years): a t_end or step count
+// beyond it is refused (docs/lua-api.md, sim:run), never wrapped around.
+inline constexpr Index kMaxSteps = Index(1) << 53;
 
 struct SimulationOptions {
   // Evolve damage. Default: on when the material has strength and G_f; true without them
@@ -130,7 +135,8 @@ class Simulation {
   // when a boundary function throws; the state is then that of the last completed step.
   void step(Index n = 1);
   // Steps until time >= t_end (within a small fraction of dt): steps_until(t_end) steps,
-  // 0 when t_end is not ahead.
+  // 0 when t_end is not ahead. A t_end more than kMaxSteps steps from t = 0 throws, naming
+  // t_end, dt and the step count; so does step(n) past kMaxSteps.
   void run_until(double t_end);
   Index steps_until(double t_end) const;
 
@@ -189,7 +195,9 @@ class Simulation {
   }
   // A crack tracker (diagnostics.hpp) updated in the crack_tracking phase; path_spacing
   // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow (at least
-  // kMinDefaultWindowSteps steps).
+  // kMinDefaultWindowSteps steps). Throws OptionError ("origin") for an origin that is not
+  // finite or lies outside the body's box, and ("speed_window") when the default window
+  // spans more than kMaxWindowSteps steps of dt.
   int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region,
                         std::optional<double> path_spacing = {},
                         std::optional<double> speed_window = {});

@@ -4,9 +4,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -235,6 +237,53 @@ herr_t collect_attribute(hid_t, const char* name, const H5A_info_t*, void* out) 
 }
 
 Vec to_vec(const std::vector<double>& x) { return Eigen::Map<const Vec>(x.data(), Index(x.size())); }
+
+// Why path is not a file to read a checkpoint from ("" when it is a regular file).
+std::string not_a_file(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  switch (st.type()) {
+    case fs::file_type::regular: return "";
+    case fs::file_type::not_found: return "no such file";
+    case fs::file_type::directory: return "it is a directory, not a checkpoint file";
+    case fs::file_type::character:
+    case fs::file_type::block: return "it is a device, not a checkpoint file";
+    case fs::file_type::fifo: return "it is a FIFO, not a checkpoint file";
+    case fs::file_type::socket: return "it is a socket, not a checkpoint file";
+    default: return ec ? "cannot look at it: " + ec.message() : "not a regular file";
+  }
+}
+
+// The state a run can hold, or the dataset and entry that is not (a damaged or edited
+// file): u and v finite, D in [0, 1], the Rankine history sigma_t >= 0 (a maximum of
+// <sigma_1> from 0, Eq. 5), +inf only where D = 1 (sim:set's inverse of Eq. 5 at D = 1).
+// Particles are numbered from 1 in the whole body's order (the rows start at first).
+void check_values(const SimulationState& s, int dim, Index first, const std::string& where) {
+  const auto bad = [&](const std::string& set, const std::string& at, double value, const char* rule) {
+    throw Error(detail::concat(where, ": ", set, " holds ", value, " at ", at, " (", rule,
+                               "): the file is damaged or was edited; it is not restored"));
+  };
+  const auto particle = [&](Index row) { return "particle " + std::to_string(first + row + 1); };
+  for (Index i = 0; i < s.u.size(); ++i)
+    if (!std::isfinite(s.u[i])) bad("dataset /state/u", particle(i / dim), s.u[i], "finite expected");
+  for (Index i = 0; i < s.v.size(); ++i)
+    if (!std::isfinite(s.v[i])) bad("dataset /state/v", particle(i / dim), s.v[i], "finite expected");
+  for (Index i = 0; i < s.D.size(); ++i)
+    if (!(s.D[i] >= 0.0 && s.D[i] <= 1.0))
+      bad("dataset /state/damage", particle(i), s.D[i], "damage lies in [0, 1]");
+  for (Index i = 0; i < s.sigma_t.size(); ++i) {
+    const double h = s.sigma_t[i];
+    if (!(h >= 0.0) || (std::isinf(h) && s.D[i] != 1.0))
+      bad("dataset /state/stress_history", particle(i), h,
+          "the history of Eq. 5 is >= 0, and infinite only where D = 1");
+  }
+  for (std::size_t i = 0; i < s.boundary.size(); ++i)
+    if (!std::isfinite(s.boundary[i]))
+      bad("dataset /state/boundary", "entry " + std::to_string(i + 1), s.boundary[i], "finite expected");
+  if (!std::isfinite(s.external_work))
+    bad("attribute external_work of /state", "its value", s.external_work, "finite expected");
+}
 }  // namespace
 
 Checkpoint make_checkpoint(const Simulation& sim) {
@@ -305,9 +354,7 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
 
 Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) {
   const std::string where = where_of(path);
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw Error(where + ": no such file");
+  if (const std::string why = not_a_file(path); !why.empty()) throw Error(where + ": " + why);
   using namespace h5;
   ErrorSilencer silencer;
   Handle file = checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, where,
@@ -348,6 +395,10 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
     const std::int64_t count = read_int(t.get(), "count", where);
     for (std::int64_t k = 0; k < count; ++k)
       s.trackers.push_back(read_doubles(t.get(), std::to_string(k), where));
+    LPM_REQUIRE(s.u.size() == s.D.size() * c.dim && s.v.size() == s.u.size() &&
+                    s.sigma_t.size() == s.D.size(),
+                where, ": the datasets of /state have different lengths");
+    check_values(s, c.dim, s.rows_begin, where);
   }
   {
     Handle g = open_group(root, "fingerprint", where);
@@ -378,19 +429,88 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
   return c;
 }
 
+namespace {
+// The "name = value" items of a part's description ("E = 3.2e+10 Pa, nu = 0.2"), in order.
+std::vector<std::pair<std::string, std::string>> named_items(const std::string& about) {
+  std::vector<std::pair<std::string, std::string>> items;
+  for (std::size_t at = 0; at <= about.size();) {
+    std::size_t end = about.find(", ", at);
+    if (end == std::string::npos) end = about.size();
+    const std::string item = about.substr(at, end - at);
+    const std::size_t eq = item.find(" = ");
+    if (eq != std::string::npos) items.emplace_back(item.substr(0, eq), item.substr(eq + 3));
+    at = end + 2;
+  }
+  return items;
+}
+
+// A value as an older lpm described it: 6 significant digits ("0.333333"), then its unit.
+std::string six_digits(const std::string& value) {
+  char* end = nullptr;
+  const double x = std::strtod(value.c_str(), &end);
+  if (end == value.c_str()) return value;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf + std::string(end);
+}
+
+// What differs between a part of the checkpoint's fingerprint and the simulation's: the
+// values of the items both describe, else both descriptions, with the items the checkpoint
+// does not record (an older lpm described the material by E and nu only, to 6 digits).
+std::string difference(const FingerprintPart& saved, const FingerprintPart& mine) {
+  const auto theirs = named_items(saved.description), ours = named_items(mine.description);
+  const auto find = [&](const std::string& name) {
+    return std::find_if(theirs.begin(), theirs.end(), [&](const auto& i) { return i.first == name; });
+  };
+  std::string values, unrecorded;
+  for (const auto& item : ours)
+    if (find(item.first) == theirs.end()) unrecorded += (unrecorded.empty() ? "" : ", ") + item.first;
+  for (const auto& [name, value] : ours) {
+    const auto it = find(name);
+    if (it == theirs.end() || it->second == value) continue;
+    if (!unrecorded.empty() && six_digits(it->second) == six_digits(value)) continue;
+    values += (values.empty() ? ": " : "; ") + name + " = " + it->second + " in the checkpoint, " +
+              value + " in this simulation";
+  }
+  if (!values.empty()) return values;
+  std::string text = " (checkpoint: " + saved.description + "; this simulation: " + mine.description + ")";
+  if (!unrecorded.empty())
+    text += ": the values the checkpoint records agree, so one of " + unrecorded +
+            " differs, which the older lpm that wrote it did not record";
+  else if (saved.name == "operators")
+    text += ": the same lattice and material with bonds cut elsewhere (a precrack or a removal)";
+  return text;
+}
+}  // namespace
+
 void restore_checkpoint(Simulation& sim, const Checkpoint& c, const std::string& path) {
   const std::string where = where_of(path);
   const auto mine = sim.fingerprint(c.time);
+  // Every part that differs, reported by the first of them in this order: the lattice and
+  // the material set the operators, the parameters (H_S, dt) and the trackers' bounds too.
+  static const char* const order[] = {"lattice", "material", "parameters", "boundary", "trackers", "operators"};
+  std::vector<std::pair<const FingerprintPart*, const FingerprintPart*>> differ;
   for (const auto& p : c.fingerprint) {
     const FingerprintPart* match = nullptr;
     for (const auto& q : mine)
       if (q.name == p.name) match = &q;
     if (!match) throw Error(detail::concat(where, ": unknown fingerprint part '", p.name, "'"));
-    if (match->hash != p.hash)
-      throw Error(detail::concat(
-          where, " does not belong to this simulation: its ", p.name, " differs (checkpoint: ",
-          p.description, "; this simulation: ", match->description,
-          "). Restore it into a simulation built by the same script with the same parameters"));
+    if (match->hash != p.hash) differ.emplace_back(&p, match);
+  }
+  const auto rank = [&](const FingerprintPart* p) {
+    return std::find(std::begin(order), std::end(order), p->name) - std::begin(order);
+  };
+  std::stable_sort(differ.begin(), differ.end(),
+                   [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
+  if (!differ.empty()) {
+    std::string also;
+    for (std::size_t k = 1; k < differ.size(); ++k)
+      also += (k == 1 ? "; its " : k + 1 == differ.size() ? " and " : ", ") + differ[k].first->name;
+    if (!also.empty()) also += " differ too";
+    throw Error(detail::concat(
+        where, " does not belong to this simulation: its ", differ[0].first->name, " differs",
+        difference(*differ[0].first, *differ[0].second), also,
+        ". Restore it into a simulation built by the same script with the same parameters"));
   }
   if (c.fingerprint.size() != mine.size())
     throw Error(detail::concat(where, ": the fingerprint has ", c.fingerprint.size(),

@@ -25,6 +25,7 @@ Model model_from_string(const std::string& name) {
 void validate(const Material& m, Model model) {
   LPM_REQUIRE(std::isfinite(m.E) && m.E > 0, "Young's modulus E = ", m.E, " must be > 0");
   LPM_REQUIRE(std::isfinite(m.rho) && m.rho > 0, "density rho = ", m.rho, " must be > 0");
+  validate_wave_speed(m);
   // The isotropic range of the 3D material, open at 1/2 where plane strain and 3D
   // (1 - 2 nu in Table 1) become singular; plane stress stays finite at 1/2.
   if (model == Model::PlaneStress) {
@@ -74,6 +75,17 @@ void validate_band_cell(const Material& m, Model model, double spacing) {
               "supports l_ch / Dp <= ", r.max_slenderness, ", not l_ch / Dp = ", lch / spacing,
               " (l_ch = 2 Gf E / strength^2 = ", lch, " m, Dp = ", spacing, " m): coarsen Dp to at "
               "least ", lch / r.max_slenderness, " m", instead);
+}
+
+// No wave outruns light; the softest solids (gels of E ~ 1 Pa, rho ~ 1000 kg/m^3) carry
+// waves at ~0.03 m/s. Outside these bounds E or rho is a slip (rho = 1e300 gives a stable
+// step of 4e141 s, Eq. 15), not a material (docs/lua-api.md, lpm.material).
+void validate_wave_speed(const Material& m) {
+  const double c = std::sqrt(m.E / m.rho);
+  LPM_REQUIRE(c >= kMinWaveSpeed && c <= kMaxWaveSpeed, "E = ", m.E, " Pa and rho = ", m.rho,
+              " kg/m^3 give a wave speed sqrt(E/rho) = ", c, " m/s, outside what a solid can have [",
+              kMinWaveSpeed, ", ", kMaxWaveSpeed, "] m/s (the speed of light), and a stable step ",
+              "Dp/c of ", 1e-3 / c, " s at Dp = 1 mm; check E and rho (SI units: Pa, kg/m^3)");
 }
 
 BondStiffness bond_stiffness(const Material& m, Model model, double spacing, double thickness) {

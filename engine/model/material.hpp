@@ -25,6 +25,11 @@ struct Material {
 // Throws lpm::Error naming the value and its allowed range: E, rho > 0; nu in the model's
 // range (plane stress -1 < nu <= 1/2, plane strain and 3D -1 < nu < 1/2); strength, G_f > 0.
 void validate(const Material& material, Model model);
+// The part of validate that needs no model: the bar wave speed sqrt(E / rho), which sets
+// the stable step Dp / c (Eq. 15), must lie in [kMinWaveSpeed, kMaxWaveSpeed].
+inline constexpr double kMinWaveSpeed = 1e-3;       // [m/s]
+inline constexpr double kMaxWaveSpeed = 299792458;  // [m/s], the speed of light
+void validate_wave_speed(const Material& material);
 
 // The inputs for which the band cell of the energy-consistent regularisation
 // (regularization.hpp, docs/theory.md §5) can be followed to separation: Poisson's ratio in

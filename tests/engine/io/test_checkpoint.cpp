@@ -153,6 +153,67 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   CHECK(message(*plate_simulation(), &far).find("was written with dt = ") != std::string::npos);
 }
 
+TEST_CASE("a checkpoint of another material names the values that differ") {
+  const auto contains = [](const std::string& text, const std::string& part) {
+    const bool found = text.find(part) != std::string::npos;
+    if (!found) MESSAGE(text);
+    return found;
+  };
+  TempDir dir("ckpt_material");
+  const auto simulation = [](const Material& m) {
+    return std::make_unique<Simulation>(test::block_body(Model::PlaneStress, m, 1e-3, 12, 8));
+  };
+  const Material mine = test::concrete(true);
+  auto sim = simulation(mine);
+  sim->step(3);
+  const std::string path = dir.file("c.h5");
+  write_checkpoint(path, make_checkpoint(*sim));
+  const Checkpoint c = read_checkpoint(path);
+  const auto message = [&](const Material& m, const Checkpoint& k) {
+    auto other = simulation(m);
+    try {
+      restore_checkpoint(*other, k, path);
+    } catch (const Error& e) {
+      CHECK(other->step_count() == 0);
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  CHECK(message(mine, c) == "no error");
+  // It named the operators, by two equal counts ("checkpoint: 172 bonds; this simulation:
+  // 172 bonds"): the material sets them, and the message names its values.
+  Material stiffer = mine, stronger = mine, denser = mine;
+  stiffer.E = 30e9;
+  stronger.strength = 5e6;
+  denser.rho = 2500;
+  CHECK(message(stiffer, c) ==
+        "checkpoint '" + path + "' does not belong to this simulation: its material differs: E = "
+        "3.2e+10 Pa in the checkpoint, 3e+10 Pa in this simulation; its parameters and "
+        "operators differ too. Restore it into a simulation built by the same script with the same "
+        "parameters");
+  CHECK(contains(message(stronger, c),
+                 "its material differs: strength = 4500000 Pa in the checkpoint, 5e+06 Pa in this simulation"));
+  CHECK(contains(message(denser, c), "its material differs: rho = 2450 kg/m^3 in the checkpoint, 2500 kg/m^3"));
+  // A checkpoint of an older lpm describes the material by E and nu only, to 6 digits: the
+  // message says that the difference lies in what it does not record, and 6 digits of nu =
+  // 1/3 agree with all of them.
+  Material third = mine, third_stronger = mine;
+  third.nu = third_stronger.nu = 1.0 / 3.0;
+  third_stronger.strength = 5e6;
+  auto sim3 = simulation(third);
+  Checkpoint old = make_checkpoint(*sim3);
+  for (auto& part : old.fingerprint)
+    if (part.name == "material") part.description = "E = 3.2e+10 Pa, nu = 0.333333";
+  CHECK(message(third, old) == "no error");
+  CHECK(contains(message(third_stronger, old),
+                 "its material differs (checkpoint: E = 3.2e+10 Pa, nu = 0.333333; this simulation: E = "
+                 "3.2e+10 Pa, nu = 0.3333333333333333, rho = 2450 kg/m^3, strength = 5e+06 Pa, Gf = 3 "
+                 "J/m^2): the values the checkpoint records agree, so one of rho, strength, Gf differs"));
+  Material third_stiffer = third;
+  third_stiffer.E = 30e9;
+  CHECK(contains(message(third_stiffer, old), "its material differs: E = 3.2e+10 Pa in the checkpoint, 3e+10 Pa"));
+}
+
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {
   TempDir dir("ckpt_files");
   auto sim = plate_simulation();

@@ -223,6 +223,32 @@ TEST_CASE("model names round-trip and unknown names are refused") {
                        lpm::Error);
 }
 
+TEST_CASE("a material whose wave speed no solid has is refused (its stable step is absurd)") {
+  // sqrt(E / rho) must lie in [kMinWaveSpeed, kMaxWaveSpeed] = [1 mm/s, the speed of light]:
+  // rho = 1e300 gave dt = 4e141 s (Eq. 15), E = 1e300 one of 1e-152 s.
+  Material m = concrete(true);
+  for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
+    m.rho = 1e300;
+    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("wave speed sqrt(E/rho) = 1.78885e-145 m/s"),
+                         lpm::Error);
+    m.rho = 2450.0;
+    m.E = 1e300;
+    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("outside what a solid can have"), lpm::Error);
+    // Either side of each bound, by 0.1% in the speed (E = c^2 rho).
+    const auto E_for = [&](double c) { return c * c * m.rho; };
+    m.E = E_for(0.999 * kMaxWaveSpeed);
+    CHECK_NOTHROW(validate(m, model));
+    m.E = E_for(1.001 * kMaxWaveSpeed);
+    CHECK_THROWS_AS(validate(m, model), lpm::Error);
+    m.E = E_for(1.001 * kMinWaveSpeed);
+    CHECK_NOTHROW(validate(m, model));
+    m.E = E_for(0.999 * kMinWaveSpeed);
+    CHECK_THROWS_AS(validate(m, model), lpm::Error);
+    m.E = concrete(true).E;
+  }
+  CHECK(kMaxWaveSpeed == 299792458.0);
+}
+
 TEST_CASE("invalid materials are refused with a message naming the value") {
   CHECK_NOTHROW(validate(steel(true), Model::PlaneStress));
   CHECK_NOTHROW(validate(concrete(true), Model::ThreeD));
