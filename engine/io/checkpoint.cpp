@@ -430,7 +430,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
 }
 
 namespace {
-// The "name = value" items of a part's description ("E = 3.2e+10 Pa, nu = 0.2"), in order.
+// The "name = value" items of a part's description ("E = 3.2e+10 Pa, nu = 0.2"), in order;
+// an item without a name ("1600 particles") has the name "".
 std::vector<std::pair<std::string, std::string>> named_items(const std::string& about) {
   std::vector<std::pair<std::string, std::string>> items;
   for (std::size_t at = 0; at <= about.size();) {
@@ -438,7 +439,10 @@ std::vector<std::pair<std::string, std::string>> named_items(const std::string& 
     if (end == std::string::npos) end = about.size();
     const std::string item = about.substr(at, end - at);
     const std::size_t eq = item.find(" = ");
-    if (eq != std::string::npos) items.emplace_back(item.substr(0, eq), item.substr(eq + 3));
+    if (eq != std::string::npos)
+      items.emplace_back(item.substr(0, eq), item.substr(eq + 3));
+    else
+      items.emplace_back("", item);  // "1600 particles": compared by position
     at = end + 2;
   }
   return items;
@@ -462,15 +466,33 @@ std::string difference(const FingerprintPart& saved, const FingerprintPart& mine
   const auto find = [&](const std::string& name) {
     return std::find_if(theirs.begin(), theirs.end(), [&](const auto& i) { return i.first == name; });
   };
+  const auto unnamed = [](const auto& items) {
+    std::vector<std::string> v;
+    for (const auto& i : items)
+      if (i.first.empty()) v.push_back(i.second);
+    return v;
+  };
+  const std::vector<std::string> their_unnamed = unnamed(theirs), our_unnamed = unnamed(ours);
   std::string values, unrecorded;
+  const auto add = [&](const std::string& name, const std::string& saved_value, const std::string& value) {
+    values += (values.empty() ? ": " : "; ") + (name.empty() ? "" : name + " = ") + saved_value +
+              " in the checkpoint, " + value + " in this simulation";
+  };
   for (const auto& item : ours)
-    if (find(item.first) == theirs.end()) unrecorded += (unrecorded.empty() ? "" : ", ") + item.first;
+    if (!item.first.empty() && find(item.first) == theirs.end())
+      unrecorded += (unrecorded.empty() ? "" : ", ") + item.first;
+  if (their_unnamed.size() == our_unnamed.size()) {
+    for (std::size_t k = 0; k < our_unnamed.size(); ++k)
+      if (their_unnamed[k] != our_unnamed[k]) add("", their_unnamed[k], our_unnamed[k]);
+  } else {
+    // Another number of conditions or the like: both descriptions say it.
+    return " (checkpoint: " + saved.description + "; this simulation: " + mine.description + ")";
+  }
   for (const auto& [name, value] : ours) {
     const auto it = find(name);
-    if (it == theirs.end() || it->second == value) continue;
+    if (name.empty() || it == theirs.end() || it->second == value) continue;
     if (!unrecorded.empty() && six_digits(it->second) == six_digits(value)) continue;
-    values += (values.empty() ? ": " : "; ") + name + " = " + it->second + " in the checkpoint, " +
-              value + " in this simulation";
+    add(name, it->second, value);
   }
   if (!values.empty()) return values;
   std::string text = " (checkpoint: " + saved.description + "; this simulation: " + mine.description + ")";

@@ -104,7 +104,8 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   CHECK(message(*faster).find("its boundary differs") != std::string::npos);
   CHECK(faster->step_count() == 0);  // unchanged
   auto larger = plate_simulation(2.0, 41);  // another lattice
-  CHECK(message(*larger).find("its lattice differs (checkpoint: 1600 particles") != std::string::npos);
+  CHECK(message(*larger).find("its lattice differs: 1600 particles in the checkpoint, 1681 particles in "
+                              "this simulation; its ") != std::string::npos);
   auto untracked = std::make_unique<Simulation>(damaging_plate(40, 2.0));
   CHECK(message(*untracked).find("its trackers differs") != std::string::npos);
   SimulationOptions paper;
