@@ -163,10 +163,12 @@ std::string not_a_script(const std::string& path) {
   const std::size_t n = std::fread(head, 1, sizeof head, f);
   std::fclose(f);
   const std::string text(head, n);
-  if (text.rfind("\x89HDF\r\n\x1a\n", 0) == 0) return "it is an HDF5 file: give the case's .lua file";
+  if (text.rfind("\x89HDF\r\n\x1a\n", 0) == 0)
+    return "it is an HDF5 file: give the case's .lua file";
   if (text.rfind(LUA_SIGNATURE, 0) == 0) return "it is compiled Lua; lpm runs source only";
   const std::size_t nul = text.find('\0');
-  if (nul != std::string::npos) return "it holds binary data: a NUL byte at offset " + std::to_string(nul);
+  if (nul != std::string::npos)
+    return "it holds binary data: a NUL byte at offset " + std::to_string(nul);
   return "";
 }
 }  // namespace

@@ -1,11 +1,11 @@
 // The `lpm` executable: runs a Lua case, or opens the console on one.
 #include <unistd.h>
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "engine/core/parallel.hpp"
@@ -173,9 +173,10 @@ int parse_threads(const std::string& value, int* threads) {
 
 // " (did you mean '--threads'?)" for a mistyped option, by its name before any '='.
 std::string option_hint(const std::string& option) {
-  static const std::vector<std::string> options{"--threads", "--quiet", "--allow-unused", "--profile",
-                                                "--help", "--version"};
-  const std::string guess = lpm::scripting::closest_name(option.substr(0, option.find('=')), options);
+  static const std::vector<std::string> options{"--threads", "--quiet", "--allow-unused",
+                                                "--profile", "--help",  "--version"};
+  const std::string guess =
+      lpm::scripting::closest_name(option.substr(0, option.find('=')), options);
   return guess.empty() ? "" : " (did you mean '" + guess + "'?)";
 }
 

@@ -279,9 +279,9 @@ Index Simulation::steps_until(double t_end) const {
   // negative count, and a run of no steps).
   const double steps = std::ceil(remaining / dt_ - 1e-9);
   if (!(steps <= static_cast<double>(kMaxSteps - step_count_)))
-    throw Error(detail::concat("t_end = ", t_end, " s lies ", steps, " steps of dt = ", dt_,
-                               " s ahead of t = ", time_, " s: a run takes at most 2^53 = ",
-                               double(kMaxSteps), " steps (docs/lua-api.md, sim:run)"));
+    throw Error(detail::concat(
+        "t_end = ", t_end, " s lies ", steps, " steps of dt = ", dt_, " s ahead of t = ", time_,
+        " s: a run takes at most 2^53 = ", double(kMaxSteps), " steps (docs/lua-api.md, sim:run)"));
   return static_cast<Index>(steps);
 }
 
@@ -664,12 +664,13 @@ int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3>
   const double slack = 1e-6 * body_.spacing();  // round-off of an origin computed on the edge
   for (int a = 0; a < dim; ++a) {
     if (!std::isfinite(origin[a]))
-      throw OptionError("origin", detail::concat("xyz"[a], " = ", std::isnan(origin[a]) ? "nan" : "inf",
-                                                 ": a finite point of the body expected"));
+      throw OptionError("origin",
+                        detail::concat("xyz"[a], " = ", std::isnan(origin[a]) ? "nan" : "inf",
+                                       ": a finite point of the body expected"));
     if (!(origin[a] >= box[a] - slack && origin[a] <= box[dim + a] + slack))
-      throw OptionError("origin", detail::concat("xyz"[a], " = ", origin[a],
-                                                 " m lies outside the body's box, ", "xyz"[a], " in [",
-                                                 box[a], ", ", box[dim + a], "] m"));
+      throw OptionError(
+          "origin", detail::concat("xyz"[a], " = ", origin[a], " m lies outside the body's box, ",
+                                   "xyz"[a], " in [", box[a], ", ", box[dim + a], "] m"));
   }
   CrackTrackerOptions o;
   o.path_spacing = path_spacing.value_or(kDefaultPathSpacing * body_.spacing());
@@ -920,9 +921,10 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     p.whole.value(m.fracture_energy.value_or(-1.0));
     // Every value the hash covers, each as "name = value unit" in the shortest text that
     // reads back exactly: restore_checkpoint names the values that differ.
-    about[kMaterial] = "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
-                       " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
-                       ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
+    about[kMaterial] =
+        "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
+        " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
+        ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
   }
   {
     PartHash& p = h[kParameters];

@@ -244,14 +244,21 @@ std::string not_a_file(const std::string& path) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   switch (st.type()) {
-    case fs::file_type::regular: return "";
-    case fs::file_type::not_found: return "no such file";
-    case fs::file_type::directory: return "it is a directory, not a checkpoint file";
+    case fs::file_type::regular:
+      return "";
+    case fs::file_type::not_found:
+      return "no such file";
+    case fs::file_type::directory:
+      return "it is a directory, not a checkpoint file";
     case fs::file_type::character:
-    case fs::file_type::block: return "it is a device, not a checkpoint file";
-    case fs::file_type::fifo: return "it is a FIFO, not a checkpoint file";
-    case fs::file_type::socket: return "it is a socket, not a checkpoint file";
-    default: return ec ? "cannot look at it: " + ec.message() : "not a regular file";
+    case fs::file_type::block:
+      return "it is a device, not a checkpoint file";
+    case fs::file_type::fifo:
+      return "it is a FIFO, not a checkpoint file";
+    case fs::file_type::socket:
+      return "it is a socket, not a checkpoint file";
+    default:
+      return ec ? "cannot look at it: " + ec.message() : "not a regular file";
   }
 }
 
@@ -260,15 +267,18 @@ std::string not_a_file(const std::string& path) {
 // <sigma_1> from 0, Eq. 5), +inf only where D = 1 (sim:set's inverse of Eq. 5 at D = 1).
 // Particles are numbered from 1 in the whole body's order (the rows start at first).
 void check_values(const SimulationState& s, int dim, Index first, const std::string& where) {
-  const auto bad = [&](const std::string& set, const std::string& at, double value, const char* rule) {
+  const auto bad = [&](const std::string& set, const std::string& at, double value,
+                       const char* rule) {
     throw Error(detail::concat(where, ": ", set, " holds ", value, " at ", at, " (", rule,
                                "): the file is damaged or was edited; it is not restored"));
   };
   const auto particle = [&](Index row) { return "particle " + std::to_string(first + row + 1); };
   for (Index i = 0; i < s.u.size(); ++i)
-    if (!std::isfinite(s.u[i])) bad("dataset /state/u", particle(i / dim), s.u[i], "finite expected");
+    if (!std::isfinite(s.u[i]))
+      bad("dataset /state/u", particle(i / dim), s.u[i], "finite expected");
   for (Index i = 0; i < s.v.size(); ++i)
-    if (!std::isfinite(s.v[i])) bad("dataset /state/v", particle(i / dim), s.v[i], "finite expected");
+    if (!std::isfinite(s.v[i]))
+      bad("dataset /state/v", particle(i / dim), s.v[i], "finite expected");
   for (Index i = 0; i < s.D.size(); ++i)
     if (!(s.D[i] >= 0.0 && s.D[i] <= 1.0))
       bad("dataset /state/damage", particle(i), s.D[i], "damage lies in [0, 1]");
@@ -280,7 +290,8 @@ void check_values(const SimulationState& s, int dim, Index first, const std::str
   }
   for (std::size_t i = 0; i < s.boundary.size(); ++i)
     if (!std::isfinite(s.boundary[i]))
-      bad("dataset /state/boundary", "entry " + std::to_string(i + 1), s.boundary[i], "finite expected");
+      bad("dataset /state/boundary", "entry " + std::to_string(i + 1), s.boundary[i],
+          "finite expected");
   if (!std::isfinite(s.external_work))
     bad("attribute external_work of /state", "its value", s.external_work, "finite expected");
 }
@@ -464,7 +475,8 @@ std::string six_digits(const std::string& value) {
 std::string difference(const FingerprintPart& saved, const FingerprintPart& mine) {
   const auto theirs = named_items(saved.description), ours = named_items(mine.description);
   const auto find = [&](const std::string& name) {
-    return std::find_if(theirs.begin(), theirs.end(), [&](const auto& i) { return i.first == name; });
+    return std::find_if(theirs.begin(), theirs.end(),
+                        [&](const auto& i) { return i.first == name; });
   };
   const auto unnamed = [](const auto& items) {
     std::vector<std::string> v;
@@ -474,7 +486,8 @@ std::string difference(const FingerprintPart& saved, const FingerprintPart& mine
   };
   const std::vector<std::string> their_unnamed = unnamed(theirs), our_unnamed = unnamed(ours);
   std::string values, unrecorded;
-  const auto add = [&](const std::string& name, const std::string& saved_value, const std::string& value) {
+  const auto add = [&](const std::string& name, const std::string& saved_value,
+                       const std::string& value) {
     values += (values.empty() ? ": " : "; ") + (name.empty() ? "" : name + " = ") + saved_value +
               " in the checkpoint, " + value + " in this simulation";
   };
@@ -495,7 +508,8 @@ std::string difference(const FingerprintPart& saved, const FingerprintPart& mine
     add(name, it->second, value);
   }
   if (!values.empty()) return values;
-  std::string text = " (checkpoint: " + saved.description + "; this simulation: " + mine.description + ")";
+  std::string text =
+      " (checkpoint: " + saved.description + "; this simulation: " + mine.description + ")";
   if (!unrecorded.empty())
     text += ": the values the checkpoint records agree, so one of " + unrecorded +
             " differs, which the older lpm that wrote it did not record";
@@ -510,7 +524,8 @@ void restore_checkpoint(Simulation& sim, const Checkpoint& c, const std::string&
   const auto mine = sim.fingerprint(c.time);
   // Every part that differs, reported by the first of them in this order: the lattice and
   // the material set the operators, the parameters (H_S, dt) and the trackers' bounds too.
-  static const char* const order[] = {"lattice", "material", "parameters", "boundary", "trackers", "operators"};
+  static const char* const order[] = {"lattice",  "material", "parameters",
+                                      "boundary", "trackers", "operators"};
   std::vector<std::pair<const FingerprintPart*, const FingerprintPart*>> differ;
   for (const auto& p : c.fingerprint) {
     const FingerprintPart* match = nullptr;

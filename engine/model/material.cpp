@@ -83,9 +83,10 @@ void validate_band_cell(const Material& m, Model model, double spacing) {
 void validate_wave_speed(const Material& m) {
   const double c = std::sqrt(m.E / m.rho);
   LPM_REQUIRE(c >= kMinWaveSpeed && c <= kMaxWaveSpeed, "E = ", m.E, " Pa and rho = ", m.rho,
-              " kg/m^3 give a wave speed sqrt(E/rho) = ", c, " m/s, outside what a solid can have [",
-              kMinWaveSpeed, ", ", kMaxWaveSpeed, "] m/s (the speed of light), and a stable step ",
-              "Dp/c of ", 1e-3 / c, " s at Dp = 1 mm; check E and rho (SI units: Pa, kg/m^3)");
+              " kg/m^3 give a wave speed sqrt(E/rho) = ", c,
+              " m/s, outside what a solid can have [", kMinWaveSpeed, ", ", kMaxWaveSpeed,
+              "] m/s (the speed of light), and a stable step ", "Dp/c of ", 1e-3 / c,
+              " s at Dp = 1 mm; check E and rho (SI units: Pa, kg/m^3)");
 }
 
 BondStiffness bond_stiffness(const Material& m, Model model, double spacing, double thickness) {

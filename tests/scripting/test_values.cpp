@@ -3,11 +3,10 @@
 // materials whose stable step is absurd, parameters that overflow to inf, damaged or
 // foreign checkpoints, restart= paths that are no file; suggestions for transposed letters
 // and mistyped options; a binary file given as the case.
+#include <hdf5.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <unistd.h>
-
-#include <hdf5.h>
 
 #include "support.hpp"
 
@@ -59,7 +58,8 @@ TEST_CASE("a t_end or step count no run can reach is refused, not run as 0 steps
   check_error(lua, "sim:run{t_end = 1e300}",
               "bad argument #1 to 'run' (field 't_end': t_end = 1e+300 s lies 4.61069e+306 steps "
               "of dt = 2.16887e-07 s ahead of t = 0 s: a run takes at most 2^53");
-  check_error(lua, "sim:run{t_end = 1e13}", "(field 't_end': t_end = 1e+13 s lies 4.61069e+19 steps");
+  check_error(lua, "sim:run{t_end = 1e13}",
+              "(field 't_end': t_end = 1e+13 s lies 4.61069e+19 steps");
   CHECK(eval(lua, "sim.step_count") == 0);
   // A step count past 2^53 ran (for ever); here a callback stops it after one step if so.
   run_ok(lua, "sim2 = lpm.simulation{body = body}\nsim2:on_step(1, function(s) s:stop() end)");
@@ -69,7 +69,8 @@ TEST_CASE("a t_end or step count no run can reach is refused, not run as 0 steps
   CHECK(eval(lua, "sim.step_count") == 5);
   // Intervals of the output: 1e300 s gave a row, frame or checkpoint every step.
   check_error(lua, "sim:output{file = 'x.h5', every = 1e300}",
-              "(field 'every': 1e+300 s is 4.61069e+306 steps of dt = 2.16887e-07 s, more than a run takes");
+              "(field 'every': 1e+300 s is 4.61069e+306 steps of dt = 2.16887e-07 s, more than a "
+              "run takes");
   check_error(lua, "sim:output{file = 'x.h5', fields = {}, series_every = 1e300}",
               "(field 'series_every': 1e+300 s is");
   check_error(lua, "sim:output{file = 'x.h5', fields = {}, checkpoint_every = 1e300}",
@@ -80,9 +81,10 @@ TEST_CASE("a crack tracker's origin outside the body or not finite is refused") 
   Interpreter lua;
   with_sim(lua);
   // The body's box is [0, 0.010] x [0, 0.005]: an origin at x = 7 m gave a 7 m crack.
-  check_error(lua, "sim:crack_tracker{name = 'a', origin = {7, 0.0025}, region = all}",
-              "bad argument #1 to 'crack_tracker' (field 'origin': x = 7 m lies outside the body's box, "
-              "x in [0, 0.01] m)");
+  check_error(
+      lua, "sim:crack_tracker{name = 'a', origin = {7, 0.0025}, region = all}",
+      "bad argument #1 to 'crack_tracker' (field 'origin': x = 7 m lies outside the body's box, "
+      "x in [0, 0.01] m)");
   check_error(lua, "sim:crack_tracker{name = 'a', origin = {0.005, -1e-3}, region = all}",
               "(field 'origin': y = -0.001 m lies outside the body's box, y in [0, 0.005] m)");
   check_error(lua, "sim:crack_tracker{name = 'a', origin = {0 / 0, 0.0025}, region = all}",
@@ -96,13 +98,17 @@ TEST_CASE("a crack tracker's origin outside the body or not finite is refused") 
 TEST_CASE("a material whose wave speed no solid has is refused at lpm.material") {
   Interpreter lua;
   // rho = 1e300 gave a stable step of 4e141 s; E = 1e300 one of 1e-152 s.
-  check_error(lua, "lpm.material{E = 32e9, nu = 0.2, rho = 1e300}",
-              "bad argument #1 to 'material' (field 'rho': E = 3.2e+10 Pa and rho = 1e+300 kg/m^3 give "
-              "a wave speed sqrt(E/rho) = 1.78885e-145 m/s, outside what a solid can have [0.001, "
-              "2.99792e+08] m/s");
-  check_error(lua, "lpm.material{E = 1e300, nu = 0.2, rho = 2450}", "wave speed sqrt(E/rho) = 2.02031e+148 m/s");
-  check_error(lua, "lpm.body{spacing = 1e-3, box = {0, 0, 1e-2, 1e-2}, material = {E = 1, nu = 0, rho = 1e7}}",
-              "(field 'material': field 'rho': E = 1 Pa and rho = 1e+07 kg/m^3");
+  check_error(
+      lua, "lpm.material{E = 32e9, nu = 0.2, rho = 1e300}",
+      "bad argument #1 to 'material' (field 'rho': E = 3.2e+10 Pa and rho = 1e+300 kg/m^3 give "
+      "a wave speed sqrt(E/rho) = 1.78885e-145 m/s, outside what a solid can have [0.001, "
+      "2.99792e+08] m/s");
+  check_error(lua, "lpm.material{E = 1e300, nu = 0.2, rho = 2450}",
+              "wave speed sqrt(E/rho) = 2.02031e+148 m/s");
+  check_error(
+      lua,
+      "lpm.body{spacing = 1e-3, box = {0, 0, 1e-2, 1e-2}, material = {E = 1, nu = 0, rho = 1e7}}",
+      "(field 'material': field 'rho': E = 1 Pa and rho = 1e+07 kg/m^3");
   // The softest and the stiffest solids pass: a gel, diamond, and a dimensionless E = rho = 1.
   run_ok(lua, "lpm.material{E = 1, nu = 0.45, rho = 1000}");
   run_ok(lua, "lpm.material{E = 1.05e12, nu = 0.1, rho = 3510}");
@@ -115,7 +121,8 @@ TEST_CASE("a parameter that overflows to inf is refused as inf is") {
   Interpreter lua(options);
   CHECK(contains(run_error(lua, "lpm.param('big', 1)"),
                  "parameter big=1e400: the number is too large for a double (it reads as inf)"));
-  CHECK(contains(run_error(lua, "lpm.param('small')"), "parameter small=-1e400: the number is too large"));
+  CHECK(contains(run_error(lua, "lpm.param('small')"),
+                 "parameter small=-1e400: the number is too large"));
   CHECK(contains(run_error(lua, "lpm.param('word', 1)"), "parameter word=inf: a number expected"));
   CHECK(eval(lua, "lpm.param('fine', 1)") == 1e300);
 }
@@ -126,11 +133,14 @@ TEST_CASE("a tracker's default speed window at a tiny dt names dt") {
                   "all = body:point_set(function() return true end)\n"
                   "sim = lpm.simulation{body = body, dt = 1e-15}\n");
   // It blamed the speed window alone ("speed_window 2e-06 s spans 2e+09 steps").
-  check_error(lua, "sim:crack_tracker{name = 'a', origin = {0.005, 0.0025}, region = all}",
-              "(field 'speed_window': the default speed_window, 2e-06 s, spans 2e+09 steps of the time "
-              "step dt = 1e-15 s; a window holds at most 100000 steps: give speed_window <= 1e-10 s, or "
-              "a larger dt)");
-  run_ok(lua, "sim:crack_tracker{name = 'a', origin = {0.005, 0.0025}, region = all, speed_window = 1e-10}");
+  check_error(
+      lua, "sim:crack_tracker{name = 'a', origin = {0.005, 0.0025}, region = all}",
+      "(field 'speed_window': the default speed_window, 2e-06 s, spans 2e+09 steps of the time "
+      "step dt = 1e-15 s; a window holds at most 100000 steps: give speed_window <= 1e-10 s, or "
+      "a larger dt)");
+  run_ok(lua,
+         "sim:crack_tracker{name = 'a', origin = {0.005, 0.0025}, region = all, speed_window = "
+         "1e-10}");
 }
 
 TEST_CASE("suggestions for transposed letters") {
@@ -159,8 +169,9 @@ TEST_CASE("a restored checkpoint whose values no run holds is refused, naming th
       {"damage", 5.0, "dataset /state/damage holds 5 at particle 8 (damage lies in [0, 1])"},
       {"damage", -0.5, "dataset /state/damage holds -0.5 at particle 8"},
       {"stress_history", -1.0, "dataset /state/stress_history holds -1 at particle 8"},
-      {"stress_history", INFINITY, "dataset /state/stress_history holds inf at particle 8 (the history "
-                                   "of Eq. 5 is >= 0, and infinite only where D = 1)"},
+      {"stress_history", INFINITY,
+       "dataset /state/stress_history holds inf at particle 8 (the history "
+       "of Eq. 5 is >= 0, and infinite only where D = 1)"},
   };
   for (const Edit& e : edits) {
     const std::string bad = dir / "bad.h5";
@@ -181,14 +192,16 @@ TEST_CASE("restart= and sim:restore with a directory, FIFO or device say what it
   CHECK(contains(run_error(lua, "sim:restore('" + dir.path().string() + "')"),
                  "': it is a directory, not a checkpoint file"));
   REQUIRE(::mkfifo((dir / "fifo").c_str(), 0600) == 0);
-  CHECK(contains(run_error(lua, "sim:restore('" + (dir / "fifo") + "')"), "': it is a FIFO, not a checkpoint file"));
+  CHECK(contains(run_error(lua, "sim:restore('" + (dir / "fifo") + "')"),
+                 "': it is a FIFO, not a checkpoint file"));
   CHECK(contains(run_error(lua, "sim:restore('" + (dir / "none.h5") + "')"), "': no such file"));
   // restart= reads the checkpoint at the sim:output it continues.
   const std::string script = dir / "case.lua";
   write_file(script, std::string(kSmallBody) +
                          "sim = lpm.simulation{body = body}\n"
                          "sim:output{file = 'run.h5', fields = {}}\n");
-  Child c = run_lpm({"-q", "run", script, "restart=" + dir.path().string()}, "", dir.path().string());
+  Child c =
+      run_lpm({"-q", "run", script, "restart=" + dir.path().string()}, "", dir.path().string());
   CHECK(c.status == 1);
   CHECK(contains(c.err, "case.lua:6: checkpoint '" + dir.path().string() + "': it is a directory"));
   if (::geteuid() != 0) {
@@ -213,10 +226,13 @@ TEST_CASE("a mistyped option gets a suggestion, a binary case is not a Lua scrip
   // A binary file gave a Lua syntax error ("unexpected symbol near ...").
   TempDir dir;
   const std::string binary = dir / "case.lua";
-  write_file(binary, std::string("\x7f" "ELF\x02\x01\x01\0\0\0junk", 14));
+  write_file(binary, std::string("\x7f"
+                                 "ELF\x02\x01\x01\0\0\0junk",
+                                 14));
   c = run_lpm({"run", binary});
   CHECK(c.status == 1);
-  CHECK(contains(c.err, binary + ": not a Lua script (it holds binary data: a NUL byte at offset 7)"));
+  CHECK(contains(c.err,
+                 binary + ": not a Lua script (it holds binary data: a NUL byte at offset 7)"));
   // A run file or checkpoint given as the case: HDF5's signature opens it.
   const std::string h5 = dir / "run.h5";
   write_file(h5, std::string("\x89HDF\r\n\x1a\n\0\0\0\0", 12));

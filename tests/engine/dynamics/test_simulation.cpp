@@ -669,7 +669,8 @@ TEST_CASE("1 vs 2 threads: a damaging run gives the same results") {
 TEST_CASE("step counts past 2^53 and tracker origins outside the body are refused") {
   Simulation sim(block_body(Model::PlaneStress, lpm::test::concrete(true), 1e-3, 10, 5));
   // 1e300 s is ~5e305 steps: the cast to Index gave a negative count, a run of 0 steps.
-  CHECK_THROWS_WITH_AS(sim.steps_until(1e300), doctest::Contains("a run takes at most 2^53"), Error);
+  CHECK_THROWS_WITH_AS(sim.steps_until(1e300), doctest::Contains("a run takes at most 2^53"),
+                       Error);
   CHECK_THROWS_WITH_AS(sim.steps_until(1e13), doctest::Contains("t_end = 1e+13 s lies"), Error);
   {
     // A count past 2^53 ran (for ever): a boundary function that throws after t = 0 ends
@@ -681,15 +682,18 @@ TEST_CASE("step counts past 2^53 and tracker origins outside the body are refuse
                        return 0.0;
                      }));
     Simulation stepping(std::move(body));
-    CHECK_THROWS_WITH_AS(stepping.step(kMaxSteps + 1), doctest::Contains("goes past the most steps"), Error);
+    CHECK_THROWS_WITH_AS(stepping.step(kMaxSteps + 1),
+                         doctest::Contains("goes past the most steps"), Error);
     CHECK(stepping.step_count() == 0);
   }
   CHECK(sim.steps_until(1e-6) == static_cast<Index>(std::ceil(1e-6 / sim.dt() - 1e-9)));
   CHECK(sim.step_count() == 0);
   const SetId all = sim.add_set([](const double*) { return true; });
   // The box is [0, 0.01] x [0, 0.005]: an origin at 7 m made a first tip move of 7 m.
-  for (const std::array<double, 3> origin :
-       {std::array<double, 3>{7.0, 0.0025, 0}, {0.005, -1e-3, 0}, {NAN, 0.0025, 0}, {0.005, INFINITY, 0}})
+  for (const std::array<double, 3> origin : {std::array<double, 3>{7.0, 0.0025, 0},
+                                             {0.005, -1e-3, 0},
+                                             {NAN, 0.0025, 0},
+                                             {0.005, INFINITY, 0}})
     CHECK_THROWS_AS(sim.add_crack_tracker("t", origin, all), OptionError);
   CHECK(sim.crack_tracker_count() == 0);
   CHECK(sim.add_crack_tracker("edge", {0.01, 0.0, 0.0}, all) == 0);  // on the box's corner

@@ -104,8 +104,9 @@ TEST_CASE("a checkpoint refuses a simulation built differently, naming what diff
   CHECK(message(*faster).find("its boundary differs") != std::string::npos);
   CHECK(faster->step_count() == 0);  // unchanged
   auto larger = plate_simulation(2.0, 41);  // another lattice
-  CHECK(message(*larger).find("its lattice differs: 1600 particles in the checkpoint, 1681 particles in "
-                              "this simulation; its ") != std::string::npos);
+  CHECK(message(*larger).find(
+            "its lattice differs: 1600 particles in the checkpoint, 1681 particles in "
+            "this simulation; its ") != std::string::npos);
   auto untracked = std::make_unique<Simulation>(damaging_plate(40, 2.0));
   CHECK(message(*untracked).find("its trackers differs") != std::string::npos);
   SimulationOptions paper;
@@ -188,13 +189,17 @@ TEST_CASE("a checkpoint of another material names the values that differ") {
   stronger.strength = 5e6;
   denser.rho = 2500;
   CHECK(message(stiffer, c) ==
-        "checkpoint '" + path + "' does not belong to this simulation: its material differs: E = "
-        "3.2e+10 Pa in the checkpoint, 3e+10 Pa in this simulation; its parameters and "
-        "operators differ too. Restore it into a simulation built by the same script with the same "
-        "parameters");
+        "checkpoint '" + path +
+            "' does not belong to this simulation: its material differs: E = "
+            "3.2e+10 Pa in the checkpoint, 3e+10 Pa in this simulation; its parameters and "
+            "operators differ too. Restore it into a simulation built by the same script with the "
+            "same "
+            "parameters");
   CHECK(contains(message(stronger, c),
-                 "its material differs: strength = 4500000 Pa in the checkpoint, 5e+06 Pa in this simulation"));
-  CHECK(contains(message(denser, c), "its material differs: rho = 2450 kg/m^3 in the checkpoint, 2500 kg/m^3"));
+                 "its material differs: strength = 4500000 Pa in the checkpoint, 5e+06 Pa in this "
+                 "simulation"));
+  CHECK(contains(message(denser, c),
+                 "its material differs: rho = 2450 kg/m^3 in the checkpoint, 2500 kg/m^3"));
   // A checkpoint of an older lpm describes the material by E and nu only, to 6 digits: the
   // message says that the difference lies in what it does not record, and 6 digits of nu =
   // 1/3 agree with all of them.
@@ -206,13 +211,15 @@ TEST_CASE("a checkpoint of another material names the values that differ") {
   for (auto& part : old.fingerprint)
     if (part.name == "material") part.description = "E = 3.2e+10 Pa, nu = 0.333333";
   CHECK(message(third, old) == "no error");
-  CHECK(contains(message(third_stronger, old),
-                 "its material differs (checkpoint: E = 3.2e+10 Pa, nu = 0.333333; this simulation: E = "
-                 "3.2e+10 Pa, nu = 0.3333333333333333, rho = 2450 kg/m^3, strength = 5e+06 Pa, Gf = 3 "
-                 "J/m^2): the values the checkpoint records agree, so one of rho, strength, Gf differs"));
+  CHECK(contains(
+      message(third_stronger, old),
+      "its material differs (checkpoint: E = 3.2e+10 Pa, nu = 0.333333; this simulation: E = "
+      "3.2e+10 Pa, nu = 0.3333333333333333, rho = 2450 kg/m^3, strength = 5e+06 Pa, Gf = 3 "
+      "J/m^2): the values the checkpoint records agree, so one of rho, strength, Gf differs"));
   Material third_stiffer = third;
   third_stiffer.E = 30e9;
-  CHECK(contains(message(third_stiffer, old), "its material differs: E = 3.2e+10 Pa in the checkpoint, 3e+10 Pa"));
+  CHECK(contains(message(third_stiffer, old),
+                 "its material differs: E = 3.2e+10 Pa in the checkpoint, 3e+10 Pa"));
 }
 
 TEST_CASE("checkpoint files: atomic replacement, clear errors") {

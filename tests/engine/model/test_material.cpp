@@ -229,11 +229,13 @@ TEST_CASE("a material whose wave speed no solid has is refused (its stable step 
   Material m = concrete(true);
   for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
     m.rho = 1e300;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("wave speed sqrt(E/rho) = 1.78885e-145 m/s"),
+    CHECK_THROWS_WITH_AS(validate(m, model),
+                         doctest::Contains("wave speed sqrt(E/rho) = 1.78885e-145 m/s"),
                          lpm::Error);
     m.rho = 2450.0;
     m.E = 1e300;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("outside what a solid can have"), lpm::Error);
+    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("outside what a solid can have"),
+                         lpm::Error);
     // Either side of each bound, by 0.1% in the speed (E = c^2 rho).
     const auto E_for = [&](double c) { return c * c * m.rho; };
     m.E = E_for(0.999 * kMaxWaveSpeed);
