@@ -1,6 +1,7 @@
 #include "engine/model/regularization.hpp"
 
-#include <Eigen/Dense>
+#include "engine/model/band_cell.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -10,12 +11,15 @@
 
 namespace lpm {
 
-std::string to_string(Regularization r) { return r == Regularization::Energy ? "energy" : "paper"; }
+std::string to_string(Regularization r) {
+  return r == Regularization::Energy ? "energy" : r == Regularization::Isotropic ? "isotropic" : "paper";
+}
 
 Regularization regularization_from_string(const std::string& name) {
   if (name == "energy") return Regularization::Energy;
   if (name == "paper") return Regularization::Paper;
-  throw Error("unknown regularization '" + name + "' (expected 'energy' or 'paper')");
+  if (name == "isotropic") return Regularization::Isotropic;
+  throw Error("unknown regularization '" + name + "' (expected 'energy', 'isotropic' or 'paper')");
 }
 
 namespace {
@@ -31,7 +35,7 @@ struct Direction {
   bool up;       // dy = 1
 };
 
-class Cell {
+class Cell final : public BandCellModel {
  public:
   Cell(const Material& m, Model model, double a, int rows) : R_(rows), dim_(dimension(model)) {
     const BondStiffness s = bond_stiffness(m, model, a, 1.0);
@@ -81,12 +85,12 @@ class Cell {
     cprime_.resize(R_);
   }
 
-  int rows() const { return R_; }
-  double area() const { return area_; }
+  int rows() const override { return R_; }
+  double area() const override { return area_; }
 
   // Equilibrium for the damage D with the gap of the band (between rows band and band+1)
   // held at w: fills the gaps, dl, S, the force F and the Rankine stress of every particle.
-  void solve(const Eigen::VectorXd& D, int band, double w) {
+  void solve(const Eigen::VectorXd& D, int band, double w) override {
     // dW/dg_p = F for every p, eps = lateral_ F. The stiffness of the gaps is cyclic
     // tridiagonal (a gap couples to its neighbours through the rows' non-local sums); with
     // the band's gap held at w, the other R-1 gaps form an open chain, tridiagonal and
@@ -182,14 +186,14 @@ class Cell {
     }
   }
 
-  const Eigen::VectorXd& sigma1() const { return sigma1_; }
-  const Eigen::VectorXd& elongations() const { return dl_; }
-  const Eigen::VectorXd& nonlocal_sums() const { return S_; }
+  const Eigen::VectorXd& sigma1() const override { return sigma1_; }
+  const Eigen::VectorXd& elongations() const override { return dl_; }
+  const Eigen::VectorXd& nonlocal_sums() const override { return S_; }
 
   // sum_b k_b dl_b^2 dD_b + T/2 sum_I S_I^2 dD_I for the current state and a damage change.
-  double dissipation_rate(const Eigen::VectorXd& dD) const { return dissipation_rate(dD, dl_, S_); }
+  using BandCellModel::dissipation_rate;
   double dissipation_rate(const Eigen::VectorXd& dD, const Eigen::VectorXd& dl,
-                          const Eigen::VectorXd& S) const {
+                          const Eigen::VectorXd& S) const override {
     double e = 0;
     for (int p = 0; p < R_; ++p) {
       const int above = (p + 1) % R_;
@@ -221,14 +225,24 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   LPM_REQUIRE(opt.rows >= 6 && opt.rows % 2 == 0, "band cell rows = ", opt.rows,
               " must be even and >= 6");
   LPM_REQUIRE(opt.path_points >= 20, "band cell path_points must be >= 20");
+  if (oriented(opt)) return follow_band_path(*oriented_band_cell(m, model, a, opt.normal, opt.rows), m, H_S, opt);
+  Cell cell(m, model, a, opt.rows);
+  return follow_band_path(cell, m, H_S, opt);
+}
+
+BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, const BandCell& opt) {
   const double sU = *m.strength;
   // Eq. 5 in the history over the strength, x = sigma_t / sigma_U.
   const DamageLaw law = DamageLaw::with_H_S(1.0, H_S);
-  Cell cell(m, model, a, opt.rows);
   const int R = cell.rows(), band = R / 2 - 1;
   // The band's two rows are weaker by 1e-9, so that the band forms there and nowhere else.
   Eigen::VectorXd seed = Eigen::VectorXd::Ones(R);
-  seed[band] = seed[band + 1] = 1 + 1e-9;
+  // A band on one row (BandCell::centred_rows = 1) has only that row seeded; its mirror is
+  // about the row, p -> R - 2 - p (mod R), instead of about the gap, p -> R - 1 - p.
+  const bool on_row = opt.centred_rows == 1;
+  const int second = on_row ? band : band + 1;
+  auto mirror = [R, on_row](int p) { return on_row ? (2 * R - 2 - p) % R : R - 1 - p; };
+  seed[band] = seed[second] = 1 + 1e-9;
 
   // The peak: undamaged, the band rows reach the strength.
   Eigen::VectorXd D = Eigen::VectorXd::Zero(R), Dprev = D, dD(R);
@@ -253,11 +267,11 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   Eigen::VectorXd s(R), s_try(R), h_try(R), DD(R);
   std::vector<unsigned char> may_damage(R);
   std::vector<int> active;
-  // The band is kept symmetric about its centre line, row p mirroring row R-1-p: round-off
+  // The band is kept symmetric about its centre line, row p mirroring row mirror(p): round-off
   // would otherwise let one neighbour row take off and the band grow to one side, a second
   // mode as near neutral as the uniform one (docs/theory.md §5).
-  auto symmetric = [R](Eigen::VectorXd& v) {
-    for (int p = 0; p < R / 2; ++p) v[p] = v[R - 1 - p] = 0.5 * (v[p] + v[R - 1 - p]);
+  auto symmetric = [R, &mirror](Eigen::VectorXd& v) {
+    for (int p = 0; p < R / 2; ++p) v[p] = v[mirror(p)] = 0.5 * (v[p] + v[mirror(p)]);
   };
   // A step whose histories do not converge is halved (up to twice) and taken again. The
   // halvings are counted over the whole path too: a step that fails at every size would
@@ -276,7 +290,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
     // softening together, is an equilibrium too, and near it when the softening is slow.
     for (int p = 0; p < R; ++p)
       may_damage[p] = h_step[p] > 1 || h_step[(p + 1) % R] > 1 || h_step[(p + R - 1) % R] > 1 ||
-                      p == band || p == band + 1;
+                      p == band || p == second;
     auto stress_of = [&](const Eigen::VectorXd& hh, Eigen::VectorXd& ss) {
       for (int p = 0; p < R; ++p) DD[p] = law.damage(hh[p]);
       cell.solve(DD, band, w);
@@ -297,7 +311,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
     // grows nearly in proportion to the gap.
     const double x_target = law.history_for(Dt);
     h[band] = std::max(h[band], x_target);
-    h[band + 1] = std::max(h[band + 1], x_target);
+    h[second] = std::max(h[second], x_target);
     stress_of(h, s);
     double res = residual(h, s);
     int it = 0;
@@ -320,7 +334,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
           h_try = h;
           const double dh = 1e-7 * h[q];
           h_try[q] += dh;
-          h_try[R - 1 - q] += dh;
+          if (mirror(q) != q) h_try[mirror(q)] += dh;
           stress_of(h_try, s_try);
           for (int i = 0; i < na; ++i) J(i, jq) -= (s_try[active[i]] - s[active[i]]) / dh;
         }
@@ -328,7 +342,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
         for (int p = 0; p < R; ++p) h_try[p] = target(p, s[p]);
         for (int i = 0; i < na; ++i) {
           const int q = active[i];
-          h_try[q] = h_try[R - 1 - q] = std::max(h_step[q], h[q] + step[i]);
+          h_try[q] = h_try[mirror(q)] = std::max(h_step[q], h[q] + step[i]);
         }
         stress_of(h_try, s_try);
         const double res_try = residual(h_try, s_try);
@@ -380,6 +394,7 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   out.dissipation /= cell.area();
   out.ratio = out.dissipation / *m.fracture_energy;
   out.band_rows = D.sum();
+  out.damage.assign(D.data(), D.data() + R);
   return out;
 }
 

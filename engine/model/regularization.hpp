@@ -17,26 +17,38 @@
 //   dE = sum_b k_b dl_b^2 dD_b + (T/2) sum_I S_I^2 dD_I,
 // which is -dW/dD for W = sum k (1 - D_b) dl^2 + (T/2) sum (1 - D) S^2 (docs/theory.md §2).
 #pragma once
+#include <array>
+#include <vector>
+
 #include "engine/model/damage_law.hpp"
 #include "engine/model/material.hpp"
 
 namespace lpm {
 
-enum class Regularization { Energy, Paper };
+// Energy: the band cell along a lattice axis; Isotropic: each particle's H_S from its crack
+// normal between the axis and diagonal cells (engine/model/band_cell.hpp); Paper: l* = Dp.
+enum class Regularization { Energy, Paper, Isotropic };
 std::string to_string(Regularization r);
-// "energy" or "paper"; throws lpm::Error otherwise.
+// "energy", "isotropic" or "paper"; throws lpm::Error otherwise.
 Regularization regularization_from_string(const std::string& name);
 
 
 struct BandCell {
   int rows = 16;         // particles in the periodic column; the band is rows R/2-1, R/2
   int path_points = 400; // steps of the opening from the peak to separation (halved where needed)
+  // The band's lattice normal (integer components; engine/model/band_cell.hpp): zero for the
+  // band along an axis (normal y), the cell above.
+  std::array<int, 3> normal{0, 0, 0};
+  // The band's centre: between two rows (2, seeded on both) or on one row (1). On the axis
+  // the first is the band that forms; along the diagonal the second (docs/theory.md §5).
+  int centred_rows = 2;
 };
 
 struct BandResult {
   double dissipation = 0.0;  // energy per unit crack area [J/m^2]
   double ratio = 0.0;        // dissipation / G_f
   double band_rows = 0.0;    // sum of D over the column at separation (the band's width in rows)
+  std::vector<double> damage;  // D of each row at separation
   int max_newton = 0;        // largest iteration count of a step (a convergence diagnostic)
   bool localised = true;     // no damage in the two rows farthest from the band
   bool converged = true;     // every step's histories converged to 1e-2 (relative)

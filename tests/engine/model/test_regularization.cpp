@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "engine/model/band_cell.hpp"
 #include "engine/model/regularization.hpp"
 #include "engine/core/interrupt.hpp"
 #include "engine/dynamics/simulation.hpp"
@@ -34,7 +35,10 @@ TEST_CASE("Eq. 10 and its inverse") {
   }
   CHECK(regularization_from_string("energy") == Regularization::Energy);
   CHECK(regularization_from_string("paper") == Regularization::Paper);
-  CHECK_THROWS_WITH_AS(regularization_from_string("Energy"), doctest::Contains("'energy' or 'paper'"), Error);
+  CHECK(regularization_from_string("isotropic") == Regularization::Isotropic);
+  CHECK(to_string(Regularization::Isotropic) == "isotropic");
+  CHECK_THROWS_WITH_AS(regularization_from_string("Energy"),
+                       doctest::Contains("'energy', 'isotropic' or 'paper'"), Error);
 }
 
 TEST_CASE("band cell: the paper's l* = Dp dissipates about 3 G_f, converged in the cell and the path") {
@@ -202,6 +206,102 @@ TEST_CASE("simulation: regularization selects H_S; paper keeps l* = lstar_factor
   CHECK(sh.H_S() == 0.25);
   given.lstar = 2e-3;
   CHECK_THROWS_WITH_AS(Simulation(body(), given), doctest::Contains("not both"), Error);
+}
+
+TEST_CASE("oriented band cell: undamaged, Hooke's law across the band at 0 and 45 degrees, 2D and 3D") {
+  // At D = 0 the far field is uniform: every gap opens by w, the strain across the band is
+  // w / h with h = a / |N| the plane spacing, and the stress is uniaxial (its lateral strain is
+  // the far field's), sigma = E w / h in plane stress and 3D, E / (1 - nu^2) w / h in plane
+  // strain (Table 1 is exact for affine fields, docs/theory.md §3). Every particle's largest
+  // principal stress must be that sigma; round-off only (1e-12).
+  const Material m = concrete();
+  const double a = 1e-3, w = 1e-7;
+  struct Case {
+    Model model;
+    std::array<int, 3> normal;
+  };
+  for (const Case& c : {Case{Model::PlaneStress, {0, 1, 0}}, Case{Model::PlaneStress, {1, 1, 0}},
+                        Case{Model::PlaneStrain, {1, -1, 0}}, Case{Model::ThreeD, {0, 0, 1}},
+                        Case{Model::ThreeD, {1, 1, 0}}, Case{Model::ThreeD, {1, 1, 1}}}) {
+    auto cell = oriented_band_cell(m, c.model, a, c.normal, 24);
+    cell->solve(Eigen::VectorXd::Zero(24), 11, w);
+    const double nn = std::sqrt(double(c.normal[0] * c.normal[0] + c.normal[1] * c.normal[1] +
+                                       c.normal[2] * c.normal[2]));
+    const double modulus = c.model == Model::PlaneStrain ? m.E / (1 - m.nu * m.nu) : m.E;
+    const double sigma = modulus * w * nn / a;
+    INFO(to_string(c.model) << " normal " << c.normal[0] << c.normal[1] << c.normal[2]);
+    for (int p = 0; p < 24; ++p) CHECK(cell->sigma1()[p] == doctest::Approx(sigma).epsilon(1e-12));
+  }
+  CHECK_THROWS_WITH_AS(oriented_band_cell(m, Model::PlaneStress, a, {1, 2, 0}, 24),
+                       doctest::Contains("not a symmetric orientation"), Error);
+  CHECK_THROWS_WITH_AS(oriented_band_cell(m, Model::PlaneStress, a, {1, 1, 1}, 24),
+                       doctest::Contains("not a symmetric orientation"), Error);
+}
+
+TEST_CASE("oriented band cell along an axis: the axis cell's dissipation, 2D and 3D") {
+  // The oriented cell (dense solve, bonds by plane span, principal values of the full Eq. 18
+  // tensor) and the axis cell (bordered tridiagonal solve, normal components) are two
+  // implementations of one cell when the normal is an axis. They differ by round-off, which
+  // the path's discrete choices amplify to about 1e-7 (docs/theory.md §5): 1e-6 relative.
+  const Material m = concrete();
+  BandCell axis;
+  for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
+    BandCell generic;
+    generic.normal = model == Model::ThreeD ? std::array<int, 3>{0, 0, 1} : std::array<int, 3>{0, 1, 0};
+    const double ra = band_dissipation(m, model, 0.5e-3, 0.2, axis).ratio;
+    const double rg = band_dissipation(m, model, 0.5e-3, 0.2, generic).ratio;
+    INFO(to_string(model));
+    CHECK(rg == doctest::Approx(ra).epsilon(1e-6));
+  }
+}
+
+TEST_CASE("diagonal band cell: converged in rows and path points; its H_S makes it dissipate G_f") {
+  // Branching concrete at 0.5 mm (l_ch / Dp = 19), plane stress: with the axis H_S the
+  // diagonal band dissipates about 1.5 G_f (docs/theory.md §5). Rows 16, 24 and 48 agree to
+  // 1e-6 (the band is 5 planes of a / sqrt 2 wide), 400 and 800 path points to 1e-4.
+  const Material m = concrete();
+  const double a = 0.5e-3;
+  const double H0 = energy_consistent_H_S(m, Model::PlaneStress, a);
+  BandCell d;
+  d.normal = {1, 1, 0};
+  d.rows = 24;
+  const BandResult r = band_dissipation(m, Model::PlaneStress, a, H0, d);
+  CHECK(r.localised);
+  CHECK(r.converged);
+  CHECK(r.ratio > 1.3);
+  for (int rows : {16, 48}) {
+    BandCell c = d;
+    c.rows = rows;
+    CHECK(band_dissipation(m, Model::PlaneStress, a, H0, c).ratio == doctest::Approx(r.ratio).epsilon(1e-5));
+  }
+  BandCell fine = d;
+  fine.path_points = 800;
+  CHECK(band_dissipation(m, Model::PlaneStress, a, H0, fine).ratio == doctest::Approx(r.ratio).epsilon(2e-4));
+  const double H45 = energy_consistent_H_S_oriented(m, Model::PlaneStress, a, {1, 1, 0});
+  CHECK(H45 > H0);
+  CHECK(band_dissipation(m, Model::PlaneStress, a, H45, d).ratio == doctest::Approx(1.0).epsilon(1e-4));
+}
+
+TEST_CASE("band cell on one row: symmetric about it, and more dissipative than the band between two rows") {
+  // The two symmetric modes of a straight band (docs/theory.md §5): centred between two rows
+  // (the calibration's) or on one row. The second must keep its damage profile mirrored about
+  // its row (exactly: the path is symmetrised) and, damaging one more row, dissipate more on
+  // the axis and on the diagonal (measured 1.46 and 2.10 against 1.00 and 1.49 at H_S = 0.177).
+  const Material m = concrete();
+  const double a = 0.5e-3, H = 0.1768;
+  for (std::array<int, 3> normal : {std::array<int, 3>{0, 0, 0}, std::array<int, 3>{1, 1, 0}}) {
+    BandCell between, on_row;
+    between.normal = on_row.normal = normal;
+    between.rows = on_row.rows = 24;
+    on_row.centred_rows = 1;
+    const BandResult rb = band_dissipation(m, Model::PlaneStress, a, H, between);
+    const BandResult ro = band_dissipation(m, Model::PlaneStress, a, H, on_row);
+    CHECK(ro.localised);
+    CHECK(ro.ratio > 1.2 * rb.ratio);
+    const int band = 24 / 2 - 1;
+    for (int k = 1; k < band; ++k) CHECK(ro.damage[band - k] == ro.damage[band + k]);
+    CHECK(ro.damage[band] > 0.99);
+  }
 }
 
 }  // TEST_SUITE
