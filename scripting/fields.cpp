@@ -25,7 +25,8 @@ const std::vector<std::string>& voigt_names(int dim) {
 
 const std::vector<std::string>& field_names() {
   static const std::vector<std::string> names{
-      "position", "reference_position", "displacement", "velocity", "force", "damage", "stress"};
+      "position", "reference_position", "displacement", "velocity", "force", "damage", "stress",
+      "crack_normal"};
   return names;
 }
 
@@ -33,7 +34,7 @@ int field_width(const std::string& name, int dim) {
   if (name == "damage") return 1;
   if (name == "stress") return dim == 2 ? 3 : 6;
   if (name == "position" || name == "reference_position" || name == "displacement" ||
-      name == "velocity" || name == "force")
+      name == "velocity" || name == "force" || name == "crack_normal")
     return dim;
   return 0;
 }
@@ -47,6 +48,7 @@ Vec own_field(Simulation& sim, const std::string& name) {  // this process's par
   if (name == "force") return sim.internal_force();
   if (name == "damage") return sim.damage().matrix();
   if (name == "stress") return sim.stress();
+  if (name == "crack_normal") return sim.crack_normal();
   throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
 }
 }  // namespace

@@ -766,6 +766,8 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.lstar());
   else if (key == "H_S" && sim.damage_enabled())
     lua_pushnumber(L, sim.H_S());
+  else if (key == "H_S_diagonal" && sim.damage_enabled() && !std::isnan(sim.H_S_diagonal()))
+    lua_pushnumber(L, sim.H_S_diagonal());
   else if (key == "regularization" && sim.damage_enabled())
     lua_pushstring(L, sim.regularization().c_str());
   else if (key == "tension_only_damage" && sim.damage_enabled())
@@ -905,7 +907,7 @@ void register_simulation(lua_State* L) {
   register_matrix(L);
   set_properties(L, kSimulation,
                  {"time", "dt", "step_count", "particles", "bonds", "dim", "model", "spacing",
-                  "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "regularization",
+                  "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "H_S_diagonal", "regularization",
                   "tension_only_damage", "output_file", "restored_from"});
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);

@@ -38,8 +38,31 @@ const SimulationOptions& validated(const SimulationOptions& options, const Mater
   return options;
 }
 
+// The energy-consistent H_S along an axis and along the lattice diagonal, cached as above.
+OrientedH_S cached_oriented_H_S(const Material& m, Model model, double spacing) {
+  using Key = std::array<double, 6>;
+  static std::mutex mutex;
+  static std::map<Key, OrientedH_S> cache;
+  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing};
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto it = cache.find(key);
+    if (it != cache.end()) return it->second;
+  }
+  OrientedH_S r;
+  r.dim = dimension(model);
+  LPM_REQUIRE(r.dim == 2,
+              "regularization = 'isotropic' is built for the square lattice (plane stress, plane "
+              "strain) only; use 'energy' in 3D");
+  r.axis = cached_energy_H_S(m, model, spacing);
+  r.diagonal = energy_consistent_H_S_oriented(m, model, spacing, lattice_diagonal(model));
+  std::lock_guard<std::mutex> lock(mutex);
+  cache.emplace(key, r);
+  return r;
+}
+
 std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt,
-                                         std::string& how) {
+                                         std::string& how, std::optional<OrientedH_S>& oriented) {
   const Material& m = body.material();
   const bool on = opt.damage.value_or(m.can_damage());
   if (!on) return std::nullopt;
@@ -59,6 +82,10 @@ std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptio
   if (opt.regularization == Regularization::Paper) {
     // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
     return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor.value_or(1.0) * body.spacing());
+  }
+  if (opt.regularization == Regularization::Isotropic) {
+    oriented = cached_oriented_H_S(m, body.model(), body.spacing());
+    return DamageLaw::with_H_S(sU, oriented->axis);
   }
   return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
 }
@@ -132,7 +159,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
                               [this] {
                                 PendingLaw p;
                                 const auto t0 = std::chrono::steady_clock::now();
-                                p.law = make_damage_law(body_, options_, p.how);
+                                p.law = make_damage_law(body_, options_, p.how, p.oriented);
                                 p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                                 return p;
                               })),
@@ -146,6 +173,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     const auto t_wait = std::chrono::steady_clock::now();
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error
     damage_law_ = std::move(p.law);
+    oriented_H_S_ = p.oriented;
     regularization_ = std::move(p.how);
     // Its own time, and how long the constructor waited for it (0 when it ran alongside).
     setup_.emplace_back("damage_law", p.seconds);
@@ -158,6 +186,8 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   const Index n = ops_.dofs, N = ops_.particles;
   u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
   D_ = sigma_t_ = Arr::Zero(N);
+  crack_normal_ = Vec::Zero(N * ops_.dim);
+  if (oriented_H_S_) H_particle_ = Arr::Zero(N);
   grew_.assign(N, 0);
   for (SetId set : body_.no_damage_sets()) {
     if (elastic_.empty()) elastic_.assign(N, 0);
@@ -424,12 +454,34 @@ void Simulation::damage_from_f0() {
       for (Index I = begin; I < end; ++I)
         if (grew_[I] && !elastic_[I]) changed_[count++] = I;
     }
-    for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
+    // A particle whose history passes the strength for the first time has no crack normal
+    // yet: its stress is formed again for it alone (once per particle in a run).
+    const int dim = ops_.dim;
+    for (Index c = 0; c < count; ++c) {
+      const double* n = &crack_normal_[changed_[c] * dim];
+      if (n[0] == 0 && n[1] == 0 && (dim == 2 || n[2] == 0)) record_onset(changed_[c]);
+    }
+    if (oriented_H_S_) {
+      for (Index c = 0; c < count; ++c) {
+        const Index I = changed_[c];
+        D_[I] = damage_law_->damage(sigma_t_[I], H_particle_[I]);
+      }
+    } else {
+      for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
+    }
   }
   if (halo_) count = exchange_damage(count);  // collective: every process, every step
   if (count > 0) force_.update_damage(D_, changed_.data(), count);
   changed_count_ = count;  // what the crack trackers look at (CrackTracker::update)
   agree_on_damaged();
+}
+
+void Simulation::record_onset(Index I) {
+  double s[6];
+  particle_stress_at(ops_, f0_, I, s);
+  double* n = &crack_normal_[I * ops_.dim];
+  principal_direction(s, ops_.dim, n);
+  if (oriented_H_S_) H_particle_[I] = (*oriented_H_S_)(n);
 }
 
 void Simulation::agree_on_damaged() {
@@ -719,6 +771,7 @@ SimulationState Simulation::state() const {
     s.v = v_.segment(b * dim, n * dim);
     s.D = D_.segment(b, n);
     s.sigma_t = sigma_t_.segment(b, n);
+    s.crack_normal = crack_normal_.segment(b * dim, n * dim);
     s.external_work = halo_->sum(external_work_);
     for (const auto& g : velocity_groups_) {
       s.boundary.push_back(g.current);
@@ -732,6 +785,7 @@ SimulationState Simulation::state() const {
   s.v = v_;
   s.D = D_;
   s.sigma_t = sigma_t_;
+  s.crack_normal = crack_normal_;
   s.external_work = external_work_;
   for (const auto& g : velocity_groups_) {
     s.boundary.push_back(g.current);
@@ -764,12 +818,15 @@ void Simulation::restore(const SimulationState& s) {
     mine.v.resize(local * dim);
     mine.D.resize(local);
     mine.sigma_t.resize(local);
+    const bool normals = s.crack_normal.size() == rows * dim;
+    if (normals) mine.crack_normal.resize(local * dim);
     for (Index q = 0; q < local; ++q) {
       const Index g = halo_->global_index(q) - r0;
       mine.u.segment(q * dim, dim) = s.u.segment(g * dim, dim);
       mine.v.segment(q * dim, dim) = s.v.segment(g * dim, dim);
       mine.D[q] = s.D[g];
       mine.sigma_t[q] = s.sigma_t[g];
+      if (normals) mine.crack_normal.segment(q * dim, dim) = s.crack_normal.segment(g * dim, dim);
     }
     const bool root = halo_->rank() == 0;
     if (!root) mine.external_work = 0.0;
@@ -802,6 +859,16 @@ void Simulation::restore_local(const SimulationState& s) {
   v_ = s.v;
   D_ = s.D;  // the trackers rescan (CrackTracker::load)
   sigma_t_ = s.sigma_t;
+  if (s.crack_normal.size() == crack_normal_.size())
+    crack_normal_ = s.crack_normal;
+  else
+    crack_normal_.setZero();
+  if (oriented_H_S_)  // each particle's H_S is its normal's (0 before onset)
+    for (Index I = 0; I < N; ++I) {
+      const double* c = &crack_normal_[I * ops_.dim];
+      const bool set = c[0] != 0 || c[1] != 0 || (ops_.dim == 3 && c[2] != 0);
+      H_particle_[I] = set ? (*oriented_H_S_)(c) : 0.0;
+    }
   external_work_ = s.external_work;
   std::size_t i = 0;
   for (auto& g : velocity_groups_) {

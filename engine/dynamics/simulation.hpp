@@ -20,6 +20,7 @@
 #include "engine/dynamics/diagnostics.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/operators.hpp"
+#include "engine/model/band_cell.hpp"
 #include "engine/model/regularization.hpp"
 
 namespace lpm {
@@ -82,6 +83,9 @@ struct SimulationState {
   // its part covers.
   Vec u, v;
   Arr D, sigma_t;  // damage and the Rankine history of Eq. 5
+  // The crack normals (dim per particle, particle-major; crack_normal()); empty in a
+  // checkpoint written before they were saved, which restores them as zero.
+  Vec crack_normal;
   Index rows_begin = 0, particles = -1;
   double external_work = 0.0;
   // Per velocity group the sampled value and the constraint force of the last step, then
@@ -150,11 +154,14 @@ class Simulation {
   const SimulationOptions& options() const { return options_; }
   bool damage_enabled() const { return damage_law_.has_value(); }
   const DamageLaw* damage_law() const { return damage_law_ ? &*damage_law_ : nullptr; }
-  // How H_S was chosen: "energy", "paper", "lstar" or "H_S" (a user value); empty without
-  // damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage).
+  // How H_S was chosen: "energy", "isotropic", "paper", "lstar" or "H_S" (a user value);
+  // empty without damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage);
+  // with "isotropic", H_S() is the value along a lattice axis and H_S_diagonal() the one
+  // along the lattice diagonal (NaN otherwise), each particle's lying between them.
   const std::string& regularization() const { return regularization_; }
   double lstar() const;
   double H_S() const;
+  double H_S_diagonal() const { return oriented_H_S_ ? oriented_H_S_->diagonal : std::nan(""); }
   Index particles() const { return ops_.particles; }
   Index bonds() const { return ops_.bonds; }
   Index dofs() const { return ops_.dofs; }
@@ -172,6 +179,10 @@ class Simulation {
   const Vec& undamaged_stress();
   // Rankine history sigma_t = max over time of <sigma_1> per particle (Eq. 5's argument).
   const Arr& stress_history() const { return sigma_t_; }
+  // Per particle (dim components, particle-major): the unit direction of the largest
+  // principal undamaged stress when its history first passed the strength, the crack's
+  // normal there (sign: its largest component positive); zero where it has not.
+  const Vec& crack_normal() const { return crack_normal_; }
 
   void set_displacement(const Vec& u);
   void set_velocity(const Vec& v);
@@ -293,6 +304,7 @@ class Simulation {
   // after the stable-step estimate: the two are independent. Deferred with one thread.
   struct PendingLaw {
     std::optional<DamageLaw> law;
+    std::optional<OrientedH_S> oriented;  // "isotropic": H_S by crack normal
     std::string how;
     double seconds = 0.0;
   };
@@ -301,6 +313,7 @@ class Simulation {
   InternalForce force_;
   std::string regularization_;
   std::optional<DamageLaw> damage_law_;
+  std::optional<OrientedH_S> oriented_H_S_;  // "isotropic" only
   double dt_ = 0.0, time_ = 0.0;
   double dt_limit_ = 0.0;
   std::vector<char> elastic_;  // per particle, 1 in a no-damage zone; empty without zones
@@ -309,6 +322,9 @@ class Simulation {
 
   Vec u_, v_, u_half_, F_;
   Arr D_, sigma_t_;
+  Vec crack_normal_;  // dim per particle, zero until onset (crack_normal())
+  Arr H_particle_;    // "isotropic": each particle's H_S, set at onset; empty otherwise
+  void record_onset(Index I);  // crack_normal_ (and H_particle_) of particle I from f0_
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   Index changed_count_ = 0;          // how many the last damage update listed

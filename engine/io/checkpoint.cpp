@@ -107,6 +107,7 @@ void write_file(const std::string& tmp, const Checkpoint& c, const std::string& 
     field(g.get(), "v", s.v.data(), N, c.dim, fields_later, where);
     field(g.get(), "damage", s.D.data(), N, 1, fields_later, where);
     field(g.get(), "stress_history", s.sigma_t.data(), N, 1, fields_later, where);
+    field(g.get(), "crack_normal", s.crack_normal.data(), N, c.dim, fields_later, where);
     write_vector(g.get(), "boundary", s.boundary.data(), Index(s.boundary.size()), 1, where);
     write_attribute(g.get(), "external_work", s.external_work, where);
     Handle t = create_group(g.get(), "trackers", where);
@@ -146,7 +147,7 @@ void check_rows(const Checkpoint& c, const void* comm, const std::string& where)
   on_every_process_of(comm, [&] {
     LPM_REQUIRE(s.particles >= 0 && first >= 0 && first + count <= s.particles &&
                     s.u.size() == count * c.dim && s.v.size() == count * c.dim &&
-                    s.sigma_t.size() == count,
+                    s.sigma_t.size() == count && s.crack_normal.size() == count * c.dim,
                 where, ": this process's rows [", first, ", ", first + count, ") are not rows of ",
                 s.particles, " particles");
   });
@@ -206,6 +207,7 @@ void write_rows(const std::string& tmp, const Checkpoint& c, MPI_Comm comm,
     rows("v", s.v.data(), c.dim);
     rows("damage", s.D.data(), 1);
     rows("stress_history", s.sigma_t.data(), 1);
+    rows("crack_normal", s.crack_normal.data(), c.dim);
   }
   note(file.close(), "cannot close the file");  // collective; it writes what is cached
   if (!error.empty()) throw Error(error);
@@ -392,6 +394,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
       s.D = to_vec(read_rows(g.get(), "damage", rows->first, rows->count, n, where)).array();
       s.sigma_t =
           to_vec(read_rows(g.get(), "stress_history", rows->first, rows->count, n, where)).array();
+      if (has_link(g.get(), "crack_normal", where))
+        s.crack_normal = to_vec(read_rows(g.get(), "crack_normal", rows->first, rows->count, n, where));
       s.rows_begin = rows->first;
       s.particles = n;
     } else {
@@ -399,6 +403,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
       s.v = to_vec(read_doubles(g.get(), "v", where));
       s.D = to_vec(read_doubles(g.get(), "damage", where)).array();
       s.sigma_t = to_vec(read_doubles(g.get(), "stress_history", where)).array();
+      if (has_link(g.get(), "crack_normal", where))
+        s.crack_normal = to_vec(read_doubles(g.get(), "crack_normal", where));
     }
     s.boundary = read_doubles(g.get(), "boundary", where);
     s.external_work = read_double(g.get(), "external_work", where);

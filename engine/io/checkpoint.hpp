@@ -3,7 +3,7 @@
 // front end keeps beside it (the Lua layer's output cursor and persisted tables), in one
 // HDF5 file that h5py reads:
 //   /            format = "lpm-checkpoint", format_version, version, step, time, dt
-//   /state       u, v (particles x dim), damage, stress_history (particles), boundary;
+//   /state       u, v, crack_normal (particles x dim), damage, stress_history (particles), boundary;
 //                attribute external_work; /state/trackers/<k>: CrackTracker::save()
 //   /fingerprint one int64 attribute per part (the FNV-1a hash's bits) and <part>_about
 //   /extra       the front end's number and string attributes

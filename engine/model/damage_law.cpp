@@ -27,9 +27,11 @@ DamageLaw DamageLaw::with_H_S(double strength, double H_S) {
   return law;
 }
 
-double DamageLaw::damage(double sigma_t) const {
+double DamageLaw::damage(double sigma_t) const { return damage(sigma_t, H_S_); }
+
+double DamageLaw::damage(double sigma_t, double H_S) const {
   if (!(sigma_t > strength_)) return 0.0;
-  return 1.0 - strength_ / sigma_t * std::exp(-2 * H_S_ * (sigma_t - strength_) / strength_);
+  return 1.0 - strength_ / sigma_t * std::exp(-2 * H_S * (sigma_t - strength_) / strength_);
 }
 
 void DamageLaw::damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) const {

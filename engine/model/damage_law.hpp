@@ -32,6 +32,8 @@ class DamageLaw {
 
   // Eq. 5 for one history value sigma_t = max over time of the equivalent stress.
   double damage(double sigma_t) const;
+  // Eq. 5 with another softening parameter (a particle's own, regularization "isotropic").
+  double damage(double sigma_t, double H_S) const;
   // Element-wise Eq. 5 over a chunk.
   void damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) const;
   // The history value that gives damage D (inverse of Eq. 5; +inf for D = 1), so that a

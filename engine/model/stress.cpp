@@ -4,6 +4,8 @@
 #include <atomic>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "engine/core/parallel.hpp"
 #include "engine/core/prefetch.hpp"
 #include "engine/core/spmv.hpp"
@@ -103,6 +105,40 @@ void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma) {
     else
       rows(std::integral_constant<int, 6>{});
   });
+}
+
+void particle_stress_at(const Operators& ops, const Vec& f0, Index I, double* out) {
+  const double scale = ops.stress_scale[I];
+  auto row = [&](auto voigt) {
+    constexpr int V = decltype(voigt)::value;
+    stress_rows<V>(ops, f0.data(), I, 1, [&](Index, const Lanes& sum) {
+      for (int c = 0; c < V; ++c) out[c] = scale * sum[c];
+    });
+  };
+  if (ops.voigt == 3)
+    row(std::integral_constant<int, 3>{});
+  else
+    row(std::integral_constant<int, 6>{});
+}
+
+void principal_direction(const double* s, int dim, double* n) {
+  if (dim == 2) {
+    // The largest principal value's axis is at theta = atan2(2 s_xy, s_xx - s_yy) / 2.
+    const double theta = 0.5 * std::atan2(2 * s[2], s[0] - s[1]);
+    n[0] = std::cos(theta);
+    n[1] = std::sin(theta);
+  } else {
+    Eigen::Matrix3d A;
+    A << s[0], s[5], s[4], s[5], s[1], s[3], s[4], s[3], s[2];
+    // Fixed size: no allocation. Eigenvalues ascending, so the last column is sigma_1's.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+    for (int c = 0; c < 3; ++c) n[c] = eig.eigenvectors()(c, 2);
+  }
+  int big = 0;
+  for (int c = 1; c < dim; ++c)
+    if (std::abs(n[c]) > std::abs(n[big])) big = c;
+  if (n[big] < 0)
+    for (int c = 0; c < dim; ++c) n[c] = -n[c];
 }
 
 namespace {

@@ -9,6 +9,12 @@ namespace lpm {
 
 // sigma0 = P f0 (Eq. 18 with the boundary correction V*), from the factored P of Operators.
 void particle_stress(const Operators& ops, const Vec& f0, Vec& sigma);
+// Particle I's sigma0 = P f0 (Voigt order, V components), the bits of particle_stress's.
+void particle_stress_at(const Operators& ops, const Vec& f0, Index I, double* sigma);
+// The unit direction of the largest principal stress of s (Voigt order; 2D xx, yy, xy; 3D
+// xx, yy, zz, yz, xz, xy) into n (dim components), the sign that makes its largest
+// component positive: a crack normal (docs/theory.md §5).
+void principal_direction(const double* s, int dim, double* n);
 // Largest principal value per particle: 2D closed form, 3D trigonometric eigenvalues.
 void max_principal(const Vec& sigma, int dim, Index particles, Eigen::Ref<Arr> sigma1);
 // The Rankine history of Eq. 5, sigma_t = max(sigma_t, <sigma_1>) (sigma_t >= 0), from the

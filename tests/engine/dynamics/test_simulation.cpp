@@ -637,6 +637,15 @@ TEST_CASE("no heap allocation inside a step, 1 and 2 threads, 2D and 3D, every p
       CHECK(n == 0);
       CHECK(sim.damage().maxCoeff() > 0.0);  // the damage phase did real work
     }
+    // "isotropic": each particle's H_S and crack normal set at its onset, inside the step.
+    SimulationOptions iso;
+    iso.regularization = Regularization::Isotropic;
+    Simulation sim(damaging_plate(40, 1.0), iso);
+    sim.step(5);
+    const auto onsets = [&] { return (sim.crack_normal().array() != 0.0).count(); };
+    const auto before = onsets();
+    CHECK(allocations_during([&] { sim.step(20); }) == 0);
+    CHECK(onsets() > before);  // particles reached their onset in the counted steps
   }
   lpm::set_threads(1);
 }

@@ -24,8 +24,9 @@ using lpm::test::TempDir;
 namespace {
 
 // The damaging plate with a crack tracker along the notch.
-std::unique_ptr<Simulation> plate_simulation(double v_pull = 2.0, int n = 40) {
-  auto sim = std::make_unique<Simulation>(damaging_plate(n, v_pull));
+std::unique_ptr<Simulation> plate_simulation(double v_pull = 2.0, int n = 40,
+                                             const SimulationOptions& options = {}) {
+  auto sim = std::make_unique<Simulation>(damaging_plate(n, v_pull), options);
   const double a = 1e-3;
   const SetId region = sim->add_set([&](const double* x) { return x[0] > n * a / 3.0 - 2 * a; });
   sim->add_crack_tracker("notch", {n * a / 3.0, n * a / 2.0, 0.0}, region);
@@ -40,6 +41,7 @@ void check_same(Simulation& a, Simulation& b) {
   CHECK(a.velocity() == b.velocity());
   CHECK((a.damage() == b.damage()).all());
   CHECK((a.stress_history() == b.stress_history()).all());
+  CHECK(a.crack_normal() == b.crack_normal());
   const Energies ea = a.energy(), eb = b.energy();
   CHECK(ea.kinetic == eb.kinetic);
   CHECK(ea.strain == eb.strain);
@@ -60,14 +62,19 @@ TEST_SUITE("checkpoint") {
 
 TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit for bit") {
   TempDir dir("ckpt_continue");
+  // With "isotropic" too: its particles' H_S come from the crack normals the checkpoint holds.
+  for (Regularization r : {Regularization::Energy, Regularization::Isotropic}) {
+  CAPTURE(to_string(r));
+  SimulationOptions o;
+  o.regularization = r;
   // 60 steps: the crack starts near step 25 and runs; the checkpoint at 35 falls mid-growth,
   // with damage, history and tracker windows all in flight.
-  auto whole = plate_simulation();
+  auto whole = plate_simulation(2.0, 40, o);
   whole->step(60);
   REQUIRE(whole->damage().maxCoeff() > 0.95);
   REQUIRE(whole->crack_tracker(0).initiated());
 
-  auto first = plate_simulation();
+  auto first = plate_simulation(2.0, 40, o);
   first->step(35);
   REQUIRE(first->damage().maxCoeff() > 0.0);
   const std::string path = dir.file("run.checkpoint.h5");
@@ -75,7 +82,7 @@ TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit fo
   first->step(25);
   check_same(*first, *whole);  // writing a checkpoint does not disturb the run
 
-  auto resumed = plate_simulation();
+  auto resumed = plate_simulation(2.0, 40, o);
   restore_checkpoint(*resumed, read_checkpoint(path), path);
   CHECK(resumed->step_count() == 35);
   resumed->step(25);
@@ -83,6 +90,7 @@ TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit fo
   // Derived quantities follow from the state: the stress of Eq. 4 and the force.
   CHECK(resumed->stress() == whole->stress());
   CHECK(resumed->internal_force() == whole->internal_force());
+  }
 }
 
 TEST_CASE("a checkpoint refuses a simulation built differently, naming what differs") {
