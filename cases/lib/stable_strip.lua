@@ -9,9 +9,12 @@ work goes into the band (docs/theory.md §5). The dissipated energy is the energ
 W_ext − kinetic − strain at the end, over G_f × (W × thickness) (× W in 3D): the energy-
 consistent regularisation promises 1 for a band along a lattice axis.
 
-`diagonal=1` rotates the problem by 45° on the lattice: the strip's edges and the pull run
-along the lattice diagonal (a staircase boundary), so the band crosses the lattice along its
-diagonal; the ratio is the lattice's fracture-energy anisotropy.
+`angle=θ` (degrees, any value, 0 too) rotates the strip on the lattice: its axis (the pull)
+makes θ with y, the particles outside the rotated rectangle are removed (staircase edges), the
+precrack is 1.5 Dp tall, and the first and last 1.5 Dp along the axis are held in x and y and
+pulled along it (without `angle` the strip is the axis-aligned one above).
+The band then crosses the lattice at θ to an axis; at θ = 45 (`diagonal=1`) along its
+diagonal, and the ratio is the lattice's fracture-energy anisotropy. `cols=` sets W in Dp.
 
   material    E [GPa]  nu    rho   sigma_U [MPa]  G_f [J/m²]  l_ch [mm]
   kw            190    0.3   8000     1900         22130        2.33
@@ -22,7 +25,8 @@ diagonal; the ratio is the lattice's fracture-energy anisotropy.
   lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3
   lpm run cases/lib/stable_strip.lua material=john_shah dp=1e-3 model=plane_strain
   lpm run cases/lib/stable_strip.lua material=kw dp=0.25e-3 model=3d
-  lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3 diagonal=1
+  lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3 angle=26.57
+  lpm run cases/lib/stable_strip.lua material=branching dp=0.5e-3 angle=45 regularization=isotropic
 
 Summary: ratio (dissipated / G_f area), dissipated [J], reference [J], kinetic_share
 (kinetic energy at the end over the dissipated energy), lstar, H_S, regularization.
@@ -34,7 +38,12 @@ local model = lpm.param("model", "plane_stress")
 local rows = lpm.param("rows", 8)           -- strip height L in particles (pull direction)
 local cols = lpm.param("cols", 40)          -- strip width W in particles
 local v = lpm.param("v", 0.02)              -- pull speed [m/s]
-local diagonal = lpm.param("diagonal", 0) ~= 0
+-- The strip's axis rotated by `angle` degrees on the lattice (`diagonal=1`: 45). Any given
+-- angle, 0 too, takes the rotated set-up (1.5 Dp grips held in x and y, 1.5 Dp precrack);
+-- without one the strip is the axis-aligned one (bottom row held in y only).
+local angle = lpm.param("angle", lpm.param("diagonal", 0) ~= 0 and 45 or nil)
+local rotated = angle ~= nil
+angle = angle or 0
 local regularization = lpm.param("regularization", "energy")
 local lstar_factor = lpm.param("lstar_factor")
 local out = lpm.param("out", "stable_strip.h5")
@@ -46,16 +55,23 @@ local t = threeD and dp or 1e-3
 local layers = lpm.param("layers", 16)  -- 3D: the slab is this many particles deep (z)
 local depth = threeD and layers * dp or 0  -- its faces (z = 0, depth) free
 
--- In the strip's own frame (s across, n along the pull), a point of the lattice box.
-local c45 = math.sqrt(0.5)
+-- In the strip's own frame (s across, n along the pull), a point of the lattice box: the
+-- strip's axis (the pull) is rotated by `angle` from y, so n runs along (-sin, cos) and s
+-- along (cos, sin).
+local th = math.rad(angle)
+local ct, st = math.cos(th), math.sin(th)
 local function frame(x, y)
-  if not diagonal then return x, y end
-  return c45 * (x + y), c45 * (y - x)       -- s along (1, 1), n along (-1, 1)
+  if not rotated then return x, y end
+  return ct * x + st * y, -st * x + ct * y
 end
 local box
-if diagonal then
-  local R = (W + L) * c45 + 2 * dp
-  box = {-R, -R, R, R}
+if rotated then
+  -- The rotated rectangle's bounding box, on whole spacings from the origin (a lattice corner).
+  local xs = {0, W * ct, -L * st, W * ct - L * st}
+  local ys = {0, W * st, L * ct, W * st + L * ct}
+  local function lo(v) return (math.floor(math.min(table.unpack(v)) / dp) - 2) * dp end
+  local function hi(v) return (math.ceil(math.max(table.unpack(v)) / dp) + 2) * dp end
+  box = {lo(xs), lo(ys), hi(xs), hi(ys)}
 else
   box = {0, 0, W, L}
 end
@@ -68,23 +84,25 @@ local h = 0.5 * dp + 1e-12  -- half a spacing: the strip's edges between particl
 -- Keep the strip 0 <= s <= W, 0 <= n <= L of the box; cut the precrack at mid-height.
 body:remove_particles(function(x, y)
   local s, n = frame(x, y)
-  if diagonal then return s < 0 or s > W or n < -h or n > L + h end
+  if rotated then return s < 0 or s > W or n < -h or n > L + h end
   return false
 end)
 body:remove_particles(function(x, y)
   local s, n = frame(x, y)
-  return s < 2 * dp and n < 0.5 * L and n > 0.5 * L - (diagonal and 1.5 or 1) * dp
+  return s < 2 * dp and n < 0.5 * L and n > 0.5 * L - (rotated and 1.5 or 1) * dp
 end)
 -- The loaded rows: the first and last row of particles (centres at (j + 1/2) Dp), or the
--- first and last 1.5 Dp of the staircase edges along the diagonal.
-local band = diagonal and 1.5 * dp or dp
+-- first and last 1.5 Dp of the strip's staircase edges when it is rotated.
+-- (Rotated: the particles up to 1.5 Dp in, those at exactly 1.5 Dp included, as at θ = 0
+-- where a row's centre lies there.)
+local band = rotated and 1.5 * dp + 1e-6 * dp or dp
 local bottom = body:point_set(function(x, y) local _, n = frame(x, y); return n < band end)
 local top = body:point_set(function(x, y) local _, n = frame(x, y); return n > L - band end)
-if diagonal then
-  -- The pull along n = (-1, 1)/sqrt 2: both lattice components, each v/sqrt 2.
+if rotated then
+  -- Held in x and y at the bottom; the top pulled along n = (-sin, cos).
   body:fix(bottom, "x"); body:fix(bottom, "y")
-  body:velocity_bc(top, "x", -v * c45)
-  body:velocity_bc(top, "y", v * c45)
+  body:velocity_bc(top, "x", -v * st)
+  body:velocity_bc(top, "y", v * ct)
 else
   body:fix(bottom, "y")
   body:velocity_bc(top, "y", v)
@@ -103,7 +121,7 @@ local area = W * (threeD and depth or t)  -- 3D: the slab holds depth / Dp parti
 local ref = m.Gf * area
 sim:output{file = out, every = t_end, fields = {"damage"}}
 sim:summary{ratio = diss / ref, dissipated = diss, reference = ref, kinetic_share = e.kinetic / diss,
-            lstar = sim.lstar, H_S = sim.H_S, lch = lch, t_end = t_end}
+            lstar = sim.lstar, H_S = sim.H_S, lch = lch, t_end = t_end, angle = rotated and angle or nil}
 print(string.format("%s %s dp=%g%s: dissipated/(G_f area) = %.4f  (KE/diss %.2g, l*/Dp %.3f, l_ch/Dp %.1f, %s)",
-  name, model, dp, diagonal and " diagonal" or "", diss / ref, e.kinetic / diss, sim.lstar / dp, lch / dp,
+  name, model, dp, rotated and string.format(" angle=%g cols=%d", angle, cols) or "", diss / ref, e.kinetic / diss, sim.lstar / dp, lch / dp,
   sim.regularization))

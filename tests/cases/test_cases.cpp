@@ -235,6 +235,31 @@ TEST_SUITE("strip") {
     INFO("paper: " << p);
     CHECK(p > 2.5);
   }
+
+  TEST_CASE("rotated strips: 'isotropic' removes most of the diagonal's excess (docs/theory.md §5)") {
+    // The strip of issue 33's measurements rotated by 0 and 45 degrees (W = 40 Dp, branching
+    // concrete, 0.5 mm). With the axis-calibrated H_S the diagonal dissipates 1.574 against
+    // 0.947 along the axis (the issue measured 1.566 and 0.956 with its version of the
+    // set-up); with 'isotropic' the diagonal band cell's H_S brings 45 degrees to 1.057
+    // against 0.937 at 0 (measured; along the axis 'isotropic' is 'energy' but where a normal
+    // near the precrack and the edges is off the axis: 1% apart). The issue's target, within
+    // 5% of each other, is not met yet (theory.md §5): the test holds the measured gain, the
+    // diagonal's excess over the axis below 15% (1.128) instead of 66%.
+    const std::vector<std::string> base{"material=branching", "dp=0.5e-3", "cols=40"};
+    auto ratio = [&](const char* angle, const char* rule) {
+      std::vector<std::string> p = base;
+      p.push_back(std::string("angle=") + angle);
+      p.push_back(std::string("regularization=") + rule);
+      return strip_ratio(p);
+    };
+    const double e0 = ratio("0", "energy"), e45 = ratio("45", "energy");
+    const double i0 = ratio("0", "isotropic"), i45 = ratio("45", "isotropic");
+    INFO("energy: " << e0 << ", " << e45 << "; isotropic: " << i0 << ", " << i45);
+    CHECK(e45 / e0 > 1.5);
+    CHECK(std::abs(i0 / e0 - 1) < 0.02);
+    CHECK(i45 / i0 < 1.15);
+    CHECK(i45 / i0 > 0.95);
+  }
 }
 
 TEST_SUITE("strip_full") {
