@@ -18,16 +18,21 @@ namespace lpm {
 
 namespace {
 // The energy-consistent H_S of a material, model and spacing, computed once per process
-// (a John-Shah sweep builds many simulations of one material).
-double cached_energy_H_S(const Material& m, Model model, double spacing) {
-  using Key = std::array<double, 6>;
+// (a John-Shah sweep builds many simulations of one material); for a band of the given
+// lattice normal (zero: along an axis, engine/model/band_cell.hpp).
+double cached_energy_H_S(const Material& m, Model model, double spacing,
+                         const std::array<int, 3>& normal = {0, 0, 0}) {
+  using Key = std::array<double, 9>;
   static std::mutex mutex;
   static std::map<Key, double> cache;
-  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing};
+  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing,
+                double(normal[0]), double(normal[1]), double(normal[2])};
   std::lock_guard<std::mutex> lock(mutex);
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
-  const double H = energy_consistent_H_S(m, model, spacing);
+  const bool axis = normal == std::array<int, 3>{0, 0, 0};
+  const double H = axis ? energy_consistent_H_S(m, model, spacing)
+                        : energy_consistent_H_S_oriented(m, model, spacing, normal);
   cache.emplace(key, H);
   return H;
 }
@@ -38,26 +43,15 @@ const SimulationOptions& validated(const SimulationOptions& options, const Mater
   return options;
 }
 
-// The energy-consistent H_S along an axis and along the lattice diagonal, cached as above.
+// The energy-consistent H_S along an axis and along the lattice diagonal ("isotropic").
 OrientedH_S cached_oriented_H_S(const Material& m, Model model, double spacing) {
-  using Key = std::array<double, 6>;
-  static std::mutex mutex;
-  static std::map<Key, OrientedH_S> cache;
-  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing};
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    auto it = cache.find(key);
-    if (it != cache.end()) return it->second;
-  }
   OrientedH_S r;
   r.dim = dimension(model);
   LPM_REQUIRE(r.dim == 2,
               "regularization = 'isotropic' is built for the square lattice (plane stress, plane "
               "strain) only; use 'energy' in 3D");
   r.axis = cached_energy_H_S(m, model, spacing);
-  r.diagonal = energy_consistent_H_S_oriented(m, model, spacing, lattice_diagonal(model));
-  std::lock_guard<std::mutex> lock(mutex);
-  cache.emplace(key, r);
+  r.diagonal = cached_energy_H_S(m, model, spacing, lattice_diagonal(model));
   return r;
 }
 
