@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -87,6 +88,36 @@ Vec direct_stress(const Body& body, const Operators& ops, const Vec& u) {
     }
   }
   return sigma;
+}
+
+// How far two evaluations of sigma_1 by the same formula may differ where the compiler
+// rounds them differently: GCC contracts a * b + c into a fused multiply-add by default in
+// C++ (-ffp-contract=fast) and decides product by product after inlining (only a product
+// all of whose uses are additions in one basic block is fused), so one expression inlined
+// into two functions can round differently: with AddressSanitizer at -O2 the two differ by a
+// few ulp in 4% of random 3D stresses (at -O1 GCC fuses none, at -O3 the same ones). Each
+// evaluation carries a few roundings of eps_mach |A| in q and p and of eps_mach in r (det of
+// the deviator over p^3), and lambda_1 = q + 2 p cos(acos(r)/3) amplifies r's:
+// |d lambda_1 / dr| = 2 p sin(theta/3) / (3 sin theta) <= 2 p^2 / (3 gap), gap = lambda_1 -
+// lambda_2, large where the two largest eigenvalues meet. In 2D the radius is a sum of
+// squares, so no amplification; the same bound covers it. Hence K eps |A| (1 + |A| / gap),
+// |A| the largest |eigenvalue|; K = 16 is 12x the largest seen over 6e6 random stresses
+// (1.3) between the two functions at -O2 with AddressSanitizer.
+double rounding_bound(const Vec& sigma, int dim, Index N, Index i) {
+  Eigen::Vector3d l = Eigen::Vector3d::Zero();  // ascending
+  if (dim == 2) {
+    Eigen::Matrix2d m;
+    m << sigma[i], sigma[2 * N + i], sigma[2 * N + i], sigma[N + i];
+    l.tail<2>() = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(m, Eigen::EigenvaluesOnly).eigenvalues();
+  } else {
+    Eigen::Matrix3d m;
+    m << sigma[i], sigma[5 * N + i], sigma[4 * N + i], sigma[5 * N + i], sigma[N + i], sigma[3 * N + i],
+        sigma[4 * N + i], sigma[3 * N + i], sigma[2 * N + i];
+    l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m, Eigen::EigenvaluesOnly).eigenvalues();
+  }
+  const double norm = l.cwiseAbs().maxCoeff(), gap = l[2] - l[1];
+  const double bound = 16 * std::numeric_limits<double>::epsilon() * norm;
+  return gap > 0 ? bound * (1 + norm / gap) : bound;  // gap 0 here: hydrostatic, sigma_1 = q
 }
 
 }  // namespace
@@ -279,22 +310,33 @@ TEST_CASE("max_principal: 2D closed form, 3D against a symmetric eigensolver") {
 }
 
 TEST_CASE("raise_history: sigma_t = max(sigma_t, <sigma_1>) and the particles that passed the strength") {
-  // The fused pass must give the same history as max_principal followed by the element-wise
-  // max, and its 3D shortcut (no eigenvalue where q + 2p <= sigma_t) must never skip a
-  // particle whose history rises. Histories are placed below, at and above sigma_1 and
-  // above the bound, so every branch is taken. Compared exactly: both evaluate the same
-  // scalar expression.
+  // The fused pass must give the history max(sigma_t, <sigma_1>) and its 3D shortcut (no
+  // eigenvalue where q + 2p <= sigma_t) must never skip a particle whose history rises.
+  // Histories are placed below, at and above sigma_1 and above the bound, so every branch is
+  // taken. sigma_1 is the pass's own: from no history (-inf) and no strength (+inf) it leaves
+  // every particle's sigma_1 and flags none (the bound cannot skip: q + 2p > -inf). Against
+  // it the history is compared exactly (the same compiled arithmetic, particle by particle);
+  // against max_principal, which evaluates the same formula in another function, only to the
+  // rounding bound (rounding_bound above: the compiler may fuse other products there).
   auto rng = lpm::test::seeded_rng(2718);
   const Index N = 5000;  // > one 4096-particle chunk, not a multiple of a SIMD width
-  const double strength = 0.8e6;
+  const double strength = 0.8e6, inf = std::numeric_limits<double>::infinity();
   for (int dim : {2, 3}) {
     INFO("dim " << dim);
     const int nv = dim == 2 ? 3 : 6;
     Vec sigma = lpm::test::random_vec(nv * N, rng, -1e6, 1e6);
     for (int c = 0; c < nv; ++c) sigma[c * N + 1] = c < dim ? -2e6 : 0.0;       // all compressive
     for (int c = 0; c < nv; ++c) sigma[c * N + 2] = c < dim ? 1.5e6 : 0.0;      // hydrostatic, p = 0
-    Arr s1(N);
-    max_principal(sigma, dim, N, s1);
+    Arr s1 = Arr::Constant(N, -inf);
+    std::vector<unsigned char> none(N, 7);
+    CHECK(raise_history(sigma, dim, N, inf, s1, none) == 0);
+    CHECK(std::count(none.begin(), none.end(), 0) == N);
+    Arr reference(N);
+    max_principal(sigma, dim, N, reference);
+    for (Index i = 0; i < N; ++i) {
+      CAPTURE(i);
+      CHECK(std::abs(s1[i] - reference[i]) <= rounding_bound(sigma, dim, N, i));
+    }
     Arr st(N);
     const double factor[] = {0.0, 0.5, 0.999, 1.0, 1.001, 1.5, 3.0};
     for (Index i = 0; i < N; ++i) st[i] = std::max(0.0, factor[i % 7] * std::abs(s1[i]));
