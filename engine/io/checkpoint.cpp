@@ -324,14 +324,16 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
                 "(build with -DLPM_WITH_MPI=ON)");
 #endif
   // Beside the target (a rename within one file system is atomic), unique to rank 0's process.
-  std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  // The target is the resolved path: a symbolic link is written through, never replaced.
+  const std::string target = resolve_output_path(path);
+  std::string tmp = target + ".tmp" + std::to_string(::getpid());
   FileLock lock;  // until the rename: another run's files, or this run's, are refused first
   on_root_of(writers.comm, writers.root, [&] {
     lock = lock_for_write(path, "checkpoint", held);
     check_output_path(tmp, "checkpoint", "(its temporary file)");
     try {
       write_file(tmp, c, where, together);
-      if (!together) publish(tmp, path, where);
+      if (!together) publish(tmp, target, where);
     } catch (...) {
       ::unlink(tmp.c_str());
       throw;
@@ -361,7 +363,7 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
     if (writers.root) ::unlink(tmp.c_str());
     throw;
   }
-  on_root_of(writers.comm, writers.root, [&] { publish(tmp, path, where); });
+  on_root_of(writers.comm, writers.root, [&] { publish(tmp, target, where); });
 #endif
 }
 

@@ -115,7 +115,10 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
   os << "  </Domain>\n";
   os << "</Xdmf>\n";
 
-  const std::string tmp_path = xmf_path + ".tmp";
+  // Written beside the resolved path and renamed over it: a symbolic link is written through,
+  // never replaced.
+  const std::string target = resolve_output_path(xmf_path);
+  const std::string tmp_path = target + ".tmp";
   {
     std::ofstream file(tmp_path, std::ios::binary | std::ios::trunc);
     if (!file) {
@@ -139,7 +142,7 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
     std::remove(tmp_path.c_str());
     throw;
   }
-  if (std::rename(tmp_path.c_str(), xmf_path.c_str()) != 0) {
+  if (std::rename(tmp_path.c_str(), target.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::remove(tmp_path.c_str());
     throw Error(detail::concat("cannot write XDMF sidecar '", xmf_path, "': ", reason));

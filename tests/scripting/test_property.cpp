@@ -19,9 +19,11 @@
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <random>
 #include <sstream>
@@ -70,9 +72,17 @@ struct Pools {
   std::vector<std::string> regularization = {"nil", "'energy'", "'paper'"};
 };
 
-// One scene's script. The body is small (at most a few hundred particles) so that every
-// legal run is short; the choices that matter are the values and the paths.
-std::string scene(Rng& r, bool three_d) {
+struct SceneScript {
+  std::string text;
+  std::string run_file;  // the sim:output file, empty when the scene has none
+};
+
+// One scene's script. The body is small (at most a few hundred particles) and every legal
+// run is short (a tiny dt comes with a t_end of a few thousand of its steps, or an absurd
+// one), so that a timeout can only mean a hang; the choices that matter are the values
+// and the paths.
+SceneScript scene(Rng& r, bool three_d) {
+  SceneScript out_scene;
   Pools p;
   std::ostringstream s;
   const bool damage = r.chance(0.7);
@@ -94,7 +104,8 @@ std::string scene(Rng& r, bool three_d) {
        "body:velocity_bc(top, 'y', " << r.usual(p.velocity) << ")\n"
        "body:fix(bottom)\n";
   s << "local sim = lpm.simulation{body = body, damage = " << (damage ? "true" : "false");
-  if (const std::string& dt = r.usual(p.dt); dt != "nil") s << ", dt = " << dt;
+  const std::string& dt = r.usual(p.dt);
+  if (dt != "nil") s << ", dt = " << dt;
   if (damage) {
     if (const std::string& reg = r.usual(p.regularization); reg != "nil") s << ", regularization = " << reg;
   }
@@ -104,13 +115,15 @@ std::string scene(Rng& r, bool three_d) {
       << ", region = function() return true end}\n";
   const std::string out = path_for(r, "out.h5");
   if (r.chance(0.8)) {
+    out_scene.run_file = out;
     s << "sim:output{file = '" << out << "', every = 1e-6";
     if (r.chance(0.4)) s << ", checkpoint_every = 2e-6";
     if (r.chance(0.3)) s << ", checkpoint = '" << path_for(r, "ck.h5") << "'";
     s << "}\n";
   }
   if (r.chance(0.3)) s << "sim:checkpoint('" << path_for(r, "early.h5") << "')\n";
-  const std::string t_end = r.usual(p.t_end);
+  const std::string t_end = dt == "1e-15" ? r.pick(std::vector<std::string>{"2e-12", "1e13", "1e300"})
+                                           : r.usual(p.t_end);
   s << "local t_end = " << t_end << "\n"
        "sim:run{t_end = t_end}\n";
   if (r.chance(0.5)) s << "sim:snapshot{field = 'damage', file = '" << path_for(r, "snap.png") << "'}\n";
@@ -118,7 +131,16 @@ std::string scene(Rng& r, bool three_d) {
   s << "local e = sim:energy()\n"
        "sim:summary{kinetic = e.kinetic, strain = e.strain}\n"
        "print(string.format('REACHED %.17g %.17g %.17g', sim.time, t_end, sim.dt))\n";
-  return s.str();
+  out_scene.text = s.str();
+  return out_scene;
+}
+
+// An HDF5 file begins with this signature (a snapshot is a PNG whatever its name).
+bool is_hdf5(const fs::path& file) {
+  static const char signature[8] = {'\x89', 'H', 'D', 'F', '\r', '\n', '\x1a', '\n'};
+  std::ifstream in(file, std::ios::binary);
+  char head[8] = {};
+  return in.read(head, 8) && std::equal(head, head + 8, signature);
 }
 
 // What a node is, to tell whether a run replaced it.
@@ -198,9 +220,9 @@ struct Verdict {
 };
 
 // Runs one scene and judges it by the properties above.
-Verdict judge(const fs::path& dir, const std::string& script, int timeout_s) {
+Verdict judge(const fs::path& dir, const SceneScript& script, int timeout_s) {
   Scene sc(dir);
-  sc.place_script(script);
+  sc.place_script(script.text);
   const std::string before_script = read_file((sc.work / "case.lua").string());
   std::string command = "cd " + shell_quote(sc.work.string()) + " && timeout -s KILL " +
                         std::to_string(timeout_s) + " " + shell_quote(LPM_BINARY) +
@@ -235,9 +257,13 @@ Verdict judge(const fs::path& dir, const std::string& script, int timeout_s) {
     for (const char* word : {"nan", "inf"})
       if (contains(out, std::string(" = ") + word) || contains(out, std::string(" = -") + word))
         v.faults.push_back(std::string("exit 0 with a non-finite summary value (") + word + ")");
+    // The run file must be a readable HDF5 file; every HDF5 file the run left (run file,
+    // checkpoints) must hold finite numbers. Other names may legally hold a snapshot's PNG.
+    if (!script.run_file.empty() && !is_hdf5(sc.work / script.run_file))
+      v.faults.push_back("exit 0 but the run file " + script.run_file + " is not an HDF5 file");
     for (const auto& entry : fs::directory_iterator(sc.work)) {
       const fs::path f = entry.path();
-      if (f.extension() != ".h5" || kind_of(f) != "file" || f.filename() == "hard.h5") continue;
+      if (kind_of(f) != "file" || !is_hdf5(f)) continue;
       std::string bad;
       if (!all_finite(f, bad)) v.faults.push_back("exit 0 with non-finite data in " + f.filename().string() + ": " + bad);
     }
@@ -268,12 +294,12 @@ void property_run(int scenes, int timeout_s, std::uint64_t fixed_seed) {
   TempDir base;
   int ok = 0, errors = 0;
   for (int i = 0; i < scenes; ++i) {
-    const std::string script = scene(r, r.chance(0.25));
+    const SceneScript script = scene(r, r.chance(0.25));
     const Verdict v = judge(base.path() / std::to_string(i), script, timeout_s);
     (v.outcome == "ok" ? ok : errors)++;
     std::string faults;
     for (const auto& f : v.faults) faults += "\n  " + f;
-    INFO("scene ", i, " of seed ", seed, ":\n", script);
+    INFO("scene ", i, " of seed ", seed, ":\n", script.text);
     CHECK_MESSAGE(v.faults.empty(), faults);
   }
   MESSAGE("property suite: " << ok << " runs ended normally, " << errors << " with an error");
