@@ -37,15 +37,8 @@ class OrientedCell final : public BandCellModel {
     V_ = dim_ == 2 ? a * a : a * a * a;
     area_ = (dim_ == 2 ? a : a * a) * nn;
     // The far field's uniaxial stress F / area across the band and its lateral strain.
-    lateral_ = (model == Model::PlaneStrain ? -m.nu * (1 + m.nu) : -m.nu) / m.E / area_;
-    std::vector<std::array<int, 3>> half;
-    if (dim_ == 2) {
-      half = {{1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}};
-    } else {
-      half = {{1, 0, 0}, {0, 0, 1}, {1, 0, 1}, {-1, 0, 1},
-              {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}, {0, 1, 1}, {0, 1, -1}};
-    }
-    for (auto d : half) {
+    lateral_ = far_field_lateral_strain(m, model, area_);
+    for (auto d : half_bond_directions(dim_)) {
       int span = d[0] * N[0] + d[1] * N[1] + d[2] * N[2];
       if (span < 0) {
         for (int& c : d) c = -c;
@@ -243,6 +236,18 @@ std::unique_ptr<BandCellModel> oriented_band_cell(const Material& m, Model model
               ") is not a symmetric orientation of the ", to_string(model),
               " lattice: give (0,1,0) or (1,1,0) in 2D; (1,0,0), (1,1,0) or (1,1,1) in 3D");
   return std::make_unique<OrientedCell>(m, model, a, normal, rows);
+}
+
+const std::vector<std::array<int, 3>>& half_bond_directions(int dim) {
+  static const std::vector<std::array<int, 3>> square = {{1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}};
+  static const std::vector<std::array<int, 3>> cubic = {
+      {1, 0, 0}, {0, 0, 1}, {1, 0, 1}, {-1, 0, 1}, {0, 1, 0},
+      {1, 1, 0}, {-1, 1, 0}, {0, 1, 1}, {0, 1, -1}};
+  return dim == 2 ? square : cubic;
+}
+
+double far_field_lateral_strain(const Material& m, Model model, double area) {
+  return (model == Model::PlaneStrain ? -m.nu * (1 + m.nu) : -m.nu) / m.E / area;
 }
 
 std::array<int, 3> lattice_diagonal(Model model) {

@@ -17,6 +17,7 @@
 #include <Eigen/Dense>
 #include <array>
 #include <memory>
+#include <vector>
 
 #include "engine/model/regularization.hpp"
 
@@ -56,6 +57,14 @@ std::unique_ptr<BandCellModel> oriented_band_cell(const Material& material, Mode
 // body of band_dissipation, for any cell).
 BandResult follow_band_path(BandCellModel& cell, const Material& material, double H_S,
                             const BandCell& options);
+
+// The lattice's bond directions as the band cells hold them, one of each opposite pair: 4
+// in 2D (square), 9 in 3D (simple cubic), in the order the cells number their bonds.
+const std::vector<std::array<int, 3>>& half_bond_directions(int dim);
+// The lateral strain per unit band force of a far field in uniaxial tension across a band
+// whose crack area per particle row is `area` (-nu/E in plane stress and 3D, -nu(1+nu)/E in
+// plane strain, over the area).
+double far_field_lateral_strain(const Material& material, Model model, double area);
 
 // The lattice diagonal of the model: (1,1) in 2D, (1,1,1) in 3D.
 std::array<int, 3> lattice_diagonal(Model model);

@@ -44,15 +44,8 @@ class Cell final : public BandCellModel {
     area_ = dim_ == 2 ? a : a * a;
     // Far-field uniaxial stress: the lateral strain of every row (compatibility along the
     // band) is that of the elastic far field.
-    lateral_ = (model == Model::PlaneStrain ? -m.nu * (1 + m.nu) : -m.nu) / m.E / area_;
-    std::vector<std::array<int, 3>> half;
-    if (dim_ == 2) {
-      half = {{1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}};
-    } else {
-      half = {{1, 0, 0}, {0, 0, 1}, {1, 0, 1}, {-1, 0, 1},
-              {0, 1, 0}, {1, 1, 0}, {-1, 1, 0}, {0, 1, 1}, {0, 1, -1}};
-    }
-    for (const auto& d : half) {
+    lateral_ = far_field_lateral_strain(m, model, area_);
+    for (const auto& d : half_bond_directions(dim_)) {
       const double len = std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
       Direction dir;
       const double nx = d[0] / len, ny = d[1] / len, nz = d[2] / len;
