@@ -324,8 +324,9 @@ void write_checkpoint(const std::string& path, const Checkpoint& c,
                 "(build with -DLPM_WITH_MPI=ON)");
 #endif
   // Beside the target (a rename within one file system is atomic), unique to rank 0's process.
-  // The target is the resolved path: a symbolic link is written through, never replaced.
-  const std::string target = resolve_output_path(path);
+  // The target is the end of its links (replaced_file): a symbolic link is written through,
+  // never replaced.
+  const std::string target = replaced_file(path);
   std::string tmp = target + ".tmp" + std::to_string(::getpid());
   FileLock lock;  // until the rename: another run's files, or this run's, are refused first
   on_root_of(writers.comm, writers.root, [&] {

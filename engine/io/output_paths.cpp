@@ -83,6 +83,19 @@ std::string resolve_output_path(const std::string& path) {
   return ec ? absolute.lexically_normal().string() : canonical.string();
 }
 
+std::string replaced_file(const std::string& path) {
+  fs::path p = path;
+  std::error_code ec;
+  for (int hops = 0; hops < 40; ++hops) {
+    struct stat l {};
+    if (::lstat(p.c_str(), &l) != 0 || !S_ISLNK(l.st_mode)) break;
+    const fs::path target = fs::read_symlink(p, ec);
+    if (ec) break;
+    p = target.is_absolute() ? target : p.parent_path() / target;
+  }
+  return p.string();
+}
+
 void check_regular_or_absent(const std::string& path, const std::string& use,
                              const std::string& of) {
   struct stat st {};

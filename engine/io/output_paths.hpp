@@ -23,6 +23,12 @@ namespace lpm {
 // The path a writer would reach: absolute, symlinks and '..' resolved (a dangling symlink
 // as the last component is followed to the file its writer would create).
 std::string resolve_output_path(const std::string& path);
+// The file a write to `path` replaces when it renames a new file over it: `path` itself, or,
+// when it is a symbolic link, the end of its chain of links (dangling too), so that the link
+// is written through instead of replaced. Relative where `path` and the links are: a
+// checkpoint's temporary name, built from it, is then what every process would resolve in
+// its own working directory.
+std::string replaced_file(const std::string& path);
 
 // A file of this run for as long as the claim lives: other writers of this process are
 // refused on it, and with a lock, other lpm runs too.

@@ -115,9 +115,9 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
   os << "  </Domain>\n";
   os << "</Xdmf>\n";
 
-  // Written beside the resolved path and renamed over it: a symbolic link is written through,
-  // never replaced.
-  const std::string target = resolve_output_path(xmf_path);
+  // Written beside the end of its links (replaced_file) and renamed over it: a symbolic link
+  // is written through, never replaced.
+  const std::string target = replaced_file(xmf_path);
   const std::string tmp_path = target + ".tmp";
   {
     std::ofstream file(tmp_path, std::ios::binary | std::ios::trunc);

@@ -227,4 +227,34 @@ TEST_CASE("anything but a regular file is refused, and no rename replaces it") {
   CHECK_FALSE(fs::exists(dir.file("full.xmf")));
 }
 
+
+TEST_CASE("a symbolic link is written through, and the replaced file keeps the path's form") {
+  TempDir dir("paths_links");
+  // A checkpoint and a sidecar named by links (one relative, one dangling): the files they
+  // lead to are written, the links stay links.
+  fs::create_symlink("real.h5", dir.path / "alias.h5");
+  fs::create_symlink(dir.path / "chain.h5", dir.path / "first.h5");
+  fs::create_symlink("end.h5", dir.path / "chain.h5");
+  write_checkpoint(dir.file("alias.h5"), small_checkpoint());
+  write_checkpoint(dir.file("first.h5"), small_checkpoint());
+  CHECK(fs::is_symlink(dir.path / "alias.h5"));
+  CHECK(fs::is_symlink(dir.path / "first.h5"));
+  CHECK(fs::is_symlink(dir.path / "chain.h5"));
+  CHECK(fs::is_regular_file(dir.path / "real.h5"));
+  CHECK(fs::is_regular_file(dir.path / "end.h5"));
+  CHECK(read_checkpoint(dir.file("alias.h5")).dt == small_checkpoint().dt);
+  // What is replaced: the path as given when it is not a link, relative where it was (a
+  // distributed checkpoint's temporary name is resolved by every process in its own working
+  // directory, tests/engine/distributed/test_distributed.cpp), and the end of the links.
+  CHECK(replaced_file("c.h5") == "c.h5");
+  CHECK(replaced_file("sub/../c.h5") == "sub/../c.h5");
+  CHECK(replaced_file(dir.file("alias.h5")) == (dir.path / "real.h5").string());
+  CHECK(replaced_file(dir.file("first.h5")) == (dir.path / "end.h5").string());
+  // A loop of links ends after a bounded number of hops, at a link (whose write then fails).
+  fs::create_symlink("loop_b", dir.path / "loop_a");
+  fs::create_symlink("loop_a", dir.path / "loop_b");
+  const std::string end = replaced_file(dir.file("loop_a"));
+  CHECK(fs::is_symlink(end));
+}
+
 }  // TEST_SUITE
