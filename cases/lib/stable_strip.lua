@@ -12,7 +12,8 @@ consistent regularisation promises 1 for a band along a lattice axis.
 `angle=θ` (degrees, any value, 0 too) rotates the strip on the lattice: its axis (the pull)
 makes θ with y, the particles outside the rotated rectangle are removed (staircase edges), the
 precrack is 1.5 Dp tall, and the first and last 1.5 Dp along the axis are held in x and y and
-pulled along it (without `angle` the strip is the axis-aligned one above).
+pulled along it (without `angle` the strip is the axis-aligned one above). `dt_safety=` is
+passed to the simulation.
 The band then crosses the lattice at θ to an axis; at θ = 45 (`diagonal=1`) along its
 diagonal, and the ratio is the lattice's fracture-energy anisotropy. `cols=` sets W in Dp.
 
@@ -109,17 +110,18 @@ else
 end
 
 local sim = lpm.simulation{body = body, damage = true, regularization = regularization,
-                          lstar_factor = lstar_factor}
+                          lstar_factor = lstar_factor, dt_safety = lpm.param("dt_safety")}
 -- Separation: past the peak the band opens by ~ 20 G_f / sigma_U (the exponential tail of
 -- Eq. 5 spent to e^-20); the elastic part is eps_U L.
 local u_end = m.strength / m.E * L * 1.5 + 25 * m.Gf / m.strength * (lstar_factor and 3 or 1)
 local t_end = lpm.param("t_end", u_end / v)
+-- The damage field at the start and at separation (tools/band_profile.py reads the band).
+sim:output{file = out, every = t_end, fields = {"damage"}}
 sim:run{t_end = t_end}
 local e = sim:energy()
 local diss = e.external_work - e.kinetic - e.strain
 local area = W * (threeD and depth or t)  -- 3D: the slab holds depth / Dp particle layers
 local ref = m.Gf * area
-sim:output{file = out, every = t_end, fields = {"damage"}}
 sim:summary{ratio = diss / ref, dissipated = diss, reference = ref, kinetic_share = e.kinetic / diss,
             lstar = sim.lstar, H_S = sim.H_S, lch = lch, t_end = t_end, angle = rotated and angle or nil}
 print(string.format("%s %s dp=%g%s: dissipated/(G_f area) = %.4f  (KE/diss %.2g, l*/Dp %.3f, l_ch/Dp %.1f, %s)",

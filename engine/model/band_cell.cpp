@@ -86,6 +86,11 @@ class OrientedCell final : public BandCellModel {
     c_.resize(R_);
     rhs_.resize(R_);
     x_.resize(R_);
+    hb_ = 2 * (2 * max_span_ - 1);
+    order_.resize(R_ - 1);
+    L_.resize(R_ - 1, hb_ + 1);
+    y1_.resize(R_ - 1);
+    y2_.resize(R_ - 1);
   }
 
   int rows() const override { return R_; }
@@ -98,13 +103,16 @@ class OrientedCell final : public BandCellModel {
     assemble(D);
     // dW/dg_q = F for every q, eps = lateral_ F: the unknowns are the gaps but the band's
     // (held at w) and F in its place, which keeps the system regular as the band's
-    // stiffness vanishes.
-    for (int q = 0; q < R_; ++q) {
-      for (int p = 0; p < R_; ++p) M_(q, p) = K_(q, p);
-      M_(q, band) = c_[q] * lateral_ - 1.0;
-      rhs_[q] = -K_(q, band) * w;
+    // stiffness vanishes. Solved through the banded other gaps, or densely where their
+    // matrix is not numerically positive definite.
+    if (!banded_solve(band, w)) {
+      for (int q = 0; q < R_; ++q) {
+        for (int p = 0; p < R_; ++p) M_(q, p) = K_(q, p);
+        M_(q, band) = c_[q] * lateral_ - 1.0;
+        rhs_[q] = -K_(q, band) * w;
+      }
+      gauss_solve();
     }
-    gauss_solve();
     const double F = x_[band];
     g_ = x_;
     g_[band] = w;
@@ -138,7 +146,66 @@ class OrientedCell final : public BandCellModel {
   }
 
  private:
-  int wrap(int p) const { return ((p % R_) + R_) % R_; }
+  // p mod R for p in [-R, 2R), every index the cell forms (a bond spans at most two planes,
+  // the banded numbering reaches R/2 either side of the band): no division in the inner loops.
+  int wrap(int p) const { return p < 0 ? p + R_ : p >= R_ ? p - R_ : p; }
+
+  // The same system by superposition: the gaps but the band's, g_r, solve K_rr g_r =
+  // (1 - lateral_ c_r) F - K_rb w (K without the band's row and column), so g_r = F y1 - w y2,
+  // and the band's own row gives F. K_rr is symmetric positive definite (the strain energy of
+  // the other gaps) and cyclic banded: K couples gaps less than 2 max_span apart. Numbered
+  // from the band outwards on both sides in turn (band+1, band-1, band+2, band-2, ...), the
+  // cyclic band becomes an ordinary one of half-width 2 (2 max_span - 1), so a banded Cholesky
+  // factor costs O(R) where the dense elimination costs O(R^3) (docs/theory.md §5). False, and
+  // nothing written, when a pivot is not positive: the caller solves densely.
+  bool banded_solve(int band, double w) {
+    const int n = R_ - 1, hb = hb_;
+    for (int i = 0; i < n; ++i)
+      order_[i] = i % 2 == 0 ? wrap(band + 1 + i / 2) : wrap(band - 1 - i / 2);
+    // L_(i, d) = L(i, i - d), the factor's row i within the band (d = 0: 1 / L(i, i)).
+    for (int i = 0; i < n; ++i) {
+      const int j0 = std::max(0, i - hb);
+      for (int j = j0; j <= i; ++j) {
+        double v = K_(order_[i], order_[j]);
+        for (int k = std::max(j0, j - hb); k < j; ++k) v -= L_(i, i - k) * L_(j, j - k);
+        if (j == i) {
+          if (!(v > 0) || !std::isfinite(v)) return false;
+          L_(i, 0) = 1.0 / std::sqrt(v);  // the diagonal held inverted
+        } else {
+          L_(i, i - j) = v * L_(j, 0);
+        }
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      y1_[i] = 1.0 - lateral_ * c_[order_[i]];
+      y2_[i] = K_(order_[i], band);
+    }
+    auto substitute = [&](Eigen::VectorXd& y) {
+      for (int i = 0; i < n; ++i) {
+        double v = y[i];
+        for (int k = std::max(0, i - hb); k < i; ++k) v -= L_(i, i - k) * y[k];
+        y[i] = v * L_(i, 0);
+      }
+      for (int i = n - 1; i >= 0; --i) {
+        double v = y[i];
+        for (int k = i + 1; k <= std::min(n - 1, i + hb); ++k) v -= L_(k, k - i) * y[k];
+        y[i] = v * L_(i, 0);
+      }
+    };
+    substitute(y1_);
+    substitute(y2_);
+    // The band's row: K_br g_r + K_bb w + (lateral_ c_b - 1) F = 0.
+    double a1 = 0, a2 = 0;
+    for (int i = 0; i < n; ++i) {
+      a1 += K_(band, order_[i]) * y1_[i];
+      a2 += K_(band, order_[i]) * y2_[i];
+    }
+    const double F = w * (a2 - K_(band, band)) / (a1 + lateral_ * c_[band] - 1.0);
+    if (!std::isfinite(F)) return false;
+    for (int i = 0; i < n; ++i) x_[order_[i]] = F * y1_[i] - w * y2_[i];
+    x_[band] = F;
+    return true;
+  }
 
   // M_ x_ = rhs_ by Gaussian elimination with partial pivoting, in place (M_ and rhs_ are
   // overwritten). Written out rather than Eigen's PartialPivLU, whose blocked update calls
@@ -211,7 +278,10 @@ class OrientedCell final : public BandCellModel {
     return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A, Eigen::EigenvaluesOnly).eigenvalues()[2];
   }
 
-  int R_, dim_, nb_ = 0, max_span_ = 0;
+  int R_, dim_, nb_ = 0, max_span_ = 0, hb_ = 0;
+  std::vector<int> order_;  // the banded solve's numbering of the gaps but the band's
+  Eigen::MatrixXd L_;       // its Cholesky factor, row by row within the band, 1/diagonal
+  Eigen::VectorXd y1_, y2_;
   double T_ = 0, V_ = 0, area_ = 0, lateral_ = 0, B1_ = 0;
   std::vector<PlaneBond> bonds_;
   std::vector<double> s_coef_;

@@ -6,12 +6,13 @@
 // rows, a/|N| apart, one particle per plane per period of area a^(dim-1) |N| along the band.
 // A bond d of the lattice joins plane p to plane p + d.N, so the cell's bonds span up to two
 // planes (the (1,1) second neighbour across the diagonal) and one plane's particle couples to
-// the gaps of the planes near it through the non-local sums: the gap system is banded, not
-// tridiagonal, and is solved densely (R is 16-64). The mirror symmetries of these
-// orientations (x <-> y for (1,1); x <-> y, z -> -z for (1,1,0); the permutations for
-// (1,1,1)) map n to n and keep the planes moving along n only; the lateral strain along the
-// band is the elastic far field's. Everything else, the Eq. 18 stress (principal values of
-// the full tensor), the Rankine history, Eq. 5, the path following and the integral of the
+// the gaps of the planes near it through the non-local sums: the gap system is cyclic and
+// banded, not tridiagonal, and is solved by a banded Cholesky factor of the gaps but the
+// band's, numbered outwards from the band (dense elimination where that fails). The mirror
+// symmetries of these orientations (x <-> y for (1,1); x <-> y, z -> -z for (1,1,0); the
+// permutations for (1,1,1)) map n to n and keep the planes moving along n only; the lateral strain
+// along the band is the elastic far field's. Everything else, the Eq. 18 stress (principal values
+// of the full tensor), the Rankine history, Eq. 5, the path following and the integral of the
 // dissipation rate (2.1), is the axis cell's (regularization.cpp).
 #pragma once
 #include <Eigen/Dense>

@@ -218,6 +218,8 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   LPM_REQUIRE(opt.rows >= 6 && opt.rows % 2 == 0, "band cell rows = ", opt.rows,
               " must be even and >= 6");
   LPM_REQUIRE(opt.path_points >= 20, "band cell path_points must be >= 20");
+  LPM_REQUIRE(opt.centred_rows >= 0 && opt.centred_rows <= 2,
+              "band cell centred_rows = ", opt.centred_rows, " must be 0, 1 or 2");
   if (oriented(opt)) return follow_band_path(*oriented_band_cell(m, model, a, opt.normal, opt.rows), m, H_S, opt);
   Cell cell(m, model, a, opt.rows);
   return follow_band_path(cell, m, H_S, opt);
@@ -232,10 +234,16 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
   Eigen::VectorXd seed = Eigen::VectorXd::Ones(R);
   // A band on one row (BandCell::centred_rows = 1) has only that row seeded; its mirror is
   // about the row, p -> R - 2 - p (mod R), instead of about the gap, p -> R - 1 - p.
+  // A band free of the mirror (centred_rows = 0) has both rows seeded unequally, and each row
+  // is its own mirror.
   const bool on_row = opt.centred_rows == 1;
+  const bool free_band = opt.centred_rows == 0;
   const int second = on_row ? band : band + 1;
-  auto mirror = [R, on_row](int p) { return on_row ? (2 * R - 2 - p) % R : R - 1 - p; };
+  auto mirror = [R, on_row, free_band](int p) {
+    return free_band ? p : on_row ? (2 * R - 2 - p) % R : R - 1 - p;
+  };
   seed[band] = seed[second] = 1 + 1e-9;
+  if (free_band) seed[second] = 1 + 0.5e-9;
 
   // The peak: undamaged, the band rows reach the strength.
   Eigen::VectorXd D = Eigen::VectorXd::Zero(R), Dprev = D, dD(R);
@@ -312,9 +320,10 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
     // particles that damage and load (the derivative by differences), or the plain
     // substitution when Newton does not lower the residual.
     for (; it < 100 && res > 1e-12; ++it) {
-      // Newton over mirror pairs (q, R-1-q), the lower row standing for both.
+      // Newton over mirror pairs (q, mirror(q)), the lower row standing for both (every row
+      // for a band free of the mirror).
       active.clear();
-      for (int q = 0; q < R / 2; ++q)
+      for (int q = 0; q < (free_band ? R : R / 2); ++q)
         if (may_damage[q] && s[q] > h_step[q] && h[q] > 1.0) active.push_back(q);
       bool took_newton = false;
       if (!active.empty()) {
@@ -380,6 +389,11 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
     dl_prev = cell.elongations();
     S_prev = cell.nonlocal_sums();
     Dprev = D;
+    // Damage has reached the rows farthest from the band: the verdict below is "not
+    // localised" whatever the rest of the path does (D only grows), and that rest, every row
+    // softening, is where the path is slowest (steps that take every iteration and are
+    // halved; docs/theory.md §5). The dissipation is then the path's so far.
+    if (D[0] >= 1e-3 || D[R - 1] >= 1e-3) break;
   }
   // The band spread to the rows farthest from it: the cell is too short for it, or the
   // softening too slow for the damage to localise.

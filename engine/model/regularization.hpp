@@ -39,8 +39,9 @@ struct BandCell {
   // The band's lattice normal (integer components; engine/model/band_cell.hpp): zero for the
   // band along an axis (normal y), the cell above.
   std::array<int, 3> normal{0, 0, 0};
-  // The band's centre: between two rows (2, seeded on both) or on one row (1). On the axis
-  // the first is the band that forms; along the diagonal the second (docs/theory.md §5).
+  // The band's centre: between two rows (2, seeded on both) or on one row (1), the path kept
+  // mirror-symmetric about it; or 0, no symmetry imposed (rows R/2-1 and R/2 seeded, the
+  // second by half as much), a diagnostic: the band may grow to one side (docs/theory.md §5).
   int centred_rows = 2;
 };
 
@@ -50,7 +51,9 @@ struct BandResult {
   double band_rows = 0.0;    // sum of D over the column at separation (the band's width in rows)
   std::vector<double> damage;  // D of each row at separation
   int max_newton = 0;        // largest iteration count of a step (a convergence diagnostic)
-  bool localised = true;     // no damage in the two rows farthest from the band
+  // No damage in the two rows farthest from the band. When there is, the path stops there
+  // and dissipation, ratio, band_rows and damage are its state at that point.
+  bool localised = true;
   bool converged = true;     // every step's histories converged to 1e-2 (relative)
   double worst_residual = 0.0;
   // Largest stress above the strength, over sigma_U, in a row held elastic because no row

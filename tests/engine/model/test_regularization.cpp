@@ -2,18 +2,32 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
-#include "engine/model/band_cell.hpp"
-#include "engine/model/regularization.hpp"
+#include "../support.hpp"
 #include "engine/core/interrupt.hpp"
 #include "engine/dynamics/simulation.hpp"
-#include "../support.hpp"
+#include "engine/model/band_cell.hpp"
+#include "engine/model/regularization.hpp"
 
 using namespace lpm;
 
 namespace {
 // Dynamic-branching concrete (paper Section 3.2): l_ch = 2 G_f E / sigma_U^2 = 9.48 mm.
 Material concrete() { return lpm::test::concrete(/*fracture=*/true); }
+
+// The band's damage profile, the rows with D > 1e-3 in order, as "0.31 1.00 ...".
+std::string profile(const BandResult& r) {
+  std::string out;
+  char buf[16];
+  for (double d : r.damage)
+    if (d > 1e-3) {
+      std::snprintf(buf, sizeof buf, "%s%.2f", out.empty() ? "" : " ", d);
+      out += buf;
+    }
+  return out;
+}
 
 // The branching concrete with Poisson's ratio nu and the strength that makes
 // l_ch / Dp = slender at Dp = 1 mm (l_ch = 2 G_f E / sigma_U^2).
@@ -308,6 +322,75 @@ TEST_CASE("band cell on one row: symmetric about it, and more dissipative than t
     for (int k = 1; k < band; ++k) CHECK(ro.damage[band - k] == ro.damage[band + k]);
     CHECK(ro.damage[band] > 0.99);
   }
+}
+
+TEST_CASE(
+    "band cell free of the mirror: it grows to one side and dissipates what the symmetric band "
+    "does") {
+  // The diagnostic centred_rows = 0 (docs/theory.md §5): no symmetry imposed, the two central
+  // rows seeded unequally. Along the diagonal the band grows to one side, as the rotated
+  // strips' band does (0.59, 1, 1, 1, 1 across planes, W = 160), yet its dissipation is the
+  // symmetric band's (measured 1.4924 against 1.4917 at H_S = 0.177; on the axis 1.0004
+  // against 0.9999): its lopsidedness is not
+  // what makes the strips dissipate 1.69. 2e-3 is twice the measured difference, well below
+  // the 0.2 that separates the strips from the cell.
+  const Material m = concrete();
+  const double a = 0.5e-3, H = 0.1768;
+  for (std::array<int, 3> normal : {std::array<int, 3>{0, 0, 0}, std::array<int, 3>{1, 1, 0}}) {
+    BandCell between, free_band;
+    between.normal = free_band.normal = normal;
+    between.rows = free_band.rows = 24;
+    free_band.centred_rows = 0;
+    const BandResult rb = band_dissipation(m, Model::PlaneStress, a, H, between);
+    const BandResult rf = band_dissipation(m, Model::PlaneStress, a, H, free_band);
+    // The ratios and profiles docs/theory.md §5 quotes (test_engine -tc="band cell free*" -s).
+    MESSAGE("normal ", normal[0], normal[1], ": symmetric ", rb.ratio, " (", profile(rb),
+            "), free ", rf.ratio, " (", profile(rf), ")");
+    CHECK(rf.localised);
+    CHECK(rf.converged);
+    CHECK(rf.ratio == doctest::Approx(rb.ratio).epsilon(2e-3));
+    if (normal[0] != 0) {
+      // Rows band - 2 and band + 3 are mirrors about the symmetric band's centre (0.38 each
+      // there); free, the band takes 0.47 on one side and 0.30 on the other.
+      const int band = 24 / 2 - 1;
+      CHECK(std::abs(rf.damage[band - 2] - rf.damage[band + 3]) > 0.05);
+    }
+  }
+  BandCell diagonal;
+  diagonal.normal = {1, 1, 0};
+  diagonal.rows = 24;
+  const double H45 = energy_consistent_H_S_oriented(m, Model::PlaneStress, a, {1, 1, 0});
+  const BandResult r45 = band_dissipation(m, Model::PlaneStress, a, H45, diagonal);
+  MESSAGE("diagonal at H_S(45) = ", H45, ": ", r45.ratio, " (", profile(r45), ")");
+  BandCell bad;
+  bad.centred_rows = 3;
+  CHECK_THROWS_WITH_AS(band_dissipation(m, Model::PlaneStress, a, H, bad),
+                       doctest::Contains("centred_rows = 3 must be 0, 1 or 2"), lpm::Error);
+}
+
+TEST_CASE("a band that reaches the cell's farthest rows ends its path there, not localised") {
+  // The compact-tension concrete (l_ch/Dp = 162 at 2 mm) with the slow softening the diagonal
+  // root tries first: in 32 planes the damage spreads to the farthest ones, and the path ends
+  // at its first step with damage there (docs/theory.md §5), where the rest of the path would
+  // have softened every plane (band_rows = 32, every step at the iteration limit). In twice
+  // the planes the same band localises.
+  Material m = concrete();
+  m.E = 36e9;
+  m.nu = 0.18;
+  m.strength = 3.8e6;
+  m.fracture_energy = 65.0;
+  const double a = 2e-3, H = 0.0125;
+  BandCell cell;
+  cell.normal = {1, 1, 0};
+  cell.rows = 32;
+  const BandResult r = band_dissipation(m, Model::PlaneStress, a, H, cell);
+  CHECK_FALSE(r.localised);
+  CHECK(std::max(r.damage.front(), r.damage.back()) >= 1e-3);
+  CHECK(r.band_rows < 0.5 * cell.rows);
+  cell.rows = 64;
+  const BandResult wide = band_dissipation(m, Model::PlaneStress, a, H, cell);
+  CHECK(wide.localised);
+  CHECK(wide.converged);
 }
 
 }  // TEST_SUITE
