@@ -31,7 +31,8 @@ const char* const kUsage =
 const char* const kHelp =
     "\n"
     "Options:\n"
-    "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core;\n"
+    "  --threads N     threads for the engine (default: OMP_NUM_THREADS or every core, but\n"
+    "                  one for the steps of a body under 50000 particles, 24000 in 3D;\n"
     "                  waiting threads sleep: OMP_WAIT_POLICY=passive unless set)\n"
     "  -q, --quiet     no progress line, no summary print-out\n"
     "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
@@ -342,7 +343,8 @@ int main(int argc, char** argv) {
       // (Open MPI names the processes on this node), not every core.
       const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
       const int here = local ? std::max(1, std::atoi(local)) : processes;
-      lpm::set_threads(std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / here));
+      lpm::set_default_threads(
+          std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / here));
     }
     Interpreter interpreter(std::move(options));
     return c.command == "run" ? run_case(interpreter, c) : console(interpreter, c);

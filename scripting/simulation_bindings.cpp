@@ -3,16 +3,17 @@
 // and reactions have files of their own (tracker_bindings.cpp, reaction_bindings.cpp).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cmath>
 #include <map>
 
+#include "engine/core/parallel.hpp"
 #include "engine/io/snapshot.hpp"
+#include "scripting/distributed.hpp"
 #include "scripting/fields.hpp"
 #include "scripting/persist.hpp"
 #include "scripting/progress.hpp"
-#include "scripting/distributed.hpp"
 #include "scripting/sim_handle.hpp"
 
 namespace lpm::scripting {
@@ -159,6 +160,9 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
     ~BusyGuard() { flag = false; }
   } busy(h.busy);
   Simulation& sim = *h.sim;
+  // A small body steps on one thread unless a count was chosen (docs/threads.md); this
+  // process's rows under mpirun.
+  const StepThreads threads(sim.particles(), sim.dim());
   const Index first = sim.step_count(), last = first + steps;
   h.stop = false;
   Progress progress(context(L)->progress && steps > 1, whole_particles(sim), first, steps, t_end);
@@ -752,6 +756,8 @@ int sim_index(lua_State* L) {
     lua_pushinteger(L, static_cast<lua_Integer>(h.bonds));  // the whole body's
   else if (key == "dim")
     lua_pushinteger(L, sim.dim());
+  else if (key == "threads")  // what its steps run on (docs/threads.md)
+    lua_pushinteger(L, step_threads(sim.particles(), sim.dim()));
   else if (key == "model")
     lua_pushstring(L, to_string(sim.body().model()).c_str());
   else if (key == "spacing")
@@ -905,10 +911,11 @@ void register_simulation(lua_State* L) {
   new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
                 guarded<sim_index>);
   register_matrix(L);
-  set_properties(L, kSimulation,
-                 {"time", "dt", "step_count", "particles", "bonds", "dim", "model", "spacing",
-                  "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "H_S_diagonal", "regularization",
-                  "tension_only_damage", "output_file", "restored_from"});
+  set_properties(
+      L, kSimulation,
+      {"time", "dt", "step_count", "particles", "bonds", "dim", "threads", "model", "spacing",
+       "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "H_S_diagonal", "regularization",
+       "tension_only_damage", "output_file", "restored_from"});
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);
   lua_setfield(L, -2, "__newindex");

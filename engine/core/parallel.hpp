@@ -8,8 +8,37 @@
 
 namespace lpm {
 
-void set_threads(int n);  // OpenMP and Eigen; n <= 0 keeps the default
+void set_threads(int n);  // OpenMP and Eigen, the user's choice; n <= 0 keeps the default
+// A default count (e.g. a process's share of the machine's cores under mpirun): not a choice,
+// so threads_for_size may still lower it.
+void set_default_threads(int n);
 int threads();
+
+// Threads by size (docs/threads.md). Below a crossover particle count a step is faster on one
+// thread: the wake-up and join of the threads at each of its parallel loops cost more than
+// the work they share. Measured per dimension on this project's reference machine.
+Index one_thread_below(int dim);
+// The threads a step of `particles` particles in `dim` dimensions takes by default: 1 below
+// the crossover, else `available`.
+int threads_for_size(Index particles, int dim, int available);
+// True when the count was chosen: set_threads was called (lpm --threads), or OMP_NUM_THREADS
+// is set. A chosen count is kept whatever the size.
+bool threads_chosen();
+// The threads a step of that size runs on: threads_for_size of threads(), unless chosen.
+int step_threads(Index particles, int dim);
+
+// For the scope of a run: step_threads(particles, dim) threads, the count before restored on
+// exit. Results do not depend on it (for_chunks below).
+class StepThreads {
+ public:
+  StepThreads(Index particles, int dim);
+  ~StepThreads();
+  StepThreads(const StepThreads&) = delete;
+  StepThreads& operator=(const StepThreads&) = delete;
+
+ private:
+  int before_, now_;
+};
 
 template <class Kernel>
 void for_chunks(Index n, Kernel&& kernel) {

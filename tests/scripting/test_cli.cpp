@@ -202,6 +202,44 @@ TEST_CASE("lpm sets a passive OpenMP wait policy unless the user chose one") {
   if (saved_spin) setenv("GOMP_SPINCOUNT", spin.c_str(), 1);
 }
 
+TEST_CASE("lpm steps a small body on one thread unless a thread count was chosen") {
+  // docs/threads.md: below the crossover (50000 particles in 2D) one thread is faster, so a
+  // 10 x 10 plate steps on one and a 230 x 230 plate on all lpm.threads; --threads and
+  // OMP_NUM_THREADS are a choice, kept whatever the size. sim.threads says what the steps
+  // use; a step runs in between (the run loop sets and restores the count).
+  const char* saved = std::getenv("OMP_NUM_THREADS");
+  const std::string kept = saved ? saved : "";
+  const std::string probe =
+      "local m = lpm.material{E = 1e9, nu = 0.25, rho = 1000}\n"
+      "local function sim(n)\n"
+      "  local b = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, n * 1e-3, n * 1e-3},\n"
+      "                     thickness = 1e-3, model = 'plane_stress', material = m}\n"
+      "  return lpm.simulation{body = b}\n"
+      "end\n"
+      "local small, large = sim(10), sim(230)\n"
+      "small:step(2)\n"
+      "large:step(2)\n"
+      "print(small.particles, small.threads, large.particles, large.threads == lpm.threads,\n"
+      "      lpm.threads)\n";
+  TempDir dir;
+  const std::string script = dir / "probe.lua";
+  write_file(script, probe);
+  unsetenv("OMP_NUM_THREADS");
+  Child c = run_lpm({"-q", "run", script});
+  CHECK(c.status == 0);
+  // lpm.threads: the count OpenMP gives this process (every core it may use).
+  CHECK(c.out.rfind("100\t1\t52900\ttrue\t", 0) == 0);
+  c = run_lpm({"-q", "--threads", "2", "run", script});
+  CHECK(c.out == "100\t2\t52900\ttrue\t2\n");
+  setenv("OMP_NUM_THREADS", "2", 1);
+  c = run_lpm({"-q", "run", script});
+  CHECK(c.out == "100\t2\t52900\ttrue\t2\n");
+  if (saved)
+    setenv("OMP_NUM_THREADS", kept.c_str(), 1);
+  else
+    unsetenv("OMP_NUM_THREADS");
+}
+
 TEST_CASE("lpm asks glibc for huge pages and a heap that keeps freed blocks, unless told otherwise") {
   // First touches of a large lattice are page faults, and freed blocks above 32 MiB go back
   // to the kernel (docs/memory.md): lpm restarts itself with these tunables, added to other
