@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 
 #include "../support.hpp"
 #include "engine/core/interrupt.hpp"
@@ -27,6 +28,19 @@ std::string profile(const BandResult& r) {
       out += buf;
     }
   return out;
+}
+
+// The band between two rows and the band with centred_rows (1: on one row, 0: free of the
+// mirror) in 24 rows of the branching concrete at 0.5 mm, H_S = 0.1768 (the axis value).
+std::pair<BandResult, BandResult> symmetric_band_and(const std::array<int, 3>& normal,
+                                                     int centred_rows) {
+  const Material m = concrete();
+  BandCell between, other;
+  between.normal = other.normal = normal;
+  between.rows = other.rows = 24;
+  other.centred_rows = centred_rows;
+  return {band_dissipation(m, Model::PlaneStress, 0.5e-3, 0.1768, between),
+          band_dissipation(m, Model::PlaneStress, 0.5e-3, 0.1768, other)};
 }
 
 // The branching concrete with Poisson's ratio nu and the strength that makes
@@ -307,15 +321,8 @@ TEST_CASE("band cell on one row: symmetric about it, and more dissipative than t
   // (the calibration's) or on one row. The second must keep its damage profile mirrored about
   // its row (exactly: the path is symmetrised) and, damaging one more row, dissipate more on
   // the axis and on the diagonal (measured 1.46 and 2.10 against 1.00 and 1.49 at H_S = 0.177).
-  const Material m = concrete();
-  const double a = 0.5e-3, H = 0.1768;
   for (std::array<int, 3> normal : {std::array<int, 3>{0, 0, 0}, std::array<int, 3>{1, 1, 0}}) {
-    BandCell between, on_row;
-    between.normal = on_row.normal = normal;
-    between.rows = on_row.rows = 24;
-    on_row.centred_rows = 1;
-    const BandResult rb = band_dissipation(m, Model::PlaneStress, a, H, between);
-    const BandResult ro = band_dissipation(m, Model::PlaneStress, a, H, on_row);
+    const auto [rb, ro] = symmetric_band_and(normal, /*centred_rows=*/1);
     CHECK(ro.localised);
     CHECK(ro.ratio > 1.2 * rb.ratio);
     const int band = 24 / 2 - 1;
@@ -331,18 +338,12 @@ TEST_CASE(
   // rows seeded unequally. Along the diagonal the band grows to one side, as the rotated
   // strips' band does (0.59, 1, 1, 1, 1 across planes, W = 160), yet its dissipation is the
   // symmetric band's (measured 1.4924 against 1.4917 at H_S = 0.177; on the axis 1.0004
-  // against 0.9999): its lopsidedness is not
-  // what makes the strips dissipate 1.69. 2e-3 is twice the measured difference, well below
-  // the 0.2 that separates the strips from the cell.
+  // against 0.9999): its lopsidedness is not what makes the strips dissipate 1.69. 2e-3 is
+  // twice the measured difference, well below the 0.2 that separates the strips from the cell.
   const Material m = concrete();
   const double a = 0.5e-3, H = 0.1768;
   for (std::array<int, 3> normal : {std::array<int, 3>{0, 0, 0}, std::array<int, 3>{1, 1, 0}}) {
-    BandCell between, free_band;
-    between.normal = free_band.normal = normal;
-    between.rows = free_band.rows = 24;
-    free_band.centred_rows = 0;
-    const BandResult rb = band_dissipation(m, Model::PlaneStress, a, H, between);
-    const BandResult rf = band_dissipation(m, Model::PlaneStress, a, H, free_band);
+    const auto [rb, rf] = symmetric_band_and(normal, /*centred_rows=*/0);
     // The ratios and profiles docs/theory.md §5 quotes (test_engine -tc="band cell free*" -s).
     MESSAGE("normal ", normal[0], normal[1], ": symmetric ", rb.ratio, " (", profile(rb),
             "), free ", rf.ratio, " (", profile(rf), ")");
