@@ -44,9 +44,15 @@ Summary (/summary of the output file):
   max_tip_speed_eq11                   largest Eq. 11 speed over speed_window [m/s]
   symmetry_error                       mirror mismatch of the damage about y = 100 mm
   reference_dissipated_energy, rayleigh_speed   the references 1766.27 J/m and 2803 m/s
+
+The run ends with a table of four quantities beside the paper's references and bands
+(docs/benchmarks.md; cases/lib/reference.lua): the angle (65-75 deg), U_d per crack
+(1766.27 J/m +- 10%), the energy balance per crack over U_d (1 +- 0.2) and the largest tip
+speed (below c_R), and the line 'kalthoff_winkler: N of M reference quantities in band'.
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+local reference = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/reference.lua")
 
 local dp    = lpm.param("dp", 0.5e-3)          -- particle spacing [m]
 local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
@@ -129,3 +135,11 @@ sim:summary{
   reference_dissipated_energy = 1766.27,
   rayleigh_speed = 2803,
 }
+-- The paper's reference values and bands (docs/benchmarks.md, docs/validation.md §1).
+local U_d = steel.Gf * upper:path_length()
+reference.report("kalthoff_winkler", {
+  {"crack angle [deg], first 64 us", angle, "about 70 (experiment)", 65, 75},
+  {"U_d per crack [J/m]", U_d, "1766.27 (straight crack at 70 deg)", 0.9 * 1766.27, 1.1 * 1766.27},
+  {"energy balance per crack / U_d", e.dissipated_balance_per_depth / 2 / U_d, "1 (G_f per area)", 0.8, 1.2},
+  {"max tip speed [m/s]", upper:max_speed(), "below c_R = 2803", nil, 2803},
+})

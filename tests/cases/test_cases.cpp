@@ -70,9 +70,9 @@ void check_summary(const Reader& file, const std::vector<Number>& numbers,
 }
 
 // Runs `lpm run cases/<script> params... out=...` in a temporary directory and checks the
-// summary.
-void check_case(const std::string& script, const std::vector<std::string>& params,
-                const std::vector<Number>& numbers, const std::vector<Text>& texts = {}) {
+// summary; returns what the run printed.
+std::string check_case(const std::string& script, const std::vector<std::string>& params,
+                       const std::vector<Number>& numbers, const std::vector<Text>& texts = {}) {
   TempDir dir;
   std::vector<std::string> args{"--quiet", "run", std::string(LPM_SOURCE_DIR) + "/cases/" + script};
   for (const auto& p : params) args.push_back(p);
@@ -81,6 +81,7 @@ void check_case(const std::string& script, const std::vector<std::string>& param
   INFO(script << " " << [&] { std::string s; for (auto& p : params) s += p + " "; return s; }());
   REQUIRE_MESSAGE(run.status == 0, run.err);
   check_summary(Reader(dir / "case.h5"), numbers, texts);
+  return run.out;
 }
 
 const double kNaN = std::nan("");
@@ -168,7 +169,7 @@ TEST_SUITE("cases") {
 // Regression values from these runs; the bands are judged in docs/validation.md.
 TEST_SUITE("cases_energy") {
   TEST_CASE("kalthoff_winkler reduced, energy-consistent") {
-    check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
+    const std::string out = check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
                {{"crack_angle_deg", 91.66833744829331},
                 {"dissipated_energy_per_crack", 1564.6104107872197},
                 {"dissipated_energy_eq12", 1709.2767868510293},
@@ -176,6 +177,16 @@ TEST_SUITE("cases_energy") {
                 {"initiation_time", 2.2549731145555643e-05},
                 {"max_tip_speed", 1649.102286265726},
                 {"symmetry_error", 0.0, 1e-8}});
+    // The reference table (cases/lib/reference.lua) judges these values against the paper's
+    // bands: at this coarse spacing the angle (91.7, band 65-75), U_d (1565, band 1590-1943)
+    // and the balance (3310 / 1565 = 2.12, band 0.8-1.2) miss; the speed (1649 < 2803) does
+    // not. Its last line is the count.
+    CHECK(contains(out, "\nquantity "));
+    CHECK(contains(out, "  below c_R = 2803  "));
+    CHECK(contains(out, "U_d per crack [J/m]              1565  "));
+    const std::string last = "kalthoff_winkler: 1 of 4 reference quantities in band\n";
+    CHECK(out.size() >= last.size());
+    CHECK(out.compare(out.size() - last.size(), last.size(), last) == 0);
   }
   TEST_CASE("crack_branching default, energy-consistent") {
     check_case("crack_branching.lua", {},
