@@ -141,5 +141,6 @@ reference.report("kalthoff_winkler", {
   {"crack angle [deg], first 64 us", angle, "about 70 (experiment)", 65, 75},
   {"U_d per crack [J/m]", U_d, "1766.27 (straight crack at 70 deg)", 0.9 * 1766.27, 1.1 * 1766.27},
   {"energy balance per crack / U_d", e.dissipated_balance_per_depth / 2 / U_d, "1 (G_f per area)", 0.8, 1.2},
-  {"max tip speed [m/s]", upper:max_speed(), "below c_R = 2803", nil, 2803},
+  -- No crack, no speed: NaN, out of band, rather than a speed of 0 in it.
+  {"max tip speed [m/s]", t_init and upper:max_speed() or 0 / 0, "below c_R = 2803", nil, 2803},
 })

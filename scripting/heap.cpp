@@ -47,7 +47,7 @@ std::size_t set_up_bytes(double particles, int bonds_per_particle) {
 
 std::size_t warm_heap(std::size_t bytes) {
   constexpr std::size_t kWorthIt = std::size_t(64) << 20;  // below, faults cost milliseconds
-  if (threads() < 2 || bytes < kWorthIt || !heap_keeps(bytes)) return 0;
+  if (available_threads() < 2 || bytes < kWorthIt || !heap_keeps(bytes)) return 0;
   if (const char* off = std::getenv("LPM_WARM_HEAP"); off && std::string(off) == "0") return 0;
   const long pages = sysconf(_SC_AVPHYS_PAGES), page = sysconf(_SC_PAGESIZE);
   if (pages > 0 && page > 0) bytes = std::min(bytes, static_cast<std::size_t>(pages) * page / 2);

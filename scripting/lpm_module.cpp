@@ -359,7 +359,7 @@ void push_lpm_module(lua_State* L) {
   lua_setfield(L, -2, "version");
   lua_pushboolean(L, context(L)->console);
   lua_setfield(L, -2, "console");
-  lua_pushinteger(L, threads());
+  lua_pushinteger(L, available_threads());
   lua_setfield(L, -2, "threads");
   // Under mpirun (a distributed build): this process's rank, from 0, and the number of
   // processes; 0 and 1 otherwise. Every process runs the script; rank 0 prints.

@@ -338,7 +338,7 @@ int main(int argc, char** argv) {
   try {
     if (c.threads > 0) {
       lpm::set_threads(c.threads);
-    } else if (processes > 1 && !std::getenv("OMP_NUM_THREADS")) {
+    } else if (processes > 1 && !lpm::threads_chosen()) {
       // Under mpirun the processes on a machine share its cores: each takes its share
       // (Open MPI names the processes on this node), not every core.
       const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");

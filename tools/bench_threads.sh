@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The OpenMP wait policy on an idle and on a loaded machine (docs/performance.md, "Threads"):
+# The OpenMP wait policy on an idle and on a loaded machine (docs/threads.md):
 # median wall time of RUNS whole runs of a Kalthoff-Winkler case (dp = 0.5 mm, 30 µs) per
 # setting, first idle, then with one busy loop per core running beside it. The settings take
 # turns within each round, so a drift of the machine's speed reaches them all alike. Then the
@@ -96,7 +96,8 @@ Without \`--threads\` or \`OMP_NUM_THREADS\`, a body whose step is faster on one
 steps on one (\`sim.threads\` says which; \`engine/core/parallel.cpp\`, \`one_thread_below\`):
 with passive waiting every parallel loop of a step wakes the sleeping threads, a fixed cost
 that a small body's share of the work does not repay. A chosen count is kept, whatever the
-size; results do not depend on the count (the chunks of every parallel loop are the same).
+size; results are bitwise the same for any count (each element's arithmetic does not depend
+on how the loops are split, \`engine/core/parallel.hpp\`; tests/engine/dynamics/test_simulation.cpp).
 
 Median step time in µs of $runs rounds (\`lpm --threads N run tools/thread_crossover.lua\`: a
 plate or cube of the branching concrete with damage on, pulled at 1 m/s, 300 steps, set-up

@@ -19,7 +19,13 @@ local function try(slender)
   local body = lpm.body{lattice = model == "3d" and "cubic" or "square", spacing = dp,
                         box = model == "3d" and {0, 0, 0, 6 * dp, 6 * dp, 6 * dp} or {0, 0, 6 * dp, 6 * dp},
                         thickness = model ~= "3d" and 1e-3 or nil, model = model, material = m}
-  return pcall(lpm.simulation, {body = body, damage = true, regularization = reg})
+  local ok, err = pcall(lpm.simulation, {body = body, damage = true, regularization = reg})
+  -- Only the refusal this measures counts as "no H_S"; any other error (a bad nu=, Ctrl-C)
+  -- stops the bisection.
+  if not ok and not tostring(err):find("too small for the lattice spacing", 1, true) then
+    error(err, 0)
+  end
+  return ok
 end
 local lo, hi = 0.05, 5
 assert(not try(lo), "l_ch/Dp = 0.05 has an H_S: lower the bracket")

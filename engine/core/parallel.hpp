@@ -12,7 +12,10 @@ void set_threads(int n);  // OpenMP and Eigen, the user's choice; n <= 0 keeps t
 // A default count (e.g. a process's share of the machine's cores under mpirun): not a choice,
 // so threads_for_size may still lower it.
 void set_default_threads(int n);
-int threads();
+int threads();  // the current count (1 inside a small body's run)
+// The count the engine may use: the last set_threads / set_default_threads, else OpenMP's
+// default as it was before any StepThreads.
+int available_threads();
 
 // Threads by size (docs/threads.md). Below a crossover particle count a step is faster on one
 // thread: the wake-up and join of the threads at each of its parallel loops cost more than
@@ -24,7 +27,8 @@ int threads_for_size(Index particles, int dim, int available);
 // True when the count was chosen: set_threads was called (lpm --threads), or OMP_NUM_THREADS
 // is set. A chosen count is kept whatever the size.
 bool threads_chosen();
-// The threads a step of that size runs on: threads_for_size of threads(), unless chosen.
+// The threads a step of that size runs on: threads_for_size of available_threads(), unless
+// chosen (then available_threads()).
 int step_threads(Index particles, int dim);
 
 // For the scope of a run: step_threads(particles, dim) threads, the count before restored on
@@ -37,7 +41,7 @@ class StepThreads {
   StepThreads& operator=(const StepThreads&) = delete;
 
  private:
-  int before_, now_;
+  int before_ = 0, now_ = 0;
 };
 
 template <class Kernel>

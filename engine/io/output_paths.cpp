@@ -88,11 +88,18 @@ std::string replaced_file(const std::string& path) {
   std::error_code ec;
   for (int hops = 0; hops < 40; ++hops) {
     struct stat l {};
-    if (::lstat(p.c_str(), &l) != 0 || !S_ISLNK(l.st_mode)) break;
+    if (::lstat(p.c_str(), &l) != 0 || !S_ISLNK(l.st_mode)) return p.string();
     const fs::path target = fs::read_symlink(p, ec);
-    if (ec) break;
+    if (ec) return p.string();
     p = target.is_absolute() ? target : p.parent_path() / target;
   }
+  // Still a link (a loop, or a chain longer than the kernel follows): a rename onto it would
+  // replace a link, and stat() of it fails, so nothing else would refuse it.
+  struct stat l {};
+  if (::lstat(p.c_str(), &l) == 0 && S_ISLNK(l.st_mode))
+    throw Error(detail::concat("cannot write '", path,
+                               "': its symbolic links do not end in a file (a loop, or more "
+                               "than 40 of them): give it another file name"));
   return p.string();
 }
 

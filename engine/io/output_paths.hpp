@@ -27,7 +27,7 @@ std::string resolve_output_path(const std::string& path);
 // when it is a symbolic link, the end of its chain of links (dangling too), so that the link
 // is written through instead of replaced. Relative where `path` and the links are: a
 // checkpoint's temporary name, built from it, is then what every process would resolve in
-// its own working directory.
+// its own working directory. Throws lpm::Error when the links do not end (a loop).
 std::string replaced_file(const std::string& path);
 
 // A file of this run for as long as the claim lives: other writers of this process are

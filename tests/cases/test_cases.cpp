@@ -181,8 +181,9 @@ TEST_SUITE("cases_energy") {
     // bands: at this coarse spacing the angle (91.7, band 65-75), U_d (1565, band 1590-1943)
     // and the balance (3310 / 1565 = 2.12, band 0.8-1.2) miss; the speed (1649 < 2803) does
     // not. Its last line is the count.
-    CHECK(contains(out, "\nquantity "));
+    CHECK((out.rfind("quantity ", 0) == 0 || contains(out, "\nquantity ")));
     CHECK(contains(out, "  below c_R = 2803  "));
+    CHECK(contains(out, "<= 2803  "));
     CHECK(contains(out, "U_d per crack [J/m]              1565  "));
     const std::string last = "kalthoff_winkler: 1 of 4 reference quantities in band\n";
     CHECK(out.size() >= last.size());

@@ -219,8 +219,12 @@ TEST_CASE("lpm steps a small body on one thread unless a thread count was chosen
       "local small, large = sim(10), sim(230)\n"
       "small:step(2)\n"
       "large:step(2)\n"
+      "-- Inside the small body's run (one thread), the large one still gets all.\n"
+      "local inside\n"
+      "small:on_step(1, function() inside = large.threads; large:step(1) end)\n"
+      "small:step(1)\n"
       "print(small.particles, small.threads, large.particles, large.threads == lpm.threads,\n"
-      "      lpm.threads)\n";
+      "      inside == lpm.threads, lpm.threads)\n";
   TempDir dir;
   const std::string script = dir / "probe.lua";
   write_file(script, probe);
@@ -228,12 +232,12 @@ TEST_CASE("lpm steps a small body on one thread unless a thread count was chosen
   Child c = run_lpm({"-q", "run", script});
   CHECK(c.status == 0);
   // lpm.threads: the count OpenMP gives this process (every core it may use).
-  CHECK(c.out.rfind("100\t1\t52900\ttrue\t", 0) == 0);
+  CHECK(c.out.rfind("100\t1\t52900\ttrue\ttrue\t", 0) == 0);
   c = run_lpm({"-q", "--threads", "2", "run", script});
-  CHECK(c.out == "100\t2\t52900\ttrue\t2\n");
+  CHECK(c.out == "100\t2\t52900\ttrue\ttrue\t2\n");
   setenv("OMP_NUM_THREADS", "2", 1);
   c = run_lpm({"-q", "run", script});
-  CHECK(c.out == "100\t2\t52900\ttrue\t2\n");
+  CHECK(c.out == "100\t2\t52900\ttrue\ttrue\t2\n");
   if (saved)
     setenv("OMP_NUM_THREADS", kept.c_str(), 1);
   else

@@ -250,11 +250,13 @@ TEST_CASE("a symbolic link is written through, and the replaced file keeps the p
   CHECK(replaced_file("sub/../c.h5") == "sub/../c.h5");
   CHECK(replaced_file(dir.file("alias.h5")) == (dir.path / "real.h5").string());
   CHECK(replaced_file(dir.file("first.h5")) == (dir.path / "end.h5").string());
-  // A loop of links ends after a bounded number of hops, at a link (whose write then fails).
+  // A loop of links is refused, and both links stay.
   fs::create_symlink("loop_b", dir.path / "loop_a");
   fs::create_symlink("loop_a", dir.path / "loop_b");
-  const std::string end = replaced_file(dir.file("loop_a"));
-  CHECK(fs::is_symlink(end));
+  CHECK_THROWS_WITH_AS(write_checkpoint(dir.file("loop_a"), small_checkpoint()),
+                       has("its symbolic links do not end in a file"), Error);
+  CHECK(fs::is_symlink(dir.path / "loop_a"));
+  CHECK(fs::is_symlink(dir.path / "loop_b"));
 }
 
 }  // TEST_SUITE

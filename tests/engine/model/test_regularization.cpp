@@ -336,7 +336,8 @@ TEST_CASE(
     "does") {
   // The diagnostic centred_rows = 0 (docs/theory.md §5): no symmetry imposed, the two central
   // rows seeded unequally. Along the diagonal the band grows to one side, as the rotated
-  // strips' band does (0.59, 1, 1, 1, 1 across planes, W = 160), yet its dissipation is the
+  // strips' band does (0.66, 1, 1, 1, 1 across planes at this H_S, W = 160), yet its
+  // dissipation is the
   // symmetric band's (measured 1.4924 against 1.4917 at H_S = 0.177; on the axis 1.0004
   // against 0.9999): its lopsidedness is not what makes the strips dissipate 1.69. 2e-3 is
   // twice the measured difference, well below the 0.2 that separates the strips from the cell.
@@ -363,6 +364,10 @@ TEST_CASE(
   const double H45 = energy_consistent_H_S_oriented(m, Model::PlaneStress, a, {1, 1, 0});
   const BandResult r45 = band_dissipation(m, Model::PlaneStress, a, H45, diagonal);
   MESSAGE("diagonal at H_S(45) = ", H45, ": ", r45.ratio, " (", profile(r45), ")");
+  // The calibration's own promise (energy_consistent_H_S: 1e-4), in a cell of 24 planes.
+  CHECK(r45.localised);
+  CHECK(r45.converged);
+  CHECK(r45.ratio == doctest::Approx(1.0).epsilon(2e-4));
   BandCell bad;
   bad.centred_rows = 3;
   CHECK_THROWS_WITH_AS(band_dissipation(m, Model::PlaneStress, a, H, bad),
