@@ -450,11 +450,8 @@ void Simulation::damage_from_f0() {
     }
     // A particle whose history passes the strength for the first time has no crack normal
     // yet: its stress is formed again for it alone (once per particle in a run).
-    const int dim = ops_.dim;
-    for (Index c = 0; c < count; ++c) {
-      const double* n = &crack_normal_[changed_[c] * dim];
-      if (n[0] == 0 && n[1] == 0 && (dim == 2 || n[2] == 0)) record_onset(changed_[c]);
-    }
+    for (Index c = 0; c < count; ++c)
+      if (!has_crack_normal(changed_[c])) record_onset(changed_[c]);
     if (oriented_H_S_) {
       for (Index c = 0; c < count; ++c) {
         const Index I = changed_[c];
@@ -468,6 +465,11 @@ void Simulation::damage_from_f0() {
   if (count > 0) force_.update_damage(D_, changed_.data(), count);
   changed_count_ = count;  // what the crack trackers look at (CrackTracker::update)
   agree_on_damaged();
+}
+
+bool Simulation::has_crack_normal(Index I) const {
+  const double* n = &crack_normal_[I * ops_.dim];
+  return n[0] != 0 || n[1] != 0 || (ops_.dim == 3 && n[2] != 0);
 }
 
 void Simulation::record_onset(Index I) {
@@ -858,11 +860,8 @@ void Simulation::restore_local(const SimulationState& s) {
   else
     crack_normal_.setZero();
   if (oriented_H_S_)  // each particle's H_S is its normal's (0 before onset)
-    for (Index I = 0; I < N; ++I) {
-      const double* c = &crack_normal_[I * ops_.dim];
-      const bool set = c[0] != 0 || c[1] != 0 || (ops_.dim == 3 && c[2] != 0);
-      H_particle_[I] = set ? (*oriented_H_S_)(c) : 0.0;
-    }
+    for (Index I = 0; I < N; ++I)
+      H_particle_[I] = has_crack_normal(I) ? (*oriented_H_S_)(&crack_normal_[I * ops_.dim]) : 0.0;
   external_work_ = s.external_work;
   std::size_t i = 0;
   for (auto& g : velocity_groups_) {

@@ -325,6 +325,7 @@ class Simulation {
   Vec crack_normal_;  // dim per particle, zero until onset (crack_normal())
   Arr H_particle_;    // "isotropic": each particle's H_S, set at onset; empty otherwise
   void record_onset(Index I);  // crack_normal_ (and H_particle_) of particle I from f0_
+  bool has_crack_normal(Index I) const;  // onset recorded (a unit normal, not zero)
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   Index changed_count_ = 0;          // how many the last damage update listed
