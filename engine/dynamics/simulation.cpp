@@ -7,8 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <map>
-#include <mutex>
 
 #include "engine/core/parallel.hpp"
 #include "engine/dynamics/spectral.hpp"
@@ -17,113 +15,12 @@
 namespace lpm {
 
 namespace {
-// The energy-consistent H_S of a material, model and spacing, computed once per process
-// (a John-Shah sweep builds many simulations of one material); for a band of the given
-// lattice normal (zero: along an axis, engine/model/band_cell.hpp).
-double cached_energy_H_S(const Material& m, Model model, double spacing,
-                         const std::array<int, 3>& normal = {0, 0, 0}) {
-  using Key = std::array<double, 9>;
-  static std::mutex mutex;
-  static std::map<Key, double> cache;
-  const Key key{m.E, m.nu, *m.strength, *m.fracture_energy, double(static_cast<int>(model)), spacing,
-                double(normal[0]), double(normal[1]), double(normal[2])};
-  std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(key);
-  if (it != cache.end()) return it->second;
-  const bool axis = normal == std::array<int, 3>{0, 0, 0};
-  const double H = axis ? energy_consistent_H_S(m, model, spacing)
-                        : energy_consistent_H_S_oriented(m, model, spacing, normal);
-  cache.emplace(key, H);
-  return H;
-}
-
 // The options, validated before anything is built from them.
 const SimulationOptions& validated(const SimulationOptions& options, const Material& material) {
   validate_options(options, material);
   return options;
 }
-
-// The energy-consistent H_S along an axis and along the lattice diagonal ("isotropic").
-OrientedH_S cached_oriented_H_S(const Material& m, Model model, double spacing) {
-  OrientedH_S r;
-  r.dim = dimension(model);
-  LPM_REQUIRE(r.dim == 2,
-              "regularization = 'isotropic' is built for the square lattice (plane stress, plane "
-              "strain) only; use 'energy' in 3D");
-  r.axis = cached_energy_H_S(m, model, spacing);
-  r.diagonal = cached_energy_H_S(m, model, spacing, lattice_diagonal(model));
-  return r;
-}
-
-std::optional<DamageLaw> make_damage_law(const Body& body, const SimulationOptions& opt,
-                                         std::string& how, std::optional<OrientedH_S>& oriented) {
-  const Material& m = body.material();
-  const bool on = opt.damage.value_or(m.can_damage());
-  if (!on) return std::nullopt;
-  LPM_REQUIRE(m.can_damage(), "damage = true needs a material with strength and Gf");
-  LPM_REQUIRE(!(opt.lstar && opt.H_S), "give lstar or H_S, not both");
-  const double sU = *m.strength;
-  if (opt.H_S) {
-    how = "H_S";
-    return DamageLaw::with_H_S(sU, *opt.H_S);
-  }
-  if (opt.lstar) {
-    how = "lstar";
-    LPM_REQUIRE(std::isfinite(*opt.lstar) && *opt.lstar > 0, "lstar = ", *opt.lstar, " m must be > 0");
-    return DamageLaw(sU, *m.fracture_energy, m.E, *opt.lstar);
-  }
-  how = to_string(opt.regularization);
-  if (opt.regularization == Regularization::Paper) {
-    // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
-    return DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor.value_or(1.0) * body.spacing());
-  }
-  if (opt.regularization == Regularization::Isotropic) {
-    oriented = cached_oriented_H_S(m, body.model(), body.spacing());
-    return DamageLaw::with_H_S(sU, oriented->axis);
-  }
-  return DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
-}
-
-// The time step (SimulationOptions::dt): Eq. 15 with c the longitudinal wave speed, capped
-// at kDtLimitFraction of the damage-proof limit; a user's step above the limit is refused.
-double choose_dt(const Body& body, const SimulationOptions& opt, double limit) {
-  const double c = wave_speeds(body.material(), body.model()).longitudinal;
-  const double safety = opt.dt_safety.value_or(kDefaultDtSafety);
-  LPM_REQUIRE(std::isfinite(safety) && safety > 0, "dt_safety = ", safety, " must be > 0");
-  if (opt.dt) LPM_REQUIRE(std::isfinite(*opt.dt) && *opt.dt > 0, "time step dt = ", *opt.dt, " must be > 0");
-  if (!opt.dt && !opt.dt_safety) return std::min(safety * body.spacing() / c, kDtLimitFraction * limit);
-  const double dt = opt.dt ? *opt.dt : safety * body.spacing() / c;
-  if (dt > limit && !opt.allow_unstable_dt)
-    throw Error(detail::concat(
-        opt.dt ? "dt = " : "dt_safety = ", opt.dt ? *opt.dt : safety, opt.dt ? " s" : "",
-        " exceeds the stable limit: the step ", dt, " s is ", dt / limit,
-        " times the limit 2/omega_max = ", limit, " s (stable for every damage field; "
-        "docs/theory.md §6), so the run would blow up. Use dt <= ", limit, " s (dt_safety <= ",
-        limit * c / body.spacing(), "), or allow_unstable_dt = true to run it anyway"));
-  return dt;
-}
 }  // namespace
-
-void validate_options(const SimulationOptions& o, const Material& m) {
-  const auto positive = [](const char* name, const std::optional<double>& v) {
-    if (v && !(std::isfinite(*v) && *v > 0)) throw OptionError(name, detail::concat("must be > 0, got ", *v));
-  };
-  positive("dt", o.dt);
-  positive("dt_safety", o.dt_safety);
-  positive("lstar", o.lstar);
-  positive("H_S", o.H_S);
-  positive("lstar_factor", o.lstar_factor);
-  if (o.dt && o.dt_safety) throw OptionError("dt_safety", "give dt or dt_safety, not both");
-  if (o.lstar && o.H_S) throw OptionError("H_S", "give lstar or H_S, not both");
-  if (o.lstar_factor && o.regularization != Regularization::Paper)
-    throw OptionError("lstar_factor",
-                      "applies to regularization = 'paper' (l* = lstar_factor x Dp); give "
-                      "regularization = 'paper' too, or lstar = <length in m>");
-  if (o.damage.value_or(false) && !m.can_damage())
-    throw OptionError("damage", "true needs a material with strength and Gf");
-  if (o.stability_check_every < 1)
-    throw OptionError("stability_check_every", detail::concat("must be >= 1, got ", o.stability_check_every));
-}
 
 Simulation::Simulation(Body body, SimulationOptions options)
     : Simulation(std::move(body), std::move(options), nullptr) {}
@@ -153,7 +50,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
                               [this] {
                                 PendingLaw p;
                                 const auto t0 = std::chrono::steady_clock::now();
-                                p.law = make_damage_law(body_, options_, p.how, p.oriented);
+                                p.chosen = choose_damage_law(body_, options_);
                                 p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                                 return p;
                               })),
@@ -166,15 +63,15 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   {
     const auto t_wait = std::chrono::steady_clock::now();
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error
-    damage_law_ = std::move(p.law);
-    oriented_H_S_ = p.oriented;
-    regularization_ = std::move(p.how);
+    damage_law_ = std::move(p.chosen.law);
+    oriented_H_S_ = p.chosen.oriented;
+    regularization_name_ = std::move(p.chosen.how);
     // Its own time, and how long the constructor waited for it (0 when it ran alongside).
     setup_.emplace_back("damage_law", p.seconds);
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
   }
   const auto t_state = std::chrono::steady_clock::now();
-  dt_ = choose_dt(body_, options_, dt_limit_);
+  dt_ = choose_time_step(body_, options_, dt_limit_);
   force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
   const Index n = ops_.dofs, N = ops_.particles;
@@ -184,49 +81,20 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   if (oriented_H_S_) H_particle_ = Arr::Zero(N);
   grew_.assign(N, 0);
   for (SetId set : body_.no_damage_sets()) {
-    if (elastic_.empty()) elastic_.assign(N, 0);
-    for (Index p : body_.lattice().set(set)) elastic_[p] = 1;
+    if (no_damage_.empty()) no_damage_.assign(N, 0);
+    for (Index p : body_.lattice().set(set)) no_damage_[p] = 1;
   }
   changed_.assign(N, 0);
   if (halo_) ghost_D_.assign(N - (halo_->owned_end() - halo_->owned_begin()), 0.0);
   f0_ = Vec::Zero(ops_.bonds);
   sigma0_ = Vec::Zero(ops_.voigt * N);
 
-  // Flatten boundary conditions to dof groups. A later velocity condition overrides an
-  // earlier one on the same dof; tractions add up.
-  const int dim = ops_.dim;
-  const auto& vbcs = body_.velocity_bcs();
-  std::vector<int> owner(n, -1);
-  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g)
-    for (Index p : body_.lattice().set(vbcs[g].set)) owner[p * dim + vbcs[g].axis] = g;
-  for (int g = 0; g < static_cast<int>(vbcs.size()); ++g) {
-    DofGroup grp;
-    grp.value = vbcs[g].velocity;
-    grp.bc = g;
-    for (Index p : body_.lattice().set(vbcs[g].set))
-      if (owner[p * dim + vbcs[g].axis] == g) grp.dofs.push_back(p * dim + vbcs[g].axis);
-    // Dropped when no dof is left in the whole body (a part keeps one it has no dofs of,
-    // so every process runs the same phases as the serial run).
-    if ((halo_ ? halo_->sum(static_cast<double>(grp.dofs.size())) : static_cast<double>(grp.dofs.size())) == 0) continue;
-    grp.does_work = !grp.value.is_zero();
-    grp.u_before.resize(grp.dofs.size());
-    grp.v_free.resize(grp.dofs.size());
-    grp.current = grp.value(0.0);
-    boundary_functions_ |= !grp.value.is_constant();
-    velocity_groups_.push_back(std::move(grp));
-  }
-  for (const auto& t : body_.traction_bcs()) {
-    DofGroup grp;
-    grp.value = t.traction;
-    for (Index p : body_.lattice().set(t.set)) grp.dofs.push_back(p * dim + t.axis);
-    // Dropped when no dof is left in the whole body (a part keeps one it has no dofs of,
-    // so every process runs the same phases as the serial run).
-    if ((halo_ ? halo_->sum(static_cast<double>(grp.dofs.size())) : static_cast<double>(grp.dofs.size())) == 0) continue;
-    grp.does_work = !grp.value.is_zero();
-    grp.u_before.resize(grp.dofs.size());
-    boundary_functions_ |= !grp.value.is_constant();
-    traction_groups_.push_back(std::move(grp));
-  }
+  velocity_groups_ =
+      velocity_dof_groups(body_.lattice(), body_.velocity_bcs(), ops_.dim, halo_.get());
+  traction_groups_ =
+      traction_dof_groups(body_.lattice(), body_.traction_bcs(), ops_.dim, halo_.get());
+  for (const auto* groups : {&velocity_groups_, &traction_groups_})
+    for (const auto& g : *groups) boundary_functions_ |= !g.value.is_constant();
   traction_area_ = body_.particle_area();
   apply_velocity_values();
   assemble_phases();
@@ -441,12 +309,12 @@ void Simulation::damage_from_f0() {
   Index count = 0;
   if (grew > 0) {
     const Index begin = owned_begin(), end = owned_end();
-    if (elastic_.empty()) {
+    if (no_damage_.empty()) {
       for (Index I = begin; I < end; ++I)
         if (grew_[I]) changed_[count++] = I;
     } else {  // no-damage zones keep D = 0 (Body::no_damage)
       for (Index I = begin; I < end; ++I)
-        if (grew_[I] && !elastic_[I]) changed_[count++] = I;
+        if (grew_[I] && !no_damage_[I]) changed_[count++] = I;
     }
     // A particle whose history passes the strength for the first time has no crack normal
     // yet: its stress is formed again for it alone (once per particle in a run).
@@ -751,325 +619,6 @@ double Simulation::stable_dt(int iterations) {
       ops_.dofs, iterations, 12345, halo_.get());
   force_fresh_ = elongations_fresh_ = false;
   return 2.0 / std::sqrt(lambda);
-}
-
-// ---- checkpoint and restart ----------------------------------------------------------
-
-SimulationState Simulation::state() const {
-  SimulationState s;
-  s.step = step_count_;
-  if (halo_) {  // this process's owned rows of the fields, the scalars summed (collective)
-    const Index b = halo_->owned_begin(), n = halo_->owned_end() - b;
-    const int dim = ops_.dim;
-    s.rows_begin = halo_->global_index(b);
-    s.particles = halo_->global_count();
-    s.u = u_.segment(b * dim, n * dim);
-    s.v = v_.segment(b * dim, n * dim);
-    s.D = D_.segment(b, n);
-    s.sigma_t = sigma_t_.segment(b, n);
-    s.crack_normal = crack_normal_.segment(b * dim, n * dim);
-    s.external_work = halo_->sum(external_work_);
-    for (const auto& g : velocity_groups_) {
-      s.boundary.push_back(g.current);
-      s.boundary.push_back(halo_->sum(g.force));
-    }
-    for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
-    for (const auto& t : trackers_) s.trackers.push_back(t.save());
-    return s;
-  }
-  s.u = u_;
-  s.v = v_;
-  s.D = D_;
-  s.sigma_t = sigma_t_;
-  s.crack_normal = crack_normal_;
-  s.external_work = external_work_;
-  for (const auto& g : velocity_groups_) {
-    s.boundary.push_back(g.current);
-    s.boundary.push_back(g.force);
-  }
-  for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
-  for (const auto& t : trackers_) s.trackers.push_back(t.save());
-  return s;
-}
-
-void Simulation::restore(const SimulationState& s) {
-  if (halo_) {  // rows of a whole body's state covering this part: its entries, the sums on rank 0
-    const Index N = halo_->global_count(), local = ops_.particles;
-    const int dim = ops_.dim;
-    const Index rows = s.D.size(), r0 = s.rows_begin;
-    const Index saved = s.particles >= 0 ? s.particles : rows;
-    LPM_REQUIRE(saved == N, "the saved state is for ", saved, " particles, this body has ", N);
-    LPM_REQUIRE(s.u.size() == rows * dim && s.v.size() == rows * dim && s.sigma_t.size() == rows,
-                "the saved state's fields have different lengths");
-    LPM_REQUIRE(
-        r0 >= 0 && r0 <= halo_->global_index(0) && r0 + rows >= halo_->global_index(local - 1) + 1,
-        "the saved rows [", r0, ", ", r0 + rows, ") do not cover this process's particles [",
-        halo_->global_index(0), ", ", halo_->global_index(local - 1) + 1, ")");
-    SimulationState mine;
-    mine.step = s.step;
-    mine.external_work = s.external_work;
-    mine.boundary = s.boundary;
-    mine.trackers = s.trackers;
-    mine.u.resize(local * dim);
-    mine.v.resize(local * dim);
-    mine.D.resize(local);
-    mine.sigma_t.resize(local);
-    const bool normals = s.crack_normal.size() == rows * dim;
-    if (normals) mine.crack_normal.resize(local * dim);
-    for (Index q = 0; q < local; ++q) {
-      const Index g = halo_->global_index(q) - r0;
-      mine.u.segment(q * dim, dim) = s.u.segment(g * dim, dim);
-      mine.v.segment(q * dim, dim) = s.v.segment(g * dim, dim);
-      mine.D[q] = s.D[g];
-      mine.sigma_t[q] = s.sigma_t[g];
-      if (normals) mine.crack_normal.segment(q * dim, dim) = s.crack_normal.segment(g * dim, dim);
-    }
-    const bool root = halo_->rank() == 0;
-    if (!root) mine.external_work = 0.0;
-    for (std::size_t i = 1; i < 2 * velocity_groups_.size() && i < mine.boundary.size(); i += 2)
-      if (!root) mine.boundary[i] = 0.0;  // a constraint force is summed over processes
-    restore_local(mine);
-    return;
-  }
-  restore_local(s);
-}
-
-void Simulation::restore_local(const SimulationState& s) {
-  const auto n = ops_.dofs, N = ops_.particles;
-  LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()),
-              "the saved state holds rows [", s.rows_begin, ", ", s.rows_begin + s.D.size(),
-              ") of ", s.particles, " particles, not the whole body");
-  LPM_REQUIRE(s.u.size() == n && s.v.size() == n && s.D.size() == N && s.sigma_t.size() == N,
-              "the saved state is for ", s.D.size(), " particles, this simulation has ", N);
-  const std::size_t nb = 2 * velocity_groups_.size() + traction_groups_.size();
-  LPM_REQUIRE(s.boundary.size() == nb, "the saved state has ", s.boundary.size(),
-              " boundary values, this simulation ", nb);
-  LPM_REQUIRE(s.trackers.size() == trackers_.size(), "the saved state has ", s.trackers.size(),
-              " crack trackers, this simulation ", trackers_.size(),
-              " (declare the trackers before restoring)");
-  LPM_REQUIRE(s.step >= 0, "the saved step ", s.step, " is negative");
-  for (std::size_t k = 0; k < trackers_.size(); ++k) trackers_[k].load(s.trackers[k]);
-  step_count_ = s.step;
-  time_ = static_cast<double>(step_count_) * dt_;  // as step() sets it
-  u_ = s.u;
-  v_ = s.v;
-  D_ = s.D;  // the trackers rescan (CrackTracker::load)
-  sigma_t_ = s.sigma_t;
-  if (s.crack_normal.size() == crack_normal_.size())
-    crack_normal_ = s.crack_normal;
-  else
-    crack_normal_.setZero();
-  if (oriented_H_S_)  // each particle's H_S is its normal's (0 before onset)
-    for (Index I = 0; I < N; ++I)
-      H_particle_[I] = has_crack_normal(I) ? (*oriented_H_S_)(&crack_normal_[I * ops_.dim]) : 0.0;
-  external_work_ = s.external_work;
-  std::size_t i = 0;
-  for (auto& g : velocity_groups_) {
-    g.current = s.boundary[i++];
-    g.force = s.boundary[i++];
-  }
-  for (auto& g : traction_groups_) g.current = s.boundary[i++];
-  // The damaged stiffness from D: the same sums, in the same order, as the step's
-  // incremental update (InternalForce::update_damage), so the next force is the same.
-  force_.set_damage(D_);
-  damaged_everywhere_ = false;
-  agree_on_damaged();
-  for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
-  mark_stale();
-}
-
-namespace {
-// 64-bit FNV-1a over raw bytes: a checksum for equality, not a cryptographic hash.
-class Fnv {
- public:
-  template <class T>
-  void add(const T* data, std::size_t n) {
-    const auto* p = reinterpret_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n * sizeof(T); ++i) h_ = (h_ ^ p[i]) * 1099511628211ull;
-  }
-  template <class T>
-  void value(T v) { add(&v, 1); }
-  void text(const std::string& s) { value(s.size()); add(s.data(), s.size()); }
-  void matrix(const SpMat& A) {
-    value(A.rows());
-    value(A.cols());
-    add(A.outerIndexPtr(), static_cast<std::size_t>(A.outerSize() + 1));
-    add(A.innerIndexPtr(), static_cast<std::size_t>(A.nonZeros()));
-    add(A.valuePtr(), static_cast<std::size_t>(A.nonZeros()));
-  }
-  std::uint64_t get() const { return h_; }
-
- private:
-  std::uint64_t h_ = 14695981039346656037ull;
-};
-}  // namespace
-
-namespace {
-// The shortest text that reads back as x (std::to_chars): 3.2e+10, 0.2.
-std::string exact(double x) {
-  char buf[32];
-  const auto end = std::to_chars(buf, buf + sizeof buf, x).ptr;
-  return std::string(buf, end);
-}
-}  // namespace
-
-// Each part hashes what every process has alike (FNV over the values) and, for what is per
-// particle, bond or dof, the sum mod 2^64 of one FNV hash per item of the whole body's, keyed
-// by its global index and summed over the items this process owns: the same for every split
-// of the body into parts, so a checkpoint restarts on any number of processes, or serially.
-namespace {
-struct PartHash {
-  Fnv whole;                // values every process has
-  std::uint64_t items = 0;  // the sum of the items' hashes
-  std::uint64_t count = 0;  // and their number
-  template <class... T>
-  void item(const T&... values) {
-    Fnv h;
-    (h.value(values), ...);
-    items += h.get();
-    ++count;
-  }
-};
-}  // namespace
-
-std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
-  const int dim = ops_.dim;
-  const Index begin = owned_begin(), end = owned_end();
-  const auto global = [&](Index q) -> std::int64_t { return halo_ ? halo_->global_index(q) : q; };
-  const auto owned = [&](Index q) { return q >= begin && q < end; };
-  enum { kLattice, kOperators, kMaterial, kParameters, kBoundary, kTrackers, kParts };
-  PartHash h[kParts];
-  std::vector<std::string> about(kParts);
-  const Vec& X = body_.lattice().reference_position();
-  {
-    PartHash& p = h[kLattice];
-    p.whole.value(dim);
-    p.whole.value(static_cast<int>(body_.model()));
-    p.whole.value(body_.spacing());
-    p.whole.value(body_.thickness());
-    for (Index q = begin; q < end; ++q)
-      p.item(global(q), X[dim * q], X[dim * q + 1], dim == 3 ? X[dim * q + 2] : 0.0);
-    about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
-                                     " particles, Dp = ", body_.spacing(), " m");
-  }
-  Index bonds = 0;
-  {
-    PartHash& p = h[kOperators];
-    for (const auto& w : ops_.stress_weight) p.whole.add(w.data(), w.size());
-    for (const auto& n : ops_.half_normal) p.whole.add(n.data(), n.size());
-    p.whole.value(ops_.T);
-    p.whole.value(ops_.mass);
-    // The bonds (each the owner of its end i's) with their direction code and stiffness, and
-    // each particle's volume (stress_scale) and bond count: C, C^T and the entry codes follow.
-    const auto& list = body_.lattice().bonds();
-    for (std::size_t b = 0; b < list.size(); ++b) {
-      if (!owned(list[b].i)) continue;
-      p.item(global(list[b].i), global(list[b].j), ops_.bond_code[b],
-             ops_.k[static_cast<Index>(b)]);
-      ++bonds;
-    }
-    for (Index q = begin; q < end; ++q)
-      p.item(global(q), ops_.stress_scale[q], ops_.bond_counts[q]);
-  }
-  {
-    const Material& m = body_.material();
-    PartHash& p = h[kMaterial];
-    p.whole.value(m.E);
-    p.whole.value(m.nu);
-    p.whole.value(m.rho);
-    p.whole.value(m.strength.value_or(-1.0));
-    p.whole.value(m.fracture_energy.value_or(-1.0));
-    // Every value the hash covers, each as "name = value unit" in the shortest text that
-    // reads back exactly: restore_checkpoint names the values that differ.
-    about[kMaterial] =
-        "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
-        " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
-        ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
-  }
-  {
-    PartHash& p = h[kParameters];
-    // The time step as asked for, not dt_: a default dt at the spectral limit (Eq. 15 capped
-    // by dt_limit) comes from a Lanczos iteration whose sums over processes round with the
-    // split, so dt_ can differ in its last bits between process counts (restore_checkpoint
-    // compares it to 1e-12).
-    p.whole.value(options_.dt.value_or(-1.0));
-    p.whole.value(options_.dt_safety.value_or(-1.0));
-    p.whole.value(H_S());
-    p.whole.text(regularization_);
-    p.whole.value(static_cast<int>(options_.damage_at));
-    p.whole.value(options_.tension_only_damage);
-    p.whole.value(options_.stability_check_every);
-    if (!elastic_.empty())
-      for (Index q = begin; q < end; ++q)
-        if (elastic_[q]) p.item(global(q));  // the no-damage zones
-    about[kParameters] = detail::concat("dt = ", dt_, " s, H_S = ", H_S());
-  }
-  {
-    PartHash& p = h[kBoundary];
-    std::string values;
-    std::int64_t group = 0;
-    for (const auto* groups : {&velocity_groups_, &traction_groups_}) {
-      p.whole.value(groups->size());
-      for (const auto& g : *groups) {
-        p.whole.value(g.value(0.0));
-        p.whole.value(g.value(time));
-        for (Index d : g.dofs)
-          if (owned(d / dim)) p.item(group, global(d / dim) * dim + d % dim);
-        ++group;
-        values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
-      }
-    }
-    about[kBoundary] =
-        detail::concat(velocity_groups_.size(), " velocity and ", traction_groups_.size(),
-                       " traction conditions, values at t = 0 -> ", time, " s: ", values);
-  }
-  {
-    PartHash& p = h[kTrackers];
-    p.whole.value(trackers_.size());
-    std::int64_t k = 0;
-    for (const auto& t : trackers_) {
-      p.whole.text(t.name());
-      p.whole.add(t.origin().data(), 3);
-      const CrackTrackerOptions& o = t.options();
-      p.whole.value(o.threshold);
-      p.whole.value(o.path_spacing);
-      p.whole.value(o.speed_window);
-      p.whole.value(o.max_speed);
-      for (Index q : t.region())
-        if (owned(q)) p.item(k, global(q));
-      ++k;
-    }
-    about[kTrackers] = detail::concat(trackers_.size(), " crack trackers");
-  }
-  // The items' sums and counts over the processes: 32-bit halves, exact in a double.
-  std::vector<double> halves;
-  for (const PartHash& p : h)
-    for (std::uint64_t x : {p.items, p.count}) {
-      halves.push_back(static_cast<double>(x >> 32));
-      halves.push_back(static_cast<double>(x & 0xffffffffu));
-    }
-  const int n = static_cast<int>(halves.size());
-  const std::vector<double> all = halo_ ? halo_->gather_per_process(halves.data(), n) : halves;
-  const int procs = halo_ ? halo_->size() : 1;
-  bonds = halo_ ? static_cast<Index>(std::llround(halo_->sum(static_cast<double>(bonds)))) : bonds;
-  about[kOperators] = detail::concat(bonds, " bonds");
-  static const char* const names[kParts] = {"lattice",    "operators", "material",
-                                            "parameters", "boundary",  "trackers"};
-  std::vector<FingerprintPart> parts;
-  for (int k = 0; k < kParts; ++k) {
-    std::uint64_t items = 0, count = 0;
-    for (int r = 0; r < procs; ++r) {
-      const double* x = &all[static_cast<std::size_t>(r) * n + 4 * k];
-      items += (static_cast<std::uint64_t>(x[0]) << 32) | static_cast<std::uint64_t>(x[1]);
-      count += (static_cast<std::uint64_t>(x[2]) << 32) | static_cast<std::uint64_t>(x[3]);
-    }
-    Fnv f;
-    f.value(h[k].whole.get());
-    f.value(items);
-    f.value(count);
-    parts.push_back({names[k], f.get(), about[k]});
-  }
-  return parts;
 }
 
 std::vector<std::string> Simulation::phase_names() const {

@@ -15,62 +15,16 @@
 #include <string>
 #include <vector>
 
+#include "engine/dynamics/diagnostics.hpp"
+#include "engine/dynamics/options.hpp"
+#include "engine/model/band_cell.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/damage_law.hpp"
-#include "engine/dynamics/diagnostics.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/operators.hpp"
-#include "engine/model/band_cell.hpp"
 #include "engine/model/regularization.hpp"
 
 namespace lpm {
-
-inline constexpr double kDefaultDtSafety = 0.8;  // the paper's Eq. 15 factor
-// The default step stays below this fraction of dt_limit(): the Lanczos estimate behind the
-// limit converges from below in omega_max, i.e. from above in dt (spectral.hpp).
-inline constexpr double kDtLimitFraction = 0.95;
-// The most steps a simulation takes: 2^53, up to which the step count is exact in a double
-// (time = step_count * dt, Lua numbers). More is no run anyone can wait for (at 10^8 steps
-// per second, far faster than any body steps, 2^53 take 3 years): a t_end or step count
-// beyond it is refused (docs/lua-api.md, sim:run), never wrapped around.
-inline constexpr Index kMaxSteps = Index(1) << 53;
-
-struct SimulationOptions {
-  // Evolve damage. Default: on when the material has strength and G_f; true without them
-  // is an error.
-  std::optional<bool> damage;
-  // The time step. Default: the smaller of dt_safety * Dp / c_l (Eq. 15) and
-  // kDtLimitFraction of the damage-proof spectral limit dt_limit() (docs/theory.md §6): the
-  // paper's rule alone exceeds the limit for nu < 0. A given dt, or a given dt_safety whose
-  // step exceeds dt_limit(), is refused unless allow_unstable_dt (the stress tests).
-  std::optional<double> dt;         // explicit time step [s]
-  std::optional<double> dt_safety;  // default 0.8
-  bool allow_unstable_dt = false;
-  // How H_S of Eq. 5 is chosen (engine/model/regularization.hpp, docs/theory.md §5). Energy: a
-  // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
-  // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
-  // overrides both.
-  Regularization regularization = Regularization::Energy;
-  std::optional<double> lstar_factor;  // default 1 (the paper's l* = Dp); Paper only
-  std::optional<double> lstar;
-  std::optional<double> H_S;
-  int stability_check_every = 10;   // steps between blow-up checks
-  // Where in the step the damage is evaluated. StepEnd (default, Fig. 4 of the paper): from
-  // the stress at u_{m+1} after the corrector; the force of the next step uses it. Midpoint:
-  // from the stress at u_{m+1/2}, inside the force phase, before the force that uses it, so
-  // the damage does not lag the state it weakens, and B u, C dl are shared (fewer sparse
-  // products). docs/performance.md measures both.
-  enum class DamageAt { StepEnd, Midpoint };
-  DamageAt damage_at = DamageAt::StepEnd;
-  // Damage weakens elongated bonds only (one reading of the paper's "damage incurred to an
-  // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
-  // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
-  bool tension_only_damage = false;
-  // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
-  // are done (InternalForce::compute_overlapped). The same bits either way; off only to
-  // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).
-  bool overlap_exchanges = true;
-};
 
 // The whole evolving state of a simulation (engine/io/checkpoint.hpp, docs/output.md):
 // restoring it into a simulation built the same way (the same fingerprint()) continues the
@@ -101,25 +55,6 @@ struct FingerprintPart {
   std::uint64_t hash = 0;
   std::string description;  // a few numbers for the message (particles, bonds, dt, ...)
 };
-
-// A SimulationOptions field with a bad value: the field's name and what is wrong with it
-// (front ends report it against their own name of the option, e.g. "field 'dt': ...").
-class OptionError : public Error {
- public:
-  OptionError(std::string option, std::string detail)
-      : Error("option " + option + ": " + detail), option_(std::move(option)), detail_(std::move(detail)) {}
-  const std::string& option() const { return option_; }
-  const std::string& detail() const { return detail_; }
-
- private:
-  std::string option_, detail_;
-};
-
-// Every rule on the options of one body's simulation (also what the Simulation constructor
-// checks first): positive finite dt, dt_safety, lstar, H_S, lstar_factor; dt or dt_safety,
-// lstar or H_S, not both; lstar_factor with the paper's rule only; damage = true with a
-// material that can damage; stability_check_every >= 1. Throws OptionError.
-void validate_options(const SimulationOptions& options, const Material& material);
 
 class Simulation {
  public:
@@ -158,7 +93,7 @@ class Simulation {
   // empty without damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage);
   // with "isotropic", H_S() is the value along a lattice axis and H_S_diagonal() the one
   // along the lattice diagonal (NaN otherwise), each particle's lying between them.
-  const std::string& regularization() const { return regularization_; }
+  const std::string& regularization() const { return regularization_name_; }
   double lstar() const;
   double H_S() const;
   double H_S_diagonal() const { return oriented_H_S_ ? oriented_H_S_->diagonal : std::nan(""); }
@@ -303,20 +238,18 @@ class Simulation {
   // lattice), started on a second thread before the operators are assembled and collected
   // after the stable-step estimate: the two are independent. Deferred with one thread.
   struct PendingLaw {
-    std::optional<DamageLaw> law;
-    std::optional<OrientedH_S> oriented;  // "isotropic": H_S by crack normal
-    std::string how;
+    ChosenDamageLaw chosen;
     double seconds = 0.0;
   };
   std::future<PendingLaw> pending_law_;
   Operators ops_;
   InternalForce force_;
-  std::string regularization_;
+  std::string regularization_name_;  // how H_S was chosen (regularization())
   std::optional<DamageLaw> damage_law_;
   std::optional<OrientedH_S> oriented_H_S_;  // "isotropic" only
   double dt_ = 0.0, time_ = 0.0;
   double dt_limit_ = 0.0;
-  std::vector<char> elastic_;  // per particle, 1 in a no-damage zone; empty without zones
+  std::vector<char> no_damage_;  // per particle, 1 in a no-damage zone; empty without zones
   Index step_count_ = 0;
   double inverse_mass_ = 0.0;
 
@@ -342,15 +275,6 @@ class Simulation {
   bool elongations_fresh_ = false;
 
   // Boundary dofs, flattened from the body's conditions once at construction.
-  struct DofGroup {
-    std::vector<Index> dofs;
-    TimeFunction value;
-    double current = 0.0;  // value for this step: v(t_{m+1}) or traction(t_{m+1/2})
-    std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
-    bool does_work = true;
-    int bc = -1;              // index of the body's condition it comes from
-    double force = 0.0;       // constraint force during the last step (velocity groups)
-  };
   bool boundary_functions_ = false;  // any non-constant boundary function
   std::vector<DofGroup> velocity_groups_, traction_groups_;
   double traction_area_ = 0.0;

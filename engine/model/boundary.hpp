@@ -5,6 +5,7 @@
 #include <functional>
 #include <string>
 
+#include "engine/core/halo.hpp"
 #include "engine/model/lattice.hpp"
 
 namespace lpm {
@@ -42,5 +43,29 @@ struct TractionBC {
   int axis;
   TimeFunction traction;  // [Pa]; force per particle = traction * Dp * t (2D), * Dp^2 (3D)
 };
+
+// A condition flattened to the dofs it prescribes, with the scratch of the step that applies
+// it (engine/dynamics/simulation.cpp: boundary_values, velocity_bcs, boundary_work).
+struct DofGroup {
+  std::vector<Index> dofs;
+  TimeFunction value;
+  double current = 0.0;                  // value for this step: v(t_{m+1}) or traction(t_{m+1/2})
+  std::vector<double> u_before, v_free;  // per dof scratch for the work of this step
+  bool does_work = true;
+  int bc = -1;         // index of the body's condition it comes from
+  double force = 0.0;  // constraint force during the last step (velocity groups)
+};
+
+// The velocity conditions as dof groups, in order: a later condition overrides an earlier
+// one on the same dof. The tractions as dof groups: they add up. A group with no dof left in
+// the whole body is dropped (halo: a part's count is summed over the processes, so that a
+// part keeps a group it has no dofs of and every process runs the serial run's phases).
+// Collective with a halo.
+std::vector<DofGroup> velocity_dof_groups(const Lattice& lattice,
+                                          const std::vector<VelocityBC>& bcs, int dim,
+                                          const Halo* halo);
+std::vector<DofGroup> traction_dof_groups(const Lattice& lattice,
+                                          const std::vector<TractionBC>& bcs, int dim,
+                                          const Halo* halo);
 
 }  // namespace lpm

@@ -1,0 +1,77 @@
+#include "engine/dynamics/options.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/model/h_s_cache.hpp"
+
+namespace lpm {
+
+void validate_options(const SimulationOptions& o, const Material& m) {
+  const auto positive = [](const char* name, const std::optional<double>& v) {
+    if (v && !(std::isfinite(*v) && *v > 0))
+      throw OptionError(name, detail::concat("must be > 0, got ", *v));
+  };
+  positive("dt", o.dt);
+  positive("dt_safety", o.dt_safety);
+  positive("lstar", o.lstar);
+  positive("H_S", o.H_S);
+  positive("lstar_factor", o.lstar_factor);
+  if (o.dt && o.dt_safety) throw OptionError("dt_safety", "give dt or dt_safety, not both");
+  if (o.lstar && o.H_S) throw OptionError("H_S", "give lstar or H_S, not both");
+  if (o.lstar_factor && o.regularization != Regularization::Paper)
+    throw OptionError("lstar_factor",
+                      "applies to regularization = 'paper' (l* = lstar_factor x Dp); give "
+                      "regularization = 'paper' too, or lstar = <length in m>");
+  if (o.damage.value_or(false) && !m.can_damage())
+    throw OptionError("damage", "true needs a material with strength and Gf");
+  if (o.stability_check_every < 1)
+    throw OptionError("stability_check_every",
+                      detail::concat("must be >= 1, got ", o.stability_check_every));
+}
+
+double choose_time_step(const Body& body, const SimulationOptions& opt, double limit) {
+  const double c = wave_speeds(body.material(), body.model()).longitudinal;
+  const double safety = opt.dt_safety.value_or(kDefaultDtSafety);
+  if (!opt.dt && !opt.dt_safety)
+    return std::min(safety * body.spacing() / c, kDtLimitFraction * limit);
+  const double dt = opt.dt ? *opt.dt : safety * body.spacing() / c;
+  if (dt > limit && !opt.allow_unstable_dt)
+    throw Error(detail::concat(opt.dt ? "dt = " : "dt_safety = ", opt.dt ? *opt.dt : safety,
+                               opt.dt ? " s" : "", " exceeds the stable limit: the step ", dt,
+                               " s is ", dt / limit, " times the limit 2/omega_max = ", limit,
+                               " s (stable for every damage field; "
+                               "docs/theory.md §6), so the run would blow up. Use dt <= ",
+                               limit, " s (dt_safety <= ", limit * c / body.spacing(),
+                               "), or allow_unstable_dt = true to run it anyway"));
+  return dt;
+}
+
+ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& opt) {
+  ChosenDamageLaw r;
+  const Material& m = body.material();
+  if (!opt.damage.value_or(m.can_damage())) return r;
+  const double sU = *m.strength;
+  if (opt.H_S) {
+    r.how = "H_S";
+    r.law = DamageLaw::with_H_S(sU, *opt.H_S);
+  } else if (opt.lstar) {
+    r.how = "lstar";
+    r.law = DamageLaw(sU, *m.fracture_energy, m.E, *opt.lstar);
+  } else {
+    r.how = to_string(opt.regularization);
+    if (opt.regularization == Regularization::Paper) {
+      // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
+      r.law =
+          DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor.value_or(1.0) * body.spacing());
+    } else if (opt.regularization == Regularization::Isotropic) {
+      r.oriented = cached_oriented_H_S(m, body.model(), body.spacing());
+      r.law = DamageLaw::with_H_S(sU, r.oriented->axis);
+    } else {
+      r.law = DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
+    }
+  }
+  return r;
+}
+
+}  // namespace lpm

@@ -1,0 +1,97 @@
+// The options of one body's simulation, their rules (validated once, here) and what they
+// choose: the time step and the damage law with its regularisation (docs/theory.md §5, §6).
+#pragma once
+#include <optional>
+#include <string>
+
+#include "engine/core/types.hpp"
+#include "engine/model/band_cell.hpp"
+#include "engine/model/body.hpp"
+#include "engine/model/damage_law.hpp"
+#include "engine/model/regularization.hpp"
+
+namespace lpm {
+
+inline constexpr double kDefaultDtSafety = 0.8;  // the paper's Eq. 15 factor
+// The default step stays below this fraction of dt_limit(): the Lanczos estimate behind the
+// limit converges from below in omega_max, i.e. from above in dt (spectral.hpp).
+inline constexpr double kDtLimitFraction = 0.95;
+// The most steps a simulation takes: 2^53, up to which the step count is exact in a double
+// (time = step_count * dt, Lua numbers). More is no run anyone can wait for (at 10^8 steps
+// per second, far faster than any body steps, 2^53 take 3 years): a t_end or step count
+// beyond it is refused (docs/lua-api.md, sim:run), never wrapped around.
+inline constexpr Index kMaxSteps = Index(1) << 53;
+
+struct SimulationOptions {
+  // Evolve damage. Default: on when the material has strength and G_f; true without them
+  // is an error.
+  std::optional<bool> damage;
+  // The time step. Default: the smaller of dt_safety * Dp / c_l (Eq. 15) and
+  // kDtLimitFraction of the damage-proof spectral limit dt_limit() (docs/theory.md §6): the
+  // paper's rule alone exceeds the limit for nu < 0. A given dt, or a given dt_safety whose
+  // step exceeds dt_limit(), is refused unless allow_unstable_dt (the stress tests).
+  std::optional<double> dt;         // explicit time step [s]
+  std::optional<double> dt_safety;  // default 0.8
+  bool allow_unstable_dt = false;
+  // How H_S of Eq. 5 is chosen (engine/model/regularization.hpp, docs/theory.md §5). Energy: a
+  // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
+  // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
+  // overrides both.
+  Regularization regularization = Regularization::Energy;
+  std::optional<double> lstar_factor;  // default 1 (the paper's l* = Dp); Paper only
+  std::optional<double> lstar;
+  std::optional<double> H_S;
+  int stability_check_every = 10;  // steps between blow-up checks
+  // Where in the step the damage is evaluated. StepEnd (default, Fig. 4 of the paper): from
+  // the stress at u_{m+1} after the corrector; the force of the next step uses it. Midpoint:
+  // from the stress at u_{m+1/2}, inside the force phase, before the force that uses it, so
+  // the damage does not lag the state it weakens, and B u, C dl are shared (fewer sparse
+  // products). docs/performance.md measures both.
+  enum class DamageAt { StepEnd, Midpoint };
+  DamageAt damage_at = DamageAt::StepEnd;
+  // Damage weakens elongated bonds only (one reading of the paper's "damage incurred to an
+  // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
+  // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
+  bool tension_only_damage = false;
+  // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
+  // are done (InternalForce::compute_overlapped). The same bits either way; off only to
+  // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).
+  bool overlap_exchanges = true;
+};
+
+// A SimulationOptions field with a bad value: the field's name and what is wrong with it
+// (front ends report it against their own name of the option, e.g. "field 'dt': ...").
+class OptionError : public Error {
+ public:
+  OptionError(std::string option, std::string detail)
+      : Error("option " + option + ": " + detail),
+        option_(std::move(option)),
+        detail_(std::move(detail)) {}
+  const std::string& option() const { return option_; }
+  const std::string& detail() const { return detail_; }
+
+ private:
+  std::string option_, detail_;
+};
+
+// Every rule on the options of one body's simulation (also what the Simulation constructor
+// checks first): positive finite dt, dt_safety, lstar, H_S, lstar_factor; dt or dt_safety,
+// lstar or H_S, not both; lstar_factor with the paper's rule only; damage = true with a
+// material that can damage; stability_check_every >= 1. Throws OptionError.
+void validate_options(const SimulationOptions& options, const Material& material);
+
+// What the options choose, from validated options (validate_options has run; neither
+// checks a rule again). The time step: Eq. 15 with c the longitudinal wave speed, capped at
+// kDtLimitFraction of the damage-proof limit `limit` when neither dt nor dt_safety is given;
+// a user's step above the limit is refused (unless allow_unstable_dt), naming both.
+double choose_time_step(const Body& body, const SimulationOptions& options, double limit);
+// The damage law (none when damage is off), how its H_S was chosen ("energy", "isotropic",
+// "paper", "lstar", "H_S") and, for "isotropic", the H_S by crack normal.
+struct ChosenDamageLaw {
+  std::optional<DamageLaw> law;
+  std::optional<OrientedH_S> oriented;
+  std::string how;
+};
+ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& options);
+
+}  // namespace lpm
