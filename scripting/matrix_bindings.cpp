@@ -573,6 +573,11 @@ int sim_solve_quasi_static(lua_State* L) {
         "sim:solve_quasi_static does not take regularization = 'isotropic' yet (its damage "
         "update has one H_S for every particle, not one per crack normal); use 'energy' for "
         "quasi-static solves");
+  if (sim.options().damage_criterion != "rankine")
+    throw lpm::Error(
+        "sim:solve_quasi_static takes the Rankine criterion only (its damage update "
+        "is <sigma_1>'s), not damage_criterion = '" +
+        sim.options().damage_criterion + "'");
   const Problem p = read_problem(L, o, s);
   const std::vector<double> factors = read_load_factors(L, o);
   const QuasiStaticOptions options = read_quasi_static_options(o);

@@ -778,6 +778,8 @@ int sim_index(lua_State* L) {
     lua_pushstring(L, sim.regularization().c_str());
   else if (key == "tension_only_damage" && sim.damage_enabled())
     lua_pushboolean(L, sim.options().tension_only_damage);
+  else if (key == "damage_criterion" && sim.damage_enabled())
+    lua_pushstring(L, sim.options().damage_criterion.c_str());
   else if (key == "output_file" && h.output)
     lua_pushstring(L, h.output->spec().path.c_str());
   else if (key == "restored_from" && !h.restored_from.empty())
@@ -821,9 +823,10 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
 
 int lpm_simulation(lua_State* L) {
   enter_collective(L, "lpm.simulation");
-  const Options o(L, 1, {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
-                         "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
-                         "allow_unstable_dt"});
+  const Options o(L, 1,
+                  {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
+                   "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
+                   "allow_unstable_dt", "damage_criterion"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -856,6 +859,7 @@ int lpm_simulation(lua_State* L) {
     }
   }
   if (auto t = o.opt_boolean("tension_only_damage")) options.tension_only_damage = *t;
+  if (auto c = o.opt_string("damage_criterion")) options.damage_criterion = *c;
   if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(std::isfinite(*c) && *c >= 1 && std::floor(*c) == *c))
@@ -911,11 +915,27 @@ void register_simulation(lua_State* L) {
   new_metatable(L, kSimulation, methods, guarded<handle_gc<SimHandle>>, guarded<sim_tostring>,
                 guarded<sim_index>);
   register_matrix(L);
-  set_properties(
-      L, kSimulation,
-      {"time", "dt", "step_count", "particles", "bonds", "dim", "threads", "model", "spacing",
-       "thickness", "dt_limit", "damage_enabled", "lstar", "H_S", "H_S_diagonal", "regularization",
-       "tension_only_damage", "output_file", "restored_from"});
+  set_properties(L, kSimulation,
+                 {"time",
+                  "dt",
+                  "step_count",
+                  "particles",
+                  "bonds",
+                  "dim",
+                  "threads",
+                  "model",
+                  "spacing",
+                  "thickness",
+                  "dt_limit",
+                  "damage_enabled",
+                  "lstar",
+                  "H_S",
+                  "H_S_diagonal",
+                  "regularization",
+                  "tension_only_damage",
+                  "damage_criterion",
+                  "output_file",
+                  "restored_from"});
   luaL_getmetatable(L, kSimulation);
   lua_pushcfunction(L, guarded<sim_newindex>);
   lua_setfield(L, -2, "__newindex");

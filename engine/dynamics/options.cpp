@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/model/criterion.hpp"
 #include "engine/model/h_s_cache.hpp"
 
 namespace lpm {
@@ -25,6 +26,12 @@ void validate_options(const SimulationOptions& o, const Material& m) {
                       "regularization = 'paper' too, or lstar = <length in m>");
   if (o.damage.value_or(false) && !m.can_damage())
     throw OptionError("damage", "true needs a material with strength and Gf");
+  if (!is_damage_criterion(o.damage_criterion)) {
+    std::string known;
+    for (const auto& n : damage_criterion_names()) known += (known.empty() ? "'" : ", '") + n + "'";
+    throw OptionError("damage_criterion", detail::concat("unknown criterion '", o.damage_criterion,
+                                                         "' (registered: ", known, ")"));
+  }
   if (o.stability_check_every < 1)
     throw OptionError("stability_check_every",
                       detail::concat("must be >= 1, got ", o.stability_check_every));

@@ -53,6 +53,11 @@ struct SimulationOptions {
   // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
   // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.
   bool tension_only_damage = false;
+  // The equivalent stress whose history drives Eq. 5 (engine/model/criterion.hpp): a
+  // registered criterion's name. "rankine" (<sigma_1>, the paper's) by default. The
+  // regularisation's H_S is calibrated with Rankine (docs/theory.md §5), which any criterion
+  // that gives sigma_1 in uniaxial tension shares.
+  std::string damage_criterion = "rankine";
   // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
   // are done (InternalForce::compute_overlapped). The same bits either way; off only to
   // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).

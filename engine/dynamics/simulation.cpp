@@ -72,6 +72,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   }
   const auto t_state = std::chrono::steady_clock::now();
   dt_ = choose_time_step(body_, options_, dt_limit_);
+  criterion_ = make_damage_criterion(options_.damage_criterion);
   force_.set_tension_only(options_.tension_only_damage);
   inverse_mass_ = 1.0 / ops_.mass;
   const Index n = ops_.dofs, N = ops_.particles;
@@ -301,7 +302,8 @@ void Simulation::forces_and_damage() {
 // kept: from 15% slower to 13% faster than writing f0 once, by size and run (2D), and 10-15%
 // slower in 3D, where a bond's second end comes a lattice plane later.
 void Simulation::damage_from_f0() {
-  const Index grew = raise_history_from_f0(ops_, f0_, damage_law_->strength(), sigma_t_, grew_);
+  const Index grew =
+      raise_history_from_f0(ops_, f0_, *criterion_, damage_law_->strength(), sigma_t_, grew_);
   // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
   // sigma_t rose above the strength (grew of them, flagged in grew_): a handful of particles
   // per step near crack tips. (A part's ghosts get a history from their partial stress too;

@@ -19,6 +19,7 @@
 #include "engine/dynamics/options.hpp"
 #include "engine/model/band_cell.hpp"
 #include "engine/model/body.hpp"
+#include "engine/model/criterion.hpp"
 #include "engine/model/damage_law.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/operators.hpp"
@@ -247,6 +248,7 @@ class Simulation {
   std::string regularization_name_;  // how H_S was chosen (regularization())
   std::optional<DamageLaw> damage_law_;
   std::optional<OrientedH_S> oriented_H_S_;  // "isotropic" only
+  std::shared_ptr<const DamageCriterion> criterion_;  // options_.damage_criterion's
   double dt_ = 0.0, time_ = 0.0;
   double dt_limit_ = 0.0;
   std::vector<char> no_damage_;  // per particle, 1 in a no-damage zone; empty without zones

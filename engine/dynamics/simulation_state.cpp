@@ -261,6 +261,9 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     p.whole.value(static_cast<int>(options_.damage_at));
     p.whole.value(options_.tension_only_damage);
     p.whole.value(options_.stability_check_every);
+    // Another criterion is part of what a checkpoint must match; Rankine adds nothing, so a
+    // checkpoint written before criteria could be chosen still restarts.
+    if (options_.damage_criterion != "rankine") p.whole.text(options_.damage_criterion);
     if (!no_damage_.empty())
       for (Index q = begin; q < end; ++q)
         if (no_damage_[q]) p.item(global(q));  // the no-damage zones

@@ -239,8 +239,12 @@ Index raise_history(const Vec& sigma, int dim, Index N, double strength, Eigen::
 // buffer of kBlock particles (in L1) to its history, without the component-major field in
 // between (24 or 48 bytes per particle written, with the write's allocate, and read back).
 // The Rankine loop runs per block, apart from the stress kernel's latency-bound sums.
-Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
-                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
+namespace {
+// The pass of raise_history_from_f0 with one particle's history step raise(dim tag, s,
+// sigma_t, grew) -> 0 or 1: Rankine's fused raise_one, or another criterion's.
+template <class Raise>
+Index history_pass(const Operators& ops, const Vec& f0, Eigen::Ref<Arr> sigma_t,
+                   std::vector<unsigned char>& grew, Raise&& raise) {
   LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
   constexpr Index kBlock = 64;
   const double* scale = ops.stress_scale.data();
@@ -253,10 +257,10 @@ Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength
       Index base = i;
       auto flush = [&](Index end) {
         // Through memory, as particle_stress's field is: no product is contracted into the
-        // Rankine arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
+        // criterion's arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
         asm volatile("" : : "r"(buf) : "memory");
         for (Index I = base; I < end; ++I)
-          c += raise_one<Dim>(buf + (I - base) * V, strength, sigma_t[I], grew[I]);
+          c += raise(std::integral_constant<int, Dim>{}, buf + (I - base) * V, sigma_t[I], grew[I]);
         base = end;
       };
       stress_rows<V>(ops, f0.data(), i, n, [&](Index I, const Lanes& sum) {
@@ -273,6 +277,36 @@ Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength
     count.fetch_add(c, std::memory_order_relaxed);
   });
   return count;
+}
+}  // namespace
+
+Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
+                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
+  return history_pass(ops, f0, sigma_t, grew,
+                      [strength](auto dim, const double* s, double& st, unsigned char& g) {
+                        return raise_one<decltype(dim)::value>(s, strength, st, g);
+                      });
+}
+
+Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCriterion& criterion,
+                            double strength, Eigen::Ref<Arr> sigma_t,
+                            std::vector<unsigned char>& grew) {
+  if (criterion.is_rankine()) return raise_history_from_f0(ops, f0, strength, sigma_t, grew);
+  return history_pass(
+      ops, f0, sigma_t, grew,
+      [&criterion, strength](auto dim, const double* s, double& st, unsigned char& g) {
+        g = 0;
+        const double e = criterion.equivalent(s, decltype(dim)::value);
+        if (!(e > st)) return 0;
+        st = e;
+        if (!(e > strength)) return 0;
+        g = 1;
+        return 1;
+      });
+}
+
+double largest_principal(const double* s, int dim) {
+  return dim == 2 ? principal_2d(s[0], s[1], s[2]) : largest_3d(deviator_3d(s));
 }
 
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index N, const Arr* D) {

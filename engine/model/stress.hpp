@@ -3,6 +3,7 @@
 #pragma once
 #include <vector>
 
+#include "engine/model/criterion.hpp"
 #include "engine/model/operators.hpp"
 
 namespace lpm {
@@ -27,6 +28,13 @@ Index raise_history(const Vec& sigma, int dim, Index particles, double strength,
 // the same count, in one pass (the damage phase, which needs the history alone).
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
                             Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew);
+// The same pass with another damage criterion's equivalent stress in place of <sigma_1>
+// (engine/model/criterion.hpp); Rankine takes the pass above, bit for bit.
+Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCriterion& criterion,
+                            double strength, Eigen::Ref<Arr> sigma_t,
+                            std::vector<unsigned char>& grew);
+// The largest principal value of one stress s (Voigt order): max_principal's for one particle.
+double largest_principal(const double* s, int dim);
 // Component-major -> particle-major Voigt, multiplied by (1 - D) (Eq. 4) when D is given.
 Vec to_voigt_rows(const Vec& sigma, int voigt, Index particles, const Arr* D = nullptr);
 
