@@ -60,6 +60,7 @@ Summary:
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+local options = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/options.lua")
 
 local dp    = lpm.param("dp", 2e-3)
 local U     = lpm.param("U", 3.993)
@@ -69,14 +70,6 @@ local t_end = lpm.param("t_end", 1000e-6)
 -- continues a stopped run from the last one (docs/output.md).
 local checkpoint_every = lpm.param("checkpoint_every")
 local out   = lpm.param("out", "compact_tension.h5")
-local dt_safety = lpm.param("dt_safety", 0.8)
--- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a straight band
--- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
-local regularization = lpm.param("regularization", "energy")
-local lstar_factor = lpm.param("lstar_factor")
--- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
-local tension_only = lpm.param("tension_only", 0) ~= 0
-local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of both tip speeds [s]
 local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 
@@ -112,9 +105,7 @@ local support = body:point_set(function(x, y) return x <= xl + 2 * tol and x > x
 local load_bc = body:velocity_bc(load, "x", lpm.ramp(U, t0))
 body:fix(support, "x")
 
-local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at, tension_only_damage = tension_only}
+local sim = lpm.simulation(options.simulation{body = body, damage = true})
 local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.thickness / 2 or nil}
 -- Each tracker sees only the ligament below the arc, on its side of the centre line, so
 -- damage at the loaded and supported faces cannot make the tip jump.

@@ -55,23 +55,16 @@ In a sweep, gamma_t (printed and in the CSV file).
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+local options = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/options.lua")
 
 local dp     = lpm.param("dp", 1e-3)
 local t_end  = lpm.param("t_end", 2500e-6)
 local out    = lpm.param("out", "john_shah.h5")
 local gamma  = lpm.param("gamma", 0.5)
 local sweep  = lpm.param("sweep", 0)
-local dt_safety = lpm.param("dt_safety", 0.8)
 -- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
 -- continues a stopped run from the last one (docs/output.md).
 local checkpoint_every = lpm.param("checkpoint_every")
--- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
--- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
-local regularization = lpm.param("regularization", "energy")
-local lstar_factor = lpm.param("lstar_factor")
--- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
-local tension_only = lpm.param("tension_only", 0) ~= 0
-local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local origin_depth = lpm.param("origin_depth", 0.4)
 local angle_length = lpm.param("angle_length", 15e-3)
 local speed_window = lpm.param("speed_window", 10e-6)  -- window of both tip speeds [s]
@@ -103,9 +96,7 @@ local function run_case(g, file, pictures)
   local load = body:point_set(function(x, y) return y > H - dp and math.abs(x - mid) < dp end)
   local load_bc = body:velocity_bc(load, "y", lpm.ramp(-v0, t0))
 
-  local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at, tension_only_damage = tension_only}
+  local sim = lpm.simulation(options.simulation{body = body, damage = true})
   local split = 0.5 * (xn + mid)
   local notch_tr = sim:crack_tracker{name = "notch", origin = {xn, notch_depth},
     region = function(x, y) if xn > mid then return x > split else return x < split end end,

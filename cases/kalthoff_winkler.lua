@@ -52,22 +52,15 @@ speed (below c_R), and the line 'kalthoff_winkler: N of M reference quantities i
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+local options = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/options.lua")
 local reference = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/reference.lua")
 
 local dp    = lpm.param("dp", 0.5e-3)          -- particle spacing [m]
 local t_end = lpm.param("t_end", 90e-6)        -- simulated time [s]
 local out   = lpm.param("out", "kalthoff_winkler.h5")
-local dt_safety = lpm.param("dt_safety", 0.8)
 -- Simulated seconds between checkpoints (none by default); restart=<out stem>.checkpoint.h5
 -- continues a stopped run from the last one (docs/output.md).
 local checkpoint_every = lpm.param("checkpoint_every")
--- The damage law's regularisation (docs/theory.md §5): "energy" (the default: a crack band
--- dissipates G_f per unit area) or "paper" (Eq. 10 with l* = lstar_factor × dp; the paper: 1).
-local regularization = lpm.param("regularization", "energy")
-local lstar_factor = lpm.param("lstar_factor")
--- tension_only=1: damage weakens elongated bonds only (docs/theory.md §1; off by default).
-local tension_only = lpm.param("tension_only", 0) ~= 0
-local damage_at = lpm.param("damage_at", "step_end")  -- or "midpoint" (SimulationOptions)
 local speed_window = lpm.param("speed_window", 2e-6)  -- window of both tip speeds [s]
 local path_spacing = lpm.param("path_spacing", 5 * dp)  -- vertex spacing of the path [m]
 
@@ -90,9 +83,7 @@ end)
 local impact = body:point_set(function(x, y) return x < dp and y > y_low and y < y_up end)
 body:velocity_bc(impact, "x", lpm.ramp(v0, t0))
 
-local sim = lpm.simulation{body = body, damage = true, dt_safety = dt_safety,
-                          regularization = regularization, lstar_factor = lstar_factor,
-                          damage_at = damage_at, tension_only_damage = tension_only}
+local sim = lpm.simulation(options.simulation{body = body, damage = true})
 
 -- Crack tips: the farthest fully damaged particle from each notch tip, beyond its notch
 -- line (the cracks run away from the centre line) and away from the impacted edge; this

@@ -1,0 +1,25 @@
+-- The command-line options of the simulation that every benchmark case takes, read in one
+-- place: each is passed to lpm.simulation as given and left out where it is not, so that the
+-- engine's default applies (docs/lua-api.md, lpm.simulation: the defaults are written there
+-- and in the engine only).
+--   dt_safety=       Eq. 15's factor (engine default 0.8, capped below the stable limit)
+--   regularization=  "energy" (default), "isotropic" or "paper" (docs/theory.md §5)
+--   lstar_factor=    with "paper": l* = lstar_factor × Dp (Eq. 10; the paper's 1)
+--   damage_at=       "step_end" (default, the paper's Fig. 4) or "midpoint"
+--   damage_criterion= a registered criterion (default "rankine")
+--   tension_only=1   damage weakens elongated bonds only (docs/theory.md §1; off by default)
+local M = {}
+
+-- fields: the case's own options (body, damage, ...); returns them with the command line's.
+function M.simulation(fields)
+  fields.dt_safety = lpm.param("dt_safety")
+  fields.regularization = lpm.param("regularization")
+  fields.lstar_factor = lpm.param("lstar_factor")
+  fields.damage_at = lpm.param("damage_at")
+  fields.damage_criterion = lpm.param("damage_criterion")
+  local tension_only = lpm.param("tension_only")
+  if tension_only ~= nil then fields.tension_only_damage = tension_only ~= 0 end
+  return fields
+end
+
+return M
