@@ -104,10 +104,9 @@ std::string history_path() {
 // whatever the user set is kept.
 //  - OMP_WAIT_POLICY=passive. OpenMP threads that wait for work spin by default (libgomp:
 //    about 300000 polls before they sleep). On a machine whose cores are busy with other work
-//    the spinning threads take the cycles the working one needs: a 2-core machine running two
-//    other busy processes ran a Kalthoff-Winkler case 2.6x slower (median wall time) with the
-//    default than with passive waiting, which costs 5% when the machine is idle. Kept when
-//    OMP_WAIT_POLICY or GOMP_SPINCOUNT is set.
+//    the spinning threads take the cycles the working one needs on a machine whose cores
+//    other processes share (docs/threads.md). Kept when OMP_WAIT_POLICY or GOMP_SPINCOUNT
+//    is set.
 //  - GLIBC_TUNABLES glibc.malloc.hugetlb=1 (transparent huge pages for what malloc obtains),
 //    mmap_max=0 and a large trim_threshold (freed blocks stay in the heap for the next
 //    allocation). A 10^6-particle lattice touches gigabytes at set-up; with 4 KiB pages every

@@ -30,6 +30,26 @@ ALL_SECTIONS = ["stream", "products", "throughput", "skips", "prototypes", "accu
                 "setup", "kalthoff", "stability"]
 
 
+# Hand-written: the alternatives measured once and not kept (their figures left the code
+# comments, CONTRIBUTING.md); printed as they are on every regeneration.
+DESIGNS_NOT_KEPT = """## Designs measured and not kept
+
+Alternatives of the step's passes that give the same bits and were measured against the
+engine's way in one process (interleaved pairs), kept here so that the code says only why
+it is as it is (CONTRIBUTING.md):
+
+| where | alternative | measured | so the engine |
+|---|---|---|---|
+| `InternalForce::undamaged_bond_forces` | S without storing dl, the elongation formed again from u in the f0 pass | 10⁶ particles, 2 threads: 46.5 against 33.9 ms (3D), 23.8 against 18.8 ms (2D) | writes dl in the first pass and reads it back |
+| `InternalForce::pair_forces` | the undamaged k_b read as a double per bond | reading it by the bond's direction code took 0.84–0.91× the time at 10⁶ particles (2D and 3D, 1 and 2 threads, 31 pairs) | reads k by code |
+| `BondScatter::forces_` | the first end's sum carried in registers through its run of bonds | 1.07–1.09× this pass's time in 3D (1.03–1.07× in `elongations_and_sums_`), 0.94–0.95× in 2D | sums through memory |
+| `Simulation::damage_from_f0` | f0 formed inside the stress/history pass from dl and S at each end | 2D from 15% slower to 13% faster by size and run, 3D 10–15% slower | writes f0 once before the pass |
+| `core/prefetch.hpp` | no software prefetch | with it, at 10⁶ particles on 1 thread: B + C 2D 13.3–14.0 → 10.3–10.7 ms, 3D 30.0–30.8 → 26.1–26.8 ms; P 3D 25–29 → 22.6–23.7 ms; no gain in F = Bᵀ f | prefetches all passes but the force pass |
+| `scripting/main.cpp` | OpenMP's default spinning wait | on a 2-core machine running two other busy processes a Kalthoff–Winkler case took 2.6× the median wall time of passive waiting, which costs 5% on an idle machine | sets `OMP_WAIT_POLICY=passive` unless the user set it |
+
+"""
+
+
 def log(msg):
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
@@ -696,6 +716,7 @@ def performance_md(rows, docs_dir, command):
     # Prototypes
     pr = by("prototype")
     acc = by("accuracy")
+    md.append(DESIGNS_NOT_KEPT)
     md.append("## Prototypes of engine changes (bench/prototypes.hpp; not in the engine)\n")
     md.append("""- **reference**: the engine's step rebuilt on its own operators with Eigen's products (checks the rebuild: equal to the engine to round-off). The former *incremental_damage* prototype (D and `k(1 − D_b)` updated only where the history passed the strength) is now in the engine and in every variant.
 - **fused_damage**: the damage phase evaluated at u_{m+1/2} inside the force phase, reusing its `δl = B u` and `S = C δl` (and `Cᵀ S`, and `f = f⁰` while undamaged): 2–3 fewer sparse products per step. Damage is then evaluated at the state whose force it weakens, instead of half a step earlier. The engine has it as the option `damage_at = "midpoint"` (scenes *_damage_midpoint above).

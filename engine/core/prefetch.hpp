@@ -3,10 +3,9 @@
 // and their codes) while its gathers of u, S or f0 keep the core's load ports busy, and the
 // hardware prefetchers alone leave those streams' misses on the pass's critical path.
 // Asking for each stream's line kPrefetchBonds entries ahead lets the memory traffic
-// overlap the arithmetic. It changes no value: the results are the same bits. Measured
-// beside the engine without it (10^6 particles, lpm_bench products, 1 thread): B + C 2D
-// 13.3-14.0 -> 10.3-10.7 ms, 3D 30.0-30.8 -> 26.1-26.8 ms; P 3D 25-29 -> 22.6-23.7 ms.
-// It did not help the force pass F = B^T f (BondScatter::forces), which has none.
+// overlap the arithmetic. It changes no value: the results are the same bits. The force
+// pass F = B^T f (BondScatter::forces) has none: it did not help there (docs/performance.md,
+// "Designs measured and not kept").
 #pragma once
 #include "engine/core/types.hpp"
 

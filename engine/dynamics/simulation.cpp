@@ -297,10 +297,9 @@ void Simulation::forces_and_damage() {
 }
 
 // Eq. 18's undamaged stress of f0_ and the history of Eq. 5 in one pass over C's rows that
-// keeps the stress in registers (raise_history_from_f0; sigma0_ stays stale). Forming f0
-// inside that pass too, from dl and S at each of a bond's two ends, was measured and not
-// kept: from 15% slower to 13% faster than writing f0 once, by size and run (2D), and 10-15%
-// slower in 3D, where a bond's second end comes a lattice plane later.
+// keeps the stress in registers (raise_history_from_f0; sigma0_ stays stale). f0 is written
+// once before it: in 3D a bond's second end comes a lattice plane later, and forming f0
+// inside the pass is slower (docs/performance.md, "Designs measured and not kept").
 void Simulation::damage_from_f0() {
   const Index grew =
       raise_history_from_f0(ops_, f0_, *criterion_, damage_law_->strength(), sigma_t_, grew_);

@@ -146,10 +146,9 @@ void BondScatter::forces_(const Vec& k, double a, const Vec& dl, const Vec* s, d
   run(
       chunks_, first_.data(), out, ops_->dofs, seam_,
       [&, ends, code, seam, out](Index first, Index last) {
-        // Carrying the first end's sum in registers through its run of bonds (the same
-        // bits) was measured at 10^6 particles and not kept: 1.07-1.09x this pass's time
-        // in 3D (1.03-1.07x in elongations_and_sums_), 0.94-0.95x in 2D. Successive
-        // particles' store-and-reload chains overlap; the other ends' gathers bound it.
+        // Each end's sum goes through memory, not registers: successive particles'
+        // store-and-reload chains overlap, and the other ends' gathers bound the pass
+        // (docs/performance.md, "Designs measured and not kept").
         for (Index b = first; b < last; ++b) {
           const Index i = ends[2 * b], j = ends[2 * b + 1];
           const double f = force(b);

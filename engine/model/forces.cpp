@@ -127,10 +127,9 @@ void InternalForce::compute(const Vec& u, Vec& F) {
 }
 
 // dl is written by the first pass and read back by the second, although only S and f0 are
-// wanted here. Forming S without storing dl and the elongation again from u in the f0 pass
-// (the same bits) was measured and not kept: at 10^6 particles on 2 threads the pair took
-// 46.5 against 33.9 ms (3D) and 23.8 against 18.8 ms (2D), since the first pass is bound by
-// its scatter, not by the store, and the u gathers slow the second.
+// wanted here: the first pass is bound by its scatter, not by the store, and forming the
+// elongation again from u in the f0 pass would slow it with u's gathers (docs/performance.md,
+// "Designs measured and not kept").
 void InternalForce::undamaged_bond_forces(const Vec& u, Vec& f0) {
   elongations(u);
   undamaged_from_elongations(f0);
@@ -296,9 +295,8 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
     });
   };
   // The undamaged stiffness (f0, or the force before any damage) from the bond's code: the
-  // same k_b, 1 byte per bond read instead of 8. The f0 pass is bound by memory (about 90-110%
-  // of STREAM, docs/performance.md), and this way measured 0.84-0.91x its time at 10^6
-  // particles (2D and 3D, 1 and 2 threads, 31 interleaved pairs in one process).
+  // same k_b, 1 byte per bond read instead of 8, since the f0 pass is bound by memory
+  // (docs/performance.md, "Designs measured and not kept").
   if (&k == &ops_.k && !k_of_code_.empty()) {
     const std::uint8_t* code = ops_.bond_code.data();
     const double* kc = k_of_code_.data();
