@@ -14,11 +14,12 @@ struct Energies {
   double kinetic = 0.0;
   double strain = 0.0;         // 1/2 u^T K(D) u
   double external_work = 0.0;  // by tractions and prescribed velocities, since t = 0
-  // The energy balance: what the boundaries put in and the body no longer holds as kinetic
-  // or elastic energy. With the secant damage of Eq. 3 (unloading to the origin) that is
-  // the energy damage dissipated, all of it (process zones with D < 0.95 too), plus the
-  // bounded energy error of the scheme (docs/stability.md).
-  double dissipated_balance() const { return external_work - kinetic - strain; }
+  double potential = 0.0;      // of the force terms that hold energy (ForceTerm::energy)
+  // The energy balance: what the boundaries put in and the body no longer holds as kinetic,
+  // elastic or a force term's energy. With the secant damage of Eq. 3 (unloading to the
+  // origin) that is the energy damage dissipated, all of it (process zones with D < 0.95
+  // too), plus the bounded energy error of the scheme (docs/stability.md).
+  double dissipated_balance() const { return external_work - kinetic - strain - potential; }
 };
 
 // Defaults of Simulation::add_crack_tracker (and sim:crack_tracker): s = 5 Dp bounds the

@@ -3,8 +3,10 @@
 #pragma once
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "engine/core/types.hpp"
+#include "engine/dynamics/force_term.hpp"
 #include "engine/model/band_cell.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/damage_law.hpp"
@@ -58,6 +60,9 @@ struct SimulationOptions {
   // regularisation's H_S is calibrated with Rankine (docs/theory.md §5), which any criterion
   // that gives sigma_1 in uniaxial tension shares.
   std::string damage_criterion = "rankine";
+  // Force terms beyond the bonds' and the body's tractions (engine/dynamics/force_term.hpp),
+  // each built once for the body and stepped as a phase after the forces, in this order.
+  std::vector<ForceTermFactory> force_terms;
   // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
   // are done (InternalForce::compute_overlapped). The same bits either way; off only to
   // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).

@@ -97,6 +97,23 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   for (const auto* groups : {&velocity_groups_, &traction_groups_})
     for (const auto& g : *groups) boundary_functions_ |= !g.value.is_constant();
   traction_area_ = body_.particle_area();
+  if (!traction_groups_.empty())
+    terms_.push_back(std::make_unique<Tractions>(traction_groups_, traction_area_));
+  for (const auto& make : options_.force_terms) {
+    terms_.push_back(make(body_, ops_));
+    LPM_REQUIRE(terms_.back() != nullptr, "a force term's factory returned none");
+    const double k = terms_.back()->stiffness_bound();
+    LPM_REQUIRE(std::isfinite(k) && k >= 0, "force term '", terms_.back()->name(),
+                "': its stiffness bound ", k, " must be finite and >= 0");
+    term_stiffness_ += halo_ ? halo_->max(k) : k;
+  }
+  if (term_stiffness_ > 0) {
+    // The bonds' bound and the terms' add in lambda (ForceTerm::stiffness_bound), and the
+    // step is chosen again from the sum.
+    const double lambda = 4.0 / (dt_limit_ * dt_limit_) + term_stiffness_;
+    dt_limit_ = 2.0 / std::sqrt(lambda);
+    dt_ = choose_time_step(body_, options_, dt_limit_);
+  }
   apply_velocity_values();
   assemble_phases();
   const auto t_end = std::chrono::steady_clock::now();
@@ -133,7 +150,7 @@ void Simulation::assemble_phases() {
   } else {
     phases_.push_back({"forces", &Simulation::forces});
   }
-  if (!traction_groups_.empty()) phases_.push_back({"tractions", &Simulation::tractions});
+  for (const auto& t : terms_) phases_.push_back({t->name(), nullptr, t.get()});
   phases_.push_back({"correct", &Simulation::correct});
   if (!velocity_groups_.empty()) phases_.push_back({"velocity_bcs", &Simulation::velocity_bcs});
   if (work) phases_.push_back({"boundary_work", &Simulation::boundary_work});
@@ -151,11 +168,11 @@ void Simulation::step(Index n) {
     if (profiling_) {
       for (auto& p : phases_) {
         const auto t0 = std::chrono::steady_clock::now();
-        (this->*p.run)();
+        run_phase(p);
         p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
     } else {
-      for (const auto& p : phases_) (this->*p.run)();
+      for (const auto& p : phases_) run_phase(p);
     }
     ++step_count_;
     time_ = static_cast<double>(step_count_) * dt_;
@@ -209,13 +226,6 @@ void Simulation::forces() {
     force_.compute_overlapped(u_half_, F_);
   } else {
     force_.compute(u_half_, F_);
-  }
-}
-
-void Simulation::tractions() {
-  for (const auto& g : traction_groups_) {
-    const double f = g.current * traction_area_;
-    for (Index d : g.dofs) F_[d] += f;
   }
 }
 
@@ -516,20 +526,29 @@ Energies Simulation::energy() {
   if (halo_) {  // each process's share, summed
     const int dim = ops_.dim;
     update_ghost_displacement();
-    double part[3] = {
-        0.5 * ops_.mass *
-            v_.segment(halo_->owned_begin() * dim, (halo_->owned_end() - halo_->owned_begin()) * dim).squaredNorm(),
-        strain_energy(), external_work_};
-    halo_->sum(part, 3);
+    double part[4] = {0.5 * ops_.mass *
+                          v_.segment(halo_->owned_begin() * dim,
+                                     (halo_->owned_end() - halo_->owned_begin()) * dim)
+                              .squaredNorm(),
+                      strain_energy(), external_work_, term_energy()};
+    halo_->sum(part, 4);
     e.kinetic = part[0];
     e.strain = part[1];
     e.external_work = part[2];
+    e.potential = part[3];
     return e;
   }
   e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
   e.strain = strain_energy();
   e.external_work = external_work_;
+  e.potential = term_energy();
   return e;
+}
+
+double Simulation::term_energy() const {
+  double E = 0.0;
+  for (const auto& t : terms_) E += t->energy(u_);
+  return E;
 }
 
 double Simulation::strain_energy() {
@@ -619,7 +638,8 @@ double Simulation::stable_dt(int iterations) {
       },
       ops_.dofs, iterations, 12345, halo_.get());
   force_fresh_ = elongations_fresh_ = false;
-  return 2.0 / std::sqrt(lambda);
+  // The force terms' bounds on top (ForceTerm::stiffness_bound): an upper bound of their part.
+  return 2.0 / std::sqrt(term_stiffness_ > 0 ? lambda + term_stiffness_ : lambda);
 }
 
 std::vector<std::string> Simulation::phase_names() const {
@@ -644,7 +664,7 @@ std::string Simulation::profile_report(const std::string& label) const {
                 static_cast<long long>(ops_.particles), halo_ ? " in this process's part" : "", total);
   std::string text = line;
   for (const auto& p : phases_) {
-    std::snprintf(line, sizeof line, "  %-16s %10.3f s  %5.1f%%\n", p.name, p.seconds,
+    std::snprintf(line, sizeof line, "  %-16s %10.3f s  %5.1f%%\n", p.name.c_str(), p.seconds,
                   total > 0 ? 100.0 * p.seconds / total : 0.0);
     text += line;
   }

@@ -151,7 +151,8 @@ class Simulation {
   CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
   int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }
 
-  // Stable limit 2/omega_max for the current damage, by Lanczos (spectral.hpp).
+  // Stable limit 2/omega_max for the current damage, by Lanczos (spectral.hpp), with the
+  // force terms' stiffness bounds added.
   double stable_dt(int iterations = 80);
   // A time step stable for every damage field (damage_proof_dt in spectral.hpp), once.
   double dt_limit() const { return dt_limit_; }
@@ -189,15 +190,21 @@ class Simulation {
  private:
   using PhaseFn = void (Simulation::*)();
   struct Phase {
-    const char* name;
-    PhaseFn run;
+    std::string name;
+    PhaseFn run = nullptr;
+    ForceTerm* term = nullptr;  // a force term's phase (run is then unused)
     double seconds = 0.0;
   };
+  void run_phase(const Phase& p) {
+    if (p.term)
+      p.term->add(u_half_, time_ + 0.5 * dt_, F_);
+    else
+      (this->*p.run)();
+  }
   void assemble_phases();
   void restore_local(const SimulationState& state);
   void predict();
   void forces();
-  void tractions();
   void correct();
   void velocity_bcs();
   void update_damage();
@@ -209,6 +216,7 @@ class Simulation {
   void boundary_work();
   void apply_velocity_values();
   double strain_energy();  // this process's share; elongations_fresh_ saves a B u
+  double term_energy() const;  // the force terms' potential energy, this process's share
   void mark_stale() { force_fresh_ = stress_fresh_ = elongations_fresh_ = f0_fresh_ = false; }
   // Distributed runs: u's ghosts from their owners (before a product at u_); the changed
   // ghosts' damage after the owners updated it, appended to changed_ from `count` on.
@@ -280,6 +288,10 @@ class Simulation {
   bool boundary_functions_ = false;  // any non-constant boundary function
   std::vector<DofGroup> velocity_groups_, traction_groups_;
   double traction_area_ = 0.0;
+  // The force terms after the bonds': the tractions (when the body has some), then
+  // options_.force_terms' in order.
+  std::vector<std::unique_ptr<ForceTerm>> terms_;
+  double term_stiffness_ = 0.0;  // the sum of their stiffness bounds (the whole body's)
   double external_work_ = 0.0;
 
   std::vector<CrackTracker> trackers_;
