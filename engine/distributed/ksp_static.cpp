@@ -189,40 +189,19 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
   return s;
 }
 
-struct PartQuasiStaticSolver::Scratch {
-  InternalForce force;
-  Vec f0, sigma;
-  Arr sigma1;
-  explicit Scratch(const Operators& ops, const Halo& halo)
-      : force(ops), f0(ops.bonds), sigma(ops.voigt * ops.particles), sigma1(ops.particles) {
-    force.set_halo(&halo);  // the ghosts' non-local sums from their owners
-  }
-};
-
-PartQuasiStaticSolver::PartQuasiStaticSolver(const Body& part, const Operators& ops, const PetscHalo& halo,
-                                             const DamageLaw& law, StaticProblem problem,
-                                             QuasiStaticOptions options)
+PartQuasiStaticSolver::PartQuasiStaticSolver(const Body& part, const Operators& ops,
+                                             const PetscHalo& halo, const DamageLaw& law,
+                                             StaticProblem problem, QuasiStaticOptions options)
     : part_(part),
       ops_(ops),
       halo_(halo),
-      law_(law),
       problem_(std::move(problem)),
-      options_(options),
-      scratch_(std::make_unique<Scratch>(ops, halo)),
-      D_(Arr::Zero(ops.particles)),
-      history_(Arr::Zero(ops.particles)),
-      u_(Vec::Zero(ops.dofs)) {
-  LPM_REQUIRE(options_.max_iterations >= 1, "max_iterations = ", options_.max_iterations, " must be >= 1");
-  LPM_REQUIRE(options_.damage_tolerance >= 0, "damage_tolerance = ", options_.damage_tolerance, " must be >= 0");
-}
+      damage_(ops, law, options, &halo),
+      u_(Vec::Zero(ops.dofs)) {}
 
 PartQuasiStaticSolver::~PartQuasiStaticSolver() = default;
 
-void PartQuasiStaticSolver::set_damage(const Arr& D) {
-  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ", ops_.particles);
-  D_ = D;
-  for (Index i = 0; i < D.size(); ++i) history_[i] = std::max(history_[i], law_.history_for(D[i]));
-}
+void PartQuasiStaticSolver::set_damage(const Arr& D) { damage_.set_damage(D); }
 
 PartLoadStep PartQuasiStaticSolver::step(double load_factor) {
   LPM_REQUIRE(std::isfinite(load_factor), "load factor ", load_factor, " is not finite");
@@ -235,32 +214,15 @@ PartLoadStep PartQuasiStaticSolver::step(double load_factor) {
   if (scaled.forces.size()) scaled.forces *= load_factor;
   PartLoadStep report;
   report.load_factor = load_factor;
-  const Index N = ops_.particles, ob = halo_.owned_begin(), oe = halo_.owned_end();
-  Arr D = D_, trial(N), D_new(N);
-  Scratch& s = *scratch_;
-  for (int it = 1; it <= options_.max_iterations; ++it) {
+  const DamageIteration::Result r = damage_.step([&](const Arr& D) -> const Vec& {
     report.solution = solve_static_part(part_, ops_, halo_, scaled, D);
-    report.iterations = it;
-    s.force.undamaged_bond_forces(report.solution.displacement, s.f0);
-    particle_stress(ops_, s.f0, s.sigma);
-    max_principal(s.sigma, ops_.dim, N, s.sigma1);
-    trial = history_.max(s.sigma1.max(0.0));
-    law_.damage(trial, D_new);
-    D_new = D_new.max(D_);  // irreversible, as QuasiStaticSolver
-    halo_.update_ghosts(D_new.data(), 1);  // a ghost's stress is partial: its owner's value
-    double change = 0.0;
-    for (Index p = ob; p < oe; ++p) change = std::max(change, std::abs(D_new[p] - D[p]));
-    report.damage_change = halo_.max(change);
-    if (report.damage_change <= options_.damage_tolerance) {
-      report.converged = true;
-      break;
-    }
-    D = D_new;
-  }
-  history_ = trial;
-  D_ = D;
+    return report.solution.displacement;
+  });
+  report.iterations = r.iterations;
+  report.damage_change = r.damage_change;
+  report.converged = r.converged;
   u_ = report.solution.displacement;
-  report.max_damage = halo_.max(D_.segment(ob, oe - ob).maxCoeff());
+  report.max_damage = damage_.max_damage();
   return report;
 }
 

@@ -49,21 +49,19 @@ class PartQuasiStaticSolver {
   PartQuasiStaticSolver(const Body& part, const Operators& ops, const PetscHalo& halo,
                         const DamageLaw& law, StaticProblem problem, QuasiStaticOptions options = {});
   ~PartQuasiStaticSolver();
-  void set_damage(const Arr& D);  // the part's (ghosts too); the history follows it
+  // The part's damage (ghosts too; collective: refused on every process when any part's is
+  // not in [0, 1]); the history follows it.
+  void set_damage(const Arr& D);
   PartLoadStep step(double load_factor);
-  const Arr& damage() const { return D_; }
+  const Arr& damage() const { return damage_.damage(); }
   const Vec& displacement() const { return u_; }
 
  private:
   const Body& part_;
   const Operators& ops_;
   const PetscHalo& halo_;
-  const DamageLaw& law_;
   StaticProblem problem_;
-  QuasiStaticOptions options_;
-  struct Scratch;
-  std::unique_ptr<Scratch> scratch_;
-  Arr D_, history_;
+  DamageIteration damage_;
   Vec u_;
 };
 

@@ -33,7 +33,7 @@ class ForceTerm {
   virtual double stiffness_bound() const { return 0.0; }
   // Its potential energy at u [J], this process's share: the energy balance subtracts it
   // (Energies::potential). 0 for a load whose work the external work counts (tractions).
-  virtual double energy(const Vec& u) const { return 0.0; }
+  virtual double energy(const Vec& /*u*/) const { return 0.0; }
 };
 
 // Builds a term for the simulation's body and operators, once, in the Simulation

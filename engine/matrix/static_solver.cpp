@@ -275,51 +275,18 @@ StaticSolution solve_static(const Body& body, const Operators& ops, const Static
 
 // ---- QuasiStaticSolver -------------------------------------------------------------------
 
-struct QuasiStaticSolver::Scratch {
-  explicit Scratch(const Operators& ops)
-      : force(ops), f0(ops.bonds), sigma(ops.voigt * ops.particles), sigma1(ops.particles) {}
-  InternalForce force;
-  Vec f0, sigma;
-  Arr sigma1;
-};
-
 QuasiStaticSolver::QuasiStaticSolver(const Body& body, const Operators& ops, const DamageLaw& law,
                                      StaticProblem problem, QuasiStaticOptions options)
-    : ops_(ops),
-      law_(law),
-      problem_(std::move(problem)),
-      options_(options),
+    : problem_(std::move(problem)),
       constraints_(constraints_of(problem_, body)),
       f_ext_(external_force(problem_, body)),
       solver_(body, ops, constraints_.dofs),
-      scratch_(std::make_unique<Scratch>(ops)),
-      D_(Arr::Zero(ops.particles)),
-      history_(Arr::Zero(ops.particles)),
-      u_(Vec::Zero(ops.dofs)) {
-  LPM_REQUIRE(options_.max_iterations >= 1, "max_iterations = ", options_.max_iterations,
-              " must be >= 1");
-  LPM_REQUIRE(options_.damage_tolerance >= 0, "damage_tolerance = ", options_.damage_tolerance,
-              " must be >= 0");
-}
+      damage_(ops, law, options),
+      u_(Vec::Zero(ops.dofs)) {}
 
 QuasiStaticSolver::~QuasiStaticSolver() = default;
 
-void QuasiStaticSolver::set_damage(const Arr& D) {
-  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ",
-              ops_.particles);
-  LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
-  D_ = D;
-  for (Index i = 0; i < D.size(); ++i) history_[i] = std::max(history_[i], law_.history_for(D[i]));
-}
-
-// Rankine <sigma_1> of the undamaged stress of Eq. 18 at u (the path of the dynamic solver).
-void QuasiStaticSolver::equivalent_stress(const Vec& u, Arr& sigma_eq) {
-  Scratch& s = *scratch_;
-  s.force.undamaged_bond_forces(u, s.f0);
-  particle_stress(ops_, s.f0, s.sigma);
-  max_principal(s.sigma, ops_.dim, ops_.particles, s.sigma1);
-  sigma_eq = s.sigma1.max(0.0);
-}
+void QuasiStaticSolver::set_damage(const Arr& D) { damage_.set_damage(D); }
 
 LoadStepReport QuasiStaticSolver::step(double load_factor) {
   LPM_REQUIRE(std::isfinite(load_factor), "load factor ", load_factor, " is not finite");
@@ -327,29 +294,17 @@ LoadStepReport QuasiStaticSolver::step(double load_factor) {
   report.load_factor = load_factor;
   const Vec prescribed = load_factor * constraints_.values;
   const Vec f = load_factor * f_ext_;
-  Arr D = D_, trial(ops_.particles), D_new(ops_.particles), sigma_eq(ops_.particles);
-  for (int it = 1; it <= options_.max_iterations; ++it) {
+  const DamageIteration::Result r = damage_.step([&](const Arr& D) -> const Vec& {
     check_interrupt("a quasi-static load step");
     solver_.set_damage(D);  // refactorises only when D changed
     report.solution = solver_.solve(prescribed, f);
-    report.iterations = it;
-    equivalent_stress(report.solution.displacement, sigma_eq);
-    trial = history_.max(sigma_eq);
-    law_.damage(trial, D_new);
-    D_new = D_new.max(D_);  // irreversible: never below the damage of the last load step
-    report.damage_change = (D_new - D).abs().maxCoeff();
-    if (report.damage_change <= options_.damage_tolerance) {
-      report.converged = true;
-      break;
-    }
-    D = D_new;
-  }
-  // The state kept is the last solve's, (u, D): in exact equilibrium, so its reactions are
-  // those of the damage reported; Eq. 5 of its stress differs from D by damage_change.
-  history_ = trial;
-  D_ = D;
+    return report.solution.displacement;
+  });
+  report.iterations = r.iterations;
+  report.damage_change = r.damage_change;
+  report.converged = r.converged;
   u_ = report.solution.displacement;
-  report.max_damage = D_.maxCoeff();
+  report.max_damage = damage_.max_damage();
   fill_totals(report.solution, constraints_, problem_.displacements.size());
   return report;
 }

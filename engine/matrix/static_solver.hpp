@@ -17,8 +17,9 @@
 #include <memory>
 #include <vector>
 
-#include "engine/model/body.hpp"
 #include "engine/matrix/cholesky.hpp"
+#include "engine/matrix/damage_iteration.hpp"
+#include "engine/model/body.hpp"
 #include "engine/model/damage_law.hpp"
 #include "engine/model/operators.hpp"
 
@@ -111,11 +112,6 @@ StaticSolution solve_static(const Body& body, const Operators& ops, const Static
 // solve's (u, D): in exact equilibrium, its reactions those of the damage reported; Eq. 5 of
 // its stress differs from D by at most damage_change. Under load control past the peak
 // there may be no equilibrium, and the step then ends unconverged.
-struct QuasiStaticOptions {
-  int max_iterations = 50;         // solves per load step
-  double damage_tolerance = 1e-6;  // max |D_new - D_old| that ends a step
-};
-
 struct LoadStepReport {
   double load_factor = 0.0;
   int iterations = 0;          // solves made in this step
@@ -135,25 +131,18 @@ class QuasiStaticSolver {
   void set_damage(const Arr& D);
   LoadStepReport step(double load_factor);
 
-  const Arr& damage() const { return D_; }
+  const Arr& damage() const { return damage_.damage(); }
   // sigma_t of Eq. 5 per particle [Pa]; Eq. 5 of it is damage() up to the last step's
   // damage_change.
-  const Arr& history() const { return history_; }
+  const Arr& history() const { return damage_.history(); }
   const Vec& displacement() const { return u_; }
 
  private:
-  void equivalent_stress(const Vec& u, Arr& sigma_eq);
-
-  const Operators& ops_;
-  const DamageLaw& law_;
   StaticProblem problem_;
-  QuasiStaticOptions options_;
   Constraints constraints_;
   Vec f_ext_;
   StaticSolver solver_;
-  struct Scratch;
-  std::unique_ptr<Scratch> scratch_;
-  Arr D_, history_;
+  DamageIteration damage_;
   Vec u_;
 };
 
