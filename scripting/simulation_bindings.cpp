@@ -778,6 +778,8 @@ int sim_index(lua_State* L) {
     lua_pushstring(L, sim.regularization().c_str());
   else if (key == "tension_only_damage" && sim.damage_enabled())
     lua_pushboolean(L, sim.options().tension_only_damage);
+  else if (key == "bond_law")
+    lua_pushstring(L, sim.options().bond_law.c_str());
   else if (key == "damage_criterion" && sim.damage_enabled())
     lua_pushstring(L, sim.options().damage_criterion.c_str());
   else if (key == "output_file" && h.output)
@@ -818,6 +820,11 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
     throw lpm::Error("the matrix form's operators and modes (sim:operator, sim:modes, sim:stiffness_check, "
                      "sim:export_operators) are not available under mpirun: run them on one process "
                      "(sim:solve_static and sim:solve_quasi_static are)");
+  if (h.sim->options().bond_law != "eq3")
+    throw lpm::Error(
+        "the matrix form (operators, modes, static and quasi-static solves) is Eq. 3's: "
+        "not available with bond_law = '" +
+        h.sim->options().bond_law + "'");
   return SimulationRef{*h.sim, h.body_id, h.body(), h.set_sizes};
 }
 
@@ -826,7 +833,7 @@ int lpm_simulation(lua_State* L) {
   const Options o(L, 1,
                   {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
                    "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
-                   "allow_unstable_dt", "damage_criterion"});
+                   "allow_unstable_dt", "damage_criterion", "bond_law"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -860,6 +867,7 @@ int lpm_simulation(lua_State* L) {
   }
   if (auto t = o.opt_boolean("tension_only_damage")) options.tension_only_damage = *t;
   if (auto c = o.opt_string("damage_criterion")) options.damage_criterion = *c;
+  if (auto b = o.opt_string("bond_law")) options.bond_law = *b;
   if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(std::isfinite(*c) && *c >= 1 && std::floor(*c) == *c))
@@ -934,6 +942,7 @@ void register_simulation(lua_State* L) {
                   "regularization",
                   "tension_only_damage",
                   "damage_criterion",
+                  "bond_law",
                   "output_file",
                   "restored_from"});
   luaL_getmetatable(L, kSimulation);

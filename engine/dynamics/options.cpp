@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/model/bond_law.hpp"
 #include "engine/model/criterion.hpp"
 #include "engine/model/h_s_cache.hpp"
 
@@ -32,6 +33,11 @@ void validate_options(const SimulationOptions& o, const Material& m) {
     throw OptionError("damage_criterion", detail::concat("unknown criterion '", o.damage_criterion,
                                                          "' (registered: ", known, ")"));
   }
+  if (!is_bond_law(o.bond_law))
+    throw OptionError("bond_law", detail::concat("unknown bond law '", o.bond_law,
+                                                 "' (registered: ", bond_law_names(), ")"));
+  if (o.bond_law != "eq3" && o.tension_only_damage)
+    throw OptionError("bond_law", "tension_only_damage is Eq. 3's reading only (bond_law = 'eq3')");
   if (o.stability_check_every < 1)
     throw OptionError("stability_check_every",
                       detail::concat("must be >= 1, got ", o.stability_check_every));

@@ -60,6 +60,10 @@ struct SimulationOptions {
   // regularisation's H_S is calibrated with Rankine (docs/theory.md §5), which any criterion
   // that gives sigma_1 in uniaxial tension shares.
   std::string damage_criterion = "rankine";
+  // The bond law (engine/model/bond_law.hpp): a registered law's name, "eq3" (the paper's
+  // Eq. 3) by default. Another law steps through InternalForce's generic pass; the matrix
+  // form (K(D), modes, static solves) is Eq. 3's only.
+  std::string bond_law = "eq3";
   // Force terms beyond the bonds' and the body's tractions (engine/dynamics/force_term.hpp),
   // each built once for the body and stepped as a phase after the forces, in this order.
   std::vector<ForceTermFactory> force_terms;

@@ -74,6 +74,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   dt_ = choose_time_step(body_, options_, dt_limit_);
   criterion_ = make_damage_criterion(options_.damage_criterion);
   force_.set_tension_only(options_.tension_only_damage);
+  force_.set_bond_law(make_bond_law(options_.bond_law));
   inverse_mass_ = 1.0 / ops_.mass;
   const Index n = ops_.dofs, N = ops_.particles;
   u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);

@@ -264,6 +264,7 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     // Another criterion is part of what a checkpoint must match; Rankine adds nothing, so a
     // checkpoint written before criteria could be chosen still restarts.
     if (options_.damage_criterion != "rankine") p.whole.text(options_.damage_criterion);
+    if (options_.bond_law != "eq3") p.whole.text(options_.bond_law);
     // The force terms beyond the tractions (which the boundary part covers), by name.
     for (std::size_t i = traction_groups_.empty() ? 0 : 1; i < terms_.size(); ++i)
       p.whole.text(terms_[i]->name());

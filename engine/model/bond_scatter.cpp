@@ -141,7 +141,8 @@ void BondScatter::forces_(const Vec& k, double a, const Vec& dl, const Vec* s, d
   const double* sp = s ? s->data() : nullptr;
   double* out = F.data();
   const auto force = [ends, kb, d, sp, a, t](Index b) {
-    return sp ? bond_force(a, kb[b], d[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]) : -a * (kb[b] * d[b]);
+    return sp ? bond_force(a, kb[b], d[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]])
+              : Eq3::local_force(a, kb[b], d[b]);
   };
   run(
       chunks_, first_.data(), out, ops_->dofs, seam_,

@@ -15,16 +15,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "engine/model/bond_law.hpp"
 #include "engine/model/operators.hpp"
 
 namespace lpm {
 
-// f_b = -a k_b dl_b - t (s_i + s_j) (Eq. 3: a = 2, t = T, s = (1 - D) S for the step's
-// force; a = 1, t = T/2, s = S for the undamaged f0), written as one fused multiply-add so
-// that every caller rounds it alike whatever its compile flags.
+// Eq. 3's bond force (engine/model/bond_law.hpp), the fused passes' name for it.
 inline double bond_force(double a, double k, double dl, double t, double si, double sj) {
-  const double ct = 0.0 + si + sj;
-  return std::fma(-a * k, dl, -(t * ct));
+  return Eq3::force(a, k, dl, t, si, sj);
 }
 
 class BondScatter {

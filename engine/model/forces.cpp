@@ -307,7 +307,38 @@ void InternalForce::pair_forces(const Vec& k, double a, const Vec& s, double t, 
   }
 }
 
+void InternalForce::set_bond_law(std::shared_ptr<const BondLaw> law) {
+  if (law && law->is_eq3()) law = nullptr;
+  if (law) {
+    LPM_REQUIRE(ct_pairs_, "bond law '", law->name(),
+                "' needs a lattice body's operators (C^T as bond ends)");
+    LPM_REQUIRE(!tension_only_, "bond law '", law->name(),
+                "': tension-only damage is Eq. 3's reading only");
+  }
+  law_ = std::move(law);
+}
+
+void InternalForce::generic_forces(const Vec& k, double a, const Vec& s, double t, Vec& out) {
+  finish_nonlocal_sum();
+  const int* ends = ops_.Ct.innerIndexPtr();
+  const BondLaw& law = *law_;
+  for_chunks(ops_.bonds, [&](Index i, Index n) {
+    for (Index b = i; b < i + n; ++b)
+      out[b] = law.force(a, k[b], dl_[b], t, s[ends[2 * b]], s[ends[2 * b + 1]]);
+  });
+}
+
 void InternalForce::force_from_elongations(Vec& F) {
+  if (law_) {  // another bond law: one generic pass, then F = 2 B^T f
+    const Vec& k = damaged_ ? kd_ : ops_.k;
+    if (ops_.T != 0.0 && damaged_) {
+      finish_nonlocal_sum();
+      intact_sum(0, ops_.particles);
+    }
+    generic_forces(k, 2.0, damaged_ ? w_ : S_, ops_.T, f_);
+    multiply_Bt(f_, F);
+    return;
+  }
   if (damaged_ && tension_only_) {
     finish_nonlocal_sum();
     force_tension_only(F);
@@ -385,6 +416,10 @@ void InternalForce::force_tension_only(Vec& F) {
 
 void InternalForce::undamaged_from_elongations(Vec& f0) {
   const double T = ops_.T;
+  if (law_) {
+    generic_forces(ops_.k, 1.0, S_, 0.5 * T, f0);
+    return;
+  }
   if (T != 0.0) {
     bond_forces_overlapping(ops_.k, 1.0, /*intact=*/false, 0.5 * T, f0);
   } else {
@@ -401,6 +436,17 @@ double InternalForce::strain_energy(const Vec& u) {
 
 double InternalForce::strain_energy() {
   finish_nonlocal_sum();  // an overlapped pass may leave S's exchange to the next reader
+  if (law_) {             // another bond law; with a halo, this process's share
+    const Vec& k = damaged_ ? kd_ : ops_.k;
+    double W = 0.0;
+    for (Index b = 0; b < ops_.bonds; ++b)
+      W += (halo_ ? owned_bond_[b] : 1.0) * law_->bond_energy(k[b], dl_[b]);
+    if (ops_.T != 0.0) {
+      const Arr own = halo_ ? owned_particle_ : Arr::Ones(ops_.particles);
+      W += 0.5 * ops_.T * (own * intact_ * S_.array().square()).sum();
+    }
+    return W;
+  }
   if (halo_) {  // this process's share (on demand, so the temporaries are allowed)
     const auto dl = dl_.array();
     const Arr kb = damaged_ && tension_only_ ? Arr((dl > 0.0).select(kd_.array(), ops_.k.array()))

@@ -1,7 +1,10 @@
 // Internal forces of Eq. 3 for a displacement and a damage field, as sparse products and
 // element-wise expressions over preallocated vectors (no allocation after construction).
 #pragma once
+#include <memory>
+
 #include "engine/core/halo.hpp"
+#include "engine/model/bond_law.hpp"
 #include "engine/model/bond_scatter.hpp"
 #include "engine/model/operators.hpp"
 
@@ -27,6 +30,10 @@ class InternalForce {
   // sum k (1 - D_b [dl > 0]) dl^2 + T/2 sum (1 - D [S > 0]) S^2, continuous in u, and the
   // force remains its gradient. Off by default (damage on every bond, as Eq. 3 reads).
   void set_tension_only(bool on) { tension_only_ = on; }
+  // Another bond law than Eq. 3 (engine/model/bond_law.hpp): the force, f0 and the strain
+  // energy then take the generic pass (generic_forces). Null or Eq. 3: the fused passes.
+  // Needs C^T as pairs (a lattice body's operators) and no tension-only damage.
+  void set_bond_law(std::shared_ptr<const BondLaw> law);
   bool tension_only() const { return tension_only_; }
   bool nonlocal() const { return ops_.T != 0.0; }
 
@@ -74,6 +81,9 @@ class InternalForce {
   Arr owned_bond_, owned_particle_;  // 1 where this process counts it (strain_energy)
   bool damaged_ = false;
   bool tension_only_ = false;
+  std::shared_ptr<const BondLaw> law_;  // another law than Eq. 3; null for Eq. 3
+  // out_b = law_->force(a, k_b, dl_b, t, s_i, s_j) for every bond (S's exchange ended).
+  void generic_forces(const Vec& k, double a, const Vec& s, double t, Vec& out);
   // Bonds [interior_first_, interior_last_) have both ends owned (64-aligned, so that the
   // element-wise passes keep their SIMD/scalar split); S's ghosts in flight between
   // elongations_overlapped and the bond-force pass.

@@ -1,0 +1,61 @@
+// The bond law: one bond's force from its half elongation dl, its stiffness k (k_b (1 - D_b)
+// in the step's force, k_b for the undamaged f0 of Eq. 18) and the non-local sums s_i, s_j of
+// its two ends, and the energy of its local part. Eq. 3 is the paper's and the default: its
+// arithmetic is written once, here (Eq3), and the fused passes inline it. Another law is a
+// class and a registration (CONTRIBUTING.md, "a new bond law"); InternalForce then steps it
+// through one generic pass, without an edit of the others.
+#pragma once
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace lpm {
+
+// Eq. 3: f = -a k dl - t (s_i + s_j) (a = 2, t = T, s = (1 - D) S for the step's force; a = 1,
+// t = T/2, s = S for f0), as one fused multiply-add so that every caller rounds it alike
+// whatever its compile flags; the bond's energy k dl^2 (the strain energy adds the non-local
+// T/2 sum of (1 - D) S^2, docs/theory.md §2).
+struct Eq3 {
+  static double force(double a, double k, double dl, double t, double si, double sj) {
+    const double ct = 0.0 + si + sj;
+    return std::fma(-a * k, dl, -(t * ct));
+  }
+  static double local_force(double a, double k, double dl) { return -a * (k * dl); }  // T = 0
+  static double bond_energy(double k, double dl) { return k * dl * dl; }
+};
+
+class BondLaw {
+ public:
+  virtual ~BondLaw() = default;
+  virtual std::string name()
+      const = 0;  // registered and chosen under (SimulationOptions::bond_law)
+  // The bond's force term as Eq3::force's arguments give it. Its tangent in dl may not exceed
+  // a k: the stable step's bound (docs/theory.md §6) assumes Eq. 3's stiffness.
+  virtual double force(double a, double k, double dl, double t, double si, double sj) const = 0;
+  // The local part's energy, whose dl-derivative is the force's local part at a = 2.
+  virtual double bond_energy(double k, double dl) const = 0;
+  // True for Eq. 3 only: the fused passes.
+  virtual bool is_eq3() const { return false; }
+};
+
+class Eq3BondLaw final : public BondLaw {
+ public:
+  std::string name() const override { return "eq3"; }
+  double force(double a, double k, double dl, double t, double si, double sj) const override {
+    return Eq3::force(a, k, dl, t, si, sj);
+  }
+  double bond_energy(double k, double dl) const override { return Eq3::bond_energy(k, dl); }
+  bool is_eq3() const override { return true; }
+};
+
+// The registry of bond laws by name; "eq3" is always there and cannot be replaced.
+using BondLawFactory = std::function<std::shared_ptr<const BondLaw>()>;
+void register_bond_law(const std::string& name, BondLawFactory factory);
+std::shared_ptr<const BondLaw> make_bond_law(
+    const std::string& name);  // throws naming the registered
+bool is_bond_law(const std::string& name);
+std::string bond_law_names();  // "'eq3', ...", for a message
+
+}  // namespace lpm
