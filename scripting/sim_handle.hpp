@@ -111,6 +111,19 @@ inline std::pair<SimHandle*, int> check_probe(lua_State* L, const char* metatabl
   return {&h, p->index};
 }
 
+// What a run writes (output_bindings.cpp): the simulation's state with what the Lua layer
+// keeps beside it (the output cursor, reactions, persisted tables), and its checkpoint file,
+// written together under mpirun (collective); the run loop writes them at its cadence.
+Checkpoint capture(lua_State* L, SimHandle& h);
+std::string reactions_text(const SimHandle& h);  // the reactions, as a checkpoint records them
+void write_checkpoint_file(const SimHandle& h, const std::string& path, const Checkpoint& c);
+int sim_checkpoint(lua_State* L);
+int sim_restore(lua_State* L);
+int sim_persist(lua_State* L);
+int sim_output(lua_State* L);
+int sim_summary(lua_State* L);
+int sim_snapshot(lua_State* L);
+
 // Methods of lpm.Simulation defined beside their handles, and the handles' metatables.
 int sim_crack_tracker(lua_State* L);
 int sim_reaction(lua_State* L);
