@@ -109,7 +109,7 @@ int sim_checkpoint(lua_State* L) {
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
   if (path.empty()) throw ArgError(2, "a file name expected, got ''");
-  if (h.busy)
+  if (h.run->busy())
     throw lpm::Error(
         "sim:checkpoint cannot be called from a step callback: the step is not "
         "complete there (use sim:output{checkpoint_every = ...})");
@@ -121,7 +121,7 @@ int sim_restore(lua_State* L) {
   enter_collective(L, "sim:restore");
   SimHandle& h = check_sim(L);
   const std::string path = check_string(L, 2);
-  if (h.busy) throw lpm::Error("sim:restore cannot be called from a step callback");
+  if (h.run->busy()) throw lpm::Error("sim:restore cannot be called from a step callback");
   restore_into(L, h, read_checkpoint_for(*h.sim, path), path);
   return 0;
 }

@@ -8,17 +8,13 @@
 #include <utility>
 #include <vector>
 
+#include "engine/dynamics/run.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/output_paths.hpp"
 #include "scripting/bindings.hpp"
 #include "scripting/run_output.hpp"
 
 namespace lpm::scripting {
-
-struct StepHook {
-  Index every = 1;
-  std::unique_ptr<LuaRef> fn;
-};
 
 struct SimHandle {
   int body_id = 0;
@@ -30,11 +26,15 @@ struct SimHandle {
   // Sets of the body when the simulation was made: the valid ones.
   int body_sets() const { return static_cast<int>(set_sizes.size()); }
   const Body& body() const { return sim->body(); }
-  std::vector<StepHook> hooks;
+  // The engine's run driver (engine/dynamics/run.hpp) steps it: sim:step and sim:run are its
+  // advances, sim:on_step its callbacks (their functions held here), sim:stop its stop, the
+  // run file its observer; running_L is the Lua thread of the advance under way.
+  std::unique_ptr<Run> run;
+  std::unique_ptr<RunObserver> output_observer;
+  std::vector<std::unique_ptr<LuaRef>> step_callbacks;
+  lua_State* running_L = nullptr;
   std::vector<ReactionProbe> reactions;
   std::unique_ptr<RunOutput> output;
-  bool busy = false;  // inside sim:step / sim:run
-  bool stop = false;  // sim:stop() was called
   int id = 0;
   bool print_profile = false;  // lpm --profile: the phase times go to stderr when collected
   // Checkpoint and restart (docs/output.md).

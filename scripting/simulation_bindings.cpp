@@ -23,73 +23,88 @@ namespace {
 
 // ---- the run loop ------------------------------------------------------------------------
 
-// Advances `steps` steps: straight to the next event (a step callback, a series row, a field
-// frame), in chunks of about 0.1 s between looks at Ctrl-C and the progress line. Nothing
-// runs per step that nobody asked for.
+// The run file of sim:output as the run driver's observer: its first row before the first
+// step (with the restored run's reactions checked), its rows and frames when due, a last row
+// at the end of sim:run.
+class OutputObserver final : public RunObserver {
+ public:
+  explicit OutputObserver(SimHandle& h) : h_(h) {}
+  void prepare(Simulation& sim) override {
+    if (!h_.output || h_.output->started()) return;
+    if (!h_.expected_reactions.empty() && h_.expected_reactions != reactions_text(h_))
+      throw lpm::Error("the restored run declares other reactions than the checkpoint's (" +
+                       h_.expected_reactions + " against " + reactions_text(h_) +
+                       "): declare the same ones, before sim:run");
+    h_.output->start(sim, h_.reactions);
+  }
+  Index steps_to_next(const Simulation& sim) const override {
+    return h_.output ? h_.output->steps_to_next(sim) : kMaxSteps;
+  }
+  void after_steps(Simulation& sim) override {
+    if (h_.output) h_.output->after_steps(sim, h_.reactions);
+  }
+  void at_end(Simulation& sim) override {
+    if (h_.output && h_.output->started()) h_.output->final_row(sim, h_.reactions);
+  }
+
+ private:
+  SimHandle& h_;
+};
+
+// Between the chunks of an advance: about 0.1 s of steps, a look at Ctrl-C, the progress line.
+class LuaMonitor final : public RunMonitor {
+ public:
+  LuaMonitor(lua_State* L, const Simulation& sim, Index steps, double t_end)
+      : L_(L),
+        progress_(context(L)->progress && steps > 1, whole_particles(sim), sim.step_count(), steps,
+                  t_end) {}
+  Index chunk() const override { return progress_.chunk(); }
+  void check(const Simulation& sim) override {
+    if (!interrupt_pending()) return;
+    // Acknowledged here: the hook that would stop the next Lua instruction goes too.
+    set_interrupt(false);
+    lua_sethook(context(L_)->main, nullptr, 0, 0);
+    if (L_ != context(L_)->main) lua_sethook(L_, nullptr, 0, 0);
+    throw lpm::Error("interrupted at step " + std::to_string(sim.step_count()) +
+                     " (t = " + format_number(sim.time()) + " s)");
+  }
+  void stepping() override {
+    if (context(L_)->first_step_at < 0)
+      context(L_)->first_step_at =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - context(L_)->started)
+              .count();
+  }
+  void update(const Simulation& sim) override { progress_.update(sim.step_count(), sim.time()); }
+  void finish() override { progress_.finish(); }
+
+ private:
+  lua_State* L_;
+  Progress progress_;
+};
+
+// sim:step and sim:run: the run driver's advance, with this Lua thread's monitor, and the
+// checkpoints of sim:output{checkpoint_every} written with what the Lua layer keeps.
 void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
-  if (h.busy)
+  if (h.run->busy())
     throw lpm::Error(
         "the simulation is already running: sim:step and sim:run cannot be called "
         "from its own callbacks (use sim:stop() to end a run early)");
-  struct BusyGuard {
-    bool& flag;
-    explicit BusyGuard(bool& f) : flag(f) { flag = true; }
-    ~BusyGuard() { flag = false; }
-  } busy(h.busy);
-  Simulation& sim = *h.sim;
-  // A small body steps on one thread unless a count was chosen (docs/threads.md); this
-  // process's rows under mpirun.
-  const StepThreads threads(sim.particles(), sim.dim());
-  const Index first = sim.step_count(), last = first + steps;
-  h.stop = false;
-  Progress progress(context(L)->progress && steps > 1, whole_particles(sim), first, steps, t_end);
-  while (!h.stop) {
-    if (h.output && !h.output->started()) {
-      if (!h.expected_reactions.empty() && h.expected_reactions != reactions_text(h))
-        throw lpm::Error("the restored run declares other reactions than the checkpoint's (" +
-                         h.expected_reactions + " against " + reactions_text(h) +
-                         "): declare the same ones, before sim:run");
-      h.output->start(sim, h.reactions);
+  LuaMonitor monitor(L, *h.sim, steps, t_end);
+  struct Running {  // the monitor and thread of this advance, for its length only
+    SimHandle& h;
+    Running(SimHandle& handle, lua_State* L, RunMonitor* m) : h(handle) {
+      h.running_L = L;
+      h.run->set_monitor(m);
     }
-    if (sim.step_count() >= last) break;
-    if (interrupt_pending()) {
-      // Acknowledged here: the hook that would stop the next Lua instruction goes too.
-      set_interrupt(false);
-      lua_sethook(context(L)->main, nullptr, 0, 0);
-      if (L != context(L)->main) lua_sethook(L, nullptr, 0, 0);
-      throw lpm::Error("interrupted at step " + std::to_string(sim.step_count()) +
-                       " (t = " + format_number(sim.time()) + " s)");
+    ~Running() {
+      h.run->set_monitor(nullptr);
+      h.running_L = nullptr;
     }
-    Index k = std::min(last - sim.step_count(), progress.chunk());
-    for (const auto& hook : h.hooks) k = std::min(k, hook.every - sim.step_count() % hook.every);
-    if (h.output) k = std::min(k, h.output->steps_to_next(sim));
-    if (h.checkpoint_every > 0)
-      k = std::min(k, h.checkpoint_every - sim.step_count() % h.checkpoint_every);
-    if (k > 0 && context(L)->first_step_at < 0)
-      context(L)->first_step_at =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - context(L)->started).count();
-    sim.step(k);
-    if (h.output) h.output->after_steps(sim, h.reactions);
-    const Index now = sim.step_count();
-    for (std::size_t i = 0; i < h.hooks.size() && !h.stop; ++i) {  // callbacks may add hooks
-      if (now % h.hooks[i].every != 0) continue;
-      ensure_stack(L, 3);
-      h.hooks[i].fn->push(L);
-      lua_pushvalue(L, 1);  // the simulation
-      protected_call(L, 1, 0);
-    }
-    // After the row, frame and callbacks of this step: a run resumed here continues with
-    // the next step, as the uninterrupted one does.
-    if (h.checkpoint_every > 0 && now % h.checkpoint_every == 0)
-      write_checkpoint_file(h, h.checkpoint_path, capture(L, h));
-    progress.update(now, sim.time());
-  }
-  progress.finish();
-  // The row at the end of the run, unless t_end lies behind the step this run started from
-  // by a step or more (a restarted script replaying sim:run calls the checkpoint passed).
-  const bool behind = steps == 0 && sim.time() - t_end >= sim.dt() * (1.0 - 1e-6);
-  if (std::isfinite(t_end) && h.output && h.output->started() && !behind)
-    h.output->final_row(sim, h.reactions);
+  } running(h, L, &monitor);
+  h.run->set_checkpoints(h.checkpoint_every, [&h](Simulation&) {
+    write_checkpoint_file(h, h.checkpoint_path, capture(h.running_L, h));
+  });
+  h.run->advance(steps, t_end);
 }
 
 int sim_step(lua_State* L) {
@@ -125,7 +140,7 @@ int sim_run(lua_State* L) {
 }
 
 int sim_stop(lua_State* L) {
-  check_sim(L).stop = true;
+  check_sim(L).run->stop();
   return 0;
 }
 
@@ -134,7 +149,15 @@ int sim_on_step(lua_State* L) {
   const lua_Integer every = check_integer(L, 2);
   if (every < 1) throw ArgError(2, "step interval must be >= 1, got " + std::to_string(every));
   check_function(L, 3);
-  h.hooks.push_back(StepHook{static_cast<Index>(every), std::make_unique<LuaRef>(L, 3)});
+  h.step_callbacks.push_back(std::make_unique<LuaRef>(L, 3));
+  const LuaRef* fn = h.step_callbacks.back().get();
+  h.run->on_step(static_cast<Index>(every), [&h, fn](Simulation&) {
+    lua_State* T = h.running_L;  // the thread of the sim:step / sim:run under way
+    ensure_stack(T, 3);
+    fn->push(T);
+    lua_pushvalue(T, 1);  // the simulation
+    protected_call(T, 1, 0);
+  });
   return 0;
 }
 
@@ -453,6 +476,9 @@ int lpm_simulation(lua_State* L) {
   auto h = std::make_unique<SimHandle>();
   h->body_id = body.id;
   h->sim = make_simulation(body.body, options);
+  h->run = std::make_unique<Run>(*h->sim);
+  h->output_observer = std::make_unique<OutputObserver>(*h);
+  h->run->add_observer(h->output_observer.get());
   h->bonds = body.bonds;
   h->set_sizes = body.set_sizes;
   h->id = ++context(L)->simulations;
