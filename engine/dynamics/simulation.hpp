@@ -203,6 +203,13 @@ class Simulation {
   }
   void assemble_phases();
   void restore_local(const SimulationState& state);
+
+ public:
+  struct PartHashes;  // fingerprint()'s parts (simulation_state.cpp)
+
+ private:
+  void hash_body(PartHashes& ph) const;              // lattice, operators, material
+  void hash_run(PartHashes& ph, double time) const;  // parameters, boundary, trackers
   void predict();
   void forces();
   void correct();

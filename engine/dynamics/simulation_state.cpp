@@ -194,14 +194,86 @@ struct PartHash {
 };
 }  // namespace
 
-std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
-  const int dim = ops_.dim;
-  const Index begin = owned_begin(), end = owned_end();
-  const auto global = [&](Index q) -> std::int64_t { return halo_ ? halo_->global_index(q) : q; };
-  const auto owned = [&](Index q) { return q >= begin && q < end; };
-  enum { kLattice, kOperators, kMaterial, kParameters, kBoundary, kTrackers, kParts };
+enum FingerprintPartIndex {
+  kLattice,
+  kOperators,
+  kMaterial,
+  kParameters,
+  kBoundary,
+  kTrackers,
+  kParts
+};
+
+struct Simulation::PartHashes {
   PartHash h[kParts];
-  std::vector<std::string> about(kParts);
+  std::vector<std::string> about = std::vector<std::string>(kParts);
+  Index bonds = 0;  // this process's (the operators part's description)
+  // This process's owned particles, and their global indices.
+  Index begin = 0, end = 0;
+  const Halo* halo = nullptr;
+  std::int64_t global(Index q) const { return halo ? halo->global_index(q) : q; }
+  bool owned(Index q) const { return q >= begin && q < end; }
+};
+
+namespace {
+// The parts' hashes combined: the items' sums and counts over the processes (collective).
+std::vector<FingerprintPart> combined(Simulation::PartHashes& ph) {
+  const PartHash* h = ph.h;
+  const Halo* halo_ = ph.halo;
+  std::vector<std::string>& about = ph.about;
+  Index bonds = ph.bonds;
+  // The items' sums and counts over the processes: 32-bit halves, exact in a double.
+  std::vector<double> halves;
+  for (int part = 0; part < kParts; ++part)
+    for (std::uint64_t x : {h[part].items, h[part].count}) {
+      halves.push_back(static_cast<double>(x >> 32));
+      halves.push_back(static_cast<double>(x & 0xffffffffu));
+    }
+  const int n = static_cast<int>(halves.size());
+  const std::vector<double> all = halo_ ? halo_->gather_per_process(halves.data(), n) : halves;
+  const int procs = halo_ ? halo_->size() : 1;
+  bonds = halo_ ? static_cast<Index>(std::llround(halo_->sum(static_cast<double>(bonds)))) : bonds;
+  about[kOperators] = detail::concat(bonds, " bonds");
+  static const char* const names[kParts] = {"lattice",    "operators", "material",
+                                            "parameters", "boundary",  "trackers"};
+  std::vector<FingerprintPart> parts;
+  for (int k = 0; k < kParts; ++k) {
+    std::uint64_t items = 0, count = 0;
+    for (int r = 0; r < procs; ++r) {
+      const double* x = &all[static_cast<std::size_t>(r) * n + 4 * k];
+      items += (static_cast<std::uint64_t>(x[0]) << 32) | static_cast<std::uint64_t>(x[1]);
+      count += (static_cast<std::uint64_t>(x[2]) << 32) | static_cast<std::uint64_t>(x[3]);
+    }
+    Fnv f;
+    f.value(h[k].whole.get());
+    f.value(items);
+    f.value(count);
+    parts.push_back({names[k], f.get(), about[k]});
+  }
+  return parts;
+}
+}  // namespace
+
+// What a checkpoint must match, part by part: the body (lattice, operators, material), then
+// the run's parameters, boundary conditions and crack trackers.
+std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
+  PartHashes ph;
+  ph.begin = owned_begin();
+  ph.end = owned_end();
+  ph.halo = halo_.get();
+  hash_body(ph);
+  hash_run(ph, time);
+  return combined(ph);
+}
+
+void Simulation::hash_body(PartHashes& ph) const {
+  const int dim = ops_.dim;
+  const Index begin = ph.begin, end = ph.end;
+  const auto global = [&](Index q) { return ph.global(q); };
+  const auto owned = [&](Index q) { return ph.owned(q); };
+  PartHash* h = ph.h;
+  std::vector<std::string>& about = ph.about;
+  Index& bonds = ph.bonds;
   const Vec& X = body_.lattice().reference_position();
   {
     PartHash& p = h[kLattice];
@@ -214,7 +286,6 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
                                      " particles, Dp = ", body_.spacing(), " m");
   }
-  Index bonds = 0;
   {
     PartHash& p = h[kOperators];
     for (const auto& w : ops_.stress_weight) p.whole.add(w.data(), w.size());
@@ -248,6 +319,15 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
         " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
         ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
   }
+}
+
+void Simulation::hash_run(PartHashes& ph, double time) const {
+  const int dim = ops_.dim;
+  const Index begin = ph.begin, end = ph.end;
+  const auto global = [&](Index q) { return ph.global(q); };
+  const auto owned = [&](Index q) { return ph.owned(q); };
+  PartHash* h = ph.h;
+  std::vector<std::string>& about = ph.about;
   {
     PartHash& p = h[kParameters];
     // The time step as asked for, not dt_: a default dt at the spectral limit (Eq. 15 capped
@@ -271,7 +351,13 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     if (!no_damage_.empty())
       for (Index q = begin; q < end; ++q)
         if (no_damage_[q]) p.item(global(q));  // the no-damage zones
-    about[kParameters] = detail::concat("dt = ", dt_, " s, H_S = ", H_S());
+    // How the step was asked for too: the same dt from dt_safety = 0.8 and from the default
+    // (Eq. 15 capped) hash differently, and the message says why.
+    const std::string asked = options_.dt ? std::string("given")
+                              : options_.dt_safety
+                                  ? detail::concat("dt_safety = ", *options_.dt_safety)
+                                  : std::string("the default step");
+    about[kParameters] = detail::concat("dt = ", dt_, " s (", asked, "), H_S = ", H_S());
   }
   {
     PartHash& p = h[kBoundary];
@@ -310,35 +396,6 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
     }
     about[kTrackers] = detail::concat(trackers_.size(), " crack trackers");
   }
-  // The items' sums and counts over the processes: 32-bit halves, exact in a double.
-  std::vector<double> halves;
-  for (const PartHash& p : h)
-    for (std::uint64_t x : {p.items, p.count}) {
-      halves.push_back(static_cast<double>(x >> 32));
-      halves.push_back(static_cast<double>(x & 0xffffffffu));
-    }
-  const int n = static_cast<int>(halves.size());
-  const std::vector<double> all = halo_ ? halo_->gather_per_process(halves.data(), n) : halves;
-  const int procs = halo_ ? halo_->size() : 1;
-  bonds = halo_ ? static_cast<Index>(std::llround(halo_->sum(static_cast<double>(bonds)))) : bonds;
-  about[kOperators] = detail::concat(bonds, " bonds");
-  static const char* const names[kParts] = {"lattice",    "operators", "material",
-                                            "parameters", "boundary",  "trackers"};
-  std::vector<FingerprintPart> parts;
-  for (int k = 0; k < kParts; ++k) {
-    std::uint64_t items = 0, count = 0;
-    for (int r = 0; r < procs; ++r) {
-      const double* x = &all[static_cast<std::size_t>(r) * n + 4 * k];
-      items += (static_cast<std::uint64_t>(x[0]) << 32) | static_cast<std::uint64_t>(x[1]);
-      count += (static_cast<std::uint64_t>(x[2]) << 32) | static_cast<std::uint64_t>(x[3]);
-    }
-    Fnv f;
-    f.value(h[k].whole.get());
-    f.value(items);
-    f.value(count);
-    parts.push_back({names[k], f.get(), about[k]});
-  }
-  return parts;
 }
 
 }  // namespace lpm
