@@ -225,6 +225,121 @@ BandResult band_dissipation(const Material& m, Model model, double a, double H_S
   return follow_band_path(cell, m, H_S, opt);
 }
 
+namespace {
+// The band's mirror: row p mirrors row mirror(p) about the gap between the band's two rows,
+// about the band's row (BandCell::centred_rows = 1), or not at all (centred_rows = 0).
+struct BandMirror {
+  int R;
+  bool on_row, free_band;
+  int operator()(int p) const { return free_band ? p : on_row ? (2 * R - 2 - p) % R : R - 1 - p; }
+  // The band is kept symmetric about its centre line: round-off would otherwise let one
+  // neighbour row take off and the band grow to one side, a second mode as near neutral as
+  // the uniform one (docs/theory.md §5).
+  void symmetric(Eigen::VectorXd& v) const {
+    for (int p = 0; p < R / 2; ++p) v[p] = v[(*this)(p)] = 0.5 * (v[p] + v[(*this)(p)]);
+  }
+};
+
+// The band's damage at the path's openings from the peak: half the points uniform in the
+// damage, half uniform in -log(1 - D) up to D = 1 - 1e-10 (the exponential tail), in
+// increasing order; Eq. 5 maps them to the band's history, and the band's stress grows
+// nearly in proportion to its gap.
+std::vector<double> band_path_openings(int n) {
+  std::vector<double> targets;
+  for (int i = 1; i <= n / 2; ++i) targets.push_back(double(i) / (n / 2 + 1));
+  const double s_max = -std::log(1e-10);
+  for (int i = 1; i <= n / 2; ++i) targets.push_back(1 - std::exp(-s_max * double(i) / (n / 2)));
+  std::sort(targets.begin(), targets.end());
+  return targets;
+}
+
+// One opening of the path at the load w: the histories h (over the strength) that solve
+// h = target(sigma1(D(h))), from the step's start h_step, with the scratch of the path.
+struct BandStep {
+  BandCellModel& cell;
+  const DamageLaw& law;
+  const Eigen::VectorXd& seed;
+  const BandMirror& mirror;
+  const std::vector<unsigned char>& may_damage;
+  const Eigen::VectorXd& h_step;
+  double sU, w;
+  int band;
+  Eigen::VectorXd &s, &s_try, &h_try, &DD;
+  std::vector<int>& active;
+
+  void stress_of(const Eigen::VectorXd& hh, Eigen::VectorXd& ss) {
+    for (int p = 0; p < mirror.R; ++p) DD[p] = law.damage(hh[p]);
+    cell.solve(DD, band, w);
+    ss = cell.sigma1().cwiseProduct(seed) / sU;
+    mirror.symmetric(ss);
+  }
+  // The history a particle takes from its stress: Eq. 5's max over time, held below the
+  // strength where the row may not damage yet.
+  double target(int p, double sp) const {
+    return std::max(h_step[p], may_damage[p] ? sp : std::min(sp, 1.0));
+  }
+  double residual(const Eigen::VectorXd& hh, const Eigen::VectorXd& ss) const {
+    double res = 0;
+    for (int p = 0; p < mirror.R; ++p)
+      res = std::max(res, std::abs(target(p, ss[p]) - hh[p]) / hh[p]);
+    return res;
+  }
+  // Semi-smooth Newton on the histories: the Newton step on the particles that damage and
+  // load (the derivative by differences), or the plain substitution when Newton does not
+  // lower the residual. s is the stress of h throughout; returns the iterations taken.
+  int converge(Eigen::VectorXd& h, double& res) {
+    const int R = mirror.R;
+    int it = 0;
+    for (; it < 100 && res > 1e-12; ++it) {
+      // Newton over mirror pairs (q, mirror(q)), the lower row standing for both (every row
+      // for a band free of the mirror).
+      active.clear();
+      for (int q = 0; q < (mirror.free_band ? R : R / 2); ++q)
+        if (may_damage[q] && s[q] > h_step[q] && h[q] > 1.0) active.push_back(q);
+      if (!active.empty() && newton(h, res)) continue;
+      // Substitution, relaxed when it has not converged quickly (it can cycle where the
+      // stress falls steeply with the history, right after the peak of a brittle law).
+      const double relax = it < 20 ? 1.0 : it < 50 ? 0.5 : 0.2;
+      for (int p = 0; p < R; ++p) h[p] += relax * (target(p, s[p]) - h[p]);
+      mirror.symmetric(h);
+      stress_of(h, s);
+      res = residual(h, s);
+    }
+    return it;
+  }
+  // The Newton step on `active`; taken (true) when it lowers the residual.
+  bool newton(Eigen::VectorXd& h, double& res) {
+    const int R = mirror.R;
+    const int na = static_cast<int>(active.size());
+    Eigen::MatrixXd J = Eigen::MatrixXd::Identity(na, na);
+    Eigen::VectorXd r(na);
+    for (int i = 0; i < na; ++i) r[i] = s[active[i]] - h[active[i]];
+    for (int jq = 0; jq < na; ++jq) {
+      const int q = active[jq];
+      h_try = h;
+      const double dh = 1e-7 * h[q];
+      h_try[q] += dh;
+      if (mirror(q) != q) h_try[mirror(q)] += dh;
+      stress_of(h_try, s_try);
+      for (int i = 0; i < na; ++i) J(i, jq) -= (s_try[active[i]] - s[active[i]]) / dh;
+    }
+    const Eigen::VectorXd step = J.partialPivLu().solve(r);
+    for (int p = 0; p < R; ++p) h_try[p] = target(p, s[p]);
+    for (int i = 0; i < na; ++i) {
+      const int q = active[i];
+      h_try[q] = h_try[mirror(q)] = std::max(h_step[q], h[q] + step[i]);
+    }
+    stress_of(h_try, s_try);
+    const double res_try = residual(h_try, s_try);
+    if (!(res_try < res)) return false;
+    h = h_try;
+    s = s_try;
+    res = res_try;
+    return true;
+  }
+};
+}  // namespace
+
 BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, const BandCell& opt) {
   const double sU = *m.strength;
   // Eq. 5 in the history over the strength, x = sigma_t / sigma_U.
@@ -239,9 +354,7 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
   const bool on_row = opt.centred_rows == 1;
   const bool free_band = opt.centred_rows == 0;
   const int second = on_row ? band : band + 1;
-  auto mirror = [R, on_row, free_band](int p) {
-    return free_band ? p : on_row ? (2 * R - 2 - p) % R : R - 1 - p;
-  };
+  const BandMirror mirror{R, on_row, free_band};
   seed[band] = seed[second] = 1 + 1e-9;
   if (free_band) seed[second] = 1 + 0.5e-9;
 
@@ -252,15 +365,7 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
   Eigen::VectorXd h = (cell.sigma1() * w_peak).cwiseProduct(seed) / sU;  // histories / sigma_U
   Eigen::VectorXd h_step = h;
 
-  // Openings from the peak: half the points uniform in the band's damage, half uniform in
-  // -log(1 - D) up to D = 1 - 1e-10 (the exponential tail), mapped through Eq. 5 to the
-  // band's history; the band's stress grows nearly in proportion to its gap.
-  const int n = opt.path_points;
-  std::vector<double> targets;
-  for (int i = 1; i <= n / 2; ++i) targets.push_back(double(i) / (n / 2 + 1));
-  const double s_max = -std::log(1e-10);
-  for (int i = 1; i <= n / 2; ++i) targets.push_back(1 - std::exp(-s_max * double(i) / (n / 2)));
-  std::sort(targets.begin(), targets.end());
+  std::vector<double> targets = band_path_openings(opt.path_points);
 
   BandResult out;
   cell.solve(D, band, w_peak);
@@ -268,12 +373,6 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
   Eigen::VectorXd s(R), s_try(R), h_try(R), DD(R);
   std::vector<unsigned char> may_damage(R);
   std::vector<int> active;
-  // The band is kept symmetric about its centre line, row p mirroring row mirror(p): round-off
-  // would otherwise let one neighbour row take off and the band grow to one side, a second
-  // mode as near neutral as the uniform one (docs/theory.md §5).
-  auto symmetric = [R, &mirror](Eigen::VectorXd& v) {
-    for (int p = 0; p < R / 2; ++p) v[p] = v[mirror(p)] = 0.5 * (v[p] + v[mirror(p)]);
-  };
   // A step whose histories do not converge is halved (up to twice) and taken again. The
   // halvings are counted over the whole path too: a step that fails at every size would
   // otherwise be halved towards the last opening without end (each accepted quarter leaves
@@ -292,79 +391,16 @@ BandResult follow_band_path(BandCellModel& cell, const Material& m, double H_S, 
     for (int p = 0; p < R; ++p)
       may_damage[p] = h_step[p] > 1 || h_step[(p + 1) % R] > 1 || h_step[(p + R - 1) % R] > 1 ||
                       p == band || p == second;
-    auto stress_of = [&](const Eigen::VectorXd& hh, Eigen::VectorXd& ss) {
-      for (int p = 0; p < R; ++p) DD[p] = law.damage(hh[p]);
-      cell.solve(DD, band, w);
-      ss = cell.sigma1().cwiseProduct(seed) / sU;
-      symmetric(ss);
-    };
-    // The history a particle takes from its stress: Eq. 5's max over time, held below the
-    // strength where the row may not damage yet.
-    auto target = [&](int p, double sp) {
-      return std::max(h_step[p], may_damage[p] ? sp : std::min(sp, 1.0));
-    };
-    auto residual = [&](const Eigen::VectorXd& hh, const Eigen::VectorXd& ss) {
-      double res = 0;
-      for (int p = 0; p < R; ++p) res = std::max(res, std::abs(target(p, ss[p]) - hh[p]) / hh[p]);
-      return res;
-    };
     // Start from the band's history at its target: close to the solution, whose band stress
     // grows nearly in proportion to the gap.
     const double x_target = law.history_for(Dt);
     h[band] = std::max(h[band], x_target);
     h[second] = std::max(h[second], x_target);
-    stress_of(h, s);
-    double res = residual(h, s);
-    int it = 0;
-    // Semi-smooth Newton on the histories h = target(sigma1(D(h))): the Newton step on the
-    // particles that damage and load (the derivative by differences), or the plain
-    // substitution when Newton does not lower the residual.
-    for (; it < 100 && res > 1e-12; ++it) {
-      // Newton over mirror pairs (q, mirror(q)), the lower row standing for both (every row
-      // for a band free of the mirror).
-      active.clear();
-      for (int q = 0; q < (free_band ? R : R / 2); ++q)
-        if (may_damage[q] && s[q] > h_step[q] && h[q] > 1.0) active.push_back(q);
-      bool took_newton = false;
-      if (!active.empty()) {
-        const int na = static_cast<int>(active.size());
-        Eigen::MatrixXd J = Eigen::MatrixXd::Identity(na, na);
-        Eigen::VectorXd r(na);
-        for (int i = 0; i < na; ++i) r[i] = s[active[i]] - h[active[i]];
-        for (int jq = 0; jq < na; ++jq) {
-          const int q = active[jq];
-          h_try = h;
-          const double dh = 1e-7 * h[q];
-          h_try[q] += dh;
-          if (mirror(q) != q) h_try[mirror(q)] += dh;
-          stress_of(h_try, s_try);
-          for (int i = 0; i < na; ++i) J(i, jq) -= (s_try[active[i]] - s[active[i]]) / dh;
-        }
-        const Eigen::VectorXd step = J.partialPivLu().solve(r);
-        for (int p = 0; p < R; ++p) h_try[p] = target(p, s[p]);
-        for (int i = 0; i < na; ++i) {
-          const int q = active[i];
-          h_try[q] = h_try[mirror(q)] = std::max(h_step[q], h[q] + step[i]);
-        }
-        stress_of(h_try, s_try);
-        const double res_try = residual(h_try, s_try);
-        if (res_try < res) {
-          h = h_try;
-          s = s_try;
-          res = res_try;
-          took_newton = true;
-        }
-      }
-      if (!took_newton) {
-        // Substitution, relaxed when it has not converged quickly (it can cycle where the
-        // stress falls steeply with the history, right after the peak of a brittle law).
-        const double relax = it < 20 ? 1.0 : it < 50 ? 0.5 : 0.2;
-        for (int p = 0; p < R; ++p) h[p] += relax * (target(p, s[p]) - h[p]);
-        symmetric(h);
-        stress_of(h, s);
-        res = residual(h, s);
-      }
-    }
+    BandStep step{cell, law,  seed, mirror, may_damage, h_step, sU,
+                  w,    band, s,    s_try,  h_try,      DD,     active};
+    step.stress_of(h, s);
+    double res = step.residual(h, s);
+    const int it = step.converge(h, res);
     out.max_newton = std::max(out.max_newton, it);
     if (res > 1e-9 && halvings < 2 && out.halved < kBandHalvings) {
       ++out.halved;
