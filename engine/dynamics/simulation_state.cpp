@@ -268,26 +268,20 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
 
 void Simulation::hash_body(PartHashes& ph) const {
   const int dim = ops_.dim;
-  const Index begin = ph.begin, end = ph.end;
-  const auto global = [&](Index q) { return ph.global(q); };
-  const auto owned = [&](Index q) { return ph.owned(q); };
-  PartHash* h = ph.h;
-  std::vector<std::string>& about = ph.about;
-  Index& bonds = ph.bonds;
   const Vec& X = body_.lattice().reference_position();
   {
-    PartHash& p = h[kLattice];
+    PartHash& p = ph.h[kLattice];
     p.whole.value(dim);
     p.whole.value(static_cast<int>(body_.model()));
     p.whole.value(body_.spacing());
     p.whole.value(body_.thickness());
-    for (Index q = begin; q < end; ++q)
-      p.item(global(q), X[dim * q], X[dim * q + 1], dim == 3 ? X[dim * q + 2] : 0.0);
-    about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
-                                     " particles, Dp = ", body_.spacing(), " m");
+    for (Index q = ph.begin; q < ph.end; ++q)
+      p.item(ph.global(q), X[dim * q], X[dim * q + 1], dim == 3 ? X[dim * q + 2] : 0.0);
+    ph.about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
+                                        " particles, Dp = ", body_.spacing(), " m");
   }
   {
-    PartHash& p = h[kOperators];
+    PartHash& p = ph.h[kOperators];
     for (const auto& w : ops_.stress_weight) p.whole.add(w.data(), w.size());
     for (const auto& n : ops_.half_normal) p.whole.add(n.data(), n.size());
     p.whole.value(ops_.T);
@@ -296,17 +290,17 @@ void Simulation::hash_body(PartHashes& ph) const {
     // each particle's volume (stress_scale) and bond count: C, C^T and the entry codes follow.
     const auto& list = body_.lattice().bonds();
     for (std::size_t b = 0; b < list.size(); ++b) {
-      if (!owned(list[b].i)) continue;
-      p.item(global(list[b].i), global(list[b].j), ops_.bond_code[b],
+      if (!ph.owned(list[b].i)) continue;
+      p.item(ph.global(list[b].i), ph.global(list[b].j), ops_.bond_code[b],
              ops_.k[static_cast<Index>(b)]);
-      ++bonds;
+      ++ph.bonds;
     }
-    for (Index q = begin; q < end; ++q)
-      p.item(global(q), ops_.stress_scale[q], ops_.bond_counts[q]);
+    for (Index q = ph.begin; q < ph.end; ++q)
+      p.item(ph.global(q), ops_.stress_scale[q], ops_.bond_counts[q]);
   }
   {
     const Material& m = body_.material();
-    PartHash& p = h[kMaterial];
+    PartHash& p = ph.h[kMaterial];
     p.whole.value(m.E);
     p.whole.value(m.nu);
     p.whole.value(m.rho);
@@ -314,7 +308,7 @@ void Simulation::hash_body(PartHashes& ph) const {
     p.whole.value(m.fracture_energy.value_or(-1.0));
     // Every value the hash covers, each as "name = value unit" in the shortest text that
     // reads back exactly: restore_checkpoint names the values that differ.
-    about[kMaterial] =
+    ph.about[kMaterial] =
         "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
         " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
         ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
@@ -323,13 +317,8 @@ void Simulation::hash_body(PartHashes& ph) const {
 
 void Simulation::hash_run(PartHashes& ph, double time) const {
   const int dim = ops_.dim;
-  const Index begin = ph.begin, end = ph.end;
-  const auto global = [&](Index q) { return ph.global(q); };
-  const auto owned = [&](Index q) { return ph.owned(q); };
-  PartHash* h = ph.h;
-  std::vector<std::string>& about = ph.about;
   {
-    PartHash& p = h[kParameters];
+    PartHash& p = ph.h[kParameters];
     // The time step as asked for, not dt_: a default dt at the spectral limit (Eq. 15 capped
     // by dt_limit) comes from a Lanczos iteration whose sums over processes round with the
     // split, so dt_ can differ in its last bits between process counts (restore_checkpoint
@@ -349,18 +338,18 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
     for (std::size_t i = traction_groups_.empty() ? 0 : 1; i < terms_.size(); ++i)
       p.whole.text(terms_[i]->name());
     if (!no_damage_.empty())
-      for (Index q = begin; q < end; ++q)
-        if (no_damage_[q]) p.item(global(q));  // the no-damage zones
+      for (Index q = ph.begin; q < ph.end; ++q)
+        if (no_damage_[q]) p.item(ph.global(q));  // the no-damage zones
     // How the step was asked for too: the same dt from dt_safety = 0.8 and from the default
     // (Eq. 15 capped) hash differently, and the message says why.
     const std::string asked = options_.dt ? std::string("given")
                               : options_.dt_safety
                                   ? detail::concat("dt_safety = ", *options_.dt_safety)
                                   : std::string("the default step");
-    about[kParameters] = detail::concat("dt = ", dt_, " s (", asked, "), H_S = ", H_S());
+    ph.about[kParameters] = detail::concat("dt = ", dt_, " s (", asked, "), H_S = ", H_S());
   }
   {
-    PartHash& p = h[kBoundary];
+    PartHash& p = ph.h[kBoundary];
     std::string values;
     std::int64_t group = 0;
     for (const auto* groups : {&velocity_groups_, &traction_groups_}) {
@@ -369,17 +358,17 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
         p.whole.value(g.value(0.0));
         p.whole.value(g.value(time));
         for (Index d : g.dofs)
-          if (owned(d / dim)) p.item(group, global(d / dim) * dim + d % dim);
+          if (ph.owned(d / dim)) p.item(group, ph.global(d / dim) * dim + d % dim);
         ++group;
         values += detail::concat(values.empty() ? "" : ", ", g.value(0.0), " -> ", g.value(time));
       }
     }
-    about[kBoundary] =
+    ph.about[kBoundary] =
         detail::concat(velocity_groups_.size(), " velocity and ", traction_groups_.size(),
                        " traction conditions, values at t = 0 -> ", time, " s: ", values);
   }
   {
-    PartHash& p = h[kTrackers];
+    PartHash& p = ph.h[kTrackers];
     p.whole.value(trackers_.size());
     std::int64_t k = 0;
     for (const auto& t : trackers_) {
@@ -391,10 +380,10 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
       p.whole.value(o.speed_window);
       p.whole.value(o.max_speed);
       for (Index q : t.region())
-        if (owned(q)) p.item(k, global(q));
+        if (ph.owned(q)) p.item(k, ph.global(q));
       ++k;
     }
-    about[kTrackers] = detail::concat(trackers_.size(), " crack trackers");
+    ph.about[kTrackers] = detail::concat(trackers_.size(), " crack trackers");
   }
 }
 
