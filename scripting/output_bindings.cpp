@@ -221,6 +221,11 @@ void read_checkpoint_options(const Options& o, SimHandle& h, const OutputSpec& s
         o.has("checkpoint") ? o.string("checkpoint") : checkpoint_path_for(spec.path);
     if (h.checkpoint_path.empty()) o.fail("checkpoint", "a file name expected, got ''");
     if (h.checkpoint_path == spec.path) o.fail("checkpoint", "must differ from the output file");
+    // The run driver's cadence from now on, also when sim:output comes from a step callback
+    // of the run under way.
+    h.run->set_checkpoints(h.checkpoint_every, [&h](Simulation&) {
+      write_checkpoint_file(h, h.checkpoint_path, capture(h.running_L, h));
+    });
   } else if (o.has("checkpoint")) {
     o.fail("checkpoint", "names the file of checkpoint_every: give checkpoint_every too");
   }

@@ -101,9 +101,6 @@ void advance(lua_State* L, SimHandle& h, Index steps, double t_end) {
       h.running_L = nullptr;
     }
   } running(h, L, &monitor);
-  h.run->set_checkpoints(h.checkpoint_every, [&h](Simulation&) {
-    write_checkpoint_file(h, h.checkpoint_path, capture(h.running_L, h));
-  });
   h.run->advance(steps, t_end);
 }
 

@@ -5,9 +5,11 @@
     /usr/bin/python3 tools/same_outputs.py --dirs DIR_A DIR_B    # every *.h5 of DIR_A
 
 The check a change that must not move a result is held to (CONTRIBUTING.md): every
-dataset's shape, type and bytes (NaN equal to NaN in the same place), and every attribute,
+dataset's shape, type and bytes (so -0.0 differs from 0.0), a file of either directory
+missing from the other, and every attribute,
 except the ones that record the machine, the clock or the build (wall times, dates, the
-version string), listed in VOLATILE. Exit status 0 when every pair is identical.
+version string), listed in VOLATILE. Exit status 0 when every pair is identical (1 when there
+is nothing to compare).
 """
 import sys
 from pathlib import Path
@@ -25,8 +27,8 @@ def same_value(a, b):
     a, b = np.asarray(a), np.asarray(b)
     if a.shape != b.shape or a.dtype != b.dtype:
         return False
-    if a.dtype.kind in "fc":
-        return a.tobytes() == b.tobytes() or bool(np.array_equal(a, b, equal_nan=True))
+    if a.dtype.kind in "fciub":  # numbers: the same bytes (-0.0 is not 0.0, NaN payloads count)
+        return a.tobytes() == b.tobytes()
     return bool(np.array_equal(a, b))
 
 
@@ -57,14 +59,24 @@ def compare(path_a, path_b):
 
 def main(argv):
     if len(argv) >= 3 and argv[0] == "--dirs":
-        pairs = [(str(p), str(Path(argv[2]) / p.name)) for p in sorted(Path(argv[1]).glob("*.h5"))]
+        a_dir, b_dir = Path(argv[1]), Path(argv[2])
+        names = sorted({p.name for p in a_dir.glob("*.h5")} | {p.name for p in b_dir.glob("*.h5")})
+        pairs = [(str(a_dir / n), str(b_dir / n)) for n in names]
     elif argv and len(argv) % 2 == 0:
         pairs = list(zip(argv[0::2], argv[1::2]))
     else:
         print(__doc__.strip(), file=sys.stderr)
         return 2
+    if not pairs:
+        print("no run files to compare", file=sys.stderr)
+        return 1
     bad = 0
     for a, b in pairs:
+        missing = [p for p in (a, b) if not Path(p).is_file()]
+        if missing:
+            print(f"DIFFERENT: {a} {b}\n  missing: {' '.join(missing)}")
+            bad += 1
+            continue
         diffs = compare(a, b)
         print(f"{'identical' if not diffs else 'DIFFERENT'}: {a} {b}")
         for d in diffs[:20]:

@@ -22,8 +22,10 @@ class ForceTerm {
   // Its phase's name in the step (Simulation::phase_names).
   virtual std::string name() const = 0;
   // Adds its force at the step's midpoint, u_{m+1/2} and t_{m+1/2}, to F (dofs, this
-  // process's rows). It runs before the corrector changes u and v, so a term that throws
-  // (a Lua function behind it) leaves the state of the last completed step.
+  // process's rows). It runs before the corrector changes u and v; with damage_at =
+  // "midpoint" the damage of the step is already updated then, so a term that throws leaves
+  // u and v of the last completed step but not always its damage. A term's own state, if it
+  // keeps any, is not in a checkpoint (SimulationState holds the bodies' only).
   virtual void add(const Vec& u_half, double t_half, Vec& F) = 0;
   // An upper bound of the largest eigenvalue of M^-1 times its stiffness (the Hessian of its
   // energy in u, or the largest secant stiffness it can take) [1/s^2]; 0 for a load that

@@ -25,8 +25,8 @@ void Run::set_checkpoints(Index every, std::function<void(Simulation&)> write) {
 
 void Run::advance(Index steps, double t_end) {
   LPM_REQUIRE(!busy_,
-              "the simulation is already running: sim:step and sim:run cannot be called "
-              "from its own callbacks (use sim:stop() to end a run early)");
+              "the simulation is already running: Run::advance cannot be called from its own "
+              "callbacks (Run::stop ends a run early)");
   LPM_REQUIRE(steps >= 0 && steps <= kMaxSteps - sim_.step_count(), "step count ", steps,
               " from step ", sim_.step_count(), " goes past the most steps a run takes, 2^53");
   struct BusyGuard {

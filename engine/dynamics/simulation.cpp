@@ -71,6 +71,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
   }
   const auto t_state = std::chrono::steady_clock::now();
+  add_force_terms();  // their stiffness bounds lower dt_limit_ before the step is chosen
   dt_ = choose_time_step(body_, options_, dt_limit_);
   criterion_ = make_damage_criterion(options_.damage_criterion);
   force_.set_tension_only(options_.tension_only_damage);
@@ -99,22 +100,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     for (const auto& g : *groups) boundary_functions_ |= !g.value.is_constant();
   traction_area_ = body_.particle_area();
   if (!traction_groups_.empty())
-    terms_.push_back(std::make_unique<Tractions>(traction_groups_, traction_area_));
-  for (const auto& make : options_.force_terms) {
-    terms_.push_back(make(body_, ops_));
-    LPM_REQUIRE(terms_.back() != nullptr, "a force term's factory returned none");
-    const double k = terms_.back()->stiffness_bound();
-    LPM_REQUIRE(std::isfinite(k) && k >= 0, "force term '", terms_.back()->name(),
-                "': its stiffness bound ", k, " must be finite and >= 0");
-    term_stiffness_ += halo_ ? halo_->max(k) : k;
-  }
-  if (term_stiffness_ > 0) {
-    // The bonds' bound and the terms' add in lambda (ForceTerm::stiffness_bound), and the
-    // step is chosen again from the sum.
-    const double lambda = 4.0 / (dt_limit_ * dt_limit_) + term_stiffness_;
-    dt_limit_ = 2.0 / std::sqrt(lambda);
-    dt_ = choose_time_step(body_, options_, dt_limit_);
-  }
+    terms_.insert(terms_.begin(), std::make_unique<Tractions>(traction_groups_, traction_area_));
   apply_velocity_values();
   assemble_phases();
   const auto t_end = std::chrono::steady_clock::now();
@@ -137,6 +123,24 @@ double Simulation::lstar() const {
 double Simulation::H_S() const { return damage_law_ ? damage_law_->H_S() : std::nan(""); }
 
 // ---- the step -------------------------------------------------------------------------
+
+// SimulationOptions::force_terms, built for the body. Their stiffness bounds add to the bonds'
+// in lambda (ForceTerm::stiffness_bound), so dt_limit_ is the limit of the sum. A bad bound
+// is refused on every process together (the halo's maximum of the terms' verdicts).
+void Simulation::add_force_terms() {
+  for (const auto& make : options_.force_terms) {
+    LPM_REQUIRE(static_cast<bool>(make), "a force term's factory is empty");
+    terms_.push_back(make(body_, ops_));
+    LPM_REQUIRE(terms_.back() != nullptr, "a force term's factory returned none");
+    const double k = terms_.back()->stiffness_bound();
+    const double bad = std::isfinite(k) && k >= 0 ? 0.0 : 1.0;
+    LPM_REQUIRE((halo_ ? halo_->max(bad) : bad) == 0.0, "force term '", terms_.back()->name(),
+                "': its stiffness bound must be finite and >= 0 on every process (here ", k, ")");
+    term_stiffness_ += halo_ ? halo_->max(k) : k;
+  }
+  if (term_stiffness_ > 0)
+    dt_limit_ = 2.0 / std::sqrt(4.0 / (dt_limit_ * dt_limit_) + term_stiffness_);
+}
 
 void Simulation::assemble_phases() {
   phases_.clear();

@@ -202,6 +202,7 @@ class Simulation {
       (this->*p.run)();
   }
   void assemble_phases();
+  void add_force_terms();
   void restore_local(const SimulationState& state);
 
  public:

@@ -346,7 +346,13 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
                               : options_.dt_safety
                                   ? detail::concat("dt_safety = ", *options_.dt_safety)
                                   : std::string("the default step");
-    ph.about[kParameters] = detail::concat("dt = ", dt_, " s (", asked, "), H_S = ", H_S());
+    std::string chosen;
+    if (options_.damage_criterion != "rankine")
+      chosen += ", criterion " + options_.damage_criterion;
+    if (options_.bond_law != "eq3") chosen += ", bond law " + options_.bond_law;
+    for (std::size_t i = traction_groups_.empty() ? 0 : 1; i < terms_.size(); ++i)
+      chosen += ", force term " + terms_[i]->name();
+    ph.about[kParameters] = detail::concat("dt = ", dt_, " s (", asked, "), H_S = ", H_S(), chosen);
   }
   {
     PartHash& p = ph.h[kBoundary];

@@ -2,6 +2,7 @@
 // sim:checkpoint / sim:restore, sim:persist. A run killed after a checkpoint and continued
 // from it writes the same file, bit for bit, as the run that was never stopped.
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include "../h5_reader.hpp"
@@ -119,6 +120,27 @@ TEST_CASE("sim:checkpoint and sim:restore continue a run in the same script") {
                  "sim:restore must come before sim:output"));
   CHECK(contains(run_error(lua, "d:restore('" + (dir / "none.h5") + "')"), "no such file"));
   CHECK(contains(run_error(lua, "a:checkpoint('" + (dir / "no/dir/c.h5") + "')"), "checkpoint '"));
+}
+
+TEST_CASE("sim:output{checkpoint_every} from a step callback writes checkpoints in that run") {
+  TempDir dir;
+  Interpreter lua;
+  run_ok(lua, std::string(kSmallBody) + R"lua(
+    local b = lpm.body{lattice = "square", spacing = 1e-3, box = {0, 0, 0.010, 0.005},
+                       thickness = 0.01, material = mat}
+    sim = lpm.simulation{body = b}
+    sim:on_step(5, function(s)
+      if s.step_count == 5 then
+        s:output{file = ")lua" +
+                  (dir / "late.h5") + R"lua(", fields = {}, checkpoint_every = 4 * s.dt}
+      end
+    end)
+    sim:step(20)
+  )lua");
+  // The run driver takes the cadence from the callback on: checkpoints at steps 8, 12, ...
+  REQUIRE(std::filesystem::exists(dir / "late.checkpoint.h5"));
+  Reader r(dir / "late.checkpoint.h5");
+  CHECK(r.attribute_int("/", "step") == 20);
 }
 
 TEST_CASE("sim:persist saves tables exactly and refuses what it cannot save") {
