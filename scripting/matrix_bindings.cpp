@@ -568,7 +568,7 @@ int sim_solve_quasi_static(lua_State* L) {
         "sim:solve_quasi_static: tension_only_damage makes the secant stiffness depend on the "
         "sign of each bond's elongation; the quasi-static solver's K(D) weakens every damaged "
         "bond. Use a simulation without tension_only_damage for matrix-form solves");
-  if (sim.regularization() == "isotropic")
+  if (sim.h_s_choice() == HSChoice::Isotropic)
     throw lpm::Error(
         "sim:solve_quasi_static does not take regularization = 'isotropic' yet (its damage "
         "update has one H_S for every particle, not one per crack normal); use 'energy' for "

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/matrix/stiffness.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/stress.hpp"
 
@@ -20,8 +21,7 @@ void check(PetscErrorCode code, const char* what) {
 // are whole here; over every process the shares add up to the whole body's K.
 SpMat owned_stiffness(const Operators& ops, const Halo& halo, const Arr& D) {
   const Index ob = halo.owned_begin(), oe = halo.owned_end();
-  Vec wb = 2.0 * ops.k;
-  if (D.size() > 0) wb.array() *= 1.0 - 0.5 * (ops.Ct * D.matrix()).array();
+  Vec wb = bond_weights(ops, D);
   for (Index b = 0; b < ops.bonds; ++b) {
     Index first = ops.particles;
     for (SpMat::InnerIterator it(ops.Ct, b); it; ++it) first = std::min<Index>(first, it.col());
@@ -29,8 +29,9 @@ SpMat owned_stiffness(const Operators& ops, const Halo& halo, const Arr& D) {
   }
   SpMat K = SpMat(ops.B.transpose()) * wb.asDiagonal() * ops.B;
   if (ops.T != 0.0) {
-    Vec wp = Vec::Zero(ops.particles);
-    for (Index p = ob; p < oe; ++p) wp[p] = ops.T * (D.size() > 0 ? 1.0 - D[p] : 1.0);
+    Vec wp = site_weights(ops, D);
+    wp.head(ob).setZero();
+    wp.tail(ops.particles - oe).setZero();
     const SpMat CB = ops.C * ops.B;
     K += SpMat(SpMat(CB.transpose()) * wp.asDiagonal() * CB);
   }
@@ -52,23 +53,21 @@ struct PetscObjects {  // destroyed in any case
 };
 }  // namespace
 
-PartStaticSolution solve_static_part(const Body& part, const Operators& ops, const PetscHalo& halo,
-                                     const StaticProblem& problem, const Arr& D) {
-  LPM_REQUIRE(ops.B.rows() == ops.bonds, "solve_static_part needs the operators' CSR B");
-  const int dim = part.dim();
-  const Index ob = halo.owned_begin(), oe = halo.owned_end();
-  const PetscInt n_own = static_cast<PetscInt>((oe - ob) * dim);
-  const PetscInt first_dof = static_cast<PetscInt>(halo.global_index(ob) * dim);
-  const auto global_dof = [&](Index local_dof) {
+namespace {
+// The part's dofs in PETSc's global numbering: the owned ones are contiguous from first.
+struct PartDofs {
+  int dim;
+  Index ob;  // first owned particle
+  PetscInt own, first;
+  const PetscHalo& halo;
+  PetscInt global(Index local_dof) const {
     return static_cast<PetscInt>(halo.global_index(local_dof / dim) * dim + local_dof % dim);
-  };
-  const Constraints c = constraints_of(problem, part);
-  const Vec f_local = external_force(problem, part);
-  const SpMat K = owned_stiffness(ops, halo, D);
+  }
+};
 
-  PetscObjects o;
-  const MPI_Comm comm = halo.comm();
-  // Preallocation from the same insertions (MATPREALLOCATOR), then the values.
+// A (and A0, its copy before the constraints, for the reactions) from this process's share
+// of K, preallocated from the same insertions (MATPREALLOCATOR).
+void assemble(PetscObjects& o, const SpMat& K, const PartDofs& p, MPI_Comm comm) {
   const auto add_all = [&](Mat M) {
     std::vector<PetscInt> cols;
     std::vector<PetscScalar> vals;
@@ -76,11 +75,11 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
       cols.clear();
       vals.clear();
       for (SpMat::InnerIterator it(K, r); it; ++it) {
-        cols.push_back(global_dof(it.col()));
+        cols.push_back(p.global(it.col()));
         vals.push_back(it.value());
       }
       if (cols.empty()) continue;
-      const PetscInt row = global_dof(r);
+      const PetscInt row = p.global(r);
       check(MatSetValues(M, 1, &row, static_cast<PetscInt>(cols.size()), cols.data(), vals.data(), ADD_VALUES),
             "MatSetValues");
     }
@@ -89,23 +88,27 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
   };
   check(MatCreate(comm, &o.pre), "MatCreate");
   check(MatSetType(o.pre, MATPREALLOCATOR), "MatSetType");
-  check(MatSetSizes(o.pre, n_own, n_own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
+  check(MatSetSizes(o.pre, p.own, p.own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
   check(MatSetUp(o.pre), "MatSetUp");
   add_all(o.pre);
   check(MatCreate(comm, &o.A), "MatCreate");
   check(MatSetType(o.A, MATAIJ), "MatSetType");
-  check(MatSetSizes(o.A, n_own, n_own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
+  check(MatSetSizes(o.A, p.own, p.own, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
   check(MatPreallocatorPreallocate(o.pre, PETSC_TRUE, o.A), "MatPreallocatorPreallocate");
   add_all(o.A);
-  check(MatDuplicate(o.A, MAT_COPY_VALUES, &o.A0), "MatDuplicate");  // for the reactions
+  check(MatDuplicate(o.A, MAT_COPY_VALUES, &o.A0), "MatDuplicate");
+}
 
+// f = f_ext and x = the prescribed values (owned dofs); then K_ff u_f = f_f - K_fc u_c, the
+// prescribed rows and columns replaced by the identity.
+void constrain(PetscObjects& o, const Vec& f_local, const Constraints& c, const PartDofs& p) {
   check(MatCreateVecs(o.A, &o.x, &o.b), "MatCreateVecs");
   check(VecDuplicate(o.b, &o.f), "VecDuplicate");
   check(VecDuplicate(o.b, &o.r), "VecDuplicate");
-  {  // f_ext and the prescribed values, owned dofs only
+  {
     PetscScalar* fb;
     check(VecGetArray(o.f, &fb), "VecGetArray");
-    for (PetscInt i = 0; i < n_own; ++i) fb[i] = f_local[ob * dim + i];
+    for (PetscInt i = 0; i < p.own; ++i) fb[i] = f_local[p.ob * p.dim + i];
     check(VecRestoreArray(o.f, &fb), "VecRestoreArray");
   }
   check(VecCopy(o.f, o.b), "VecCopy");
@@ -115,16 +118,19 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
     PetscScalar* xb;
     check(VecGetArray(o.x, &xb), "VecGetArray");
     for (std::size_t i = 0; i < c.dofs.size(); ++i) {
-      const PetscInt g = global_dof(c.dofs[i]);
+      const PetscInt g = p.global(c.dofs[i]);
       rows.push_back(g);
-      xb[g - first_dof] = c.values[static_cast<Index>(i)];
+      xb[g - p.first] = c.values[static_cast<Index>(i)];
     }
     check(VecRestoreArray(o.x, &xb), "VecRestoreArray");
   }
-  // K_ff u_f = f_f - K_fc u_c, the prescribed rows and columns replaced by the identity.
   check(MatZeroRowsColumns(o.A, static_cast<PetscInt>(rows.size()), rows.data(), 1.0, o.x, o.b),
         "MatZeroRowsColumns");
+}
 
+// A direct solve (MUMPS) where PETSc has it, else CG + GAMG; -ksp_* options override.
+// Returns the method's name.
+std::string solve(PetscObjects& o, MPI_Comm comm) {
   check(KSPCreate(comm, &o.ksp), "KSPCreate");
   check(KSPSetOperators(o.ksp, o.A, o.A), "KSPSetOperators");
   PC pc;
@@ -151,18 +157,19 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
         static_cast<int>(pcr), "): K_ff is singular when the prescribed displacements leave a rigid "
         "motion free or a part of the body is loose"));
   }
+  KSPType kt;
+  PCType pt;
+  MatSolverType st = nullptr;
+  KSPGetType(o.ksp, &kt);
+  PCGetType(pc, &pt);
+  PCFactorGetMatSolverType(pc, &st);
+  return detail::concat(kt, " + ", pt, st ? detail::concat(" (", st, ")") : std::string());
+}
 
-  PartStaticSolution s;
-  {
-    KSPType kt;
-    PCType pt;
-    MatSolverType st = nullptr;
-    KSPGetType(o.ksp, &kt);
-    PCGetType(pc, &pt);
-    PCFactorGetMatSolverType(pc, &st);
-    s.method = detail::concat(kt, " + ", pt, st ? detail::concat(" (", st, ")") : std::string());
-  }
-  // Residual of the eliminated system, and K u - f_ext at the prescribed dofs.
+// The residual of the eliminated system, the reactions K u - f_ext at the prescribed dofs
+// (summed per prescribed set over every process) and the displacement with its ghosts.
+void collect(PetscObjects& o, const Constraints& c, const PartDofs& p, std::size_t sets,
+             PartStaticSolution& s) {
   PetscReal rn = 0, bn = 0;
   check(MatMult(o.A, o.x, o.r), "MatMult");
   check(VecAXPY(o.r, -1.0, o.b), "VecAXPY");
@@ -171,21 +178,39 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
   s.residual = bn > 0 ? rn / bn : rn;
   check(MatMult(o.A0, o.x, o.r), "MatMult");
   check(VecAXPY(o.r, -1.0, o.f), "VecAXPY");
-  s.reaction_totals.assign(problem.displacements.size(), 0.0);
-  s.displacement = Vec::Zero(ops.dofs);
+  s.reaction_totals.assign(sets, 0.0);
   {
     const PetscScalar *rb, *xb;
     check(VecGetArrayRead(o.r, &rb), "VecGetArrayRead");
     check(VecGetArrayRead(o.x, &xb), "VecGetArrayRead");
     for (std::size_t i = 0; i < c.dofs.size(); ++i)
-      s.reaction_totals[static_cast<std::size_t>(c.owner[i])] += rb[global_dof(c.dofs[i]) - first_dof];
-    for (PetscInt i = 0; i < n_own; ++i) s.displacement[ob * dim + i] = xb[i];
+      s.reaction_totals[static_cast<std::size_t>(c.owner[i])] += rb[p.global(c.dofs[i]) - p.first];
+    for (PetscInt i = 0; i < p.own; ++i) s.displacement[p.ob * p.dim + i] = xb[i];
     check(VecRestoreArrayRead(o.x, &xb), "VecRestoreArrayRead");
     check(VecRestoreArrayRead(o.r, &rb), "VecRestoreArrayRead");
   }
-  if (!s.reaction_totals.empty()) halo.sum(s.reaction_totals.data(), static_cast<int>(s.reaction_totals.size()));
-  halo.update_ghosts(s.displacement.data(), dim);
-  s.constrained = static_cast<Index>(halo.sum(static_cast<double>(c.dofs.size())));
+  if (!s.reaction_totals.empty())
+    p.halo.sum(s.reaction_totals.data(), static_cast<int>(s.reaction_totals.size()));
+  p.halo.update_ghosts(s.displacement.data(), p.dim);
+  s.constrained = static_cast<Index>(p.halo.sum(static_cast<double>(c.dofs.size())));
+}
+}  // namespace
+
+PartStaticSolution solve_static_part(const Body& part, const Operators& ops, const PetscHalo& halo,
+                                     const StaticProblem& problem, const Arr& D) {
+  LPM_REQUIRE(ops.B.rows() == ops.bonds, "solve_static_part needs the operators' CSR B");
+  const int dim = part.dim();
+  const Index ob = halo.owned_begin(), oe = halo.owned_end();
+  const PartDofs p{dim, ob, static_cast<PetscInt>((oe - ob) * dim),
+                   static_cast<PetscInt>(halo.global_index(ob) * dim), halo};
+  const Constraints c = constraints_of(problem, part);
+  PetscObjects o;
+  assemble(o, owned_stiffness(ops, halo, D), p, halo.comm());
+  constrain(o, external_force(problem, part), c, p);
+  PartStaticSolution s;
+  s.method = solve(o, halo.comm());
+  s.displacement = Vec::Zero(ops.dofs);
+  collect(o, c, p, problem.displacements.size(), s);
   return s;
 }
 
@@ -218,11 +243,8 @@ PartLoadStep PartQuasiStaticSolver::step(double load_factor) {
     report.solution = solve_static_part(part_, ops_, halo_, scaled, D);
     return report.solution.displacement;
   });
-  report.iterations = r.iterations;
-  report.damage_change = r.damage_change;
-  report.converged = r.converged;
+  damage_.report(r, report);
   u_ = report.solution.displacement;
-  report.max_damage = damage_.max_damage();
   return report;
 }
 

@@ -27,12 +27,10 @@ void validate_options(const SimulationOptions& o, const Material& m) {
                       "regularization = 'paper' too, or lstar = <length in m>");
   if (o.damage.value_or(false) && !m.can_damage())
     throw OptionError("damage", "true needs a material with strength and Gf");
-  if (!is_damage_criterion(o.damage_criterion)) {
-    std::string known;
-    for (const auto& n : damage_criterion_names()) known += (known.empty() ? "'" : ", '") + n + "'";
-    throw OptionError("damage_criterion", detail::concat("unknown criterion '", o.damage_criterion,
-                                                         "' (registered: ", known, ")"));
-  }
+  if (!is_damage_criterion(o.damage_criterion))
+    throw OptionError("damage_criterion",
+                      detail::concat("unknown criterion '", o.damage_criterion,
+                                     "' (registered: ", damage_criterion_names(), ")"));
   if (!is_bond_law(o.bond_law))
     throw OptionError("bond_law", detail::concat("unknown bond law '", o.bond_law,
                                                  "' (registered: ", bond_law_names(), ")"));
@@ -60,27 +58,47 @@ double choose_time_step(const Body& body, const SimulationOptions& opt, double l
   return dt;
 }
 
+const char* to_string(HSChoice how) {
+  switch (how) {
+    case HSChoice::Energy:
+      return "energy";
+    case HSChoice::Paper:
+      return "paper";
+    case HSChoice::Isotropic:
+      return "isotropic";
+    case HSChoice::Lstar:
+      return "lstar";
+    case HSChoice::H_S:
+      return "H_S";
+    case HSChoice::None:
+      break;
+  }
+  return "";
+}
+
 ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& opt) {
   ChosenDamageLaw r;
   const Material& m = body.material();
   if (!opt.damage.value_or(m.can_damage())) return r;
   const double sU = *m.strength;
   if (opt.H_S) {
-    r.how = "H_S";
+    r.how = HSChoice::H_S;
     r.law = DamageLaw::with_H_S(sU, *opt.H_S);
   } else if (opt.lstar) {
-    r.how = "lstar";
+    r.how = HSChoice::Lstar;
     r.law = DamageLaw(sU, *m.fracture_energy, m.E, *opt.lstar);
   } else {
-    r.how = to_string(opt.regularization);
     if (opt.regularization == Regularization::Paper) {
+      r.how = HSChoice::Paper;
       // Eq. 10 with l* = factor x Dp (Section 2.2: l* ~ Dp).
       r.law =
           DamageLaw(sU, *m.fracture_energy, m.E, opt.lstar_factor.value_or(1.0) * body.spacing());
     } else if (opt.regularization == Regularization::Isotropic) {
+      r.how = HSChoice::Isotropic;
       r.oriented = cached_oriented_H_S(m, body.model(), body.spacing());
       r.law = DamageLaw::with_H_S(sU, r.oriented->axis);
     } else {
+      r.how = HSChoice::Energy;
       r.law = DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
     }
   }

@@ -99,12 +99,19 @@ void validate_options(const SimulationOptions& options, const Material& material
 // kDtLimitFraction of the damage-proof limit `limit` when neither dt nor dt_safety is given;
 // a user's step above the limit is refused (unless allow_unstable_dt), naming both.
 double choose_time_step(const Body& body, const SimulationOptions& options, double limit);
-// The damage law (none when damage is off), how its H_S was chosen ("energy", "isotropic",
-// "paper", "lstar", "H_S") and, for "isotropic", the H_S by crack normal.
+// How H_S was chosen: by a rule of SimulationOptions::regularization, or given as lstar or
+// H_S (which take precedence); None without damage.
+enum class HSChoice { None, Energy, Paper, Isotropic, Lstar, H_S };
+// "energy", "paper", "isotropic", "lstar", "H_S"; "" for None (as the checkpoint's
+// fingerprint has always read it).
+const char* to_string(HSChoice how);
+
+// The damage law (none when damage is off), how its H_S was chosen and, for "isotropic",
+// the H_S by crack normal.
 struct ChosenDamageLaw {
   std::optional<DamageLaw> law;
   std::optional<OrientedH_S> oriented;
-  std::string how;
+  HSChoice how = HSChoice::None;
 };
 ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& options);
 

@@ -65,7 +65,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     PendingLaw p = pending_law_.get();  // rethrows the calibration's error
     damage_law_ = std::move(p.chosen.law);
     oriented_H_S_ = p.chosen.oriented;
-    regularization_name_ = std::move(p.chosen.how);
+    h_s_choice_ = p.chosen.how;
     // Its own time, and how long the constructor waited for it (0 when it ran alongside).
     setup_.emplace_back("damage_law", p.seconds);
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());

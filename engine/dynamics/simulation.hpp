@@ -94,7 +94,8 @@ class Simulation {
   // empty without damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage);
   // with "isotropic", H_S() is the value along a lattice axis and H_S_diagonal() the one
   // along the lattice diagonal (NaN otherwise), each particle's lying between them.
-  const std::string& regularization() const { return regularization_name_; }
+  HSChoice h_s_choice() const { return h_s_choice_; }
+  std::string regularization() const { return to_string(h_s_choice_); }
   double lstar() const;
   double H_S() const;
   double H_S_diagonal() const { return oriented_H_S_ ? oriented_H_S_->diagonal : std::nan(""); }
@@ -261,7 +262,7 @@ class Simulation {
   std::future<PendingLaw> pending_law_;
   Operators ops_;
   InternalForce force_;
-  std::string regularization_name_;  // how H_S was chosen (regularization())
+  HSChoice h_s_choice_ = HSChoice::None;  // how H_S was chosen
   std::optional<DamageLaw> damage_law_;
   std::optional<OrientedH_S> oriented_H_S_;  // "isotropic" only
   std::shared_ptr<const DamageCriterion> criterion_;  // options_.damage_criterion's

@@ -326,7 +326,7 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
     p.whole.value(options_.dt.value_or(-1.0));
     p.whole.value(options_.dt_safety.value_or(-1.0));
     p.whole.value(H_S());
-    p.whole.text(regularization_name_);
+    p.whole.text(regularization());
     p.whole.value(static_cast<int>(options_.damage_at));
     p.whole.value(options_.tension_only_damage);
     p.whole.value(options_.stability_check_every);

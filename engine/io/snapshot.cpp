@@ -354,16 +354,9 @@ struct Layout {
   double tick_y(double v) const { return plot_bottom - (v - y_lo) * px_per_mm; }
 };
 
-// The picture's layout: sizes follow the font, which follows the lattice area. Left of the
-// lattice: the y axis (title, labels, ticks); below it: the x axis and the scale bar; to its
-// right: the colour bar with its title above it; the caption on top.
-Layout lay_out(const std::string& path, const SnapshotData& d) {
-  SnapshotInfo info;
-  info.spacing = d.spacing;
-  const Range range = colour_range(d);
-  info.vmin = range.lo, info.vmax = range.hi, info.colormap = range.map;
-
-  // The lattice cells that the particles occupy.
+// The lattice cells that the particles occupy, and the pixels per particle.
+void place_cells(Layout& L, const std::string& path, const SnapshotData& d) {
+  SnapshotInfo& info = L.info;
   double xmin = 0.0, ymin = 0.0, xmax = 0.0, ymax = 0.0;
   for (Index i = 0; i < d.n; ++i) {
     const double px = d.x[i * d.dim], py = d.x[i * d.dim + 1];
@@ -382,138 +375,136 @@ Layout lay_out(const std::string& path, const SnapshotData& d) {
   // round(1200 / long) keeps the long side within 1200 +- long/2, i.e. 800-1600 px
   // whenever the lattice has at most 800 cells along it.
   info.pixels_per_particle = std::max(1, static_cast<int>(std::lround(1200.0 / long_cells)));
-  const int ppp = info.pixels_per_particle;
-  const int plot_w = info.cells_x * ppp, plot_h = info.cells_y * ppp;
+  L.ppp = info.pixels_per_particle;
+  L.plot_w = info.cells_x * L.ppp, L.plot_h = info.cells_y * L.ppp;
+}
 
-  // Layout, in pixels; sizes follow the font, which follows the lattice area. Left of the
-  // lattice: the y axis (title, labels, ticks); below it: the x axis and the scale bar; to its
-  // right: the colour bar with its title above it; the caption on top.
-  const double font = std::clamp(std::round(std::max(plot_w, plot_h) / 60.0), 14.0, 32.0);
-  const int margin = static_cast<int>(std::lround(0.8 * font));
-  const int gap = static_cast<int>(std::lround(0.3 * font));
-  const int tick_len = static_cast<int>(std::lround(0.4 * font));
-  const int lw = std::max(1, static_cast<int>(std::lround(font / 16.0)));  // lines and ticks
-  const int bar_w = static_cast<int>(std::lround(1.1 * font));
+// Sizes that follow the font, which follows the lattice area.
+void size_by_font(Layout& L, const Pen& metrics) {
+  const double font = L.font;
+  L.margin = static_cast<int>(std::lround(0.8 * font));
+  L.gap = static_cast<int>(std::lround(0.3 * font));
+  L.tick_len = static_cast<int>(std::lround(0.4 * font));
+  L.lw = std::max(1, static_cast<int>(std::lround(font / 16.0)));  // lines and ticks
+  L.bar_w = static_cast<int>(std::lround(1.1 * font));
+  L.ascent = metrics.ascent(), L.descent = metrics.descent();
+  L.digit_h = metrics.digit_height();
+  L.line = static_cast<int>(std::ceil(L.ascent + L.descent));
+}
 
-  Surface scratch(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1));
-  Context measure(cairo_create(scratch.get()));
-  const Pen metrics(measure.get(), font);
-  const double ascent = metrics.ascent(), descent = metrics.descent();
-  const double digit_h = metrics.digit_height();
-  const int line = static_cast<int>(std::ceil(ascent + descent));
+// Axes in mm, from the outer edges of the lattice cells.
+void set_axes(Layout& L, const Pen& metrics, const SnapshotData& d) {
+  const double mm = 1e3, font = L.font;
+  L.px_per_mm = L.ppp / (d.spacing * mm);
+  L.x_lo = (L.info.origin_x - 0.5 * d.spacing) * mm;
+  L.y_lo = (L.info.origin_y - 0.5 * d.spacing) * mm;
+  const double x_hi = L.x_lo + L.plot_w / L.px_per_mm, y_hi = L.y_lo + L.plot_h / L.px_per_mm;
+  L.xt = axis_ticks(L.x_lo, x_hi, L.plot_w, 6.0 * font,
+                    [&](const std::string& s) { return metrics.width(s) + font; });
+  L.yt = axis_ticks(L.y_lo, y_hi, L.plot_h, 4.0 * font,
+                    [&](const std::string&) { return 2.0 * L.digit_h; });
+  L.x_title = "x [mm]", L.y_title = "y [mm]";
+}
 
-  // Axes in mm, from the outer edges of the lattice cells.
-  const double mm = 1e3;
-  const double px_per_mm = ppp / (d.spacing * mm);
-  const double x_lo = (info.origin_x - 0.5 * d.spacing) * mm, x_hi = x_lo + plot_w / px_per_mm;
-  const double y_lo = (info.origin_y - 0.5 * d.spacing) * mm, y_hi = y_lo + plot_h / px_per_mm;
-  const Ticks xt = axis_ticks(x_lo, x_hi, plot_w, 6.0 * font,
-                              [&](const std::string& s) { return metrics.width(s) + font; });
-  const Ticks yt =
-      axis_ticks(y_lo, y_hi, plot_h, 4.0 * font, [&](const std::string&) { return 2.0 * digit_h; });
-  const std::string x_title = "x [mm]", y_title = "y [mm]";
-  const double y_title_w = metrics.width(y_title);
-
-  // The colour bar's labels, in its unit.
-  const Unit unit = unit_of(d.title);
-  info.unit = unit.name, info.unit_scale = unit.scale;
-  const std::string bar_title = colorbar_title(d.title, unit);
-  const int bar_h = std::max(plot_h, 8 * line);
+// The colour bar's labels, in its unit.
+void label_colour_bar(Layout& L, const SnapshotData& d) {
+  L.unit = unit_of(d.title);
+  L.info.unit = L.unit.name, L.info.unit_scale = L.unit.scale;
+  L.bar_title = colorbar_title(d.title, L.unit);
+  L.bar_h = std::max(L.plot_h, 8 * L.line);
   // At most one label per three lines of bar (the 1-2-5 rounding can add half as many again),
   // but at least two labels.
-  std::vector<double> bar_ticks;
-  for (int target = std::clamp(bar_h / (3 * line), 2, 8); bar_ticks.size() < 2 && target <= 16;
-       ++target)
-    bar_ticks = nice_ticks(range.lo * unit.scale, range.hi * unit.scale, target);
-  const std::vector<std::string> bar_labels = format_ticks(bar_ticks);
+  for (int target = std::clamp(L.bar_h / (3 * L.line), 2, 8);
+       L.bar_ticks.size() < 2 && target <= 16; ++target)
+    L.bar_ticks = nice_ticks(L.range.lo * L.unit.scale, L.range.hi * L.unit.scale, target);
+  L.bar_labels = format_ticks(L.bar_ticks);
+}
 
-  // The scale bar: a 1-2-5 length in mm of at most a quarter of the lattice's width.
-  const double scale_mm = round_down_125(plot_w / px_per_mm / 4.0);
-  info.scale_bar_length = scale_mm / mm;
-  info.scale_bar_width = std::max(1, static_cast<int>(std::lround(scale_mm * px_per_mm)));
-  info.scale_bar_height = std::max(2, static_cast<int>(std::lround(0.35 * font)));
+// The scale bar: a 1-2-5 length in mm of at most a quarter of the lattice's width.
+void size_scale_bar(Layout& L) {
+  const double mm = 1e3;
+  const double scale_mm = round_down_125(L.plot_w / L.px_per_mm / 4.0);
+  L.info.scale_bar_length = scale_mm / mm;
+  L.info.scale_bar_width = std::max(1, static_cast<int>(std::lround(scale_mm * L.px_per_mm)));
+  L.info.scale_bar_height = std::max(2, static_cast<int>(std::lround(0.35 * L.font)));
   char scale_label[48];
   std::snprintf(scale_label, sizeof scale_label, "%g mm", scale_mm);
+  L.scale_label_text = std::string(scale_label);
+}
 
-  // Across.
-  info.plot_left = margin + line + gap + static_cast<int>(std::ceil(metrics.widest(yt.labels))) +
-                   gap + tick_len + lw;
-  const int plot_right = info.plot_left + plot_w;
-  const double last_x_label = xt.labels.empty() ? 0.0 : metrics.width(xt.labels.back());
-  int bar_left = plot_right + lw +
-                 std::max(static_cast<int>(std::lround(1.5 * font)),
-                          static_cast<int>(std::ceil(0.5 * last_x_label)) + margin);
-  if (bar_h > plot_h) {
+// Across: the y axis, the lattice, the colour bar and its labels; the caption's width.
+void arrange_across(Layout& L, const Pen& metrics, const SnapshotData& d) {
+  SnapshotInfo& info = L.info;
+  const double font = L.font;
+  const int margin = L.margin, gap = L.gap;
+  info.plot_left = margin + L.line + gap +
+                   static_cast<int>(std::ceil(metrics.widest(L.yt.labels))) + gap + L.tick_len +
+                   L.lw;
+  const int plot_right = info.plot_left + L.plot_w;
+  const double last_x_label = L.xt.labels.empty() ? 0.0 : metrics.width(L.xt.labels.back());
+  L.bar_left = plot_right + L.lw +
+               std::max(static_cast<int>(std::lround(1.5 * font)),
+                        static_cast<int>(std::ceil(0.5 * last_x_label)) + margin);
+  if (L.bar_h > L.plot_h) {
     // The colour bar reaches below the lattice: keep it clear of the x axis and scale bar.
     const double below_right =
-        std::max(info.plot_left + 0.5 * (plot_w + metrics.width(x_title)),
-                 info.plot_left + info.scale_bar_width + gap + metrics.width(scale_label));
-    bar_left = std::max(bar_left, static_cast<int>(std::ceil(below_right)) + 2 * margin);
+        std::max(info.plot_left + 0.5 * (L.plot_w + metrics.width(L.x_title)),
+                 info.plot_left + info.scale_bar_width + gap + metrics.width(L.scale_label_text));
+    L.bar_left = std::max(L.bar_left, static_cast<int>(std::ceil(below_right)) + 2 * margin);
   }
-  const int bar_label_left = bar_left + bar_w + lw + tick_len + gap;
-  const std::string caption_text = caption(d);
-  const double caption_right = margin + metrics.width(caption_text);
-  info.width =
-      static_cast<int>(std::ceil(std::max({bar_label_left + metrics.widest(bar_labels),
-                                           bar_left + metrics.width(bar_title), caption_right}))) +
-      margin;
+  L.bar_label_left = L.bar_left + L.bar_w + L.lw + L.tick_len + gap;
+  L.caption_text = caption(d);
+  const double caption_right = margin + metrics.width(L.caption_text);
+  info.width = static_cast<int>(
+                   std::ceil(std::max({L.bar_label_left + metrics.widest(L.bar_labels),
+                                       L.bar_left + metrics.width(L.bar_title), caption_right}))) +
+               margin;
+}
 
-  // Down: the caption, then the colour bar's title (on the caption's line when they fit).
-  const bool title_line_free = caption_right + 2 * margin <= bar_left;
+// Down: the caption, then the colour bar's title (on the caption's line when they fit), the
+// lattice, the x axis and the scale bar.
+void arrange_down(Layout& L, const Pen& metrics) {
+  SnapshotInfo& info = L.info;
+  const int margin = L.margin, gap = L.gap, line = L.line;
+  const double caption_right = margin + metrics.width(L.caption_text);
+  const bool title_line_free = caption_right + 2 * margin <= L.bar_left;
   // Room below it for the top tick labels, which are centred on the top edge.
-  const int label_overhang = static_cast<int>(std::ceil(0.5 * digit_h));
-  info.plot_top = margin + (title_line_free ? 1 : 2) * line + gap + label_overhang;
-  const int plot_bottom = info.plot_top + plot_h;
-  const double x_label_top = plot_bottom + lw + tick_len + gap;
-  const double x_title_base = x_label_top + digit_h + line;
-  const int scale_row = static_cast<int>(std::ceil(x_title_base + descent)) + gap;
-  const int scale_row_h = std::max(info.scale_bar_height, static_cast<int>(std::ceil(digit_h)));
+  L.label_overhang = static_cast<int>(std::ceil(0.5 * L.digit_h));
+  info.plot_top = margin + (title_line_free ? 1 : 2) * line + gap + L.label_overhang;
+  L.plot_bottom = info.plot_top + L.plot_h;
+  L.x_label_top = L.plot_bottom + L.lw + L.tick_len + gap;
+  L.x_title_base = L.x_label_top + L.digit_h + line;
+  const int scale_row = static_cast<int>(std::ceil(L.x_title_base + L.descent)) + gap;
+  const int scale_row_h = std::max(info.scale_bar_height, static_cast<int>(std::ceil(L.digit_h)));
   info.scale_bar_left = info.plot_left;
   info.scale_bar_top = scale_row + (scale_row_h - info.scale_bar_height) / 2;
-  const double y_title_span = std::max<double>(plot_h, y_title_w);
-  info.height = std::max({scale_row + scale_row_h, info.plot_top + bar_h + line / 2,
-                          info.plot_top + static_cast<int>(std::ceil(y_title_span))}) +
+  L.y_title_span = std::max<double>(L.plot_h, metrics.width(L.y_title));
+  info.height = std::max({scale_row + scale_row_h, info.plot_top + L.bar_h + line / 2,
+                          info.plot_top + static_cast<int>(std::ceil(L.y_title_span))}) +
                 margin;
-  info.colorbar_left = bar_left, info.colorbar_top = info.plot_top;
-  info.colorbar_width = bar_w, info.colorbar_height = bar_h;
+  info.colorbar_left = L.bar_left, info.colorbar_top = info.plot_top;
+  info.colorbar_width = L.bar_w, info.colorbar_height = L.bar_h;
+}
 
+// The picture's layout: sizes follow the font, which follows the lattice area. Left of the
+// lattice: the y axis (title, labels, ticks); below it: the x axis and the scale bar; to its
+// right: the colour bar with its title above it; the caption on top.
+Layout lay_out(const std::string& path, const SnapshotData& d) {
   Layout L;
-  L.info = info;
-  L.range = range;
-  L.font = font;
-  L.margin = margin;
-  L.gap = gap;
-  L.tick_len = tick_len;
-  L.lw = lw;
-  L.bar_w = bar_w;
-  L.ascent = ascent;
-  L.descent = descent;
-  L.digit_h = digit_h;
-  L.line = line;
-  L.px_per_mm = px_per_mm;
-  L.x_lo = x_lo;
-  L.y_lo = y_lo;
-  L.xt = xt;
-  L.yt = yt;
-  L.x_title = x_title;
-  L.y_title = y_title;
-  L.y_title_span = y_title_span;
-  L.unit = unit;
-  L.bar_title = bar_title;
-  L.bar_h = bar_h;
-  L.bar_ticks = bar_ticks;
-  L.bar_labels = bar_labels;
-  L.scale_label_text = std::string(scale_label);
-  L.bar_left = bar_left;
-  L.bar_label_left = bar_label_left;
-  L.caption_text = caption_text;
-  L.label_overhang = label_overhang;
-  L.plot_w = plot_w;
-  L.plot_h = plot_h;
-  L.plot_bottom = plot_bottom;
-  L.x_label_top = x_label_top;
-  L.x_title_base = x_title_base;
-  L.ppp = ppp;
+  L.info.spacing = d.spacing;
+  L.range = colour_range(d);
+  L.info.vmin = L.range.lo, L.info.vmax = L.range.hi, L.info.colormap = L.range.map;
+  place_cells(L, path, d);
+  L.font = std::clamp(std::round(std::max(L.plot_w, L.plot_h) / 60.0), 14.0, 32.0);
+  Surface scratch(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1));
+  Context measure(cairo_create(scratch.get()));
+  const Pen metrics(measure.get(), L.font);
+  size_by_font(L, metrics);
+  set_axes(L, metrics, d);
+  label_colour_bar(L, d);
+  size_scale_bar(L);
+  arrange_across(L, metrics, d);
+  arrange_down(L, metrics);
   return L;
 }
 

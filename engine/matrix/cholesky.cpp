@@ -72,16 +72,21 @@ CholeskyFactor::~CholeskyFactor() = default;
 CholeskyFactor::CholeskyFactor(CholeskyFactor&&) noexcept = default;
 CholeskyFactor& CholeskyFactor::operator=(CholeskyFactor&&) noexcept = default;
 
+namespace {
+// CHOLMOD views compressed storage only: A itself, or a compressed copy kept in storage.
+const SpMat* compressed(const SpMat& A, SpMat& storage) {
+  if (A.isCompressed()) return &A;
+  storage = A;
+  storage.makeCompressed();
+  return &storage;
+}
+}  // namespace
+
 void CholeskyFactor::analyze(const SpMat& A) {
   LPM_REQUIRE(A.rows() == A.cols(), "Cholesky factorisation of a non-square matrix (", A.rows(),
               " x ", A.cols(), ")");
-  SpMat compressed;
-  const SpMat* M = &A;
-  if (!A.isCompressed()) {
-    compressed = A;
-    compressed.makeCompressed();
-    M = &compressed;
-  }
+  SpMat storage;
+  const SpMat* M = compressed(A, storage);
   cholmod_sparse s = impl_->view(*M);
   cholmod_free_factor(&impl_->L, &impl_->common);
   impl_->L = cholmod_analyze(&s, &impl_->common);
@@ -93,13 +98,8 @@ void CholeskyFactor::analyze(const SpMat& A) {
 }
 
 bool CholeskyFactor::factorize(const SpMat& A) {
-  SpMat compressed;
-  const SpMat* M = &A;
-  if (!A.isCompressed()) {
-    compressed = A;
-    compressed.makeCompressed();
-    M = &compressed;
-  }
+  SpMat storage;
+  const SpMat* M = compressed(A, storage);
   if (!impl_->L || impl_->n != M->rows() || impl_->pattern != pattern_hash(*M)) analyze(*M);
   cholmod_sparse s = impl_->view(*M);
   const int done = cholmod_factorize(&s, impl_->L, &impl_->common);

@@ -37,6 +37,14 @@ class DamageIteration {
     double damage_change = 0.0;  // of the last iteration
     bool converged = false;
   };
+  // A load step's report (LoadStepReport, PartLoadStep) from its result and max_damage().
+  template <class Report>
+  void report(const Result& r, Report& out) const {
+    out.iterations = r.iterations;
+    out.damage_change = r.damage_change;
+    out.converged = r.converged;
+    out.max_damage = max_damage();
+  }
   // One load step: solve(D) solves at damage D and returns the displacement (the caller
   // keeps the rest of its solution); it may throw (an interrupt) and leaves this unchanged.
   template <class Solve>

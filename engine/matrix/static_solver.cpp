@@ -300,11 +300,8 @@ LoadStepReport QuasiStaticSolver::step(double load_factor) {
     report.solution = solver_.solve(prescribed, f);
     return report.solution.displacement;
   });
-  report.iterations = r.iterations;
-  report.damage_change = r.damage_change;
-  report.converged = r.converged;
+  damage_.report(r, report);
   u_ = report.solution.displacement;
-  report.max_damage = damage_.max_damage();
   fill_totals(report.solution, constraints_, problem_.displacements.size());
   return report;
 }

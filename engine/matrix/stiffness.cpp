@@ -25,6 +25,16 @@ SpMat stack_rows(const SpMat& A, const SpMat& B) {
 
 }  // namespace
 
+Vec bond_weights(const Operators& ops, const Arr& D) {
+  Vec w = 2.0 * ops.k;
+  if (D.size() > 0) w.array() *= 1.0 - 0.5 * (ops.Ct * D.matrix()).array();
+  return w;
+}
+
+Vec site_weights(const Operators& ops, const Arr& D) {
+  return D.size() > 0 ? Vec(ops.T * (1.0 - D)) : Vec::Constant(ops.particles, ops.T);
+}
+
 SpMat stiffness_matrix(const Operators& ops, const Arr& D) {
   const bool damaged = D.size() > 0;
   LPM_REQUIRE(!damaged || D.size() == ops.particles, "damage has ", D.size(), " entries, expected ",
@@ -38,10 +48,8 @@ SpMat stiffness_matrix(const Operators& ops, const Arr& D) {
   const bool nonlocal = ops.T != 0.0;
   const Index rows = ops.bonds + (nonlocal ? ops.particles : 0);
   Vec w(rows);
-  w.head(ops.bonds) = 2.0 * ops.k;
-  if (damaged) w.head(ops.bonds).array() *= 1.0 - 0.5 * (ops.Ct * D.matrix()).array();
-  if (nonlocal)
-    w.tail(ops.particles) = damaged ? Vec(ops.T * (1.0 - D)) : Vec::Constant(ops.particles, ops.T);
+  w.head(ops.bonds) = bond_weights(ops, D);
+  if (nonlocal) w.tail(ops.particles) = site_weights(ops, D);
   const ColMat H = nonlocal ? ColMat(stack_rows(ops.B, SpMat(ops.C * ops.B))) : ColMat(ops.B);
   const ColMat WH = w.asDiagonal() * H;
   const ColMat Ht = H.transpose();

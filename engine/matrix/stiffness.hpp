@@ -17,6 +17,10 @@ namespace lpm {
 // it is the same linear map as InternalForce::compute: K(D) u = -F(u) to round-off.
 // D has one value per particle in [0, 1]; an empty D means undamaged.
 SpMat stiffness_matrix(const Operators& ops, const Arr& D = Arr());
+// Eq. 3's tangent as the weights W of K = H^T W H, H = [B; C B]: 2 k_b (1 - D_b) per bond,
+// D_b = (C^T D)_b / 2, and T (1 - D_i) per particle (D empty: undamaged).
+Vec bond_weights(const Operators& ops, const Arr& D);
+Vec site_weights(const Operators& ops, const Arr& D);
 
 // The diagonal of M: rho V for every dof (particle-major, like the displacement).
 Vec mass_vector(const Operators& ops);

@@ -15,15 +15,33 @@ namespace lpm {
 
 // Eq. 3: f = -a k dl - t (s_i + s_j) (a = 2, t = T, s = (1 - D) S for the step's force; a = 1,
 // t = T/2, s = S for f0), as one fused multiply-add so that every caller rounds it alike
-// whatever its compile flags; the bond's energy k dl^2 (the strain energy adds the non-local
-// T/2 sum of (1 - D) S^2, docs/theory.md §2).
+// whatever its compile flags. The strain energy is the sum of the bonds' k dl^2 and of the
+// particles' T/2 (1 - D) S^2 (docs/theory.md §2); its energy functions take doubles or Eigen
+// arrays, so that a sum over the body is one vectorised reduction of the same expression.
 struct Eq3 {
   static double force(double a, double k, double dl, double t, double si, double sj) {
     const double ct = 0.0 + si + sj;
     return std::fma(-a * k, dl, -(t * ct));
   }
   static double local_force(double a, double k, double dl) { return -a * (k * dl); }  // T = 0
-  static double bond_energy(double k, double dl) { return k * dl * dl; }
+  template <class K, class D>
+  static auto bond_energy(const K& k, const D& dl) {
+    return k * (dl * dl);
+  }
+  // Without T's factor 1/2 (the caller scales the sum once).
+  template <class W, class S>
+  static auto site_energy(const W& intact, const S& s) {
+    return intact * (s * s);
+  }
+
+  // The tension-only reading (SimulationOptions::tension_only_damage): the damage weakens an
+  // elongated bond (dl > 0) and an expanded particle (S > 0) only, so that a closing crack
+  // carries compression. Rounded as its pass always has, without the fused multiply-add.
+  static double tension_only_stiffness(double kd, double k, double dl) { return dl > 0.0 ? kd : k; }
+  static double tension_only_sum(double intact, double S) { return S > 0.0 ? intact * S : S; }
+  static double tension_only_force(double kb, double dl, double t, double ct) {
+    return -2.0 * kb * dl - t * ct;
+  }
 };
 
 class BondLaw {

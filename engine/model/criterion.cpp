@@ -20,7 +20,7 @@ Registry<DamageCriterion>& criteria() {
 void register_damage_criterion(const std::string& name, DamageCriterionFactory factory) {
   criteria().add(name, std::move(factory));
 }
-std::vector<std::string> damage_criterion_names() { return criteria().names(); }
+std::string damage_criterion_names() { return criteria().listed(); }
 bool is_damage_criterion(const std::string& name) { return criteria().has(name); }
 std::shared_ptr<const DamageCriterion> make_damage_criterion(const std::string& name) {
   return criteria().make(name);

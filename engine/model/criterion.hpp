@@ -40,6 +40,6 @@ void register_damage_criterion(const std::string& name, DamageCriterionFactory f
 // The criterion registered under name; throws lpm::Error naming the registered ones.
 std::shared_ptr<const DamageCriterion> make_damage_criterion(const std::string& name);
 bool is_damage_criterion(const std::string& name);
-std::vector<std::string> damage_criterion_names();  // sorted
+std::string damage_criterion_names();  // "'rankine', ...", for a message
 
 }  // namespace lpm

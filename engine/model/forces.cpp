@@ -363,8 +363,10 @@ void InternalForce::force_from_elongations(Vec& F) {
   if (T != 0.0) {
     bond_forces_overlapping(k, 2.0, /*intact=*/damaged_, T, f_);
   } else {
+    const double *kb = k.data(), *dl = dl_.data();
+    double* f = f_.data();
     for_chunks(ops_.bonds, [&](Index i, Index n) {
-      f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+      for (Index b = i; b < i + n; ++b) f[b] = Eq3::local_force(2.0, kb[b], dl[b]);
     });
   }
   multiply_Bt(f_, F);
@@ -386,29 +388,29 @@ void InternalForce::force_tension_only(Vec& F) {
     const double* intact = intact_.data();
     double* w = w_.data();
     for_chunks(ops_.particles, [&](Index i, Index n) {
-      for (Index p = i; p < i + n; ++p) w[p] = S[p] > 0.0 ? intact[p] * S[p] : S[p];
+      for (Index p = i; p < i + n; ++p) w[p] = Eq3::tension_only_sum(intact[p], S[p]);
     });
     if (ct_pairs_) {
       const int* ends = ops_.Ct.innerIndexPtr();
       for_chunks(ops_.bonds, [&](Index i, Index n) {
         for (Index b = i; b < i + n; ++b) {
           const double ct = 0.0 + w[ends[2 * b]] + w[ends[2 * b + 1]];
-          const double kb = dl[b] > 0.0 ? kd[b] : k[b];
-          f[b] = -2.0 * kb * dl[b] - T * ct;
+          f[b] = Eq3::tension_only_force(Eq3::tension_only_stiffness(kd[b], k[b], dl[b]), dl[b], T,
+                                         ct);
         }
       });
     } else {
       multiply_Ct(w_, f_);
       for_chunks(ops_.bonds, [&](Index i, Index n) {
-        for (Index b = i; b < i + n; ++b) {
-          const double kb = dl[b] > 0.0 ? kd[b] : k[b];
-          f[b] = -2.0 * kb * dl[b] - T * f[b];
-        }
+        for (Index b = i; b < i + n; ++b)
+          f[b] = Eq3::tension_only_force(Eq3::tension_only_stiffness(kd[b], k[b], dl[b]), dl[b], T,
+                                         f[b]);
       });
     }
   } else {
     for_chunks(ops_.bonds, [&](Index i, Index n) {
-      for (Index b = i; b < i + n; ++b) f[b] = -2.0 * (dl[b] > 0.0 ? kd[b] : k[b]) * dl[b];
+      for (Index b = i; b < i + n; ++b)
+        f[b] = Eq3::local_force(2.0, Eq3::tension_only_stiffness(kd[b], k[b], dl[b]), dl[b]);
     });
   }
   multiply_Bt(f_, F);
@@ -423,8 +425,10 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
   if (T != 0.0) {
     bond_forces_overlapping(ops_.k, 1.0, /*intact=*/false, 0.5 * T, f0);
   } else {
+    const double *kb = ops_.k.data(), *dl = dl_.data();
+    double* f = f0.data();
     for_chunks(ops_.bonds, [&](Index i, Index n) {
-      f0.segment(i, n) = -ops_.k.segment(i, n).cwiseProduct(dl_.segment(i, n));
+      for (Index b = i; b < i + n; ++b) f[b] = Eq3::local_force(1.0, kb[b], dl[b]);
     });
   }
 }
@@ -451,26 +455,26 @@ double InternalForce::strain_energy() {
     const auto dl = dl_.array();
     const Arr kb = damaged_ && tension_only_ ? Arr((dl > 0.0).select(kd_.array(), ops_.k.array()))
                                               : Arr((damaged_ ? kd_ : ops_.k).array());
-    double W = (owned_bond_ * kb * dl.square()).sum();
+    double W = (owned_bond_ * Eq3::bond_energy(kb, dl)).sum();
     if (ops_.T != 0.0) {
       const auto S = S_.array();
       const Arr a = damaged_ && tension_only_ ? Arr((S > 0.0).select(intact_, 1.0)) : intact_;
-      W += 0.5 * ops_.T * (owned_particle_ * a * S.square()).sum();
+      W += 0.5 * ops_.T * (owned_particle_ * Eq3::site_energy(a, S)).sum();
     }
     return W;
   }
   if (damaged_ && tension_only_) {
     const auto dl = dl_.array();
-    double W = ((dl > 0.0).select(kd_.array(), ops_.k.array()) * dl.square()).sum();
+    double W = Eq3::bond_energy((dl > 0.0).select(kd_.array(), ops_.k.array()), dl).sum();
     if (ops_.T != 0.0) {
       const auto S = S_.array();
-      W += 0.5 * ops_.T * ((S > 0.0).select(intact_, 1.0) * S.square()).sum();
+      W += 0.5 * ops_.T * Eq3::site_energy((S > 0.0).select(intact_, 1.0), S).sum();
     }
     return W;
   }
   const Vec& k = damaged_ ? kd_ : ops_.k;
-  double W = (k.array() * dl_.array().square()).sum();
-  if (ops_.T != 0.0) W += 0.5 * ops_.T * (intact_ * S_.array().square()).sum();
+  double W = Eq3::bond_energy(k.array(), dl_.array()).sum();
+  if (ops_.T != 0.0) W += 0.5 * ops_.T * Eq3::site_energy(intact_, S_.array()).sum();
   return W;
 }
 
