@@ -57,6 +57,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
       ops_(timed("operators", [&] { return assemble_operators(body_, /*with_B_csr=*/false); })),
       force_(ops_) {
   LPM_REQUIRE(body_.lattice().count() > 0, "the body has no particles");
+  serial_ = SerialHalo(ops_.particles);
   if (halo_) force_.set_halo(halo_.get());
   overlap_ = halo_ && force_.overlaps() && options_.overlap_exchanges;
   dt_limit_ = timed("dt_limit", [&] { return damage_proof_dt(ops_, halo_.get()); });
@@ -88,7 +89,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     for (Index p : body_.lattice().set(set)) no_damage_[p] = 1;
   }
   changed_.assign(N, 0);
-  if (halo_) ghost_D_.assign(N - (halo_->owned_end() - halo_->owned_begin()), 0.0);
+  ghost_D_.assign(N - (owned_end() - owned_begin()), 0.0);
   f0_ = Vec::Zero(ops_.bonds);
   sigma0_ = Vec::Zero(ops_.voigt * N);
 
@@ -134,9 +135,9 @@ void Simulation::add_force_terms() {
     LPM_REQUIRE(terms_.back() != nullptr, "a force term's factory returned none");
     const double k = terms_.back()->stiffness_bound();
     const double bad = std::isfinite(k) && k >= 0 ? 0.0 : 1.0;
-    LPM_REQUIRE((halo_ ? halo_->max(bad) : bad) == 0.0, "force term '", terms_.back()->name(),
+    LPM_REQUIRE(exchange().max(bad) == 0.0, "force term '", terms_.back()->name(),
                 "': its stiffness bound must be finite and >= 0 on every process (here ", k, ")");
-    term_stiffness_ += halo_ ? halo_->max(k) : k;
+    term_stiffness_ += exchange().max(k);
   }
   if (term_stiffness_ > 0)
     dt_limit_ = 2.0 / std::sqrt(4.0 / (dt_limit_ * dt_limit_) + term_stiffness_);
@@ -220,7 +221,7 @@ void Simulation::predict() {  // Eq. 14
   for_chunks(ops_.dofs, [&](Index i, Index n) {
     u_half_.segment(i, n) = u_.segment(i, n) + h * v_.segment(i, n);
   });
-  if (halo_ && !overlap_) halo_->update_ghosts(u_half_.data(), ops_.dim);
+  if (!overlap_) exchange().update_ghosts(u_half_.data(), ops_.dim);
 }
 
 // Eqs. 2-3. Distributed, u's ghosts travel while the bonds between owned particles are done
@@ -345,7 +346,7 @@ void Simulation::damage_from_f0() {
       for (Index c = 0; c < count; ++c) D_[changed_[c]] = damage_law_->damage(sigma_t_[changed_[c]]);
     }
   }
-  if (halo_) count = exchange_damage(count);  // collective: every process, every step
+  count = exchange_damage(count);  // collective: every process, every step
   if (count > 0) force_.update_damage(D_, changed_.data(), count);
   changed_count_ = count;  // what the crack trackers look at (CrackTracker::update)
   agree_on_damaged();
@@ -365,23 +366,22 @@ void Simulation::record_onset(Index I) {
 }
 
 void Simulation::agree_on_damaged() {
-  if (!halo_ || !options_.tension_only_damage || damaged_everywhere_) return;
-  if (halo_->max(force_.damaged() ? 1.0 : 0.0) > 0.0) {  // until the first damage, each step
+  if (!options_.tension_only_damage || damaged_everywhere_) return;
+  if (exchange().max(force_.damaged() ? 1.0 : 0.0) > 0.0) {  // until the first damage, each step
     force_.mark_damaged();
     damaged_everywhere_ = true;
   }
 }
 
-void Simulation::update_ghost_displacement() {
-  if (halo_) halo_->update_ghosts(u_.data(), ops_.dim);
-}
+void Simulation::update_ghost_displacement() { exchange().update_ghosts(u_.data(), ops_.dim); }
 
 Index Simulation::exchange_damage(Index count) {
-  const Index begin = halo_->owned_begin(), end = halo_->owned_end(), N = ops_.particles;
+  const Index begin = owned_begin(), end = owned_end(), N = ops_.particles;
+  if (begin == 0 && end == N) return count;  // no ghosts
   std::size_t g = 0;
   for (Index I = 0; I < begin; ++I) ghost_D_[g++] = D_[I];
   for (Index I = end; I < N; ++I) ghost_D_[g++] = D_[I];
-  halo_->update_ghosts(D_.data(), 1);
+  exchange().update_ghosts(D_.data(), 1);
   g = 0;
   for (Index I = 0; I < begin; ++I)
     if (D_[I] != ghost_D_[g++]) changed_[count++] = I;
@@ -401,19 +401,13 @@ void Simulation::track_cracks() {
 void Simulation::check_stability() {
   if ((step_count_ + 1) % options_.stability_check_every != 0) return;
   const double c = wave_speeds(body_.material(), body_.model()).longitudinal;
-  double vmax;
-  bool finite;
-  if (halo_) {  // the owned dofs, then the largest over processes (+inf for a non-finite one)
-    const int dim = ops_.dim;
-    const auto v = v_.segment(halo_->owned_begin() * dim, (halo_->owned_end() - halo_->owned_begin()) * dim);
-    const double local = std::isfinite(v.sum()) ? v.lpNorm<Eigen::Infinity>()
-                                                : std::numeric_limits<double>::infinity();
-    vmax = halo_->max(local);
-    finite = std::isfinite(vmax);
-  } else {
-    vmax = v_.lpNorm<Eigen::Infinity>();
-    finite = std::isfinite(v_.sum());
-  }
+  // The owned dofs, then the largest over processes (+inf for a non-finite one).
+  const int dim = ops_.dim;
+  const auto v = v_.segment(owned_begin() * dim, (owned_end() - owned_begin()) * dim);
+  const double vmax =
+      exchange().max(std::isfinite(v.sum()) ? v.lpNorm<Eigen::Infinity>()
+                                            : std::numeric_limits<double>::infinity());
+  const bool finite = std::isfinite(vmax);
   // A particle faster than the longitudinal wave speed means strains of order one: the
   // linearised lattice is meaningless there, and an unstable mode has taken over.
   if (finite && vmax <= c) return;
@@ -422,7 +416,7 @@ void Simulation::check_stability() {
   // started above the undamaged one: report both (error path only, so allocating is fine).
   std::string undamaged;
   const double Dmax = D_.size() > 0 ? D_.maxCoeff() : 0.0;
-  if ((halo_ ? halo_->max(Dmax) : Dmax) > 0.0) {
+  if (exchange().max(Dmax) > 0.0) {
     force_.set_damage(Arr::Zero(D_.size()));
     const double limit0 = stable_dt();
     force_.set_damage(D_);
@@ -515,7 +509,7 @@ void Simulation::set_damage(const Arr& D) {
               ops_.particles, " (one per particle)");
   LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
   D_ = D;
-  if (halo_) halo_->update_ghosts(D_.data(), 1);  // the owners' values
+  exchange().update_ghosts(D_.data(), 1);  // the owners' values
   if (damage_law_)
     for (Index i = 0; i < D_.size(); ++i)
       sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
@@ -527,26 +521,19 @@ void Simulation::set_damage(const Arr& D) {
 }
 
 Energies Simulation::energy() {
+  // Each process's share, summed.
+  const int dim = ops_.dim;
+  update_ghost_displacement();
+  double part[4] = {
+      0.5 * ops_.mass *
+          v_.segment(owned_begin() * dim, (owned_end() - owned_begin()) * dim).squaredNorm(),
+      strain_energy(), external_work_, term_energy()};
+  exchange().sum(part, 4);
   Energies e;
-  if (halo_) {  // each process's share, summed
-    const int dim = ops_.dim;
-    update_ghost_displacement();
-    double part[4] = {0.5 * ops_.mass *
-                          v_.segment(halo_->owned_begin() * dim,
-                                     (halo_->owned_end() - halo_->owned_begin()) * dim)
-                              .squaredNorm(),
-                      strain_energy(), external_work_, term_energy()};
-    halo_->sum(part, 4);
-    e.kinetic = part[0];
-    e.strain = part[1];
-    e.external_work = part[2];
-    e.potential = part[3];
-    return e;
-  }
-  e.kinetic = 0.5 * ops_.mass * v_.squaredNorm();
-  e.strain = strain_energy();
-  e.external_work = external_work_;
-  e.potential = term_energy();
+  e.kinetic = part[0];
+  e.strain = part[1];
+  e.external_work = part[2];
+  e.potential = part[3];
   return e;
 }
 
@@ -571,7 +558,7 @@ std::array<double, 3> Simulation::momentum() const {
     p[a] = ops_.mass * Eigen::Map<const Vec, 0, Eigen::InnerStride<>>(v_.data() + begin * dim + a, count,
                                                                        Eigen::InnerStride<>(dim))
                            .sum();
-  if (halo_) halo_->sum(p.data(), dim);
+  exchange().sum(p.data(), dim);
   return p;
 }
 
@@ -582,7 +569,7 @@ double Simulation::reaction(SetId set, int axis) {
   const Vec& s0 = undamaged_stress();
   double R = 0;
   for (Index p : members) R += (1.0 - D_[p]) * s0[axis * ops_.particles + p];  // Eq. 4
-  if (halo_) R = halo_->sum(R);  // a part's sets hold its owned particles only
+  R = exchange().sum(R);  // a part's sets hold its owned particles only
   return R * body_.particle_area();
 }
 
@@ -592,7 +579,7 @@ double Simulation::constraint_force(int velocity_bc) const {
   double f = 0;
   for (const auto& g : velocity_groups_)
     if (g.bc == velocity_bc) f += g.force;
-  return halo_ ? halo_->sum(f) : f;
+  return exchange().sum(f);
 }
 
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,

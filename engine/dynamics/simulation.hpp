@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/serial_halo.hpp"
 #include "engine/dynamics/diagnostics.hpp"
 #include "engine/dynamics/options.hpp"
 #include "engine/model/band_cell.hpp"
@@ -234,8 +235,10 @@ class Simulation {
   // Tension-only damage in a distributed run: once any part is damaged, every part's force
   // takes the damaged kernel, as the serial run does (InternalForce::mark_damaged).
   void agree_on_damaged();
-  Index owned_begin() const { return halo_ ? halo_->owned_begin() : 0; }
-  Index owned_end() const { return halo_ ? halo_->owned_end() : ops_.particles; }
+  // The exchange the step goes through: the distributed run's halo, or the identity.
+  const Halo& exchange() const { return halo_ ? *halo_ : serial_; }
+  Index owned_begin() const { return exchange().owned_begin(); }
+  Index owned_end() const { return exchange().owned_end(); }
 
   // Runs f, adding its wall time to setup_ under `name` (the constructor's parts).
   template <class F>
@@ -248,6 +251,7 @@ class Simulation {
 
   std::chrono::steady_clock::time_point constructed_ = std::chrono::steady_clock::now();  // first
   std::shared_ptr<const Halo> halo_;                       // null: the whole body here
+  SerialHalo serial_;                                      // exchange() without halo_
   double setup_wall_ = 0.0;                                // the constructor's wall time
   std::vector<std::pair<std::string, double>> setup_;  // filled while the rest is built
   Body body_;

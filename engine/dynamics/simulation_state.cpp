@@ -15,34 +15,23 @@ namespace lpm {
 SimulationState Simulation::state() const {
   SimulationState s;
   s.step = step_count_;
-  if (halo_) {  // this process's owned rows of the fields, the scalars summed (collective)
-    const Index b = halo_->owned_begin(), n = halo_->owned_end() - b;
-    const int dim = ops_.dim;
-    s.rows_begin = halo_->global_index(b);
-    s.particles = halo_->global_count();
-    s.u = u_.segment(b * dim, n * dim);
-    s.v = v_.segment(b * dim, n * dim);
-    s.D = D_.segment(b, n);
-    s.sigma_t = sigma_t_.segment(b, n);
-    s.crack_normal = crack_normal_.segment(b * dim, n * dim);
-    s.external_work = halo_->sum(external_work_);
-    for (const auto& g : velocity_groups_) {
-      s.boundary.push_back(g.current);
-      s.boundary.push_back(halo_->sum(g.force));
-    }
-    for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
-    for (const auto& t : trackers_) s.trackers.push_back(t.save());
-    return s;
+  // This process's owned rows of the fields, the scalars summed (collective).
+  const Halo& x = exchange();
+  const Index b = x.owned_begin(), n = x.owned_end() - b;
+  const int dim = ops_.dim;
+  if (halo_) {  // where the rows go in the whole body's (the whole body's serially)
+    s.rows_begin = x.global_index(b);
+    s.particles = x.global_count();
   }
-  s.u = u_;
-  s.v = v_;
-  s.D = D_;
-  s.sigma_t = sigma_t_;
-  s.crack_normal = crack_normal_;
-  s.external_work = external_work_;
+  s.u = u_.segment(b * dim, n * dim);
+  s.v = v_.segment(b * dim, n * dim);
+  s.D = D_.segment(b, n);
+  s.sigma_t = sigma_t_.segment(b, n);
+  s.crack_normal = crack_normal_.segment(b * dim, n * dim);
+  s.external_work = x.sum(external_work_);
   for (const auto& g : velocity_groups_) {
     s.boundary.push_back(g.current);
-    s.boundary.push_back(g.force);
+    s.boundary.push_back(x.sum(g.force));
   }
   for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
   for (const auto& t : trackers_) s.trackers.push_back(t.save());
@@ -210,8 +199,8 @@ struct Simulation::PartHashes {
   Index bonds = 0;  // this process's (the operators part's description)
   // This process's owned particles, and their global indices.
   Index begin = 0, end = 0;
-  const Halo* halo = nullptr;
-  std::int64_t global(Index q) const { return halo ? halo->global_index(q) : q; }
+  const Halo* exchange = nullptr;  // Simulation::exchange()
+  std::int64_t global(Index q) const { return exchange->global_index(q); }
   bool owned(Index q) const { return q >= begin && q < end; }
 };
 
@@ -219,7 +208,7 @@ namespace {
 // The parts' hashes combined: the items' sums and counts over the processes (collective).
 std::vector<FingerprintPart> combined(Simulation::PartHashes& ph) {
   const PartHash* h = ph.h;
-  const Halo* halo_ = ph.halo;
+  const Halo& exchange = *ph.exchange;
   std::vector<std::string>& about = ph.about;
   Index bonds = ph.bonds;
   // The items' sums and counts over the processes: 32-bit halves, exact in a double.
@@ -230,9 +219,9 @@ std::vector<FingerprintPart> combined(Simulation::PartHashes& ph) {
       halves.push_back(static_cast<double>(x & 0xffffffffu));
     }
   const int n = static_cast<int>(halves.size());
-  const std::vector<double> all = halo_ ? halo_->gather_per_process(halves.data(), n) : halves;
-  const int procs = halo_ ? halo_->size() : 1;
-  bonds = halo_ ? static_cast<Index>(std::llround(halo_->sum(static_cast<double>(bonds)))) : bonds;
+  const std::vector<double> all = exchange.gather_per_process(halves.data(), n);
+  const int procs = exchange.size();
+  bonds = static_cast<Index>(std::llround(exchange.sum(static_cast<double>(bonds))));
   about[kOperators] = detail::concat(bonds, " bonds");
   static const char* const names[kParts] = {"lattice",    "operators", "material",
                                             "parameters", "boundary",  "trackers"};
@@ -260,7 +249,7 @@ std::vector<FingerprintPart> Simulation::fingerprint(double time) const {
   PartHashes ph;
   ph.begin = owned_begin();
   ph.end = owned_end();
-  ph.halo = halo_.get();
+  ph.exchange = &exchange();
   hash_body(ph);
   hash_run(ph, time);
   return combined(ph);
@@ -277,8 +266,8 @@ void Simulation::hash_body(PartHashes& ph) const {
     p.whole.value(body_.thickness());
     for (Index q = ph.begin; q < ph.end; ++q)
       p.item(ph.global(q), X[dim * q], X[dim * q + 1], dim == 3 ? X[dim * q + 2] : 0.0);
-    ph.about[kLattice] = detail::concat(halo_ ? halo_->global_count() : ops_.particles,
-                                        " particles, Dp = ", body_.spacing(), " m");
+    ph.about[kLattice] =
+        detail::concat(exchange().global_count(), " particles, Dp = ", body_.spacing(), " m");
   }
   {
     PartHash& p = ph.h[kOperators];
