@@ -395,30 +395,6 @@ std::unique_ptr<Simulation> make_simulation(const Body& body, const SimulationOp
 }
 #endif
 
-Vec whole_field(const Simulation& sim, const Vec& local, int width) {
-  const Halo* halo = sim.halo();
-  if (!halo) return local;
-  const std::vector<double> all = halo->all_gather(local.data() + halo->owned_begin() * width, width);
-  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
-}
-
-Vec root_field(const Simulation& sim, const Vec& local, int width) {
-  const Halo* halo = sim.halo();
-  if (!halo) return local;
-  const std::vector<double> all =
-      halo->gather_on_root(local.data() + halo->owned_begin() * width, width);
-  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
-}
-
-Vec part_field(const Simulation& sim, const Vec& whole, int width) {
-  const Halo* halo = sim.halo();
-  if (!halo) return whole;
-  Vec part(halo->local_count() * width);
-  for (Index q = 0; q < halo->local_count(); ++q)
-    part.segment(q * width, width) = whole.segment(halo->global_index(q) * width, width);
-  return part;
-}
-
 std::optional<OutputRows> output_rows(const Simulation& sim) {
   const Halo* halo = sim.halo();
   if (!halo) return std::nullopt;
@@ -431,10 +407,6 @@ std::optional<OutputRows> output_rows(const Simulation& sim) {
   rows.total = halo->global_count();
   rows.root = halo->rank() == 0;
   return rows;
-}
-
-Index whole_particles(const Simulation& sim) {
-  return sim.halo() ? sim.halo()->global_count() : sim.particles();
 }
 
 }  // namespace lpm::scripting

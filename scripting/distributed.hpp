@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "engine/dynamics/simulation.hpp"
+#include "engine/io/fields.hpp"
 #include "engine/io/output_hdf5.hpp"
 #include "engine/matrix/static_solver.hpp"
 
@@ -90,19 +91,7 @@ void on_every_process(const std::function<void()>& fn);
 // Rank 0's text on every process (the text itself serially). Collective.
 std::string root_text(const std::string& text);
 
-// A whole-body field (width values per particle) from the simulation's own: the same vector
-// serially; gathered from every owner in a distributed run (collective: every process).
-Vec whole_field(const Simulation& sim, const Vec& local, int width);
-// The same on rank 0 alone, empty elsewhere (what rank 0 alone uses: a picture).
-Vec root_field(const Simulation& sim, const Vec& local, int width);
-// This process's entries of a whole-body field (no communication).
-Vec part_field(const Simulation& sim, const Vec& whole, int width);
-// The whole body's index of this process's particle `local` (itself serially), for messages.
-inline Index whole_index(const Simulation& sim, Index local) {
-  return sim.halo() ? sim.halo()->global_index(local) : local;
-}
-// Particles of the whole body (the part's owned and ghost count are not it).
-Index whole_particles(const Simulation& sim);
+// whole_field, root_field, part_field, whole_index, whole_particles: engine/io/fields.hpp.
 
 // The rows this process writes of a collectively written run file (engine/io/output_hdf5.hpp),
 // or nothing serially.

@@ -13,7 +13,7 @@
 #include "scripting/distributed.hpp"
 #include "scripting/interpreter.hpp"
 #include "scripting/lua_support.hpp"
-#include "scripting/run_output.hpp"
+#include "scripting/retired_outputs.hpp"
 
 namespace {
 

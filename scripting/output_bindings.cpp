@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <map>
 
+#include "engine/io/fields.hpp"
 #include "engine/io/snapshot.hpp"
 #include "scripting/distributed.hpp"
-#include "scripting/fields.hpp"
 #include "scripting/persist.hpp"
 #include "scripting/sim_handle.hpp"
 
@@ -290,14 +290,18 @@ int sim_output(lua_State* L) {
       throw lpm::Error("sim:output asks for other samples than the checkpoint's (" +
                        h.resume->text.at("output.spec") + " against " + RunOutput::spec_text(spec) +
                        "): the series could not continue");
-    h.output = std::make_unique<RunOutput>(std::move(spec), sim, *h.resume, h.restored_from);
+    h.output = std::make_unique<RunOutput>(std::move(spec), sim, *h.resume, h.restored_from,
+                                           output_rows(sim));
     h.resume.reset();
     h.checkpoint_claim = std::move(checkpoint);
     return 0;
   }
   const ScriptContext& ctx = *context(L);
-  h.output = std::make_unique<RunOutput>(std::move(spec), sim,
-                                         output_meta(sim, ctx.script_path, parameters_text(ctx)));
+  const auto rows = output_rows(sim);
+  // A path rank 0 cannot write fails on every process, before the collective create.
+  if (rows) on_root([&] { OutputFile::check_writable(spec.path); });
+  h.output = std::make_unique<RunOutput>(
+      std::move(spec), sim, output_meta(sim, ctx.script_path, parameters_text(ctx)), rows);
   h.checkpoint_claim = std::move(checkpoint);
   return 0;
 }

@@ -11,8 +11,9 @@
 #include "engine/dynamics/run.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/output_paths.hpp"
+#include "engine/io/run_output.hpp"
 #include "scripting/bindings.hpp"
-#include "scripting/run_output.hpp"
+#include "scripting/retired_outputs.hpp"
 
 namespace lpm::scripting {
 

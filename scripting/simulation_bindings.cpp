@@ -10,9 +10,9 @@
 #include <map>
 
 #include "engine/core/parallel.hpp"
+#include "engine/io/fields.hpp"
 #include "engine/io/snapshot.hpp"
 #include "scripting/distributed.hpp"
-#include "scripting/fields.hpp"
 #include "scripting/persist.hpp"
 #include "scripting/progress.hpp"
 #include "scripting/sim_handle.hpp"

@@ -1,8 +1,9 @@
 // A case run through the installed engine's run driver without Lua (engine/dynamics/run.hpp):
-// a notched concrete plate pulled at one edge, its energies written to a run file every 25
-// steps with a damage frame every 100, and a checkpoint every 150 steps. A second simulation
-// restored from the checkpoint and run to the same end has the uninterrupted run's
-// displacement, velocity and damage bit for bit (the checkpoint contract, docs/output.md).
+// a notched concrete plate pulled at one edge, sim:output's run file (engine/io/run_output.hpp:
+// a series row every 25 steps, a damage frame every 100) and a checkpoint every 150 steps. A
+// second simulation restored from the checkpoint and run to the same end has the
+// uninterrupted run's displacement, velocity and damage bit for bit (the checkpoint contract,
+// docs/output.md), and its continued run file the same rows and frames.
 #include <unistd.h>
 
 #include <cmath>
@@ -10,10 +11,12 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "engine/dynamics/run.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/output_hdf5.hpp"
+#include "engine/io/run_output.hpp"
 
 namespace {
 lpm::Body plate() {
@@ -35,44 +38,27 @@ lpm::Body plate() {
   return body;
 }
 
-// The run file: a series row (time, kinetic, strain, external work) every `every` steps and
-// a damage frame every 4 rows, as a user's observer of the run driver.
-class EnergyFile final : public lpm::RunObserver {
- public:
-  EnergyFile(const std::string& path, const lpm::Simulation& sim, lpm::Index every)
-      : file_(path, meta(sim), sim.body().lattice().reference_position()), every_(every) {
-    file_.add_series("time", 1, "s");
-    file_.add_series("energy", 3, "J");
-  }
-  lpm::Index steps_to_next(const lpm::Simulation& sim) const override {
-    return every_ - sim.step_count() % every_;
-  }
-  void after_steps(lpm::Simulation& sim) override {
-    if (sim.step_count() % every_ != 0) return;
-    const lpm::Energies e = sim.energy();
-    const double row[4] = {sim.time(), e.kinetic, e.strain, e.external_work};
-    file_.append_series(row);
-    if (sim.step_count() % (4 * every_) == 0)
-      file_.write_fields(sim.time(), sim.step_count(),
-                         {{"damage", sim.damage().data(), sim.particles(), 1}});
-  }
-  const lpm::OutputFile& file() const { return file_; }
+lpm::OutputMeta meta(const lpm::Simulation& sim) {
+  lpm::OutputMeta m;
+  m.dim = sim.dim();
+  m.model = "plane_stress";
+  m.spacing = sim.body().spacing();
+  m.thickness = sim.body().thickness();
+  m.E = sim.body().material().E;
+  m.nu = sim.body().material().nu;
+  m.rho = sim.body().material().rho;
+  return m;
+}
 
- private:
-  static lpm::OutputMeta meta(const lpm::Simulation& sim) {
-    lpm::OutputMeta m;
-    m.dim = sim.dim();
-    m.model = "plane_stress";
-    m.spacing = sim.body().spacing();
-    m.thickness = sim.body().thickness();
-    m.E = sim.body().material().E;
-    m.nu = sim.body().material().nu;
-    m.rho = sim.body().material().rho;
-    return m;
-  }
-  lpm::OutputFile file_;
-  lpm::Index every_;
-};
+// The run file of sim:output: a series row every 25 steps, a damage frame every 100.
+lpm::OutputSpec spec(const std::string& path, const lpm::Simulation& sim) {
+  lpm::OutputSpec s;
+  s.path = path;
+  s.every = 100 * sim.dt();
+  s.fields = {"damage"};
+  s.series_every = 25 * sim.dt();
+  return s;
+}
 
 bool same(const lpm::Vec& a, const lpm::Vec& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
@@ -84,38 +70,63 @@ int main() {
   const fs::path dir = fs::temp_directory_path() / ("lpm_downstream_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string checkpoint = (dir / "run.checkpoint.h5").string();
+  const std::string run_file = (dir / "run.h5").string(), again_file = (dir / "again.h5").string();
   const lpm::Index steps = 400;
+  const std::vector<lpm::ReactionProbe> reactions;
 
   lpm::Simulation sim(plate());
   lpm::Run run(sim);
-  EnergyFile out((dir / "run.h5").string(), sim, 25);
-  run.add_observer(&out);
-  run.set_checkpoints(
-      150, [&](lpm::Simulation& s) { lpm::write_checkpoint(checkpoint, lpm::make_checkpoint(s)); });
-  int callbacks = 0;
-  run.on_step(100, [&](lpm::Simulation&) { ++callbacks; });
-  run.advance(steps, std::nan(""));
+  lpm::Index rows = 0;
+  int frames = 0;
+  {
+    lpm::RunOutput out(spec(run_file, sim), sim, meta(sim));
+    lpm::RunFileObserver observer(out, reactions);
+    run.add_observer(&observer);
+    run.set_checkpoints(150, [&](lpm::Simulation& s) {
+      lpm::Checkpoint c = lpm::make_checkpoint(s);
+      out.save_cursor(c);  // the run file's cursor: a restart continues the file
+      lpm::write_checkpoint(checkpoint, c);
+    });
+    int callbacks = 0;
+    run.on_step(100, [&](lpm::Simulation&) { ++callbacks; });
+    run.advance(steps, std::nan(""));
+    rows = out.rows();
+    frames = out.frames();
+    if (callbacks != 4) return 1;
+  }
 
-  // Restored at step 300 (the last checkpoint), and run to the same end.
+  // Restored at step 300 (the last checkpoint) into a copy of the run file as it was then
+  // (rows and frames past the cursor are dropped), and run to the same end.
+  fs::copy_file(run_file, again_file);
   lpm::Simulation again(plate());
-  lpm::restore_checkpoint(again, lpm::read_checkpoint(checkpoint), checkpoint);
+  const lpm::Checkpoint c = lpm::read_checkpoint(checkpoint);
+  lpm::restore_checkpoint(again, c, checkpoint);
   const lpm::Index restored_at = again.step_count();
-  lpm::Run rest(again);
-  rest.advance(steps - restored_at, std::nan(""));
+  lpm::Index rows_again = 0;
+  int frames_again = 0;
+  {
+    lpm::RunOutput out(spec(again_file, again), again, c, checkpoint);
+    lpm::RunFileObserver observer(out, reactions);
+    lpm::Run rest(again);
+    rest.add_observer(&observer);
+    rest.advance(steps - restored_at, std::nan(""));
+    rows_again = out.rows();
+    frames_again = out.frames();
+  }
 
   const double max_damage = sim.damage().maxCoeff();
   const bool identical = same(sim.displacement(), again.displacement()) &&
                          same(sim.velocity(), again.velocity()) &&
                          (sim.damage() == again.damage()).all();
   std::printf(
-      "lpm %s run driver: %d steps, %lld rows, %d frames, %d callbacks, max damage %.3f, restored "
-      "at "
-      "step %lld and continued: %s\n",
-      LPM_VERSION, static_cast<int>(sim.step_count()),
-      static_cast<long long>(out.file().series_length()), out.file().frame_count(), callbacks,
-      max_damage, static_cast<long long>(restored_at), identical ? "identical" : "DIFFERENT");
+      "lpm %s run driver: %d steps, %lld rows, %d frames, max damage %.3f, restored at step %lld "
+      "and continued: %s, its run file %lld rows, %d frames\n",
+      LPM_VERSION, static_cast<int>(sim.step_count()), static_cast<long long>(rows), frames,
+      max_damage, static_cast<long long>(restored_at), identical ? "identical" : "DIFFERENT",
+      static_cast<long long>(rows_again), frames_again);
   fs::remove_all(dir);
-  const bool ok = identical && restored_at == 300 && out.file().series_length() == steps / 25 &&
-                  out.file().frame_count() == 4 && callbacks == 4 && max_damage > 0;
+  // Rows at steps 0, 25, ..., 400 and frames at 0, 100, ..., 400 (RunOutput samples the start).
+  const bool ok = identical && restored_at == 300 && rows == steps / 25 + 1 && frames == 5 &&
+                  rows_again == rows && frames_again == frames && max_damage > 0;
   return ok ? 0 : 1;
 }

@@ -677,7 +677,7 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
   CHECK(locked.err.find(message, first + 1) == std::string::npos);
   CHECK(locked.err.find("MPI_ABORT") == std::string::npos);
   // The sidecar cannot be written (its temporary name is a directory): rank 0 finds out before
-  // the collective create (sim:output's check, scripting/run_output.cpp), or, when the
+  // the collective create (sim:output's check, scripting/output_bindings.cpp), or, when the
   // directory appears after it, at the next frame (on_root_of: without it, process 1 is left
   // waiting, and this case and the lock's fail while the first passes).
   const fs::path blocked = dir / "blocked.h5";

@@ -5,7 +5,21 @@
 
 #include "engine/dynamics/simulation.hpp"
 
-namespace lpm::scripting {
+namespace lpm {
+
+// A whole-body field (width values per particle) from the simulation's own: the same vector
+// serially; gathered from every owner in a distributed run (collective: every process).
+Vec whole_field(const Simulation& sim, const Vec& local, int width);
+// The same on rank 0 alone, empty elsewhere (what rank 0 alone uses: a picture).
+Vec root_field(const Simulation& sim, const Vec& local, int width);
+// This process's entries of a whole-body field (no communication).
+Vec part_field(const Simulation& sim, const Vec& whole, int width);
+// The whole body's index of this process's particle `local` (itself serially), for messages.
+inline Index whole_index(const Simulation& sim, Index local) {
+  return sim.halo() ? sim.halo()->global_index(local) : local;
+}
+// Particles of the whole body (the part's owned and ghost count are not it).
+Index whole_particles(const Simulation& sim);
 
 // Every name sim:get knows, in documentation order.
 const std::vector<std::string>& field_names();
@@ -27,4 +41,4 @@ Vec scalar_field(Simulation& sim, const std::string& name, const std::string& co
 // The same on this process's particles only (owned and ghosts), without gathering.
 Vec part_scalar_field(Simulation& sim, const std::string& name, const std::string& component);
 
-}  // namespace lpm::scripting
+}  // namespace lpm

@@ -1,13 +1,12 @@
-#include "scripting/run_output.hpp"
+#include "engine/io/run_output.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-#include "scripting/distributed.hpp"
-#include "scripting/fields.hpp"
+#include "engine/io/fields.hpp"
 
-namespace lpm::scripting {
+namespace lpm {
 
 const std::vector<std::string>& output_field_names() {
   static const std::vector<std::string> names{"displacement", "velocity", "damage",
@@ -32,36 +31,35 @@ namespace {
 Vec owned_rows(const Simulation& sim, const Vec& local, int width) {
   const Halo* halo = sim.halo();
   if (!halo) return local;
-  return local.segment(halo->owned_begin() * width, (halo->owned_end() - halo->owned_begin()) * width);
+  return local.segment(halo->owned_begin() * width,
+                       (halo->owned_end() - halo->owned_begin()) * width);
 }
 
-OutputFile open_file(const OutputSpec& spec, Simulation& sim, const OutputMeta& meta) {
+OutputFile open_file(const OutputSpec& spec, Simulation& sim, const OutputMeta& meta,
+                     const std::optional<OutputRows>& rows) {
   const Vec& X = sim.body().lattice().reference_position();
-  if (const auto rows = output_rows(sim)) {
-    // A path rank 0 cannot write fails on every process, before the collective create.
-    on_root([&] { OutputFile::check_writable(spec.path); });
-    return OutputFile(spec.path, meta, owned_rows(sim, X, sim.dim()), *rows);
-  }
+  if (rows) return OutputFile(spec.path, meta, owned_rows(sim, X, sim.dim()), *rows);
   return OutputFile(spec.path, meta, X);
 }
 }  // namespace
 
-RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta)
-    : spec_(std::move(spec)), file_(open_file(spec_, sim, meta)), dt_(sim.dt()) {}
+RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta,
+                     std::optional<OutputRows> rows)
+    : spec_(std::move(spec)), file_(open_file(spec_, sim, meta, rows)), dt_(sim.dt()) {}
 
 namespace {
-OutputFile resume_file(const OutputSpec& spec, Simulation& sim, const Checkpoint& c) {
+OutputFile resume_file(const OutputSpec& spec, Simulation& sim, const Checkpoint& c,
+                       const std::optional<OutputRows>& distributed) {
   const auto rows = static_cast<Index>(c.numbers.at("output.rows"));
   const auto frames = static_cast<int>(c.numbers.at("output.frames"));
-  const auto distributed = output_rows(sim);
   return OutputFile::resume(spec.path, whole_particles(sim), sim.dim(), rows, frames, spec.fields,
                             distributed ? &*distributed : nullptr);
 }
 }  // namespace
 
 RunOutput::RunOutput(OutputSpec spec, Simulation& sim, const Checkpoint& c,
-                     const std::string& checkpoint_path)
-    : spec_(std::move(spec)), file_(resume_file(spec_, sim, c)), dt_(sim.dt()) {
+                     const std::string& checkpoint_path, std::optional<OutputRows> rows)
+    : spec_(std::move(spec)), file_(resume_file(spec_, sim, c, rows)), dt_(sim.dt()) {
   char line[96];
   std::snprintf(line, sizeof line, "continued at step %lld (t = %.9g s) from ",
                 static_cast<long long>(sim.step_count()), sim.time());
@@ -204,22 +202,4 @@ void RunOutput::write_frame(Simulation& sim) {
   file_.write_fields(sim.time(), sim.step_count(), fields);
 }
 
-namespace {
-std::vector<std::pair<int, std::unique_ptr<RunOutput>>>& retired() {
-  static std::vector<std::pair<int, std::unique_ptr<RunOutput>>> outputs;
-  return outputs;
-}
-}  // namespace
-
-void retire_output(int simulation_id, std::unique_ptr<RunOutput> output) {
-  retired().emplace_back(simulation_id, std::move(output));
-}
-
-void close_retired_outputs() {
-  auto& outputs = retired();
-  std::sort(outputs.begin(), outputs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (auto& [id, output] : outputs) output.reset();  // one collective close after another
-  outputs.clear();
-}
-
-}  // namespace lpm::scripting
+}  // namespace lpm

@@ -7,11 +7,12 @@
 #include <string>
 #include <vector>
 
+#include "engine/dynamics/run.hpp"
+#include "engine/dynamics/simulation.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/output_hdf5.hpp"
-#include "engine/dynamics/simulation.hpp"
 
-namespace lpm::scripting {
+namespace lpm {
 
 // sim:reaction{...}: the reaction force of a set along an axis (a stress sum), or the
 // constraint force of a velocity condition.
@@ -38,12 +39,16 @@ const std::vector<std::string>& output_field_names();
 class RunOutput {
  public:
   // Opens (creates) the file: throws lpm::Error naming the path when it cannot be written.
-  RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta);
+  // rows: what this process writes of a file written together by a distributed run's
+  // processes (collective; the caller has checked that rank 0 can write the path); none
+  // serially.
+  RunOutput(OutputSpec spec, Simulation& sim, const OutputMeta& meta,
+            std::optional<OutputRows> rows = std::nullopt);
   // Continues the file of a run restored from a checkpoint: the cursor saved by
   // save_cursor() (the rows and frames written up to it stay; later ones are dropped).
   // checkpoint_path goes into the file's "restarts" attribute.
   RunOutput(OutputSpec spec, Simulation& sim, const Checkpoint& cursor,
-            const std::string& checkpoint_path);
+            const std::string& checkpoint_path, std::optional<OutputRows> rows = std::nullopt);
 
   // The sampling cursor and the spec, as checkpoint extras ("output.*"); spec_text() is
   // what a resumed output must match.
@@ -101,11 +106,23 @@ enum class TrackerLength { Eq12, Path };
 // elastic material.
 double dissipated_energy(Simulation& sim, TrackerLength which = TrackerLength::Eq12);
 
-// Under mpirun a run file closes collectively (parallel HDF5), so it must not close when Lua
-// happens to collect its simulation (the processes' collectors need not agree): the
-// simulation hands its output here, and close_retired_outputs() closes them all, in the order
-// of the simulations' ids, where every process is (the end of the script, scripting/main.cpp).
-void retire_output(int simulation_id, std::unique_ptr<RunOutput> output);
-void close_retired_outputs();
+// A run file as an observer of the run driver (engine/dynamics/run.hpp): the first row and
+// frame before the first step, the samples as they fall due, a last row at the end of an
+// advance to a time. output and reactions must outlive it.
+class RunFileObserver final : public RunObserver {
+ public:
+  RunFileObserver(RunOutput& output, const std::vector<ReactionProbe>& reactions)
+      : output_(output), reactions_(reactions) {}
+  void prepare(Simulation& sim) override {
+    if (!output_.started()) output_.start(sim, reactions_);
+  }
+  Index steps_to_next(const Simulation& sim) const override { return output_.steps_to_next(sim); }
+  void after_steps(Simulation& sim) override { output_.after_steps(sim, reactions_); }
+  void at_end(Simulation& sim) override { output_.final_row(sim, reactions_); }
 
-}  // namespace lpm::scripting
+ private:
+  RunOutput& output_;
+  const std::vector<ReactionProbe>& reactions_;
+};
+
+}  // namespace lpm

@@ -1,13 +1,40 @@
-#include "scripting/fields.hpp"
-
-#include "scripting/distributed.hpp"
+#include "engine/io/fields.hpp"
 
 #include <algorithm>
 #include <cmath>
 
 #include "engine/model/stress.hpp"
 
-namespace lpm::scripting {
+namespace lpm {
+
+Vec whole_field(const Simulation& sim, const Vec& local, int width) {
+  const Halo* halo = sim.halo();
+  if (!halo) return local;
+  const std::vector<double> all =
+      halo->all_gather(local.data() + halo->owned_begin() * width, width);
+  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
+}
+
+Vec root_field(const Simulation& sim, const Vec& local, int width) {
+  const Halo* halo = sim.halo();
+  if (!halo) return local;
+  const std::vector<double> all =
+      halo->gather_on_root(local.data() + halo->owned_begin() * width, width);
+  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
+}
+
+Vec part_field(const Simulation& sim, const Vec& whole, int width) {
+  const Halo* halo = sim.halo();
+  if (!halo) return whole;
+  Vec part(halo->local_count() * width);
+  for (Index q = 0; q < halo->local_count(); ++q)
+    part.segment(q * width, width) = whole.segment(halo->global_index(q) * width, width);
+  return part;
+}
+
+Index whole_particles(const Simulation& sim) {
+  return sim.halo() ? sim.halo()->global_count() : sim.particles();
+}
 
 namespace {
 std::string join(const std::vector<std::string>& names) {
@@ -25,8 +52,8 @@ const std::vector<std::string>& voigt_names(int dim) {
 
 const std::vector<std::string>& field_names() {
   static const std::vector<std::string> names{
-      "position", "reference_position", "displacement", "velocity", "force", "damage", "stress",
-      "crack_normal"};
+      "position", "reference_position", "displacement", "velocity", "force", "damage",
+      "stress",   "crack_normal"};
   return names;
 }
 
@@ -129,4 +156,4 @@ Vec scalar_field(Simulation& sim, const std::string& name, const std::string& co
   return whole_field(sim, part_scalar_field(sim, name, component), 1);
 }
 
-}  // namespace lpm::scripting
+}  // namespace lpm
