@@ -2,27 +2,27 @@
 // fields and relative differences. Not a test file itself (only tests/engine/*.cpp are built).
 #pragma once
 #include <doctest/doctest.h>
+#include <unistd.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <string>
 #include <random>
+#include <string>
+#include <utility>
 #include <vector>
 
-#include <unistd.h>
-
-#include <Eigen/Dense>
-
 #include "engine/core/parallel.hpp"
+#include "engine/core/types.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/boundary.hpp"
 #include "engine/model/lattice.hpp"
 #include "engine/model/material.hpp"
-#include "engine/core/types.hpp"
 
 namespace lpm::test {
 
@@ -40,30 +40,29 @@ void on_threads(int n, F&& fn) {
   set_threads(before);
 }
 
-// Kalthoff-Winkler maraging steel (paper Section 3.1).
-inline Material steel(bool fracture = false) {
+// The paper's materials are elastic unless a test asks for fracture: then strength and G_f
+// are set too.
+inline Material paper_material(double E, double nu, double rho, bool fracture, double strength,
+                               double fracture_energy) {
   Material m;
-  m.E = 190e9;
-  m.nu = 0.3;
-  m.rho = 8000.0;
+  m.E = E;
+  m.nu = nu;
+  m.rho = rho;
   if (fracture) {
-    m.strength = 1.9e9;
-    m.fracture_energy = 22130.0;
+    m.strength = strength;
+    m.fracture_energy = fracture_energy;
   }
   return m;
 }
 
+// Kalthoff-Winkler maraging steel (paper Section 3.1).
+inline Material steel(bool fracture = false) {
+  return paper_material(190e9, 0.3, 8000.0, fracture, 1.9e9, 22130.0);
+}
+
 // Dynamic-branching concrete (paper Section 3.2).
 inline Material concrete(bool fracture = false) {
-  Material m;
-  m.E = 32e9;
-  m.nu = 0.2;
-  m.rho = 2450.0;
-  if (fracture) {
-    m.strength = 4.5e6;
-    m.fracture_energy = 3.0;
-  }
-  return m;
+  return paper_material(32e9, 0.2, 2450.0, fracture, 4.5e6, 3.0);
 }
 
 inline Material with_nu(Material m, double nu) {
@@ -102,19 +101,46 @@ inline Body damaging_plate(int n, double v_pull) {
   return body;
 }
 
-// K(D) of a simulation as a dense matrix, column j = -F(e_j) (small bodies only).
-inline Eigen::MatrixXd dense_stiffness(Simulation& sim) {
-  const Index n = sim.operators().dofs;
+// Dynamic crack branching's plate as cases/crack_branching.lua builds it (docs/benchmarks.md
+// §2), on a lattice of its 100 x 40 mm box (whole, or a process's band): a remove-bond precrack
+// along y = 20 mm, tractions +-traction on the top and bottom rows.
+inline Body crack_branching_plate(Lattice lattice, double traction) {
+  const double dp = lattice.spacing();
+  Body body(std::move(lattice), concrete(true), Model::PlaneStress, 1e-3);
+  body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
+  const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
+  const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
+  body.traction_bc(top, 1, traction);
+  body.traction_bc(bottom, 1, -traction);
+  return body;
+}
+
+// K of a linear force map F = -K u given as force(u, F), as a dense n x n matrix: column j
+// = -F(e_j) (small bodies only).
+template <class Force>
+Eigen::MatrixXd dense_stiffness(Index n, Force&& force) {
   Eigen::MatrixXd K(n, n);
-  Vec e = Vec::Zero(n), F;
+  Vec e = Vec::Zero(n), F(n);
   for (Index k = 0; k < n; ++k) {
     e[k] = 1.0;
-    sim.internal_force(e, F);
+    force(e, F);
     K.col(k) = -F;
     e[k] = 0.0;
   }
   return K;
 }
+
+// K(D) of a simulation.
+inline Eigen::MatrixXd dense_stiffness(Simulation& sim) {
+  return dense_stiffness(sim.operators().dofs,
+                         [&](const Vec& u, Vec& F) { sim.internal_force(u, F); });
+}
+
+// A body a test runs on, named for CAPTURE.
+struct NamedBody {
+  std::string name;
+  Body body;
+};
 
 // Options of an elastic run (damage off whatever the material).
 inline SimulationOptions elastic_options() {

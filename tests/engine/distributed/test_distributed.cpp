@@ -18,6 +18,7 @@
 #include <limits>
 #include <memory>
 
+#include "../support.hpp"
 #include "engine/distributed/ksp_static.hpp"
 #include "engine/distributed/partition.hpp"
 #include "engine/distributed/petsc_halo.hpp"
@@ -72,18 +73,9 @@ Body kalthoff_winkler(double dp, bool band = false) {
   return body;
 }
 
-// Dynamic crack branching as cases/crack_branching.lua builds it (docs/benchmarks.md §2): a
-// remove-bond precrack along y = 20 mm, tractions of 1 MPa on the top and bottom rows.
+// Dynamic crack branching with tractions of 1 MPa on the top and bottom rows.
 Body crack_branching(double dp, bool band = false, int slowest = -1) {
-  Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
-  Body body(lattice(2, dp, {0, 0, 0.100, 0.040}, band, slowest), concrete, Model::PlaneStress,
-            1e-3);
-  body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
-  const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
-  const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
-  body.traction_bc(top, 1, 1e6);
-  body.traction_bc(bottom, 1, -1e6);
-  return body;
+  return lpm::test::crack_branching_plate(lattice(2, dp, {0, 0, 0.100, 0.040}, band, slowest), 1e6);
 }
 
 struct Trackers {

@@ -973,13 +973,8 @@ TEST_CASE("a body numbered with another axis slowest runs the same fracture, to 
   // through its end point, one bond more, gave 0.8 of the scale).
   const double dp = 2e-3;
   const auto run = [&](int slowest) {
-    Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
-    Body body(Lattice(2, dp, {0, 0, 0.100, 0.040}, slowest), concrete, Model::PlaneStress, 1e-3);
-    body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
-    const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
-    const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });
-    body.traction_bc(top, 1, 2e6);
-    body.traction_bc(bottom, 1, -2e6);
+    Body body =
+        lpm::test::crack_branching_plate(Lattice(2, dp, {0, 0, 0.100, 0.040}, slowest), 2e6);
     SimulationOptions o;
     o.damage = true;
     auto sim = std::make_unique<Simulation>(std::move(body), o);

@@ -33,6 +33,15 @@ std::unique_ptr<Simulation> plate_simulation(double v_pull = 2.0, int n = 40,
   return sim;
 }
 
+// The plate after `steps` steps, checkpointed to dir/c.h5: that file's path.
+std::string plate_checkpoint(const TempDir& dir, int steps) {
+  auto sim = plate_simulation();
+  sim->step(steps);
+  const std::string path = dir.file("c.h5");
+  write_checkpoint(path, make_checkpoint(*sim));
+  return path;
+}
+
 // Bitwise equality of the states (== on doubles: NaN never appears in these fields).
 void check_same(Simulation& a, Simulation& b) {
   CHECK(a.step_count() == b.step_count());
@@ -95,10 +104,7 @@ TEST_CASE("a run continued from a checkpoint equals the uninterrupted run bit fo
 
 TEST_CASE("a checkpoint refuses a simulation built differently, naming what differs") {
   TempDir dir("ckpt_mismatch");
-  auto sim = plate_simulation();
-  sim->step(10);
-  const std::string path = dir.file("c.h5");
-  write_checkpoint(path, make_checkpoint(*sim));
+  const std::string path = plate_checkpoint(dir, 10);
   const Checkpoint c = read_checkpoint(path);
   const auto message = [&](Simulation& other, const Checkpoint* k = nullptr) {
     try {
@@ -267,10 +273,7 @@ TEST_CASE("a checkpoint's rows: what a process of a distributed run reads of it"
   // (a process's part, so that none holds the whole state); they must be the whole read's
   // rows, and a serial simulation refuses them.
   TempDir dir("ckpt_rows");
-  auto sim = plate_simulation();
-  sim->step(30);
-  const std::string path = dir.file("c.h5");
-  write_checkpoint(path, make_checkpoint(*sim));
+  const std::string path = plate_checkpoint(dir, 30);
   const Checkpoint whole = read_checkpoint(path);
   const CheckpointRows rows{613, 240};
   const Checkpoint part = read_checkpoint(path, &rows);

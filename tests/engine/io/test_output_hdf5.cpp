@@ -20,9 +20,10 @@
 #include <vector>
 
 #include "../../h5_reader.hpp"
+#include "../../text_file.hpp"
+#include "../support.hpp"
 #include "engine/io/output_hdf5.hpp"
 #include "engine/io/xdmf.hpp"
-#include "../support.hpp"
 
 namespace fs = std::filesystem;
 
@@ -30,6 +31,7 @@ using lpm::test::TempDir;
 
 namespace {
 
+using lpm::test::read_text;
 using lpm::test::Reader;
 
 unsigned test_seed() {
@@ -96,13 +98,6 @@ void check_series(const Reader& reader, const std::vector<std::vector<double>>& 
       for (int c = 0; c < kWidths[s]; ++c) CHECK(values[r * kWidths[s] + c] == rows[r][offset + c]);
     offset += kWidths[s];
   }
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 int count_of(const std::string& text, const std::string& what) {

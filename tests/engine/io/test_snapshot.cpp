@@ -1,59 +1,36 @@
 // Snapshots are decoded back with libpng and checked where the layout (SnapshotInfo) says
 // each particle, the colour bar and the scale bar are; text is only checked to be there.
 #include <doctest/doctest.h>
-#include <png.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <random>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "../../png_reader.hpp"
 #include "engine/io/snapshot.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-using Rgb = std::array<std::uint8_t, 3>;
-
-struct Decoded {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;
-  Rgb at(int x, int y) const {
-    const std::uint8_t* p = &rgb[3 * (std::size_t(y) * width + x)];
-    return {p[0], p[1], p[2]};
-  }
-  std::size_t distinct_colours() const {
-    std::set<std::uint32_t> colours;
-    for (std::size_t i = 0; i < rgb.size(); i += 3)
-      colours.insert(rgb[i] << 16 | rgb[i + 1] << 8 | rgb[i + 2]);
-    return colours.size();
-  }
-};
-
-Decoded decode(const std::string& path) {
-  png_image image;
-  std::memset(&image, 0, sizeof image);
-  image.version = PNG_IMAGE_VERSION;
-  REQUIRE_MESSAGE(png_image_begin_read_from_file(&image, path.c_str()), image.message);
-  image.format = PNG_FORMAT_RGB;
-  Decoded out;
-  out.width = int(image.width), out.height = int(image.height);
-  out.rgb.resize(PNG_IMAGE_SIZE(image));
-  REQUIRE_MESSAGE(png_image_finish_read(&image, nullptr, out.rgb.data(), 0, nullptr),
-                  image.message);
-  return out;
-}
+using lpm::test::decode_png;
+using lpm::test::Picture;
+using lpm::test::Rgb;
 
 // A 2D lattice of nx x ny cells of spacing dp, minus a round hole, with value f(x, y).
 struct Lattice2D {
   std::vector<double> x, value;
   lpm::Index n = 0;
+  // What write_png_snapshot draws of it: the data stay owned by the lattice.
+  lpm::SnapshotData snapshot(double spacing, const std::string& title) const {
+    return {
+        .x = x.data(), .n = n, .dim = 2, .value = value.data(), .spacing = spacing, .title = title};
+  }
 };
 
 template <class F>
@@ -74,7 +51,7 @@ Lattice2D make_lattice(int nx, int ny, double dp, double hole_radius, F f) {
 bool dark(const Rgb& c) { return std::max({c[0], c[1], c[2]}) < 100; }
 
 // Dark pixels (text, ticks, frames) in the columns x0 <= x < x1 and rows y0 <= y < y1.
-int dark_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
+int dark_pixels(const Picture& png, int x0, int y0, int x1, int y1) {
   int count = 0;
   for (int y = std::max(0, y0); y < std::min(png.height, y1); ++y)
     for (int x = std::max(0, x0); x < std::min(png.width, x1); ++x) count += dark(png.at(x, y));
@@ -82,7 +59,7 @@ int dark_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
 }
 
 // Greys strictly between black and white: the edges of antialiased text.
-int grey_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
+int grey_pixels(const Picture& png, int x0, int y0, int x1, int y1) {
   int count = 0;
   for (int y = std::max(0, y0); y < std::min(png.height, y1); ++y)
     for (int x = std::max(0, x0); x < std::min(png.width, x1); ++x) {
@@ -94,7 +71,7 @@ int grey_pixels(const Decoded& png, int x0, int y0, int x1, int y1) {
 
 // The colour bar's gradient: its top row is the map's end, its bottom row the start, all of
 // it exact map colours.
-void check_colorbar(const Decoded& png, const lpm::SnapshotInfo& info) {
+void check_colorbar(const Picture& png, const lpm::SnapshotInfo& info) {
   const int x = info.colorbar_left + info.colorbar_width / 2;
   const int top = info.colorbar_top, bottom = top + info.colorbar_height - 1;
   REQUIRE(info.colorbar_width > 0);
@@ -111,7 +88,7 @@ void check_colorbar(const Decoded& png, const lpm::SnapshotInfo& info) {
 
 // The scale bar: a black bar of a 1-2-5 length in mm, at most a quarter of the lattice wide,
 // below the lattice and its axis.
-void check_scale_bar(const Decoded& png, const lpm::SnapshotInfo& info) {
+void check_scale_bar(const Picture& png, const lpm::SnapshotInfo& info) {
   const double mm = info.scale_bar_length * 1e3;
   REQUIRE(mm > 0.0);
   const double mantissa = mm / std::pow(10.0, std::floor(std::log10(mm) + 1e-9));
@@ -137,7 +114,7 @@ void check_scale_bar(const Decoded& png, const lpm::SnapshotInfo& info) {
 }
 
 // Tick labels left of and below the lattice area, nothing drawn over it.
-void check_axes(const Decoded& png, const lpm::SnapshotInfo& info) {
+void check_axes(const Picture& png, const lpm::SnapshotInfo& info) {
   const int ppp = info.pixels_per_particle;
   const int right = info.plot_left + info.cells_x * ppp;
   const int bottom = info.plot_top + info.cells_y * ppp;
@@ -162,16 +139,11 @@ TEST_CASE("snapshot: a positive field is drawn in viridis with its extremes at t
   const double dp = 1e-3;
   const Lattice2D lattice =
       make_lattice(60, 30, dp, 6e-3, [](double x, double y) { return x + 2 * y; });
-  lpm::SnapshotData data{.x = lattice.x.data(),
-                         .n = lattice.n,
-                         .dim = 2,
-                         .value = lattice.value.data(),
-                         .spacing = dp,
-                         .title = "strain_energy"};
+  lpm::SnapshotData data = lattice.snapshot(dp, "strain_energy");
   data.time = 12.5e-6;
   const std::string path = temp_png("viridis");
   const lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
-  const Decoded png = decode(path);
+  const Picture png = decode_png(path);
   fs::remove(path);
 
   CHECK(png.width == info.width);
@@ -240,15 +212,10 @@ TEST_CASE("snapshot: a signed field uses the diverging map, symmetric about zero
   lattice.value[0] = -3.0;
   lattice.value[1] = 0.0;
   lattice.value[2] = 1.0;
-  lpm::SnapshotData data{.x = lattice.x.data(),
-                         .n = lattice.n,
-                         .dim = 2,
-                         .value = lattice.value.data(),
-                         .spacing = dp,
-                         .title = "stress_xx"};
+  lpm::SnapshotData data = lattice.snapshot(dp, "stress_xx");
   const std::string path = temp_png("diverging");
   const lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
-  const Decoded png = decode(path);
+  const Picture png = decode_png(path);
   fs::remove(path);
 
   CHECK(info.colormap == lpm::ColorMap::Diverging);
@@ -276,18 +243,13 @@ TEST_CASE("snapshot: damage has the fixed range 0..1, and limits can be given") 
   const double dp = 1e-3;
   const Lattice2D lattice =
       make_lattice(10, 10, dp, 0.0, [](double x, double) { return x < 5e-3 ? 0.2 : 0.4; });
-  lpm::SnapshotData data{.x = lattice.x.data(),
-                         .n = lattice.n,
-                         .dim = 2,
-                         .value = lattice.value.data(),
-                         .spacing = dp,
-                         .title = "damage"};
+  lpm::SnapshotData data = lattice.snapshot(dp, "damage");
   const std::string path = temp_png("damage");
   lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
   CHECK(info.vmin == 0.0);
   CHECK(info.vmax == 1.0);
   CHECK(info.colormap == lpm::ColorMap::Sequential);
-  const Decoded png = decode(path);
+  const Picture png = decode_png(path);
   const auto [px, py] = info.pixel_of(lattice.x[0], lattice.x[1]);
   CHECK(png.at(px, py) == lpm::colormap_rgb(lpm::ColorMap::Sequential, 0.2));
   CHECK(info.unit == "");
@@ -356,7 +318,7 @@ TEST_CASE("snapshot: a 3D slice and a large lattice") {
                            .title = "displacement_x"};
     const std::string path = temp_png("slice");
     const lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
-    const Decoded png = decode(path);
+    const Picture png = decode_png(path);
     fs::remove(path);
     CHECK(info.cells_x == 30);
     CHECK(info.cells_y == 20);
@@ -368,15 +330,10 @@ TEST_CASE("snapshot: a 3D slice and a large lattice") {
   }
   SUBCASE("more cells than pixels wanted: one pixel per particle") {
     const Lattice2D lattice = make_lattice(2000, 4, 1e-3, 0.0, [](double x, double) { return x; });
-    lpm::SnapshotData data{.x = lattice.x.data(),
-                           .n = lattice.n,
-                           .dim = 2,
-                           .value = lattice.value.data(),
-                           .spacing = 1e-3,
-                           .title = "x"};
+    lpm::SnapshotData data = lattice.snapshot(1e-3, "x");
     const std::string path = temp_png("large");
     const lpm::SnapshotInfo info = lpm::write_png_snapshot(path, data);
-    const Decoded png = decode(path);
+    const Picture png = decode_png(path);
     fs::remove(path);
     CHECK(info.pixels_per_particle == 1);
     CHECK(png.width >= 2000);

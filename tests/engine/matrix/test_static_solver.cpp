@@ -37,6 +37,19 @@ constexpr double eps = std::numeric_limits<double>::epsilon();
 
 int voigt_of(int dim) { return dim == 2 ? 3 : 6; }
 
+// The message of the lpm::Error that solve_static must throw for this problem; the test stops
+// (FAIL) if it solves instead.
+std::string refusal(const Body& body, const StaticProblem& problem) {
+  try {
+    solve_static(body, assemble_operators(body), problem);
+  } catch (const Error& e) {
+    MESSAGE(e.what());
+    return e.what();
+  }
+  FAIL("expected lpm::Error");
+  return {};
+}
+
 // Engineering-shear Voigt strain of the displacement gradient H (u = H x).
 Eigen::VectorXd voigt_strain(const Eigen::MatrixXd& H) {
   if (H.rows() == 2) return Eigen::Vector3d(H(0, 0), H(1, 1), H(0, 1) + H(1, 0));
@@ -277,16 +290,10 @@ TEST_CASE("an unconstrained body is refused, naming the free rigid motions") {
     StaticProblem problem;
     problem.displacements.push_back({{7}, 0, 0.0, {}});
     problem.displacements.push_back({{7}, 1, 0.0, {}});
-    try {
-      solve_static(body, assemble_operators(body), problem);
-      FAIL("expected lpm::Error");
-    } catch (const Error& e) {
-      const std::string what = e.what();
-      MESSAGE(what);
-      CHECK(what.find("fix 2 of the 3 rigid-body modes") != std::string::npos);
-      // Particle 7 of the 6 x 5 block sits in cell (1, 1).
-      CHECK(what.find("rotation about z around the point (0.0015, 0.0015)") != std::string::npos);
-    }
+    const std::string what = refusal(body, problem);
+    CHECK(what.find("fix 2 of the 3 rigid-body modes") != std::string::npos);
+    // Particle 7 of the 6 x 5 block sits in cell (1, 1).
+    CHECK(what.find("rotation about z around the point (0.0015, 0.0015)") != std::string::npos);
   }
   SUBCASE("2D: u_x fixed on the left edge leaves translation y") {
     Body body = block_body(Model::PlaneStress, lpm::test::steel(), a, 6, 5);
@@ -301,15 +308,10 @@ TEST_CASE("an unconstrained body is refused, naming the free rigid motions") {
     StaticProblem problem;
     const auto line = particles_where(body.lattice(), [&](const double* x) { return x[1] < a && x[2] < a; });
     for (int axis = 0; axis < 3; ++axis) problem.displacements.push_back({line, axis, 0.0, {}});
-    try {
-      solve_static(body, assemble_operators(body), problem);
-      FAIL("expected lpm::Error");
-    } catch (const Error& e) {
-      const std::string what = e.what();
-      MESSAGE(what);
-      CHECK(what.find("fix 5 of the 6 rigid-body modes") != std::string::npos);
-      CHECK(what.find("rotation about x about the axis through (0.0025, 0.0005, 0.0005)") != std::string::npos);
-    }
+    const std::string what = refusal(body, problem);
+    CHECK(what.find("fix 5 of the 6 rigid-body modes") != std::string::npos);
+    CHECK(what.find("rotation about x about the axis through (0.0025, 0.0005, 0.0005)") !=
+          std::string::npos);
   }
 }
 
@@ -332,16 +334,10 @@ TEST_CASE("a loose particle or piece makes K_ff singular: lpm::Error names it") 
     body.lattice().cut_bonds({x0 - h, y0 + h}, {x0 - h, y0 - h});
     const auto counts = body.lattice().bond_counts();
     REQUIRE(std::count(counts.begin(), counts.end(), 0) == 1);
-    try {
-      solve_static(body, assemble_operators(body), clamp_left(body));
-      FAIL("expected lpm::Error");
-    } catch (const Error& e) {
-      const std::string what = e.what();
-      MESSAGE(what);
-      CHECK(what.find("singular") != std::string::npos);
-      CHECK(what.find("loose") != std::string::npos);
-      CHECK(what.find("at (0.0055, 0.0035)") != std::string::npos);  // the loose particle
-    }
+    const std::string what = refusal(body, clamp_left(body));
+    CHECK(what.find("singular") != std::string::npos);
+    CHECK(what.find("loose") != std::string::npos);
+    CHECK(what.find("at (0.0055, 0.0035)") != std::string::npos);  // the loose particle
   }
   SUBCASE("a piece cut off by a notch across the body") {
     Body body = block_body(Model::PlaneStress, lpm::test::concrete(), a, 10, 6);

@@ -22,10 +22,7 @@ namespace {
 
 constexpr double eps = std::numeric_limits<double>::epsilon();
 
-struct Case {
-  std::string name;
-  Body body;
-};
+using Case = lpm::test::NamedBody;
 
 // 2D with T < 0, T = 0 and T > 0, a notch, a removed corner, and 3D with T < 0 and T > 0.
 std::vector<Case> cases() {

@@ -20,21 +20,18 @@ using lpm::test::with_nu;
 
 namespace {
 
-struct Case {
-  std::string name;
-  Body body;
-};
+using Case = lpm::test::NamedBody;
 
 std::vector<Case> cases() {
   const double a = 1e-3;
+  Body notched = block_body(Model::PlaneStrain, lpm::test::steel(), a, 6, 6);
+  notched.lattice().cut_bonds({3 * a, -a}, {3 * a, 3.2 * a});
   std::vector<Case> out;
   out.push_back({"plane stress nu=0.2 (T<0)",
                  block_body(Model::PlaneStress, lpm::test::concrete(), a, 6, 5, 1, {0.02, 0.01, 0}, 0.01)});
   out.push_back({"plane stress nu=1/3 (T=0)",
                  block_body(Model::PlaneStress, with_nu(lpm::test::steel(), 1.0 / 3.0), a, 5, 5)});
-  out.push_back({"plane strain nu=0.3 (T>0), notched",
-                 block_body(Model::PlaneStrain, lpm::test::steel(), a, 6, 6)});
-  out.back().body.lattice().cut_bonds({3 * a, -a}, {3 * a, 3.2 * a});
+  out.push_back({"plane strain nu=0.3 (T>0), notched", std::move(notched)});
   out.push_back({"3D nu=0.2", block_body(Model::ThreeD, lpm::test::concrete(), a, 3, 3, 4, {0.0, 0.01, 0.0})});
   out.push_back({"3D nu=0.3", block_body(Model::ThreeD, lpm::test::steel(), a, 3, 4, 3)});
   return out;
@@ -91,16 +88,26 @@ double direct_energy(const Lattice& l, const Operators& ops, const Vec& u, const
   return W;
 }
 
-Eigen::MatrixXd dense_stiffness(InternalForce& force, Index dofs) {
-  Eigen::MatrixXd K(dofs, dofs);
-  Vec e = Vec::Zero(dofs), F(dofs);
-  for (Index k = 0; k < dofs; ++k) {
-    e[k] = 1.0;
-    force.compute(e, F);
-    K.col(k) = -F;
-    e[k] = 0.0;
+// dW/du by central differences of step h: the force should be its negative.
+Vec energy_gradient(InternalForce& force, const Vec& u, double h) {
+  Vec grad(u.size()), up = u, um = u;
+  for (Index k = 0; k < u.size(); ++k) {
+    up[k] = u[k] + h;
+    um[k] = u[k] - h;
+    grad[k] = (force.strain_energy(up) - force.strain_energy(um)) / (2 * h);
+    up[k] = um[k] = u[k];
   }
-  return K;
+  return grad;
+}
+
+// Every test runs on every case; CAPTURE names the case of a failing check.
+template <class Check>
+void for_each_case(Check&& check) {
+  for (auto& c : cases()) {
+    CAPTURE(c.name);
+    Operators ops = assemble_operators(c.body);
+    check(c, ops);
+  }
 }
 
 }  // namespace
@@ -109,9 +116,7 @@ TEST_SUITE("forces") {
 
 TEST_CASE("the matrix-form force equals Eq. 3 written bond by bond, with and without damage") {
   auto rng = lpm::test::seeded_rng(101);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case& c, const Operators& ops) {
     InternalForce force(ops);
     CHECK(force.nonlocal() == (ops.T != 0.0));
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
@@ -128,7 +133,7 @@ TEST_CASE("the matrix-form force equals Eq. 3 written bond by bond, with and wit
       // 1/2 u^T K u = -1/2 u . F (docs/theory.md §2).
       CHECK(force.strain_energy(u) == doctest::Approx(-0.5 * u.dot(F)).epsilon(1e-12));
     }
-  }
+  });
 }
 
 TEST_CASE("update_damage at the changed particles equals set_damage of the whole field, bit for bit") {
@@ -136,9 +141,7 @@ TEST_CASE("update_damage at the changed particles equals set_damage of the whole
   // force must not depend on which of the two paths set the damage. Exact: both form
   // D_I + D_J in the order of C^T's row.
   auto rng = lpm::test::seeded_rng(202);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
     InternalForce full(ops), incremental(ops);
     Arr D = Arr::Zero(ops.particles);
@@ -159,16 +162,14 @@ TEST_CASE("update_damage at the changed particles equals set_damage of the whole
       CHECK((F1 - F2).cwiseAbs().maxCoeff() == 0.0);
       CHECK(incremental.strain_energy(u) == full.strain_energy(u));
     }
-  }
+  });
 }
 
 TEST_CASE("F = -dW/du by central differences, undamaged and for frozen random damage") {
   // W is quadratic in u, so the central difference has no truncation error: only round-off
   // ~ eps_mach * W / h ~ eps_mach * n_bonds * |F| |u| / h, i.e. ~1e-13 |F| for h = |u|.
   auto rng = lpm::test::seeded_rng(202);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     InternalForce force(ops);
     const double U = 1e-6;
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -U, U);
@@ -179,18 +180,9 @@ TEST_CASE("F = -dW/du by central differences, undamaged and for frozen random da
       CHECK(force.damaged() == damaged);
       Vec F(ops.dofs);
       force.compute(u, F);
-      Vec grad(ops.dofs);
-      Vec up = u, um = u;
-      const double h = U;
-      for (Index k = 0; k < ops.dofs; ++k) {
-        up[k] = u[k] + h;
-        um[k] = u[k] - h;
-        grad[k] = (force.strain_energy(up) - force.strain_energy(um)) / (2 * h);
-        up[k] = um[k] = u[k];
-      }
-      CHECK(lpm::test::rel_diff(-grad, F) < 1e-9);
+      CHECK(lpm::test::rel_diff(-energy_gradient(force, u, U), F) < 1e-9);
     }
-  }
+  });
 }
 
 TEST_CASE("tension-only damage: Eq. 3 bond by bond, and F = -dW/du of its energy") {
@@ -200,9 +192,7 @@ TEST_CASE("tension-only damage: Eq. 3 bond by bond, and F = -dW/du of its energy
   // zero; h = 1e-4 |u| makes that rare for ~100 bonds, and the round-off is then
   // ~ eps_mach * n_bonds * |u| / h ~ 1e-10 |F|.
   auto rng = lpm::test::seeded_rng(303);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case& c, const Operators& ops) {
     InternalForce force(ops);
     force.set_tension_only(true);
     const double U = 1e-6;
@@ -216,16 +206,8 @@ TEST_CASE("tension-only damage: Eq. 3 bond by bond, and F = -dW/du of its energy
           doctest::Approx(direct_energy(c.body.lattice(), ops, u, D, true)).epsilon(1e-12));
     // It differs from damage on every bond: some random bonds are compressed.
     CHECK(lpm::test::rel_diff(F, direct_force(c.body.lattice(), ops, u, D, false)) > 1e-3);
-    Vec grad(ops.dofs), up = u, um = u;
-    const double h = 1e-4 * U;
-    for (Index k = 0; k < ops.dofs; ++k) {
-      up[k] = u[k] + h;
-      um[k] = u[k] - h;
-      grad[k] = (force.strain_energy(up) - force.strain_energy(um)) / (2 * h);
-      up[k] = um[k] = u[k];
-    }
-    CHECK(lpm::test::rel_diff(-grad, F) < 1e-7);
-  }
+    CHECK(lpm::test::rel_diff(-energy_gradient(force, u, 1e-4 * U), F) < 1e-7);
+  });
 }
 
 TEST_CASE("tension-only damage: a stretched body feels all the damage, a compressed one none") {
@@ -234,9 +216,7 @@ TEST_CASE("tension-only damage: a stretched body feels all the damage, a compres
   // answers with the undamaged force. Tolerance: the same terms, evaluated by differently
   // vectorised expressions (round-off of a few ulps).
   auto rng = lpm::test::seeded_rng(404);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case& c, const Operators& ops) {
     const Vec& X = c.body.lattice().reference_position();
     const Arr D = lpm::test::random_arr(ops.particles, rng, 0.0, 0.9);
     for (double eps : {1e-4, -1e-4}) {
@@ -259,7 +239,7 @@ TEST_CASE("tension-only damage: a stretched body feels all the damage, a compres
         CHECK(tension.strain_energy(u) == doctest::Approx(intact.strain_energy(u)).epsilon(1e-14));
       }
     }
-  }
+  });
 }
 
 TEST_CASE("K(D) is symmetric and positive semidefinite with only rigid zero modes") {
@@ -268,14 +248,13 @@ TEST_CASE("K(D) is symmetric and positive semidefinite with only rigid zero mode
   // 1e-10 lambda_max (round-off of K is ~1e-15 lambda_max; the smallest elastic mode of these
   // few-cell bodies is > 1e-3 lambda_max).
   auto rng = lpm::test::seeded_rng(303);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     InternalForce force(ops);
     for (bool damaged : {false, true}) {
       CAPTURE(damaged);
       force.set_damage(damaged ? lpm::test::random_arr(ops.particles, rng, 0.0, 0.9) : Arr::Zero(ops.particles));
-      const Eigen::MatrixXd K = dense_stiffness(force, ops.dofs);
+      const Eigen::MatrixXd K =
+          lpm::test::dense_stiffness(ops.dofs, [&](const Vec& e, Vec& F) { force.compute(e, F); });
       const double scale = K.cwiseAbs().maxCoeff();
       CHECK((K - K.transpose()).cwiseAbs().maxCoeff() <= 1e-14 * scale);
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (K + K.transpose()), Eigen::EigenvaluesOnly);
@@ -286,16 +265,14 @@ TEST_CASE("K(D) is symmetric and positive semidefinite with only rigid zero mode
       for (Index k = 0; k < lambda.size(); ++k) zero += std::abs(lambda[k]) < 1e-10 * lmax;
       CHECK(zero == (ops.dim == 2 ? 3 : 6));
     }
-  }
+  });
 }
 
 TEST_CASE("the net internal force vanishes for random damage fields") {
   // Eq. 3 is antisymmetric in I, J (f_IJ = f_JI, n_JI = -n_IJ), so sum F = 0 exactly in
   // exact arithmetic; in floating point to ~eps_mach * sum |F_I|.
   auto rng = lpm::test::seeded_rng(404);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     InternalForce force(ops);
     for (int trial = 0; trial < 5; ++trial) {
       force.set_damage(lpm::test::random_arr(ops.particles, rng, 0.0, 1.0));
@@ -311,15 +288,13 @@ TEST_CASE("the net internal force vanishes for random damage fields") {
         CHECK(std::abs(net) <= 1e-13 * scale);
       }
     }
-  }
+  });
 }
 
 TEST_CASE("rigid translations and linearised rotations give no force, at every particle") {
   auto rng = lpm::test::seeded_rng(505);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
+  for_each_case([&](Case& c, const Operators& ops) {
     const Lattice& l = c.body.lattice();
-    const Operators ops = assemble_operators(c.body);
     InternalForce force(ops);
     const int d = ops.dim;
     force.set_damage(lpm::test::random_arr(ops.particles, rng, 0.0, 0.9));
@@ -353,13 +328,11 @@ TEST_CASE("rigid translations and linearised rotations give no force, at every p
     // Tolerance: u ~ theta |X| with |X| up to ~0.02 m = 20 Dp; dl cancels to round-off
     // ~ eps_mach * 20 of the strain's dl.
     CHECK(lpm::test::max_abs(F) <= 1e-12 * scale);
-  }
+  });
 }
 
 TEST_CASE("full damage removes every force") {
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     InternalForce force(ops);
     force.set_damage(Arr::Ones(ops.particles));
     auto rng = lpm::test::seeded_rng(606);
@@ -368,15 +341,13 @@ TEST_CASE("full damage removes every force") {
     force.compute(u, F);
     CHECK(lpm::test::max_abs(F) == 0.0);  // every term carries a factor 1 - 1 = 0
     CHECK(force.strain_energy(u) == 0.0);
-  }
+  });
 }
 
 TEST_CASE("undamaged bond forces ignore the damage field") {
   // Eq. 18 uses f at D = 0.
   auto rng = lpm::test::seeded_rng(707);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    const Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, const Operators& ops) {
     InternalForce force(ops);
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
     Vec f_intact(ops.bonds), f_damaged(ops.bonds);
@@ -389,7 +360,7 @@ TEST_CASE("undamaged bond forces ignore the damage field") {
     Vec F(ops.dofs);
     intact.compute(u, F);
     CHECK(lpm::test::rel_diff(Vec(2.0 * (ops.Bt * f_intact)), F) < 1e-13);
-  }
+  });
 }
 
 TEST_CASE("f0 takes k by bond direction only where every bond's k is its direction's") {
@@ -397,9 +368,7 @@ TEST_CASE("f0 takes k by bond direction only where every bond's k is its directi
   // undamaged passes; f0 must be -k_b dl_b - T/2 (S_i + S_j) of each bond's own k_b (Eq. 3
   // at D = 0), bit for bit, and a body whose k is edited bond by bond keeps k itself.
   auto rng = lpm::test::seeded_rng(919);
-  for (auto& c : cases()) {
-    CAPTURE(c.name);
-    Operators ops = assemble_operators(c.body);
+  for_each_case([&](Case&, Operators& ops) {
     const Vec u = lpm::test::random_vec(ops.dofs, rng, -1e-6, 1e-6);
     for (int edited : {0, 1, 2}) {
       CAPTURE(edited);
@@ -419,7 +388,7 @@ TEST_CASE("f0 takes k by bond direction only where every bond's k is its directi
       }
       CHECK(differ == 0);
     }
-  }
+  });
 }
 
 }  // TEST_SUITE

@@ -73,6 +73,25 @@ bool crosses(const std::array<double, 3>& p0, const std::array<double, 3>& p1,
   return u > 0.0 && u < 1.0 && v > 0.0 && v < 1.0;
 }
 
+// cut, made from full by a cut that reported n cut bonds, lacks exactly the bonds of full
+// that is_cut(x_i, x_j) says cross the cut.
+template <class Crosses>
+void check_cut(const Lattice& full, const Lattice& cut, Index n, Crosses&& is_cut) {
+  const int d = full.dim();
+  auto expected = bond_cells(full);
+  const auto& X = full.reference_position();
+  Index crossing = 0;
+  for (const Bond& b : full.bonds())
+    if (is_cut(&X[d * b.i], &X[d * b.j])) {
+      ++crossing;
+      Cell ci = cell(full, b.i), cj = cell(full, b.j);
+      if (cj < ci) std::swap(ci, cj);
+      expected.erase({ci, cj});
+    }
+  CHECK(n == crossing);
+  CHECK(bond_cells(cut) == expected);
+}
+
 }  // namespace
 
 TEST_SUITE("lattice") {
@@ -294,18 +313,8 @@ TEST_CASE("cut_bonds agrees with an independent crossing test for random notches
     const std::array<double, 2> p{8 * a * unit(rng), 6 * a * unit(rng)}, q{8 * a * unit(rng), 6 * a * unit(rng)};
     Lattice cut = full;
     const Index n = cut.cut_bonds(p, q);
-    auto expected = bond_cells(full);
-    const auto& X = full.reference_position();
-    Index crossing = 0;
-    for (const Bond& b : full.bonds())
-      if (crosses(p, q, &X[2 * b.i], &X[2 * b.j])) {
-        ++crossing;
-        Cell ci = cell(full, b.i), cj = cell(full, b.j);
-        if (cj < ci) std::swap(ci, cj);
-        expected.erase({ci, cj});
-      }
-    CHECK(n == crossing);
-    CHECK(bond_cells(cut) == expected);
+    check_cut(full, cut, n,
+              [&](const double* xi, const double* xj) { return crosses(p, q, xi, xj); });
   }
   for (int trial = 0; trial < 10; ++trial) {
     CAPTURE(trial);
@@ -319,18 +328,8 @@ TEST_CASE("cut_bonds agrees with an independent crossing test for random notches
     const std::array<double, 3> c2{p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]};
     Lattice cut = full;
     const Index n = cut.cut_bonds(c0, c1, c2);
-    auto expected = bond_cells(full);
-    const auto& X = full.reference_position();
-    Index crossing = 0;
-    for (const Bond& b : full.bonds())
-      if (crosses(c0, c1, c2, &X[3 * b.i], &X[3 * b.j])) {
-        ++crossing;
-        Cell ci = cell(full, b.i), cj = cell(full, b.j);
-        if (cj < ci) std::swap(ci, cj);
-        expected.erase({ci, cj});
-      }
-    CHECK(n == crossing);
-    CHECK(bond_cells(cut) == expected);
+    check_cut(full, cut, n,
+              [&](const double* xi, const double* xj) { return crosses(c0, c1, c2, xi, xj); });
   }
 }
 

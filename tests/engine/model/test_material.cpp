@@ -256,18 +256,29 @@ TEST_CASE("invalid materials are refused with a message naming the value") {
   CHECK_NOTHROW(validate(concrete(true), Model::ThreeD));
   for (Model model : {Model::PlaneStress, Model::PlaneStrain, Model::ThreeD}) {
     CAPTURE(to_string(model));
-    Material m = steel(true);
-    m.E = -1234.5;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("-1234.5"), lpm::Error);
-    m.E = 0.0;
-    CHECK_THROWS_AS(validate(m, model), lpm::Error);
-    m.E = std::nan("");
-    CHECK_THROWS_AS(validate(m, model), lpm::Error);
+    // The constants that must be positive: a negative value is named, zero is refused too.
+    const struct {
+      const char* name;
+      void (*set)(Material&, double);
+      double negative;
+      const char* named;
+    } positive[] = {
+        {"E", [](Material& m, double v) { m.E = v; }, -1234.5, "-1234.5"},
+        {"rho", [](Material& m, double v) { m.rho = v; }, -7.25, "-7.25"},
+        {"strength", [](Material& m, double v) { m.strength = v; }, -3.75, "-3.75"},
+        {"fracture_energy", [](Material& m, double v) { m.fracture_energy = v; }, -2.125, "-2.125"},
+    };
+    for (const auto& constant : positive) {
+      CAPTURE(constant.name);
+      Material m = steel(true);
+      constant.set(m, constant.negative);
+      CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains(constant.named), lpm::Error);
+      constant.set(m, 0.0);
+      CHECK_THROWS_AS(validate(m, model), lpm::Error);
+    }
 
-    m = steel(true);
-    m.rho = -7.25;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("-7.25"), lpm::Error);
-    m.rho = 0.0;
+    Material m = steel(true);
+    m.E = std::nan("");
     CHECK_THROWS_AS(validate(m, model), lpm::Error);
 
     m = steel(true);
@@ -275,18 +286,6 @@ TEST_CASE("invalid materials are refused with a message naming the value") {
     CHECK_THROWS_AS(validate(m, model), lpm::Error);
     m.nu = -1.5;
     CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("-1.5"), lpm::Error);
-
-    m = steel(true);
-    m.strength = -3.75;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("-3.75"), lpm::Error);
-    m.strength = 0.0;
-    CHECK_THROWS_AS(validate(m, model), lpm::Error);
-
-    m = steel(true);
-    m.fracture_energy = -2.125;
-    CHECK_THROWS_WITH_AS(validate(m, model), doctest::Contains("-2.125"), lpm::Error);
-    m.fracture_energy = 0.0;
-    CHECK_THROWS_AS(validate(m, model), lpm::Error);
   }
   // Plane strain and 3D need -1 < nu < 1/2 (Table 1's T and C diverge at 1/2). Plane stress
   // is finite up to nu < 1; whether 1/2 < nu < 1 is allowed is a choice (material.hpp says
