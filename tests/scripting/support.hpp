@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../text_file.hpp"
 #include "scripting/interpreter.hpp"
 
 namespace lpm::test {
@@ -43,12 +44,7 @@ inline void write_file(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-inline std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+inline std::string read_file(const std::string& path) { return read_text(path); }
 
 inline std::string data_file(const std::string& name) {
   return std::string(LPM_SOURCE_DIR) + "/tests/scripting/data/" + name;
@@ -105,6 +101,21 @@ mat = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 3e6, Gf = 3.0}
 body = lpm.body{lattice = "square", spacing = 1e-3, box = {0, 0, 0.010, 0.005},
                 thickness = 0.01, material = mat}
 )lua";
+
+// An elastic 3D body `cube` of 1 mm cells over box ("x0, y0, z0, x1, y1, z1" [m]) of a
+// material `mat`, as two Lua statements.
+inline std::string small_cube(const std::string& box) {
+  return "mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}\n"
+         "cube = lpm.body{lattice = 'cubic', spacing = 1e-3, box = {" +
+         box + "}, material = mat}\n";
+}
+
+// small_cube with its lowest layer of cells along axis ("x", "y" or "z"), the set `face`,
+// moving at -1 m/s along that axis.
+inline std::string pushed_cube(const std::string& box, const std::string& axis) {
+  return small_cube(box) + "face = cube:point_set(function(x, y, z) return " + axis +
+         " < 1e-3 end)\ncube:velocity_bc(face, '" + axis + "', -1.0)\n";
+}
 
 struct Child {
   int status = -1;  // exit status

@@ -396,9 +396,7 @@ TEST_CASE("sim:energy and sim:momentum") {
 
 TEST_CASE("sim:energy of a 3D body has no per-depth values") {
   Interpreter lua;
-  run_ok(lua, R"lua(
-mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}
-cube = lpm.body{lattice = "cubic", spacing = 1e-3, box = {0, 0, 0, 0.003, 0.003, 0.003}, material = mat}
+  run_ok(lua, small_cube("0, 0, 0, 0.003, 0.003, 0.003") + R"lua(
 sim = lpm.simulation{body = cube}
 sim:set('velocity', function() return 1, 0, 0 end)
 e = sim:energy()
@@ -565,15 +563,8 @@ TEST_CASE("a body is frozen once a simulation uses it") {
 
 TEST_CASE("3D: fields, stress and precrack") {
   Interpreter lua;
-  run_ok(lua, R"lua(
-mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}
-cube = lpm.body{lattice = "cubic", spacing = 1e-3, box = {0, 0, 0, 0.004, 0.004, 0.004},
-                material = mat}
-bottom = cube:point_set(function(x, y, z) return z < 1e-3 end)
-cube:velocity_bc(bottom, "z", -1.0)
-sim = lpm.simulation{body = cube}
-sim:step(2)
-)lua");
+  run_ok(lua, pushed_cube("0, 0, 0, 0.004, 0.004, 0.004", "z") +
+                  "sim = lpm.simulation{body = cube} sim:step(2)");
   CHECK(eval(lua, "#sim:get('stress')") == 6 * 64);
   CHECK(eval(lua, "#sim:get('velocity')") == 3 * 64);
   CHECK(eval(lua, "sim:get('velocity')[3]") == -1.0);

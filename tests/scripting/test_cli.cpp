@@ -3,6 +3,14 @@
 
 using namespace lpm::test;
 
+namespace {
+// `lpm run` of a script, written to path, of kSmallBody (lines 1-4) followed by lines.
+Child run_after_small_body(const std::string& path, const std::string& lines) {
+  write_file(path, std::string(kSmallBody) + lines);
+  return run_lpm({"run", path});
+}
+}  // namespace
+
 TEST_CASE("lpm --help, --version and bad command lines") {
   Child c = run_lpm({"--help"});
   CHECK(c.status == 0);
@@ -66,13 +74,12 @@ TEST_CASE("lpm run: parameters, summary, threads, exit codes") {
 
 TEST_CASE("lpm run: a summary says why its NaN values are NaN") {
   TempDir dir;
-  const std::string script = dir / "nan.lua";
-  write_file(script, std::string(kSmallBody) +
-                         "sim = lpm.simulation{body = body}\n"
-                         "t = sim:crack_tracker{name = 'c', origin = {0, 0}, region = function() return true end}\n"
-                         "sim:step(2)\n"
-                         "sim:summary{initiation_time = t:initiation_time() or 0 / 0, steps = 2}\n");
-  const Child c = run_lpm({"run", script});
+  const Child c = run_after_small_body(
+      dir / "nan.lua",
+      "sim = lpm.simulation{body = body}\n"
+      "t = sim:crack_tracker{name = 'c', origin = {0, 0}, region = function() return true end}\n"
+      "sim:step(2)\n"
+      "sim:summary{initiation_time = t:initiation_time() or 0 / 0, steps = 2}\n");
   CHECK(c.status == 0);
   CHECK(contains(c.out, "  initiation_time = nan\n"));
   CHECK(contains(c.out, "(nan: initiation_time was not reached by t = "));
@@ -82,11 +89,10 @@ TEST_CASE("lpm run: a summary says why its NaN values are NaN") {
 TEST_CASE("lpm run: a predicate that returns a number warns once; error({}) has a position") {
   TempDir dir;
   const std::string script = dir / "pred.lua";
-  write_file(script, std::string(kSmallBody) +
-                         "local s = body:point_set(function(x, y) return 0 end)\n"
-                         "print(s:count())\n"
-                         "error({})\n");
-  const Child c = run_lpm({"run", script});
+  const Child c = run_after_small_body(script,
+                                       "local s = body:point_set(function(x, y) return 0 end)\n"
+                                       "print(s:count())\n"
+                                       "error({})\n");
   CHECK(c.status == 1);
   // Once, with the predicate's line, though it was called for every particle.
   CHECK(contains(c.err, "lpm: warning: " + script + ":5: the predicate returned 0, not a boolean"));

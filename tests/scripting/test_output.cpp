@@ -1,15 +1,15 @@
 // sim:output and sim:snapshot: the HDF5 file read back with the C API equals what the
 // simulation held when it was written, also for a run killed mid-way; snapshots decode.
-#include <png.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 
 #include <cmath>
 #include <cstdint>
-#include <cstring>
+#include <map>
 #include <set>
 
 #include "../h5_reader.hpp"
+#include "../png_reader.hpp"
 #include "engine/io/output_hdf5.hpp"
 #include "support.hpp"
 
@@ -30,25 +30,6 @@ std::vector<double> eval_array(Interpreter& lua, const std::string& expression) 
   return v;
 }
 
-struct Picture {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;
-};
-
-Picture decode_png(const std::string& path) {
-  png_image image;
-  std::memset(&image, 0, sizeof image);
-  image.version = PNG_IMAGE_VERSION;
-  REQUIRE_MESSAGE(png_image_begin_read_from_file(&image, path.c_str()), image.message);
-  image.format = PNG_FORMAT_RGB;
-  Picture p;
-  p.width = static_cast<int>(image.width);
-  p.height = static_cast<int>(image.height);
-  p.rgb.resize(PNG_IMAGE_SIZE(image));
-  REQUIRE_MESSAGE(png_image_finish_read(&image, nullptr, p.rgb.data(), 0, nullptr), image.message);
-  return p;
-}
-
 // Distinct colours, and the share of pixels that are not white.
 std::pair<std::size_t, double> colour_stats(const Picture& p) {
   std::set<std::uint32_t> colours;
@@ -67,7 +48,8 @@ TEST_CASE("output read back from HDF5 equals what was written") {
   TempDir dir;
   const std::string h5 = dir / "plate.h5";
   const std::string script = data_file("notched_plate.lua");
-  std::vector<double> reference, displacement, damage, stress, tip;
+  std::map<std::string, std::vector<double>> field;  // sim:get(name) at the end of the run
+  std::vector<double> tip;
   double time = 0, dt = 0, kinetic = 0, strain = 0, work = 0, length = 0, reaction = 0;
   double path_length = 0, speed_fit = 0;
   Index steps = 0, particles = 0;
@@ -78,10 +60,8 @@ TEST_CASE("output read back from HDF5 equals what was written") {
     Interpreter lua(options);
     std::string error;
     REQUIRE_MESSAGE(lua.run_file(script, &error), error);
-    reference = eval_array(lua, "sim:get('reference_position')");
-    displacement = eval_array(lua, "sim:get('displacement')");
-    damage = eval_array(lua, "sim:get('damage')");
-    stress = eval_array(lua, "sim:get('stress')");
+    for (const std::string name : {"reference_position", "displacement", "damage", "stress"})
+      field[name] = eval_array(lua, "sim:get('" + name + "')");
     tip = eval_array(lua, "crack:tip()");
     time = eval(lua, "sim.time");
     dt = eval(lua, "sim.dt");
@@ -115,7 +95,7 @@ TEST_CASE("output read back from HDF5 equals what was written") {
 
   // Reference positions, N x 2.
   CHECK(file.shape("/particles/reference_position") == std::vector<hsize_t>{hsize_t(particles), 2});
-  CHECK(file.values("/particles/reference_position") == reference);
+  CHECK(file.values("/particles/reference_position") == field["reference_position"]);
 
   // Series: rows every 10 steps (the default series_every = 10 dt) and one at the end of the
   // run: steps 0, 10, 20, 30, 37. Every column has that length.
@@ -149,9 +129,9 @@ TEST_CASE("output read back from HDF5 equals what was written") {
     CHECK(file.attribute(frame, "time") == Approx(frame_steps[k] * dt).epsilon(1e-12));
   }
   CHECK_FALSE(file.exists("/fields/5"));
-  CHECK(file.values("/fields/4/displacement") == displacement);
-  CHECK(file.values("/fields/4/damage") == damage);
-  CHECK(file.values("/fields/4/stress") == stress);
+  CHECK(file.values("/fields/4/displacement") == field["displacement"]);
+  CHECK(file.values("/fields/4/damage") == field["damage"]);
+  CHECK(file.values("/fields/4/stress") == field["stress"]);
   CHECK(file.shape("/fields/4/stress") == std::vector<hsize_t>{hsize_t(particles), 3});
   CHECK(file.shape("/fields/0/velocity") == std::vector<hsize_t>{hsize_t(particles), 2});
 
@@ -388,15 +368,8 @@ TEST_CASE("sim:snapshot writes a PNG that decodes and is not blank") {
                  "test:1: "));
 
   // 3D: the mid-plane slice.
-  run_ok(lua, R"lua(
-mat = lpm.material{E = 32e9, nu = 0.25, rho = 2450}
-cube = lpm.body{lattice = "cubic", spacing = 1e-3, box = {0, 0, 0, 0.006, 0.004, 0.005},
-                material = mat}
-left = cube:point_set(function(x, y, z) return x < 1e-3 end)
-cube:velocity_bc(left, "x", -1.0)
-sim3 = lpm.simulation{body = cube}
-sim3:step(3)
-)lua");
+  run_ok(lua, pushed_cube("0, 0, 0, 0.006, 0.004, 0.005", "x") +
+                  "sim3 = lpm.simulation{body = cube} sim3:step(3)");
   run_ok(lua, "i3 = sim3:snapshot{field = 'velocity', component = 'x', file = '" +
                   dir / "slice.png" + "'}");
   const Picture slice = decode_png(dir / "slice.png");

@@ -26,9 +26,13 @@
 #include <string>
 #include <vector>
 
+#include "../../text_file.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
+
+using lpm::test::read_text;
 
 // A word of a shell command: the checkout, the build and the runs may lie in a directory
 // whose path has spaces or quotes.
@@ -47,13 +51,6 @@ struct Result {
   std::string out, err;
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Runs `command` in dir (created afresh), with stdout and stderr captured.
 Result run_in(const fs::path& dir, const std::string& command) {
   fs::remove_all(dir);
@@ -65,8 +62,8 @@ Result run_in(const fs::path& dir, const std::string& command) {
   Result r;
   const int s = std::system(line.c_str());
   r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-  r.out = slurp(dir / "out.txt");
-  r.err = slurp(dir / "err.txt");
+  r.out = read_text(dir / "out.txt");
+  r.err = read_text(dir / "err.txt");
   return r;
 }
 
@@ -209,6 +206,32 @@ const char* const kStrip =
     "         body:point_set(function(x, y) return x > 0.039 end)\n"
     "end\n";
 
+// A 20 x 20 mm steel plate of 1 mm cells (`steel`, `body`): a script's first three lines.
+const char* const kSteelPlate =
+    "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
+    "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
+    "                      model = 'plane_stress', material = steel}\n";
+
+// text written to dir/name (dir created): the script's path as a shell word.
+std::string write_script(const fs::path& dir, const std::string& name, const std::string& text) {
+  fs::create_directories(dir);
+  std::ofstream f(dir / name);
+  f << text;
+  return q((dir / name).string());
+}
+
+// kStrip and then `lines`.
+std::string strip_script(const fs::path& dir, const std::string& name, const std::string& lines) {
+  return write_script(dir, name, kStrip + lines);
+}
+
+// run_in for a run that must succeed: the test stops there, showing its stderr, if it fails.
+Result must_run(const fs::path& dir, const std::string& command) {
+  const Result r = run_in(dir, command);
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  return r;
+}
+
 // The numbers a script printed, in order.
 std::vector<double> numbers(const std::string& out) {
   std::vector<double> v;
@@ -239,7 +262,7 @@ TEST_CASE("Kalthoff-Winkler at 1 mm on 2 and 4 processes: the serial run file, s
     INFO(n, " processes: ", r.err);
     REQUIRE(r.status == 0);
     check_same_file(kWork / "kw1" / "kw.h5", dir / "kw.h5");
-    CHECK(slurp(kWork / "kw1" / "kw.xmf") == slurp(dir / "kw.xmf"));
+    CHECK(read_text(kWork / "kw1" / "kw.xmf") == read_text(dir / "kw.xmf"));
     // Printed once, by rank 0, and the same as the serial run's.
     CHECK(summary_lines(r.out) == summary_lines(run_in(kWork / "kw1p", kLpm + " run " + kSource +
                                                        "/cases/kalthoff_winkler.lua dp=1e-3 out=kw.h5").out));
@@ -329,31 +352,27 @@ TEST_CASE("sim:solve_static on 2 and 3 processes (PETSc KSP) gives the serial CH
   // right. Why 1e-10 of the scales (the applied 20 N, the largest displacement): both are
   // direct factorisations of the same K_ff, agreeing to round-off times cond(K_ff), about
   // (L/Dp)^2 = 1.6e3: 1e-13 (tests/engine/distributed checks the engine's solve the same way).
-  const fs::path dir = kWork / "static";
-  fs::create_directories(dir);
-  {
-    std::ofstream f(dir / "static.lua");
-    f << kStrip << "local left, corner, right = edges()\n"
-         "local sim = lpm.simulation{body = body}\n"
-         "sim:set('damage', function(x, y) return math.abs(x - 0.020) < 1.5e-3 and 0.6 or 0 end)\n"
-         "local r = sim:solve_static{displacements = {{set = left, axis = 'x', name = 'left'},\n"
-         "  {set = corner, axis = 'y', name = 'corner'},\n"
-         "  {set = right, axis = 'y', value = function(x, y) return 1e-7 * y end, name = 'shear'}},\n"
-         "  tractions = {{set = right, axis = 'x', value = 1e6}}}\n"
-         "local u = sim:get('displacement')\n"
-         "local umax = 0\n"
-         "for i = 1, #u do umax = math.max(umax, math.abs(u[i])) end\n"
-         "print(string.format('%.17g %.17g %.17g %.3g %d %.17g %.17g %.17g', r.reactions.left,\n"
-         "  r.reactions.corner, r.reactions.shear, r.residual, r.constrained, r.applied[1], umax, u[#u - 1]))\n";
-  }
-  const Result serial =
-      run_in(kWork / "static1", kLpm + " -q run " + q((dir / "static.lua").string()));
-  REQUIRE_MESSAGE(serial.status == 0, serial.err);
-  const std::vector<double> a = numbers(serial.out);
+  const std::string script = strip_script(
+      kWork / "static", "static.lua",
+      "local left, corner, right = edges()\n"
+      "local sim = lpm.simulation{body = body}\n"
+      "sim:set('damage', function(x, y) return math.abs(x - 0.020) < 1.5e-3 and 0.6 or 0 end)\n"
+      "local r = sim:solve_static{displacements = {{set = left, axis = 'x', name = 'left'},\n"
+      "  {set = corner, axis = 'y', name = 'corner'},\n"
+      "  {set = right, axis = 'y', value = function(x, y) return 1e-7 * y end, name = 'shear'}},\n"
+      "  tractions = {{set = right, axis = 'x', value = 1e6}}}\n"
+      "local u = sim:get('displacement')\n"
+      "local umax = 0\n"
+      "for i = 1, #u do umax = math.max(umax, math.abs(u[i])) end\n"
+      "print(string.format('%.17g %.17g %.17g %.3g %d %.17g %.17g %.17g', r.reactions.left,\n"
+      "  r.reactions.corner, r.reactions.shear, r.residual, r.constrained, r.applied[1], umax, "
+      "u[#u - 1]))\n");
+  const std::vector<double> a =
+      numbers(must_run(kWork / "static1", kLpm + " -q run " + script).out);
   REQUIRE(a.size() == 8);
   for (int n : {2, 3}) {
-    const Result r = run_in(kWork / ("static" + std::to_string(n)),
-                            mpirun(n) + " -q run " + q((dir / "static.lua").string()));
+    const Result r =
+        run_in(kWork / ("static" + std::to_string(n)), mpirun(n) + " -q run " + script);
     INFO(n, " processes: ", r.out, r.err);
     REQUIRE(r.status == 0);
     const std::vector<double> b = numbers(r.out);  // printed once, by rank 0
@@ -371,28 +390,24 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
   // step 3). Why 1e-10 of the peak reaction: each iteration's solve agrees to ~1e-13
   // (the solve_static test), and the damage law maps stress differences smoothly; the
   // iteration counts, being integers, must be equal.
-  const fs::path dir = kWork / "quasi";
-  fs::create_directories(dir);
-  {
-    std::ofstream f(dir / "qs.lua");
-    f << kStrip << "body:precrack{from = {0.020, 0}, to = {0.020, 0.006}}\n"
-         "local left, corner, right = edges()\n"
-         "local sim = lpm.simulation{body = body}\n"
-         "local curve = sim:solve_quasi_static{displacements = {{set = left, axis = 'x'}, {set = corner, axis = 'y'},\n"
-         "  {set = right, axis = 'x', value = 8e-6, name = 'pull'}}, steps = 6, max_iterations = 30}\n"
-         "for k, r in ipairs(curve) do\n"
-         "  print(string.format('%.17g %d %d %.17g', r.reactions.pull, r.iterations, r.converged and 1 or 0, r.max_damage))\n"
-         "end\n"
-         "local D, s = sim:get('damage'), 0\n"
-         "for i = 1, #D do s = s + D[i] end\n"
-         "print(string.format('%.17g', s))\n";
-  }
-  const Result serial = run_in(kWork / "quasi1", kLpm + " -q run " + q((dir / "qs.lua").string()));
-  REQUIRE_MESSAGE(serial.status == 0, serial.err);
-  const Result two =
-      run_in(kWork / "quasi2", mpirun(2) + " -q run " + q((dir / "qs.lua").string()));
-  REQUIRE_MESSAGE(two.status == 0, two.err);
-  const std::vector<double> a = numbers(serial.out), b = numbers(two.out);
+  const std::string script = strip_script(
+      kWork / "quasi", "qs.lua",
+      "body:precrack{from = {0.020, 0}, to = {0.020, 0.006}}\n"
+      "local left, corner, right = edges()\n"
+      "local sim = lpm.simulation{body = body}\n"
+      "local curve = sim:solve_quasi_static{displacements = {{set = left, axis = 'x'}, "
+      "{set = corner, axis = 'y'},\n"
+      "  {set = right, axis = 'x', value = 8e-6, name = 'pull'}}, steps = 6, max_iterations = 30}\n"
+      "for k, r in ipairs(curve) do\n"
+      "  print(string.format('%.17g %d %d %.17g', r.reactions.pull, r.iterations, "
+      "r.converged and 1 or 0, r.max_damage))\n"
+      "end\n"
+      "local D, s = sim:get('damage'), 0\n"
+      "for i = 1, #D do s = s + D[i] end\n"
+      "print(string.format('%.17g', s))\n");
+  const std::vector<double> a = numbers(must_run(kWork / "quasi1", kLpm + " -q run " + script).out);
+  const std::vector<double> b =
+      numbers(must_run(kWork / "quasi2", mpirun(2) + " -q run " + script).out);
   REQUIRE(a.size() == 6 * 4 + 1);
   REQUIRE(b.size() == a.size());
   double peak = 0;
@@ -410,26 +425,20 @@ TEST_CASE("sim:solve_quasi_static on 2 processes: the serial load steps, iterati
 }
 
 TEST_CASE("under mpirun: rank 0's summary values in the file, and a collected simulation's file closes cleanly") {
-  const fs::path dir = kWork / "collect";
-  fs::create_directories(dir);
-  {
-    std::ofstream f(dir / "collect.lua");
-    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
-         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
-         "                      model = 'plane_stress', material = steel}\n"
-         "do  -- unreferenced after this block: Lua may collect it at any moment, on any process\n"
-         "  local first = lpm.simulation{body = body}\n"
-         "  first:output{file = 'first.h5', every = 1e-6}\n"
-         "  first:run{t_end = 2e-6}\n"
-         "  first:summary{who = string.rep('x', 1 + 40 * lpm.rank), n = lpm.rank}\n"
-         "end\n"
-         "if lpm.rank == 0 then collectgarbage() end  -- rank 0 alone collects it\n"
-         "local second = lpm.simulation{body = body}\n"
-         "second:output{file = 'second.h5', every = 1e-6}\n"
-         "second:run{t_end = 4e-6}\n";
-  }
-  const Result r = run_in(kWork / "collect2", "timeout 120 " + mpirun(2) + " -q run " +
-                                                  q((dir / "collect.lua").string()));
+  const std::string script = write_script(
+      kWork / "collect", "collect.lua",
+      std::string(kSteelPlate) +
+          "do  -- unreferenced after this block: Lua may collect it at any moment, on any process\n"
+          "  local first = lpm.simulation{body = body}\n"
+          "  first:output{file = 'first.h5', every = 1e-6}\n"
+          "  first:run{t_end = 2e-6}\n"
+          "  first:summary{who = string.rep('x', 1 + 40 * lpm.rank), n = lpm.rank}\n"
+          "end\n"
+          "if lpm.rank == 0 then collectgarbage() end  -- rank 0 alone collects it\n"
+          "local second = lpm.simulation{body = body}\n"
+          "second:output{file = 'second.h5', every = 1e-6}\n"
+          "second:run{t_end = 4e-6}\n");
+  const Result r = run_in(kWork / "collect2", "timeout 120 " + mpirun(2) + " -q run " + script);
   REQUIRE_MESSAGE(r.status == 0, r.err);
   const Contents first = read_file(kWork / "collect2" / "first.h5");
   CHECK(first.text.at("/summary@who") == "x");       // rank 0's, as printed
@@ -582,7 +591,8 @@ TEST_CASE(
     CHECK(r.out == serial.out);
     // Rank 0 draws the pictures from the values gathered on it alone: the serial bytes.
     for (const char* png : {"v2.png", "v3.png"})
-      CHECK(slurp(kWork / ("bands" + std::to_string(n)) / png) == slurp(kWork / "bands1" / png));
+      CHECK(read_text(kWork / ("bands" + std::to_string(n)) / png) ==
+            read_text(kWork / "bands1" / png));
   }
   // Fewer layers than processes, and bands that removed different particles: every process
   // stops with the message, and the run exits normally with status 1.
@@ -603,17 +613,13 @@ TEST_CASE("a Lua error ends the run on every process with its message") {
   fs::create_directories(dir);
   {
     std::ofstream one(dir / "one.lua");
-    one << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
-           "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
-           "                      model = 'plane_stress', material = steel}\n"
-           "if lpm.rank == lpm.processes - 1 then error('only the last process fails') end\n"
+    one << kSteelPlate
+        << "if lpm.rank == lpm.processes - 1 then error('only the last process fails') end\n"
            "local sim = lpm.simulation{body = body}\n"  // the others wait here, collectively
            "sim:run{t_end = 1e-6}\n";
     std::ofstream all(dir / "all.lua");
-    all << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
-           "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
-           "                      model = 'plane_stress', material = steel}\n"
-           "local sim = lpm.simulation{body = body}\n"
+    all << kSteelPlate
+        << "local sim = lpm.simulation{body = body}\n"
            "sim:run{t_end = 1e-6}\n"
            "error('every process fails here')\n";
   }
@@ -642,23 +648,24 @@ TEST_CASE("a failure of rank 0's own part of the run file ends every process wit
   fs::create_directories(dir);
   const auto script = [&](const std::string& name, const fs::path& file, const std::string& after_output) {
     std::ofstream f(dir / name);
-    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
-         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
-         "                      model = 'plane_stress', material = steel}\n"
-         "local sim = lpm.simulation{body = body}\n"
+    f << kSteelPlate
+      << "local sim = lpm.simulation{body = body}\n"
          "local ok, err = pcall(function()\n"
-         "  sim:output{file = '" << file.string() << "', every = 1e-6}\n"
-      << after_output << "  sim:run{t_end = 3e-6}\n"
+         "  sim:output{file = '"
+      << file.string() << "', every = 1e-6}\n"
+      << after_output
+      << "  sim:run{t_end = 3e-6}\n"
          "end)\n"
-         "if not ok then local f = assert(io.open('caught_' .. lpm.rank, 'w')); f:write(err); f:close() end\n"
+         "if not ok then local f = assert(io.open('caught_' .. lpm.rank, 'w')); f:write(err); "
+         "f:close() end\n"
          "error(err, 0)\n";
   };
   // Each process leaves the error that reached it in a file (only rank 0 prints): one left
   // waiting in a collective would not, and would be ended by MPI_Abort, whose banner Open MPI
   // does not always print.
   const auto every_process_caught = [](const fs::path& run_dir, const std::string& what) {
-    return slurp(run_dir / "caught_0").find(what) != std::string::npos &&
-           slurp(run_dir / "caught_1").find(what) != std::string::npos;
+    return read_text(run_dir / "caught_0").find(what) != std::string::npos &&
+           read_text(run_dir / "caught_1").find(what) != std::string::npos;
   };
   // Another run holds the file: this test process keeps its lock (file_lock.hpp).
   const fs::path held = dir / "held.h5";
@@ -711,11 +718,7 @@ TEST_CASE("a collective call made on some processes only is reported by name, no
   fs::create_directories(dir);
   const auto script = [&](const std::string& name, const std::string& body) {
     std::ofstream f(dir / name);
-    f << "local steel = lpm.material{E = 190e9, nu = 0.3, rho = 8000}\n"
-         "local body = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},\n"
-         "                      model = 'plane_stress', material = steel}\n"
-         "local sim = lpm.simulation{body = body}\n"
-      << body;
+    f << kSteelPlate << "local sim = lpm.simulation{body = body}\n" << body;
   };
   const auto run = [&](const std::string& name, int n, const std::string& env = "") {
     return run_in(kWork / ("collective_" + name), env + " timeout 60 " + mpirun(n) + " -q run " +
