@@ -171,6 +171,13 @@ class ChainStepper {
           w_.segment(i, n) = intact_.segment(i, n) * S_.segment(i, n).array();
         });
       mulCt(damaged_ ? w_ : S_, f_);
+    }
+    bond_forces(k, T);
+    mulBt(f_, F);
+  }
+  // f = -2 k dl - T f, where f holds C^T of the (weighted) S on entry; f = -2 k dl for T = 0.
+  void bond_forces(const Vec& k, double T) {
+    if (T != 0.0) {
       for_chunks(ops_.bonds, [&](Index i, Index n) {
         f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
       });
@@ -179,7 +186,6 @@ class ChainStepper {
         f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
       });
     }
-    mulBt(f_, F);
   }
   // f0 from dl (and S = C dl) already computed.
   void undamaged_from_dl() {
@@ -262,14 +268,8 @@ class ChainStepper {
       } else {
         mulCt(S_, f_);
       }
-      for_chunks(ops_.bonds, [&](Index i, Index n) {
-        f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - T * f_.segment(i, n);
-      });
-    } else {
-      for_chunks(ops_.bonds, [&](Index i, Index n) {
-        f_.segment(i, n) = -2.0 * k.segment(i, n).cwiseProduct(dl_.segment(i, n));
-      });
     }
+    bond_forces(k, T);
     mulBt(f_, F_);
   }
 

@@ -426,6 +426,19 @@ def plot_convergence(conv, png):
     return True
 
 
+def cheapest(goal, ok, describe, otherwise):
+    """The bullet naming the fastest of the runs ok that meet goal, described by describe(run)."""
+    if not ok:
+        return f"- **{goal}**: {otherwise}"
+    return f"- **{goal}**: cheapest " + describe(min(ok, key=lambda r: r["seconds"]))
+
+
+def figure(plot, rows, docs_dir, png, alt):
+    """Draws rows with plot into docs_dir/png; the Markdown line that shows it on a page in docs_dir."""
+    plot(rows, os.path.join(docs_dir, png))
+    return f"![{alt}]({png})\n"
+
+
 def performance_md(rows, docs_dir, command):
     by = lambda k: [r for r in rows if r.get("kind") == k]
     mach = (by("machine") or [{}])[0]
@@ -788,14 +801,12 @@ def performance_md(rows, docs_dir, command):
     conv = by("convergence")
     md.append("## Run time against error\n")
     if conv:
-        png = os.path.join(docs_dir, "performance_convergence.png")
-        plot_convergence(conv, png)
         md.append("Problem (bench/lpm_bench_convergence.cpp): the fundamental longitudinal mode of a free–free "
                   "1D-strain column, 2D plane-stress steel with ν = 0.3, L = W = 0.1 m, every particle's y velocity "
                   "held at 0, started from u_x = A cos(πx/L). Closed form f = c_l/(2L), c_l = √(E/(ρ(1−ν²))) = "
                   "5108.7 m/s, the model's longitudinal speed. The frequency is fitted to the zero crossings of the "
                   "left end's mean displacement over 4 periods. Run time on 1 thread, median of the repetitions.\n")
-        md.append("![error against run time](performance_convergence.png)\n")
+        md.append(figure(plot_convergence, conv, docs_dir, "performance_convergence.png", "error against run time"))
         crow = []
         for r in sorted(conv, key=lambda r: (r["aspect"], r["cells"], r["dt_safety"])):
             crow.append([r["cells"], fmt(r["aspect"]), r["dt_safety"], f"{r['particles']:,}", r["steps"],
@@ -804,13 +815,11 @@ def performance_md(rows, docs_dir, command):
         md.append("")
         square = [r for r in conv if r["aspect"] == 1]
         for tol in (1e-2, 1e-3):
-            ok = [r for r in square if abs(r["rel_error"]) <= tol]
-            if ok:
-                b = min(ok, key=lambda r: r["seconds"])
-                md.append(f"- **{100 * tol:g}%**: cheapest setting L/Dp = {b['cells']} (Dp = {1e3 * b['Dp']:.3g} mm), "
-                          f"dt = {b['dt_safety']} Dp/c_l: error {100 * b['rel_error']:+.3f}% in {fmt(b['seconds'])} s.")
-            else:
-                md.append(f"- **{100 * tol:g}%**: not reached by the square column in this sweep.")
+            md.append(cheapest(f"{100 * tol:g}%", [r for r in square if abs(r["rel_error"]) <= tol],
+                               lambda b: f"setting L/Dp = {b['cells']} (Dp = {1e3 * b['Dp']:.3g} mm), "
+                                         f"dt = {b['dt_safety']} Dp/c_l: error {100 * b['rel_error']:+.3f}% in "
+                                         f"{fmt(b['seconds'])} s.",
+                               "not reached by the square column in this sweep."))
         md.append("")
     kw = [r for r in by("kalthoff") if "summary" in r]
     kws = by("kalthoff_skipped")
@@ -819,8 +828,6 @@ def performance_md(rows, docs_dir, command):
         return r.get("damage_at", "step_end")
     md.append("### Kalthoff–Winkler\n")
     if kw:
-        png = os.path.join(docs_dir, "performance_kalthoff.png")
-        plot_kalthoff(kw, png)
         md.append("`lpm run cases/kalthoff_winkler.lua dp=… dt_safety=… damage_at=…` (90 µs, 2 threads, wall time of the "
                   "whole run including set-up and output), with the case's default regularisation (`energy`: a "
                   "straight band dissipates G_f per unit area, docs/theory.md §5). Errors against the paper's "
@@ -829,7 +836,8 @@ def performance_md(rows, docs_dir, command):
                   "from the next coarser Dp. *damage at*: "
                   "`step_end` is the paper's order (Fig. 4, the default), `midpoint` evaluates the damage at "
                   "u_{m+1/2} inside the force phase (`damage_at = 'midpoint'`).\n")
-        md.append("![Kalthoff-Winkler error against run time](performance_kalthoff.png)\n")
+        md.append(figure(plot_kalthoff, kw, docs_dir, "performance_kalthoff.png",
+                         "Kalthoff-Winkler error against run time"))
         extra = sorted({(at_of(r), r["command"]) for r in kw if r.get("command") and r["command"] != mach.get("command")})
         for at, cmd in extra:
             md.append(f"Rows with damage at {at} were measured in a separate run, on the same machine: `{cmd}`.\n")
@@ -867,13 +875,10 @@ def performance_md(rows, docs_dir, command):
                 if v is None:
                     return math.inf
                 return abs(v - ref) if unit == "abs" else abs(v - ref) / ref
-            ok = [r for r in kw if err(r) <= tol]
-            if ok:
-                b = min(ok, key=lambda r: r["seconds"])
-                md.append(f"- **{name}**: cheapest Dp = {b['Dp'] * 1e3:g} mm, dt = {b['dt_safety']} Dp/c_l, damage at {at_of(b)}, "
-                          f"{fmt(b['seconds'])} s.")
-            else:
-                md.append(f"- **{name}**: not reached by any setting of this sweep.")
+            md.append(cheapest(name, [r for r in kw if err(r) <= tol],
+                               lambda b: f"Dp = {b['Dp'] * 1e3:g} mm, dt = {b['dt_safety']} Dp/c_l, damage at "
+                                         f"{at_of(b)}, {fmt(b['seconds'])} s.",
+                               "not reached by any setting of this sweep."))
         md.append("")
     else:
         md.append("Not measured in this run: " + (kws[0]["reason"] if kws else "section not run") +
