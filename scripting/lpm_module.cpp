@@ -176,12 +176,9 @@ int lpm_wave_speeds(lua_State* L) {
   }
   const WaveSpeeds w = wave_speeds(m, model);
   lua_createtable(L, 0, 3);
-  lua_pushnumber(L, w.longitudinal);
-  lua_setfield(L, -2, "longitudinal");
-  lua_pushnumber(L, w.shear);
-  lua_setfield(L, -2, "shear");
-  lua_pushnumber(L, w.rayleigh);
-  lua_setfield(L, -2, "rayleigh");
+  set_number(L, "longitudinal", w.longitudinal);
+  set_number(L, "shear", w.shear);
+  set_number(L, "rayleigh", w.rayleigh);
   return 1;
 }
 

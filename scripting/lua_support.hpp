@@ -175,6 +175,20 @@ std::vector<double> read_numbers(lua_State* L, int index, int arg, const std::st
 // Pushes a new array table of the values (1-based).
 void push_array(lua_State* L, const double* values, Index n);
 
+// t[key] = value for the table on top of the stack (a result table's fields).
+inline void set_number(lua_State* L, const char* key, double value) {
+  lua_pushnumber(L, value);
+  lua_setfield(L, -2, key);
+}
+inline void set_integer(lua_State* L, const char* key, lua_Integer value) {
+  lua_pushinteger(L, value);
+  lua_setfield(L, -2, key);
+}
+inline void set_string(lua_State* L, const char* key, const std::string& value) {
+  lua_pushstring(L, value.c_str());
+  lua_setfield(L, -2, key);
+}
+
 // The start of a handle's __index(self, key) with its method table as upvalue 1: pushes the
 // method named key, or nil for a key that is not a string, and returns true; returns false
 // (stack unchanged) for a string key that names no method, i.e. a property to look up.

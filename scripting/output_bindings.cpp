@@ -464,16 +464,11 @@ int sim_snapshot(lua_State* L) {
     info.vmax = figures[3];
   }
   lua_createtable(L, 0, 5);
-  lua_pushstring(L, file.c_str());
-  lua_setfield(L, -2, "file");
-  lua_pushinteger(L, info.width);
-  lua_setfield(L, -2, "width");
-  lua_pushinteger(L, info.height);
-  lua_setfield(L, -2, "height");
-  lua_pushnumber(L, info.vmin);
-  lua_setfield(L, -2, "vmin");
-  lua_pushnumber(L, info.vmax);
-  lua_setfield(L, -2, "vmax");
+  set_string(L, "file", file);
+  set_integer(L, "width", info.width);
+  set_integer(L, "height", info.height);
+  set_number(L, "vmin", info.vmin);
+  set_number(L, "vmax", info.vmax);
   return 1;
 }
 

@@ -7,20 +7,27 @@
 
 namespace lpm {
 
-Vec whole_field(const Simulation& sim, const Vec& local, int width) {
+namespace {
+// The owners' rows of a part's field through the halo's gather (the field itself serially).
+template <class Gather>
+Vec gathered(const Simulation& sim, const Vec& local, int width, Gather gather) {
   const Halo* halo = sim.halo();
   if (!halo) return local;
-  const std::vector<double> all =
-      halo->all_gather(local.data() + halo->owned_begin() * width, width);
+  const std::vector<double> all = gather(*halo, local.data() + halo->owned_begin() * width);
   return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
+}
+}  // namespace
+
+Vec whole_field(const Simulation& sim, const Vec& local, int width) {
+  return gathered(sim, local, width, [width](const Halo& h, const double* owned) {
+    return h.all_gather(owned, width);
+  });
 }
 
 Vec root_field(const Simulation& sim, const Vec& local, int width) {
-  const Halo* halo = sim.halo();
-  if (!halo) return local;
-  const std::vector<double> all =
-      halo->gather_on_root(local.data() + halo->owned_begin() * width, width);
-  return Eigen::Map<const Vec>(all.data(), static_cast<Index>(all.size()));
+  return gathered(sim, local, width, [width](const Halo& h, const double* owned) {
+    return h.gather_on_root(owned, width);
+  });
 }
 
 Vec part_field(const Simulation& sim, const Vec& whole, int width) {
