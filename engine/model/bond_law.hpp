@@ -24,6 +24,12 @@ struct Eq3 {
     return std::fma(-a * k, dl, -(t * ct));
   }
   static double local_force(double a, double k, double dl) { return -a * (k * dl); }  // T = 0
+  // The general operators' pass (C^T not as bond ends): ct = (C^T s)_b formed beforehand, over
+  // Eigen arrays, unfused as that vector expression has always been rounded.
+  template <class K, class D, class S>
+  static auto force_of_sums(double a, const K& k, const D& dl, double t, const S& ct) {
+    return -a * (k * dl) - t * ct;
+  }
   template <class K, class D>
   static auto bond_energy(const K& k, const D& dl) {
     return k * (dl * dl);

@@ -268,7 +268,8 @@ void InternalForce::bond_forces(const Vec& k, double a, const Vec& s, double t, 
   }
   multiply_Ct(s, out);
   for_chunks(ops_.bonds, [&](Index i, Index n) {
-    out.segment(i, n) = -a * k.segment(i, n).cwiseProduct(dl_.segment(i, n)) - t * out.segment(i, n);
+    out.segment(i, n).array() = Eq3::force_of_sums(
+        a, k.segment(i, n).array(), dl_.segment(i, n).array(), t, out.segment(i, n).array());
   });
 }
 
