@@ -256,6 +256,8 @@ int sim_energy(lua_State* L) {
   set("strain", e.strain);
   set("external_work", e.external_work);
   set("dissipated_balance", balance);
+  set("potential", e.potential);  // the force terms' energy (contact's included)
+  if (sim.contact()) set("contact", e.contact);
   if (sim.dim() == 2) {
     const double depth = sim.body().thickness();
     set("depth", depth);
@@ -418,12 +420,47 @@ SimulationRef check_simulation(lua_State* L, int arg, bool distributed) {
   return SimulationRef{*h.sim, h.body_id, h.body(), h.set_sizes};
 }
 
+namespace {
+// contact = true (the defaults), false, or {distance = [m], stiffness_factor = } (either may
+// be left out).
+std::optional<ContactOptions> read_contact(lua_State* L, const Options& o) {
+  std::optional<ContactOptions> contact;
+  const int type = o.push("contact");
+  if (type == LUA_TBOOLEAN) {
+    if (lua_toboolean(L, -1)) contact = ContactOptions{};
+  } else if (type == LUA_TTABLE) {
+    ContactOptions c;
+    const int t = lua_gettop(L);
+    lua_pushnil(L);
+    while (lua_next(L, t) != 0) {
+      const std::string key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+      const bool number = lua_type(L, -1) == LUA_TNUMBER;
+      if ((key == "distance" || key == "stiffness_factor") && !number)
+        o.fail("contact", "its field '" + key + "' must be a number, got " + type_name(L, -1));
+      if (key == "distance")
+        c.distance = lua_tonumber(L, -1);
+      else if (key == "stiffness_factor")
+        c.stiffness_factor = lua_tonumber(L, -1);
+      else
+        o.fail("contact", "unknown field '" + key + "' (expected 'distance', 'stiffness_factor')");
+      lua_pop(L, 1);
+    }
+    contact = c;
+  } else if (type != LUA_TNIL) {
+    o.fail("contact", "true, false or a table {distance =, stiffness_factor =} expected, got " +
+                          type_name(L, -1));
+  }
+  lua_pop(L, 1);
+  return contact;
+}
+}  // namespace
+
 int lpm_simulation(lua_State* L) {
   enter_collective(L, "lpm.simulation");
   const Options o(L, 1,
                   {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
                    "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
-                   "allow_unstable_dt", "damage_criterion", "bond_law"});
+                   "allow_unstable_dt", "damage_criterion", "bond_law", "contact"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -459,6 +496,7 @@ int lpm_simulation(lua_State* L) {
   if (auto c = o.opt_string("damage_criterion")) options.damage_criterion = *c;
   if (auto b = o.opt_string("bond_law")) options.bond_law = *b;
   if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
+  options.contact = read_contact(L, o);
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(std::isfinite(*c) && *c >= 1 && std::floor(*c) == *c))
       o.fail("stability_check_every", "a whole number of steps >= 1 expected");

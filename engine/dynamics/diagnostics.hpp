@@ -15,6 +15,7 @@ struct Energies {
   double strain = 0.0;         // 1/2 u^T K(D) u
   double external_work = 0.0;  // by tractions and prescribed velocities, since t = 0
   double potential = 0.0;      // of the force terms that hold energy (ForceTerm::energy)
+  double contact = 0.0;        // contact's part of it (engine/dynamics/contact.hpp)
   // The energy balance: what the boundaries put in and the body no longer holds as kinetic,
   // elastic or a force term's energy. With the secant damage of Eq. 3 (unloading to the
   // origin) that is the energy damage dissipated, all of it (process zones with D < 0.95

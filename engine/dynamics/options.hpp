@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/core/types.hpp"
+#include "engine/dynamics/contact.hpp"
 #include "engine/dynamics/force_term.hpp"
 #include "engine/model/band_cell.hpp"
 #include "engine/model/body.hpp"
@@ -67,6 +68,9 @@ struct SimulationOptions {
   // Force terms beyond the bonds' and the body's tractions (engine/dynamics/force_term.hpp),
   // each built once for the body and stepped as a phase after the forces, in this order.
   std::vector<ForceTermFactory> force_terms;
+  // Contact within the body (engine/dynamics/contact.hpp): off unless given; its phase runs
+  // after the tractions', before the terms of force_terms. Serial runs only for now.
+  std::optional<ContactOptions> contact;
   // Distributed runs: the step's ghost exchanges run while the bonds between owned particles
   // are done (InternalForce::compute_overlapped). The same bits either way; off only to
   // measure what the overlap gains (bench/lpm_bench_distributed.cpp, docs/scaling.md).

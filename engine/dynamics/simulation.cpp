@@ -129,7 +129,18 @@ double Simulation::H_S() const { return damage_law_ ? damage_law_->H_S() : std::
 // in lambda (ForceTerm::stiffness_bound), so dt_limit_ is the limit of the sum. A bad bound
 // is refused on every process together (the halo's maximum of the terms' verdicts).
 void Simulation::add_force_terms() {
-  for (const auto& make : options_.force_terms) {
+  std::vector<ForceTermFactory> makers;
+  if (options_.contact) {
+    LPM_REQUIRE(!halo_, "contact is not built for distributed runs yet: run it on one process");
+    makers.push_back([this](const Body& body, const Operators& ops) {
+      auto c =
+          std::make_unique<Contact>(body, ops, D_, *options_.contact, options_.tension_only_damage);
+      contact_ = c.get();
+      return c;
+    });
+  }
+  makers.insert(makers.end(), options_.force_terms.begin(), options_.force_terms.end());
+  for (const auto& make : makers) {
     LPM_REQUIRE(static_cast<bool>(make), "a force term's factory is empty");
     terms_.push_back(make(body_, ops_));
     LPM_REQUIRE(terms_.back() != nullptr, "a force term's factory returned none");
@@ -348,6 +359,7 @@ void Simulation::damage_from_f0() {
   }
   count = exchange_damage(count);  // collective: every process, every step
   if (count > 0) force_.update_damage(D_, changed_.data(), count);
+  if (count > 0 && contact_) contact_->damage_changed();
   changed_count_ = count;  // what the crack trackers look at (CrackTracker::update)
   agree_on_damaged();
 }
@@ -514,6 +526,7 @@ void Simulation::set_damage(const Arr& D) {
     for (Index i = 0; i < D_.size(); ++i)
       sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
   force_.set_damage(D_);
+  if (contact_) contact_->damage_changed();
   damaged_everywhere_ = false;
   agree_on_damaged();
   for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
@@ -534,6 +547,7 @@ Energies Simulation::energy() {
   e.strain = part[1];
   e.external_work = part[2];
   e.potential = part[3];
+  if (contact_) e.contact = contact_->energy(u_);
   return e;
 }
 

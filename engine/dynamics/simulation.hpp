@@ -69,6 +69,7 @@ class Simulation {
   // another process's values is collective: all processes call it in the same order.
   Simulation(Body body, SimulationOptions options, std::shared_ptr<const Halo> halo);
   const Halo* halo() const { return halo_.get(); }
+  const Contact* contact() const { return contact_; }  // null unless options.contact
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
@@ -304,6 +305,7 @@ class Simulation {
   // The force terms after the bonds': the tractions (when the body has some), then
   // options_.force_terms' in order.
   std::vector<std::unique_ptr<ForceTerm>> terms_;
+  Contact* contact_ = nullptr;   // among terms_ when options_.contact
   double term_stiffness_ = 0.0;  // the sum of their stiffness bounds (the whole body's)
   double external_work_ = 0.0;
 

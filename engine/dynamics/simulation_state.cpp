@@ -118,6 +118,7 @@ void Simulation::restore_local(const SimulationState& s) {
   // The damaged stiffness from D: the same sums, in the same order, as the step's
   // incremental update (InternalForce::update_damage), so the next force is the same.
   force_.set_damage(D_);
+  if (contact_) contact_->damage_changed();
   damaged_everywhere_ = false;
   agree_on_damaged();
   for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
@@ -326,6 +327,10 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
     // The force terms beyond the tractions (which the boundary part covers), by name.
     for (std::size_t i = traction_groups_.empty() ? 0 : 1; i < terms_.size(); ++i)
       p.whole.text(terms_[i]->name());
+    if (contact_) {  // and contact's distance and stiffness
+      p.whole.value(contact_->distance());
+      p.whole.value(contact_->stiffness());
+    }
     if (!no_damage_.empty())
       for (Index q = ph.begin; q < ph.end; ++q)
         if (no_damage_[q]) p.item(ph.global(q));  // the no-damage zones

@@ -127,6 +127,8 @@ void RunOutput::declare_series(Simulation& sim, const std::vector<ReactionProbe>
   file_.add_series("strain_energy", 1, "J");
   file_.add_series("external_work", 1, "J");
   file_.add_series("dissipated_energy", 1, "J/m");
+  contact_ = sim.contact() != nullptr;
+  if (contact_) file_.add_series("contact_energy", 1, "J");
   trackers_ = sim.crack_tracker_count();
   for (int k = 0; k < trackers_; ++k) {
     const std::string base = "crack/" + sim.crack_tracker(k).name();
@@ -176,6 +178,7 @@ void RunOutput::write_row(Simulation& sim, const std::vector<ReactionProbe>& rea
   row_[c++] = e.strain;
   row_[c++] = e.external_work;
   row_[c++] = dissipated_energy(sim);
+  if (contact_) row_[c++] = e.contact;
   for (int k = 0; k < trackers_; ++k) {
     CrackTracker& t = sim.crack_tracker(k);
     for (int a = 0; a < dim; ++a) row_[c++] = t.tip()[a];

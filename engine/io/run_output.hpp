@@ -94,6 +94,7 @@ class RunOutput {
   long row_k_ = 0, frame_k_ = 0;         // samples taken since start
   Index last_row_step_ = -1;
   int trackers_ = 0;
+  bool contact_ = false;  // a contact_energy column
   std::size_t reactions_ = 0;
   std::vector<double> row_;
 };

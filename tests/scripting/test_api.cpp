@@ -571,3 +571,30 @@ TEST_CASE("3D: fields, stress and precrack") {
   CHECK(eval(lua, "#sim:momentum()") == 3);
   CHECK(eval_string(lua, "sim.damage_enabled") == "false");  // no strength: elastic
 }
+
+TEST_CASE("lpm.simulation{contact = ...}: on with defaults or given values; energy().contact") {
+  Interpreter lua;
+  run_ok(lua, std::string(kSmallBody) +
+                  "body:precrack{from = {-0.001, 0.003}, to = {0.011, 0.003}}\n"
+                  "plain = lpm.simulation{body = body, damage = false}\n"
+                  "sim = lpm.simulation{body = body, damage = false, contact = true}\n"
+                  "soft = lpm.simulation{body = body, damage = false,\n"
+                  "                      contact = {distance = 0.8e-3, stiffness_factor = 0.5}}\n"
+                  "sim:run{t_end = 2e-6}\n"
+                  "e = sim:energy()");
+  // Contact's stiffness enters the stable step (docs/theory.md §8); a softer one less.
+  CHECK(eval(lua, "sim.dt_limit") < eval(lua, "plain.dt_limit"));
+  CHECK(eval(lua, "soft.dt_limit") > eval(lua, "sim.dt_limit"));
+  CHECK(eval(lua, "e.contact") == 0.0);  // nothing touches yet: the faces are Dp apart
+  CHECK(eval(lua, "e.potential") == 0.0);
+  CHECK(eval_string(lua, "plain:energy().contact") == "nil");
+  // Bad values name the field and the script line.
+  std::string error = run_error(lua, "lpm.simulation{body = body, contact = 3}");
+  CHECK(contains(error, "test:1: "));
+  CHECK(contains(error, "field 'contact': true, false or a table"));
+  error = run_error(lua, "lpm.simulation{body = body, contact = {distanse = 1e-4}}");
+  CHECK(contains(error, "unknown field 'distanse'"));
+  error = run_error(lua, "lpm.simulation{body = body, contact = {distance = 2e-3}}");
+  CHECK(contains(error, "test:1: "));
+  CHECK(contains(error, "contact distance must lie in (0, Dp"));
+}
