@@ -525,6 +525,12 @@ void Simulation::set_damage(const Arr& D) {
   if (damage_law_)
     for (Index i = 0; i < D_.size(); ++i)
       sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
+  damage_replaced();
+}
+
+void Simulation::damage_replaced() {
+  // The damaged stiffness from D: the same sums, in the same order, as the step's
+  // incremental update (InternalForce::update_damage), so the next force is the same.
   force_.set_damage(D_);
   if (contact_) contact_->damage_changed();
   damaged_everywhere_ = false;

@@ -236,6 +236,9 @@ class Simulation {
   // Tension-only damage in a distributed run: once any part is damaged, every part's force
   // takes the damaged kernel, as the serial run does (InternalForce::mark_damaged).
   void agree_on_damaged();
+  // D was set whole (set_damage, a restore): the damaged stiffness, contact's pairs, the
+  // trackers and the cached fields follow it.
+  void damage_replaced();
   // The exchange the step goes through: the distributed run's halo, or the identity.
   const Halo& exchange() const { return halo_ ? *halo_ : serial_; }
   Index owned_begin() const { return exchange().owned_begin(); }

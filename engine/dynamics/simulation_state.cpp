@@ -115,14 +115,7 @@ void Simulation::restore_local(const SimulationState& s) {
     g.force = s.boundary[i++];
   }
   for (auto& g : traction_groups_) g.current = s.boundary[i++];
-  // The damaged stiffness from D: the same sums, in the same order, as the step's
-  // incremental update (InternalForce::update_damage), so the next force is the same.
-  force_.set_damage(D_);
-  if (contact_) contact_->damage_changed();
-  damaged_everywhere_ = false;
-  agree_on_damaged();
-  for (auto& t : trackers_) t.rescan();  // D changed outside the damage phase's list
-  mark_stale();
+  damage_replaced();
 }
 
 namespace {
