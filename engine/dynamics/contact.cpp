@@ -91,16 +91,20 @@ void Contact::rebuild(const Vec& u) {
   // Cells of at least d_c + skin, and not more of them than a few per candidate (far-flung
   // particles would otherwise ask for a grid of empty cells).
   const double reach = d_ + skin_;
+  for (int a = 0; a < dim_; ++a)
+    LPM_REQUIRE(std::isfinite(hi[a] - lo[a]),
+                "contact: a particle's position is not finite (the run has blown up)");
   double h = reach;
   Index cells[3] = {1, 1, 1}, total = 1;
-  for (;;) {
-    total = 1;
-    for (int a = 0; a < dim_; ++a) {
-      cells[a] = static_cast<Index>(std::floor((hi[a] - lo[a]) / h)) + 1;
-      total *= cells[a];
-    }
-    if (total <= 8 * n + 64) break;
+  for (;;) {  // counted in doubles, so that no count overflows before h is large enough
+    double count = 1.0;
+    for (int a = 0; a < dim_; ++a) count *= std::floor((hi[a] - lo[a]) / h) + 1.0;
+    if (count <= static_cast<double>(8 * n + 64)) break;
     h *= 2.0;
+  }
+  for (int a = 0; a < dim_; ++a) {
+    cells[a] = static_cast<Index>(std::floor((hi[a] - lo[a]) / h)) + 1;
+    total *= cells[a];
   }
   cell_of_.resize(static_cast<std::size_t>(n));
   cell_start_.assign(static_cast<std::size_t>(total + 1), 0);

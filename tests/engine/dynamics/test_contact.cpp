@@ -164,6 +164,18 @@ TEST_SUITE("contact") {
     o.contact->distance.reset();
     o.contact->stiffness_factor = 0.0;
     CHECK_THROWS_WITH_AS(Simulation(cut_plate(), o), doctest::Contains("stiffness_factor"), Error);
+    // A far-flung particle (a blow-up's first steps) neither hangs the cell list, which
+    // coarsens its cells to a few per candidate, nor overflows its counts (the sanitizer
+    // build runs this too); the step may end in the stability check's error.
+    Simulation far(cut_plate(), options(true));
+    Vec u = Vec::Zero(far.displacement().size());
+    u[0] = 1e300;
+    far.set_displacement(u);
+    try {
+      far.step();
+    } catch (const Error&) {
+    }
+    CHECK(far.contact()->rebuilds() == 1);
   }
 
   TEST_CASE("contact: a restart mid-bounce continues bit for bit") {
