@@ -26,7 +26,6 @@ Contact::Contact(const Body& body, const Operators& ops, const Arr& damage,
   LPM_REQUIRE(max_contacts_ >= 1, "contact max_contacts must be at least 1, got ", max_contacts_);
   count_.assign(static_cast<std::size_t>(ops.particles), 0);
   skin_ = kContactSkin * a;
-  mass_ = ops.mass;
   // A particle with fewer bonds than the lattice gives one (8 in 2D, 18 in 3D) lies on a free
   // surface or a notch face.
   const Index full = dim_ == 2 ? 8 : 18;
@@ -37,7 +36,7 @@ Contact::Contact(const Body& body, const Operators& ops, const Arr& damage,
 
 double Contact::stiffness_bound() const {
   const double geometric = (1.0 - kContactClosest) / kContactClosest;  // f / (r k_c) at the closest
-  return 2.0 * (1.0 + geometric) * max_contacts_ * k_ / mass_;
+  return 2.0 * (1.0 + geometric) * max_contacts_ * k_ / ops_.mass;
 }
 
 bool Contact::carries_load(Index I, Index J) const {
@@ -164,6 +163,7 @@ void Contact::rebuild(const Vec& u) {
       pairs_.push_back(J);
     }
   }
+  touched_.reserve(pairs_.size());  // add() then never grows it inside a step
 }
 
 template <class Pair>
@@ -186,6 +186,7 @@ void Contact::for_each_touching(const Vec& u, Pair&& pair) const {
 void Contact::add(const Vec& u_half, double t_half, Vec& F) {
   if (needs_rebuild(u_half)) rebuild(u_half);
   Index touching = 0, crowded = -1, deepest = -1;
+  touched_.clear();  // the particles whose count_ this add raised
   for_each_touching(u_half, [&](Index I, Index J, double r, const double* e) {
     const double f = k_ * (d_ - r);  // pushes J away from I along e
     for (int a = 0; a < dim_; ++a) {
@@ -193,16 +194,17 @@ void Contact::add(const Vec& u_half, double t_half, Vec& F) {
       F[J * dim_ + a] += f * e[a];
     }
     ++touching;
-    if (++count_[I] > max_contacts_) crowded = I;
-    if (++count_[J] > max_contacts_) crowded = J;
+    for (Index P : {I, J})
+      if (count_[P]++ == 0) touched_.push_back(P);
     if (r < kContactClosest * d_) deepest = I;
   });
   touching_ = touching;
   int most = 0;
-  for_each_touching(u_half, [&](Index I, Index J, double, const double*) {
-    most = std::max({most, count_[I], count_[J]});
-    count_[I] = count_[J] = 0;
-  });
+  for (Index P : touched_) {
+    if (count_[P] > most) most = count_[P];
+    if (count_[P] > max_contacts_) crowded = P;
+    count_[P] = 0;
+  }
   if (crowded >= 0)
     throw Error(detail::concat(
         "contact at t = ", t_half, " s: particle ", crowded, " touches ", most,

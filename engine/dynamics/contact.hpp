@@ -62,9 +62,10 @@ class Contact final : public ForceTerm {
   const Arr& D_;
   const Vec& X_;  // reference positions
   int dim_;
-  double d_ = 0.0, k_ = 0.0, skin_ = 0.0, mass_ = 0.0;
+  double d_ = 0.0, k_ = 0.0, skin_ = 0.0;
   int max_contacts_ = 0;
   std::vector<int> count_;  // contacts per particle in this add (zero between adds)
+  std::vector<Index> touched_;  // the particles with a contact in this add
   bool compression_bonds_;
   std::vector<unsigned char> surface_;  // 1: a bond is missing (a free surface, a notch face)
   std::vector<Index> candidates_;

@@ -389,7 +389,6 @@ void Simulation::update_ghost_displacement() { exchange().update_ghosts(u_.data(
 
 Index Simulation::exchange_damage(Index count) {
   const Index begin = owned_begin(), end = owned_end(), N = ops_.particles;
-  if (begin == 0 && end == N) return count;  // no ghosts
   std::size_t g = 0;
   for (Index I = 0; I < begin; ++I) ghost_D_[g++] = D_[I];
   for (Index I = end; I < N; ++I) ghost_D_[g++] = D_[I];
@@ -543,23 +542,28 @@ Energies Simulation::energy() {
   // Each process's share, summed.
   const int dim = ops_.dim;
   update_ghost_displacement();
+  double contact = 0.0;
   double part[4] = {
       0.5 * ops_.mass *
           v_.segment(owned_begin() * dim, (owned_end() - owned_begin()) * dim).squaredNorm(),
-      strain_energy(), external_work_, term_energy()};
+      strain_energy(), external_work_, term_energy(&contact)};
   exchange().sum(part, 4);
   Energies e;
   e.kinetic = part[0];
   e.strain = part[1];
   e.external_work = part[2];
   e.potential = part[3];
-  if (contact_) e.contact = contact_->energy(u_);
+  e.contact = contact;  // contact is serial only: no sum over processes
   return e;
 }
 
-double Simulation::term_energy() const {
+double Simulation::term_energy(double* contact) const {
   double E = 0.0;
-  for (const auto& t : terms_) E += t->energy(u_);
+  for (const auto& t : terms_) {
+    const double e = t->energy(u_);
+    if (t.get() == contact_) *contact = e;
+    E += e;
+  }
   return E;
 }
 

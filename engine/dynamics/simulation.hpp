@@ -227,7 +227,8 @@ class Simulation {
   void boundary_work();
   void apply_velocity_values();
   double strain_energy();  // this process's share; elongations_fresh_ saves a B u
-  double term_energy() const;  // the force terms' potential energy, this process's share
+  // The force terms' potential energy, this process's share; contact's part in *contact.
+  double term_energy(double* contact) const;
   void mark_stale() { force_fresh_ = stress_fresh_ = elongations_fresh_ = f0_fresh_ = false; }
   // Distributed runs: u's ghosts from their owners (before a product at u_); the changed
   // ghosts' damage after the owners updated it, appended to changed_ from `count` on.

@@ -55,8 +55,7 @@ double smallest_gap(const Simulation& sim) {
   return gap;
 }
 
-double held(const Simulation& sim_const) {  // kinetic + strain + contact energy
-  Simulation& sim = const_cast<Simulation&>(sim_const);
+double held(Simulation& sim) {  // kinetic + strain + contact energy
   const Energies e = sim.energy();
   return e.kinetic + e.strain + e.potential;
 }
