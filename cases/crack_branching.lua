@@ -48,9 +48,17 @@ Summary:
   dissipated_energy_balance    (W_ext − K − U) per unit depth: all damage [J/m]
   symmetry_error               mirror mismatch of the damage about y = 20 mm
   initiation_time              first fully damaged particle of the upper tracker [s]
+  branch_length_ratio          the shorter branch's resampled path over the longer's at the
+                               end, the common stem excluded (NaN without branching)
+
+The run ends with a table of its reference quantities (docs/benchmarks.md §2;
+cases/lib/reference.lua): the branching point, the balance's dissipated energy at 80 µs, both
+branches grown (ratio at least 0.8) and the tip speed below 0.6 c_R, and the line
+'crack_branching: N of M reference quantities in band'.
 ]]
 
 local analysis = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/analysis.lua")
+local reference = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/reference.lua")
 local options = dofile((debug.getinfo(1, "S").source:match("^@(.*[/\\])") or "") .. "lib/options.lua")
 
 local dp    = lpm.param("dp", 0.5e-3)
@@ -127,4 +135,21 @@ summary.dissipated_energy_eq12 = concrete.Gf * (up:length() + low:length() - L_s
 summary.dissipated_energy_balance = sim:energy().dissipated_balance_per_depth          -- J/m
 summary.symmetry_error = analysis.mirror_mismatch(sim, 2, yc, dp)
 summary.initiation_time = up:initiation_time() or 0 / 0
+-- Both branches are measured from the branching point; a lagging branch that arrested is
+-- short however long the leader runs.
+local L_up, L_low = up:path_length() - P_stem, low:path_length() - P_stem
+summary.branch_length_ratio = branched and math.min(L_up, L_low) / math.max(L_up, L_low) or 0 / 0
 sim:summary(summary)
+
+-- The reference values and bands of docs/benchmarks.md §2 (phase field, Mandal et al. 2020,
+-- and the paper's 0.6 c_R with c_R = 2119 m/s of that literature).
+local t_ref = math.abs(t_end - 80e-6) <= 1e-9 and "at 80 us" or
+              string.format("at 80 us (this run ends at %.4g us)", t_end * 1e6)
+reference.report("crack_branching", {
+  {"branching x [mm]", summary.branching_x * 1e3, "about 65 (phase field)", 60, 70},
+  {"branching time [us]", summary.branching_time * 1e6, "31-34 (phase field)", 28, 40},
+  {"U_d, energy balance [J/m]", summary.dissipated_energy_balance, "0.34-0.39 " .. t_ref, 0.34, 0.39},
+  {"branch length ratio", summary.branch_length_ratio, "1 (symmetric branches)", 0.8, 1},
+  {"max tip speed [m/s]", up:initiation_time() and summary.max_tip_speed or 0 / 0,
+   "below 0.6 c_R = 1271", nil, 0.6 * 2119},
+})

@@ -339,9 +339,10 @@ struct PartsQuasiStatic::Impl {
 
 PartsQuasiStatic::PartsQuasiStatic(Simulation& sim, const StaticProblem& problem,
                                    const QuasiStaticOptions& options)
-    : impl_(new Impl{
-          sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim),
-                                     *sim.damage_law(), part_problem(sim, problem), options)}) {
+    : impl_(new Impl{sim, PartQuasiStaticSolver(sim.body(), sim.operators(), petsc_halo(sim),
+                                                *sim.damage_law(), part_problem(sim, problem),
+                                                options, sim.oriented_H_S())}) {
+  impl_->solver.set_crack_normals(sim.crack_normal());
   impl_->solver.set_damage(sim.damage());
 }
 
@@ -350,7 +351,10 @@ PartsQuasiStatic::~PartsQuasiStatic() = default;
 LoadStepReport PartsQuasiStatic::step(double load_factor) {
   const PartLoadStep r = impl_->solver.step(load_factor);
   impl_->sim.set_displacement(impl_->solver.displacement());
-  impl_->sim.set_damage(impl_->solver.damage());
+  if (impl_->sim.oriented_H_S())
+    impl_->sim.set_damage(impl_->solver.damage(), impl_->solver.crack_normals());
+  else
+    impl_->sim.set_damage(impl_->solver.damage());
   impl_->constrained = r.solution.constrained;
   LoadStepReport out;
   out.load_factor = r.load_factor;

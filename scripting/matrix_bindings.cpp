@@ -568,11 +568,6 @@ int sim_solve_quasi_static(lua_State* L) {
         "sim:solve_quasi_static: tension_only_damage makes the secant stiffness depend on the "
         "sign of each bond's elongation; the quasi-static solver's K(D) weakens every damaged "
         "bond. Use a simulation without tension_only_damage for matrix-form solves");
-  if (sim.h_s_choice() == HSChoice::Isotropic)
-    throw lpm::Error(
-        "sim:solve_quasi_static does not take regularization = 'isotropic' yet (its damage "
-        "update has one H_S for every particle, not one per crack normal); use 'energy' for "
-        "quasi-static solves");
   if (sim.options().damage_criterion != "rankine")
     throw lpm::Error(
         "sim:solve_quasi_static takes the Rankine criterion only (its damage update "
@@ -597,7 +592,9 @@ int sim_solve_quasi_static(lua_State* L) {
   if (sim.halo()) {
     parts = std::make_unique<PartsQuasiStatic>(sim, p.problem, options);
   } else {
-    serial = std::make_unique<QuasiStaticSolver>(sim.body(), sim.operators(), *sim.damage_law(), p.problem, options);
+    serial = std::make_unique<QuasiStaticSolver>(sim.body(), sim.operators(), *sim.damage_law(),
+                                                 p.problem, options, sim.oriented_H_S());
+    serial->set_crack_normals(sim.crack_normal());
     serial->set_damage(sim.damage());
   }
   const double area = s.body.particle_area();
@@ -612,7 +609,10 @@ int sim_solve_quasi_static(lua_State* L) {
     } else {
       r = serial->step(factors[k]);
       sim.set_displacement(serial->displacement());
-      sim.set_damage(serial->damage());
+      if (sim.oriented_H_S())
+        sim.set_damage(serial->damage(), serial->crack_normals());
+      else
+        sim.set_damage(serial->damage());
       constrained = static_cast<Index>(r.solution.constrained.size());
     }
     push_load_step(L, r, p, area, constrained);

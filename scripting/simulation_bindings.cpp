@@ -366,6 +366,8 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.H_S());
   else if (key == "H_S_diagonal" && sim.damage_enabled() && !std::isnan(sim.H_S_diagonal()))
     lua_pushnumber(L, sim.H_S_diagonal());
+  else if (key == "H_S_face" && sim.damage_enabled() && !std::isnan(sim.H_S_face()))
+    lua_pushnumber(L, sim.H_S_face());
   else if (key == "regularization" && sim.damage_enabled())
     lua_pushstring(L, sim.regularization().c_str());
   else if (key == "tension_only_damage" && sim.damage_enabled())
@@ -570,6 +572,7 @@ void register_simulation(lua_State* L) {
                   "lstar",
                   "H_S",
                   "H_S_diagonal",
+                  "H_S_face",
                   "regularization",
                   "tension_only_damage",
                   "damage_criterion",

@@ -2,7 +2,7 @@
 
 For each benchmark material at the spacings its cases use, a small body's simulation is made
 with the chosen regularisation and its H_S printed to 17 digits (`isotropic`: the axis value
-and the lattice diagonal's, sim.H_S_diagonal; 3D is left out there) with the CPU seconds the
+and the lattice diagonal's, sim.H_S_diagonal, and in 3D the (110) planes', sim.H_S_face) with the CPU seconds the
 simulation's set-up took (the band-cell roots; os.clock, this process).
 
   lpm --threads 1 run tools/regularization_table.lua                       # 'energy'
@@ -25,7 +25,7 @@ local cases = {
 }
 for _, c in ipairs(cases) do
   local name, dp, model = c[1], c[2], c[3]
-  if (only == nil or name == only) and not (reg == "isotropic" and model == "3d") then
+  if only == nil or name == only then
     local threeD = model == "3d"
     local body = lpm.body{lattice = threeD and "cubic" or "square", spacing = dp,
                           box = threeD and {0, 0, 0, 6 * dp, 6 * dp, 6 * dp} or {0, 0, 6 * dp, 6 * dp},
@@ -33,8 +33,9 @@ for _, c in ipairs(cases) do
                           material = lpm.material(M[name])}
     local t0 = os.clock()
     local sim = lpm.simulation{body = body, damage = true, regularization = reg}
-    print(string.format("%-10s %-8g %-12s H_S %.17g  diagonal %s  %.3f s CPU", name, dp, model,
-      sim.H_S, sim.H_S_diagonal and string.format("%.17g", sim.H_S_diagonal) or "-",
+    local function value(v) return v and string.format("%.17g", v) or "-" end
+    print(string.format("%-10s %-8g %-12s H_S %.17g  diagonal %s%s  %.3f s CPU", name, dp, model,
+      sim.H_S, value(sim.H_S_diagonal), sim.H_S_face and "  face " .. value(sim.H_S_face) or "",
       os.clock() - t0))
   end
 end

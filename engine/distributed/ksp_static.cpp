@@ -216,12 +216,13 @@ PartStaticSolution solve_static_part(const Body& part, const Operators& ops, con
 
 PartQuasiStaticSolver::PartQuasiStaticSolver(const Body& part, const Operators& ops,
                                              const PetscHalo& halo, const DamageLaw& law,
-                                             StaticProblem problem, QuasiStaticOptions options)
+                                             StaticProblem problem, QuasiStaticOptions options,
+                                             const OrientedH_S* oriented)
     : part_(part),
       ops_(ops),
       halo_(halo),
       problem_(std::move(problem)),
-      damage_(ops, law, options, &halo),
+      damage_(ops, law, options, &halo, oriented),
       u_(Vec::Zero(ops.dofs)) {}
 
 PartQuasiStaticSolver::~PartQuasiStaticSolver() = default;

@@ -46,12 +46,17 @@ struct PartLoadStep {
 class PartQuasiStaticSolver {
  public:
   // ops (with the CSR B), halo and law must outlive it; problem's particles are the part's.
+  // oriented: regularization "isotropic" (DamageIteration); it must outlive this.
   PartQuasiStaticSolver(const Body& part, const Operators& ops, const PetscHalo& halo,
-                        const DamageLaw& law, StaticProblem problem, QuasiStaticOptions options = {});
+                        const DamageLaw& law, StaticProblem problem,
+                        QuasiStaticOptions options = {}, const OrientedH_S* oriented = nullptr);
   ~PartQuasiStaticSolver();
   // The part's damage (ghosts too; collective: refused on every process when any part's is
   // not in [0, 1]); the history follows it.
   void set_damage(const Arr& D);
+  // The part's crack normals ("isotropic"; DamageIteration::set_crack_normals).
+  void set_crack_normals(const Vec& normals) { damage_.set_crack_normals(normals); }
+  const Vec& crack_normals() const { return damage_.crack_normals(); }
   PartLoadStep step(double load_factor);
   const Arr& damage() const { return damage_.damage(); }
   const Vec& displacement() const { return u_; }

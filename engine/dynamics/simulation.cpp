@@ -522,9 +522,24 @@ void Simulation::set_damage(const Arr& D) {
   D_ = D;
   exchange().update_ghosts(D_.data(), 1);  // the owners' values
   if (damage_law_)
-    for (Index i = 0; i < D_.size(); ++i)
-      sigma_t_[i] = std::max(sigma_t_[i], damage_law_->history_for(D_[i]));
+    for (Index i = 0; i < D_.size(); ++i) {
+      // "isotropic": a particle with a normal keeps D under its own H_S.
+      const double h = oriented_H_S_ && has_crack_normal(i)
+                           ? damage_law_->history_for(D_[i], H_particle_[i])
+                           : damage_law_->history_for(D_[i]);
+      sigma_t_[i] = std::max(sigma_t_[i], h);
+    }
   damage_replaced();
+}
+
+void Simulation::set_damage(const Arr& D, const Vec& crack_normals) {
+  LPM_REQUIRE(crack_normals.size() == crack_normal_.size(), "crack normals have ",
+              crack_normals.size(), " entries, expected ", crack_normal_.size());
+  crack_normal_ = crack_normals;
+  if (oriented_H_S_)
+    for (Index I = 0; I < ops_.particles; ++I)
+      H_particle_[I] = has_crack_normal(I) ? (*oriented_H_S_)(&crack_normal_[I * ops_.dim]) : 0.0;
+  set_damage(D);
 }
 
 void Simulation::damage_replaced() {

@@ -95,12 +95,16 @@ class Simulation {
   // How H_S was chosen: "energy", "isotropic", "paper", "lstar" or "H_S" (a user value);
   // empty without damage. lstar() is the l* of Eq. 10 that gives H_S (NaN without damage);
   // with "isotropic", H_S() is the value along a lattice axis and H_S_diagonal() the one
-  // along the lattice diagonal (NaN otherwise), each particle's lying between them.
+  // along the lattice diagonal (NaN otherwise), each particle's lying between them; in 3D
+  // H_S_face() is the (110) planes' value (NaN otherwise).
   HSChoice h_s_choice() const { return h_s_choice_; }
   std::string regularization() const { return to_string(h_s_choice_); }
   double lstar() const;
   double H_S() const;
   double H_S_diagonal() const { return oriented_H_S_ ? oriented_H_S_->diagonal : std::nan(""); }
+  double H_S_face() const {
+    return oriented_H_S_ && oriented_H_S_->dim == 3 ? oriented_H_S_->face : std::nan("");
+  }
   Index particles() const { return ops_.particles; }
   Index bonds() const { return ops_.bonds; }
   Index dofs() const { return ops_.dofs; }
@@ -128,6 +132,11 @@ class Simulation {
   // Sets damage; the stress history is set to the value that gives it (Eq. 5 inverted), so
   // later updates keep it. Allowed with damage off too (a frozen damage field).
   void set_damage(const Arr& D);
+  // D with the crack normals that go with it (a quasi-static solve's, "isotropic": each
+  // particle's H_S follows its normal, and its history is Eq. 5 inverted with that H_S).
+  void set_damage(const Arr& D, const Vec& crack_normals);
+  // "isotropic": the rule that gives a particle's H_S from its crack normal; null otherwise.
+  const OrientedH_S* oriented_H_S() const { return oriented_H_S_ ? &*oriented_H_S_ : nullptr; }
 
   Energies energy();
   std::array<double, 3> momentum() const;

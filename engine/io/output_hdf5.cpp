@@ -187,6 +187,7 @@ OutputMeta output_meta(const Simulation& sim, std::string script, std::string pa
     meta.lstar = sim.lstar();
     meta.H_S = sim.H_S();
     meta.H_S_diagonal = sim.H_S_diagonal();
+    meta.H_S_face = sim.H_S_face();
     meta.tension_only_damage = sim.options().tension_only_damage ? 1 : 0;
   }
   meta.script = std::move(script);
@@ -267,6 +268,7 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
   write_attribute(root, "lstar", meta.lstar, where);
   write_attribute(root, "H_S", meta.H_S, where);
   if (!std::isnan(meta.H_S_diagonal)) write_attribute(root, "H_S_diagonal", meta.H_S_diagonal, where);
+  if (!std::isnan(meta.H_S_face)) write_attribute(root, "H_S_face", meta.H_S_face, where);
   write_attribute(root, "tension_only_damage", meta.tension_only_damage, where);
   write_attribute(root, "script", meta.script, where);
   write_attribute(root, "parameters", meta.parameters, where);

@@ -34,6 +34,8 @@ struct OutputMeta {
   double H_S = std::numeric_limits<double>::quiet_NaN();
   // "isotropic": H_S along the lattice diagonal (H_S is the axis value); written only then.
   double H_S_diagonal = std::numeric_limits<double>::quiet_NaN();
+  // "isotropic" in 3D: H_S across the (110) planes (H_S_diagonal is (111)'s).
+  double H_S_face = std::numeric_limits<double>::quiet_NaN();
   std::int64_t tension_only_damage = 0;  // 1: damage weakens elongated bonds only
   std::string script{};      // path of the script that made the run
   std::string parameters{};  // e.g. "dp=0.0005 t_end=9e-05"

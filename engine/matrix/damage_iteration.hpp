@@ -6,6 +6,7 @@
 // equilibrium, so its reactions are those of the damage reported.
 #pragma once
 #include "engine/core/halo.hpp"
+#include "engine/model/band_cell.hpp"
 #include "engine/model/damage_law.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/operators.hpp"
@@ -19,11 +20,20 @@ struct QuasiStaticOptions {
 
 class DamageIteration {
  public:
-  // ops and law (and halo) must outlive it. With a halo, ops is a part's: the ghosts' damage
-  // is their owners' (a ghost's stress is partial), and changes and maxima are over every
-  // process (each call is then collective). Throws lpm::Error for bad options.
+  // ops and law (and halo, oriented) must outlive it. With a halo, ops is a part's: the
+  // ghosts' damage is their owners' (a ghost's stress is partial), and changes and maxima are
+  // over every process (each call is then collective). With oriented (regularization
+  // "isotropic", docs/theory.md §5), a particle's crack normal is fixed when its history first
+  // passes the strength in a load step, from the principal direction of the step's final
+  // stress, and its Eq. 5 takes that normal's H_S; within the step's iterations a particle
+  // without one takes its current stress's. Throws lpm::Error for bad options.
   DamageIteration(const Operators& ops, const DamageLaw& law, const QuasiStaticOptions& options,
-                  const Halo* halo = nullptr);
+                  const Halo* halo = nullptr, const OrientedH_S* oriented = nullptr);
+
+  // The crack normals a run has fixed (dim per particle, zero for none: Simulation's
+  // crack_normal()); with oriented, each such particle's H_S follows. Set before set_damage.
+  void set_crack_normals(const Vec& normals);
+  const Vec& crack_normals() const { return normal_; }
 
   // D in [0, 1] (refused on every process when any process's is not), the history raised to
   // the value that gives it (Eq. 5 inverted), so that the next step keeps it.
@@ -63,6 +73,7 @@ class DamageIteration {
     }
     history_ = trial_;
     D_ = D_work_;
+    if (oriented_) fix_new_normals();
     return r;
   }
 
@@ -70,13 +81,21 @@ class DamageIteration {
   // trial = max(history, <sigma_1(u)>), D_new = max(Eq. 5 of it, D): returns max |D_new - D_work|.
   double raise(const Vec& u);
 
+  // With oriented: the normals of the particles that passed the strength in this step's last
+  // raise and had none, and their H_S, kept when the step ends.
+  void fix_new_normals();
+  bool has_normal(Index p) const;
+
   const Operators& ops_;
   const DamageLaw& law_;
   QuasiStaticOptions options_;
   const Halo* halo_;
+  const OrientedH_S* oriented_;
   InternalForce force_;
   Vec f0_, sigma_;
   Arr sigma1_, D_, history_, D_work_, D_new_, trial_;
+  Vec normal_, normal_trial_;  // oriented: fixed normals; this raise's for those without
+  Arr H_, H_trial_;            // their H_S
 };
 
 }  // namespace lpm

@@ -276,12 +276,13 @@ StaticSolution solve_static(const Body& body, const Operators& ops, const Static
 // ---- QuasiStaticSolver -------------------------------------------------------------------
 
 QuasiStaticSolver::QuasiStaticSolver(const Body& body, const Operators& ops, const DamageLaw& law,
-                                     StaticProblem problem, QuasiStaticOptions options)
+                                     StaticProblem problem, QuasiStaticOptions options,
+                                     const OrientedH_S* oriented)
     : problem_(std::move(problem)),
       constraints_(constraints_of(problem_, body)),
       f_ext_(external_force(problem_, body)),
       solver_(body, ops, constraints_.dofs),
-      damage_(ops, law, options),
+      damage_(ops, law, options, nullptr, oriented),
       u_(Vec::Zero(ops.dofs)) {}
 
 QuasiStaticSolver::~QuasiStaticSolver() = default;

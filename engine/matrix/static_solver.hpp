@@ -123,12 +123,17 @@ struct LoadStepReport {
 
 class QuasiStaticSolver {
  public:
+  // oriented: regularization "isotropic" (DamageIteration); it must outlive this.
   QuasiStaticSolver(const Body& body, const Operators& ops, const DamageLaw& law,
-                    StaticProblem problem, QuasiStaticOptions options = {});
+                    StaticProblem problem, QuasiStaticOptions options = {},
+                    const OrientedH_S* oriented = nullptr);
   ~QuasiStaticSolver();
 
   // Initial damage (e.g. from a dynamic run); the history is set to the value that gives it.
   void set_damage(const Arr& D);
+  // The crack normals fixed so far ("isotropic"; DamageIteration::set_crack_normals).
+  void set_crack_normals(const Vec& normals) { damage_.set_crack_normals(normals); }
+  const Vec& crack_normals() const { return damage_.crack_normals(); }
   LoadStepReport step(double load_factor);
 
   const Arr& damage() const { return damage_.damage(); }

@@ -338,10 +338,19 @@ double energy_consistent_H_S_oriented(const Material& m, Model model, double a,
 namespace lpm {
 
 double OrientedH_S::operator()(const double* n) const {
-  double sum = 0;
-  for (int c = 0; c < dim; ++c) sum += std::abs(n[c]);
-  const double w = std::clamp((sum - 1) / (std::sqrt(double(dim)) - 1), 0.0, 1.0);
-  return axis * std::pow(diagonal / axis, w);
+  if (dim == 2) {
+    const double sum = std::abs(n[0]) + std::abs(n[1]);
+    const double w = std::clamp((sum - 1) / (std::sqrt(2.0) - 1), 0.0, 1.0);
+    return axis * std::pow(diagonal / axis, w);
+  }
+  // 3D: the projected width's weight reaches (110) at 1; the smallest component, zero on
+  // the (100)-(110) edge, adds what (111) needs beyond it (docs/theory.md §5).
+  const double x = std::abs(n[0]), y = std::abs(n[1]), z = std::abs(n[2]);
+  const double sum = x + y + z, smallest = std::min({x, y, z});
+  const double l0 = std::log(axis), l1 = std::log(face), l2 = std::log(diagonal);
+  const double w_face = (sum - 1) / (std::sqrt(2.0) - 1);
+  const double beyond = l2 - l0 - (std::sqrt(3.0) - 1) / (std::sqrt(2.0) - 1) * (l1 - l0);
+  return std::exp(l0 + w_face * (l1 - l0) + std::sqrt(3.0) * smallest * beyond);
 }
 
 }  // namespace lpm

@@ -81,12 +81,16 @@ double energy_consistent_H_S_oriented(const Material& material, Model model, dou
 namespace lpm {
 
 // The "isotropic" regularisation (docs/theory.md §5): each particle's H_S from its crack
-// normal n, fixed at onset, between the band cell's H_S with the band along an axis and
-// along the lattice diagonal: log H_S = log H_axis + w(n) (log H_diagonal - log H_axis),
-// w(n) = (sum_i |n_i| - 1) / (sqrt(dim) - 1), the shape of the crack-band width projected
-// on the normal (Oliver 1989), 0 along an axis and 1 along the diagonal. 2D only.
+// normal n, fixed at onset, between the band cells' H_S at the lattice's symmetric normals.
+// 2D: log H_S = log H_axis + w(n) (log H_diagonal - log H_axis), w(n) = (|n_x| + |n_y| - 1) /
+// (sqrt 2 - 1), the shape of the crack-band width projected on the normal (Oliver 1989), 0
+// along an axis and 1 along the diagonal. 3D: log H_S = l0 + w(n) (l1 - l0) + sqrt 3 min|n_i|
+// (l2 - l0 - (sqrt 3 - 1)/(sqrt 2 - 1) (l1 - l0)), l0, l1, l2 the logs of the (100), (110)
+// and (111) values and w(n) = (sum |n_i| - 1)/(sqrt 2 - 1): the 2D rule on the (100)-(110)
+// edge, each cell's value at its normal, one value everywhere when the three agree.
 struct OrientedH_S {
   double axis = 0.0, diagonal = 0.0;
+  double face = 0.0;  // 3D: the (110) value; diagonal is (111)'s
   int dim = 2;
   double operator()(const double* n) const;
 };

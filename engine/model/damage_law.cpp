@@ -41,14 +41,16 @@ void DamageLaw::damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) 
   for (Index i = 0; i < sigma_t.size(); ++i) D[i] = damage(sigma_t[i]);
 }
 
-double DamageLaw::history_for(double D) const {
+double DamageLaw::history_for(double D) const { return history_for(D, H_S_); }
+
+double DamageLaw::history_for(double D, double H_S) const {
   if (D <= 0) return 0.0;
   if (D >= 1) return std::numeric_limits<double>::infinity();
   double lo = strength_, hi = 2 * strength_;
-  while (damage(hi) < D) hi *= 2;
+  while (damage(hi, H_S) < D) hi *= 2;
   for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (damage(mid) < D ? lo : hi) = mid;
+    (damage(mid, H_S) < D ? lo : hi) = mid;
   }
   return hi;
 }

@@ -39,6 +39,8 @@ class DamageLaw {
   // The history value that gives damage D (inverse of Eq. 5; +inf for D = 1), so that a
   // damage field set by the user is kept by later updates instead of healing.
   double history_for(double D) const;
+  // The same with another softening parameter (a particle's own).
+  double history_for(double D, double H_S) const;
 
  private:
   DamageLaw() = default;

@@ -34,11 +34,9 @@ double cached_energy_H_S(const Material& m, Model model, double spacing,
 OrientedH_S cached_oriented_H_S(const Material& m, Model model, double spacing) {
   OrientedH_S r;
   r.dim = dimension(model);
-  LPM_REQUIRE(r.dim == 2,
-              "regularization = 'isotropic' is built for the square lattice (plane stress, plane "
-              "strain) only; use 'energy' in 3D");
   r.axis = cached_energy_H_S(m, model, spacing);
   r.diagonal = cached_energy_H_S(m, model, spacing, lattice_diagonal(model));
+  if (r.dim == 3) r.face = cached_energy_H_S(m, model, spacing, {1, 1, 0});
   return r;
 }
 

@@ -235,7 +235,7 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(contains(run_error(lua, "s7:solve_quasi_static{steps = 1, displacements = {}}"),
                  "tension_only_damage"));
   // regularization = "isotropic": both H_S read back, the crack normals a field of dim per
-  // particle (zero before any damage), and refused by the quasi-static solver.
+  // particle (zero before any damage).
   run_ok(lua, "s8 = lpm.simulation{body = body, regularization = 'isotropic'}");
   CHECK(eval_string(lua, "s8.regularization") == "isotropic");
   CHECK(eval(lua, "s8.H_S") == eval(lua, "sim.H_S"));
@@ -243,8 +243,7 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(eval_string(lua, "tostring(sim.H_S_diagonal)") == "nil");
   CHECK(eval(lua, "#s8:get('crack_normal')") == eval(lua, "2 * s8.particles"));
   CHECK(eval(lua, "math.max(table.unpack(s8:get('crack_normal')))") == 0.0);
-  CHECK(contains(run_error(lua, "s8:solve_quasi_static{steps = 1, displacements = {}}"),
-                 "'isotropic'"));
+  CHECK(eval_string(lua, "tostring(s8.H_S_face)") == "nil");  // (110)'s: 3D only
 }
 
 TEST_CASE("boundary conditions: velocity, fix and traction") {

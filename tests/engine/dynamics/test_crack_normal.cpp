@@ -4,9 +4,10 @@
 
 #include <cmath>
 #include <memory>
+#include <vector>
 
-#include "engine/dynamics/simulation.hpp"
 #include "../support.hpp"
+#include "engine/dynamics/simulation.hpp"
 
 using namespace lpm;
 
@@ -115,6 +116,69 @@ TEST_CASE("isotropic: a particle's H_S from its crack normal, the axis and diago
         CHECK(D < DamageLaw::with_H_S(strength, H45).damage(st));
       }
     }
+  }
+}
+
+TEST_CASE(
+    "isotropic in 3D: the rule takes each band cell's H_S at its normal and one value when they "
+    "agree") {
+  // docs/theory.md §5: log H_S = l0 + w (l1 - l0) + sqrt 3 min|n_i| (l2 - l0 - (sqrt 3 - 1) /
+  // (sqrt 2 - 1) (l1 - l0)), w = (sum |n_i| - 1) / (sqrt 2 - 1). Exact at the vertices up to
+  // the log/exp round trip (1e-14).
+  OrientedH_S r;
+  r.dim = 3;
+  r.axis = 0.2;
+  r.face = 0.4;
+  r.diagonal = 0.3;
+  const double s2 = 1 / std::sqrt(2.0), s3 = 1 / std::sqrt(3.0);
+  const double axis[3] = {0, -1, 0}, face[3] = {s2, 0, -s2}, diag[3] = {-s3, s3, s3};
+  CHECK(r(axis) == doctest::Approx(0.2).epsilon(1e-14));
+  CHECK(r(face) == doctest::Approx(0.4).epsilon(1e-14));
+  CHECK(r(diag) == doctest::Approx(0.3).epsilon(1e-14));
+  // The lattice's symmetries: a permutation and sign changes of n give the same value.
+  const double n[3] = {0.48, -0.6, 0.64}, m[3] = {0.6, 0.64, -0.48};
+  CHECK(r(n) == doctest::Approx(r(m)).epsilon(1e-14));
+  // On the (100)-(110) edge (one component zero) the 2D rule with the axis and face values.
+  OrientedH_S planar;
+  planar.axis = 0.2;
+  planar.diagonal = 0.4;
+  const double e3[3] = {0.8, 0.6, 0.0}, e2[2] = {0.8, 0.6};
+  CHECK(r(e3) == doctest::Approx(planar(e2)).epsilon(1e-14));
+  // Equal cells: the same H_S for every normal.
+  OrientedH_S flat;
+  flat.dim = 3;
+  flat.axis = flat.face = flat.diagonal = 0.25;
+  CHECK(flat(n) == doctest::Approx(0.25).epsilon(1e-14));
+}
+
+TEST_CASE("isotropic in 3D: a particle's H_S from its normal, the (100) and (111) cells' values") {
+  SimulationOptions iso;
+  iso.regularization = Regularization::Isotropic;
+  SimulationOptions energy;
+  const double s3 = 1 / std::sqrt(3.0);
+  const std::vector<std::vector<double>> normals = {{1, 0, 0}, {s3, s3, s3}};
+  for (const auto& n : normals) {
+    const auto pi = strained(Model::ThreeD, n.data(), iso),
+               pe = strained(Model::ThreeD, n.data(), energy);
+    const Simulation &si = *pi, &se = *pe;
+    CHECK(si.H_S() == se.H_S());
+    CHECK(si.H_S_face() > 0);
+    CHECK(si.H_S_diagonal() > 0);
+    CHECK(std::isnan(se.H_S_face()));
+    const double strength = *si.body().material().strength;
+    const double H = n[1] == 0 ? si.H_S() : si.H_S_diagonal();
+    const Lattice& lat = si.body().lattice();
+    int inner = 0;
+    for (Index p = 0; p < lat.count(); ++p) {
+      if (!test::is_inner(lat, p, 5)) continue;
+      ++inner;
+      const double st = si.stress_history()[p];
+      REQUIRE(st > strength);
+      // The normal to 1e-12 (the test above), so the rule's H_S to ~1e-11 relative.
+      CHECK(si.damage()[p] ==
+            doctest::Approx(DamageLaw::with_H_S(strength, H).damage(st)).epsilon(1e-10));
+    }
+    CHECK(inner > 0);
   }
 }
 

@@ -449,6 +449,71 @@ TEST_CASE("quasi-static damage, T = 0 patch: interior damage is Eq. 5 of Hooke's
   CHECK(err_D2 < 1e-10);
 }
 
+TEST_CASE("quasi-static damage, 'isotropic': each particle's H_S from the normal fixed at onset") {
+  // The T = 0 patch of the test above under regularization "isotropic" (docs/theory.md §5):
+  // layer 1 and the interior share Hooke's stress, so they share its principal direction n
+  // and the rule's H_S(n), and the affine field stays the exact solution with D* = Eq. 5 at
+  // that H_S. The tolerances are the test above's.
+  const double a = 1e-3;
+  Material m = with_nu(lpm::test::concrete(true), 1.0 / 3.0);
+  Body body = block_body(Model::PlaneStress, m, a, 12, 12);
+  const Operators ops = assemble_operators(body);
+  REQUIRE(ops.T == 0.0);
+  const DamageLaw law(*m.strength, *m.fracture_energy, m.E, a);
+  OrientedH_S oriented;
+  oriented.axis = law.H_S();
+  oriented.diagonal = 2 * law.H_S();
+  Eigen::Matrix2d H;
+  H << 1.0, 0.2, 0.1, -0.3;
+  std::vector<double> C(9);
+  hooke_matrix(m, Model::PlaneStress, C.data());
+  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Cm(C.data());
+  const Eigen::Vector3d s_unit = Cm * voigt_strain(H);
+  const double s1_unit =
+      0.5 * (s_unit[0] + s_unit[1]) +
+      std::sqrt(0.25 * std::pow(s_unit[0] - s_unit[1], 2) + s_unit[2] * s_unit[2]);
+  double n[2];
+  principal_direction(s_unit.data(), 2, n);
+  const double Hn = oriented(n);
+  REQUIRE(Hn > 1.05 * law.H_S());  // the normal is off the axis: the check is not the axis law's
+  const double scale = 1.3 * *m.strength / s1_unit;
+  const StaticProblem problem =
+      affine_problem(body, surface_layers(body.lattice(), 2), scale * H, Eigen::Vector2d::Zero());
+  QuasiStaticSolver qs(body, ops, law, problem, {}, &oriented);
+  qs.set_crack_normals(Vec::Zero(2 * ops.particles));
+  CHECK(qs.step(0.5).iterations == 1);  // below the strength: no normal
+  CHECK(qs.crack_normals().isZero(0));
+  const LoadStepReport r = qs.step(1.0);
+  CHECK(r.converged);
+  const double Dstar = law.damage(1.3 * *m.strength, Hn);
+  double err_D = 0, err_n = 0;
+  int inner = 0;
+  for (Index p = 0; p < ops.particles; ++p) {
+    if (!lpm::test::is_inner(body.lattice(), p, 2)) continue;
+    ++inner;
+    err_D = std::max(err_D, std::abs(qs.damage()[p] - Dstar));
+    err_n = std::max(err_n,
+                     (qs.crack_normals().segment(2 * p, 2) - Eigen::Vector2d(n[0], n[1])).norm());
+  }
+  CHECK(inner > 0);
+  CHECK(err_D < 1e-10);
+  CHECK(err_n < 1e-10);
+  CHECK(std::abs(Dstar - law.damage(1.3 * *m.strength)) >
+        1e-3);  // not the axis law's D (1e7 times err_D)
+  // A second solver handed the state (normals first, then D) keeps it at the same load: the
+  // history is Eq. 5 inverted with each particle's own H_S. The axis law's inverse would be
+  // above 1.3 sigma_U (its smaller H_S needs more stress for D*) and raise D here.
+  QuasiStaticSolver again(body, ops, law, problem, {}, &oriented);
+  again.set_crack_normals(qs.crack_normals());
+  again.set_damage(qs.damage());
+  again.step(1.0);
+  double moved = 0;
+  for (Index p = 0; p < ops.particles; ++p)
+    if (lpm::test::is_inner(body.lattice(), p, 2))
+      moved = std::max(moved, std::abs(again.damage()[p] - qs.damage()[p]));
+  CHECK(moved < 1e-12);
+}
+
 TEST_CASE("quasi-static damage, notched bar: the converged state satisfies equilibrium and Eq. 5") {
   // With T != 0 and a notch there is no closed form; the converged state of each load step
   // must be a fixed point: K(D) u = f at the free dofs (checked through the dynamic force
