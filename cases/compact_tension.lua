@@ -110,12 +110,13 @@ local arc_bottom = {g.slot_centre, g.slot_bottom - g.arc_radius, three_d and g.t
 -- Each tracker sees only the ligament below the arc, on its side of the centre line, so
 -- damage at the loaded and supported faces cannot make the tip jump.
 local below_arc = arc_bottom[2] + dp
+-- In 3D the cracks run through the 25 mm thickness: the tips are measured in the plane.
 local left = sim:crack_tracker{name = "left", origin = arc_bottom,
   region = function(x, y) return x <= g.slot_centre and y < below_arc end,
-  path_spacing = path_spacing, speed_window = speed_window}
+  path_spacing = path_spacing, speed_window = speed_window, in_plane = three_d}
 local right = sim:crack_tracker{name = "right", origin = arc_bottom,
   region = function(x, y) return x >= g.slot_centre and y < below_arc end,
-  path_spacing = path_spacing, speed_window = speed_window}
+  path_spacing = path_spacing, speed_window = speed_window, in_plane = three_d}
 sim:reaction{name = "support", set = support, axis = "x"}
 sim:output{file = out, every = 100e-6, fields = {"damage", "displacement", "stress"},
            checkpoint_every = checkpoint_every}

@@ -368,6 +368,8 @@ int sim_index(lua_State* L) {
     lua_pushnumber(L, sim.H_S_diagonal());
   else if (key == "H_S_face" && sim.damage_enabled() && !std::isnan(sim.H_S_face()))
     lua_pushnumber(L, sim.H_S_face());
+  else if (key == "regularization_fallback" && !sim.regularization_fallback().empty())
+    lua_pushstring(L, sim.regularization_fallback().c_str());
   else if (key == "regularization" && sim.damage_enabled())
     lua_pushstring(L, sim.regularization().c_str());
   else if (key == "tension_only_damage" && sim.damage_enabled())
@@ -513,6 +515,18 @@ int lpm_simulation(lua_State* L) {
   auto h = std::make_unique<SimHandle>();
   h->body_id = body.id;
   h->sim = make_simulation(body.body, options);
+  if (const std::string f = h->sim->regularization_fallback(); !f.empty())
+    on_root([&] {
+      std::fprintf(
+          stderr,
+          "lpm: warning: regularization 'isotropic' at l_ch / Dp = %.3g: no H_S of their "
+          "own for the crack orientations %s; they take the axis value, as 'energy' "
+          "gives it (docs/theory.md §5). A finer Dp gives them theirs\n",
+          DamageLaw::max_length(*body.body.material().strength,
+                                *body.body.material().fracture_energy, body.body.material().E) /
+              body.body.spacing(),
+          f.c_str());
+    });
   h->run = std::make_unique<Run>(*h->sim);
   h->output_observer = std::make_unique<OutputObserver>(*h);
   h->run->add_observer(h->output_observer.get());
@@ -573,6 +587,7 @@ void register_simulation(lua_State* L) {
                   "H_S",
                   "H_S_diagonal",
                   "H_S_face",
+                  "regularization_fallback",
                   "regularization",
                   "tension_only_damage",
                   "damage_criterion",

@@ -101,7 +101,7 @@ int sim_crack_tracker(lua_State* L) {
   enter_collective(L, "sim:crack_tracker");
   SimHandle& h = check_sim(L);
   Simulation& sim = *h.sim;
-  const Options o(L, 2, {"name", "origin", "region", "path_spacing", "speed_window"});
+  const Options o(L, 2, {"name", "origin", "region", "path_spacing", "speed_window", "in_plane"});
   const std::string name = o.string("name");
   check_probe_name(o, name);
   for (int k = 0; k < sim.crack_tracker_count(); ++k)
@@ -149,7 +149,8 @@ int sim_crack_tracker(lua_State* L) {
   for (int a = 0; a < dim; ++a) o3[a] = origin[a];
   int id = 0;
   try {
-    id = sim.add_crack_tracker(name, o3, region, spacing, window);
+    id = sim.add_crack_tracker(name, o3, region, spacing, window,
+                               o.opt_boolean("in_plane").value_or(false));
   } catch (const OptionError& e) {
     o.fail(e.option().c_str(), e.detail());
   }

@@ -48,7 +48,7 @@ if(LPM_CASE_TESTS AND TARGET lpm)
   target_compile_definitions(test_cases PRIVATE
     LPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LPM_BINARY="$<TARGET_FILE:lpm>")
   add_dependencies(test_cases lpm)
-  add_test(NAME cases COMMAND test_cases --test-suite=cases,cases_energy,strip)
+  add_test(NAME cases COMMAND test_cases --test-suite=cases,cases_energy,cases_default,strip)
   set_tests_properties(cases PROPERTIES LABELS "unit")
   add_test(NAME cases_full COMMAND test_cases --test-suite=cases_full,strip_full)
   set_tests_properties(cases_full PROPERTIES LABELS "verification" TIMEOUT 7200)

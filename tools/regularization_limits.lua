@@ -2,7 +2,9 @@
 
 Below it even a brittle drop of the stress (H_S = 1000) dissipates more than G_f per unit
 crack area in the band cell, and lpm.simulation refuses the material with both lengths. With
-`isotropic` both the axis and the diagonal cell need a root, so its limit is the diagonal's.
+`isotropic` the limit measured is the one from which every orientation's cell has its own
+root (below it, down to the axis limit, the orientations without one take the axis value:
+sim.regularization_fallback names them).
 Bisection (14 halvings of the log) on a concrete-like material (E = 32 GPa, G_f = 3 J/m²,
 Dp = 1 mm) whose strength sets l_ch/Dp.
 
@@ -25,7 +27,7 @@ local function try(slender)
   if not ok and not tostring(err):find("too small for the lattice spacing", 1, true) then
     error(err, 0)
   end
-  return ok
+  return ok and err.regularization_fallback == nil
 end
 local lo, hi = 0.05, 5
 assert(not try(lo), "l_ch/Dp = 0.05 has an H_S: lower the bracket")

@@ -32,13 +32,15 @@ FIGS = os.path.join(ROOT, "docs", "validation")
 LPM = os.path.join(ROOT, "build", "lpm")
 
 
-# The rules compared: the engine's default (energy-consistent H_S, docs/theory.md §5), the
-# paper-literal l* = Dp (Eq. 10, regularization=paper), and tension-only damage
-# (SimulationOptions::tension_only_damage) on the default. Label prefix and case parameters.
+# The rules compared: the axis-calibrated energy-consistent H_S (regularization=energy,
+# docs/theory.md §5; the default until "isotropic" became it, named here so that the report's
+# runs stay those rows), the paper-literal l* = Dp (Eq. 10, regularization=paper), and
+# tension-only damage (SimulationOptions::tension_only_damage) on "energy". Label prefix and
+# case parameters.
 RULES = {
-    "energy": ("", {}),
+    "energy": ("", {"regularization": "energy"}),
     "paper": ("paper_", {"regularization": "paper"}),
-    "tension": ("tension_", {"tension_only": 1}),
+    "tension": ("tension_", {"tension_only": 1, "regularization": "energy"}),
 }
 
 
@@ -79,17 +81,18 @@ def runs(quick, full):
 
 # The stable strip (cases/lib/stable_strip.lua, docs/theory.md §5): (label, parameters).
 def strip_runs(quick):
+    axis = RULES["energy"][1]  # the report's strips are the energy rule's
     out = []
     sizes = {"kw": (0.5e-3, 0.25e-3, 0.125e-3), "branching": (1e-3, 0.5e-3, 0.25e-3),
              "john_shah": (2e-3, 1e-3, 0.5e-3)}
     for material, dps in sizes.items():
         for dp in dps[:1] if quick else dps:
-            out.append((f"strip_{material}_dp{dp*1e3:g}mm", {"material": material, "dp": dp}))
-        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_plane_strain", {"material": material, "dp": dps[1], "model": "plane_strain"}))
+            out.append((f"strip_{material}_dp{dp*1e3:g}mm", {"material": material, "dp": dp, **axis}))
+        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_plane_strain", {"material": material, "dp": dps[1], "model": "plane_strain", **axis}))
         for layers in (4, 8, 16):
             out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_3d_l{layers}",
-                        {"material": material, "dp": dps[1], "model": "3d", "layers": layers}))
-        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_diagonal", {"material": material, "dp": dps[1], "diagonal": 1}))
+                        {"material": material, "dp": dps[1], "model": "3d", "layers": layers, **axis}))
+        out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_diagonal", {"material": material, "dp": dps[1], "diagonal": 1, **axis}))
         out.append((f"strip_{material}_dp{dps[1]*1e3:g}mm_paper", {"material": material, "dp": dps[1], "regularization": "paper"}))
     return out
 
@@ -205,7 +208,7 @@ def exists(label):
 
 def energy_figure_and_pictures(items, curves, alt, ylabel, png, reference, times_us):
     """The end of the Kalthoff-Winkler and branching sections: the energy figure against its
-    reference line, then the damage pictures of the default rule's runs."""
+    reference line, then the damage pictures of the energy rule's runs."""
     md = [""]
     if curves:
         md.append(f"![{alt}]({plot('t [µs]', ylabel, curves, os.path.join(FIGS, png), reference)})")
@@ -387,8 +390,8 @@ def objectivity_rows(case, sizes, labels, quantities):
 
 
 def objectivity_section(plan):
-    """Each headline quantity of the default rule against Dp, and the change between the two finest."""
-    md = ["## 5. Mesh objectivity (the default rule)", "",
+    """Each headline quantity of the energy rule against Dp, and the change between the two finest."""
+    md = ["## 5. Mesh objectivity (the energy rule)", "",
           "Each headline quantity against Dp (coarse to fine); the last column is the change between the two finest "
           "sizes run (Kalthoff–Winkler's band for U_d: < 5%).", "",
           "| case | quantity | values | change between the two finest |", "|---|---|---|---|"]
@@ -422,15 +425,15 @@ def objectivity_section(plan):
 
 
 def tension_section(plan):
-    """Tension-only damage against the default, case by case."""
+    """Tension-only damage against the energy rule without it, case by case."""
     pairs = [(c, l, p) for c, l, p in plan if rule_of(l) == "tension"]
     if not pairs:
         return []
-    md = ["## 6. Tension-only damage (`tension_only_damage = true`) against the default", "",
+    md = ["## 6. Tension-only damage (`tension_only_damage = true`) against the energy rule", "",
           "Damage weakens a bond only while it is elongated, and a particle's volumetric term only while "
           "its non-local sum is positive (docs/theory.md §1): compressed damaged material carries load. "
           "Same regularisation (energy), same sizes.", "",
-          "| case | quantity | default | tension-only |", "|---|---|---|---|"]
+          "| case | quantity | energy | tension-only |", "|---|---|---|---|"]
     keys = {"kalthoff_winkler": [("angle [°]", "crack_angle_deg", 1), ("U_d [J/m]", "dissipated_energy_per_crack", 1),
                                  ("balance per crack [J/m]", "dissipated_energy_balance_per_crack", 1),
                                  ("max tip speed [m/s]", "max_tip_speed", 1)],
@@ -459,7 +462,7 @@ def strip_section(quick):
     md = ["## 7. The stable strip: G_f per unit crack area", "",
           "`cases/lib/stable_strip.lua` (docs/theory.md §5): an 8 × 40 Dp strip with a 2-particle precrack, "
           "pulled at 0.02 m/s until it separates; dissipated = W_ext − K − U at the end over G_f × the "
-          "band's area. The default promises 1 for a band along a lattice axis (band ± 3%); `diagonal` runs "
+          "band's area. The energy rule promises 1 for a band along a lattice axis (band ± 3%); `diagonal` runs "
           "the band along the lattice diagonal (the lattice's fracture-energy anisotropy, reported, not a "
           "target); `paper` is l* = Dp. In 3D the slab's z faces are free: its surface layers dissipate "
           "less than the band cell's periodic band, a deficit of fixed depth, so the ratio goes as r_inf − b/L "
@@ -500,10 +503,13 @@ def report(quick, full, timings):
           f"({time.strftime('%Y-%m-%d')}); the runs are in `build/validation/`. Reference values and their "
           "status ([C] confirmed, [P] paper, [D] derived, [U] uncertain) are given in the case headers.", "",
           "Rules compared (the `rule` column):",
-          "- **energy**: the engine's default, H_S of Eq. 5 chosen so that a straight crack band of this "
-          "lattice dissipates G_f per unit area (docs/theory.md §5); l*/Dp is what that gives;",
+          "- **energy** (`regularization=energy`): H_S of Eq. 5 chosen so that a straight crack band along "
+          "a lattice axis dissipates G_f per unit area (docs/theory.md §5); l*/Dp is what that gives. It "
+          "was the engine's default when these runs were made; the default is now `isotropic` (each "
+          "particle's H_S from its crack normal), whose runs of the four benchmarks beside these are in "
+          "docs/theory.md §5 and not yet in this report;",
           "- **paper**: the paper-literal l* = Dp (Eq. 10, `regularization=paper`);",
-          "- **tension**: the default with damage acting on elongated bonds only (section 6).", "",
+          "- **tension**: `energy` with damage acting on elongated bonds only (section 6).", "",
           "Bands are marked yes / **no**. Nothing is tuned per case: every run takes the engine's defaults "
           "but for the rule named.", ""]
     by_case = {}

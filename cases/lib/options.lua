@@ -3,7 +3,7 @@
 -- engine's default applies (docs/lua-api.md, lpm.simulation: the defaults are written there
 -- and in the engine only).
 --   dt_safety=       Eq. 15's factor (engine default 0.8, capped below the stable limit)
---   regularization=  "energy" (default), "isotropic" or "paper" (docs/theory.md §5)
+--   regularization=  "isotropic" (default), "energy" or "paper" (docs/theory.md §5)
 --   lstar_factor=    with "paper": l* = lstar_factor × Dp (Eq. 10; the paper's 1)
 --   damage_at=       "step_end" (default, the paper's Fig. 4) or "midpoint"
 --   damage_criterion= a registered criterion (default "rankine")

@@ -45,7 +45,7 @@ local v = lpm.param("v", 0.02)              -- pull speed [m/s]
 local angle = lpm.param("angle", lpm.param("diagonal", 0) ~= 0 and 45 or nil)
 local rotated = angle ~= nil
 angle = angle or 0
-local regularization = lpm.param("regularization", "energy")
+local regularization = lpm.param("regularization")  -- nil: the engine's default
 local lstar_factor = lpm.param("lstar_factor")
 local out = lpm.param("out", "stable_strip.h5")
 

@@ -55,9 +55,16 @@ CrackTracker::CrackTracker(std::string name, std::array<double, 3> origin,
 
 void CrackTracker::consider(const Vec& X, int dim, Index p, double& best, Index& best_p) const {
   double d2 = 0;
-  for (int a = 0; a < dim; ++a) {
-    const double d = X[p * dim + a] - origin_[a];
-    d2 += d * d;
+  if (in_plane(dim)) {
+    for (int a = 0; a < 2; ++a) {
+      const double d = X[p * dim + a] - origin_[a];
+      d2 += d * d;
+    }
+  } else {
+    for (int a = 0; a < dim; ++a) {
+      const double d = X[p * dim + a] - origin_[a];
+      d2 += d * d;
+    }
   }
   if (d2 > best) {
     best = d2;
@@ -107,11 +114,20 @@ void CrackTracker::move_tip(const Vec& X, int dim, double best, Index best_p, co
   last_update_time_ = time_;
   if (best_p >= 0) {
     double step = 0, grown = 0;  // Eq. 11/12: |r_{n+1} - r_n|; |old tip - last vertex|
-    for (int a = 0; a < dim; ++a) {
-      const double d = at[a] - tip_[a], g = tip_[a] - vertex_[a];
-      step += d * d;
-      grown += g * g;
-      tip_[a] = at[a];
+    if (in_plane(dim)) {
+      for (int a = 0; a < 2; ++a) {
+        const double d = at[a] - tip_[a], g = tip_[a] - vertex_[a];
+        step += d * d;
+        grown += g * g;
+      }
+      for (int a = 0; a < dim; ++a) tip_[a] = at[a];
+    } else {
+      for (int a = 0; a < dim; ++a) {
+        const double d = at[a] - tip_[a], g = tip_[a] - vertex_[a];
+        step += d * d;
+        grown += g * g;
+        tip_[a] = at[a];
+      }
     }
     step = std::sqrt(step);
     length_ += step;
@@ -131,7 +147,11 @@ void CrackTracker::move_tip(const Vec& X, int dim, double best, Index best_p, co
     // The resampled path: a new vertex once the tip is path_spacing farther from the
     // origin than the last one, so hops across the band between vertices add nothing.
     double to_tip = 0;
-    for (int a = 0; a < dim; ++a) to_tip += (tip_[a] - vertex_[a]) * (tip_[a] - vertex_[a]);
+    if (in_plane(dim)) {
+      for (int a = 0; a < 2; ++a) to_tip += (tip_[a] - vertex_[a]) * (tip_[a] - vertex_[a]);
+    } else {
+      for (int a = 0; a < dim; ++a) to_tip += (tip_[a] - vertex_[a]) * (tip_[a] - vertex_[a]);
+    }
     to_tip = std::sqrt(to_tip);
     if (distance_ - vertex_distance_ >= options_.path_spacing) {
       polyline_ += to_tip;

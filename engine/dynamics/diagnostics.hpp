@@ -46,6 +46,10 @@ struct CrackTrackerOptions {
   // second crack, became the farthest. path_length() then restarts from the new tip
   // without the jump (jumps() counts them). Infinite, or path_spacing = 0: no bound.
   double max_speed = std::numeric_limits<double>::infinity();
+  // 3D: distances, the path and its speed in the x-y plane only, for a crack through the
+  // thickness of a plate: the tip is the front's farthest point in the plane, and the
+  // front's leading layer changing adds no length (no effect in 2D).
+  bool in_plane = false;
 };
 
 // The farthest fully damaged particle (D >= threshold) from an origin within a region
@@ -129,6 +133,10 @@ class CrackTracker {
   double fitted_slope() const;
   // The farthest particle beyond distance_ among candidates (p is one), then the tip's move.
   void consider(const Vec& X, int dim, Index p, double& best, Index& best_p) const;
+  // Distances in the x-y plane (in_plane, 3D). Each distance keeps its own loop over dim
+  // otherwise, the expressions and their order of before the option: the choice among
+  // equally far particles rests on their last bit.
+  bool in_plane(int dim) const { return options_.in_plane && dim == 3; }
   void move_tip(const Vec& X, int dim, double best, Index best_p, const Halo* halo);
 
   std::string name_;

@@ -36,11 +36,14 @@ struct SimulationOptions {
   std::optional<double> dt;         // explicit time step [s]
   std::optional<double> dt_safety;  // default 0.8
   bool allow_unstable_dt = false;
-  // How H_S of Eq. 5 is chosen (engine/model/regularization.hpp, docs/theory.md §5). Energy: a
-  // straight crack band of this lattice dissipates G_f per unit area. Paper: Eq. 10 with
+  // How H_S of Eq. 5 is chosen (engine/model/regularization.hpp, docs/theory.md §5).
+  // Isotropic (the default): each particle's H_S from its crack normal, between the band
+  // cells' values at the lattice's symmetric orientations, so that a crack dissipates about
+  // G_f per unit area whatever its direction. Energy: a straight crack band along a lattice
+  // axis dissipates G_f per unit area (every particle that H_S). Paper: Eq. 10 with
   // l* = lstar_factor x Dp (the paper's l* = Dp is 1). A given lstar [m] (Eq. 10) or H_S
-  // overrides both.
-  Regularization regularization = Regularization::Energy;
+  // overrides them.
+  Regularization regularization = Regularization::Isotropic;
   std::optional<double> lstar_factor;  // default 1 (the paper's l* = Dp); Paper only
   std::optional<double> lstar;
   std::optional<double> H_S;

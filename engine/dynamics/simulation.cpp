@@ -623,7 +623,7 @@ double Simulation::constraint_force(int velocity_bc) const {
 
 int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3> origin,
                                   SetId region, std::optional<double> path_spacing,
-                                  std::optional<double> speed_window) {
+                                  std::optional<double> speed_window, bool in_plane) {
   // The origin is where the crack starts: outside the body's box, the first tip move would
   // count the way there as crack length (Eq. 12).
   const int dim = body_.dim();
@@ -653,6 +653,7 @@ int Simulation::add_crack_tracker(const std::string& name, std::array<double, 3>
                                      " s, or a larger dt"));
   o.dt = dt_;
   o.max_speed = wave_speeds(body_.material(), body_.model()).longitudinal;  // causality
+  o.in_plane = in_plane;
   trackers_.emplace_back(name, origin, body_.lattice().set(region), o);
   trackers_.back().set_time(time_);
   assemble_phases();

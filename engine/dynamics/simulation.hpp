@@ -102,6 +102,11 @@ class Simulation {
   double lstar() const;
   double H_S() const;
   double H_S_diagonal() const { return oriented_H_S_ ? oriented_H_S_->diagonal : std::nan(""); }
+  // "isotropic": the orientations that took the axis H_S for want of their own, and why
+  // (OrientedH_S::fallback); empty otherwise.
+  std::string regularization_fallback() const {
+    return oriented_H_S_ ? oriented_H_S_->fallback : "";
+  }
   double H_S_face() const {
     return oriented_H_S_ && oriented_H_S_->dim == 3 ? oriented_H_S_->face : std::nan("");
   }
@@ -156,10 +161,10 @@ class Simulation {
   // defaults to kDefaultPathSpacing Dp, speed_window to kDefaultSpeedWindow (at least
   // kMinDefaultWindowSteps steps). Throws OptionError ("origin") for an origin that is not
   // finite or lies outside the body's box, and ("speed_window") when the default window
-  // spans more than kMaxWindowSteps steps of dt.
+  // spans more than kMaxWindowSteps steps of dt. in_plane: CrackTrackerOptions::in_plane.
   int add_crack_tracker(const std::string& name, std::array<double, 3> origin, SetId region,
                         std::optional<double> path_spacing = {},
-                        std::optional<double> speed_window = {});
+                        std::optional<double> speed_window = {}, bool in_plane = false);
   CrackTracker& crack_tracker(int id) { return trackers_.at(id); }
   int crack_tracker_count() const { return static_cast<int>(trackers_.size()); }
 

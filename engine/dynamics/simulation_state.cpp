@@ -372,6 +372,7 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
       p.whole.value(o.path_spacing);
       p.whole.value(o.speed_window);
       p.whole.value(o.max_speed);
+      if (o.in_plane) p.whole.value(1.0);  // absent before the option: old checkpoints match
       for (Index q : t.region())
         if (ph.owned(q)) p.item(k, ph.global(q));
       ++k;

@@ -18,6 +18,7 @@
 #include <Eigen/Dense>
 #include <array>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "engine/model/regularization.hpp"
@@ -92,6 +93,9 @@ struct OrientedH_S {
   double axis = 0.0, diagonal = 0.0;
   double face = 0.0;  // 3D: the (110) value; diagonal is (111)'s
   int dim = 2;
+  // The orientations whose band cell found no H_S (a lattice too coarse for them, or a path
+  // that did not converge), which take the axis value instead, and why; empty when none.
+  std::string fallback;
   double operator()(const double* n) const;
 };
 

@@ -15,7 +15,8 @@ namespace lpm {
 double cached_energy_H_S(const Material& material, Model model, double spacing,
                          const std::array<int, 3>& normal = {0, 0, 0});
 // regularization = "isotropic": the energy-consistent H_S along an axis and along the
-// lattice diagonal, and in 3D across the (110) face diagonal's planes too.
+// lattice diagonal, and in 3D across the (110) face diagonal's planes too. Throws when the
+// axis has no H_S; an orientation without one takes the axis value (OrientedH_S::fallback).
 OrientedH_S cached_oriented_H_S(const Material& material, Model model, double spacing);
 
 }  // namespace lpm

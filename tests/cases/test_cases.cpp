@@ -7,7 +7,8 @@
 //
 // Every run here passes regularization=paper: the paper's l* = Dp (Eq. 10), whose stored
 // values predate the energy-consistent default and must not move (bit for bit to the
-// tolerance below). The default's own runs are the suites "cases_energy" and "strip".
+// tolerance below). The default's own runs are the suites "cases_default" and "strip";
+// "cases_energy" keeps the axis-calibrated rule's.
 //
 // The stored values are what these runs gave (1 and 2 threads print identical summaries to
 // 14 digits). Tolerance: 1e-6 relative (absolute for quantities that are ~0 by symmetry).
@@ -156,27 +157,34 @@ TEST_SUITE("cases") {
                 {"peak_load_force", 15040.781226402}});
   }
   TEST_CASE("compact_tension 3d reduced") {
+    // The trackers measure in the plane (in_plane, the cracks run through the thickness):
+    // that moved the Eq. 11 speed from 4321.29, the front's hops across the depth no longer
+    // counting; the fitted speed, 897.7 m/s, is stored since then.
     check_case("compact_tension.lua", {"regularization=paper", "dp=4e-3", "model=3d"},
                {{"branched", 1},
                 {"branching_time", 0.00045672091142265},
-                {"max_tip_speed_eq11", 4321.288564064},
+                {"max_tip_speed", 897.74953878604481},
+                {"max_tip_speed_eq11", 4212.8770615126523},
                 {"peak_reaction", 1379.043168652},
                 {"peak_load_force", 13357.967837862}});
   }
 }
 
-// The default, regularization = "energy" (docs/theory.md §5), on the reduced runs above.
-// Regression values from these runs; the bands are judged in docs/validation.md.
+// regularization = "energy" (docs/theory.md §5: one H_S, calibrated on a band along a lattice
+// axis), the default before "isotropic", on the reduced runs above. The stored values are
+// those of its default runs, which must not move when the default changes (bit for bit to
+// the tolerance above). The bands are judged in docs/validation.md.
 TEST_SUITE("cases_energy") {
   TEST_CASE("kalthoff_winkler reduced, energy-consistent") {
-    const std::string out = check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
-               {{"crack_angle_deg", 91.66833744829331},
-                {"dissipated_energy_per_crack", 1564.6104107872197},
-                {"dissipated_energy_eq12", 1709.2767868510293},
-                {"dissipated_energy_balance_per_crack", 3309.9227325534539},
-                {"initiation_time", 2.2549731145555643e-05},
-                {"max_tip_speed", 1649.102286265726},
-                {"symmetry_error", 0.0, 1e-8}});
+    const std::string out =
+        check_case("kalthoff_winkler.lua", {"regularization=energy", "dp=1e-3", "t_end=90e-6"},
+                   {{"crack_angle_deg", 91.66833744829331},
+                    {"dissipated_energy_per_crack", 1564.6104107872197},
+                    {"dissipated_energy_eq12", 1709.2767868510293},
+                    {"dissipated_energy_balance_per_crack", 3309.9227325534539},
+                    {"initiation_time", 2.2549731145555643e-05},
+                    {"max_tip_speed", 1649.102286265726},
+                    {"symmetry_error", 0.0, 1e-8}});
     // The reference table (cases/lib/reference.lua) judges these values against the paper's
     // bands: at this coarse spacing the angle (91.7, band 65-75), U_d (1565, band 1590-1943)
     // and the balance (3310 / 1565 = 2.12, band 0.8-1.2) miss; the speed (1649 < 2803) does
@@ -190,7 +198,7 @@ TEST_SUITE("cases_energy") {
     CHECK(out.compare(out.size() - last.size(), last.size(), last) == 0);
   }
   TEST_CASE("crack_branching default, energy-consistent") {
-    check_case("crack_branching.lua", {},
+    check_case("crack_branching.lua", {"regularization=energy"},
                {{"branched", 1},
                 {"branching_time", 4.66307194883373e-05},
                 {"branching_x", 0.07825},
@@ -198,10 +206,9 @@ TEST_SUITE("cases_energy") {
                 {"dissipated_energy", 0.22140926799718105},
                 {"dissipated_energy_balance", 0.3196943607135187}});
   }
-  // The paper's Dp = 2 mm, branching rate, on the default (docs/validation.md §4; values
-  // from build/validation/ct_U3.993.h5, the same parameters).
+  // The paper's Dp = 2 mm, branching rate (docs/validation.md §4).
   TEST_CASE("compact_tension plane stress, high rate, energy-consistent") {
-    check_case("compact_tension.lua", {"U=3.993"},
+    check_case("compact_tension.lua", {"regularization=energy", "U=3.993"},
                {{"branched", 1},
                 {"branching_time", 0.00025357525602944783},
                 {"branching_radius", 0.03},
@@ -211,11 +218,67 @@ TEST_SUITE("cases_energy") {
                 {"dissipated_energy_balance", 25.26198724892432}});
   }
   TEST_CASE("john_shah reduced, energy-consistent") {
-    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
+    check_case("john_shah.lua", {"regularization=energy", "dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
                {{"crack_angle_deg", 10.652185049067787}, {"peak_force", 118172.39011106624}},
                {{"crack_origin", "notch"}});
-    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
+    check_case("john_shah.lua",
+               {"regularization=energy", "dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
                {{"peak_force", 166982.21006160366}}, {{"crack_origin", "midspan"}});
+  }
+}
+
+// The default, regularization = "isotropic" (docs/theory.md §5: each particle's H_S from its
+// crack normal), on the same runs. Its stored values were set when it became the default (the
+// change that moved them from "energy"'s above); the bands are judged in docs/validation.md.
+TEST_SUITE("cases_default") {
+  TEST_CASE("kalthoff_winkler reduced, default") {
+    const std::string out = check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
+                                       {{"crack_angle_deg", 91.701354605326131},
+                                        {"dissipated_energy_per_crack", 1610.7019455827194},
+                                        {"dissipated_energy_eq12", 1762.7033329863457},
+                                        {"dissipated_energy_balance_per_crack", 3181.3763765138779},
+                                        {"initiation_time", 2.2706326500733113e-05},
+                                        {"max_tip_speed", 1649.1022862657262},
+                                        {"symmetry_error", 0.0, 1e-8}});
+    // The reference table: at this coarse spacing the angle (91.7) and the balance (3181 /
+    // 1611 = 1.98) miss their bands, U_d (1611, band 1590-1943) and the speed do not.
+    CHECK(contains(out, "U_d per crack [J/m]              1611  "));
+    const std::string last = "kalthoff_winkler: 2 of 4 reference quantities in band\n";
+    CHECK(out.size() >= last.size());
+    CHECK(out.compare(out.size() - last.size(), last.size(), last) == 0);
+  }
+  TEST_CASE("crack_branching default") {
+    const std::string out = check_case("crack_branching.lua", {},
+                                       {{"branched", 1},
+                                        {"branching_time", 3.1990842439673268e-05},
+                                        {"branching_x", 0.065750000000000003},
+                                        {"max_tip_speed", 1349.7053844707054},
+                                        {"dissipated_energy", 0.26491163660872719},
+                                        {"dissipated_energy_balance", 0.31967355649609508},
+                                        {"branch_length_ratio", 0.98521596808143119}});
+    // Its reference table: the branching point (65.75 mm, 32.0 us) and both branches grown
+    // (0.985) in band; U_d (0.320 against 0.34-0.39) and the tip speed (1350 > 1271) not.
+    CHECK(contains(out, "branch length ratio        0.9852  "));
+    const std::string last = "crack_branching: 3 of 5 reference quantities in band\n";
+    CHECK(out.size() >= last.size());
+    CHECK(out.compare(out.size() - last.size(), last.size(), last) == 0);
+  }
+  TEST_CASE("compact_tension plane stress, high rate, default") {
+    check_case("compact_tension.lua", {"U=3.993"},
+               {{"branched", 1},
+                {"branching_time", 0.00023406946710410569},
+                {"branching_radius", 0.03},
+                {"max_tip_speed", 734.93628360247772},
+                {"peak_reaction", 1937.0781438639724},
+                {"peak_load_force", 14506.162683983352},
+                {"dissipated_energy_balance", 22.77640588202787}});
+  }
+  TEST_CASE("john_shah reduced, default") {
+    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"},
+               {{"crack_angle_deg", 10.652185049067787}, {"peak_force", 105963.12970051332}},
+               {{"crack_origin", "notch"}});
+    check_case("john_shah.lua", {"dp=2e-3", "gamma=0.875", "t_end=2500e-6"},
+               {{"peak_force", 166197.85262331695}}, {{"crack_origin", "midspan"}});
   }
 }
 
@@ -237,9 +300,15 @@ double strip_ratio(const std::vector<std::string>& params) {
 
 TEST_SUITE("strip") {
   TEST_CASE("stable strip: G_f per crack area with the default, about 3 G_f with l* = Dp") {
+    // The default ("isotropic") and the axis calibration ("energy") along the axis: the
+    // same H_S but where a particle's normal near the precrack or the edges is off the axis
+    // (measured 0.983 / 0.976 against 0.990 / 0.983, branching 0.5 mm / John-Shah 1 mm).
     const double e = strip_ratio({"material=branching", "dp=0.5e-3"});
-    INFO("energy-consistent: " << e);
+    INFO("default: " << e);
     CHECK(std::abs(e - 1) < 0.03);
+    const double a = strip_ratio({"material=branching", "dp=0.5e-3", "regularization=energy"});
+    INFO("energy: " << a);
+    CHECK(std::abs(a - 1) < 0.03);
     const double j = strip_ratio({"material=john_shah", "dp=1e-3"});
     INFO("John-Shah concrete: " << j);
     CHECK(std::abs(j - 1) < 0.03);
@@ -275,8 +344,9 @@ TEST_SUITE("strip") {
 }
 
 TEST_SUITE("strip_full") {
-  // Three Dp per material in plane stress; plane strain and 3D; the lattice diagonal is
-  // reported in docs/validation.md, not asserted (it is the lattice's anisotropy).
+  // The axis calibration, regularization = "energy" (docs/theory.md §5), for three Dp per
+  // material in plane stress; plane strain and 3D; the other orientations are reported in
+  // docs/theory.md §5, not asserted here.
   // 3D: the slab has free faces in z, and its surface layers dissipate less than the band
   // cell's periodic (infinitely deep) band, a deficit of fixed depth, so the ratio goes as
   // r(L) = r_inf - b / L in the slab's depth L (measured: 0.81 / 0.90 / 0.94 at 4 / 8 / 16
@@ -289,12 +359,14 @@ TEST_SUITE("strip_full") {
                                   : std::vector<const char*>{"2e-3", "1e-3", "0.5e-3"}) {
         const std::string mat = std::string("material=") + m, size = std::string("dp=") + dp;
         for (const char* model : {"plane_stress", "plane_strain"}) {
-          const double r = strip_ratio({mat, size, std::string("model=") + model});
+          const double r =
+              strip_ratio({mat, size, std::string("model=") + model, "regularization=energy"});
           INFO(m << " dp=" << dp << " " << model << ": " << r);
           CHECK(std::abs(r - 1) < 0.03);
         }
-        const double r8 = strip_ratio({mat, size, "model=3d", "layers=8"});
-        const double r16 = strip_ratio({mat, size, "model=3d", "layers=16"});
+        const double r8 = strip_ratio({mat, size, "model=3d", "layers=8", "regularization=energy"});
+        const double r16 =
+            strip_ratio({mat, size, "model=3d", "layers=16", "regularization=energy"});
         INFO(m << " dp=" << dp << " 3d: " << r8 << " (8 layers), " << r16 << " (16 layers)");
         CHECK(r8 < r16);  // the 1/L model holds (a strip that snaps back is not monotone)
         CHECK(std::abs(2 * r16 - r8 - 1) < 0.03);

@@ -234,13 +234,16 @@ TEST_CASE("lpm.simulation: time step, stepping and properties") {
   CHECK(eval_string(lua, "sim.tension_only_damage") == "false");
   CHECK(contains(run_error(lua, "s7:solve_quasi_static{steps = 1, displacements = {}}"),
                  "tension_only_damage"));
-  // regularization = "isotropic": both H_S read back, the crack normals a field of dim per
-  // particle (zero before any damage).
+  // regularization = "isotropic" (the default): both H_S read back, the crack normals a field
+  // of dim per particle (zero before any damage); "energy" has one H_S, the axis value.
   run_ok(lua, "s8 = lpm.simulation{body = body, regularization = 'isotropic'}");
+  run_ok(lua, "s9 = lpm.simulation{body = body, regularization = 'energy'}");
   CHECK(eval_string(lua, "s8.regularization") == "isotropic");
-  CHECK(eval(lua, "s8.H_S") == eval(lua, "sim.H_S"));
+  CHECK(eval_string(lua, "sim.regularization") == "isotropic");
+  CHECK(eval_string(lua, "s9.regularization") == "energy");
+  CHECK(eval(lua, "s8.H_S") == eval(lua, "s9.H_S"));
   CHECK(eval(lua, "s8.H_S_diagonal") > eval(lua, "s8.H_S"));
-  CHECK(eval_string(lua, "tostring(sim.H_S_diagonal)") == "nil");
+  CHECK(eval_string(lua, "tostring(s9.H_S_diagonal)") == "nil");
   CHECK(eval(lua, "#s8:get('crack_normal')") == eval(lua, "2 * s8.particles"));
   CHECK(eval(lua, "math.max(table.unpack(s8:get('crack_normal')))") == 0.0);
   CHECK(eval_string(lua, "tostring(s8.H_S_face)") == "nil");  // (110)'s: 3D only

@@ -91,7 +91,8 @@ TEST_CASE("crack normal: the principal direction of a homogeneous stress at onse
 TEST_CASE("isotropic: a particle's H_S from its crack normal, the axis and diagonal values at 0 and 45 degrees") {
   SimulationOptions iso;
   iso.regularization = Regularization::Isotropic;
-  SimulationOptions energy;  // the default, the band along an axis
+  SimulationOptions energy;  // the band along an axis
+  energy.regularization = Regularization::Energy;
   const double deg = M_PI / 180;
   for (double angle : {0.0, 26.57, 45.0}) {
     const double n[2] = {std::cos(angle * deg), std::sin(angle * deg)};
@@ -155,6 +156,7 @@ TEST_CASE("isotropic in 3D: a particle's H_S from its normal, the (100) and (111
   SimulationOptions iso;
   iso.regularization = Regularization::Isotropic;
   SimulationOptions energy;
+  energy.regularization = Regularization::Energy;
   const double s3 = 1 / std::sqrt(3.0);
   const std::vector<std::vector<double>> normals = {{1, 0, 0}, {s3, s3, s3}};
   for (const auto& n : normals) {

@@ -303,6 +303,53 @@ TEST_CASE("resampled path: a one-particle row is its exact length") {
   CHECK(tracker.distance() == doctest::Approx(36.5 * a));
 }
 
+TEST_CASE(
+    "in_plane: a crack through a slab whose leading layer alternates is its in-plane length") {
+  // A front through a slab 8 layers deep runs along x; at step k every layer is damaged to
+  // x < k Dp and one face layer, z = 0 or the other face in turn, one Dp further (a front
+  // that leads at one face, then the other). The origin is at mid-depth. In 3D the farthest
+  // particle is then always on a face, and the tip hops across the depth every step; in the
+  // plane its distance is the front's advance (docs/lua-api.md, sim:crack_tracker in_plane).
+  const double a = 1e-3;
+  const int layers = 8;
+  const Lattice lattice = lpm::test::block_lattice(3, a, 40, 3, layers);
+  const std::array<double, 3> o{0.0, 1.5 * a, 0.5 * layers * a};
+  const Vec& X = lattice.reference_position();
+  auto run = [&](bool in_plane) {
+    CrackTrackerOptions opt;
+    opt.path_spacing = 5 * a;
+    opt.dt = 1.0;
+    opt.speed_window = 1.0;
+    opt.in_plane = in_plane;
+    CrackTracker tracker("slab", o, all_particles(lattice), opt);
+    Arr D = Arr::Zero(lattice.count());
+    for (int k = 1; k <= 30; ++k) {
+      const double lead_z = k % 2 ? 0.5 * a : (layers - 0.5) * a;
+      for (Index p = 0; p < lattice.count(); ++p) {
+        const double x = X[3 * p], y = X[3 * p + 1], z = X[3 * p + 2];
+        if (std::abs(y - o[1]) > 0.6 * a) continue;
+        if (x < k * a || (std::abs(z - lead_z) < 0.1 * a && x < (k + 1) * a)) D[p] = 1.0;
+      }
+      tracker.set_time(k);
+      tracker.update(X, 3, D);
+    }
+    return std::pair{tracker.path_length(), tracker.length()};
+  };
+  // The front's farthest point in the plane: x = 30.5 Dp (the leading layer's last row).
+  const double advance = 30.5 * a;
+  const auto [plane_path, plane_eq12] = run(true);
+  CHECK(plane_path == doctest::Approx(advance).epsilon(1e-12));
+  CHECK(plane_eq12 == doctest::Approx(advance).epsilon(1e-12));
+  // In 3D the depth hops count: each of the 30 moves crosses the 7 Dp between the face
+  // layers, sqrt(1 + 7^2) = 7.07 Dp, so Eq. 12 is about 7 times the advance (208.9 Dp
+  // measured), and the resampled path takes the depth into its partial segment (31.7 Dp).
+  const auto [solid_path, solid_eq12] = run(false);
+  MESSAGE("3D: path " << solid_path / a << " Dp, Eq. 12 " << solid_eq12 / a << " Dp; in the plane "
+                      << plane_path / a << " Dp");
+  CHECK(solid_eq12 > 6 * advance);
+  CHECK(solid_path > advance + a);
+}
+
 TEST_CASE("causality bound: damage appearing far ahead is a jump, not growth") {
   // A row grows one particle per step (v = Dp/dt), then at step 20 a fully damaged particle
   // appears 16 Dp ahead of the tip. With max_speed = 2 Dp/dt the grown part is counted (a

@@ -10,6 +10,7 @@
 #include "engine/core/interrupt.hpp"
 #include "engine/dynamics/simulation.hpp"
 #include "engine/model/band_cell.hpp"
+#include "engine/model/h_s_cache.hpp"
 #include "engine/model/regularization.hpp"
 
 using namespace lpm;
@@ -146,6 +147,23 @@ TEST_CASE("energy-consistent H_S: an l_ch too small for the lattice is refused, 
                        doctest::Contains("Dp = 0.001"), Error);
 }
 
+TEST_CASE(
+    "isotropic: a lattice too coarse for the diagonal alone takes the axis value there, named") {
+  // Plane stress at nu = 0.2: the axis cell has an H_S from l_ch / Dp = 0.129 on, the
+  // diagonal cell from 0.145 (tools/regularization_limits.lua, docs/theory.md §5). Between
+  // them the diagonal takes the axis value and says so; below, the axis refuses as "energy".
+  const Material m = concrete_with(0.2, 0.137);
+  const OrientedH_S r = cached_oriented_H_S(m, Model::PlaneStress, 1e-3);
+  CHECK(r.axis == energy_consistent_H_S(m, Model::PlaneStress, 1e-3));
+  CHECK(r.diagonal == r.axis);
+  CHECK(r.fallback == "the diagonal: even a brittle drop dissipates more than G_f there");
+  CHECK_THROWS_AS(cached_oriented_H_S(concrete_with(0.2, 0.12), Model::PlaneStress, 1e-3), Error);
+  // Above both limits: each orientation its own value, nothing named.
+  const OrientedH_S fine = cached_oriented_H_S(concrete_with(0.2, 0.16), Model::PlaneStress, 1e-3);
+  CHECK(fine.fallback.empty());
+  CHECK(fine.diagonal != fine.axis);
+}
+
 TEST_CASE("band cell: a step that converges at no size is taken, not halved without end") {
   // Plane strain at nu = 0.4999: from the first damaged step on, the histories stall at a
   // residual of about 1e-3, at every step size. Each halving then left the rest of the step
@@ -225,9 +243,16 @@ TEST_CASE("simulation: regularization selects H_S; paper keeps l* = lstar_factor
   CHECK(sp.damage_law()->H_S() == DamageLaw(*m.strength, *m.fracture_energy, m.E, a).H_S());
   CHECK(sp.regularization() == "paper");
   CHECK(sp.lstar() == doctest::Approx(a).epsilon(1e-12));
-  Simulation se(body(), SimulationOptions{});
+  SimulationOptions axis;
+  axis.regularization = Regularization::Energy;
+  Simulation se(body(), axis);
   CHECK(se.regularization() == "energy");
   CHECK(se.H_S() == energy_consistent_H_S(m, Model::PlaneStress, a));
+  // The default is "isotropic", whose axis value is "energy"'s.
+  Simulation si(body(), SimulationOptions{});
+  CHECK(si.regularization() == "isotropic");
+  CHECK(si.H_S() == se.H_S());
+  CHECK(si.H_S_diagonal() > si.H_S());
   SimulationOptions given;
   given.lstar = 2e-3;
   Simulation sl(body(), given);
