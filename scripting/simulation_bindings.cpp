@@ -350,6 +350,8 @@ int sim_index(lua_State* L) {
     lua_pushinteger(L, sim.dim());
   else if (key == "threads")  // what its steps run on (docs/threads.md)
     lua_pushinteger(L, step_threads(sim.particles(), sim.dim()));
+  else if (key == "damage_skipped")  // FarFieldSkip's share of the damage evaluations
+    lua_pushnumber(L, sim.damage_skipped());
   else if (key == "model")
     lua_pushstring(L, to_string(sim.body().model()).c_str());
   else if (key == "spacing")
@@ -461,10 +463,11 @@ std::optional<ContactOptions> read_contact(lua_State* L, const Options& o) {
 
 int lpm_simulation(lua_State* L) {
   enter_collective(L, "lpm.simulation");
-  const Options o(L, 1,
-                  {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor",
-                   "damage_at", "regularization", "lstar", "H_S", "tension_only_damage",
-                   "allow_unstable_dt", "damage_criterion", "bond_law", "contact"});
+  const Options o(
+      L, 1,
+      {"body", "damage", "dt", "dt_safety", "stability_check_every", "lstar_factor", "damage_at",
+       "regularization", "lstar", "H_S", "tension_only_damage", "allow_unstable_dt",
+       "damage_criterion", "bond_law", "contact", "skip_far_field"});
   if (o.push("body") != LUA_TUSERDATA || !luaL_testudata(L, -1, kBody)) {
     const std::string message = expected(L, -1, "lpm.body");
     lua_pop(L, 1);
@@ -500,6 +503,7 @@ int lpm_simulation(lua_State* L) {
   if (auto c = o.opt_string("damage_criterion")) options.damage_criterion = *c;
   if (auto b = o.opt_string("bond_law")) options.bond_law = *b;
   if (auto a = o.opt_boolean("allow_unstable_dt")) options.allow_unstable_dt = *a;
+  if (auto k = o.opt_boolean("skip_far_field")) options.skip_far_field = *k;
   options.contact = read_contact(L, o);
   if (auto c = o.opt_number("stability_check_every")) {
     if (!(std::isfinite(*c) && *c >= 1 && std::floor(*c) == *c))
@@ -578,6 +582,7 @@ void register_simulation(lua_State* L) {
                   "bonds",
                   "dim",
                   "threads",
+                  "damage_skipped",
                   "model",
                   "spacing",
                   "thickness",

@@ -30,6 +30,36 @@ ALL_SECTIONS = ["stream", "products", "throughput", "skips", "prototypes", "accu
                 "setup", "kalthoff", "stability"]
 
 
+# Hand-written: the far-field skip's paired whole runs (tools/far_field_skip.sh; not a bench
+# program's), printed as they are on every regeneration.
+FAR_FIELD_SKIP = """## The far-field skip
+
+`skip_far_field = true` (docs/theory.md §9) evaluates the damage phase only on the tiles whose
+particles may reach the strength. Measured on 2026-12-25 on the 2-core AMD EPYC of the issue
+(the default 2 threads), each pair in turn (with, without, with, ...), medians of 3 whole
+processes; the skipped share and the phase profile from `bash tools/far_field_skip.sh`, which
+also checks that the outputs are the same bits:
+
+| run | evaluations skipped | whole run, with / without the skip (min–max) |
+|---|---|---|
+| Kalthoff–Winkler 0.25 mm, 90 µs (319,600 particles) | 70.9% | 0.989 (0.887–1.027) |
+| John–Shah 1 mm, γ = 0.5 (17,404 particles) | 62.4% | 0.828 (0.704–0.872) |
+| compact tension 3D 2 mm, 100 µs (111,254 particles) | 7.4% | 1.36 (0.82–1.38) |
+
+So the skip does not pay yet where waves fill the body, and in 3D it costs more than it
+saves; it is off by default. In Kalthoff–Winkler's first 5 µs it skips 97.9% and the damage
+phase falls from 48% to 16% of the step (`--threads 1`), but over the whole run the tiles near
+the waves are evaluated nearly every step: a tile's box of velocities spans its neighbours,
+24 cells across, and holds a wave front's whole velocity jump. A tile's passes also cost about
+six times a stream's per bond visit (the two-bond ring, short runs, their sort and merge), so
+they run only while the tiles to evaluate hold less than a sixth of the body's work; above
+that the whole passes run. Tried and measured in the same sitting: tiles of 4 cells (96.4%
+skipped in the first 40 µs, the damage phase no faster: four times the tiles' overhead); the
+whole passes from half of the work on instead of a sixth (Kalthoff–Winkler 0.25 mm 1.25×
+slower than without the skip).
+
+"""
+
 # Hand-written: the alternatives measured once and not kept (their figures left the code
 # comments, CONTRIBUTING.md); printed as they are on every regeneration.
 DESIGNS_NOT_KEPT = """## Designs measured and not kept
@@ -729,6 +759,7 @@ def performance_md(rows, docs_dir, command):
     # Prototypes
     pr = by("prototype")
     acc = by("accuracy")
+    md.append(FAR_FIELD_SKIP)
     md.append(DESIGNS_NOT_KEPT)
     md.append("## Prototypes of engine changes (bench/prototypes.hpp; not in the engine)\n")
     md.append("""- **reference**: the engine's step rebuilt on its own operators with Eigen's products (checks the rebuild: equal to the engine to round-off). The former *incremental_damage* prototype (D and `k(1 − D_b)` updated only where the history passed the strength) is now in the engine and in every variant.

@@ -8,6 +8,8 @@
 --   damage_at=       "step_end" (default, the paper's Fig. 4) or "midpoint"
 --   damage_criterion= a registered criterion (default "rankine")
 --   tension_only=1   damage weakens elongated bonds only (docs/theory.md §1; off by default)
+--   skip_far_field=1 evaluate the damage only where it can change (docs/theory.md §9: the
+--                    same results, stress_history below the strength aside; off by default)
 local M = {}
 
 -- fields: the case's own options (body, damage, ...); returns them with the command line's.
@@ -19,6 +21,8 @@ function M.simulation(fields)
   fields.damage_criterion = lpm.param("damage_criterion")
   local tension_only = lpm.param("tension_only")
   if tension_only ~= nil then fields.tension_only_damage = tension_only ~= 0 end
+  local skip = lpm.param("skip_far_field")
+  if skip ~= nil then fields.skip_far_field = skip ~= 0 end
   return fields
 end
 

@@ -3,6 +3,7 @@
 // are bitwise identical across thread counts.
 #pragma once
 #include <algorithm>
+#include <vector>
 
 #include "engine/core/types.hpp"
 
@@ -66,6 +67,26 @@ void for_chunks(Index n, Kernel&& kernel) {
     const Index len = std::min(chunk, n - begin);
     if (len > 0) kernel(begin, len);
   }
+}
+
+// A run of consecutive indices [begin, begin + count).
+struct IndexRun {
+  Index begin, count;
+};
+
+// kernel(first, last) over every run, the runs shared among the threads (dynamically: they
+// differ in length); on one thread, or for a few runs, serially and outside OpenMP. Each
+// index's work must not depend on the run it sits in (results then do not depend on the
+// thread count).
+template <class Kernel>
+void for_runs(const std::vector<IndexRun>& runs, Kernel&& kernel) {
+  const long n = static_cast<long>(runs.size());
+  if (threads() == 1 || n < 8) {
+    for (long r = 0; r < n; ++r) kernel(runs[r].begin, runs[r].begin + runs[r].count);
+    return;
+  }
+#pragma omp parallel for schedule(dynamic, 4)
+  for (long r = 0; r < n; ++r) kernel(runs[r].begin, runs[r].begin + runs[r].count);
 }
 
 }  // namespace lpm

@@ -55,6 +55,13 @@ struct SimulationOptions {
   // products). docs/performance.md measures both.
   enum class DamageAt { StepEnd, Midpoint };
   DamageAt damage_at = DamageAt::StepEnd;
+  // Evaluate the damage phase only where a particle can still reach its strength
+  // (FarFieldSkip, docs/theory.md §9): the same bits as evaluating every particle (only
+  // stress_history below the strength can differ). Applies to Rankine damage with Eq. 3's
+  // bonds on one process; elsewhere every particle is evaluated as without it. Off by
+  // default: on the benchmarks its bound, loose where waves fill the body, leaves too much
+  // to evaluate for the skip to pay (docs/performance.md).
+  bool skip_far_field = false;
   // Damage weakens elongated bonds only (one reading of the paper's "damage incurred to an
   // elongated half-bond", Sec. 2.1; InternalForce::set_tension_only, docs/theory.md §1):
   // compressed damaged bonds carry load. Off by default: docs/validation.md measures both.

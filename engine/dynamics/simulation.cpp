@@ -92,6 +92,12 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   ghost_D_.assign(N - (owned_end() - owned_begin()), 0.0);
   f0_ = Vec::Zero(ops_.bonds);
   sigma0_ = Vec::Zero(ops_.voigt * N);
+  if (options_.skip_far_field && damage_law_ && criterion_->is_rankine() &&
+      force_.partial_passes()) {
+    skip_ =
+        std::make_unique<FarFieldSkip>(body_.lattice(), ops_, damage_law_->strength(), no_damage_);
+    if (!skip_->usable()) skip_.reset();
+  }
 
   velocity_groups_ =
       velocity_dof_groups(body_.lattice(), body_.velocity_bcs(), ops_.dim, halo_.get());
@@ -102,6 +108,12 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   traction_area_ = body_.particle_area();
   if (!traction_groups_.empty())
     terms_.insert(terms_.begin(), std::make_unique<Tractions>(traction_groups_, traction_area_));
+  if (skip_) {
+    std::vector<Index> prescribed;
+    for (const auto& g : velocity_groups_)
+      for (Index d : g.dofs) prescribed.push_back(d / ops_.dim);
+    skip_->always(prescribed);
+  }
   apply_velocity_values();
   assemble_phases();
   const auto t_end = std::chrono::steady_clock::now();
@@ -296,6 +308,15 @@ void Simulation::boundary_work() {
 // Step 3 of Fig. 4: undamaged stress at u_{m+1} (Eq. 18), Rankine equivalent stress, its
 // history maximum and the damage of Eq. 5, then the damaged bond stiffness for the next step.
 void Simulation::update_damage() {
+  if (skip_ &&
+      !skip_->plan(u_, v_, dt_, FarFieldSkip::Advance::StepEnd, /*need_elongations=*/true)) {
+    // Far from failure (FarFieldSkip): f0 and the history of the tiles that may fail alone.
+    // dl, S and f0 are then partly stale: output forms them again.
+    force_.undamaged_bond_forces_at(u_, skip_->dl_bonds(), skip_->sum_particles(),
+                                    skip_->f0_bonds(), f0_);
+    damage_from_f0_on_runs();
+    return;
+  }
   if (overlap_) {
     halo_->begin_update(u_.data(), ops_.dim);
     force_.undamaged_bond_forces_overlapped(u_, f0_);
@@ -318,8 +339,14 @@ void Simulation::forces_and_damage() {
   } else {
     force_.elongations(u_half_);
   }
-  force_.undamaged_from_elongations(f0_);
-  damage_from_f0();
+  if (skip_ && !skip_->plan(u_half_, v_, dt_, FarFieldSkip::Advance::Midpoint,
+                            /*need_elongations=*/false)) {
+    force_.undamaged_from_elongations_at(skip_->f0_bonds(), f0_);
+    damage_from_f0_on_runs();
+  } else {
+    force_.undamaged_from_elongations(f0_);
+    damage_from_f0();
+  }
   force_.force_from_elongations(F_);
 }
 
@@ -328,8 +355,9 @@ void Simulation::forces_and_damage() {
 // once before it: in 3D a bond's second end comes a lattice plane later, and forming f0
 // inside the pass is slower (docs/performance.md, "Designs measured and not kept").
 void Simulation::damage_from_f0() {
-  const Index grew =
-      raise_history_from_f0(ops_, f0_, *criterion_, damage_law_->strength(), sigma_t_, grew_);
+  const Index grew = raise_history_from_f0(ops_, f0_, *criterion_, damage_law_->strength(),
+                                           sigma_t_, grew_, skip_ ? skip_->bound() : nullptr);
+  if (skip_) skip_->evaluated();
   // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
   // sigma_t rose above the strength (grew of them, flagged in grew_): a handful of particles
   // per step near crack tips. (A part's ghosts get a history from their partial stress too;
@@ -344,6 +372,28 @@ void Simulation::damage_from_f0() {
       for (Index I = begin; I < end; ++I)
         if (grew_[I] && !no_damage_[I]) changed_[count++] = I;
     }
+  }
+  apply_growth(count);
+}
+
+// The skip's runs are sorted, so changed_ lists the particles in increasing order, as the
+// whole pass does. A skipped particle's grew_ is stale, and read nowhere: the whole pass
+// writes every particle's.
+void Simulation::damage_from_f0_on_runs() {
+  const auto& runs = skip_->runs();
+  const Index grew = raise_history_on_runs(ops_, f0_, damage_law_->strength(), runs, sigma_t_,
+                                           grew_, skip_->bound());
+  skip_->evaluated();
+  Index count = 0;
+  if (grew > 0)
+    for (const auto& run : runs)
+      for (Index I = run.begin; I < run.begin + run.count; ++I)
+        if (grew_[I] && (no_damage_.empty() || !no_damage_[I])) changed_[count++] = I;
+  apply_growth(count);
+}
+
+void Simulation::apply_growth(Index count) {
+  if (count > 0) {
     // A particle whose history passes the strength for the first time has no crack normal
     // yet: its stress is formed again for it alone (once per particle in a run).
     for (Index c = 0; c < count; ++c)
@@ -503,6 +553,7 @@ void Simulation::set_displacement(const Vec& u) {
               ops_.dofs, " (particles x dim)");
   LPM_REQUIRE(u.allFinite(), "displacement has non-finite entries");
   u_ = u;
+  if (skip_) skip_->invalidate();  // its bound follows u through the velocities only
   mark_stale();
 }
 
@@ -513,6 +564,7 @@ void Simulation::set_velocity(const Vec& v) {
   v_ = v;
   for (auto& g : velocity_groups_)  // prescribed components keep their prescribed value
     for (Index d : g.dofs) v_[d] = g.current;
+  if (skip_) skip_->invalidate();
 }
 
 void Simulation::set_damage(const Arr& D) {
@@ -700,6 +752,12 @@ std::string Simulation::profile_report(const std::string& label) const {
                   total > 0 ? 100.0 * p.seconds / total : 0.0);
     text += line;
   }
+  if (skip_) {
+    std::snprintf(line, sizeof line,
+                  "  damage evaluations skipped far from failure: %.1f%% of particle-steps\n",
+                  100.0 * damage_skipped());
+    text += line;
+  }
   std::snprintf(line, sizeof line, "  set-up of the simulation: %.3f s wall\n", setup_wall_);
   text += line;
   for (const auto& [name, seconds] : setup_) {
@@ -707,6 +765,10 @@ std::string Simulation::profile_report(const std::string& label) const {
     text += line;
   }
   return text;
+}
+
+double Simulation::damage_skipped() const {
+  return skip_ && skip_->offered() > 0 ? 1.0 - skip_->evaluations() / skip_->offered() : 0.0;
 }
 
 std::vector<std::pair<std::string, double>> Simulation::profile() const {

@@ -22,6 +22,7 @@
 #include "engine/model/body.hpp"
 #include "engine/model/criterion.hpp"
 #include "engine/model/damage_law.hpp"
+#include "engine/model/far_field_skip.hpp"
 #include "engine/model/forces.hpp"
 #include "engine/model/operators.hpp"
 #include "engine/model/regularization.hpp"
@@ -202,6 +203,11 @@ class Simulation {
   // the two before run, when there are threads), (waited) for it, state (vectors, boundary
   // dofs); and the constructor's whole wall time.
   const std::vector<std::pair<std::string, double>>& setup_profile() const { return setup_; }
+  // The share of particle evaluations of the damage phase that the far-field skip left out
+  // since construction (SimulationOptions::skip_far_field; docs/theory.md §9): 0 without it
+  // or before the first step.
+  double damage_skipped() const;
+  bool skips_far_field() const { return skip_ != nullptr; }
   double setup_seconds() const { return setup_wall_; }
 
  private:
@@ -235,6 +241,10 @@ class Simulation {
   void update_damage();
   void forces_and_damage();        // damage_at = Midpoint: one phase for both
   void damage_from_f0();           // Eqs. 18, 5 from f0_; sets the damaged stiffness
+  // The skip's partial evaluation (FarFieldSkip): the history on its runs alone from f0_.
+  void damage_from_f0_on_runs();
+  // D (Eq. 5) and the damaged stiffness of the particles that grew, listed in changed_.
+  void apply_growth(Index count);
   void track_cracks();
   void check_stability();
   void sample_boundary_values();
@@ -301,6 +311,9 @@ class Simulation {
   Arr H_particle_;    // "isotropic": each particle's H_S, set at onset; empty otherwise
   void record_onset(Index I);  // crack_normal_ (and H_particle_) of particle I from f0_
   bool has_crack_normal(Index I) const;  // onset recorded (a unit normal, not zero)
+  // The exact skip of the damage phase far from failure (SimulationOptions::skip_far_field);
+  // null when off or not applicable.
+  std::unique_ptr<FarFieldSkip> skip_;
   std::vector<unsigned char> grew_;  // per particle: history rose past the strength this step
   std::vector<Index> changed_;       // their indices (capacity N: no allocation in the step)
   Index changed_count_ = 0;          // how many the last damage update listed

@@ -35,6 +35,9 @@ SimulationState Simulation::state() const {
   }
   for (const auto& g : traction_groups_) s.boundary.push_back(g.current);
   for (const auto& t : trackers_) s.trackers.push_back(t.save());
+  // The skip's next plan evaluates everything, as a run restored from this state does first,
+  // so that the two continue alike (its state is not the run's: a pointer's target, not this).
+  if (skip_) skip_->invalidate();
   return s;
 }
 
@@ -82,6 +85,7 @@ void Simulation::restore(const SimulationState& s) {
 
 void Simulation::restore_local(const SimulationState& s) {
   const auto n = ops_.dofs, N = ops_.particles;
+  if (skip_) skip_->invalidate();
   LPM_REQUIRE(s.rows_begin == 0 && (s.particles < 0 || s.particles == s.D.size()),
               "the saved state holds rows [", s.rows_begin, ", ", s.rows_begin + s.D.size(),
               ") of ", s.particles, " particles, not the whole body");

@@ -101,6 +101,28 @@ void multiply_B(const Operators& ops, const Vec& u, Vec& dl, Index first, Index 
     elongations<3>(ops, u, dl, first, last);
 }
 
+void multiply_B_runs(const Operators& ops, const Vec& u, Vec& dl,
+                     const std::vector<IndexRun>& runs) {
+  LPM_ASSERT(u.size() == ops.dofs && dl.size() == ops.bonds && u.data() != dl.data());
+  const DirectionTable table(ops);
+  const int* ends = ops.Ct.innerIndexPtr();
+  const std::uint8_t* code = ops.bond_code.data();
+  const double* x = u.data();
+  double* out = dl.data();
+  auto each = [&](auto dim) {
+    constexpr int Dim = decltype(dim)::value;
+    for_runs(runs, [&, ends, code, x, out](Index first, Index last) {
+      for (Index b = first; b < last; ++b)
+        out[b] = bond_elongation<Dim>(table.w[code[b]], x + static_cast<Index>(ends[2 * b]) * Dim,
+                                      x + static_cast<Index>(ends[2 * b + 1]) * Dim);
+    });
+  };
+  if (ops.dim == 2)
+    each(std::integral_constant<int, 2>{});
+  else
+    each(std::integral_constant<int, 3>{});
+}
+
 void multiply_Bt(const Operators& ops, const Vec& f, Vec& F) {
   LPM_ASSERT(f.size() == ops.bonds && F.size() == ops.dofs && f.data() != F.data());
   if (ops.dim == 2)

@@ -6,6 +6,9 @@
 // a sum unchanged), so the results are those of the CSR product bit for bit, for finite
 // inputs (0 x inf is NaN where the CSR product, which leaves the zero out, has none).
 #pragma once
+#include <vector>
+
+#include "engine/core/parallel.hpp"
 #include "engine/model/operators.hpp"
 
 namespace lpm {
@@ -42,6 +45,10 @@ void multiply_B(const Operators& ops, const Vec& u, Vec& dl);
 // The rows [first, last) of dl = B u alone (the others untouched): the bonds whose ends are
 // all owned, while a distributed run's ghost displacements travel (InternalForce).
 void multiply_B(const Operators& ops, const Vec& u, Vec& dl, Index first, Index last);
+// dl_b = (B u)_b for the bonds of the runs alone (FarFieldSkip's), each as the products form
+// it; the runs shared among the threads.
+void multiply_B_runs(const Operators& ops, const Vec& u, Vec& dl,
+                     const std::vector<IndexRun>& runs);
 // F = B^T f: F_I = sum over I's bonds of +-1/2 n_b f_b, in the order of C's row I.
 void multiply_Bt(const Operators& ops, const Vec& f, Vec& F);
 

@@ -434,6 +434,50 @@ void InternalForce::undamaged_from_elongations(Vec& f0) {
   }
 }
 
+void InternalForce::undamaged_bond_forces_at(const Vec& u, const std::vector<IndexRun>& dl_bonds,
+                                             const std::vector<IndexRun>& sum_particles,
+                                             const std::vector<IndexRun>& f0_bonds, Vec& f0) {
+  LPM_ASSERT(partial_passes());
+  finish_nonlocal_sum();
+  lpm::multiply_B_runs(ops_, u, dl_, dl_bonds);
+  if (ops_.T != 0.0) {
+    // From zero in the order of C's sorted row, as the fused pass and the row product add.
+    const int* outer = ops_.C.outerIndexPtr();
+    const int* bond = ops_.C.innerIndexPtr();
+    const double* dl = dl_.data();
+    double* S = S_.data();
+    for_runs(sum_particles, [&](Index first, Index last) {
+      for (Index I = first; I < last; ++I) {
+        double s = 0.0;
+        for (int e = outer[I]; e < outer[I + 1]; ++e) s += dl[bond[e]];
+        S[I] = s;
+      }
+    });
+  }
+  undamaged_from_elongations_at(f0_bonds, f0);
+}
+
+void InternalForce::undamaged_from_elongations_at(const std::vector<IndexRun>& f0_bonds, Vec& f0) {
+  LPM_ASSERT(partial_passes());
+  finish_nonlocal_sum();
+  const int* ends = ops_.Ct.innerIndexPtr();
+  const double* sp = S_.data();
+  const double* dl = dl_.data();
+  const double* kb = ops_.k.data();
+  const double t = 0.5 * ops_.T;
+  double* f = f0.data();
+  const bool nonlocal = ops_.T != 0.0;
+  // The expressions of pair_forces (a = 1, k_b read by code there: the same value) and of
+  // undamaged_from_elongations' local loop.
+  for_runs(f0_bonds, [&](Index first, Index last) {
+    if (nonlocal)
+      for (Index b = first; b < last; ++b)
+        f[b] = bond_force(1.0, kb[b], dl[b], t, sp[ends[2 * b]], sp[ends[2 * b + 1]]);
+    else
+      for (Index b = first; b < last; ++b) f[b] = Eq3::local_force(1.0, kb[b], dl[b]);
+  });
+}
+
 double InternalForce::strain_energy(const Vec& u) {
   elongations(u);
   return strain_energy();

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "engine/core/halo.hpp"
+#include "engine/core/parallel.hpp"
 #include "engine/model/bond_law.hpp"
 #include "engine/model/bond_scatter.hpp"
 #include "engine/model/operators.hpp"
@@ -48,6 +49,18 @@ class InternalForce {
   void elongations(const Vec& u);
   void undamaged_from_elongations(Vec& f0);
   void force_from_elongations(Vec& F);
+  // FarFieldSkip's part of undamaged_bond_forces(u, f0): dl = B u of dl_bonds, S = C dl of
+  // sum_particles (when T != 0) and f0 of f0_bonds, the others untouched; each value that of
+  // the whole passes bit for bit (a bond's or a particle's arithmetic does not depend on
+  // its neighbours in the vector). Needs partial_passes().
+  bool partial_passes() const {
+    return factored_ && ct_pairs_ && unit_incidence_ && !law_ && !halo_;
+  }
+  void undamaged_bond_forces_at(const Vec& u, const std::vector<IndexRun>& dl_bonds,
+                                const std::vector<IndexRun>& sum_particles,
+                                const std::vector<IndexRun>& f0_bonds, Vec& f0);
+  // f0 of f0_bonds alone from the dl and S of the last elongations() (damage_at = midpoint).
+  void undamaged_from_elongations_at(const std::vector<IndexRun>& f0_bonds, Vec& f0);
   // 1/2 u^T K(D) u = sum k(1-D_b) dl^2 + T/2 sum (1-D) S^2 (docs/theory.md §2). With a
   // halo, this process's share: its owned particles and the bonds whose first end it owns
   // (the caller sums over processes; u's ghosts must be current).

@@ -240,60 +240,88 @@ Index raise_history(const Vec& sigma, int dim, Index N, double strength, Eigen::
 // between (24 or 48 bytes per particle written, with the write's allocate, and read back).
 // The Rankine loop runs per block, apart from the stress kernel's latency-bound sums.
 namespace {
-// The pass of raise_history_from_f0 with one particle's history step raise(dim tag, s,
-// sigma_t, grew) -> 0 or 1: Rankine's fused raise_one, or another criterion's.
+// An upper bound of sigma_1 of stress s with a relative margin of 1e-8 of the stress's size
+// for the rounding of the pass that formed s (FarFieldSkip's slack, docs/theory.md §9).
+template <int Dim>
+inline double sigma1_bound(const double* s) {
+  if constexpr (Dim == 2) {
+    return principal_2d(s[0], s[1], s[2]) +
+           1e-8 * (std::abs(s[0]) + std::abs(s[1]) + std::abs(s[2]));
+  } else {
+    const Deviator d = deviator_3d(s);
+    return d.q + 2.0 * d.p + 1e-8 * (std::abs(d.q) + 2.0 * d.p);
+  }
+}
+
+// The pass of raise_history_from_f0 over the particles [i, i + n) with one particle's
+// history step raise(dim tag, s, sigma_t, grew) -> 0 or 1: Rankine's fused raise_one, or
+// another criterion's; bound (when given) gets sigma1_bound of each particle's stress.
+// Returns the particles that grew.
 template <class Raise>
-Index history_pass(const Operators& ops, const Vec& f0, Eigen::Ref<Arr> sigma_t,
-                   std::vector<unsigned char>& grew, Raise&& raise) {
-  LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
+Index history_rows(const Operators& ops, const Vec& f0, Index i, Index n, Eigen::Ref<Arr> sigma_t,
+                   std::vector<unsigned char>& grew, double* bound, Raise& raise) {
   constexpr Index kBlock = 64;
   const double* scale = ops.stress_scale.data();
+  Index c = 0;
+  auto rows = [&](auto voigt) {
+    constexpr int V = decltype(voigt)::value, Dim = V == 3 ? 2 : 3;
+    double buf[kBlock * V];
+    Index base = i;
+    auto flush = [&](Index end) {
+      // Through memory, as particle_stress's field is: no product is contracted into the
+      // criterion's arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
+      asm volatile("" : : "r"(buf) : "memory");
+      for (Index I = base; I < end; ++I)
+        c += raise(std::integral_constant<int, Dim>{}, buf + (I - base) * V, sigma_t[I], grew[I]);
+      if (bound)
+        for (Index I = base; I < end; ++I) bound[I] = sigma1_bound<Dim>(buf + (I - base) * V);
+      base = end;
+    };
+    stress_rows<V>(ops, f0.data(), i, n, [&](Index I, const Lanes& sum) {
+      double* s = buf + (I - base) * V;
+      for (int k = 0; k < V; ++k) s[k] = scale[I] * sum[k];
+      if (I + 1 - base == kBlock) flush(I + 1);
+    });
+    flush(i + n);
+  };
+  if (ops.voigt == 3)
+    rows(std::integral_constant<int, 3>{});
+  else
+    rows(std::integral_constant<int, 6>{});
+  return c;
+}
+
+template <class Raise>
+Index history_pass(const Operators& ops, const Vec& f0, Eigen::Ref<Arr> sigma_t,
+                   std::vector<unsigned char>& grew, double* bound, Raise&& raise) {
+  LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
   std::atomic<Index> count{0};
   for_chunks(ops.particles, [&](Index i, Index n) {
-    Index c = 0;
-    auto rows = [&](auto voigt) {
-      constexpr int V = decltype(voigt)::value, Dim = V == 3 ? 2 : 3;
-      double buf[kBlock * V];
-      Index base = i;
-      auto flush = [&](Index end) {
-        // Through memory, as particle_stress's field is: no product is contracted into the
-        // criterion's arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
-        asm volatile("" : : "r"(buf) : "memory");
-        for (Index I = base; I < end; ++I)
-          c += raise(std::integral_constant<int, Dim>{}, buf + (I - base) * V, sigma_t[I], grew[I]);
-        base = end;
-      };
-      stress_rows<V>(ops, f0.data(), i, n, [&](Index I, const Lanes& sum) {
-        double* s = buf + (I - base) * V;
-        for (int k = 0; k < V; ++k) s[k] = scale[I] * sum[k];
-        if (I + 1 - base == kBlock) flush(I + 1);
-      });
-      flush(i + n);
-    };
-    if (ops.voigt == 3)
-      rows(std::integral_constant<int, 3>{});
-    else
-      rows(std::integral_constant<int, 6>{});
-    count.fetch_add(c, std::memory_order_relaxed);
+    count.fetch_add(history_rows(ops, f0, i, n, sigma_t, grew, bound, raise),
+                    std::memory_order_relaxed);
   });
   return count;
+}
+
+auto rankine(double strength) {
+  return [strength](auto dim, const double* s, double& st, unsigned char& g) {
+    return raise_one<decltype(dim)::value>(s, strength, st, g);
+  };
 }
 }  // namespace
 
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
-                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew) {
-  return history_pass(ops, f0, sigma_t, grew,
-                      [strength](auto dim, const double* s, double& st, unsigned char& g) {
-                        return raise_one<decltype(dim)::value>(s, strength, st, g);
-                      });
+                            Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew,
+                            double* bound) {
+  return history_pass(ops, f0, sigma_t, grew, bound, rankine(strength));
 }
 
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCriterion& criterion,
                             double strength, Eigen::Ref<Arr> sigma_t,
-                            std::vector<unsigned char>& grew) {
-  if (criterion.is_rankine()) return raise_history_from_f0(ops, f0, strength, sigma_t, grew);
+                            std::vector<unsigned char>& grew, double* bound) {
+  if (criterion.is_rankine()) return raise_history_from_f0(ops, f0, strength, sigma_t, grew, bound);
   return history_pass(
-      ops, f0, sigma_t, grew,
+      ops, f0, sigma_t, grew, bound,
       [&criterion, strength](auto dim, const double* s, double& st, unsigned char& g) {
         g = 0;
         const double e = criterion.equivalent(s, decltype(dim)::value);
@@ -303,6 +331,19 @@ Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCri
         g = 1;
         return 1;
       });
+}
+
+Index raise_history_on_runs(const Operators& ops, const Vec& f0, double strength,
+                            const std::vector<IndexRun>& runs, Eigen::Ref<Arr> sigma_t,
+                            std::vector<unsigned char>& grew, double* bound) {
+  LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
+  auto raise = rankine(strength);
+  std::atomic<Index> count{0};
+  for_runs(runs, [&](Index first, Index last) {
+    count.fetch_add(history_rows(ops, f0, first, last - first, sigma_t, grew, bound, raise),
+                    std::memory_order_relaxed);
+  });
+  return count;
 }
 
 double largest_principal(const double* s, int dim) {

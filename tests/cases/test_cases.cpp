@@ -28,6 +28,7 @@
 // (the Kalthoff-Winkler angle, for one), that is the model's current result, reported there.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
@@ -83,6 +84,44 @@ std::string check_case(const std::string& script, const std::vector<std::string>
   REQUIRE_MESSAGE(run.status == 0, run.err);
   check_summary(Reader(dir / "case.h5"), numbers, texts);
   return run.out;
+}
+
+// Every numeric dataset of two run files, the same bytes (docs/theory.md §9's claim for the
+// far-field skip); the datasets listed in a, all present in b. Returns how many it compared.
+int same_datasets(const std::string& a, const std::string& b) {
+  std::vector<std::string> names;
+  {
+    const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    REQUIRE(f >= 0);
+    H5Ovisit(
+        f, H5_INDEX_NAME, H5_ITER_NATIVE,
+        [](hid_t, const char* name, const H5O_info_t* info, void* out) -> herr_t {
+          if (info->type == H5O_TYPE_DATASET)
+            static_cast<std::vector<std::string>*>(out)->push_back(std::string("/") + name);
+          return 0;
+        },
+        &names);
+    H5Fclose(f);
+  }
+  const Reader ra(a), rb(b);
+  int compared = 0;
+  for (const std::string& n : names) {
+    CAPTURE(n);
+    REQUIRE(rb.exists(n));
+    const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    const hid_t d = H5Dopen2(f, n.c_str(), H5P_DEFAULT);
+    const hid_t t = H5Dget_type(d);
+    const H5T_class_t c = H5Tget_class(t);
+    H5Tclose(t);
+    H5Dclose(d);
+    H5Fclose(f);
+    if (c != H5T_FLOAT && c != H5T_INTEGER) continue;
+    const std::vector<double> x = ra.values(n), y = rb.values(n);
+    REQUIRE(x.size() == y.size());
+    CHECK(std::memcmp(x.data(), y.data(), x.size() * sizeof(double)) == 0);
+    ++compared;
+  }
+  return compared;
 }
 
 const double kNaN = std::nan("");
@@ -282,6 +321,34 @@ TEST_SUITE("cases_default") {
   }
 }
 
+// A case run with skip_far_field=1 and without: every dataset the same bytes
+// (docs/theory.md §9), and the skip did skip (the profile's line). Returns that share.
+void same_with_skip(const std::string& script, const std::vector<std::string>& params) {
+  TempDir dir;
+  for (int skip : {1, 0}) {
+    std::vector<std::string> args{"--quiet", "--profile", "run",
+                                  std::string(LPM_SOURCE_DIR) + "/cases/" + script};
+    for (const auto& p : params) args.push_back(p);
+    args.push_back("skip_far_field=" + std::to_string(skip));
+    args.push_back("out=" + (dir / ("skip" + std::to_string(skip) + ".h5")));
+    const Child run = run_lpm(args, "", dir.path().string());
+    REQUIRE_MESSAGE(run.status == 0, run.err);
+    if (skip)
+      CHECK((run.out + run.err).find("damage evaluations skipped far from failure") !=
+            std::string::npos);
+  }
+  INFO(script);
+  CHECK(same_datasets(dir / "skip1.h5", dir / "skip0.h5") > 5);
+}
+
+TEST_SUITE("cases_default") {
+  TEST_CASE(
+      "skip_far_field: John-Shah 2 mm and Kalthoff-Winkler 1 mm, the same bits with and without") {
+    same_with_skip("john_shah.lua", {"dp=2e-3", "gamma=0.5", "t_end=1500e-6"});
+    same_with_skip("kalthoff_winkler.lua", {"dp=1e-3", "t_end=60e-6", "damage_at=midpoint"});
+  }
+}
+
 // A strip that softens stably (cases/lib/stable_strip.lua): 8 Dp along the pull, 40 Dp
 // wide, pulled at 0.02 m/s to separation. The energy-consistent regularisation promises
 // G_f per unit crack area for a band along a lattice axis; 3% is the band for it
@@ -378,6 +445,12 @@ TEST_SUITE("strip_full") {
 // The runs of docs/validation.md (tools/validation.py), same parameters, stored values from
 // those runs (build/validation/*.h5). ~50 min here; `ctest -L verification`.
 TEST_SUITE("cases_full") {
+  TEST_CASE("skip_far_field: the issue's runs, the same bits with and without") {
+    same_with_skip("kalthoff_winkler.lua", {"dp=0.5e-3"});
+    same_with_skip("crack_branching.lua", {"dp=1e-3"});
+    same_with_skip("compact_tension.lua", {"dp=2e-3", "model=3d", "t_end=150e-6"});
+    same_with_skip("john_shah.lua", {"dp=2e-3", "gamma=0.5"});
+  }
   TEST_CASE("kalthoff_winkler Dp = 0.5 mm") {
     check_case("kalthoff_winkler.lua", {"regularization=paper", "dp=0.0005"},
                {{"crack_angle_deg", 88.3316625517067},

@@ -101,6 +101,29 @@ inline Body damaging_plate(int n, double v_pull) {
   return body;
 }
 
+// A notched plate (2D) or slab (3D) whose notch faces are pulled apart at the edge, as a
+// wedge would: a crack runs from the notch's tip while the waves spread, and the far side
+// stays quiet for a while.
+inline Body wedged_body(int dim) {
+  const double a = 1e-3;
+  const int n = dim == 2 ? 150 : 64, nz = 8;
+  Body body = dim == 2 ? block_body(Model::PlaneStress, concrete(true), a, n, n)
+                       : block_body(Model::ThreeD, concrete(true), a, n, n, nz);
+  Lattice& l = body.lattice();
+  const double mid = n * a / 2.0;
+  if (dim == 2)
+    l.cut_bonds({-a, mid}, {n * a / 5.0, mid});
+  else
+    l.cut_bonds({-a, mid, -a}, {n * a / 5.0, mid, -a}, {-a, mid, (nz + 1) * a});
+  const SetId up =
+      l.add_set([&](const double* x) { return x[0] < 3 * a && x[1] > mid && x[1] < mid + 4 * a; });
+  const SetId down =
+      l.add_set([&](const double* x) { return x[0] < 3 * a && x[1] < mid && x[1] > mid - 4 * a; });
+  body.velocity_bc(up, 1, ramp(2.0, 2e-6));
+  body.velocity_bc(down, 1, ramp(-2.0, 2e-6));
+  return body;
+}
+
 // Dynamic crack branching's plate as cases/crack_branching.lua builds it (docs/benchmarks.md
 // §2), on a lattice of its 100 x 40 mm box (whole, or a process's band): a remove-bond precrack
 // along y = 20 mm, tractions +-traction on the top and bottom rows.

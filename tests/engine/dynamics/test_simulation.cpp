@@ -650,6 +650,23 @@ TEST_CASE("no heap allocation inside a step, 1 and 2 threads, 2D and 3D, every p
   lpm::set_threads(1);
 }
 
+TEST_CASE("far-field skip: its partial steps allocate nothing, 1 and 2 threads, 2D and 3D") {
+  for (int threads : {1, 2})
+    for (int dim : {2, 3}) {
+      CAPTURE(threads);
+      CAPTURE(dim);
+      SimulationOptions o;
+      o.skip_far_field = true;
+      lpm::test::on_threads(threads, [&] {
+        Simulation sim(lpm::test::wedged_body(dim), o);
+        sim.step(2);  // warm-up: thread pools, first-touch buffers
+        const double skipped = sim.damage_skipped() * sim.step_count();  // in particle-steps / N
+        CHECK(allocations_during([&] { sim.step(10); }) == 0);
+        CHECK(sim.damage_skipped() * sim.step_count() > skipped);  // the counted steps skipped some
+      });
+    }
+}
+
 #endif  // LPM_COUNT_ALLOCATIONS
 
 TEST_CASE("1 vs 2 threads: a damaging run gives the same results") {
