@@ -223,7 +223,8 @@ bool FarFieldSkip::plan(const Vec& u, const Vec& v, double dt, Advance advance,
     tile_boxes(u, ubox_);
     vbox_last_ = vbox_;
   }
-  // Each tile's step change of u lies in step_[t]'s box; u in ubox_ (advanced by it).
+  // Each tile's step change of u lies in a_last vbox_last_ + a_now vbox_ (per axis); ubox_,
+  // an enclosure of u, advances by it.
   const double a_last = advance == Advance::StepEnd ? 0.5 * dt : 0.0;
   const double a_now = advance == Advance::StepEnd ? 0.5 * dt : dt;
   if (!first)

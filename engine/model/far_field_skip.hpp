@@ -31,7 +31,6 @@
 // sigma_t of a skipped particle is the maximum over the steps where it was evaluated. It
 // differs from the every-step maximum only below the strength, where it acts on nothing.
 #pragma once
-#include <cstdint>
 #include <vector>
 
 #include "engine/model/lattice.hpp"
