@@ -337,28 +337,38 @@ TEST_CASE(
   CHECK(same_bits(a.stress_history().matrix(), b.stress_history().matrix()));
 }
 
-TEST_CASE("far-field skip: set_displacement and set_velocity between steps are seen") {
-  // The bound follows u through the velocities; a u or v set from outside the step makes the
-  // next damage phase evaluate everything. A jump that breaks the body must damage it at once.
+TEST_CASE("far-field skip: a displacement set between steps, the same bits as without the skip") {
+  // set_displacement makes the next damage phase evaluate everything (the bound follows u
+  // through the velocities alone). A jump that breaks the plate far from the waves, where the
+  // tiles are skipped, then damages it at once, and the run continues with the bits of the
+  // run without the skip. (The forces of such a jump move the velocities at once, which trips
+  // the bound by itself: this test does not fail without the invalidation; it guards the
+  // result, not that line.)
+  std::vector<Vec> u_after;
+  std::vector<Arr> D_after;
   for (bool skip : {true, false}) {
+    CAPTURE(skip);
     SimulationOptions o;
     o.skip_far_field = skip;
     Simulation sim(lpm::test::wedged_body(2), o);
-    sim.step(20);
+    sim.step(5);  // the waves are still near the wedge: the far tiles are skipped
     Vec u = sim.displacement();
     const Vec& X = sim.body().lattice().reference_position();
     for (Index I = 0; I < sim.particles(); ++I)
-      if (X[2 * I + 1] > 100e-3)
-        u[2 * I + 1] += 1e-5;  // opens the plate by 10 um far from the notch
+      if (X[2 * I + 1] > 120e-3) u[2 * I + 1] += 1e-5;  // opens the plate by 10 um
     const Arr before = sim.damage();
     sim.set_displacement(u);
     sim.step(1);
-    CAPTURE(skip);
-    double far = 0.0;  // the largest damage near y = 100 mm, where the jump is
+    double far = 0.0;  // the largest damage near y = 120 mm, where the jump is
     for (Index I = 0; I < sim.particles(); ++I)
-      if (std::abs(X[2 * I + 1] - 100e-3) < 2e-3) far = std::max(far, sim.damage()[I] - before[I]);
+      if (std::abs(X[2 * I + 1] - 120e-3) < 2e-3) far = std::max(far, sim.damage()[I] - before[I]);
     CHECK(far > 0.0);
+    sim.step(20);
+    u_after.push_back(sim.displacement());
+    D_after.push_back(sim.damage());
   }
+  CHECK(same_bits(u_after[0], u_after[1]));
+  CHECK(same_bits(D_after[0].matrix(), D_after[1].matrix()));
 }
 
 TEST_CASE("far-field skip: off where it does not apply") {
