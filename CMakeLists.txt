@@ -42,6 +42,7 @@ else()
 endif()
 find_package(PNG REQUIRED)               # the tests decode the snapshots
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # PNG snapshots (engine/io/snapshot.cpp)
+pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)    # random fields (engine/model/random_field.cpp)
 find_package(doctest REQUIRED)
 find_path(READLINE_INCLUDE_DIR readline/readline.h REQUIRED)
 find_library(READLINE_LIBRARY readline REQUIRED)
@@ -84,6 +85,9 @@ target_compile_definitions(lpm_core PUBLIC LPM_VERSION="${PROJECT_VERSION}"
                            # lets tests assert that a time step allocates nothing
                            EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(lpm_model PUBLIC lpm_core)
+# FFTW is private as Cairo is below (no header shows it; the install names the library file).
+target_link_libraries(lpm_model PRIVATE $<BUILD_INTERFACE:PkgConfig::FFTW>
+                      "$<INSTALL_INTERFACE:${FFTW_LINK_LIBRARIES}>")
 # The factored B and B^T products (directional.cpp) and the bond-order passes
 # (bond_scatter.cpp) sum exactly as the CSR kernel (spmv.cpp) does, bit for bit: none may be
 # contracted into fused multiply-adds.
@@ -123,6 +127,9 @@ target_link_libraries(lpm_scripting PUBLIC lpm_engine ${LUA54_LIBRARIES} ${READL
 if(LPM_WITH_MPI)  # lpm run under mpirun (scripting/distributed.cpp)
   target_link_libraries(lpm_scripting PUBLIC lpm_distributed)
 endif()
+# lpm ensemble's plot script: the source tree's in a build, the installed copy otherwise.
+set_source_files_properties(scripting/ensemble.cpp PROPERTIES COMPILE_DEFINITIONS
+  "LPM_ENSEMBLE_PLOT_SOURCE=\"${PROJECT_SOURCE_DIR}/tools/plot_ensemble.py\";LPM_ENSEMBLE_PLOT_INSTALLED=\"${CMAKE_INSTALL_PREFIX}/share/lpm/plot_ensemble.py\"")
 add_executable(lpm scripting/main.cpp)
 target_link_libraries(lpm PRIVATE lpm_scripting)
 
@@ -132,6 +139,7 @@ target_link_libraries(lpm PRIVATE lpm_scripting)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS lpm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES tools/plot_ensemble.py DESTINATION share/lpm)
 install(TARGETS lpm_core lpm_model lpm_dynamics lpm_matrix lpm_io lpm_engine EXPORT lpmTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 if(LPM_WITH_MPI)

@@ -15,6 +15,7 @@ namespace lpm::scripting {
 
 // Metatable names (also the __name that messages show).
 inline constexpr const char* kMaterial = "lpm.Material";
+inline constexpr const char* kRandomField = "lpm.RandomField";
 inline constexpr const char* kTimeFunction = "lpm.TimeFunction";
 inline constexpr const char* kBody = "lpm.Body";
 inline constexpr const char* kSet = "lpm.Set";

@@ -2,13 +2,14 @@
 // of bodies and simulations.
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <cstring>
+#include <memory>
+#include <type_traits>
 
-#include "engine/model/material.hpp"
 #include "engine/core/parallel.hpp"
-#include "scripting/distributed.hpp"
+#include "engine/model/material.hpp"
 #include "scripting/bindings.hpp"
+#include "scripting/distributed.hpp"
 
 namespace lpm::scripting {
 
@@ -49,6 +50,24 @@ void set_properties(lua_State* L, const char* name, std::initializer_list<const 
 
 namespace {
 
+static_assert(std::is_trivially_destructible_v<Material>, "a material userdata has no __gc");
+
+// A number, or a random field (whose mean is then the value).
+std::optional<double> number_or_field(const Options& o, const char* name,
+                                      std::optional<RandomField>& field) {
+  lua_State* L = o.lua();
+  const int type = o.push(name);
+  if (type == LUA_TUSERDATA) {
+    void* p = luaL_testudata(L, -1, kRandomField);
+    lua_pop(L, 1);
+    if (!p) o.fail(name, "a number or an lpm.random_field expected");
+    field = *static_cast<RandomField*>(p);
+    return field->mean;
+  }
+  lua_pop(L, 1);
+  return o.opt_number(name);
+}
+
 Material material_from_options(const Options& o) {
   Material m;
   auto positive = [&](const char* name, double v) {
@@ -60,8 +79,8 @@ Material material_from_options(const Options& o) {
   if (!(m.nu > -1.0 && m.nu <= 0.5))
     o.fail("nu", "Poisson's ratio must lie in (-1, 0.5], got " + format_number(m.nu));
   m.rho = positive("rho", o.number("rho"));
-  const auto strength = o.opt_number("strength");
-  const auto gf = o.opt_number("Gf");
+  const auto strength = number_or_field(o, "strength", m.strength_field);
+  const auto gf = number_or_field(o, "Gf", m.fracture_energy_field);
   if (strength.has_value() != gf.has_value())
     o.fail(strength ? "Gf" : "strength",
            "strength and Gf go together (both for a material that can break, neither for an "
@@ -79,9 +98,87 @@ Material material_from_options(const Options& o) {
 std::string describe(const Material& m) {
   std::string s =
       "E=" + format_short(m.E) + ", nu=" + format_short(m.nu) + ", rho=" + format_short(m.rho);
-  if (m.strength) s += ", strength=" + format_short(*m.strength);
-  if (m.fracture_energy) s += ", Gf=" + format_short(*m.fracture_energy);
+  if (m.strength_field)
+    s += ", strength=" + lpm::describe(*m.strength_field);
+  else if (m.strength)
+    s += ", strength=" + format_short(*m.strength);
+  if (m.fracture_energy_field)
+    s += ", Gf=" + lpm::describe(*m.fracture_energy_field);
+  else if (m.fracture_energy)
+    s += ", Gf=" + format_short(*m.fracture_energy);
   return s;
+}
+
+// ---- random fields -------------------------------------------------------------------------
+
+int lpm_random_field(lua_State* L) {
+  const Options o(L, 1,
+                  {"correlation_length", "kernel", "mean", "cov", "marginal", "weibull_modulus",
+                   "reference_volume", "seed"});
+  RandomField f;
+  f.mean = o.number("mean");
+  f.correlation_length = o.opt_number("correlation_length").value_or(0.0);
+  f.cov = o.opt_number("cov").value_or(0.0);
+  f.weibull_modulus = o.opt_number("weibull_modulus").value_or(0.0);
+  f.reference_volume = o.opt_number("reference_volume").value_or(0.0);
+  const std::string kernel = o.opt_string("kernel").value_or("gaussian");
+  if (kernel == "gaussian")
+    f.kernel = RandomField::Kernel::Gaussian;
+  else if (kernel == "exponential")
+    f.kernel = RandomField::Kernel::Exponential;
+  else
+    o.fail("kernel", "'gaussian' or 'exponential' expected, got '" + kernel + "'");
+  const std::string marginal = o.opt_string("marginal").value_or("normal");
+  if (marginal == "normal")
+    f.marginal = RandomField::Marginal::Normal;
+  else if (marginal == "lognormal")
+    f.marginal = RandomField::Marginal::Lognormal;
+  else if (marginal == "weibull")
+    f.marginal = RandomField::Marginal::Weibull;
+  else
+    o.fail("marginal", "'normal', 'lognormal' or 'weibull' expected, got '" + marginal + "'");
+  const double seed = o.opt_number("seed").value_or(1.0);
+  if (!(seed >= 0 && seed < 9007199254740992.0 && seed == std::floor(seed)))
+    o.fail("seed", "an integer in [0, 2^53) expected, got " + format_number(seed));
+  f.seed = static_cast<std::uint64_t>(seed);
+  validate(f);
+  auto* block = static_cast<RandomField*>(lua_newuserdatauv(L, sizeof(RandomField), 0));
+  new (block) RandomField(f);  // trivially destructible: no __gc
+  luaL_setmetatable(L, kRandomField);
+  return 1;
+}
+
+int random_field_tostring(lua_State* L) {
+  const RandomField& f = *static_cast<RandomField*>(check_userdata(L, 1, kRandomField));
+  const std::string s = std::string(kRandomField) + "{" + lpm::describe(f) + "}";
+  lua_pushstring(L, s.c_str());
+  return 1;
+}
+
+int random_field_index(lua_State* L) {
+  const RandomField& f = *static_cast<RandomField*>(check_userdata(L, 1, kRandomField));
+  const std::string key = lua_type(L, 2) == LUA_TSTRING ? lua_tostring(L, 2) : "";
+  if (key == "mean")
+    lua_pushnumber(L, f.mean);
+  else if (key == "cov")
+    lua_pushnumber(L, f.marginal == RandomField::Marginal::Weibull && f.cov == 0
+                          ? std::sqrt(std::tgamma(1 + 2 / weibull_modulus(f)) /
+                                          std::pow(std::tgamma(1 + 1 / weibull_modulus(f)), 2) -
+                                      1)
+                          : f.cov);
+  else if (key == "correlation_length")
+    lua_pushnumber(L, f.correlation_length);
+  else if (key == "kernel")
+    lua_pushstring(L, to_string(f.kernel));
+  else if (key == "marginal")
+    lua_pushstring(L, to_string(f.marginal));
+  else if (key == "weibull_modulus" && f.marginal == RandomField::Marginal::Weibull)
+    lua_pushnumber(L, weibull_modulus(f));
+  else if (key == "seed")
+    lua_pushinteger(L, static_cast<lua_Integer>(f.seed));
+  else
+    lua_pushnil(L);
+  return 1;
 }
 
 Material& push_material(lua_State* L, const Material& m) {
@@ -112,6 +209,8 @@ int material_index(lua_State* L) {
     lua_pushnumber(L, *m.fracture_energy);
   else if (key == "can_damage")
     lua_pushboolean(L, m.can_damage());
+  else if (key == "varies_by_particle")
+    lua_pushboolean(L, m.varies_by_particle());
   else
     lua_pushnil(L);
   return 1;
@@ -324,6 +423,11 @@ std::function<bool(const double*)> stack_predicate(lua_State* L, int index, int 
 }
 
 void register_material(lua_State* L) {
+  new_metatable(L, kRandomField, nullptr, nullptr, guarded<random_field_tostring>, nullptr);
+  luaL_getmetatable(L, kRandomField);
+  lua_pushcfunction(L, guarded<random_field_index>);
+  lua_setfield(L, -2, "__index");
+  lua_pop(L, 1);
   new_metatable(L, kMaterial, nullptr, nullptr, guarded<material_tostring>, nullptr);
   luaL_getmetatable(L, kMaterial);
   lua_pushcfunction(L, guarded<material_index>);
@@ -343,13 +447,10 @@ void push_lpm_module(lua_State* L) {
   register_body(L);
   register_simulation(L);
   static const luaL_Reg functions[] = {
-      {"material", guarded<lpm_material>},
-      {"body", guarded<lpm_body>},
-      {"simulation", guarded<lpm_simulation>},
-      {"ramp", guarded<lpm_ramp>},
-      {"wave_speeds", guarded<lpm_wave_speeds>},
-      {"param", guarded<lpm_param>},
-      {nullptr, nullptr},
+      {"material", guarded<lpm_material>}, {"random_field", guarded<lpm_random_field>},
+      {"body", guarded<lpm_body>},         {"simulation", guarded<lpm_simulation>},
+      {"ramp", guarded<lpm_ramp>},         {"wave_speeds", guarded<lpm_wave_speeds>},
+      {"param", guarded<lpm_param>},       {nullptr, nullptr},
   };
   luaL_newlib(L, functions);
   lua_pushstring(L, LPM_VERSION);

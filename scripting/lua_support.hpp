@@ -147,6 +147,7 @@ class Options {
  public:
   Options(lua_State* L, int arg, std::initializer_list<const char*> allowed);
   int arg() const { return arg_; }
+  lua_State* lua() const { return L_; }
   // Pushes the raw field (possibly nil) and returns its Lua type.
   int push(const char* name) const;
   bool has(const char* name) const;

@@ -11,6 +11,7 @@
 #include "engine/core/parallel.hpp"
 #include "scripting/console.hpp"
 #include "scripting/distributed.hpp"
+#include "scripting/ensemble.hpp"
 #include "scripting/interpreter.hpp"
 #include "scripting/lua_support.hpp"
 #include "scripting/retired_outputs.hpp"
@@ -26,6 +27,8 @@ const char* const kUsage =
     "  lpm [options] run CASE.lua [name=value ...]      run a case\n"
     "  lpm [options] console [CASE.lua] [name=value ...] interactive Lua console\n"
     "  lpm [options] CASE.lua [name=value ...]          same as run\n"
+    "  lpm [options] ensemble CASE.lua seeds=A-B [dir=DIR] [name=value ...]\n"
+    "                                                   the case over seeds (docs/ensembles.md)\n"
     "  lpm --help | --version\n";
 
 const char* const kHelp =
@@ -36,6 +39,7 @@ const char* const kHelp =
     "                  waiting threads sleep: OMP_WAIT_POLICY=passive unless set)\n"
     "  -q, --quiet     no progress line, no summary print-out\n"
     "  --allow-unused  a parameter the script never reads is a warning, not an error\n"
+    "  --jobs N        ensemble: runs at a time (default 1), each on cores / N threads\n"
     "  --profile       time each phase of the step and the parts of each simulation's\n"
     "                  set-up; print them on stderr when it is collected, at the latest\n"
     "                  when the script ends (sim:profile() reads the phases), after the\n"
@@ -156,7 +160,7 @@ void process_defaults(char** argv) {
 // The command line, parsed: options, the command and its script, the name=value parameters.
 struct CommandLine {
   bool quiet = false, allow_unused = false, profile = false;
-  int threads = 0;
+  int threads = 0, jobs = 0;
   std::string command, script;
   std::vector<std::string> parameters;
   int exit = -1;  // >= 0: exit with this status now (--help, --version, a usage error)
@@ -206,6 +210,9 @@ CommandLine parse_command_line(int argc, char** argv) {
       c.allow_unused = true;
     } else if (a == "--threads") {
       c.exit = i + 1 < argc ? parse_threads(argv[++i], &c.threads) : usage_error("--threads needs a number");
+    } else if (a == "--jobs") {
+      c.exit =
+          i + 1 < argc ? parse_threads(argv[++i], &c.jobs) : usage_error("--jobs needs a number");
     } else if (a.rfind("--threads=", 0) == 0) {
       c.exit = parse_threads(a.substr(10), &c.threads);
     } else {
@@ -219,9 +226,9 @@ CommandLine parse_command_line(int argc, char** argv) {
   }
   c.command = positional[0];
   std::size_t next = 1;
-  if (c.command == "run") {
+  if (c.command == "run" || c.command == "ensemble") {
     if (positional.size() < 2) {
-      c.exit = usage_error("run needs a case script");
+      c.exit = usage_error(c.command + " needs a case script");
       return c;
     }
     c.script = positional[next++];
@@ -236,7 +243,38 @@ CommandLine parse_command_line(int argc, char** argv) {
     return c;
   }
   c.parameters.assign(positional.begin() + static_cast<long>(next), positional.end());
+  if (c.jobs > 0 && c.command != "ensemble") c.exit = usage_error("--jobs is ensemble's option");
   return c;
+}
+
+// lpm ensemble: seeds= and dir= are its own; every other parameter goes to each run.
+int ensemble(const CommandLine& c) {
+  lpm::scripting::EnsembleOptions o;
+  o.script = c.script;
+  o.jobs = std::max(1, c.jobs);
+  o.threads = c.threads;
+  std::string seeds;
+  for (const std::string& text : c.parameters) {
+    std::pair<std::string, std::string> p;
+    if (!lpm::scripting::parse_parameter(text, &p))
+      return usage_error("parameters read name=value, got '" + text + "'");
+    if (p.first == "seeds")
+      seeds = p.second;
+    else if (p.first == "dir")
+      o.directory = p.second;
+    else if (p.first == "seed" || p.first == "out" || p.first == "restart")
+      return usage_error("ensemble sets " + p.first + "= for each run itself");
+    else
+      o.parameters.push_back(text);
+  }
+  if (seeds.empty()) return usage_error("ensemble needs seeds=, e.g. seeds=1-16");
+  try {
+    o.seeds = lpm::scripting::parse_seeds(seeds);
+    return lpm::scripting::run_ensemble(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lpm: %s\n", e.what());
+    return seeds.empty() ? 2 : 1;
+  }
 }
 
 // name=value parameters into the interpreter's options; restart=FILE is lpm's own.
@@ -307,6 +345,7 @@ int main(int argc, char** argv) {
   process_defaults(argv);
   const CommandLine c = parse_command_line(argc, argv);
   if (c.exit >= 0) return c.exit;
+  if (c.command == "ensemble") return ensemble(c);
   InterpreterOptions options;
   options.quiet = c.quiet;
   options.profile = c.profile;

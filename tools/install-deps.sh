@@ -15,6 +15,7 @@ packages=(
   doctest-dev          # tests
   libpng-dev           # the tests decode PNG snapshots
   libcairo2-dev        # Cairo: PNG snapshots (axes, scale bar, colour bar)
+  libfftw3-dev         # FFTW: correlated random fields of material parameters
   libreadline-dev      # console history and line editing
   python3-numpy python3-h5py python3-matplotlib   # plotting and report scripts (/usr/bin/python3)
 )

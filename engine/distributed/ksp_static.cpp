@@ -223,7 +223,11 @@ PartQuasiStaticSolver::PartQuasiStaticSolver(const Body& part, const Operators& 
       halo_(halo),
       problem_(std::move(problem)),
       damage_(ops, law, options, &halo, oriented),
-      u_(Vec::Zero(ops.dofs)) {}
+      u_(Vec::Zero(ops.dofs)) {
+  LPM_REQUIRE(!part.material().varies_by_particle(),
+              "the quasi-static solver takes a uniform material: its damage iteration has one "
+              "strength (random fields step in dynamic runs only)");
+}
 
 PartQuasiStaticSolver::~PartQuasiStaticSolver() = default;
 

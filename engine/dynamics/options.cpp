@@ -76,6 +76,55 @@ const char* to_string(HSChoice how) {
   return "";
 }
 
+namespace {
+// Each particle's H_S by the rule that gave the nominal one (docs/theory.md §10).
+std::shared_ptr<const ParticleMaterial> per_particle(const Body& body, const SimulationOptions& opt,
+                                                     HSChoice how) {
+  auto p = std::make_shared<ParticleMaterial>(sample_particle_material(body));
+  const Material& m = body.material();
+  const Index N = p->strength.size();
+  switch (how) {
+    case HSChoice::H_S:
+      p->H_S = Arr::Constant(N, *opt.H_S);
+      break;
+    case HSChoice::Lstar:
+    case HSChoice::Paper: {
+      const double lstar =
+          how == HSChoice::Lstar ? *opt.lstar : opt.lstar_factor.value_or(1.0) * body.spacing();
+      // Eq. 10 needs l* < l_ch at every particle.
+      LPM_REQUIRE(lstar < p->lch.minCoeff(), "l* = ", lstar,
+                  " m is too large for the weakest particle: its l_ch = 2 G_f E / strength^2 = ",
+                  p->lch.minCoeff(), " m (Eq. 10 needs l* < l_ch; H_S would be negative)");
+      p->H_S.resize(N);
+      for (Index I = 0; I < N; ++I)
+        p->H_S[I] = H_S_from_lstar(p->strength[I], p->fracture_energy[I], m.E, lstar);
+      break;
+    }
+    case HSChoice::Energy:
+    case HSChoice::Isotropic: {
+      for (double l : {p->lch_min, p->lch_max}) {
+        Material at = m;
+        at.strength = std::sqrt(2 * *m.fracture_energy * m.E / l);
+        validate_band_cell(at, body.model(), body.spacing());
+      }
+      const bool oriented = how == HSChoice::Isotropic;
+      auto table = std::make_shared<HSTable>(m, body.model(), body.spacing(), p->lch_min,
+                                             p->lch_max, oriented);
+      if (oriented) {
+        p->table = std::move(table);
+      } else {
+        p->H_S.resize(N);
+        for (Index I = 0; I < N; ++I) p->H_S[I] = table->axis(p->lch[I]);
+      }
+      break;
+    }
+    case HSChoice::None:
+      break;
+  }
+  return p;
+}
+}  // namespace
+
 ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& opt) {
   ChosenDamageLaw r;
   const Material& m = body.material();
@@ -102,6 +151,7 @@ ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& opt
       r.law = DamageLaw::with_H_S(sU, cached_energy_H_S(m, body.model(), body.spacing()));
     }
   }
+  if (m.varies_by_particle()) r.particles = per_particle(body, opt, r.how);
   return r;
 }
 

@@ -11,6 +11,7 @@
 #include "engine/model/band_cell.hpp"
 #include "engine/model/body.hpp"
 #include "engine/model/damage_law.hpp"
+#include "engine/model/particle_material.hpp"
 #include "engine/model/regularization.hpp"
 
 namespace lpm {
@@ -123,9 +124,11 @@ const char* to_string(HSChoice how);
 // The damage law (none when damage is off), how its H_S was chosen and, for "isotropic",
 // the H_S by crack normal.
 struct ChosenDamageLaw {
-  std::optional<DamageLaw> law;
+  std::optional<DamageLaw> law;  // the nominal material's (the fields' means)
   std::optional<OrientedH_S> oriented;
   HSChoice how = HSChoice::None;
+  // A material that varies by particle: each particle's strength, G_f and H_S by the same rule.
+  std::shared_ptr<const ParticleMaterial> particles;
 };
 ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& options);
 

@@ -67,6 +67,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     damage_law_ = std::move(p.chosen.law);
     oriented_H_S_ = p.chosen.oriented;
     h_s_choice_ = p.chosen.how;
+    particles_ = p.chosen.particles;
     // Its own time, and how long the constructor waited for it (0 when it ran alongside).
     setup_.emplace_back("damage_law", p.seconds);
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
@@ -82,7 +83,10 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   u_ = v_ = u_half_ = F_ = F_current_ = Vec::Zero(n);
   D_ = sigma_t_ = Arr::Zero(N);
   crack_normal_ = Vec::Zero(N * ops_.dim);
-  if (oriented_H_S_) H_particle_ = Arr::Zero(N);
+  if (particles_ && particles_->H_S.size())
+    H_particle_ = particles_->H_S;
+  else if (oriented_H_S_)
+    H_particle_ = Arr::Zero(N);
   grew_.assign(N, 0);
   for (SetId set : body_.no_damage_sets()) {
     if (no_damage_.empty()) no_damage_.assign(N, 0);
@@ -97,6 +101,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     skip_ =
         std::make_unique<FarFieldSkip>(body_.lattice(), ops_, damage_law_->strength(), no_damage_);
     if (!skip_->usable()) skip_.reset();
+    if (skip_ && particles_) skip_->set_strengths(particles_->strength);
   }
 
   velocity_groups_ =
@@ -356,7 +361,8 @@ void Simulation::forces_and_damage() {
 // inside the pass is slower (docs/performance.md, "Designs measured and not kept").
 void Simulation::damage_from_f0() {
   const Index grew = raise_history_from_f0(ops_, f0_, *criterion_, damage_law_->strength(),
-                                           sigma_t_, grew_, skip_ ? skip_->bound() : nullptr);
+                                           sigma_t_, grew_, skip_ ? skip_->bound() : nullptr,
+                                           particles_ ? particles_->strength.data() : nullptr);
   if (skip_) skip_->evaluated();
   // Eq. 5 depends on the history alone, so D and the damaged stiffness change only where
   // sigma_t rose above the strength (grew of them, flagged in grew_): a handful of particles
@@ -381,8 +387,9 @@ void Simulation::damage_from_f0() {
 // writes every particle's.
 void Simulation::damage_from_f0_on_runs() {
   const auto& runs = skip_->runs();
-  const Index grew = raise_history_on_runs(ops_, f0_, damage_law_->strength(), runs, sigma_t_,
-                                           grew_, skip_->bound());
+  const Index grew =
+      raise_history_on_runs(ops_, f0_, damage_law_->strength(), runs, sigma_t_, grew_,
+                            skip_->bound(), particles_ ? particles_->strength.data() : nullptr);
   skip_->evaluated();
   Index count = 0;
   if (grew > 0)
@@ -398,7 +405,13 @@ void Simulation::apply_growth(Index count) {
     // yet: its stress is formed again for it alone (once per particle in a run).
     for (Index c = 0; c < count; ++c)
       if (!has_crack_normal(changed_[c])) record_onset(changed_[c]);
-    if (oriented_H_S_) {
+    if (particles_) {
+      const double* strength = particles_->strength.data();
+      for (Index c = 0; c < count; ++c) {
+        const Index I = changed_[c];
+        D_[I] = DamageLaw::damage_at(sigma_t_[I], strength[I], H_particle_[I]);
+      }
+    } else if (oriented_H_S_) {
       for (Index c = 0; c < count; ++c) {
         const Index I = changed_[c];
         D_[I] = damage_law_->damage(sigma_t_[I], H_particle_[I]);
@@ -424,7 +437,16 @@ void Simulation::record_onset(Index I) {
   particle_stress_at(ops_, f0_, I, s);
   double* n = &crack_normal_[I * ops_.dim];
   principal_direction(s, ops_.dim, n);
-  if (oriented_H_S_) H_particle_[I] = (*oriented_H_S_)(n);
+  if (oriented_H_S_) H_particle_[I] = oriented_H_S_of(I, n);
+}
+
+double Simulation::oriented_H_S_of(Index I, const double* n) const {
+  return particles_ ? particles_->table->H_S(particles_->lch[I], n) : (*oriented_H_S_)(n);
+}
+
+double Simulation::H_S_without_normal(Index I) const {
+  if (!particles_) return damage_law_->H_S();
+  return particles_->table ? particles_->table->axis(particles_->lch[I]) : H_particle_[I];
 }
 
 void Simulation::agree_on_damaged() {
@@ -575,10 +597,16 @@ void Simulation::set_damage(const Arr& D) {
   exchange().update_ghosts(D_.data(), 1);  // the owners' values
   if (damage_law_)
     for (Index i = 0; i < D_.size(); ++i) {
-      // "isotropic": a particle with a normal keeps D under its own H_S.
-      const double h = oriented_H_S_ && has_crack_normal(i)
-                           ? damage_law_->history_for(D_[i], H_particle_[i])
-                           : damage_law_->history_for(D_[i]);
+      // "isotropic": a particle with a normal keeps D under its own H_S; a material that
+      // varies by particle, under its own strength and H_S.
+      double h;
+      if (particles_)
+        h = DamageLaw::history_at(
+            D_[i], particles_->strength[i],
+            oriented_H_S_ && has_crack_normal(i) ? H_particle_[i] : H_S_without_normal(i));
+      else
+        h = oriented_H_S_ && has_crack_normal(i) ? damage_law_->history_for(D_[i], H_particle_[i])
+                                                 : damage_law_->history_for(D_[i]);
       sigma_t_[i] = std::max(sigma_t_[i], h);
     }
   damage_replaced();
@@ -590,7 +618,7 @@ void Simulation::set_damage(const Arr& D, const Vec& crack_normals) {
   crack_normal_ = crack_normals;
   if (oriented_H_S_)
     for (Index I = 0; I < ops_.particles; ++I)
-      H_particle_[I] = has_crack_normal(I) ? (*oriented_H_S_)(&crack_normal_[I * ops_.dim]) : 0.0;
+      H_particle_[I] = has_crack_normal(I) ? oriented_H_S_of(I, &crack_normal_[I * ops_.dim]) : 0.0;
   set_damage(D);
 }
 

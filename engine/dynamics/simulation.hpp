@@ -143,6 +143,9 @@ class Simulation {
   void set_damage(const Arr& D, const Vec& crack_normals);
   // "isotropic": the rule that gives a particle's H_S from its crack normal; null otherwise.
   const OrientedH_S* oriented_H_S() const { return oriented_H_S_ ? &*oriented_H_S_ : nullptr; }
+  // A material that varies by particle (random fields, docs/theory.md §10): each particle's
+  // strength, G_f, l_ch and H_S; null for a uniform material or without damage.
+  const ParticleMaterial* particle_material() const { return particles_.get(); }
 
   Energies energy();
   std::array<double, 3> momentum() const;
@@ -308,8 +311,15 @@ class Simulation {
   Vec u_, v_, u_half_, F_;
   Arr D_, sigma_t_;
   Vec crack_normal_;  // dim per particle, zero until onset (crack_normal())
-  Arr H_particle_;    // "isotropic": each particle's H_S, set at onset; empty otherwise
+  // Each particle's H_S: "isotropic"'s set at onset from the normal, a varying material's
+  // from its own l_ch; empty otherwise.
+  Arr H_particle_;
+  std::shared_ptr<const ParticleMaterial> particles_;
   void record_onset(Index I);  // crack_normal_ (and H_particle_) of particle I from f0_
+  // "isotropic": the H_S of particle I with crack normal n (its own l_ch's when it varies).
+  double oriented_H_S_of(Index I, const double* n) const;
+  // The H_S a particle with damage and without a normal is kept at (set_damage).
+  double H_S_without_normal(Index I) const;
   bool has_crack_normal(Index I) const;  // onset recorded (a unit normal, not zero)
   // The exact skip of the damage phase far from failure (SimulationOptions::skip_far_field);
   // null when off or not applicable.

@@ -111,7 +111,7 @@ void Simulation::restore_local(const SimulationState& s) {
     crack_normal_.setZero();
   if (oriented_H_S_)  // each particle's H_S is its normal's (0 before onset)
     for (Index I = 0; I < N; ++I)
-      H_particle_[I] = has_crack_normal(I) ? (*oriented_H_S_)(&crack_normal_[I * ops_.dim]) : 0.0;
+      H_particle_[I] = has_crack_normal(I) ? oriented_H_S_of(I, &crack_normal_[I * ops_.dim]) : 0.0;
   external_work_ = s.external_work;
   std::size_t i = 0;
   for (auto& g : velocity_groups_) {
@@ -299,6 +299,16 @@ void Simulation::hash_body(PartHashes& ph) const {
         "E = " + exact(m.E) + " Pa, nu = " + exact(m.nu) + ", rho = " + exact(m.rho) +
         " kg/m^3, strength = " + (m.strength ? exact(*m.strength) + " Pa" : "none") +
         ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
+    // A field adds its description (a uniform material's hash is as before, so its older
+    // checkpoints restore); the values follow from it and the lattice.
+    if (m.strength_field) {
+      p.whole.text(describe(*m.strength_field));
+      ph.about[kMaterial] += ", strength field " + describe(*m.strength_field);
+    }
+    if (m.fracture_energy_field) {
+      p.whole.text(describe(*m.fracture_energy_field));
+      ph.about[kMaterial] += ", Gf field " + describe(*m.fracture_energy_field);
+    }
   }
 }
 

@@ -60,12 +60,33 @@ const std::vector<std::string>& voigt_names(int dim) {
 const std::vector<std::string>& field_names() {
   static const std::vector<std::string> names{
       "position", "reference_position", "displacement", "velocity", "force", "damage",
-      "stress",   "crack_normal"};
+      "stress",   "crack_normal",       "strength",     "Gf"};
   return names;
 }
 
+namespace {
+// One value per particle, no components.
+bool is_scalar(const std::string& name) {
+  return name == "damage" || name == "strength" || name == "Gf";
+}
+// A material parameter per particle: its field's values, or the uniform value everywhere.
+Vec material_field(const Simulation& sim, const std::string& name) {
+  const Material& m = sim.body().material();
+  const Index N = sim.particles();
+  if (const ParticleMaterial* p = sim.particle_material())
+    return name == "strength" ? p->strength.matrix() : p->fracture_energy.matrix();
+  const auto& value = name == "strength" ? m.strength : m.fracture_energy;
+  if (!value) throw Error("the material has no " + name + " (an elastic material)");
+  if (m.varies_by_particle()) {  // damage off: the fields still describe the body
+    const auto& field = name == "strength" ? m.strength_field : m.fracture_energy_field;
+    if (field) return sample(*field, sim.body().lattice(), sim.body().particle_volume()).matrix();
+  }
+  return Vec::Constant(N, *value);
+}
+}  // namespace
+
 int field_width(const std::string& name, int dim) {
-  if (name == "damage") return 1;
+  if (is_scalar(name)) return 1;
   if (name == "stress") return dim == 2 ? 3 : 6;
   if (name == "position" || name == "reference_position" || name == "displacement" ||
       name == "velocity" || name == "force" || name == "crack_normal")
@@ -83,6 +104,7 @@ Vec own_field(Simulation& sim, const std::string& name) {  // this process's par
   if (name == "damage") return sim.damage().matrix();
   if (name == "stress") return sim.stress();
   if (name == "crack_normal") return sim.crack_normal();
+  if (name == "strength" || name == "Gf") return material_field(sim, name);
   throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
 }
 }  // namespace
@@ -95,7 +117,7 @@ Vec field_values(Simulation& sim, const std::string& name) {
 }
 
 std::vector<std::string> component_names(const std::string& name, int dim) {
-  if (name == "damage") return {};
+  if (is_scalar(name)) return {};
   if (name == "stress") {
     std::vector<std::string> c = voigt_names(dim);
     c.push_back("max_principal");
@@ -109,7 +131,7 @@ std::vector<std::string> component_names(const std::string& name, int dim) {
 }
 
 std::string default_component(const std::string& name) {
-  if (name == "damage") return "";
+  if (is_scalar(name)) return "";
   if (name == "stress") return "max_principal";
   return "magnitude";
 }
@@ -120,9 +142,9 @@ Vec part_scalar_field(Simulation& sim, const std::string& name, const std::strin
   if (field_width(name, dim) == 0)
     throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
   const auto components = component_names(name, dim);
-  if (name == "damage") {
-    if (!component.empty()) throw Error("damage has no components (got '" + component + "')");
-    return sim.damage().matrix();
+  if (is_scalar(name)) {
+    if (!component.empty()) throw Error(name + " has no components (got '" + component + "')");
+    return name == "damage" ? Vec(sim.damage().matrix()) : material_field(sim, name);
   }
   if (std::find(components.begin(), components.end(), component) == components.end())
     throw Error("unknown component '" + component + "' of " + name + " (expected " +

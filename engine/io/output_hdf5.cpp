@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "engine/dynamics/simulation.hpp"
+#include "engine/io/fields.hpp"
 #include "engine/io/hdf5.hpp"
 #include "engine/io/output_paths.hpp"
 #include "engine/io/root_work.hpp"
@@ -115,6 +116,7 @@ struct OutputFile::Impl {
   Index resumed_rows = -1;  // >= 0: a resumed file; add_series opens series of this length
   int next_frame = 0;  // advances even when a frame fails half-written, so k never repeats
   std::vector<XdmfFrame> frames;
+  std::vector<std::string> particle_fields;  // scalars of /particles shown in every frame
   // Written collectively (OutputRows): this process's rows of the particle fields.
   bool parallel = false, root = true;
   const void* comm = nullptr;  // OutputRows::comm
@@ -193,6 +195,15 @@ OutputMeta output_meta(const Simulation& sim, std::string script, std::string pa
   meta.script = std::move(script);
   meta.parameters = std::move(parameters);
   meta.version = LPM_VERSION;
+  if (m.strength_field) meta.strength_field = describe(*m.strength_field);
+  if (m.fracture_energy_field) meta.fracture_energy_field = describe(*m.fracture_energy_field);
+  // This process's particles (its part's, ghosts included, under mpirun: the run file
+  // keeps the owned rows).
+  if (m.strength_field)
+    meta.particle_fields.emplace_back("strength",
+                                      own_field_values(const_cast<Simulation&>(sim), "strength"));
+  if (m.fracture_energy_field)
+    meta.particle_fields.emplace_back("Gf", own_field_values(const_cast<Simulation&>(sim), "Gf"));
   return meta;
 }
 
@@ -273,6 +284,10 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
   write_attribute(root, "script", meta.script, where);
   write_attribute(root, "parameters", meta.parameters, where);
   write_attribute(root, "version", meta.version, where);
+  if (!meta.strength_field.empty())
+    write_attribute(root, "strength_field", meta.strength_field, where);
+  if (!meta.fracture_energy_field.empty())
+    write_attribute(root, "Gf_field", meta.fracture_energy_field, where);
 
   auto make_group = [&](const char* name) {
     return checked(H5Gcreate2(root, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, where,
@@ -289,6 +304,14 @@ void OutputFile::create(const std::string& path, const OutputMeta& meta,
     write_matrix(particles_group.get(), "reference_position", reference_position.data(), d.particles,
                  meta.dim, where);
     write_index(particles_group.get(), "index", d.particles, where);
+  }
+  for (const auto& [name, values] : meta.particle_fields) {
+    if (d.parallel)
+      write_rows(d, particles_group.get(), name.c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                 values.data(), 1);
+    else
+      write_matrix(particles_group.get(), name.c_str(), values.data(), d.particles, 1, where);
+    d.particle_fields.push_back(name);
   }
   d.series_group = make_group("series");
   d.fields_group = make_group("fields");
@@ -349,6 +372,11 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
           "it holds another lattice than the checkpoint's simulation");
   d.series_group = h5::open_group(root, "series", where);
   d.fields_group = h5::open_group(root, "fields", where);
+  {
+    Handle particles_group = h5::open_group(root, "particles", where);
+    for (const char* name : {"strength", "Gf"})
+      if (h5::has_link(particles_group.get(), name, where)) d.particle_fields.push_back(name);
+  }
   // Frames written after the checkpoint are dropped; the ones before it stay as they are.
   for (const std::string& name : link_names(d.fields_group.get(), where)) {
     char* end = nullptr;
@@ -388,7 +416,9 @@ OutputFile OutputFile::resume(const std::string& path, Index particles, int dim,
   d.resumed_rows = rows;
   d.length = rows;
   d.flush();
-  on_root_of(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
+  on_root_of(d.comm, d.root, [&] {
+    write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames, d.particle_fields);
+  });
   return out;
 }
 
@@ -543,7 +573,9 @@ void OutputFile::write_fields(double time, Index step, const std::vector<FieldDa
   d.flush();
 
   d.frames.push_back(std::move(frame));
-  on_root_of(d.comm, d.root, [&] { write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames); });
+  on_root_of(d.comm, d.root, [&] {
+    write_xdmf(d.xmf_path, d.path, d.dim, d.particles, d.frames, d.particle_fields);
+  });
 }
 
 void OutputFile::note_restart(const std::string& line) {

@@ -40,6 +40,11 @@ struct OutputMeta {
   std::string script{};      // path of the script that made the run
   std::string parameters{};  // e.g. "dp=0.0005 t_end=9e-05"
   std::string version{};     // lpm version
+  // A material that varies by particle: its fields' descriptions (root attributes
+  // strength_field, Gf_field) and the values, /particles/strength and /particles/Gf (this
+  // process's rows when written collectively).
+  std::string strength_field{}, fracture_energy_field{};
+  std::vector<std::pair<std::string, Vec>> particle_fields{};
 };
 
 class Simulation;

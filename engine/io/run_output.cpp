@@ -38,7 +38,11 @@ Vec owned_rows(const Simulation& sim, const Vec& local, int width) {
 OutputFile open_file(const OutputSpec& spec, Simulation& sim, const OutputMeta& meta,
                      const std::optional<OutputRows>& rows) {
   const Vec& X = sim.body().lattice().reference_position();
-  if (rows) return OutputFile(spec.path, meta, owned_rows(sim, X, sim.dim()), *rows);
+  if (rows) {
+    OutputMeta owned = meta;
+    for (auto& field : owned.particle_fields) field.second = owned_rows(sim, field.second, 1);
+    return OutputFile(spec.path, owned, owned_rows(sim, X, sim.dim()), *rows);
+  }
   return OutputFile(spec.path, meta, X);
 }
 }  // namespace

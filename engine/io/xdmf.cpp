@@ -53,7 +53,7 @@ void heavy_item(std::ostream& os, const std::string& indent, const std::string& 
 }
 
 void write_frame(std::ostream& os, const XdmfFrame& frame, const std::string& h5_name, int dim,
-                 Index particles) {
+                 Index particles, const std::vector<std::string>& particle_fields) {
   const std::string n = std::to_string(particles);
   os << "      <Grid Name=\"frame " << frame.index << "\" GridType=\"Uniform\">\n";
   os << "        <Time Value=\"" << format_double(frame.time) << "\"/>\n";
@@ -79,6 +79,12 @@ void write_frame(std::ostream& os, const XdmfFrame& frame, const std::string& h5
                h5_name + ":/fields/" + std::to_string(frame.index) + "/" + name);
     os << "        </Attribute>\n";
   }
+  for (const std::string& field : particle_fields) {
+    const std::string name = xml_escape(field);
+    os << "        <Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"Node\">\n";
+    heavy_item(os, "          ", n, h5_name + ":/particles/" + name);
+    os << "        </Attribute>\n";
+  }
   os << "      </Grid>\n";
 }
 
@@ -99,7 +105,8 @@ const char* xdmf_attribute_type(int cols, int dim) {
 }
 
 void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim, Index particles,
-                const std::vector<XdmfFrame>& frames) {
+                const std::vector<XdmfFrame>& frames,
+                const std::vector<std::string>& particle_fields) {
   // The sidecar sits beside the HDF5 file, so the file is referenced by its name alone and
   // the pair can be moved together.
   const std::string h5_name = xml_escape(std::filesystem::path(h5_path).filename().string());
@@ -110,7 +117,8 @@ void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim
   os << "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
   os << "  <Domain>\n";
   os << "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  for (const XdmfFrame& frame : frames) write_frame(os, frame, h5_name, dim, particles);
+  for (const XdmfFrame& frame : frames)
+    write_frame(os, frame, h5_name, dim, particles, particle_fields);
   os << "    </Grid>\n";
   os << "  </Domain>\n";
   os << "</Xdmf>\n";

@@ -38,7 +38,10 @@ const char* xdmf_attribute_type(int cols, int dim);
 // int32), which ParaView's Xdmf3 readers need to make one vertex cell per particle. Fields
 // whose rows differ from particles are left out.
 // Throws lpm::Error naming the path when it cannot be written.
+// particle_fields: scalar datasets /particles/<name> (a material that varies by particle),
+// shown in every frame.
 void write_xdmf(const std::string& xmf_path, const std::string& h5_path, int dim, Index particles,
-                const std::vector<XdmfFrame>& frames);
+                const std::vector<XdmfFrame>& frames,
+                const std::vector<std::string>& particle_fields = {});
 
 }  // namespace lpm

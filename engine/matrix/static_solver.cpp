@@ -283,7 +283,11 @@ QuasiStaticSolver::QuasiStaticSolver(const Body& body, const Operators& ops, con
       f_ext_(external_force(problem_, body)),
       solver_(body, ops, constraints_.dofs),
       damage_(ops, law, options, nullptr, oriented),
-      u_(Vec::Zero(ops.dofs)) {}
+      u_(Vec::Zero(ops.dofs)) {
+  LPM_REQUIRE(!body.material().varies_by_particle(),
+              "the quasi-static solver takes a uniform material: its damage iteration has one "
+              "strength (random fields step in dynamic runs only)");
+}
 
 QuasiStaticSolver::~QuasiStaticSolver() = default;
 

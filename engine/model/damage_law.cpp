@@ -30,8 +30,7 @@ DamageLaw DamageLaw::with_H_S(double strength, double H_S) {
 double DamageLaw::damage(double sigma_t) const { return damage(sigma_t, H_S_); }
 
 double DamageLaw::damage(double sigma_t, double H_S) const {
-  if (!(sigma_t > strength_)) return 0.0;
-  return 1.0 - strength_ / sigma_t * std::exp(-2 * H_S * (sigma_t - strength_) / strength_);
+  return damage_at(sigma_t, strength_, H_S);
 }
 
 void DamageLaw::damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) const {
@@ -43,14 +42,16 @@ void DamageLaw::damage(const Eigen::Ref<const Arr>& sigma_t, Eigen::Ref<Arr> D) 
 
 double DamageLaw::history_for(double D) const { return history_for(D, H_S_); }
 
-double DamageLaw::history_for(double D, double H_S) const {
+double DamageLaw::history_for(double D, double H_S) const { return history_at(D, strength_, H_S); }
+
+double DamageLaw::history_at(double D, double strength, double H_S) {
   if (D <= 0) return 0.0;
   if (D >= 1) return std::numeric_limits<double>::infinity();
-  double lo = strength_, hi = 2 * strength_;
-  while (damage(hi, H_S) < D) hi *= 2;
+  double lo = strength, hi = 2 * strength;
+  while (damage_at(hi, strength, H_S) < D) hi *= 2;
   for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (damage(mid, H_S) < D ? lo : hi) = mid;
+    (damage_at(mid, strength, H_S) < D ? lo : hi) = mid;
   }
   return hi;
 }

@@ -2,6 +2,8 @@
 // regularisation (engine/model/regularization.hpp: energy-consistent by default, or Eq. 10 with
 // a characteristic length l*).
 #pragma once
+#include <cmath>
+
 #include "engine/core/types.hpp"
 
 namespace lpm {
@@ -29,6 +31,14 @@ class DamageLaw {
   static double max_length(double strength, double fracture_energy, double E) {
     return 2.0 * fracture_energy * E / (strength * strength);
   }
+
+  // Eq. 5 for a particle of its own strength and H_S (a material that varies by particle).
+  static double damage_at(double sigma_t, double strength, double H_S) {
+    if (!(sigma_t > strength)) return 0.0;
+    return 1.0 - strength / sigma_t * std::exp(-2 * H_S * (sigma_t - strength) / strength);
+  }
+  // Its inverse: the history that gives damage D (+inf for D = 1).
+  static double history_at(double D, double strength, double H_S);
 
   // Eq. 5 for one history value sigma_t = max over time of the equivalent stress.
   double damage(double sigma_t) const;

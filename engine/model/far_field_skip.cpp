@@ -52,9 +52,9 @@ FarFieldSkip::FarFieldSkip(const Lattice& lattice, const Operators& ops, double 
                            const std::vector<char>& no_damage, double bound_scale,
                            double subset_cost)
     : ops_(ops),
-      subset_cost_(subset_cost),
       threshold_(strength * (1.0 - kThresholdMargin)),
-      dim_(ops.dim) {
+      dim_(ops.dim),
+      subset_cost_(subset_cost) {
   const Index N = ops.particles;
   if (N == 0 || !two_per_row(ops.Ct) || !ops.C.isCompressed() || lattice.count() != N ||
       static_cast<Index>(ops.entry_code.size()) != ops.C.nonZeros())
@@ -408,7 +408,7 @@ void FarFieldSkip::tile_slack(Index t) {
     const Run run = tile_runs_[r];
     for (Index I = run.begin; I < run.begin + run.count; ++I) {
       if (never_[I]) continue;
-      const double m = threshold_ - bound_[I];
+      const double m = (thresholds_.empty() ? threshold_ : thresholds_[I]) - bound_[I];
       if (!(m > 0.0)) {  // at or above the strength, or NaN: evaluated every step
         never_skip = true;
         break;
@@ -420,6 +420,14 @@ void FarFieldSkip::tile_slack(Index t) {
     reach_[t * dim + a] = never_skip ? kInf : K[a];
     accumulated_[t * dim + a] = 2.0 * rounding_[t];  // dl's rounding at this evaluation
   }
+}
+
+void FarFieldSkip::set_strengths(const Arr& strengths) {
+  LPM_ASSERT(strengths.size() == ops_.particles);
+  thresholds_.resize(strengths.size());
+  for (Index I = 0; I < strengths.size(); ++I)
+    thresholds_[I] = strengths[I] * (1.0 - kThresholdMargin);
+  valid_ = false;  // the next plan evaluates every particle
 }
 
 void FarFieldSkip::evaluated() {

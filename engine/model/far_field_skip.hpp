@@ -57,6 +57,8 @@ class FarFieldSkip {
 
   // Tiles holding any of these particles are evaluated at every step (prescribed velocities).
   void always(const std::vector<Index>& particles);
+  // Each particle's strength in place of the one given (a material that varies by particle).
+  void set_strengths(const Arr& strengths);
   // How the displacement of the damage evaluation advanced since the last one.
   enum class Advance { StepEnd, Midpoint };  // dt/2 (v_m + v_{m+1}); dt v_{m+1}
   // One damage evaluation at displacement u with the velocity v of its step. Returns true
@@ -91,6 +93,7 @@ class FarFieldSkip {
   const Operators& ops_;
   bool usable_ = false, valid_ = false, full_ = true;
   double threshold_ = 0.0;  // the strength, less a relative rounding margin
+  std::vector<double> thresholds_;  // per particle, when the strength varies
   int dim_ = 2;
   std::vector<double> C_, bound_;
   std::vector<char> never_;  // no-damage particles: no slack limit

@@ -43,6 +43,13 @@ void validate(const Material& m, Model model) {
     LPM_REQUIRE(std::isfinite(*m.fracture_energy) && *m.fracture_energy > 0, "fracture energy Gf = ",
                 *m.fracture_energy, " must be > 0");
   }
+  for (const auto* f : {&m.strength_field, &m.fracture_energy_field})
+    if (*f) validate(**f);
+  LPM_REQUIRE(!m.strength_field || (m.strength && *m.strength == m.strength_field->mean),
+              "a strength field's material has the field's mean as its strength");
+  LPM_REQUIRE(!m.fracture_energy_field ||
+                  (m.fracture_energy && *m.fracture_energy == m.fracture_energy_field->mean),
+              "a G_f field's material has the field's mean as its G_f");
 }
 
 BandCellRange band_cell_range(Model model) {

@@ -4,6 +4,8 @@
 #include <optional>
 #include <string>
 
+#include "engine/model/random_field.hpp"
+
 namespace lpm {
 
 enum class Model { PlaneStress, PlaneStrain, ThreeD };
@@ -19,7 +21,13 @@ struct Material {
   double rho = 0.0;  // density [kg/m^3]
   std::optional<double> strength;         // sigma_U [Pa]; absent: elastic only
   std::optional<double> fracture_energy;  // G_f [J/m^2]
+  // Random fields of strength and G_f (docs/theory.md §10): each particle takes the field's
+  // value at its cell; strength and fracture_energy above are then the fields' means.
+  std::optional<RandomField> strength_field, fracture_energy_field;
   bool can_damage() const { return strength.has_value() && fracture_energy.has_value(); }
+  bool varies_by_particle() const {
+    return strength_field.has_value() || fracture_energy_field.has_value();
+  }
 };
 
 // Throws lpm::Error naming the value and its allowed range: E, rho > 0; nu in the model's

@@ -254,7 +254,7 @@ inline double sigma1_bound(const double* s) {
 }
 
 // The pass of raise_history_from_f0 over the particles [i, i + n) with one particle's
-// history step raise(dim tag, s, sigma_t, grew) -> 0 or 1: Rankine's fused raise_one, or
+// history step raise(dim tag, I, s, sigma_t, grew) -> 0 or 1: Rankine's fused raise_one, or
 // another criterion's; bound (when given) gets sigma1_bound of each particle's stress.
 // Returns the particles that grew.
 template <class Raise>
@@ -272,7 +272,8 @@ Index history_rows(const Operators& ops, const Vec& f0, Index i, Index n, Eigen:
       // criterion's arithmetic (-ffp-contract), so sigma_t has raise_history's bits.
       asm volatile("" : : "r"(buf) : "memory");
       for (Index I = base; I < end; ++I)
-        c += raise(std::integral_constant<int, Dim>{}, buf + (I - base) * V, sigma_t[I], grew[I]);
+        c +=
+            raise(std::integral_constant<int, Dim>{}, I, buf + (I - base) * V, sigma_t[I], grew[I]);
       if (bound)
         for (Index I = base; I < end; ++I) bound[I] = sigma1_bound<Dim>(buf + (I - base) * V);
       base = end;
@@ -303,47 +304,59 @@ Index history_pass(const Operators& ops, const Vec& f0, Eigen::Ref<Arr> sigma_t,
   return count;
 }
 
+// One strength for every particle, or each particle's (a material that varies by particle).
 auto rankine(double strength) {
-  return [strength](auto dim, const double* s, double& st, unsigned char& g) {
+  return [strength](auto dim, Index, const double* s, double& st, unsigned char& g) {
     return raise_one<decltype(dim)::value>(s, strength, st, g);
+  };
+}
+auto rankine(const double* strengths) {
+  return [strengths](auto dim, Index I, const double* s, double& st, unsigned char& g) {
+    return raise_one<decltype(dim)::value>(s, strengths[I], st, g);
   };
 }
 }  // namespace
 
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
                             Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew,
-                            double* bound) {
+                            double* bound, const double* strengths) {
+  if (strengths) return history_pass(ops, f0, sigma_t, grew, bound, rankine(strengths));
   return history_pass(ops, f0, sigma_t, grew, bound, rankine(strength));
 }
 
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCriterion& criterion,
                             double strength, Eigen::Ref<Arr> sigma_t,
-                            std::vector<unsigned char>& grew, double* bound) {
-  if (criterion.is_rankine()) return raise_history_from_f0(ops, f0, strength, sigma_t, grew, bound);
-  return history_pass(
-      ops, f0, sigma_t, grew, bound,
-      [&criterion, strength](auto dim, const double* s, double& st, unsigned char& g) {
-        g = 0;
-        const double e = criterion.equivalent(s, decltype(dim)::value);
-        if (!(e > st)) return 0;
-        st = e;
-        if (!(e > strength)) return 0;
-        g = 1;
-        return 1;
-      });
+                            std::vector<unsigned char>& grew, double* bound,
+                            const double* strengths) {
+  if (criterion.is_rankine())
+    return raise_history_from_f0(ops, f0, strength, sigma_t, grew, bound, strengths);
+  return history_pass(ops, f0, sigma_t, grew, bound,
+                      [&criterion, strength, strengths](auto dim, Index I, const double* s,
+                                                        double& st, unsigned char& g) {
+                        g = 0;
+                        const double e = criterion.equivalent(s, decltype(dim)::value);
+                        if (!(e > st)) return 0;
+                        st = e;
+                        if (!(e > (strengths ? strengths[I] : strength))) return 0;
+                        g = 1;
+                        return 1;
+                      });
 }
 
 Index raise_history_on_runs(const Operators& ops, const Vec& f0, double strength,
                             const std::vector<IndexRun>& runs, Eigen::Ref<Arr> sigma_t,
-                            std::vector<unsigned char>& grew, double* bound) {
+                            std::vector<unsigned char>& grew, double* bound,
+                            const double* strengths) {
   LPM_ASSERT(f0.size() == ops.bonds && sigma_t.size() == ops.particles);
-  auto raise = rankine(strength);
-  std::atomic<Index> count{0};
-  for_runs(runs, [&](Index first, Index last) {
-    count.fetch_add(history_rows(ops, f0, first, last - first, sigma_t, grew, bound, raise),
-                    std::memory_order_relaxed);
-  });
-  return count;
+  auto on_runs = [&](auto raise) {
+    std::atomic<Index> count{0};
+    for_runs(runs, [&](Index first, Index last) {
+      count.fetch_add(history_rows(ops, f0, first, last - first, sigma_t, grew, bound, raise),
+                      std::memory_order_relaxed);
+    });
+    return Index(count);
+  };
+  return strengths ? on_runs(rankine(strengths)) : on_runs(rankine(strength));
 }
 
 double largest_principal(const double* s, int dim) {

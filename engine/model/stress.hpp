@@ -29,20 +29,24 @@ Index raise_history(const Vec& sigma, int dim, Index particles, double strength,
 // the same count, in one pass (the damage phase, which needs the history alone).
 // With bound, each particle's upper bound of sigma_1 with a rounding margin besides
 // (FarFieldSkip, docs/theory.md §9); the history's bits are the same either way.
+// strengths (when given) holds each particle's strength in place of `strength` (a material
+// that varies by particle, docs/theory.md §10).
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, double strength,
                             Eigen::Ref<Arr> sigma_t, std::vector<unsigned char>& grew,
-                            double* bound = nullptr);
+                            double* bound = nullptr, const double* strengths = nullptr);
 // The same pass with another damage criterion's equivalent stress in place of <sigma_1>
 // (engine/model/criterion.hpp); Rankine takes the pass above, bit for bit.
 Index raise_history_from_f0(const Operators& ops, const Vec& f0, const DamageCriterion& criterion,
                             double strength, Eigen::Ref<Arr> sigma_t,
-                            std::vector<unsigned char>& grew, double* bound = nullptr);
+                            std::vector<unsigned char>& grew, double* bound = nullptr,
+                            const double* strengths = nullptr);
 // The Rankine pass on the particles of the runs alone: their sigma_t, grew and bound as the
 // whole pass gives them, bit for bit (the same kernel, each particle's sums in its own
 // order); the others untouched. Returns the particles that grew.
 Index raise_history_on_runs(const Operators& ops, const Vec& f0, double strength,
                             const std::vector<IndexRun>& runs, Eigen::Ref<Arr> sigma_t,
-                            std::vector<unsigned char>& grew, double* bound);
+                            std::vector<unsigned char>& grew, double* bound,
+                            const double* strengths = nullptr);
 // The largest principal value of one stress s (Voigt order): max_principal's for one particle.
 double largest_principal(const double* s, int dim);
 // Component-major -> particle-major Voigt, multiplied by (1 - D) (Eq. 4) when D is given.

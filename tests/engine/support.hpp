@@ -87,9 +87,9 @@ inline Body block_body(Model model, const Material& material, double a, int nx, 
 
 // A damaging scene: a notched concrete plate pulled apart at its top and bottom edges (velocity
 // ramps) and pulled on its right edge (a ramped traction function).
-inline Body damaging_plate(int n, double v_pull) {
+inline Body damaging_plate(int n, double v_pull, const Material& material = concrete(true)) {
   const double a = 1e-3;
-  Body body = block_body(Model::PlaneStress, concrete(true), a, n, n);
+  Body body = block_body(Model::PlaneStress, material, a, n, n);
   Lattice& l = body.lattice();
   l.cut_bonds({-a, n * a / 2.0}, {n * a / 3.0, n * a / 2.0});
   const SetId top = l.add_set([&](const double* x) { return x[1] > (n - 1) * a; });

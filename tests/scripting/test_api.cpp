@@ -31,6 +31,49 @@ TEST_CASE("lpm.material keeps its constants") {
   CHECK(contains(eval_string(lua, "m"), "lpm.Material{E=1.9e+11, nu=0.3"));
 }
 
+TEST_CASE("lpm.random_field: a material's strength and G_f by particle") {
+  Interpreter lua;
+  run_ok(lua,
+         "f = lpm.random_field{mean = 4.5e6, cov = 0.1, marginal = 'lognormal',"
+         " correlation_length = 2e-3, seed = 7}"
+         " w = lpm.random_field{mean = 3, marginal = 'weibull', weibull_modulus = 10}"
+         " m = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = f, Gf = w}"
+         " b = lpm.body{lattice = 'square', spacing = 1e-3, box = {0, 0, 0.02, 0.02},"
+         " model = 'plane_stress', material = m}"
+         " sim = lpm.simulation{body = b, regularization = 'energy'}"
+         " s = sim:get('strength') g = sim:get('Gf')");
+  CHECK(eval(lua, "m.strength") == 4.5e6);  // the field's mean
+  CHECK(eval(lua, "m.Gf") == 3);
+  CHECK(eval_string(lua, "m.varies_by_particle") == "true");
+  CHECK(eval_string(lua, "f.marginal") == "lognormal");
+  CHECK(eval(lua, "f.seed") == 7);
+  // m = 10's CoV, sqrt(Gamma(1.2) / Gamma(1.1)^2 - 1)
+  CHECK(eval(lua, "w.cov") == Approx(0.12020).epsilon(1e-4));
+  CHECK(eval(lua, "#s") == 400);
+  CHECK(eval(lua,
+             "(function() local lo, hi = math.huge, 0 for i = 1, #s do"
+             " lo = math.min(lo, s[i]) hi = math.max(hi, s[i]) end return hi / lo end)()") > 1.1);
+  CHECK(eval(lua,
+             "(function() local lo, hi = math.huge, 0 for i = 1, #g do"
+             " lo = math.min(lo, g[i]) hi = math.max(hi, g[i]) end return hi / lo end)()") > 1.1);
+  // A uniform material's values, the same everywhere.
+  run_ok(lua,
+         "u = lpm.simulation{body = lpm.body{lattice = 'square', spacing = 1e-3,"
+         " box = {0, 0, 0.01, 0.01}, model = 'plane_stress', material = lpm.material{E = 32e9,"
+         " nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}}} us = u:get('strength')");
+  CHECK(eval(lua, "us[1]") == 4.5e6);
+  CHECK(eval(lua, "us[#us]") == 4.5e6);
+  // Bad fields come back with the script's line.
+  CHECK(contains(run_error(lua, "lpm.random_field{mean = -1}"), "test:1:"));
+  CHECK(contains(run_error(lua, "lpm.random_field{mean = -1}"), "mean = -1"));
+  CHECK(contains(run_error(lua, "lpm.random_field{mean = 1, marginal = 'gamma'}"),
+                 "'normal', 'lognormal' or 'weibull'"));
+  CHECK(contains(run_error(lua, "lpm.random_field{mean = 1, seed = 1.5}"), "seed"));
+  CHECK(
+      contains(run_error(lua, "lpm.material{E = 1e9, nu = 0.2, rho = 1000, strength = {}, Gf = 1}"),
+               "strength"));
+}
+
 TEST_CASE("lpm.version, lpm.ramp and lpm.wave_speeds") {
   Interpreter lua;
   CHECK(eval_string(lua, "lpm.version") == LPM_VERSION);

@@ -1,0 +1,104 @@
+// A material that varies by particle (random fields, docs/theory.md §10) in the time step:
+// each particle damages at its own strength with its own H_S, and a field of zero CoV is the
+// uniform material to the bit.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "../support.hpp"
+#include "engine/dynamics/simulation.hpp"
+#include "engine/model/h_s_cache.hpp"
+
+using namespace lpm;
+
+namespace {
+Material with_strength_field(Material m, double cov, RandomField::Marginal marginal,
+                             double correlation_length, std::uint64_t seed = 3) {
+  RandomField f;
+  f.mean = *m.strength;
+  f.cov = cov;
+  f.marginal = marginal;
+  f.correlation_length = correlation_length;
+  f.seed = seed;
+  m.strength_field = f;
+  return m;
+}
+
+Body plate_of(const Material& m) { return test::damaging_plate(40, 2.0, m); }
+}  // namespace
+
+TEST_SUITE("varying_material") {
+  TEST_CASE("a strength field of zero CoV steps bit for bit as the uniform material") {
+    for (const char* rule : {"energy", "isotropic"})
+      for (bool skip : {false, true}) {
+        CAPTURE(rule);
+        CAPTURE(skip);
+        SimulationOptions o;
+        o.regularization = regularization_from_string(rule);
+        o.skip_far_field = skip;
+        Simulation uniform(plate_of(test::concrete(true)), o);
+        Simulation field(plate_of(with_strength_field(test::concrete(true), 0.0,
+                                                      RandomField::Marginal::Normal, 0)),
+                         o);
+        REQUIRE(field.particle_material() != nullptr);
+        uniform.step(600);
+        field.step(600);
+        CHECK(uniform.damage().maxCoeff() >
+              0.5);  // the run damages: the comparison means something
+        CHECK(test::same_bits(uniform.damage().matrix(), field.damage().matrix()));
+        CHECK(test::same_bits(uniform.displacement(), field.displacement()));
+        CHECK(test::same_bits(uniform.stress_history().matrix(), field.stress_history().matrix()));
+      }
+  }
+
+  TEST_CASE("each particle damages at its own strength, with the H_S of its own l_ch") {
+    const Material m =
+        with_strength_field(test::concrete(true), 0.15, RandomField::Marginal::Lognormal, 2e-3);
+    Body body = test::block_body(Model::PlaneStress, m, 1e-3, 14, 14);
+    SimulationOptions o;
+    o.regularization = Regularization::Energy;  // one H_S per particle, fixed at set-up
+    Simulation sim(std::move(body), o);
+    const ParticleMaterial& p = *sim.particle_material();
+    REQUIRE(p.H_S.size() == sim.particles());
+    // A homogeneous strain whose stress, 1.04 E e0 in plane stress at nu = 0.2, lies inside the
+    // field's range: some particles pass their strength, others do not.
+    const double e0 = *m.strength / m.E;
+    const Vec& X = sim.body().lattice().reference_position();
+    Vec u = Vec::Zero(X.size());
+    for (Index q = 0; q < sim.particles(); ++q) u[2 * q + 1] = e0 * X[2 * q + 1];
+    sim.set_displacement(u);
+    sim.step();
+    int damaged = 0, intact = 0;
+    for (Index q = 0; q < sim.particles(); ++q) {
+      const double h = sim.stress_history()[q];
+      // Eq. 5 with the particle's strength and H_S, bit for bit.
+      CHECK(sim.damage()[q] == DamageLaw::damage_at(h, p.strength[q], p.H_S[q]));
+      (h > p.strength[q] ? damaged : intact) += test::is_inner(sim.body().lattice(), q, 5);
+    }
+    CHECK(damaged > 0);
+    CHECK(intact > 0);
+    // The H_S of the weakest and strongest particles against the band cell at their l_ch: the
+    // table's interpolation error (tests/engine/model/test_h_s_table.cpp) is below 1e-4.
+    Index weakest = 0, strongest = 0;
+    p.strength.minCoeff(&weakest);
+    p.strength.maxCoeff(&strongest);
+    for (Index q : {weakest, strongest}) {
+      Material at = m;
+      at.strength_field.reset();
+      at.strength = p.strength[q];
+      const double direct = cached_energy_H_S(at, Model::PlaneStress, 1e-3);
+      CHECK(p.H_S[q] == doctest::Approx(direct).epsilon(1e-4));
+    }
+    CHECK(p.lch[weakest] > p.lch[strongest]);  // a weaker particle has the longer l_ch
+  }
+
+  TEST_CASE("a field that reaches zero strength is refused, naming the remedy") {
+    Material m = with_strength_field(test::concrete(true), 0.5, RandomField::Marginal::Normal, 0);
+    // A normal marginal of CoV 0.5 reaches zero strength somewhere in 196 particles.
+    CHECK_THROWS_WITH(
+        Simulation(test::block_body(Model::PlaneStress, m, 1e-3, 40, 40), SimulationOptions{}),
+        doctest::Contains("lognormal"));
+  }
+
+}  // TEST_SUITE

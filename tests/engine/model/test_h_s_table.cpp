@@ -1,0 +1,67 @@
+// The H_S table over l_ch (docs/theory.md §10): its premise, that the band cell's H_S depends on
+// the material through l_ch / Dp alone, and its interpolation error against the band cell
+// itself between the nodes.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "engine/model/h_s_cache.hpp"
+#include "engine/model/h_s_table.hpp"
+
+using namespace lpm;
+
+namespace {
+Material branching_concrete() {
+  Material m;
+  m.E = 32e9;
+  m.nu = 0.2;
+  m.rho = 2450;
+  m.strength = 3e6;
+  m.fracture_energy = 3.0;
+  return m;
+}
+}  // namespace
+
+TEST_SUITE("h_s_table") {
+  TEST_CASE("H_S depends on l_ch / Dp alone: another strength and G_f with the same l_ch") {
+    Material a = branching_concrete(), b = a;
+    b.strength = 2 * *a.strength;
+    b.fracture_energy = 4 * *a.fracture_energy;  // the same l_ch = 2 G_f E / strength^2
+    const double Ha = cached_energy_H_S(a, Model::PlaneStress, 0.5e-3);
+    const double Hb = cached_energy_H_S(b, Model::PlaneStress, 0.5e-3);
+    // The cell is the same dimensionless problem, up to the path's rounding.
+    CHECK(Hb == doctest::Approx(Ha).epsilon(1e-9));
+  }
+
+  TEST_CASE("interpolation error between the nodes, against the band cell") {
+    const Material m = branching_concrete();
+    const double Dp = 0.5e-3;
+    const double lch = 2 * *m.fracture_energy * m.E / (*m.strength * *m.strength);
+    // A strength CoV of 10% over +-4 standard deviations spans about a factor 4 of l_ch.
+    const double lo = lch / 2, hi = lch * 2;
+    for (bool oriented : {false, true}) {
+      const HSTable table(m, Model::PlaneStress, Dp, lo, hi, oriented);
+      double worst = 0;
+      for (double f : {0.53, 0.71, 1.13, 1.61}) {
+        Material p = m;
+        p.strength = std::sqrt(2 * *m.fracture_energy * m.E / (f * lch));
+        if (oriented) {
+          const OrientedH_S direct = cached_oriented_H_S(p, Model::PlaneStress, Dp);
+          const OrientedH_S t = table.oriented(f * lch);
+          worst = std::max({worst, std::abs(t.axis / direct.axis - 1),
+                            std::abs(t.diagonal / direct.diagonal - 1)});
+        } else {
+          worst = std::max(
+              worst,
+              std::abs(table.axis(f * lch) / cached_energy_H_S(p, Model::PlaneStress, Dp) - 1));
+        }
+      }
+      MESSAGE(std::string(oriented ? "isotropic" : "energy"), ": ", table.nodes(),
+              " nodes, worst relative error ", worst);
+      // The band cell's own path error is 1e-4 (400 against 800 points, docs/theory.md §5):
+      // the table must not add more than that.
+      CHECK(worst < 1e-4);
+    }
+  }
+
+}  // TEST_SUITE
