@@ -77,7 +77,9 @@ local slowest_axis = lpm.param("slowest_axis", "y")
 local W, H, yc, notch = 0.100, 0.040, 0.020, 0.050
 local traction = 1e6
 
-local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = 4.5e6, Gf = 3}
+-- strength= a random field with cov= (and correlation_length=, seed=; cases/lib/options.lua)
+local concrete = lpm.material{E = 32e9, nu = 0.2, rho = 2450, strength = options.strength(4.5e6),
+                              Gf = 3}
 local body = lpm.body{lattice = "square", spacing = dp, box = {0, 0, W, H}, thickness = 1e-3,
                       model = "plane_stress", material = concrete, slowest_axis = slowest_axis}
 body:precrack{from = {0, yc}, to = {notch, yc}}

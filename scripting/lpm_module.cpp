@@ -87,6 +87,23 @@ Material material_from_options(const Options& o) {
            "elastic one)");
   if (strength) m.strength = positive("strength", *strength);
   if (gf) m.fracture_energy = positive("Gf", *gf);
+  // Mohr-Coulomb's (damage_criterion = "mohr_coulomb"): checked against the strength below.
+  if (const auto fc = o.opt_number("compressive_strength")) {
+    if (!strength)
+      o.fail("compressive_strength", "needs strength and Gf (a material that can break)");
+    m.compressive_strength = positive("compressive_strength", *fc);
+  }
+  if (const auto phi = o.opt_number("friction_angle")) m.friction_angle = *phi;
+  if (const auto gc = o.opt_number("Gc")) m.compressive_fracture_energy = positive("Gc", *gc);
+  try {
+    validate(m, Model::PlaneStress);  // the model's nu is checked by lpm.body
+  } catch (const lpm::Error& e) {
+    const std::string what = e.what();
+    if (what.find("compressive_strength") != std::string::npos)
+      o.fail("compressive_strength", what);
+    if (what.find("friction_angle") != std::string::npos) o.fail("friction_angle", what);
+    if (what.find("Gc") != std::string::npos) o.fail("Gc", what);
+  }
   try {
     validate_wave_speed(m);
   } catch (const lpm::Error& e) {
@@ -189,7 +206,8 @@ Material& push_material(lua_State* L, const Material& m) {
 }
 
 int lpm_material(lua_State* L) {
-  const Options o(L, 1, {"E", "nu", "rho", "strength", "Gf"});
+  const Options o(
+      L, 1, {"E", "nu", "rho", "strength", "Gf", "compressive_strength", "friction_angle", "Gc"});
   push_material(L, material_from_options(o));
   return 1;
 }
@@ -209,6 +227,12 @@ int material_index(lua_State* L) {
     lua_pushnumber(L, *m.fracture_energy);
   else if (key == "can_damage")
     lua_pushboolean(L, m.can_damage());
+  else if (key == "compressive_strength" && m.compressive_strength)
+    lua_pushnumber(L, *m.compressive_strength);
+  else if (key == "friction_angle" && m.friction_angle)
+    lua_pushnumber(L, *m.friction_angle);
+  else if (key == "Gc" && m.compressive_fracture_energy)
+    lua_pushnumber(L, *m.compressive_fracture_energy);
   else if (key == "varies_by_particle")
     lua_pushboolean(L, m.varies_by_particle());
   else
@@ -340,7 +364,9 @@ Material material_at(lua_State* L, int index, int arg, const char* field) {
   if (void* p = luaL_testudata(L, index, kMaterial)) return *static_cast<Material*>(p);
   if (lua_type(L, index) == LUA_TTABLE) {
     try {
-      return material_from_options(Options(L, index, {"E", "nu", "rho", "strength", "Gf"}));
+      return material_from_options(Options(
+          L, index,
+          {"E", "nu", "rho", "strength", "Gf", "compressive_strength", "friction_angle", "Gc"}));
     } catch (const ArgError& e) {
       throw ArgError(arg, prefix + e.what());
     }

@@ -10,7 +10,24 @@
 --   tension_only=1   damage weakens elongated bonds only (docs/theory.md §1; off by default)
 --   skip_far_field=1 evaluate the damage only where it can change (docs/theory.md §9: the
 --                    same results, stress_history below the strength aside; off by default)
+-- A random strength (M.strength) from:
+--   cov=                the strength's coefficient of variation (without it: uniform)
+--   correlation_length= l of the field [m] (default 0: independent per particle)
+--   seed=               the field's seed (default 1; lpm ensemble sets it per run)
+--   marginal=, kernel=  default "lognormal", "gaussian" (docs/lua-api.md, lpm.random_field)
 local M = {}
+
+-- The material's strength: mean, or a random field of that mean when cov= is given.
+function M.strength(mean)
+  local cov = lpm.param("cov")
+  local seed = lpm.param("seed", 1)
+  local l = lpm.param("correlation_length", 0)
+  local marginal = lpm.param("marginal", "lognormal")
+  local kernel = lpm.param("kernel", "gaussian")
+  if cov == nil then return mean end
+  return lpm.random_field{mean = mean, cov = cov, marginal = marginal, kernel = kernel,
+                          correlation_length = l, seed = seed}
+end
 
 -- fields: the case's own options (body, damage, ...); returns them with the command line's.
 function M.simulation(fields)

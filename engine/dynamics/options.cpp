@@ -152,6 +152,35 @@ ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& opt
     }
   }
   if (m.varies_by_particle()) r.particles = per_particle(body, opt, r.how);
+  if (make_damage_criterion(opt.damage_criterion)->has_compressive_branch()) {
+    LPM_REQUIRE(!r.particles, "damage_criterion = '", opt.damage_criterion,
+                "' takes a uniform material (its compressive branch has one H_S)");
+    LPM_REQUIRE(m.compressive_strength && m.compressive_fracture_energy, "damage_criterion = '",
+                opt.damage_criterion, "' needs the material's compressive_strength and Gc");
+    Material c = m;  // the compressive branch as a material of strength f_c and G_f = G_c
+    c.strength = *m.compressive_strength;
+    c.fracture_energy = *m.compressive_fracture_energy;
+    switch (r.how) {
+      case HSChoice::H_S:
+        r.compressive_H_S = *opt.H_S;
+        break;
+      case HSChoice::Lstar:
+      case HSChoice::Paper:
+        r.compressive_H_S =
+            DamageLaw(*c.strength, *c.fracture_energy, c.E,
+                      r.how == HSChoice::Lstar ? *opt.lstar
+                                               : opt.lstar_factor.value_or(1.0) * body.spacing())
+                .H_S();
+        break;
+      case HSChoice::Energy:
+      case HSChoice::Isotropic:
+        validate_band_cell(c, body.model(), body.spacing());
+        r.compressive_H_S = cached_energy_H_S(c, body.model(), body.spacing());
+        break;
+      case HSChoice::None:
+        break;
+    }
+  }
   return r;
 }
 

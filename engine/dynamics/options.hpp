@@ -1,6 +1,7 @@
 // The options of one body's simulation, their rules (validated once, here) and what they
 // choose: the time step and the damage law with its regularisation (docs/theory.md §5, §6).
 #pragma once
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -129,6 +130,9 @@ struct ChosenDamageLaw {
   HSChoice how = HSChoice::None;
   // A material that varies by particle: each particle's strength, G_f and H_S by the same rule.
   std::shared_ptr<const ParticleMaterial> particles;
+  // A criterion with a compressive-shear branch (Mohr-Coulomb): that branch's H_S, the rule's
+  // for a material of strength f_c and G_f = G_c (docs/theory.md §11); NaN otherwise.
+  double compressive_H_S = std::numeric_limits<double>::quiet_NaN();
 };
 ChosenDamageLaw choose_damage_law(const Body& body, const SimulationOptions& options);
 

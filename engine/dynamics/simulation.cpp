@@ -68,6 +68,7 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
     oriented_H_S_ = p.chosen.oriented;
     h_s_choice_ = p.chosen.how;
     particles_ = p.chosen.particles;
+    compressive_H_S_ = p.chosen.compressive_H_S;
     // Its own time, and how long the constructor waited for it (0 when it ran alongside).
     setup_.emplace_back("damage_law", p.seconds);
     setup_.emplace_back("(waited)", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wait).count());
@@ -76,6 +77,8 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   add_force_terms();  // their stiffness bounds lower dt_limit_ before the step is chosen
   dt_ = choose_time_step(body_, options_, dt_limit_);
   criterion_ = make_damage_criterion(options_.damage_criterion);
+  if (damage_law_)
+    if (auto configured = criterion_->for_material(body_.material())) criterion_ = configured;
   force_.set_tension_only(options_.tension_only_damage);
   force_.set_bond_law(make_bond_law(options_.bond_law));
   inverse_mass_ = 1.0 / ops_.mass;
@@ -85,8 +88,9 @@ Simulation::Simulation(Body body, SimulationOptions options, std::shared_ptr<con
   crack_normal_ = Vec::Zero(N * ops_.dim);
   if (particles_ && particles_->H_S.size())
     H_particle_ = particles_->H_S;
-  else if (oriented_H_S_)
+  else if (oriented_H_S_ || (damage_law_ && criterion_->has_compressive_branch()))
     H_particle_ = Arr::Zero(N);
+  if (damage_law_ && criterion_->has_compressive_branch()) branch_.assign(N, 0);
   grew_.assign(N, 0);
   for (SetId set : body_.no_damage_sets()) {
     if (no_damage_.empty()) no_damage_.assign(N, 0);
@@ -411,7 +415,7 @@ void Simulation::apply_growth(Index count) {
         const Index I = changed_[c];
         D_[I] = DamageLaw::damage_at(sigma_t_[I], strength[I], H_particle_[I]);
       }
-    } else if (oriented_H_S_) {
+    } else if (H_particle_.size()) {  // "isotropic", or a criterion's branches
       for (Index c = 0; c < count; ++c) {
         const Index I = changed_[c];
         D_[I] = damage_law_->damage(sigma_t_[I], H_particle_[I]);
@@ -437,7 +441,14 @@ void Simulation::record_onset(Index I) {
   particle_stress_at(ops_, f0_, I, s);
   double* n = &crack_normal_[I * ops_.dim];
   principal_direction(s, ops_.dim, n);
-  if (oriented_H_S_) H_particle_[I] = oriented_H_S_of(I, n);
+  if (!branch_.empty()) branch_[I] = static_cast<char>(criterion_->branch(s, ops_.dim));
+  if (H_particle_.size() && !(particles_ && particles_->H_S.size()))
+    H_particle_[I] = onset_H_S(I, n);
+}
+
+double Simulation::onset_H_S(Index I, const double* n) const {
+  if (!branch_.empty() && branch_[I]) return compressive_H_S_;
+  return oriented_H_S_ ? oriented_H_S_of(I, n) : damage_law_->H_S();
 }
 
 double Simulation::oriented_H_S_of(Index I, const double* n) const {
@@ -605,8 +616,9 @@ void Simulation::set_damage(const Arr& D) {
             D_[i], particles_->strength[i],
             oriented_H_S_ && has_crack_normal(i) ? H_particle_[i] : H_S_without_normal(i));
       else
-        h = oriented_H_S_ && has_crack_normal(i) ? damage_law_->history_for(D_[i], H_particle_[i])
-                                                 : damage_law_->history_for(D_[i]);
+        h = H_particle_.size() && has_crack_normal(i)
+                ? damage_law_->history_for(D_[i], H_particle_[i])
+                : damage_law_->history_for(D_[i]);
       sigma_t_[i] = std::max(sigma_t_[i], h);
     }
   damage_replaced();
@@ -616,9 +628,9 @@ void Simulation::set_damage(const Arr& D, const Vec& crack_normals) {
   LPM_REQUIRE(crack_normals.size() == crack_normal_.size(), "crack normals have ",
               crack_normals.size(), " entries, expected ", crack_normal_.size());
   crack_normal_ = crack_normals;
-  if (oriented_H_S_)
+  if (oriented_H_S_ || !branch_.empty())
     for (Index I = 0; I < ops_.particles; ++I)
-      H_particle_[I] = has_crack_normal(I) ? oriented_H_S_of(I, &crack_normal_[I * ops_.dim]) : 0.0;
+      H_particle_[I] = has_crack_normal(I) ? onset_H_S(I, &crack_normal_[I * ops_.dim]) : 0.0;
   set_damage(D);
 }
 

@@ -43,6 +43,9 @@ struct SimulationState {
   // The crack normals (dim per particle, particle-major; crack_normal()); empty in a
   // checkpoint written before they were saved, which restores them as zero.
   Vec crack_normal;
+  // A criterion with a compressive-shear branch: 1 per particle on that branch, else 0
+  // (damage_branch in a checkpoint); empty otherwise.
+  Vec branch;
   Index rows_begin = 0, particles = -1;
   double external_work = 0.0;
   // Per velocity group the sampled value and the constraint force of the last step, then
@@ -315,6 +318,12 @@ class Simulation {
   // from its own l_ch; empty otherwise.
   Arr H_particle_;
   std::shared_ptr<const ParticleMaterial> particles_;
+  // A criterion with a compressive-shear branch: each particle's branch, fixed at onset (1:
+  // compression-shear, its H_S compressive_H_S_); empty otherwise.
+  std::vector<char> branch_;
+  double compressive_H_S_ = 0.0;
+  // The H_S particle I takes at onset: its branch's, its normal's ("isotropic"), the law's.
+  double onset_H_S(Index I, const double* n) const;
   void record_onset(Index I);  // crack_normal_ (and H_particle_) of particle I from f0_
   // "isotropic": the H_S of particle I with crack normal n (its own l_ch's when it varies).
   double oriented_H_S_of(Index I, const double* n) const;

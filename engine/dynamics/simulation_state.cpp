@@ -28,6 +28,10 @@ SimulationState Simulation::state() const {
   s.D = D_.segment(b, n);
   s.sigma_t = sigma_t_.segment(b, n);
   s.crack_normal = crack_normal_.segment(b * dim, n * dim);
+  if (!branch_.empty()) {
+    s.branch.resize(n);
+    for (Index q = 0; q < n; ++q) s.branch[q] = branch_[b + q];
+  }
   s.external_work = x.sum(external_work_);
   for (const auto& g : velocity_groups_) {
     s.boundary.push_back(g.current);
@@ -65,6 +69,8 @@ void Simulation::restore(const SimulationState& s) {
     mine.sigma_t.resize(local);
     const bool normals = s.crack_normal.size() == rows * dim;
     if (normals) mine.crack_normal.resize(local * dim);
+    const bool branches = s.branch.size() == rows;
+    if (branches) mine.branch.resize(local);
     for (Index q = 0; q < local; ++q) {
       const Index g = halo_->global_index(q) - r0;
       mine.u.segment(q * dim, dim) = s.u.segment(g * dim, dim);
@@ -72,6 +78,7 @@ void Simulation::restore(const SimulationState& s) {
       mine.D[q] = s.D[g];
       mine.sigma_t[q] = s.sigma_t[g];
       if (normals) mine.crack_normal.segment(q * dim, dim) = s.crack_normal.segment(g * dim, dim);
+      if (branches) mine.branch[q] = s.branch[g];
     }
     const bool root = halo_->rank() == 0;
     if (!root) mine.external_work = 0.0;
@@ -109,9 +116,11 @@ void Simulation::restore_local(const SimulationState& s) {
     crack_normal_ = s.crack_normal;
   else
     crack_normal_.setZero();
-  if (oriented_H_S_)  // each particle's H_S is its normal's (0 before onset)
+  if (!branch_.empty())
+    for (Index I = 0; I < N; ++I) branch_[I] = s.branch.size() == N && s.branch[I] != 0 ? 1 : 0;
+  if (oriented_H_S_ || !branch_.empty())  // each particle's H_S is its onset's (0 before)
     for (Index I = 0; I < N; ++I)
-      H_particle_[I] = has_crack_normal(I) ? oriented_H_S_of(I, &crack_normal_[I * ops_.dim]) : 0.0;
+      H_particle_[I] = has_crack_normal(I) ? onset_H_S(I, &crack_normal_[I * ops_.dim]) : 0.0;
   external_work_ = s.external_work;
   std::size_t i = 0;
   for (auto& g : velocity_groups_) {
@@ -301,6 +310,14 @@ void Simulation::hash_body(PartHashes& ph) const {
         ", Gf = " + (m.fracture_energy ? exact(*m.fracture_energy) + " J/m^2" : "none");
     // A field adds its description (a uniform material's hash is as before, so its older
     // checkpoints restore); the values follow from it and the lattice.
+    // Mohr-Coulomb's constants, where given (a material without them hashes as before).
+    for (const auto& [name, value] : {std::pair{"compressive_strength", m.compressive_strength},
+                                      std::pair{"friction_angle", m.friction_angle},
+                                      std::pair{"Gc", m.compressive_fracture_energy}})
+      if (value) {
+        p.whole.value(*value);
+        ph.about[kMaterial] += std::string(", ") + name + " = " + exact(*value);
+      }
     if (m.strength_field) {
       p.whole.text(describe(*m.strength_field));
       ph.about[kMaterial] += ", strength field " + describe(*m.strength_field);

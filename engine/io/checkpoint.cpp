@@ -108,6 +108,8 @@ void write_file(const std::string& tmp, const Checkpoint& c, const std::string& 
     field(g.get(), "damage", s.D.data(), N, 1, fields_later, where);
     field(g.get(), "stress_history", s.sigma_t.data(), N, 1, fields_later, where);
     field(g.get(), "crack_normal", s.crack_normal.data(), N, c.dim, fields_later, where);
+    if (s.branch.size())  // a criterion with a compressive-shear branch only
+      field(g.get(), "damage_branch", s.branch.data(), N, 1, fields_later, where);
     write_vector(g.get(), "boundary", s.boundary.data(), Index(s.boundary.size()), 1, where);
     write_attribute(g.get(), "external_work", s.external_work, where);
     Handle t = create_group(g.get(), "trackers", where);
@@ -208,6 +210,7 @@ void write_rows(const std::string& tmp, const Checkpoint& c, MPI_Comm comm,
     rows("damage", s.D.data(), 1);
     rows("stress_history", s.sigma_t.data(), 1);
     rows("crack_normal", s.crack_normal.data(), c.dim);
+    if (s.branch.size()) rows("damage_branch", s.branch.data(), 1);
   }
   note(file.close(), "cannot close the file");  // collective; it writes what is cached
   if (!error.empty()) throw Error(error);
@@ -399,6 +402,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
           to_vec(read_rows(g.get(), "stress_history", rows->first, rows->count, n, where)).array();
       if (has_link(g.get(), "crack_normal", where))
         s.crack_normal = to_vec(read_rows(g.get(), "crack_normal", rows->first, rows->count, n, where));
+      if (has_link(g.get(), "damage_branch", where))
+        s.branch = to_vec(read_rows(g.get(), "damage_branch", rows->first, rows->count, n, where));
       s.rows_begin = rows->first;
       s.particles = n;
     } else {
@@ -408,6 +413,8 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointRows* rows) 
       s.sigma_t = to_vec(read_doubles(g.get(), "stress_history", where)).array();
       if (has_link(g.get(), "crack_normal", where))
         s.crack_normal = to_vec(read_doubles(g.get(), "crack_normal", where));
+      if (has_link(g.get(), "damage_branch", where))
+        s.branch = to_vec(read_doubles(g.get(), "damage_branch", where));
     }
     s.boundary = read_doubles(g.get(), "boundary", where);
     s.external_work = read_double(g.get(), "external_work", where);

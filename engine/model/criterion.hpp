@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/model/material.hpp"
+
 namespace lpm {
 
 class DamageCriterion {
@@ -23,6 +25,39 @@ class DamageCriterion {
   // True for the built-in Rankine criterion only: the pass then takes its fused path (the 3D
   // eigenvalue only where q + 2p could raise the history), the same bits as equivalent().
   virtual bool is_rankine() const { return false; }
+  // A criterion with parameters of the material (Mohr-Coulomb's f_c and phi) returns its
+  // instance for that material, or throws lpm::Error naming what is missing; others
+  // themselves.
+  virtual std::shared_ptr<const DamageCriterion> for_material(const Material&) const {
+    return nullptr;
+  }
+  // A criterion with a compressive-shear branch: which one governs stress s, 0 (tension) or 1
+  // (compression-shear). A particle's branch is fixed when its history first passes the
+  // strength, and picks its H_S (docs/theory.md §11).
+  virtual bool has_compressive_branch() const { return false; }
+  virtual int branch(const double* /*s*/, int /*dim*/) const { return 0; }
+};
+
+// Mohr-Coulomb with a tension cut-off (docs/theory.md §11): sigma_eq = max(sigma_1,
+// (f_t / f_c)(m sigma_1 - sigma_3)), m = (1 + sin phi) / (1 - sin phi), with sigma_1 >= sigma_3
+// the major and minor principal stresses (in 2D the in-plane ones with sigma_zz = 0, plane
+// stress's). It is sigma_1 in uniaxial tension and f_t at f_c in uniaxial compression.
+class MohrCoulombCriterion final : public DamageCriterion {
+ public:
+  MohrCoulombCriterion() = default;  // unconfigured: for_material gives the material's
+  MohrCoulombCriterion(double tension_over_compression, double friction_angle_degrees);
+  std::string name() const override { return "mohr_coulomb"; }
+  double equivalent(const double* s, int dim) const override;
+  std::shared_ptr<const DamageCriterion> for_material(const Material& m) const override;
+  bool has_compressive_branch() const override { return true; }
+  int branch(const double* s, int dim) const override;
+  double m() const { return m_; }
+
+ private:
+  // The major and minor principal stresses of s.
+  static void extremes(const double* s, int dim, double& major, double& minor);
+  double ratio_ = 0.0, m_ = 0.0;  // f_t / f_c, (1 + sin phi) / (1 - sin phi)
+  bool configured_ = false;
 };
 
 // Rankine: the largest principal stress (Eq. 5's argument in the paper).

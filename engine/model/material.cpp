@@ -43,6 +43,19 @@ void validate(const Material& m, Model model) {
     LPM_REQUIRE(std::isfinite(*m.fracture_energy) && *m.fracture_energy > 0, "fracture energy Gf = ",
                 *m.fracture_energy, " must be > 0");
   }
+  if (m.compressive_strength)
+    LPM_REQUIRE(std::isfinite(*m.compressive_strength) && m.strength &&
+                    *m.compressive_strength > *m.strength,
+                "compressive_strength = ", *m.compressive_strength,
+                " Pa must exceed the (tensile) strength",
+                m.strength ? detail::concat(" ", *m.strength, " Pa") : "");
+  if (m.friction_angle)
+    LPM_REQUIRE(
+        std::isfinite(*m.friction_angle) && *m.friction_angle >= 0 && *m.friction_angle < 90,
+        "friction_angle = ", *m.friction_angle, " degrees must lie in [0, 90)");
+  if (m.compressive_fracture_energy)
+    LPM_REQUIRE(std::isfinite(*m.compressive_fracture_energy) && *m.compressive_fracture_energy > 0,
+                "Gc = ", *m.compressive_fracture_energy, " J/m^2 must be > 0");
   for (const auto* f : {&m.strength_field, &m.fracture_energy_field})
     if (*f) validate(**f);
   LPM_REQUIRE(!m.strength_field || (m.strength && *m.strength == m.strength_field->mean),

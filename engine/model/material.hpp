@@ -24,6 +24,10 @@ struct Material {
   // Random fields of strength and G_f (docs/theory.md §10): each particle takes the field's
   // value at its cell; strength and fracture_energy above are then the fields' means.
   std::optional<RandomField> strength_field, fracture_energy_field;
+  // The Mohr-Coulomb criterion's (damage_criterion = "mohr_coulomb", docs/theory.md §11):
+  // uniaxial compressive strength f_c [Pa], friction angle phi [degrees] and the fracture
+  // energy of the compressive-shear branch G_c [J/m^2].
+  std::optional<double> compressive_strength, friction_angle, compressive_fracture_energy;
   bool can_damage() const { return strength.has_value() && fracture_energy.has_value(); }
   bool varies_by_particle() const {
     return strength_field.has_value() || fracture_energy_field.has_value();

@@ -359,6 +359,20 @@ Index raise_history_on_runs(const Operators& ops, const Vec& f0, double strength
   return strengths ? on_runs(rankine(strengths)) : on_runs(rankine(strength));
 }
 
+void principal_values_3d(const double* s, double* v) {
+  const Deviator d = deviator_3d(s);
+  if (!(d.p > 0)) {
+    v[0] = v[1] = v[2] = d.q;
+    return;
+  }
+  const double det = d.a * (d.b * d.c - d.yz * d.yz) - d.xy * (d.xy * d.c - d.yz * d.xz) +
+                     d.xz * (d.xy * d.yz - d.b * d.xz);
+  const double phi = std::acos(std::clamp(det / (2.0 * d.p * d.p * d.p), -1.0, 1.0)) / 3.0;
+  v[0] = d.q + 2.0 * d.p * std::cos(phi);
+  v[2] = d.q + 2.0 * d.p * std::cos(phi + 2.0 * M_PI / 3.0);
+  v[1] = 3.0 * d.q - v[0] - v[2];
+}
+
 double largest_principal(const double* s, int dim) {
   return dim == 2 ? principal_2d(s[0], s[1], s[2]) : largest_3d(deviator_3d(s));
 }

@@ -47,6 +47,8 @@ Index raise_history_on_runs(const Operators& ops, const Vec& f0, double strength
                             const std::vector<IndexRun>& runs, Eigen::Ref<Arr> sigma_t,
                             std::vector<unsigned char>& grew, double* bound,
                             const double* strengths = nullptr);
+// The three principal values of a 3D stress s (Voigt order), in descending order.
+void principal_values_3d(const double* s, double* v);
 // The largest principal value of one stress s (Voigt order): max_principal's for one particle.
 double largest_principal(const double* s, int dim);
 // Component-major -> particle-major Voigt, multiplied by (1 - D) (Eq. 4) when D is given.

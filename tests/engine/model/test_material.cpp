@@ -181,8 +181,9 @@ TEST_CASE("wave speeds match the table of docs/theory.md §7") {
     Material m;
     double cs, cl_ps, cd, cr_ps, cr_pe;
   };
-  Material js{28e9, 0.2, 2400.0, {}, {}};
-  Material ct{36e9, 0.18, 2400.0, {}, {}};
+  Material js, ct;
+  js.E = 28e9, js.nu = 0.2, js.rho = 2400.0;
+  ct.E = 36e9, ct.nu = 0.18, ct.rho = 2400.0;
   const Row rows[] = {{steel(), 3022, 5109, 5654, 2769, 2803},
                       {concrete(), 2333, 3689, 3810, 2112, 2125},
                       {js, 2205, 3486, 3600, 1996, 2009},
