@@ -139,7 +139,10 @@ summary.symmetry_error = analysis.mirror_mismatch(sim, 2, yc, dp)
 summary.initiation_time = up:initiation_time() or 0 / 0
 -- Both branches are measured from the branching point; a lagging branch that arrested is
 -- short however long the leader runs.
-local L_up, L_low = up:path_length() - P_stem, low:path_length() - P_stem
+-- A branch that barely grew can measure a path shorter than the common stem (the trackers
+-- resample the stem each in its own way): its length is then zero, not negative.
+local L_up = math.max(0, up:path_length() - P_stem)
+local L_low = math.max(0, low:path_length() - P_stem)
 summary.branch_length_ratio = branched and math.min(L_up, L_low) / math.max(L_up, L_low) or 0 / 0
 sim:summary(summary)
 
