@@ -270,6 +270,28 @@ TEST_SUITE("cases_energy") {
 // crack normal), on the same runs. Its stored values were set when it became the default (the
 // change that moved them from "energy"'s above); the bands are judged in docs/validation.md.
 TEST_SUITE("cases_default") {
+  // The mixed-mode criterion's cases (docs/theory.md §11) at 2 mm. Compression: Mohr-Coulomb
+  // peaks at 0.971 f_c (band 0.9-1.1) and fails by bands (its upper-left quarter reads 81.8
+  // degrees at this spacing, 61.7 at 1 mm); under Rankine nothing damages and the platens
+  // reach 2 f_c, the strain the run imposes. Brazilian: both criteria split the disc at
+  // 2P/(pi D t) = 1.04 f_t on its loaded diameter.
+  TEST_CASE("compression and Brazilian disc, Mohr-Coulomb and Rankine, 2 mm") {
+    const std::string mc = check_case("compression.lua", {"dp=2e-3"},
+                                      {{"peak_stress", 29124978.01036752},
+                                       {"damaged_fraction", 0.68959999999999999},
+                                       {"band_angle_deg", 81.805364714498268}});
+    CHECK(contains(mc, "compression: 1 of 2 reference quantities in band"));
+    check_case("compression.lua", {"dp=2e-3", "damage_criterion=rankine"},
+               {{"peak_stress", 60401933.01655142}, {"damaged_fraction", 0.0}});
+    const std::string rk = check_case("brazilian.lua", {"dp=2e-3"},
+                                      {{"peak_load", 491.63611391331847},
+                                       {"crack_offset_over_R", 0.03999999999999998},
+                                       {"crack_extent_over_D", 0.81999999999999995}});
+    CHECK(contains(rk, "brazilian: 3 of 3 reference quantities in band"));
+    check_case("brazilian.lua", {"dp=2e-3", "damage_criterion=mohr_coulomb"},
+               {{"peak_load", 489.41815640479547}, {"crack_extent_over_D", 0.81999999999999995}});
+  }
+
   TEST_CASE("kalthoff_winkler reduced, default") {
     const std::string out = check_case("kalthoff_winkler.lua", {"dp=1e-3", "t_end=90e-6"},
                                        {{"crack_angle_deg", 91.701354605326131},
