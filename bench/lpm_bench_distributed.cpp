@@ -27,7 +27,9 @@ using namespace lpm;
 namespace {
 Body scene(const std::string& name, double dp) {
   if (name == "kw") {  // cases/kalthoff_winkler.lua
-    Material steel{190e9, 0.3, 8000, 1.9e9, 22130};
+    Material steel;
+    steel.E = 190e9, steel.nu = 0.3, steel.rho = 8000;
+    steel.strength = 1.9e9, steel.fracture_energy = 22130;
     Body body(Lattice(2, dp, {0, 0, 0.100, 0.200}), steel, Model::PlaneStress, 0.009);
     body.lattice().remove_particles([&](const double* x) {
       return x[0] < 0.050 && ((x[1] < 0.075 && x[1] > 0.075 - dp) || (x[1] > 0.125 && x[1] < 0.125 + dp));
@@ -37,7 +39,9 @@ Body scene(const std::string& name, double dp) {
     return body;
   }
   if (name == "block3d") {  // 50 x 50 x 100 mm of concrete, ends pulled apart at 1 m/s
-    Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
+    Material concrete;
+    concrete.E = 32e9, concrete.nu = 0.2, concrete.rho = 2450;
+    concrete.strength = 4.5e6, concrete.fracture_energy = 3;
     Body body(Lattice(3, dp, {0, 0, 0, 0.050, 0.050, 0.100}), concrete, Model::ThreeD);
     const SetId bottom = body.lattice().add_set([&](const double* x) { return x[2] < dp; });
     const SetId top = body.lattice().add_set([&](const double* x) { return x[2] > 0.100 - dp; });

@@ -22,12 +22,17 @@ double cached_energy_H_S(const Material& m, Model model, double spacing,
                 double(normal[0]),
                 double(normal[1]),
                 double(normal[2])};
-  std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(key);
-  if (it != cache.end()) return it->second;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto it = cache.find(key);
+    if (it != cache.end()) return it->second;
+  }
+  // Solved without the lock, so that the H_S table's nodes (h_s_table.cpp) solve their cells
+  // on several threads; two threads asking for one key compute the same value.
   const bool axis = normal == std::array<int, 3>{0, 0, 0};
   const double H = axis ? energy_consistent_H_S(m, model, spacing)
                         : energy_consistent_H_S_oriented(m, model, spacing, normal);
+  std::lock_guard<std::mutex> lock(mutex);
   cache.emplace(key, H);
   return H;
 }

@@ -127,9 +127,10 @@ inline Body wedged_body(int dim) {
 // Dynamic crack branching's plate as cases/crack_branching.lua builds it (docs/benchmarks.md
 // §2), on a lattice of its 100 x 40 mm box (whole, or a process's band): a remove-bond precrack
 // along y = 20 mm, tractions +-traction on the top and bottom rows.
-inline Body crack_branching_plate(Lattice lattice, double traction) {
+inline Body crack_branching_plate(Lattice lattice, double traction,
+                                  const Material& material = concrete(true)) {
   const double dp = lattice.spacing();
-  Body body(std::move(lattice), concrete(true), Model::PlaneStress, 1e-3);
+  Body body(std::move(lattice), material, Model::PlaneStress, 1e-3);
   body.lattice().cut_bonds(std::array<double, 2>{0, 0.020}, std::array<double, 2>{0.050, 0.020});
   const SetId top = body.lattice().add_set([&](const double* x) { return x[1] > 0.040 - dp; });
   const SetId bottom = body.lattice().add_set([&](const double* x) { return x[1] < dp; });

@@ -63,7 +63,9 @@ Lattice lattice(int dim, double dp, const std::vector<double>& box, bool band, i
 // Kalthoff-Winkler as cases/kalthoff_winkler.lua builds it (docs/benchmarks.md §1): a steel
 // plate with two remove-particle notches, a velocity ramp on the impacted edge between them.
 Body kalthoff_winkler(double dp, bool band = false) {
-  Material steel{190e9, 0.3, 8000, 1.9e9, 22130};
+  Material steel;
+  steel.E = 190e9, steel.nu = 0.3, steel.rho = 8000;
+  steel.strength = 1.9e9, steel.fracture_energy = 22130;
   Body body(lattice(2, dp, {0, 0, 0.100, 0.200}, band), steel, Model::PlaneStress, 0.009);
   body.lattice().remove_particles([&](const double* x) {
     return x[0] < 0.050 && ((x[1] < 0.075 && x[1] > 0.075 - dp) || (x[1] > 0.125 && x[1] < 0.125 + dp));
@@ -377,6 +379,26 @@ TEST_CASE("crack branching at 1 mm: 1000 steps distributed give the serial field
                       0.020 - 2e-3, 0.020 + 2e-3, {}, &band);
 }
 
+TEST_CASE("crack branching at 1 mm, a random strength field: the serial fields bit for bit") {
+  // Each process makes the whole box's field and reads its particles' cells
+  // (engine/model/random_field.hpp), and the H_S table spans every cell's l_ch: the same
+  // strength and H_S per particle on any number of processes, so the same run.
+  Material m = lpm::test::concrete(true);
+  RandomField f;
+  f.mean = *m.strength;
+  f.cov = 0.1;
+  f.marginal = RandomField::Marginal::Lognormal;
+  f.correlation_length = 2e-3;
+  f.seed = 5;
+  m.strength_field = f;
+  auto plate = [&](bool band) {
+    return lpm::test::crack_branching_plate(lattice(2, 1e-3, {0, 0, 0.100, 0.040}, band), 1e6, m);
+  };
+  const Body band = plate(true);
+  compare_with_serial(plate(false), 1000, {0.050, 0.020, 0}, {0.050, 0.020, 0}, 0.020 - 2e-3,
+                      0.020 + 2e-3, {}, &band);
+}
+
 TEST_CASE("a checkpoint the processes write together is the serial one, and restores bit for bit") {
   // Every process writes its own rows of the fields (CheckpointWriters), rank 0 the rest: the
   // file must hold the serial run's fields exactly (the runs are equal bit for bit, above),
@@ -491,7 +513,9 @@ TEST_CASE("static solve with KSP on the parts gives CHOLMOD's solve of the whole
   // same K_ff (CHOLMOD's Cholesky serially, MUMPS's LU here), which agree to round-off times
   // the condition number, about (L/Dp)^2 = 1.6e3 here: ~1e-13; 1e-10 leaves room for the
   // pivoting, and a missing or doubled contribution of a bond or particle shows at 1e-3.
-  Material concrete{32e9, 0.2, 2450, 4.5e6, 3};
+  Material concrete;
+  concrete.E = 32e9, concrete.nu = 0.2, concrete.rho = 2450;
+  concrete.strength = 4.5e6, concrete.fracture_energy = 3;
   Body whole(Lattice(2, 1e-3, {0, 0, 0.040, 0.020}), concrete, Model::PlaneStress, 1e-3);
   const SetId left = whole.lattice().add_set([](const double* x) { return x[0] < 1e-3; });
   const SetId corner = whole.lattice().add_set([](const double* x) { return x[0] < 1e-3 && x[1] < 1e-3; });

@@ -93,6 +93,27 @@ TEST_SUITE("varying_material") {
     CHECK(p.lch[weakest] > p.lch[strongest]);  // a weaker particle has the longer l_ch
   }
 
+  TEST_CASE("a varying material's run is the same on 1 and 2 threads") {
+    const Material m =
+        with_strength_field(test::concrete(true), 0.1, RandomField::Marginal::Lognormal, 3e-3);
+    Vec D1, D2, u1, u2;
+    test::on_threads(1, [&] {
+      Simulation sim(plate_of(m), SimulationOptions{});
+      sim.step(500);
+      D1 = sim.damage().matrix();
+      u1 = sim.displacement();
+    });
+    test::on_threads(2, [&] {
+      Simulation sim(plate_of(m), SimulationOptions{});
+      sim.step(500);
+      D2 = sim.damage().matrix();
+      u2 = sim.displacement();
+    });
+    CHECK(D1.maxCoeff() > 0.5);
+    CHECK(test::same_bits(D1, D2));
+    CHECK(test::same_bits(u1, u2));
+  }
+
   TEST_CASE("a field that reaches zero strength is refused, naming the remedy") {
     Material m = with_strength_field(test::concrete(true), 0.5, RandomField::Marginal::Normal, 0);
     // A normal marginal of CoV 0.5 reaches zero strength somewhere in 196 particles.
