@@ -105,7 +105,13 @@ std::shared_ptr<const ParticleMaterial> per_particle(const Body& body, const Sim
       for (double l : {p->lch_min, p->lch_max}) {
         Material at = m;
         at.strength = std::sqrt(2 * *m.fracture_energy * m.E / l);
-        validate_band_cell(at, body.model(), body.spacing());
+        try {
+          validate_band_cell(at, body.model(), body.spacing());
+        } catch (const Error& e) {
+          throw Error(detail::concat("the material's random fields give l_ch from ", p->lch_min,
+                                     " to ", p->lch_max, " m over the body's cells; at ", l,
+                                     " m: ", e.what()));
+        }
       }
       const bool oriented = how == HSChoice::Isotropic;
       auto table = std::make_shared<HSTable>(m, body.model(), body.spacing(), p->lch_min,

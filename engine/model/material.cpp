@@ -91,6 +91,10 @@ void validate_band_cell(const Material& m, Model model, double spacing) {
   LPM_REQUIRE(m.nu >= r.nu_min && m.nu <= r.nu_max, "the energy-consistent regularisation "
               "supports Poisson's ratio ", r.nu_min, " <= nu <= ", r.nu_max, " in ",
               to_string(model), ", not nu = ", m.nu, instead);
+  // A strength of 1e300 Pa gave l_ch = 0 (underflow) and then H_S = NaN from the cell.
+  LPM_REQUIRE(std::isfinite(lch) && lch > 0, "the material's l_ch = 2 Gf E / strength^2 = ", lch,
+              " m (strength = ", *m.strength, " Pa, Gf = ", *m.fracture_energy, " J/m^2, E = ", m.E,
+              " Pa) is no length a lattice can resolve: check the strength and Gf");
   LPM_REQUIRE(lch / spacing <= r.max_slenderness, "the energy-consistent regularisation "
               "supports l_ch / Dp <= ", r.max_slenderness, ", not l_ch / Dp = ", lch / spacing,
               " (l_ch = 2 Gf E / strength^2 = ", lch, " m, Dp = ", spacing, " m): coarsen Dp to at "

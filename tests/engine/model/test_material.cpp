@@ -301,4 +301,15 @@ TEST_CASE("invalid materials are refused with a message naming the value") {
   CHECK_NOTHROW(validate(with_nu(steel(), 0.49), Model::ThreeD));
 }
 
+TEST_CASE("validate_band_cell: an l_ch that underflows is refused by name, not left to a NaN H_S") {
+  // strength = 1e300 Pa: 2 G_f E / strength^2 is 0 in doubles; the band cell then gave
+  // H_S = NaN and the message "H_S = -nan must be > 0".
+  Material m = concrete(true);
+  m.strength = 1e300;
+  CHECK_THROWS_WITH(validate_band_cell(m, Model::PlaneStress, 1e-3),
+                    doctest::Contains("is no length a lattice can resolve"));
+  m.strength = 4.5e6;
+  CHECK_NOTHROW(validate_band_cell(m, Model::PlaneStress, 1e-3));
+}
+
 }  // TEST_SUITE
