@@ -91,10 +91,12 @@ std::shared_ptr<const ParticleMaterial> per_particle(const Body& body, const Sim
     case HSChoice::Paper: {
       const double lstar =
           how == HSChoice::Lstar ? *opt.lstar : opt.lstar_factor.value_or(1.0) * body.spacing();
-      // Eq. 10 needs l* < l_ch at every particle.
-      LPM_REQUIRE(lstar < p->lch.minCoeff(), "l* = ", lstar,
-                  " m is too large for the weakest particle: its l_ch = 2 G_f E / strength^2 = ",
-                  p->lch.minCoeff(), " m (Eq. 10 needs l* < l_ch; H_S would be negative)");
+      // Eq. 10 needs l* < l_ch at every particle. Checked over the box's cells, the same on
+      // every process of a distributed run (a process's own particles would refuse alone).
+      LPM_REQUIRE(lstar < p->lch_min, "l* = ", lstar,
+                  " m is too large for the random fields' weakest cell: its l_ch = 2 G_f E / "
+                  "strength^2 = ",
+                  p->lch_min, " m (Eq. 10 needs l* < l_ch; H_S would be negative)");
       p->H_S.resize(N);
       for (Index I = 0; I < N; ++I)
         p->H_S[I] = H_S_from_lstar(p->strength[I], p->fracture_energy[I], m.E, lstar);
