@@ -412,4 +412,40 @@ void Simulation::hash_run(PartHashes& ph, double time) const {
   }
 }
 
+// D set whole (a quasi-static solve's, the user's): each particle's history is Eq. 5
+// inverted, so that later updates keep D instead of healing it.
+void Simulation::set_damage(const Arr& D) {
+  LPM_REQUIRE(D.size() == ops_.particles, "damage has ", D.size(), " entries, expected ",
+              ops_.particles, " (one per particle)");
+  LPM_REQUIRE((D >= 0.0).all() && (D <= 1.0).all(), "damage values must lie in [0, 1]");
+  D_ = D;
+  exchange().update_ghosts(D_.data(), 1);  // the owners' values
+  if (damage_law_)
+    for (Index i = 0; i < D_.size(); ++i) {
+      // "isotropic": a particle with a normal keeps D under its own H_S; a material that
+      // varies by particle, under its own strength and H_S.
+      double h;
+      if (particles_)
+        h = DamageLaw::history_at(
+            D_[i], particles_->strength[i],
+            oriented_H_S_ && has_crack_normal(i) ? H_particle_[i] : H_S_without_normal(i));
+      else
+        h = H_particle_.size() && has_crack_normal(i)
+                ? damage_law_->history_for(D_[i], H_particle_[i])
+                : damage_law_->history_for(D_[i]);
+      sigma_t_[i] = std::max(sigma_t_[i], h);
+    }
+  damage_replaced();
+}
+
+void Simulation::set_damage(const Arr& D, const Vec& crack_normals) {
+  LPM_REQUIRE(crack_normals.size() == crack_normal_.size(), "crack normals have ",
+              crack_normals.size(), " entries, expected ", crack_normal_.size());
+  crack_normal_ = crack_normals;
+  if (oriented_H_S_ || !branch_.empty())
+    for (Index I = 0; I < ops_.particles; ++I)
+      H_particle_[I] = has_crack_normal(I) ? onset_H_S(I, &crack_normal_[I * ops_.dim]) : 0.0;
+  set_damage(D);
+}
+
 }  // namespace lpm

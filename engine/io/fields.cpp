@@ -69,8 +69,9 @@ namespace {
 bool is_scalar(const std::string& name) {
   return name == "damage" || name == "strength" || name == "Gf";
 }
-// A material parameter per particle: its field's values, or the uniform value everywhere.
-Vec material_field(const Simulation& sim, const std::string& name) {
+}  // namespace
+
+Vec material_values(const Simulation& sim, const std::string& name) {
   const Material& m = sim.body().material();
   const Index N = sim.particles();
   if (const ParticleMaterial* p = sim.particle_material())
@@ -83,7 +84,6 @@ Vec material_field(const Simulation& sim, const std::string& name) {
   }
   return Vec::Constant(N, *value);
 }
-}  // namespace
 
 int field_width(const std::string& name, int dim) {
   if (is_scalar(name)) return 1;
@@ -104,7 +104,7 @@ Vec own_field(Simulation& sim, const std::string& name) {  // this process's par
   if (name == "damage") return sim.damage().matrix();
   if (name == "stress") return sim.stress();
   if (name == "crack_normal") return sim.crack_normal();
-  if (name == "strength" || name == "Gf") return material_field(sim, name);
+  if (name == "strength" || name == "Gf") return material_values(sim, name);
   throw Error("unknown field '" + name + "' (expected " + join(field_names()) + ")");
 }
 }  // namespace
@@ -144,7 +144,7 @@ Vec part_scalar_field(Simulation& sim, const std::string& name, const std::strin
   const auto components = component_names(name, dim);
   if (is_scalar(name)) {
     if (!component.empty()) throw Error(name + " has no components (got '" + component + "')");
-    return name == "damage" ? Vec(sim.damage().matrix()) : material_field(sim, name);
+    return name == "damage" ? Vec(sim.damage().matrix()) : material_values(sim, name);
   }
   if (std::find(components.begin(), components.end(), component) == components.end())
     throw Error("unknown component '" + component + "' of " + name + " (expected " +

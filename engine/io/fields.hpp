@@ -21,6 +21,10 @@ inline Index whole_index(const Simulation& sim, Index local) {
 // Particles of the whole body (the part's owned and ghost count are not it).
 Index whole_particles(const Simulation& sim);
 
+// Each particle's strength or G_f ("strength", "Gf") of this process's particles: a random
+// field's values, or the uniform material's everywhere. Throws lpm::Error without one.
+Vec material_values(const Simulation& sim, const std::string& name);
+
 // Every name sim:get knows, in documentation order.
 const std::vector<std::string>& field_names();
 // Values per particle (dim for vectors, 1 for damage, 3 or 6 for stress); 0 if unknown.

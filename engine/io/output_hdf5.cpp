@@ -200,10 +200,8 @@ OutputMeta output_meta(const Simulation& sim, std::string script, std::string pa
   // This process's particles (its part's, ghosts included, under mpirun: the run file
   // keeps the owned rows).
   if (m.strength_field)
-    meta.particle_fields.emplace_back("strength",
-                                      own_field_values(const_cast<Simulation&>(sim), "strength"));
-  if (m.fracture_energy_field)
-    meta.particle_fields.emplace_back("Gf", own_field_values(const_cast<Simulation&>(sim), "Gf"));
+    meta.particle_fields.emplace_back("strength", material_values(sim, "strength"));
+  if (m.fracture_energy_field) meta.particle_fields.emplace_back("Gf", material_values(sim, "Gf"));
   return meta;
 }
 

@@ -53,32 +53,26 @@ HSTable::HSTable(const Material& nominal, Model model, double spacing, double lc
   LPM_REQUIRE(lch_min > 0 && lch_max >= lch_min && std::isfinite(lch_max),
               "H_S table: l_ch range [", lch_min, ", ", lch_max, "] m is not a range");
   const int n = nodes > 0 ? nodes : default_nodes(lch_min, lch_max);
-  const int n_oriented = oriented ? default_oriented_nodes(n) : 0;
-  const double a = std::log(lch_min), b = std::log(lch_max);
-  axis_nodes_.place(n, a, b);
-  oriented_nodes_.place(n_oriented, a, b);
+  nodes_.place(n, std::log(lch_min), std::log(lch_max));
   axis_value_.assign(n, 0.0);
-  face_value_.assign(n_oriented, 0.0);
-  diagonal_value_.assign(n_oriented, 0.0);
-  std::vector<std::string> fallbacks(n_oriented);
+  face_value_.assign(oriented ? n : 0, 0.0);
+  diagonal_value_.assign(oriented ? n : 0, 0.0);
+  std::vector<std::string> fallbacks(n);
   // The nodes' band cells are independent: solved on the threads the engine may use, each
-  // node's values in its own slot, so the table is the same on any number of threads. The
-  // oriented nodes first: they cost the most.
-  const int tasks = n + n_oriented;
+  // node's values in its own slot, so the table is the same on any number of threads.
   std::atomic<int> next{0};
   std::exception_ptr failure;
   std::mutex failure_mutex;
   auto work = [&] {
-    for (int task = next++; task < tasks; task = next++) {
-      const bool is_oriented = task < n_oriented;
-      const int k = is_oriented ? task : task - n_oriented;
-      const double lch = std::exp(is_oriented ? oriented_nodes_.x[k] : axis_nodes_.x[k]);
+    for (int k = next++; k < n; k = next++) {
+      const double lch = std::exp(nodes_.x[k]);
       Material m = nominal;
       // The same l_ch from the strength at the nominal G_f and E: H_S depends on l_ch / Dp.
       m.strength = std::sqrt(2 * *nominal.fracture_energy * nominal.E / lch);
       try {
-        if (is_oriented) {
+        if (oriented) {
           const OrientedH_S o = cached_oriented_H_S(m, model, spacing);
+          axis_value_[k] = o.axis;  // cached_energy_H_S's value at this l_ch
           diagonal_value_[k] = o.diagonal;
           face_value_[k] = dim_ == 3 ? o.face : o.diagonal;
           fallbacks[k] = o.fallback;
@@ -88,18 +82,18 @@ HSTable::HSTable(const Material& nominal, Model model, double spacing, double lc
       } catch (const Interrupted&) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
-        next = tasks;
+        next = n;
       } catch (const Error& e) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure)
           failure = std::make_exception_ptr(Error(detail::concat(
               "the particles' l_ch = 2 G_f E / strength^2 span [", lch_min, ", ", lch_max,
               "] m; at l_ch = ", lch, " m (l_ch / Dp = ", lch / spacing, "): ", e.what())));
-        next = tasks;
+        next = n;
       }
     }
   };
-  const int workers = std::max(1, std::min(tasks, available_threads()));
+  const int workers = std::max(1, std::min(n, available_threads()));
   std::vector<std::thread> pool;
   for (int t = 1; t < workers; ++t) pool.emplace_back(work);
   work();
@@ -113,7 +107,7 @@ HSTable::HSTable(const Material& nominal, Model model, double spacing, double lc
     for (double v : *values) logs->push_back(std::log(v));
 }
 
-double HSTable::axis(double lch) const { return axis_nodes_.interpolate(axis_value_, axis_, lch); }
+double HSTable::axis(double lch) const { return nodes_.interpolate(axis_value_, axis_, lch); }
 
 namespace {
 OrientedH_S at(int dim, double axis, double face, double diagonal) {
@@ -128,16 +122,16 @@ OrientedH_S at(int dim, double axis, double face, double diagonal) {
 
 OrientedH_S HSTable::oriented(double lch) const {
   LPM_ASSERT(oriented_);
-  OrientedH_S o = at(dim_, axis(lch), oriented_nodes_.interpolate(face_value_, face_, lch),
-                     oriented_nodes_.interpolate(diagonal_value_, diagonal_, lch));
+  OrientedH_S o = at(dim_, axis(lch), nodes_.interpolate(face_value_, face_, lch),
+                     nodes_.interpolate(diagonal_value_, diagonal_, lch));
   o.fallback = fallback_;
   return o;
 }
 
 double HSTable::H_S(double lch, const double* n) const {
   LPM_ASSERT(oriented_);
-  return at(dim_, axis(lch), oriented_nodes_.interpolate(face_value_, face_, lch),
-            oriented_nodes_.interpolate(diagonal_value_, diagonal_, lch))(n);
+  return at(dim_, axis(lch), nodes_.interpolate(face_value_, face_, lch),
+            nodes_.interpolate(diagonal_value_, diagonal_, lch))(n);
 }
 
 }  // namespace lpm
